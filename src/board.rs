@@ -1,0 +1,288 @@
+//! The patchboard file format (RON, serde) exactly as an operator writes it,
+//! and the pot-sheet format that holds the dial settings.
+//!
+//! These types exist only at the edge: [`crate::compiler`] turns a
+//! [`BoardFile`] into a [`crate::compiler::Program`] explicitly, and nothing
+//! past the compiler sees them. Every struct and enum denies unknown fields, so
+//! a misspelt key is an error with its line and column, never a silent default.
+//!
+//! The format is documented with a complete example in `docs/patchboard.md`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::diagnostics::{Problem, SourceText};
+
+/// A whole patchboard file: machine, components, wires, scale factors,
+/// recorder channels and meters.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Board")]
+pub struct BoardFile {
+    /// What the board computes, shown on every plot and sheet.
+    pub title: String,
+    /// Free text for the operator (source, scaling choices).
+    #[serde(default)]
+    pub notes: String,
+    /// The machine the board is patched on.
+    #[serde(default)]
+    pub machine: MachineSpec,
+    /// How machine time maps to problem time and real time.
+    pub time: TimeSpec,
+    /// The amplifiers, pots, squarers and reference sources on the panel.
+    pub components: Vec<ComponentSpec>,
+    /// Patch cords: `(output, input jack)`, e.g. `("P1", "I1.in2")`.
+    pub wires: Vec<(String, String)>,
+    /// The board's own pot sheet: pot name → setting 0.0000…1.0000.
+    #[serde(default)]
+    pub pots: BTreeMap<String, f64>,
+    /// What physical quantity an amplifier's output voltage stands for.
+    #[serde(default)]
+    pub variables: Vec<VariableSpec>,
+    /// Amplifier outputs to trace on the strip-chart recorder.
+    #[serde(default)]
+    pub recorder: Vec<String>,
+    /// Integral-square meters (an integrator fed by a squarer).
+    #[serde(default)]
+    pub meters: Vec<MeterSpec>,
+}
+
+/// The machine: reference voltage, RK4 step, longest run and settle rule.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MachineSpec {
+    /// Reference voltage in volts (default 100). Outputs beyond ± it overload.
+    pub reference: f64,
+    /// RK4 step in macsecs (default 0.01).
+    pub step: f64,
+    /// Longest run in macsecs (default 1000).
+    pub max_time: f64,
+    /// Settle tolerance: relative change of every meter over the window
+    /// (default 1e-10).
+    pub settle_tolerance: f64,
+    /// Settle window in macsecs (default 10).
+    pub settle_window: f64,
+    /// Recorder sample interval in macsecs (default 0.1).
+    pub record_interval: f64,
+}
+
+impl Default for MachineSpec {
+    fn default() -> Self {
+        Self {
+            reference: 100.0,
+            step: 0.01,
+            max_time: 1000.0,
+            settle_tolerance: 1e-10,
+            settle_window: 10.0,
+            record_interval: 0.1,
+        }
+    }
+}
+
+/// The time scale: one macsec of machine time in problem and real time.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Problem-time units per macsec (Fig. 3: 1 s; airplane: 10 airsecs).
+    pub problem_per_macsec: f64,
+    /// Name of the problem-time unit ("s", "airsec").
+    pub problem_unit: String,
+    /// Real seconds per macsec (airplane cruise: 1/9.53).
+    pub real_seconds_per_macsec: f64,
+}
+
+/// One component on the patch panel.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ComponentSpec {
+    /// Inverting integrator: output `-∫(g1 e1 + g2 e2 + …) dτ + IC`.
+    /// Input jacks `NAME.in1`, `NAME.in2`, … with the listed gains.
+    Integrator {
+        /// Panel name.
+        name: String,
+        /// Gain of each input jack, 1 or 10.
+        inputs: Vec<u32>,
+        /// Initial condition (default: 0 V).
+        #[serde(default)]
+        ic: IcSpec,
+    },
+    /// Inverting summer: output `-(g1 e1 + g2 e2 + …)`; jacks `NAME.in1` ….
+    Summer {
+        /// Panel name.
+        name: String,
+        /// Gain of each input jack, 1 or 10.
+        inputs: Vec<u32>,
+    },
+    /// Sign changer: a summer with one gain-1 jack `NAME.in`.
+    Inverter {
+        /// Panel name.
+        name: String,
+    },
+    /// Coefficient potentiometer: output `k · e` with `0 ≤ k ≤ 1` from the
+    /// pot sheet; jack `NAME.in`.
+    Pot {
+        /// Panel name.
+        name: String,
+    },
+    /// Quarter-square squarer: output `e² / reference`; jack `NAME.in`.
+    Squarer {
+        /// Panel name.
+        name: String,
+    },
+    /// The ± reference supply (no inputs), for initial conditions and
+    /// constant inputs.
+    Reference {
+        /// Panel name.
+        name: String,
+        /// Which rail.
+        polarity: Polarity,
+    },
+}
+
+impl ComponentSpec {
+    /// The component's panel name.
+    pub fn name(&self) -> &str {
+        match self {
+            Self::Integrator { name, .. }
+            | Self::Summer { name, .. }
+            | Self::Inverter { name }
+            | Self::Pot { name }
+            | Self::Squarer { name }
+            | Self::Reference { name, .. } => name,
+        }
+    }
+
+    /// What an operator calls this kind of component.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Integrator { .. } => "integrator",
+            Self::Summer { .. } => "summer",
+            Self::Inverter { .. } => "inverter",
+            Self::Pot { .. } => "pot",
+            Self::Squarer { .. } => "squarer",
+            Self::Reference { .. } => "reference",
+        }
+    }
+}
+
+/// Rail of a reference supply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum Polarity {
+    /// `+reference` volts.
+    Plus,
+    /// `-reference` volts.
+    Minus,
+}
+
+/// An integrator's initial condition.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+pub enum IcSpec {
+    /// Output held at 0 V in IC mode.
+    #[default]
+    Zero,
+    /// Output held at this many volts in IC mode.
+    Volts(f64),
+    /// Output held at minus the voltage patched into jack `NAME.ic` (as on
+    /// the real machine's IC network, which inverts). The jack must be fed
+    /// from the reference through pots.
+    Wired,
+}
+
+/// A scale factor: the output of amplifier `at` carries
+/// `volts_per_unit × variable`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariableSpec {
+    /// Name of the physical variable (`x`, `alpha`, `n`).
+    pub name: String,
+    /// Physical unit of the variable (`rad`, `g`); empty for a pure number.
+    #[serde(default)]
+    pub unit: String,
+    /// Amplifier (or pot) whose output voltage stands for it.
+    pub at: String,
+    /// Machine volts per physical unit; negative when the amplifier carries
+    /// the variable inverted.
+    pub volts_per_unit: f64,
+}
+
+/// An integral-square meter: the integrator that integrates a squarer's
+/// output, read by the voltmeter when the run settles.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeterSpec {
+    /// Meter label in the readings.
+    pub name: String,
+    /// The integrator whose output is read.
+    pub integrator: String,
+}
+
+/// A pot sheet: dial settings for a board, kept apart from the patch so one
+/// patch can be run with several sheets.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PotSheet {
+    /// What this setting is (e.g. "cruise, K = 0").
+    pub title: String,
+    /// Pot name → setting 0.0000…1.0000.
+    pub pots: BTreeMap<String, f64>,
+}
+
+/// A board as loaded: the parsed file plus its text, for positions.
+#[derive(Debug, Clone)]
+pub struct LoadedBoard {
+    /// The parsed file.
+    pub file: BoardFile,
+    /// The source text and its path, to point problems at lines.
+    pub source: SourceText,
+}
+
+/// A pot sheet as loaded, with its text for positions.
+#[derive(Debug, Clone)]
+pub struct LoadedSheet {
+    /// The parsed sheet.
+    pub sheet: PotSheet,
+    /// The source text and its path.
+    pub source: SourceText,
+}
+
+/// Reads and parses a patchboard file.
+pub fn load_board(path: &Path) -> Result<LoadedBoard, Problem> {
+    let source = read_source(path)?;
+    let file = parse_ron::<BoardFile>(&source, "patchboard")?;
+    Ok(LoadedBoard { file, source })
+}
+
+/// Parses a patchboard from text; `path` only names it in messages.
+pub fn parse_board(text: &str, path: &Path) -> Result<LoadedBoard, Problem> {
+    let source = SourceText::new(PathBuf::from(path), text.to_owned());
+    let file = parse_ron::<BoardFile>(&source, "patchboard")?;
+    Ok(LoadedBoard { file, source })
+}
+
+/// Reads and parses a pot sheet file.
+pub fn load_sheet(path: &Path) -> Result<LoadedSheet, Problem> {
+    let source = read_source(path)?;
+    let sheet = parse_ron::<PotSheet>(&source, "pot sheet")?;
+    Ok(LoadedSheet { sheet, source })
+}
+
+fn read_source(path: &Path) -> Result<SourceText, Problem> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Problem::new(format!("cannot read {}: {e}", path.display()))
+            .with_hint("check the path; boards live in patchboards/")
+    })?;
+    Ok(SourceText::new(path.to_path_buf(), text))
+}
+
+fn parse_ron<T: for<'de> Deserialize<'de>>(source: &SourceText, what: &str) -> Result<T, Problem> {
+    ron::Options::default()
+        .from_str::<T>(&source.text)
+        .map_err(|e| {
+            Problem::new(format!("not a valid {what}: {}", e.code))
+                .at(source, e.span.start.line, e.span.start.col)
+                .with_hint(format!(
+                    "see docs/patchboard.md for the {what} format and a complete example"
+                ))
+        })
+}

@@ -1,0 +1,131 @@
+//! Scale-factor bookkeeping: a meter's voltmeter reading back to the
+//! integral of the physical variable's square over problem time, which by
+//! Etkin's theorem is the variable's mean square in random turbulence
+//! (McClean 1960, Sec. 2.3).
+//!
+//! For a meter chain `y —(scale s)→ [pots p₁…] → squarer → [pots k₁…] →
+//! integrator (gain g)`, the meter voltage obeys
+//! `dV/dτ = −g · Πk · (Πp · s · y)² / E_ref`, so
+//! `∫ y² dt = V · (−1/g) · (1/Πk) · E_ref · (1/Πp²) · (1/s²) · (dt/dτ)`.
+//! [`Reading::factors`] lists each factor so a user can check it by hand.
+
+use crate::compiler::{Link, Meter, Program};
+
+/// One factor of the chain from volts to physical units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Factor {
+    /// What the factor undoes, in an operator's words.
+    pub what: String,
+    /// The multiplier.
+    pub value: f64,
+}
+
+/// A meter reading and its physical meaning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reading {
+    /// Meter label.
+    pub meter: String,
+    /// Voltmeter reading, volts.
+    pub volts: f64,
+    /// Metered variable.
+    pub variable: String,
+    /// Its unit.
+    pub unit: String,
+    /// `∫ y² dt` over problem time (the mean square, by Etkin's theorem);
+    /// `None` if a pot in the chain is at 0 so the reading carries nothing.
+    pub integral_square: Option<f64>,
+    /// Unit of `integral_square`, e.g. `rad²·airsec`.
+    pub result_unit: String,
+    /// The chain of factors; their product times `volts` is the result.
+    pub factors: Vec<Factor>,
+}
+
+/// Converts every meter of a run into physical integral squares.
+pub fn readings(program: &Program, meter_volts: &[f64]) -> Vec<Reading> {
+    program
+        .meters
+        .iter()
+        .zip(meter_volts)
+        .map(|(m, &v)| reading(program, m, v))
+        .collect()
+}
+
+/// The chain of factors of one meter.
+pub fn factors(program: &Program, meter: &Meter) -> Vec<Factor> {
+    let mut out = Vec::new();
+    for link in &meter.after_squarer {
+        match link {
+            Link::IntegratorGain(g) => out.push(Factor {
+                what: format!("meter integrator inverts, input gain {g}"),
+                value: -1.0 / g,
+            }),
+            Link::Pot { name, setting } => out.push(Factor {
+                what: format!("pot {name} at {setting:.4} between squarer and meter"),
+                value: 1.0 / setting,
+            }),
+            Link::Inverter(name) => out.push(Factor {
+                what: format!("inverter {name} between squarer and meter"),
+                value: -1.0,
+            }),
+            Link::Squarer { .. } => {}
+        }
+    }
+    if let Link::Squarer { name, reference } = &meter.squarer {
+        out.push(Factor {
+            what: format!("squarer {name} gives e²/{reference}"),
+            value: *reference,
+        });
+    }
+    for link in &meter.before_squarer {
+        if let Link::Pot { name, setting } = link {
+            out.push(Factor {
+                what: format!("pot {name} at {setting:.4} before the squarer (squared)"),
+                value: 1.0 / (setting * setting),
+            });
+        }
+    }
+    let var = &program.variables[meter.variable];
+    out.push(Factor {
+        what: format!(
+            "scale factor {} V/{} on {} (squared)",
+            var.volts_per_unit,
+            unit_or_one(&var.unit),
+            var.name
+        ),
+        value: 1.0 / (var.volts_per_unit * var.volts_per_unit),
+    });
+    let t = &program.time;
+    out.push(Factor {
+        what: format!(
+            "time scale: 1 macsec = {} {}",
+            t.problem_per_macsec, t.problem_unit
+        ),
+        value: t.problem_per_macsec,
+    });
+    out
+}
+
+fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
+    let factors = factors(program, meter);
+    let var = &program.variables[meter.variable];
+    let product: f64 = factors.iter().map(|f| f.value).product();
+    let unit = &var.unit;
+    let result_unit = if unit.is_empty() {
+        program.time.problem_unit.clone()
+    } else {
+        format!("{unit}²·{}", program.time.problem_unit)
+    };
+    Reading {
+        meter: meter.name.clone(),
+        volts,
+        variable: var.name.clone(),
+        unit: unit.clone(),
+        integral_square: product.is_finite().then_some(volts * product),
+        result_unit,
+        factors,
+    }
+}
+
+fn unit_or_one(unit: &str) -> &str {
+    if unit.is_empty() { "unit" } else { unit }
+}

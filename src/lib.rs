@@ -1,0 +1,17 @@
+//! anacomp: a virtual 1960 electronic analogue computer.
+//!
+//! A patchboard file ([`board`]) is compiled ([`compiler`]) into a flat
+//! program, run with fixed-step RK4 through IC → OP → HOLD ([`engine`]), and
+//! its integral-square meters are converted back to physical mean squares
+//! ([`bookkeeping`]). [`render`] draws strip-chart traces, [`sheet`] prints
+//! a board as an operator's setting sheet, [`output`] writes files
+//! atomically. See ARCHITECTURE.md for the data flow and invariants.
+
+pub mod board;
+pub mod bookkeeping;
+pub mod compiler;
+pub mod diagnostics;
+pub mod engine;
+pub mod output;
+pub mod render;
+pub mod sheet;
