@@ -30,7 +30,10 @@ impl Row {
 
     /// The coefficient of one basis entry (0 if absent).
     pub fn coef(&self, index: usize) -> f64 {
-        self.0.iter().find(|(i, _)| *i == index).map_or(0.0, |(_, c)| *c)
+        self.0
+            .iter()
+            .find(|(i, _)| *i == index)
+            .map_or(0.0, |(_, c)| *c)
     }
 
     fn from_dense(dense: &[f64]) -> Self {
@@ -270,7 +273,9 @@ impl Origin {
     pub fn describe(self, settings: &Settings) -> String {
         match self {
             Origin::Board => "board".into(),
-            Origin::Sheet => settings.sheet.map_or("sheet".into(), |s| format!("sheet {}", s.source.path.display())),
+            Origin::Sheet => settings.sheet.map_or("sheet".into(), |s| {
+                format!("sheet {}", s.source.path.display())
+            }),
             Origin::Override => "--pot".into(),
         }
     }
@@ -342,7 +347,12 @@ impl<'a> Compiler<'a> {
         let m = &self.file.machine;
         if !(m.reference > 0.0 && m.reference.is_finite()) {
             let pos = self.src.locate("reference", "", 0);
-            self.problem_at(pos, "machine", format!("reference {} V must be positive", m.reference), "use 100.0");
+            self.problem_at(
+                pos,
+                "machine",
+                format!("reference {} V must be positive", m.reference),
+                "use 100.0",
+            );
         }
         for (key, v) in [
             ("step", m.step),
@@ -353,11 +363,21 @@ impl<'a> Compiler<'a> {
         ] {
             if !(v > 0.0 && v.is_finite()) {
                 let (l, c) = self.src.position(self.src.text.find(key).unwrap_or(0));
-                self.problem_at((l, c), "machine", format!("{key} = {v} must be a positive number"), "see the defaults in docs/patchboard.md");
+                self.problem_at(
+                    (l, c),
+                    "machine",
+                    format!("{key} = {v} must be a positive number"),
+                    "see the defaults in docs/patchboard.md",
+                );
             }
         }
         if m.step > 0.0 && m.max_time > 0.0 && m.step > m.max_time {
-            self.problem_at((1, 1), "machine", format!("step {} exceeds max_time {}", m.step, m.max_time), "make the step smaller than the run");
+            self.problem_at(
+                (1, 1),
+                "machine",
+                format!("step {} exceeds max_time {}", m.step, m.max_time),
+                "make the step smaller than the run",
+            );
         }
         if !self.problems.0.is_empty() {
             return Err(self.problems);
@@ -379,13 +399,23 @@ impl<'a> Compiler<'a> {
             let name = c.name();
             if name.is_empty() || name.contains('.') || name.contains('=') {
                 let pos = self.at_component(name, 0);
-                self.problem_at(pos, name, format!("`{name}` is not a usable panel name"), "use letters, digits and _ (no `.` or `=`)");
+                self.problem_at(
+                    pos,
+                    name,
+                    format!("`{name}` is not a usable panel name"),
+                    "use letters, digits and _ (no `.` or `=`)",
+                );
             }
             let count = seen.entry(name).or_insert(0);
             *count += 1;
             if *count > 1 {
                 let pos = self.at_component(name, *count - 1);
-                self.problem_at(pos, name, format!("duplicate component name `{name}`"), "every amplifier, pot and squarer needs its own name");
+                self.problem_at(
+                    pos,
+                    name,
+                    format!("duplicate component name `{name}`"),
+                    "every amplifier, pot and squarer needs its own name",
+                );
             } else {
                 self.index.insert(name, i);
             }
@@ -395,12 +425,18 @@ impl<'a> Compiler<'a> {
     fn check_gains(&mut self) {
         for c in &self.file.components {
             let (name, gains) = match c {
-                ComponentSpec::Integrator { name, inputs, .. } | ComponentSpec::Summer { name, inputs } => (name, inputs),
+                ComponentSpec::Integrator { name, inputs, .. }
+                | ComponentSpec::Summer { name, inputs } => (name, inputs),
                 _ => continue,
             };
             if gains.is_empty() {
                 let pos = self.at_component(name, 0);
-                self.problem_at(pos, name, format!("{} `{name}` has no inputs", c.kind()), "list at least one input gain, e.g. inputs: [1]");
+                self.problem_at(
+                    pos,
+                    name,
+                    format!("{} `{name}` has no inputs", c.kind()),
+                    "list at least one input gain, e.g. inputs: [1]",
+                );
             }
             for (j, g) in gains.iter().enumerate() {
                 if !ALLOWED_GAINS.contains(g) {
@@ -421,7 +457,9 @@ impl<'a> Compiler<'a> {
         for (name, (v, origin)) in pot_table(self.file, settings) {
             let at = match origin {
                 Origin::Board => Some((board_src.clone(), board_src.locate("pots", &name, 0))),
-                Origin::Sheet => settings.sheet.map(|s| (s.source.clone(), s.source.locate("pots", &name, 0))),
+                Origin::Sheet => settings
+                    .sheet
+                    .map(|s| (s.source.clone(), s.source.locate("pots", &name, 0))),
                 Origin::Override => None,
             };
             self.check_pot(&name, v, at.as_ref().map(|(s, p)| (s, *p)));
@@ -435,16 +473,27 @@ impl<'a> Compiler<'a> {
                 && !merged.contains_key(name)
             {
                 let pos = self.at_component(name, 0);
-                self.problem_at(pos, name, format!("pot `{name}` has no setting"), "give it one in the board's `pots`, a pot sheet, or --pot NAME=VALUE");
+                self.problem_at(
+                    pos,
+                    name,
+                    format!("pot `{name}` has no setting"),
+                    "give it one in the board's `pots`, a pot sheet, or --pot NAME=VALUE",
+                );
             }
         }
         merged
     }
 
     fn check_pot(&mut self, name: &str, v: f64, at: Option<(&SourceText, (usize, usize))>) {
-        let is_pot = matches!(self.index.get(name).map(|&i| &self.file.components[i]), Some(ComponentSpec::Pot { .. }));
+        let is_pot = matches!(
+            self.index.get(name).map(|&i| &self.file.components[i]),
+            Some(ComponentSpec::Pot { .. })
+        );
         let mut p = if !is_pot {
-            Some(Problem::new(format!("`{name}` is not a pot on this board")).with_hint(format!("the pots are: {}", self.pot_names().join(", "))))
+            Some(
+                Problem::new(format!("`{name}` is not a pot on this board"))
+                    .with_hint(format!("the pots are: {}", self.pot_names().join(", "))),
+            )
         } else if !(0.0..=1.0).contains(&v) {
             Some(Problem::new(format!("pot setting {v} is outside 0.0000…1.0000")).with_hint(
                 "a coefficient above 1 takes a gain-10 input or another amplifier; a negative one takes an inverter",
@@ -481,15 +530,22 @@ impl<'a> Compiler<'a> {
                 }
                 j
             }
-            ComponentSpec::Summer { inputs, .. } => (1..=inputs.len()).map(|k| format!("in{k}")).collect(),
-            ComponentSpec::Inverter { .. } | ComponentSpec::Pot { .. } | ComponentSpec::Squarer { .. } => vec!["in".into()],
+            ComponentSpec::Summer { inputs, .. } => {
+                (1..=inputs.len()).map(|k| format!("in{k}")).collect()
+            }
+            ComponentSpec::Inverter { .. }
+            | ComponentSpec::Pot { .. }
+            | ComponentSpec::Squarer { .. } => vec!["in".into()],
             ComponentSpec::Reference { .. } => vec![],
         }
     }
 
     fn wire(&mut self) -> Feeds {
         let comps = &self.file.components;
-        let mut feeds: Feeds = comps.iter().map(|c| vec![None; Self::jacks(c).len()]).collect();
+        let mut feeds: Feeds = comps
+            .iter()
+            .map(|c| vec![None; Self::jacks(c).len()])
+            .collect();
         let mut seen_to: HashMap<&str, usize> = HashMap::new();
         for (from, to) in &self.file.wires {
             let nth = seen_to.entry(to.as_str()).or_insert(0);
@@ -498,20 +554,44 @@ impl<'a> Compiler<'a> {
             let src_idx = self.index.get(from.as_str()).copied();
             if src_idx.is_none() {
                 let pos_from = self.src.locate("wires", from, 0);
-                self.problem_at(pos_from, from, format!("wire from unknown component `{from}`"), "wires run from a component's name to a jack `NAME.inK`");
+                self.problem_at(
+                    pos_from,
+                    from,
+                    format!("wire from unknown component `{from}`"),
+                    "wires run from a component's name to a jack `NAME.inK`",
+                );
             }
             let Some((comp, jack)) = to.split_once('.') else {
-                self.problem_at(pos, to, format!("`{to}` is not an input jack"), "name jacks as `NAME.in1`, `NAME.in` or `NAME.ic`");
+                self.problem_at(
+                    pos,
+                    to,
+                    format!("`{to}` is not an input jack"),
+                    "name jacks as `NAME.in1`, `NAME.in` or `NAME.ic`",
+                );
                 continue;
             };
             let Some(&ci) = self.index.get(comp) else {
-                self.problem_at(pos, to, format!("wire to unknown component `{comp}`"), "check the spelling against the components list");
+                self.problem_at(
+                    pos,
+                    to,
+                    format!("wire to unknown component `{comp}`"),
+                    "check the spelling against the components list",
+                );
                 continue;
             };
             let jacks = Self::jacks(&comps[ci]);
             let Some(ji) = jacks.iter().position(|j| j == jack) else {
-                let list = if jacks.is_empty() { "none".to_string() } else { jacks.join(", ") };
-                self.problem_at(pos, to, format!("{} `{comp}` has no jack `{jack}`", comps[ci].kind()), &format!("its jacks are: {list}"));
+                let list = if jacks.is_empty() {
+                    "none".to_string()
+                } else {
+                    jacks.join(", ")
+                };
+                self.problem_at(
+                    pos,
+                    to,
+                    format!("{} `{comp}` has no jack `{jack}`", comps[ci].kind()),
+                    &format!("its jacks are: {list}"),
+                );
                 continue;
             };
             if let Some(s) = src_idx {
@@ -533,7 +613,12 @@ impl<'a> Compiler<'a> {
                 if feeds[ci][ji].is_none() && !self.jack_already_reported(c.name(), jack) {
                     let pos = self.at_component(c.name(), 0);
                     let name = c.name();
-                    self.problem_at(pos, name, format!("input `{name}.{jack}` is wired to nothing"), "patch a cord to it, or remove the unused input from the list");
+                    self.problem_at(
+                        pos,
+                        name,
+                        format!("input `{name}.{jack}` is wired to nothing"),
+                        "patch a cord to it, or remove the unused input from the list",
+                    );
                 }
             }
         }
@@ -542,11 +627,20 @@ impl<'a> Compiler<'a> {
 
     fn jack_already_reported(&self, comp: &str, jack: &str) -> bool {
         let full = format!("{comp}.{jack}");
-        self.problems.0.iter().any(|p| p.component.as_deref() == Some(full.as_str()))
+        self.problems
+            .0
+            .iter()
+            .any(|p| p.component.as_deref() == Some(full.as_str()))
     }
 
     fn is_algebraic(c: &ComponentSpec) -> bool {
-        matches!(c, ComponentSpec::Summer { .. } | ComponentSpec::Inverter { .. } | ComponentSpec::Pot { .. } | ComponentSpec::Squarer { .. })
+        matches!(
+            c,
+            ComponentSpec::Summer { .. }
+                | ComponentSpec::Inverter { .. }
+                | ComponentSpec::Pot { .. }
+                | ComponentSpec::Squarer { .. }
+        )
     }
 
     /// Rejects any cycle of algebraic elements that passes through a squarer.
@@ -562,7 +656,10 @@ impl<'a> Compiler<'a> {
                 self.problem_at(
                     pos,
                     c.name(),
-                    format!("loop through squarer with no integrator in it: {}", names.join(" → ")),
+                    format!(
+                        "loop through squarer with no integrator in it: {}",
+                        names.join(" → ")
+                    ),
                     "a squarer's output may reach its own input only through an integrator",
                 );
             }
@@ -590,7 +687,14 @@ impl<'a> Compiler<'a> {
         let nb = n + 1 + order.len();
         // Linear algebraic unknowns.
         let linear: Vec<usize> = (0..comps.len())
-            .filter(|&i| matches!(comps[i], ComponentSpec::Summer { .. } | ComponentSpec::Inverter { .. } | ComponentSpec::Pot { .. }))
+            .filter(|&i| {
+                matches!(
+                    comps[i],
+                    ComponentSpec::Summer { .. }
+                        | ComponentSpec::Inverter { .. }
+                        | ComponentSpec::Pot { .. }
+                )
+            })
             .collect();
         let mut lin_of = vec![usize::MAX; comps.len()];
         for (k, &i) in linear.iter().enumerate() {
@@ -599,30 +703,46 @@ impl<'a> Compiler<'a> {
         let nl = linear.len();
         let gain_of = |i: usize, j: usize| -> f64 {
             match &comps[i] {
-                ComponentSpec::Integrator { inputs, .. } | ComponentSpec::Summer { inputs, .. } => inputs.get(j).map_or(1.0, |&g| f64::from(g)),
+                ComponentSpec::Integrator { inputs, .. } | ComponentSpec::Summer { inputs, .. } => {
+                    inputs.get(j).map_or(1.0, |&g| f64::from(g))
+                }
                 ComponentSpec::Pot { name } => pots.get(name).map_or(0.0, |p| p.0),
                 _ => 1.0,
             }
         };
         // Direct (unsolved) contribution of a source to a row.
-        let direct = |src: usize, scale: f64, m_row: &mut [f64], n_row: &mut [f64]| match &comps[src] {
-            ComponentSpec::Integrator { .. } => n_row[state_of[src]] += scale,
-            ComponentSpec::Reference { polarity, .. } => {
-                let sign = if *polarity == Polarity::Plus { 1.0 } else { -1.0 };
-                n_row[n] += scale * sign * reference;
-            }
-            ComponentSpec::Squarer { .. } => n_row[n + 1 + squarer_of[src]] += scale,
-            _ => m_row[lin_of[src]] += scale,
-        };
+        let direct =
+            |src: usize, scale: f64, m_row: &mut [f64], n_row: &mut [f64]| match &comps[src] {
+                ComponentSpec::Integrator { .. } => n_row[state_of[src]] += scale,
+                ComponentSpec::Reference { polarity, .. } => {
+                    let sign = if *polarity == Polarity::Plus {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    n_row[n] += scale * sign * reference;
+                }
+                ComponentSpec::Squarer { .. } => n_row[n + 1 + squarer_of[src]] += scale,
+                _ => m_row[lin_of[src]] += scale,
+            };
         // (I - M) Y = N
         let mut mm = DMatrix::<f64>::identity(nl, nl);
         let mut nn = DMatrix::<f64>::zeros(nl, nb);
         for (k, &i) in linear.iter().enumerate() {
-            let sign = if matches!(comps[i], ComponentSpec::Pot { .. }) { 1.0 } else { -1.0 };
+            let sign = if matches!(comps[i], ComponentSpec::Pot { .. }) {
+                1.0
+            } else {
+                -1.0
+            };
             let mut m_row = vec![0.0; nl];
             let mut n_row = vec![0.0; nb];
             for (j, f) in feeds[i].iter().enumerate() {
-                direct(f.expect("wired"), sign * gain_of(i, j), &mut m_row, &mut n_row);
+                direct(
+                    f.expect("wired"),
+                    sign * gain_of(i, j),
+                    &mut m_row,
+                    &mut n_row,
+                );
             }
             for (j, v) in m_row.iter().enumerate() {
                 mm[(k, j)] -= v;
@@ -646,7 +766,14 @@ impl<'a> Compiler<'a> {
         let output_of = |i: usize| -> Row {
             match &comps[i] {
                 ComponentSpec::Integrator { .. } => Row(vec![(state_of[i], 1.0)]),
-                ComponentSpec::Reference { polarity, .. } => Row(vec![(n, if *polarity == Polarity::Plus { reference } else { -reference })]),
+                ComponentSpec::Reference { polarity, .. } => Row(vec![(
+                    n,
+                    if *polarity == Polarity::Plus {
+                        reference
+                    } else {
+                        -reference
+                    },
+                )]),
                 ComponentSpec::Squarer { .. } => Row(vec![(n + 1 + squarer_of[i], 1.0)]),
                 _ => {
                     let r: Vec<f64> = solved.row(lin_of[i]).iter().copied().collect();
@@ -673,9 +800,13 @@ impl<'a> Compiler<'a> {
                 ComponentSpec::Integrator { inputs, .. } => inputs.len(),
                 _ => feeds[i].len(),
             };
-            let inputs: Vec<(usize, f64)> = (0..n_in).map(|j| (feeds[i][j].expect("wired"), gain_of(i, j))).collect();
+            let inputs: Vec<(usize, f64)> = (0..n_in)
+                .map(|j| (feeds[i][j].expect("wired"), gain_of(i, j)))
+                .collect();
             let kind = match c {
-                ComponentSpec::Integrator { ic: ic_spec, name, .. } => {
+                ComponentSpec::Integrator {
+                    ic: ic_spec, name, ..
+                } => {
                     let s = state_of[i];
                     let neg: Vec<(usize, f64)> = inputs.iter().map(|&(src, g)| (src, -g)).collect();
                     derivatives[s] = combine(&neg);
@@ -686,14 +817,28 @@ impl<'a> Compiler<'a> {
                             let row = &outputs[feeds[i][n_in].expect("wired")];
                             if row.0.iter().any(|&(b, _)| b != n) {
                                 let pos = self.at_component(name, 0);
-                                self.problem_at(pos, name, "the IC jack must be fed from the reference through pots".into(), "patch the IC from a reference supply via a pot");
+                                self.problem_at(
+                                    pos,
+                                    name,
+                                    "the IC jack must be fed from the reference through pots"
+                                        .into(),
+                                    "patch the IC from a reference supply via a pot",
+                                );
                             }
                             -row.coef(n)
                         }
                     };
                     if !ic[s].is_finite() || ic[s].abs() > reference {
                         let pos = self.at_component(name, 0);
-                        self.problem_at(pos, name, format!("initial condition {} V is beyond the ±{reference} V reference", ic[s]), "rescale the variable so its IC fits the machine");
+                        self.problem_at(
+                            pos,
+                            name,
+                            format!(
+                                "initial condition {} V is beyond the ±{reference} V reference",
+                                ic[s]
+                            ),
+                            "rescale the variable so its IC fits the machine",
+                        );
                     }
                     Kind::Integrator { state: s }
                 }
@@ -702,7 +847,9 @@ impl<'a> Compiler<'a> {
                 ComponentSpec::Pot { .. } => Kind::Pot,
                 ComponentSpec::Squarer { .. } => {
                     squarer_inputs[squarer_of[i]] = outputs[feeds[i][0].expect("wired")].clone();
-                    Kind::Squarer { order: squarer_of[i] }
+                    Kind::Squarer {
+                        order: squarer_of[i],
+                    }
                 }
                 ComponentSpec::Reference { .. } => Kind::Reference,
             };
@@ -720,7 +867,12 @@ impl<'a> Compiler<'a> {
         let t = &self.file.time;
         if !(t.problem_per_macsec > 0.0 && t.real_seconds_per_macsec > 0.0) {
             let pos = self.src.locate("time", "", 0);
-            self.problem_at(pos, "time", "time scale factors must be positive".into(), "e.g. problem_per_macsec: 1.0, real_seconds_per_macsec: 1.0");
+            self.problem_at(
+                pos,
+                "time",
+                "time scale factors must be positive".into(),
+                "e.g. problem_per_macsec: 1.0, real_seconds_per_macsec: 1.0",
+            );
         }
         Some(Program {
             title: self.file.title.clone(),
@@ -755,13 +907,34 @@ impl<'a> Compiler<'a> {
         for (k, v) in self.file.variables.iter().enumerate() {
             let pos = self.src.locate("variables", &v.at, 0);
             match self.index.get(v.at.as_str()) {
-                None => self.problem_at(pos, &v.name, format!("variable `{}` is declared at unknown component `{}`", v.name, v.at), "name the amplifier whose output carries it"),
+                None => self.problem_at(
+                    pos,
+                    &v.name,
+                    format!(
+                        "variable `{}` is declared at unknown component `{}`",
+                        v.name, v.at
+                    ),
+                    "name the amplifier whose output carries it",
+                ),
                 Some(&at) => {
                     if !(v.volts_per_unit.is_finite() && v.volts_per_unit != 0.0) {
-                        self.problem_at(pos, &v.name, format!("scale factor {} V/{} is not usable", v.volts_per_unit, v.unit), "give volts per unit, non-zero");
+                        self.problem_at(
+                            pos,
+                            &v.name,
+                            format!(
+                                "scale factor {} V/{} is not usable",
+                                v.volts_per_unit, v.unit
+                            ),
+                            "give volts per unit, non-zero",
+                        );
                     }
                     if self.file.variables[..k].iter().any(|w| w.name == v.name) {
-                        self.problem_at(pos, &v.name, format!("variable `{}` is declared twice", v.name), "give each variable one scale factor");
+                        self.problem_at(
+                            pos,
+                            &v.name,
+                            format!("variable `{}` is declared twice", v.name),
+                            "give each variable one scale factor",
+                        );
                     }
                     out.push(Variable {
                         name: v.name.clone(),
@@ -782,7 +955,12 @@ impl<'a> Compiler<'a> {
                 Some(&i) => out.push(i),
                 None => {
                     let pos = self.src.locate("recorder", name, 0);
-                    self.problem_at(pos, name, format!("recorder channel `{name}` is not a component"), "list amplifier names to trace");
+                    self.problem_at(
+                        pos,
+                        name,
+                        format!("recorder channel `{name}` is not a component"),
+                        "list amplifier names to trace",
+                    );
                 }
             }
         }
@@ -794,7 +972,15 @@ impl<'a> Compiler<'a> {
         for m in &self.file.meters {
             let pos = self.src.locate("meters", &m.integrator, 0);
             let Some(&i) = self.index.get(m.integrator.as_str()) else {
-                self.problem_at(pos, &m.name, format!("meter `{}` reads unknown component `{}`", m.name, m.integrator), "name the integrator that integrates the squarer");
+                self.problem_at(
+                    pos,
+                    &m.name,
+                    format!(
+                        "meter `{}` reads unknown component `{}`",
+                        m.name, m.integrator
+                    ),
+                    "name the integrator that integrates the squarer",
+                );
                 continue;
             };
             match trace_meter(comps, vars, i, self.file.machine.reference) {
@@ -802,7 +988,12 @@ impl<'a> Compiler<'a> {
                     if let ComponentSpec::Integrator { ic, .. } = &self.file.components[i]
                         && *ic != IcSpec::Zero
                     {
-                        self.problem_at(pos, &m.name, "a meter integrator must start from 0 V".into(), "remove its initial condition");
+                        self.problem_at(
+                            pos,
+                            &m.name,
+                            "a meter integrator must start from 0 V".into(),
+                            "remove its initial condition",
+                        );
                     }
                     out.push(Meter {
                         name: m.name.clone(),
@@ -814,7 +1005,12 @@ impl<'a> Compiler<'a> {
                         before_squarer: before,
                     });
                 }
-                Err(msg) => self.problem_at(pos, &m.name, msg, "a meter is: variable → (pots) → squarer → (pots) → integrator with one input"),
+                Err(msg) => self.problem_at(
+                    pos,
+                    &m.name,
+                    msg,
+                    "a meter is: variable → (pots) → squarer → (pots) → integrator with one input",
+                ),
             }
         }
         out
@@ -825,23 +1021,50 @@ type MeterChain = (Vec<Link>, Link, Vec<Link>, usize);
 
 /// Follows a meter integrator's input back through pots and inverters to a
 /// squarer, and the squarer's input back to a declared variable.
-fn trace_meter(comps: &[Component], vars: &[Variable], meter: usize, reference: f64) -> Result<MeterChain, String> {
+fn trace_meter(
+    comps: &[Component],
+    vars: &[Variable],
+    meter: usize,
+    reference: f64,
+) -> Result<MeterChain, String> {
     let c = &comps[meter];
     if !matches!(c.kind, Kind::Integrator { .. }) {
-        return Err(format!("`{}` is a {}, not an integrator", c.name, c.kind.label()));
+        return Err(format!(
+            "`{}` is a {}, not an integrator",
+            c.name,
+            c.kind.label()
+        ));
     }
     if c.inputs.len() != 1 {
-        return Err(format!("meter integrator `{}` has {} inputs; it needs exactly one", c.name, c.inputs.len()));
+        return Err(format!(
+            "meter integrator `{}` has {} inputs; it needs exactly one",
+            c.name,
+            c.inputs.len()
+        ));
     }
     let mut after = vec![Link::IntegratorGain(c.inputs[0].1)];
     let mut cur = c.inputs[0].0;
     let squarer = loop {
         let k = &comps[cur];
         match k.kind {
-            Kind::Pot => after.push(Link::Pot { name: k.name.clone(), setting: k.inputs[0].1 }),
+            Kind::Pot => after.push(Link::Pot {
+                name: k.name.clone(),
+                setting: k.inputs[0].1,
+            }),
             Kind::Inverter => after.push(Link::Inverter(k.name.clone())),
-            Kind::Squarer { .. } => break Link::Squarer { name: k.name.clone(), reference },
-            _ => return Err(format!("meter input reaches {} `{}` before any squarer", k.kind.label(), k.name)),
+            Kind::Squarer { .. } => {
+                break Link::Squarer {
+                    name: k.name.clone(),
+                    reference,
+                };
+            }
+            _ => {
+                return Err(format!(
+                    "meter input reaches {} `{}` before any squarer",
+                    k.kind.label(),
+                    k.name
+                ));
+            }
         }
         cur = k.inputs[0].0;
     };
@@ -853,9 +1076,17 @@ fn trace_meter(comps: &[Component], vars: &[Variable], meter: usize, reference: 
         }
         let k = &comps[cur];
         match k.kind {
-            Kind::Pot => before.push(Link::Pot { name: k.name.clone(), setting: k.inputs[0].1 }),
+            Kind::Pot => before.push(Link::Pot {
+                name: k.name.clone(),
+                setting: k.inputs[0].1,
+            }),
             Kind::Inverter => before.push(Link::Inverter(k.name.clone())),
-            _ => return Err(format!("the squarer's input `{}` carries no declared variable", k.name)),
+            _ => {
+                return Err(format!(
+                    "the squarer's input `{}` carries no declared variable",
+                    k.name
+                ));
+            }
         }
         cur = k.inputs[0].0;
     }
@@ -875,8 +1106,9 @@ fn algebraic_path(comps: &[ComponentSpec], feeds: &Feeds, start: usize) -> Optio
             *next += 1;
             let Some(s) = s else { continue };
             if s == start {
-                let mut cycle: Vec<usize> = stack.iter().map(|&(n, _)| n).collect();
-                cycle.reverse();
+                // The stack runs upstream; signals flow the other way.
+                let mut cycle = vec![start];
+                cycle.extend(stack.iter().skip(1).rev().map(|&(n, _)| n));
                 cycle.push(start);
                 return Some(cycle);
             }
@@ -899,7 +1131,14 @@ fn squarer_order(comps: &[ComponentSpec], feeds: &Feeds) -> Vec<usize> {
     let is_sq = |i: usize| matches!(comps[i], ComponentSpec::Squarer { .. });
     let mut order = Vec::new();
     let mut placed = vec![false; comps.len()];
-    fn visit(i: usize, comps: &[ComponentSpec], feeds: &Feeds, placed: &mut [bool], order: &mut Vec<usize>, seen: &mut [bool]) {
+    fn visit(
+        i: usize,
+        comps: &[ComponentSpec],
+        feeds: &Feeds,
+        placed: &mut [bool],
+        order: &mut Vec<usize>,
+        seen: &mut [bool],
+    ) {
         if seen[i] {
             return;
         }

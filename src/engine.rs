@@ -23,7 +23,7 @@
 //! the tests check the two agree to rounding. The inner loop allocates
 //! nothing and looks nothing up by name.
 
-use crate::compiler::{Kind, Program, RunOptions};
+use crate::compiler::{Program, RunOptions};
 
 /// Machine mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -231,15 +231,22 @@ impl Folded {
         let n = p.n_states();
         let nq = p.squarer_inputs.len();
         let used = |j: usize| {
-            p.derivatives.iter().any(|r| r.coef(j) != 0.0) || p.squarer_inputs.iter().any(|r| r.coef(j) != 0.0)
+            p.derivatives.iter().any(|r| r.coef(j) != 0.0)
+                || p.squarer_inputs.iter().any(|r| r.coef(j) != 0.0)
         };
         let active: Vec<usize> = (0..n).filter(|&j| used(j)).collect();
         let passive: Vec<usize> = (0..n).filter(|&j| !used(j)).collect();
         let is_sq = |b: usize| b > n;
-        if active.iter().any(|&j| p.derivatives[j].0.iter().any(|&(b, _)| is_sq(b))) {
+        if active
+            .iter()
+            .any(|&j| p.derivatives[j].0.iter().any(|&(b, _)| is_sq(b)))
+        {
             return None;
         }
-        if p.squarer_inputs.iter().any(|r| r.0.iter().any(|&(b, _)| is_sq(b))) {
+        if p.squarer_inputs
+            .iter()
+            .any(|r| r.0.iter().any(|&(b, _)| is_sq(b)))
+        {
             return None;
         }
         let na = active.len() + 1;
@@ -352,8 +359,15 @@ impl Folded {
             *zn = row.iter().zip(&self.z).map(|(a, b)| a * b).sum();
         }
         for (p, &j) in self.passive.iter().enumerate() {
-            let lin: f64 = self.passive_linear[p * na..(p + 1) * na].iter().zip(&self.z).map(|(a, b)| a * b).sum();
-            let sq: f64 = self.passive_squares[p].iter().map(|&(k, w)| w * self.sq_sum[k]).sum();
+            let lin: f64 = self.passive_linear[p * na..(p + 1) * na]
+                .iter()
+                .zip(&self.z)
+                .map(|(a, b)| a * b)
+                .sum();
+            let sq: f64 = self.passive_squares[p]
+                .iter()
+                .map(|&(k, w)| w * self.sq_sum[k])
+                .sum();
             x[j] += lin + sq;
         }
         for (&j, zn) in self.active.iter().zip(&self.z_next) {
@@ -400,7 +414,9 @@ impl<'p> Machine<'p> {
             folded,
             overloads: Vec::new(),
             overload_of: vec![None; program.components.len()],
-            amplifiers: (0..program.components.len()).filter(|&i| program.components[i].kind.is_amplifier()).collect(),
+            amplifiers: (0..program.components.len())
+                .filter(|&i| program.components[i].kind.is_amplifier())
+                .collect(),
             trace: Trace {
                 values: vec![Vec::with_capacity(steps_est); channels.len()],
                 times: Vec::with_capacity(steps_est),
@@ -414,11 +430,6 @@ impl<'p> Machine<'p> {
     /// Current mode.
     pub fn mode(&self) -> Mode {
         self.mode
-    }
-
-    /// Whether the folded stepper is in use.
-    pub fn is_folded(&self) -> bool {
-        self.folded.is_some()
     }
 
     /// IC mode: integrators back to their initial conditions.
@@ -455,7 +466,12 @@ impl<'p> Machine<'p> {
                     *m = self.x[meter.state];
                 }
                 if let Some(prev) = &last_meters
-                    && settled(prev, &meters_now, self.options.settle_tolerance, p.reference)
+                    && settled(
+                        prev,
+                        &meters_now,
+                        self.options.settle_tolerance,
+                        p.reference,
+                    )
                 {
                     self.stop = Some(Stop::Settled { at: self.time });
                     return self.hold();
@@ -496,7 +512,11 @@ impl<'p> Machine<'p> {
             let v = p.components[i].output.eval(&self.basis);
             if !v.is_finite() || v.abs() > self.options.divergence_limit {
                 let value = if v.is_finite() { v } else { f64::NAN };
-                self.stop = Some(Stop::Diverged { at: self.time, component: i, value });
+                self.stop = Some(Stop::Diverged {
+                    at: self.time,
+                    component: i,
+                    value,
+                });
                 self.sanitize();
                 return false;
             }
@@ -504,7 +524,12 @@ impl<'p> Machine<'p> {
                 match self.overload_of[i] {
                     None => {
                         self.overload_of[i] = Some(self.overloads.len());
-                        self.overloads.push(Overload { component: i, first_at: self.time, peak: v, peak_at: self.time });
+                        self.overloads.push(Overload {
+                            component: i,
+                            first_at: self.time,
+                            peak: v,
+                            peak_at: self.time,
+                        });
                     }
                     Some(k) => {
                         let o = &mut self.overloads[k];
@@ -536,7 +561,12 @@ impl<'p> Machine<'p> {
 
     /// Ends the run and hands over the results.
     pub fn finish(self) -> Run {
-        let meters = self.program.meters.iter().map(|m| self.x[m.state]).collect();
+        let meters = self
+            .program
+            .meters
+            .iter()
+            .map(|m| self.x[m.state])
+            .collect();
         Run {
             stop: self.stop.unwrap_or(Stop::TimeLimit { at: self.time }),
             mode: self.mode,
@@ -561,10 +591,7 @@ fn fill_basis_from(p: &Program, x: &[f64], squarer_inputs: &[f64], basis: &mut [
 }
 
 fn settled(prev: &[f64], now: &[f64], tol: f64, reference: f64) -> bool {
-    prev.iter().zip(now).all(|(a, b)| (b - a).abs() <= tol * b.abs() + 1e-12 * reference)
-}
-
-/// Whether a component is an integrator (for callers that hold indices).
-pub fn is_integrator(p: &Program, component: usize) -> bool {
-    matches!(p.components[component].kind, Kind::Integrator { .. })
+    prev.iter()
+        .zip(now)
+        .all(|(a, b)| (b - a).abs() <= tol * b.abs() + 1e-12 * reference)
 }

@@ -97,7 +97,10 @@ fn main() -> ExitCode {
         Some(Command::Show(args)) => cmd_show(&args),
         None => cmd_run(&RunArgs {
             board: default_board(),
-            pots: PotArgs { pots: None, pot: Vec::new() },
+            pots: PotArgs {
+                pots: None,
+                pot: Vec::new(),
+            },
             out: PathBuf::from("out"),
             csv: true,
             no_plot: false,
@@ -145,13 +148,19 @@ fn load(board: &Path, pots: &PotArgs) -> Result<(LoadedBoard, Option<LoadedSheet
 }
 
 fn compile(b: &LoadedBoard, s: Option<&LoadedSheet>, pots: &PotArgs) -> Result<Program> {
-    let settings = Settings { sheet: s, overrides: pots.pot.clone() };
+    let settings = Settings {
+        sheet: s,
+        overrides: pots.pot.clone(),
+    };
     compiler::compile(b, &settings).map_err(anyhow::Error::new)
 }
 
 fn cmd_show(args: &ShowArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, &args.pots)?;
-    let settings = Settings { sheet: s.as_ref(), overrides: args.pots.pot.clone() };
+    let settings = Settings {
+        sheet: s.as_ref(),
+        overrides: args.pots.pot.clone(),
+    };
     let table = compiler::pot_table(&b.file, &settings)
         .into_iter()
         .map(|(k, (v, o))| (k, (v, o.describe(&settings))))
@@ -171,14 +180,20 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     }
     if let Some(t) = args.max_time {
         if !(t > program.options.step && t.is_finite()) {
-            bail!("--max-time {t} must be longer than one step ({} macsecs)", program.options.step);
+            bail!(
+                "--max-time {t} must be longer than one step ({} macsecs)",
+                program.options.step
+            );
         }
         program.options.max_time = t;
     }
     let run = engine::run(&program);
     let readings = bookkeeping::readings(&program, &run.meters);
     print_run(&program, &args.board, &run, &readings, args.explain);
-    let stem = args.board.file_stem().map_or("board".into(), |s| s.to_string_lossy().into_owned());
+    let stem = args
+        .board
+        .file_stem()
+        .map_or("board".into(), |s| s.to_string_lossy().into_owned());
     let mut written = Vec::new();
     if !args.no_plot || args.csv {
         output::ensure_dir(&args.out)?;
@@ -208,7 +223,11 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
 
 /// One line naming the board's pot settings, for plot subtitles.
 fn settings_line(p: &Program) -> String {
-    let pots: Vec<String> = p.pots.iter().map(|(n, v, _)| format!("{n}={v:.4}")).collect();
+    let pots: Vec<String> = p
+        .pots
+        .iter()
+        .map(|(n, v, _)| format!("{n}={v:.4}"))
+        .collect();
     format!("pots: {}   step {} macsec", pots.join(" "), p.options.step)
 }
 
@@ -217,13 +236,22 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
     println!("settings  {}", settings_line(p));
     let stop = match run.stop {
         Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
-        Stop::TimeLimit { at } => format!("NOT settled: longest run reached at τ = {at:.2} macsecs"),
-        Stop::Diverged { at, component, value } => format!(
+        Stop::TimeLimit { at } => {
+            format!("NOT settled: longest run reached at τ = {at:.2} macsecs")
+        }
+        Stop::Diverged {
+            at,
+            component,
+            value,
+        } => format!(
             "DIVERGED at τ = {at:.3} macsecs: {} reached {value:.3e} V",
             p.components[component].name
         ),
     };
-    println!("run       {stop}; {} steps of {} macsec, {} evaluations", run.stats.steps, p.options.step, run.stats.evaluations);
+    println!(
+        "run       {stop}; {} steps of {} macsec, {} evaluations",
+        run.stats.steps, p.options.step, run.stats.evaluations
+    );
     if run.overloads.is_empty() {
         println!("overload  none (all amplifiers within ±{} V)", p.reference);
     } else {
@@ -234,10 +262,18 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
             );
         }
     }
-    println!("{:<10} {:>14}  {:<10} {:>16}  unit", "meter", "reading (V)", "variable", "∫ y² dt");
+    println!(
+        "{:<10} {:>14}  {:<10} {:>16}  unit",
+        "meter", "reading (V)", "variable", "∫ y² dt"
+    );
     for r in readings {
-        let value = r.integral_square.map_or("—".to_string(), |v| format!("{v:.9}"));
-        println!("{:<10} {:>14.9}  {:<10} {:>16}  {}", r.meter, r.volts, r.variable, value, r.result_unit);
+        let value = r
+            .integral_square
+            .map_or("—".to_string(), |v| format!("{v:.9}"));
+        println!(
+            "{:<10} {:>14.9}  {:<10} {:>16}  {}",
+            r.meter, r.volts, r.variable, value, r.result_unit
+        );
     }
     if !readings.is_empty() {
         println!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
@@ -267,7 +303,10 @@ fn invalid_reason(p: &Program, path: &Path, run: &Run) -> String {
             p.options.max_time
         ),
         Stop::Settled { .. } => {
-            let first = run.overloads.first().map_or("?".to_string(), |o| p.components[o.component].name.clone());
+            let first = run
+                .overloads
+                .first()
+                .map_or("?".to_string(), |o| p.components[o.component].name.clone());
             format!(
                 "{file}: `{first}`: overloaded; a real machine's readings would be wrong.\n    hint: lower that amplifier's scale factor (or the gain feeding it) so it stays within ±{} V",
                 p.reference

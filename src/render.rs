@@ -61,7 +61,8 @@ static FONT: Once = Once::new();
 fn register_font() {
     FONT.call_once(|| {
         // The bundled font is valid; registration cannot fail for it.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, notosans::REGULAR_TTF);
+        let _ =
+            plotters::style::register_font("sans-serif", FontStyle::Normal, notosans::REGULAR_TTF);
         let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, notosans::BOLD_TTF);
     });
 }
@@ -94,8 +95,16 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
     let root = BitMapBackend::with_buffer(buf, size).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(TITLE_HEIGHT);
-    top.draw(&Text::new(chart.title.clone(), (20, 12), ("sans-serif", 26).into_font().style(FontStyle::Bold)))?;
-    top.draw(&Text::new(chart.subtitle.clone(), (20, 48), ("sans-serif", 18).into_font()))?;
+    top.draw(&Text::new(
+        chart.title.clone(),
+        (20, 12),
+        ("sans-serif", 26).into_font().style(FontStyle::Bold),
+    ))?;
+    top.draw(&Text::new(
+        chart.subtitle.clone(),
+        (20, 48),
+        ("sans-serif", 18).into_font(),
+    ))?;
     let panels = body.split_evenly((chart.panels.len().max(1), 1));
     let (x0, x1) = x_range(chart);
     for (k, (area, panel)) in panels.iter().zip(&chart.panels).enumerate() {
@@ -118,19 +127,29 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
             .draw()?;
         for &lim in &panel.limits {
             if lim > y0 && lim < y1 {
-                cc.draw_series(DashedLineSeries::new(vec![(x0, lim), (x1, lim)], 8, 6, RGBColor(160, 0, 0).stroke_width(1)))?
-                    .label(format!("overload ±{:.0} V", lim.abs()))
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(160, 0, 0)));
+                cc.draw_series(DashedLineSeries::new(
+                    vec![(x0, lim), (x1, lim)],
+                    8,
+                    6,
+                    RGBColor(160, 0, 0).stroke_width(1),
+                ))?
+                .label(format!("overload ±{:.0} V", lim.abs()))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(160, 0, 0)));
             }
         }
         for (i, s) in panel.series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             cc.draw_series(LineSeries::new(
-                s.xs.iter().zip(&s.ys).filter(|(_, y)| y.is_finite()).map(|(x, y)| (*x, *y)),
+                s.xs.iter()
+                    .zip(&s.ys)
+                    .filter(|(_, y)| y.is_finite())
+                    .map(|(x, y)| (*x, *y)),
                 color.stroke_width(2),
             ))?
             .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
         }
         cc.configure_series_labels()
             .background_style(WHITE.mix(0.85))
@@ -144,15 +163,25 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
 }
 
 fn x_range(chart: &Chart) -> (f64, f64) {
-    let xs = chart.panels.iter().flat_map(|p| p.series.iter().flat_map(|s| s.xs.iter().copied()));
+    let xs = chart
+        .panels
+        .iter()
+        .flat_map(|p| p.series.iter().flat_map(|s| s.xs.iter().copied()));
     let (lo, hi) = min_max(xs);
     if hi > lo { (lo, hi) } else { (lo, lo + 1.0) }
 }
 
 fn y_range(panel: &Panel) -> (f64, f64) {
-    let ys = panel.series.iter().flat_map(|s| s.ys.iter().copied().filter(|y| y.is_finite()));
+    let ys = panel
+        .series
+        .iter()
+        .flat_map(|s| s.ys.iter().copied().filter(|y| y.is_finite()));
     let (lo, hi) = min_max(ys);
-    let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 1.0, hi + 1.0) };
+    let (lo, hi) = if hi > lo {
+        (lo, hi)
+    } else {
+        (lo - 1.0, hi + 1.0)
+    };
     let pad = 0.08 * (hi - lo);
     let (mut lo, mut hi) = (lo - pad, hi + pad);
     // Show an overload line when the trace comes within 20 % of it.
@@ -168,7 +197,9 @@ fn y_range(panel: &Panel) -> (f64, f64) {
 }
 
 fn min_max(it: impl Iterator<Item = f64>) -> (f64, f64) {
-    it.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+    it.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    })
 }
 
 /// A strip chart of a run's recorder trace: one panel per channel, machine
@@ -181,7 +212,12 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
         .map(|(&c, ys)| {
             let name = &program.components[c].name;
             let label = match program.variable_at(c) {
-                Some(v) => format!("{name} = {} V/{} × {}", v.volts_per_unit, unit_or(&v.unit), v.name),
+                Some(v) => format!(
+                    "{name} = {} V/{} × {}",
+                    v.volts_per_unit,
+                    unit_or(&v.unit),
+                    v.name
+                ),
                 None => match program.meters.iter().find(|m| m.component == c) {
                     Some(m) => format!("{name}: integral-square meter {}", m.name),
                     None => format!("{name} ({})", program.components[c].kind.label()),
@@ -189,7 +225,11 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
             };
             Panel {
                 y_label: format!("{name} output (V)"),
-                series: vec![Series { label, xs: trace.times.clone(), ys: ys.clone() }],
+                series: vec![Series {
+                    label,
+                    xs: trace.times.clone(),
+                    ys: ys.clone(),
+                }],
                 limits: vec![program.reference, -program.reference],
             }
         })
@@ -231,7 +271,12 @@ pub fn csv(header: &[String], columns: &[&[f64]]) -> String {
 /// The recorder trace as CSV: `time_macsec` then one volts column per channel.
 pub fn trace_csv(program: &Program, trace: &Trace) -> String {
     let mut header = vec!["time_macsec".to_string()];
-    header.extend(trace.channels.iter().map(|&c| format!("{}_V", program.components[c].name)));
+    header.extend(
+        trace
+            .channels
+            .iter()
+            .map(|&c| format!("{}_V", program.components[c].name)),
+    );
     let mut cols: Vec<&[f64]> = vec![&trace.times];
     cols.extend(trace.values.iter().map(|v| v.as_slice()));
     csv(&header, &cols)

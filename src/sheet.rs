@@ -56,14 +56,24 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
                 let ins: Vec<String> = inputs
                     .iter()
                     .enumerate()
-                    .map(|(j, g)| format!("in{} ×{g} ← {}", j + 1, source(format!("{name}.in{}", j + 1))))
+                    .map(|(j, g)| {
+                        format!(
+                            "in{} ×{g} ← {}",
+                            j + 1,
+                            source(format!("{name}.in{}", j + 1))
+                        )
+                    })
                     .collect();
                 let ic_text = match ic {
                     IcSpec::Zero => "0 V".to_string(),
                     IcSpec::Volts(v) => format!("{v} V"),
                     IcSpec::Wired => format!("−(ic ← {})", source(format!("{name}.ic"))),
                 };
-                let _ = writeln!(s, "  {name:<8} integrator  IC {ic_text:<14} {}", ins.join("; "));
+                let _ = writeln!(
+                    s,
+                    "  {name:<8} integrator  IC {ic_text:<14} {}",
+                    ins.join("; ")
+                );
                 for j in 1..=inputs.len() {
                     note_open(format!("{name}.in{j}"));
                 }
@@ -75,7 +85,13 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
                 let ins: Vec<String> = inputs
                     .iter()
                     .enumerate()
-                    .map(|(j, g)| format!("in{} ×{g} ← {}", j + 1, source(format!("{name}.in{}", j + 1))))
+                    .map(|(j, g)| {
+                        format!(
+                            "in{} ×{g} ← {}",
+                            j + 1,
+                            source(format!("{name}.in{}", j + 1))
+                        )
+                    })
                     .collect();
                 let _ = writeln!(s, "  {name:<8} summer      {:<17} {}", "", ins.join("; "));
                 for j in 1..=inputs.len() {
@@ -83,11 +99,22 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
                 }
             }
             ComponentSpec::Inverter { name } => {
-                let _ = writeln!(s, "  {name:<8} inverter    {:<17} in ×1 ← {}", "", source(format!("{name}.in")));
+                let _ = writeln!(
+                    s,
+                    "  {name:<8} inverter    {:<17} in ×1 ← {}",
+                    "",
+                    source(format!("{name}.in"))
+                );
                 note_open(format!("{name}.in"));
             }
             ComponentSpec::Squarer { name } => {
-                let _ = writeln!(s, "  {name:<8} squarer     {:<17} in ← {}  (out = e²/{})", "", source(format!("{name}.in")), m.reference);
+                let _ = writeln!(
+                    s,
+                    "  {name:<8} squarer     {:<17} in ← {}  (out = e²/{})",
+                    "",
+                    source(format!("{name}.in")),
+                    m.reference
+                );
                 note_open(format!("{name}.in"));
             }
             _ => {}
@@ -96,8 +123,14 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
     let _ = writeln!(s, "\nPOTS");
     for c in &f.components {
         if let ComponentSpec::Pot { name } = c {
-            let setting = pots.get(name).map_or("  NOT SET".to_string(), |(v, o)| format!("{v:.4}  ({o})"));
-            let _ = writeln!(s, "  {name:<8} {setting:<28} in ← {}", source(format!("{name}.in")));
+            let setting = pots
+                .get(name)
+                .map_or("  NOT SET".to_string(), |(v, o)| format!("{v:.4}  ({o})"));
+            let _ = writeln!(
+                s,
+                "  {name:<8} {setting:<28} in ← {}",
+                source(format!("{name}.in"))
+            );
             note_open(format!("{name}.in"));
         }
     }
@@ -106,7 +139,11 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
         .iter()
         .filter_map(|c| match c {
             ComponentSpec::Reference { name, polarity } => {
-                let sign = if *polarity == Polarity::Plus { "+" } else { "−" };
+                let sign = if *polarity == Polarity::Plus {
+                    "+"
+                } else {
+                    "−"
+                };
                 Some(format!("{name} = {sign}{} V", m.reference))
             }
             _ => None,
@@ -117,8 +154,16 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
     }
     let _ = writeln!(s, "\nSCALE FACTORS");
     for v in &f.variables {
-        let unit = if v.unit.is_empty() { "unit" } else { v.unit.as_str() };
-        let _ = writeln!(s, "  {:<10} on {:<8} {} V/{unit}", v.name, v.at, v.volts_per_unit);
+        let unit = if v.unit.is_empty() {
+            "unit"
+        } else {
+            v.unit.as_str()
+        };
+        let _ = writeln!(
+            s,
+            "  {:<10} on {:<8} {} V/{unit}",
+            v.name, v.at, v.volts_per_unit
+        );
     }
     if !f.meters.is_empty() {
         let _ = writeln!(s, "\nMETERS (integral square)");
@@ -133,7 +178,11 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
     if open.is_empty() {
         let _ = writeln!(s, "OPEN JACKS     none");
     } else {
-        let _ = writeln!(s, "OPEN JACKS     {} (wired to nothing on this board)", open.join(", "));
+        let _ = writeln!(
+            s,
+            "OPEN JACKS     {} (wired to nothing on this board)",
+            open.join(", ")
+        );
     }
     s
 }

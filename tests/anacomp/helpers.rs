@@ -1,0 +1,95 @@
+//! Small helpers shared by the tests: compile a board from text, run it,
+//! read a trace.
+
+use std::path::{Path, PathBuf};
+
+use anacomp::board::{self, LoadedBoard};
+use anacomp::compiler::{self, Program, Settings};
+use anacomp::diagnostics::Problems;
+use anacomp::engine::{self, Run};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The shipped Fig. 3 board.
+pub fn fig3_path() -> PathBuf {
+    root().join("patchboards/fig3_etkin.ron")
+}
+
+/// Loads a shipped board.
+pub fn load(path: &Path) -> LoadedBoard {
+    board::load_board(path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Compiles a board with pot overrides.
+pub fn compile_with(b: &LoadedBoard, overrides: &[(&str, f64)]) -> Result<Program, Problems> {
+    let settings = Settings {
+        sheet: None,
+        overrides: overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+    };
+    compiler::compile(b, &settings)
+}
+
+/// Parses and compiles a board written in a test.
+pub fn compile_text(text: &str) -> Result<Program, Problems> {
+    let b = board::parse_board(text, Path::new("test.ron")).map_err(Problems::from)?;
+    compile_with(&b, &[])
+}
+
+/// Parses, compiles and runs a board written in a test.
+pub fn run_text(text: &str) -> (Program, Run) {
+    let p = compile_text(text).unwrap_or_else(|e| panic!("{e}"));
+    let r = engine::run(&p);
+    (p, r)
+}
+
+/// The first recorded value of a channel (at τ = 0).
+pub fn at_start(p: &Program, r: &Run, name: &str) -> f64 {
+    let c = p.find(name).expect("component");
+    let k = r
+        .trace
+        .channels
+        .iter()
+        .position(|&x| x == c)
+        .expect("recorded");
+    r.trace.values[k][0]
+}
+
+/// The last recorded value of a channel.
+pub fn at_end(p: &Program, r: &Run, name: &str) -> f64 {
+    let c = p.find(name).expect("component");
+    let k = r
+        .trace
+        .channels
+        .iter()
+        .position(|&x| x == c)
+        .expect("recorded");
+    *r.trace.values[k].last().expect("sample")
+}
+
+/// Asserts `a` is within `rel` of `b`, relative.
+pub fn assert_rel(a: f64, b: f64, rel: f64, what: &str) {
+    let err = ((a - b) / b).abs();
+    assert!(
+        err <= rel,
+        "{what}: {a} vs {b}: relative error {err:e} > {rel:e}"
+    );
+}
+
+/// A minimal board around the given components, wires and pots, run for
+/// `time` macsecs with every listed channel recorded.
+pub fn small_board(components: &str, wires: &str, pots: &str, recorder: &str, time: f64) -> String {
+    format!(
+        r#"Board(
+    title: "test",
+    machine: (step: 0.01, max_time: {time}, record_interval: 0.01),
+    time: (problem_per_macsec: 1.0, problem_unit: "s", real_seconds_per_macsec: 1.0),
+    components: [{components}],
+    wires: [{wires}],
+    pots: {{{pots}}},
+    recorder: [{recorder}],
+)"#
+    )
+}

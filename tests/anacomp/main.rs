@@ -1,0 +1,9 @@
+//! The one integration-test binary: reference solutions, the machine's
+//! conventions, rejections of bad boards, and the command line.
+
+mod cli;
+mod conventions;
+mod exact;
+mod fig3;
+mod helpers;
+mod rejections;

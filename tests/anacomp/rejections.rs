@@ -1,0 +1,176 @@
+//! Every rejection the compiler promises, with its message checked: file,
+//! line:column, component and what to do.
+
+use crate::helpers::{compile_text, compile_with, fig3_path, load};
+
+/// A valid little board to break in each test.
+fn base() -> String {
+    r#"Board(
+    title: "reject",
+    time: (problem_per_macsec: 1.0, problem_unit: "s", real_seconds_per_macsec: 1.0),
+    components: [
+        Reference(name: "R", polarity: Plus),
+        Pot(name: "K"),
+        Integrator(name: "I", inputs: [1]),
+        Squarer(name: "Q"),
+    ],
+    wires: [
+        ("R", "K.in"),
+        ("K", "I.in1"),
+        ("I", "Q.in"),
+    ],
+    pots: { "K": 0.5 },
+)"#
+    .to_string()
+}
+
+fn err(text: &str) -> String {
+    compile_text(text)
+        .expect_err("should be rejected")
+        .to_string()
+}
+
+#[test]
+fn base_board_compiles() {
+    compile_text(&base()).unwrap();
+}
+
+#[test]
+fn unknown_component_in_a_wire() {
+    let e = err(&base().replace(r#"("I", "Q.in")"#, r#"("J", "Q.in")"#));
+    assert!(
+        e.contains("test.ron:13:10: `J`: wire from unknown component `J`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn unknown_jack_names_the_jacks_there_are() {
+    let e = err(&base().replace(r#""Q.in""#, r#""Q.in2""#));
+    assert!(
+        e.contains("test.ron:13:15: `Q.in2`: squarer `Q` has no jack `in2`"),
+        "{e}"
+    );
+    assert!(e.contains("its jacks are: in"), "{e}");
+}
+
+#[test]
+fn duplicate_names() {
+    let e = err(&base().replace(r#"Squarer(name: "Q")"#, r#"Squarer(name: "K")"#));
+    assert!(
+        e.contains("test.ron:8:23: `K`: duplicate component name `K`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn input_wired_to_nothing() {
+    let e = err(&base().replace(r#"inputs: [1]"#, r#"inputs: [1, 10]"#));
+    assert!(
+        e.contains("test.ron:7:26: `I`: input `I.in2` is wired to nothing"),
+        "{e}"
+    );
+    assert!(e.contains("hint: patch a cord to it"), "{e}");
+}
+
+#[test]
+fn two_outputs_driving_one_input() {
+    let e = err(&base().replace(r#"("I", "Q.in"),"#, r#"("I", "Q.in"), ("K", "Q.in"),"#));
+    assert!(
+        e.contains(
+            "test.ron:13:30: `Q.in`: two outputs drive one input: `I` and `K` both wired to `Q.in`"
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn gain_other_than_1_or_10() {
+    let e = err(&base().replace(r#"inputs: [1]"#, r#"inputs: [5]"#));
+    assert!(
+        e.contains(
+            "test.ron:7:26: `I`: input in1 has gain 5; the machine's inputs have gain 1 or 10"
+        ),
+        "{e}"
+    );
+    assert!(
+        e.contains("hint: realise other coefficients as a pot"),
+        "{e}"
+    );
+}
+
+#[test]
+fn pot_above_one_in_the_board() {
+    let e = err(&base().replace(r#""K": 0.5"#, r#""K": 1.2"#));
+    assert!(
+        e.contains("test.ron:15:13: `K`: pot setting 1.2 is outside 0.0000…1.0000"),
+        "{e}"
+    );
+    assert!(e.contains("gain-10 input or another amplifier"), "{e}");
+}
+
+#[test]
+fn pot_above_one_on_the_command_line() {
+    let b = load(&fig3_path());
+    let e = compile_with(&b, &[("P_DAMP", 1.5)])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`P_DAMP`: pot setting 1.5 is outside"), "{e}");
+}
+
+#[test]
+fn negative_pot_and_unknown_pot() {
+    let b = load(&fig3_path());
+    let e = compile_with(&b, &[("P_DAMP", -0.1), ("P_NOPE", 0.5)])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`P_DAMP`: pot setting -0.1 is outside"), "{e}");
+    assert!(
+        e.contains("`P_NOPE`: `P_NOPE` is not a pot on this board"),
+        "{e}"
+    );
+    assert!(e.contains("(2 problems)"), "all problems at once: {e}");
+}
+
+#[test]
+fn loop_through_a_squarer_with_no_integrator() {
+    // Q feeds K feeds Q: Q = (k·Q)²/100 has no integrator to break it.
+    let text = base()
+        .replace(r#"("R", "K.in"),"#, r#"("Q", "K.in"),"#)
+        .replace(r#"("I", "Q.in")"#, r#"("K", "Q.in")"#)
+        .replace(r#"("K", "I.in1"),"#, r#"("R", "I.in1"),"#);
+    let e = err(&text);
+    assert!(
+        e.contains("test.ron:8:23: `Q`: loop through squarer with no integrator in it: Q → K → Q"),
+        "{e}"
+    );
+}
+
+#[test]
+fn all_problems_are_reported_together() {
+    let text = base()
+        .replace(r#"inputs: [1]"#, r#"inputs: [3, 1]"#)
+        .replace(r#""K": 0.5"#, r#""K": 2.0"#);
+    let e = err(&text);
+    assert!(
+        e.contains("gain 3")
+            && e.contains("I.in2` is wired to nothing")
+            && e.contains("pot setting 2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn malformed_ron_and_unknown_fields_carry_line_and_column() {
+    let e = err(&base().replace("inputs: [1]", "inputz: [1]"));
+    assert!(
+        e.starts_with("test.ron:7:31: not a valid patchboard"),
+        "{e}"
+    );
+    assert!(e.contains("inputz"), "{e}");
+    let e = err(&base().replace(r#"("K", "I.in1"),"#, r#"("K" "I.in1"),"#));
+    assert!(
+        e.starts_with("test.ron:12:14: not a valid patchboard"),
+        "{e}"
+    );
+}
