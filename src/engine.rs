@@ -23,6 +23,8 @@
 //! the tests check the two agree to rounding. The inner loop allocates
 //! nothing and looks nothing up by name.
 
+use nalgebra::{DMatrix, RowDVector};
+
 use crate::compiler::{Program, RunOptions};
 
 /// Machine mode.
@@ -203,25 +205,41 @@ fn fill_basis(p: &Program, x: &[f64], basis: &mut [f64]) {
 }
 
 /// RK4 folded for linear dynamics with squarers that feed only meters.
+///
+/// All the work of a step is one product of a precomputed matrix with the
+/// augmented active state `z = [active states…, 1]`: its rows are the step
+/// matrix `Φ` (next `z`, without the constant's own row), each squarer's
+/// input row times the stage matrices `S1…S4` (the squarer inputs at the four
+/// RK4 stages), each passive state's linear increment, and the outputs of the
+/// summers and inverters (for the overload check). The stepper holds the
+/// state while it runs; [`Folded::store`] hands it back.
 pub struct Folded {
     /// States that the dynamics use (augmented with the constant last).
     active: Vec<usize>,
     /// States nothing reads (meters and other end-of-chain integrators).
     passive: Vec<usize>,
-    /// Step matrix, `na × na` row-major, `na = active.len() + 1`.
-    phi: Vec<f64>,
-    /// Per squarer: its input row times stage matrices `S1…S4`, `4 × na`.
-    stage_rows: Vec<f64>,
-    /// Per passive state: `h/6 Σ ωᵢ c Sᵢ` for its linear part, `na`.
-    passive_linear: Vec<f64>,
-    /// Per passive state: `(squarer, h/6 · weight / reference)` terms.
-    passive_squares: Vec<Vec<(usize, f64)>>,
-    /// Current augmented active state.
+    /// The matrix, row-major, rows of length `na = active.len() + 1`.
+    matrix: Vec<f64>,
+    /// `out = matrix · z` for this `na`, unrolled for small sizes.
+    kernel: Kernel,
+    /// `out[na − 1 .. checked_end]`: squarer inputs now, then summer and
+    /// inverter outputs.
+    checked_end: usize,
+    /// Whether the quick range check covers every amplifier (false if some
+    /// summer reads a passive state).
+    quick: bool,
+    /// Number of squarers.
+    squarers: usize,
+    /// `(passive position, squarer, h/6 · weight / reference)`.
+    terms: Vec<(usize, usize, f64)>,
+    /// `(passive position, row of out)` of non-zero linear increments.
+    linear: Vec<(usize, usize)>,
+    /// Augmented active state.
     z: Vec<f64>,
-    z_next: Vec<f64>,
-    /// Per squarer: `Σ ωᵢ uᵢ²` and the stage-1 input `u₁`.
-    sq_sum: Vec<f64>,
-    sq_now: Vec<f64>,
+    /// Passive states.
+    p: Vec<f64>,
+    /// `matrix · z`.
+    out: Vec<f64>,
 }
 
 impl Folded {
@@ -229,150 +247,251 @@ impl Folded {
     /// dynamics are not linear with meter-only squarers.
     pub fn new(p: &Program, h: f64) -> Option<Self> {
         let n = p.n_states();
-        let nq = p.squarer_inputs.len();
         let used = |j: usize| {
-            p.derivatives.iter().any(|r| r.coef(j) != 0.0)
-                || p.squarer_inputs.iter().any(|r| r.coef(j) != 0.0)
+            p.derivatives.iter().any(|r| r.coef(j) != 0.0) || p.squarer_inputs.iter().any(|r| r.coef(j) != 0.0)
         };
         let active: Vec<usize> = (0..n).filter(|&j| used(j)).collect();
         let passive: Vec<usize> = (0..n).filter(|&j| !used(j)).collect();
         let is_sq = |b: usize| b > n;
-        if active
-            .iter()
-            .any(|&j| p.derivatives[j].0.iter().any(|&(b, _)| is_sq(b)))
-        {
+        if active.iter().any(|&j| p.derivatives[j].0.iter().any(|&(b, _)| is_sq(b))) {
             return None;
         }
-        if p.squarer_inputs
-            .iter()
-            .any(|r| r.0.iter().any(|&(b, _)| is_sq(b)))
-        {
+        if p.squarer_inputs.iter().any(|r| r.0.iter().any(|&(b, _)| is_sq(b))) {
             return None;
         }
         let na = active.len() + 1;
-        // Map basis index → augmented index.
-        let aug = |b: usize| -> Option<usize> {
-            if b == n {
-                Some(na - 1)
-            } else {
-                active.iter().position(|&j| j == b)
-            }
-        };
-        let to_aug = |row: &crate::compiler::Row| -> Vec<f64> {
-            let mut v = vec![0.0; na];
+        let to_aug = |row: &crate::compiler::Row| -> RowDVector<f64> {
+            let mut v = RowDVector::zeros(na);
             for &(b, c) in &row.0 {
-                if let Some(i) = aug(b) {
+                if b == n {
+                    v[na - 1] += c;
+                } else if let Some(i) = active.iter().position(|&j| j == b) {
                     v[i] += c;
                 }
             }
             v
         };
-        let mut a = nalgebra::DMatrix::<f64>::zeros(na, na);
+        let mut a = DMatrix::<f64>::zeros(na, na);
         for (r, &j) in active.iter().enumerate() {
-            for (c, v) in to_aug(&p.derivatives[j]).into_iter().enumerate() {
-                a[(r, c)] = v;
-            }
+            a.set_row(r, &to_aug(&p.derivatives[j]));
         }
-        let id = nalgebra::DMatrix::<f64>::identity(na, na);
+        let id = DMatrix::<f64>::identity(na, na);
         let ha = &a * h;
         let ha2 = &ha * &ha;
         let ha3 = &ha2 * &ha;
         let ha4 = &ha3 * &ha;
         let phi = &id + &ha + &ha2 / 2.0 + &ha3 / 6.0 + &ha4 / 24.0;
-        let s1 = id.clone();
         let s2 = &id + &a * (h / 2.0);
         let s3 = &id + &a * (h / 2.0) * &s2;
         let s4 = &id + &a * h * &s3;
-        let stages = [s1, s2, s3, s4];
-        let omega = [1.0, 2.0, 2.0, 1.0];
-        let mut stage_rows = Vec::with_capacity(nq * 4 * na);
-        for row in &p.squarer_inputs {
-            let l = nalgebra::RowDVector::from_vec(to_aug(row));
-            for s in &stages {
-                stage_rows.extend((&l * s).iter().copied());
+        let stages = [id.clone(), s2, s3, s4];
+        // Row blocks: Φ without the constant's row; what the overload check
+        // reads (each squarer's input now, each summer's output); the
+        // squarer inputs at stages 2–4; the non-zero passive increments.
+        let mut matrix: Vec<f64> = Vec::new();
+        for r in 0..na - 1 {
+            matrix.extend(phi.row(r).iter());
+        }
+        let squarer_rows: Vec<RowDVector<f64>> = p.squarer_inputs.iter().map(to_aug).collect();
+        for l in &squarer_rows {
+            matrix.extend(l.iter());
+        }
+        let mut quick = true;
+        for c in &p.components {
+            if matches!(c.kind, crate::compiler::Kind::Summer | crate::compiler::Kind::Inverter) {
+                quick &= c.output.0.iter().all(|&(b, _)| b == n || active.contains(&b));
+                matrix.extend(to_aug(&c.output).iter());
             }
         }
-        let mut passive_linear = Vec::with_capacity(passive.len() * na);
-        let mut passive_squares = Vec::with_capacity(passive.len());
-        for &j in &passive {
-            let row = &p.derivatives[j];
-            let c = nalgebra::RowDVector::from_vec(to_aug(row));
-            let mut acc = nalgebra::RowDVector::<f64>::zeros(na);
-            for (s, w) in stages.iter().zip(omega) {
-                acc += &c * s * (w * h / 6.0);
+        let checked_end = matrix.len() / na;
+        for l in &squarer_rows {
+            for s in &stages[1..] {
+                matrix.extend((l * s).iter());
             }
-            passive_linear.extend(acc.iter().copied());
-            passive_squares.push(
+        }
+        let mut terms = Vec::new();
+        let mut linear = Vec::new();
+        for (k, &j) in passive.iter().enumerate() {
+            let row = &p.derivatives[j];
+            let c = to_aug(row);
+            if c.iter().any(|v| *v != 0.0) {
+                let mut acc = RowDVector::<f64>::zeros(na);
+                for (s, w) in stages.iter().zip(RK4_WEIGHTS) {
+                    acc += &c * s * (w * h / 6.0);
+                }
+                linear.push((k, matrix.len() / na));
+                matrix.extend(acc.iter());
+            }
+            terms.extend(
                 row.0
                     .iter()
                     .filter(|&&(b, _)| is_sq(b))
-                    .map(|&(b, w)| (b - n - 1, w * h / 6.0 / p.reference))
-                    .collect(),
+                    .map(|&(b, w)| (k, b - n - 1, w * h / 6.0 / p.reference)),
             );
         }
+        let rows = matrix.len() / na;
         Some(Self {
-            phi: phi.transpose().as_slice().to_vec(),
+            kernel: kernel_for(na),
+            checked_end,
+            quick,
+            squarers: p.squarer_inputs.len(),
+            terms,
+            linear,
+            z: vec![0.0; na],
+            p: vec![0.0; passive.len()],
+            out: vec![0.0; rows],
             active,
             passive,
-            stage_rows,
-            passive_linear,
-            passive_squares,
-            z: vec![0.0; na],
-            z_next: vec![0.0; na],
-            sq_sum: vec![0.0; nq],
-            sq_now: vec![0.0; nq],
+            matrix,
         })
     }
 
-    /// Loads the augmented state from `x` and evaluates the squarer inputs.
-    #[inline]
-    fn load(&mut self, x: &[f64]) {
+    /// Takes the state over from `x`.
+    fn start(&mut self, x: &[f64]) {
         let na = self.z.len();
         for (zi, &j) in self.z.iter_mut().zip(&self.active) {
             *zi = x[j];
         }
         self.z[na - 1] = 1.0;
-        for (k, rows) in self.stage_rows.chunks_exact(4 * na).enumerate() {
-            let mut sum = 0.0;
-            let mut first = 0.0;
-            for (i, r) in rows.chunks_exact(na).enumerate() {
-                let u: f64 = r.iter().zip(&self.z).map(|(a, b)| a * b).sum();
-                if i == 0 {
-                    first = u;
-                    sum += u * u;
-                } else if i == 3 {
-                    sum += u * u;
-                } else {
-                    sum += 2.0 * u * u;
-                }
-            }
-            self.sq_sum[k] = sum;
-            self.sq_now[k] = first;
+        for (pi, &j) in self.p.iter_mut().zip(&self.passive) {
+            *pi = x[j];
         }
     }
 
-    /// One folded RK4 step of `x` in place (after [`Folded::load`]).
+    /// Writes the state back into `x`.
+    fn store(&self, x: &mut [f64]) {
+        for (zi, &j) in self.z.iter().zip(&self.active) {
+            x[j] = *zi;
+        }
+        for (pi, &j) in self.p.iter().zip(&self.passive) {
+            x[j] = *pi;
+        }
+    }
+
+    /// Forms `matrix · z` for the coming step.
     #[inline]
-    fn step(&mut self, x: &mut [f64]) {
+    fn product(&mut self) {
+        (self.kernel)(&self.matrix, &self.z, &mut self.out);
+    }
+
+    /// Whether every amplifier is surely within ±`reference` at the start of
+    /// the step (after [`Folded::product`]); `false` means "look closer".
+    #[inline]
+    fn in_range(&self, reference: f64) -> bool {
+        // No short-circuit: a straight run of compares. `|v| <= ref` is
+        // false for NaN too.
         let na = self.z.len();
-        for (zn, row) in self.z_next.iter_mut().zip(self.phi.chunks_exact(na)) {
-            *zn = row.iter().zip(&self.z).map(|(a, b)| a * b).sum();
+        let mut ok = self.quick;
+        for v in &self.z[..na - 1] {
+            ok &= v.abs() <= reference;
         }
-        for (p, &j) in self.passive.iter().enumerate() {
-            let lin: f64 = self.passive_linear[p * na..(p + 1) * na]
-                .iter()
-                .zip(&self.z)
-                .map(|(a, b)| a * b)
-                .sum();
-            let sq: f64 = self.passive_squares[p]
-                .iter()
-                .map(|&(k, w)| w * self.sq_sum[k])
-                .sum();
-            x[j] += lin + sq;
+        for v in &self.p {
+            ok &= v.abs() <= reference;
         }
-        for (&j, zn) in self.active.iter().zip(&self.z_next) {
-            x[j] = *zn;
+        for v in &self.out[na - 1..self.checked_end] {
+            ok &= v.abs() <= reference;
         }
+        ok
+    }
+
+    /// Squarer `k`'s input at the start of the step (after [`Folded::product`]).
+    #[inline]
+    fn squarer_input(&self, k: usize) -> f64 {
+        self.out[self.z.len() - 1 + k]
+    }
+
+    /// One folded RK4 step (after [`Folded::product`]).
+    #[inline]
+    fn advance(&mut self) {
+        let na = self.z.len();
+        let now = &self.out[na - 1..na - 1 + self.squarers];
+        let later = &self.out[self.checked_end..];
+        for &(j, row) in &self.linear {
+            self.p[j] += self.out[row];
+        }
+        for &(j, k, w) in &self.terms {
+            let (u1, u) = (now[k], &later[3 * k..3 * k + 3]);
+            self.p[j] += w * (u1 * u1 + 2.0 * (u[0] * u[0] + u[1] * u[1]) + u[2] * u[2]);
+        }
+        for (z, o) in self.z.iter_mut().zip(&self.out[..na - 1]) {
+            *z = *o;
+        }
+    }
+}
+
+/// `out = matrix · z`, with `matrix` row-major and rows as long as `z`.
+type Kernel = fn(&[f64], &[f64], &mut [f64]);
+
+/// Matrix-vector product for rows of length `N`, fully unrolled.
+fn matvec_fixed<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+    let z: &[f64; N] = z.try_into().expect("z has N entries");
+    for (o, row) in out.iter_mut().zip(matrix.chunks_exact(N)) {
+        let row: &[f64; N] = row.try_into().expect("row has N entries");
+        let mut acc = 0.0;
+        for i in 0..N {
+            acc += row[i] * z[i];
+        }
+        *o = acc;
+    }
+}
+
+/// Matrix-vector product for any row length.
+fn matvec_any(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+    for (o, row) in out.iter_mut().zip(matrix.chunks_exact(z.len())) {
+        *o = row.iter().zip(z).map(|(a, b)| a * b).sum();
+    }
+}
+
+/// The kernel for rows of length `n`.
+fn kernel_for(n: usize) -> Kernel {
+    match n {
+        1 => matvec_fixed::<1>,
+        2 => matvec_fixed::<2>,
+        3 => matvec_fixed::<3>,
+        4 => matvec_fixed::<4>,
+        5 => matvec_fixed::<5>,
+        6 => matvec_fixed::<6>,
+        7 => matvec_fixed::<7>,
+        8 => matvec_fixed::<8>,
+        9 => matvec_fixed::<9>,
+        10 => matvec_fixed::<10>,
+        11 => matvec_fixed::<11>,
+        12 => matvec_fixed::<12>,
+        _ => matvec_any,
+    }
+}
+
+/// Weights of the four RK4 stages.
+const RK4_WEIGHTS: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
+
+/// What the machine watches for overload, flattened for the inner loop.
+struct Watch {
+    /// `(component, state)` of each integrator.
+    states: Vec<(usize, usize)>,
+    /// `(component, start, end)` into `index`/`coef` of every other amplifier.
+    rows: Vec<(usize, usize, usize)>,
+    index: Vec<usize>,
+    coef: Vec<f64>,
+}
+
+impl Watch {
+    fn new(p: &Program) -> Self {
+        let mut w = Watch { states: Vec::new(), rows: Vec::new(), index: Vec::new(), coef: Vec::new() };
+        for (i, c) in p.components.iter().enumerate() {
+            match c.kind {
+                crate::compiler::Kind::Integrator { state } => w.states.push((i, state)),
+                k if k.is_amplifier() => {
+                    let start = w.index.len();
+                    for &(b, v) in &c.output.0 {
+                        w.index.push(b);
+                        w.coef.push(v);
+                    }
+                    w.rows.push((i, start, w.index.len()));
+                }
+                _ => {}
+            }
+        }
+        w
     }
 }
 
@@ -388,7 +507,7 @@ pub struct Machine<'p> {
     folded: Option<Folded>,
     overloads: Vec<Overload>,
     overload_of: Vec<Option<usize>>,
-    amplifiers: Vec<usize>,
+    watch: Watch,
     trace: Trace,
     stats: Stats,
     stop: Option<Stop>,
@@ -414,9 +533,7 @@ impl<'p> Machine<'p> {
             folded,
             overloads: Vec::new(),
             overload_of: vec![None; program.components.len()],
-            amplifiers: (0..program.components.len())
-                .filter(|&i| program.components[i].kind.is_amplifier())
-                .collect(),
+            watch: Watch::new(program),
             trace: Trace {
                 values: vec![Vec::with_capacity(steps_est); channels.len()],
                 times: Vec::with_capacity(steps_est),
@@ -449,42 +566,63 @@ impl<'p> Machine<'p> {
         let remainder = self.options.max_time - full_steps as f64 * h;
         let record_every = ((self.options.record_interval / h).round() as u64).max(1);
         let window = ((self.options.settle_window / h).round() as u64).max(1);
-        let mut last_meters: Option<Vec<f64>> = None;
-        let mut meters_now = vec![0.0; p.meters.len()];
-        for step in 0..full_steps {
-            if let Some(f) = &mut self.folded {
-                f.load(&self.x);
-                fill_basis_from(p, &self.x, &f.sq_now, &mut self.basis);
-            } else {
-                fill_basis(p, &self.x, &mut self.basis);
-            }
-            if !self.watch(step % record_every == 0) {
+        let can_settle = !p.meters.is_empty();
+        let mut previous = vec![0.0; p.meters.len()];
+        let mut current = vec![0.0; p.meters.len()];
+        let mut windows_seen = 0u32;
+        // Countdowns instead of `step % k`: no division in the inner loop.
+        let mut to_record = 0u64;
+        let mut to_window = window;
+        if let Some(f) = &mut self.folded {
+            f.start(&self.x);
+        }
+        let mut steps_done = 0.0;
+        for _ in 0..full_steps {
+            let record = to_record == 0;
+            to_record = if record { record_every - 1 } else { to_record - 1 };
+            let window_end = to_window == 0;
+            let quick = match &mut self.folded {
+                Some(f) => {
+                    f.product();
+                    let ok = f.in_range(p.reference);
+                    if !ok || record || window_end {
+                        f.store(&mut self.x);
+                        fill_basis_from(p, &self.x, f, &mut self.basis);
+                    }
+                    ok
+                }
+                None => {
+                    fill_basis(p, &self.x, &mut self.basis);
+                    false
+                }
+            };
+            if (!quick || record) && !self.watch(record) {
                 return self.hold();
             }
-            if step > 0 && step % window == 0 {
-                for (m, meter) in meters_now.iter_mut().zip(&p.meters) {
+            if window_end {
+                to_window = window;
+                for (m, meter) in current.iter_mut().zip(&p.meters) {
                     *m = self.x[meter.state];
                 }
-                if let Some(prev) = &last_meters
-                    && settled(
-                        prev,
-                        &meters_now,
-                        self.options.settle_tolerance,
-                        p.reference,
-                    )
-                {
+                windows_seen += 1;
+                if can_settle && windows_seen > 1 && settled(&previous, &current, self.options.settle_tolerance, p.reference) {
                     self.stop = Some(Stop::Settled { at: self.time });
                     return self.hold();
                 }
-                last_meters = Some(meters_now.clone());
+                std::mem::swap(&mut previous, &mut current);
             }
+            to_window -= 1;
             match &mut self.folded {
-                Some(f) => f.step(&mut self.x),
+                Some(f) => f.advance(),
                 None => self.general.step(p, &mut self.x, h),
             }
             self.stats.steps += 1;
             self.stats.evaluations += 4;
-            self.time = (step + 1) as f64 * h;
+            steps_done += 1.0;
+            self.time = steps_done * h;
+        }
+        if let Some(f) = &self.folded {
+            f.store(&mut self.x);
         }
         if remainder > 1e-9 * h {
             self.general.step(p, &mut self.x, remainder);
@@ -506,45 +644,65 @@ impl<'p> Machine<'p> {
 
     /// Checks overloads and divergence on the current basis and records a
     /// sample if asked. Returns false if the run diverged.
+    #[inline]
     fn watch(&mut self, record: bool) -> bool {
-        let p = self.program;
-        for &i in &self.amplifiers {
-            let v = p.components[i].output.eval(&self.basis);
-            if !v.is_finite() || v.abs() > self.options.divergence_limit {
-                let value = if v.is_finite() { v } else { f64::NAN };
-                self.stop = Some(Stop::Diverged {
-                    at: self.time,
-                    component: i,
-                    value,
-                });
-                self.sanitize();
-                return false;
-            }
-            if v.abs() > p.reference {
-                match self.overload_of[i] {
-                    None => {
-                        self.overload_of[i] = Some(self.overloads.len());
-                        self.overloads.push(Overload {
-                            component: i,
-                            first_at: self.time,
-                            peak: v,
-                            peak_at: self.time,
-                        });
-                    }
-                    Some(k) => {
-                        let o = &mut self.overloads[k];
-                        if v.abs() > o.peak.abs() {
-                            o.peak = v;
-                            o.peak_at = self.time;
-                        }
-                    }
-                }
+        let reference = self.program.reference;
+        let mut ok = true;
+        for i in 0..self.watch.states.len() {
+            let (c, j) = self.watch.states[i];
+            let v = self.x[j];
+            // `!(|v| <= ref)` also catches NaN.
+            if !(v.abs() <= reference) {
+                ok &= self.out_of_range(c, v);
             }
         }
+        for i in 0..self.watch.rows.len() {
+            let (c, start, end) = self.watch.rows[i];
+            let v: f64 = self.watch.index[start..end]
+                .iter()
+                .zip(&self.watch.coef[start..end])
+                .map(|(&b, &k)| k * self.basis[b])
+                .sum();
+            if !(v.abs() <= reference) {
+                ok &= self.out_of_range(c, v);
+            }
+        }
+        if !ok {
+            self.sanitize();
+            return false;
+        }
         if record {
+            let p = self.program;
             self.trace.times.push(self.time);
             for (c, &i) in self.trace.channels.iter().enumerate() {
                 self.trace.values[c].push(p.components[i].output.eval(&self.basis));
+            }
+        }
+        true
+    }
+
+    /// Records an overload of component `c` at value `v`; returns false (and
+    /// sets the stop) if `v` is beyond the divergence limit or not finite.
+    #[cold]
+    fn out_of_range(&mut self, c: usize, v: f64) -> bool {
+        if !v.is_finite() || v.abs() > self.options.divergence_limit {
+            if self.stop.is_none() {
+                let value = if v.is_finite() { v } else { f64::NAN };
+                self.stop = Some(Stop::Diverged { at: self.time, component: c, value });
+            }
+            return false;
+        }
+        match self.overload_of[c] {
+            None => {
+                self.overload_of[c] = Some(self.overloads.len());
+                self.overloads.push(Overload { component: c, first_at: self.time, peak: v, peak_at: self.time });
+            }
+            Some(k) => {
+                let o = &mut self.overloads[k];
+                if v.abs() > o.peak.abs() {
+                    o.peak = v;
+                    o.peak_at = self.time;
+                }
             }
         }
         true
@@ -580,12 +738,14 @@ impl<'p> Machine<'p> {
     }
 }
 
-/// Basis from states and already-computed squarer inputs (folded stepper).
-fn fill_basis_from(p: &Program, x: &[f64], squarer_inputs: &[f64], basis: &mut [f64]) {
+/// Basis from states and the folded stepper's squarer inputs.
+#[inline]
+fn fill_basis_from(p: &Program, x: &[f64], folded: &Folded, basis: &mut [f64]) {
     let n = x.len();
     basis[..n].copy_from_slice(x);
     basis[n] = 1.0;
-    for (b, e) in basis[n + 1..].iter_mut().zip(squarer_inputs) {
+    for (k, b) in basis[n + 1..].iter_mut().enumerate() {
+        let e = folded.squarer_input(k);
         *b = e * e / p.reference;
     }
 }
