@@ -24,7 +24,12 @@ fn hand_written(steps: usize, h: f64) -> [f64; 4] {
     #[inline(always)]
     fn f(s: [f64; 4]) -> [f64; 4] {
         let [ef, ev, ex, _] = s;
-        [-0.1 * ef, -(1.2 * ev - ex + ef), -ev, -0.5 * ex * ex / 100.0]
+        [
+            -0.1 * ef,
+            -(1.2 * ev - ex + ef),
+            -ev,
+            -0.5 * ex * ex / 100.0,
+        ]
     }
     let mut s = [50.0, 0.0, 0.0, 0.0];
     for _ in 0..steps {
@@ -49,8 +54,12 @@ fn bench(c: &mut Criterion) {
     assert!((base[3] - run.meters[0]).abs() < 1e-9 * run.meters[0].abs());
     eprintln!("fig3: {steps} steps of {h} macsec per run");
     let mut g = c.benchmark_group("fig3_run_to_settle");
-    g.bench_function("compiled_board", |bch| bch.iter(|| black_box(engine::run(black_box(&program)))));
-    g.bench_function("hand_written_rk4", |bch| bch.iter(|| black_box(hand_written(black_box(steps), black_box(h)))));
+    g.bench_function("compiled_board", |bch| {
+        bch.iter(|| black_box(engine::run(black_box(&program))))
+    });
+    g.bench_function("hand_written_rk4", |bch| {
+        bch.iter(|| black_box(hand_written(black_box(steps), black_box(h))))
+    });
     g.finish();
 }
 

@@ -10,8 +10,13 @@ fn main() {
         let t = std::time::Instant::now();
         let mut steps = 0;
         for _ in 0..300 {
-            steps += anacomp::engine::run_with(&p, &o, anacomp::engine::Method::Auto).stats.steps;
+            steps += anacomp::engine::run_with(&p, &o, anacomp::engine::Method::Auto)
+                .stats
+                .steps;
         }
-        println!("record every {interval}: {:.1} ns/step", t.elapsed().as_nanos() as f64 / steps as f64);
+        println!(
+            "record every {interval}: {:.1} ns/step",
+            t.elapsed().as_nanos() as f64 / steps as f64
+        );
     }
 }

@@ -218,12 +218,12 @@ pub struct Folded {
     active: Vec<usize>,
     /// States nothing reads (meters and other end-of-chain integrators).
     passive: Vec<usize>,
-    /// The matrix, row-major, rows of length `na = active.len() + 1`.
+    /// The matrix in [`blocked`] layout, rows of length `na = active.len() + 1`.
     matrix: Vec<f64>,
     /// `out = matrix · z` for this `na`, unrolled for small sizes.
     kernel: Kernel,
-    /// `out[na − 1 .. checked_end]`: squarer inputs now, then summer and
-    /// inverter outputs.
+    /// `out[.. checked_end]`: the next active state, then the squarer
+    /// inputs and summer and inverter outputs now.
     checked_end: usize,
     /// Whether the quick range check covers every amplifier (false if some
     /// summer reads a passive state).
@@ -248,15 +248,22 @@ impl Folded {
     pub fn new(p: &Program, h: f64) -> Option<Self> {
         let n = p.n_states();
         let used = |j: usize| {
-            p.derivatives.iter().any(|r| r.coef(j) != 0.0) || p.squarer_inputs.iter().any(|r| r.coef(j) != 0.0)
+            p.derivatives.iter().any(|r| r.coef(j) != 0.0)
+                || p.squarer_inputs.iter().any(|r| r.coef(j) != 0.0)
         };
         let active: Vec<usize> = (0..n).filter(|&j| used(j)).collect();
         let passive: Vec<usize> = (0..n).filter(|&j| !used(j)).collect();
         let is_sq = |b: usize| b > n;
-        if active.iter().any(|&j| p.derivatives[j].0.iter().any(|&(b, _)| is_sq(b))) {
+        if active
+            .iter()
+            .any(|&j| p.derivatives[j].0.iter().any(|&(b, _)| is_sq(b)))
+        {
             return None;
         }
-        if p.squarer_inputs.iter().any(|r| r.0.iter().any(|&(b, _)| is_sq(b))) {
+        if p.squarer_inputs
+            .iter()
+            .any(|r| r.0.iter().any(|&(b, _)| is_sq(b)))
+        {
             return None;
         }
         let na = active.len() + 1;
@@ -298,8 +305,15 @@ impl Folded {
         }
         let mut quick = true;
         for c in &p.components {
-            if matches!(c.kind, crate::compiler::Kind::Summer | crate::compiler::Kind::Inverter) {
-                quick &= c.output.0.iter().all(|&(b, _)| b == n || active.contains(&b));
+            if matches!(
+                c.kind,
+                crate::compiler::Kind::Summer | crate::compiler::Kind::Inverter
+            ) {
+                quick &= c
+                    .output
+                    .0
+                    .iter()
+                    .all(|&(b, _)| b == n || active.contains(&b));
                 matrix.extend(to_aug(&c.output).iter());
             }
         }
@@ -329,7 +343,8 @@ impl Folded {
                     .map(|&(b, w)| (k, b - n - 1, w * h / 6.0 / p.reference)),
             );
         }
-        let rows = matrix.len() / na;
+        let rows = (matrix.len() / na).div_ceil(4) * 4;
+        let matrix = blocked(&matrix, na);
         Some(Self {
             kernel: kernel_for(na),
             checked_end,
@@ -378,17 +393,15 @@ impl Folded {
     /// the step (after [`Folded::product`]); `false` means "look closer".
     #[inline]
     fn in_range(&self, reference: f64) -> bool {
-        // No short-circuit: a straight run of compares. `|v| <= ref` is
-        // false for NaN too.
-        let na = self.z.len();
+        // One straight run of compares, no short-circuit: the next active
+        // state, the squarer inputs and summer outputs now, the passive
+        // states. (The current active state was checked as "next" one step
+        // ago; `|v| <= ref` is false for NaN too.)
         let mut ok = self.quick;
-        for v in &self.z[..na - 1] {
+        for v in &self.out[..self.checked_end] {
             ok &= v.abs() <= reference;
         }
         for v in &self.p {
-            ok &= v.abs() <= reference;
-        }
-        for v in &self.out[na - 1..self.checked_end] {
             ok &= v.abs() <= reference;
         }
         ok
@@ -419,79 +432,164 @@ impl Folded {
     }
 }
 
-/// `out = matrix · z`, with `matrix` row-major and rows as long as `z`.
+/// `out = matrix · z` over a [`blocked`] matrix (rows padded to a multiple
+/// of 4, `z` of length `na`).
 type Kernel = fn(&[f64], &[f64], &mut [f64]);
 
-/// Matrix-vector product for rows of length `N`, fully unrolled.
-fn matvec_fixed<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
-    let z: &[f64; N] = z.try_into().expect("z has N entries");
-    for (o, row) in out.iter_mut().zip(matrix.chunks_exact(N)) {
-        let row: &[f64; N] = row.try_into().expect("row has N entries");
-        let mut acc = 0.0;
-        for i in 0..N {
-            acc += row[i] * z[i];
+/// Lays a row-major `rows × na` matrix out in blocks of 4 rows, each block
+/// column by column, so one column of a block is 4 contiguous values that
+/// multiply one `z[i]`: a vector operation on any x86-64.
+fn blocked(row_major: &[f64], na: usize) -> Vec<f64> {
+    let rows = row_major.len() / na;
+    let padded = rows.div_ceil(4) * 4;
+    let mut out = vec![0.0; padded * na];
+    for r in 0..rows {
+        for i in 0..na {
+            out[(r / 4) * 4 * na + 4 * i + r % 4] = row_major[r * na + i];
         }
-        *o = acc;
+    }
+    out
+}
+
+/// The blocked product for `na = N`: four independent sums per block, plain
+/// multiplies and adds (no fused multiply-add, so results are the same on
+/// every machine).
+#[inline(always)]
+fn blocked_product<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+    let z: &[f64; N] = z.try_into().expect("z has N entries");
+    for (o, block) in out.chunks_exact_mut(4).zip(matrix.chunks_exact(4 * N)) {
+        let mut acc = [0.0f64; 4];
+        for (i, zi) in z.iter().enumerate() {
+            let col = &block[4 * i..4 * i + 4];
+            for r in 0..4 {
+                acc[r] += col[r] * zi;
+            }
+        }
+        o.copy_from_slice(&acc);
     }
 }
 
-/// Matrix-vector product for any row length.
-fn matvec_any(matrix: &[f64], z: &[f64], out: &mut [f64]) {
-    for (o, row) in out.iter_mut().zip(matrix.chunks_exact(z.len())) {
-        *o = row.iter().zip(z).map(|(a, b)| a * b).sum();
+/// The blocked product for any `na`.
+fn blocked_product_any(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+    let na = z.len();
+    for (o, block) in out.chunks_exact_mut(4).zip(matrix.chunks_exact(4 * na)) {
+        let mut acc = [0.0f64; 4];
+        for (i, zi) in z.iter().enumerate() {
+            for r in 0..4 {
+                acc[r] += block[4 * i + r] * zi;
+            }
+        }
+        o.copy_from_slice(&acc);
     }
 }
 
-/// The kernel for rows of length `n`.
+/// [`blocked_product`] compiled for AVX2 (4-wide vectors).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn blocked_product_avx2<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+    blocked_product::<N>(matrix, z, out)
+}
+
+/// Safe entry to [`blocked_product_avx2`]; only handed out by
+/// [`kernel_for`] after AVX2 was detected.
+#[cfg(target_arch = "x86_64")]
+fn blocked_product_avx2_checked<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+    // SAFETY: `kernel_for` returns this function only when the running CPU
+    // reports AVX2.
+    unsafe { blocked_product_avx2::<N>(matrix, z, out) }
+}
+
+/// The kernel for `na = n` on this CPU.
 fn kernel_for(n: usize) -> Kernel {
-    match n {
-        1 => matvec_fixed::<1>,
-        2 => matvec_fixed::<2>,
-        3 => matvec_fixed::<3>,
-        4 => matvec_fixed::<4>,
-        5 => matvec_fixed::<5>,
-        6 => matvec_fixed::<6>,
-        7 => matvec_fixed::<7>,
-        8 => matvec_fixed::<8>,
-        9 => matvec_fixed::<9>,
-        10 => matvec_fixed::<10>,
-        11 => matvec_fixed::<11>,
-        12 => matvec_fixed::<12>,
-        _ => matvec_any,
+    macro_rules! pick {
+        ($($k:literal)*) => {{
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                match n {
+                    $($k => return blocked_product_avx2_checked::<$k>,)*
+                    _ => {}
+                }
+            }
+            match n {
+                $($k => blocked_product::<$k>,)*
+                _ => blocked_product_any,
+            }
+        }};
     }
+    pick!(1 2 3 4 5 6 7 8 9 10 11 12)
 }
 
 /// Weights of the four RK4 stages.
 const RK4_WEIGHTS: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
 
-/// What the machine watches for overload, flattened for the inner loop.
-struct Watch {
-    /// `(component, state)` of each integrator.
-    states: Vec<(usize, usize)>,
-    /// `(component, start, end)` into `index`/`coef` of every other amplifier.
-    rows: Vec<(usize, usize, usize)>,
+/// Rows over the basis, flattened into two arrays.
+struct FlatRows {
+    /// `(start, end)` into `index`/`coef` of each row.
+    spans: Vec<(usize, usize)>,
     index: Vec<usize>,
     coef: Vec<f64>,
 }
 
+impl FlatRows {
+    fn new<'a>(rows: impl Iterator<Item = &'a crate::compiler::Row>) -> Self {
+        let mut f = FlatRows {
+            spans: Vec::new(),
+            index: Vec::new(),
+            coef: Vec::new(),
+        };
+        for row in rows {
+            let start = f.index.len();
+            for &(b, v) in &row.0 {
+                f.index.push(b);
+                f.coef.push(v);
+            }
+            f.spans.push((start, f.index.len()));
+        }
+        f
+    }
+
+    /// Row `i` evaluated on `basis`.
+    #[inline]
+    fn eval(&self, i: usize, basis: &[f64]) -> f64 {
+        let (start, end) = self.spans[i];
+        self.index[start..end]
+            .iter()
+            .zip(&self.coef[start..end])
+            .map(|(&b, &k)| k * basis[b])
+            .sum()
+    }
+}
+
+/// What the machine watches for overload, flattened for the inner loop.
+struct Watch {
+    /// `(component, state)` of each integrator.
+    states: Vec<(usize, usize)>,
+    /// Component of each row in `rows`: every other amplifier.
+    components: Vec<usize>,
+    /// Their output rows.
+    rows: FlatRows,
+}
+
 impl Watch {
     fn new(p: &Program) -> Self {
-        let mut w = Watch { states: Vec::new(), rows: Vec::new(), index: Vec::new(), coef: Vec::new() };
+        let mut states = Vec::new();
+        let mut components = Vec::new();
         for (i, c) in p.components.iter().enumerate() {
             match c.kind {
-                crate::compiler::Kind::Integrator { state } => w.states.push((i, state)),
-                k if k.is_amplifier() => {
-                    let start = w.index.len();
-                    for &(b, v) in &c.output.0 {
-                        w.index.push(b);
-                        w.coef.push(v);
-                    }
-                    w.rows.push((i, start, w.index.len()));
-                }
+                crate::compiler::Kind::Integrator { state } => states.push((i, state)),
+                k if k.is_amplifier() => components.push(i),
                 _ => {}
             }
         }
-        w
+        let rows = FlatRows::new(components.iter().map(|&i| &p.components[i].output));
+        Watch {
+            states,
+            components,
+            rows,
+        }
     }
 }
 
@@ -508,6 +606,7 @@ pub struct Machine<'p> {
     overloads: Vec<Overload>,
     overload_of: Vec<Option<usize>>,
     watch: Watch,
+    channel_rows: FlatRows,
     trace: Trace,
     stats: Stats,
     stop: Option<Stop>,
@@ -534,6 +633,12 @@ impl<'p> Machine<'p> {
             overloads: Vec::new(),
             overload_of: vec![None; program.components.len()],
             watch: Watch::new(program),
+            channel_rows: FlatRows::new(
+                program
+                    .recorder
+                    .iter()
+                    .map(|&c| &program.components[c].output),
+            ),
             trace: Trace {
                 values: vec![Vec::with_capacity(steps_est); channels.len()],
                 times: Vec::with_capacity(steps_est),
@@ -579,24 +684,33 @@ impl<'p> Machine<'p> {
         let mut steps_done = 0.0;
         for _ in 0..full_steps {
             let record = to_record == 0;
-            to_record = if record { record_every - 1 } else { to_record - 1 };
+            to_record = if record {
+                record_every - 1
+            } else {
+                to_record - 1
+            };
             let window_end = to_window == 0;
+            if record || window_end {
+                self.time = steps_done * h;
+            }
             let quick = match &mut self.folded {
                 Some(f) => {
                     f.product();
                     let ok = f.in_range(p.reference);
                     if !ok || record || window_end {
+                        self.time = steps_done * h;
                         f.store(&mut self.x);
                         fill_basis_from(p, &self.x, f, &mut self.basis);
                     }
                     ok
                 }
                 None => {
+                    self.time = steps_done * h;
                     fill_basis(p, &self.x, &mut self.basis);
                     false
                 }
             };
-            if (!quick || record) && !self.watch(record) {
+            if (!quick || record) && !self.watch(!quick, record) {
                 return self.hold();
             }
             if window_end {
@@ -605,7 +719,15 @@ impl<'p> Machine<'p> {
                     *m = self.x[meter.state];
                 }
                 windows_seen += 1;
-                if can_settle && windows_seen > 1 && settled(&previous, &current, self.options.settle_tolerance, p.reference) {
+                if can_settle
+                    && windows_seen > 1
+                    && settled(
+                        &previous,
+                        &current,
+                        self.options.settle_tolerance,
+                        p.reference,
+                    )
+                {
                     self.stop = Some(Stop::Settled { at: self.time });
                     return self.hold();
                 }
@@ -617,21 +739,19 @@ impl<'p> Machine<'p> {
                 None => self.general.step(p, &mut self.x, h),
             }
             self.stats.steps += 1;
-            self.stats.evaluations += 4;
             steps_done += 1.0;
-            self.time = steps_done * h;
         }
+        self.time = steps_done * h;
         if let Some(f) = &self.folded {
             f.store(&mut self.x);
         }
         if remainder > 1e-9 * h {
             self.general.step(p, &mut self.x, remainder);
             self.stats.steps += 1;
-            self.stats.evaluations += 4;
             self.time = self.options.max_time;
         }
         fill_basis(p, &self.x, &mut self.basis);
-        if self.watch(true) {
+        if self.watch(true, true) {
             self.stop = Some(Stop::TimeLimit { at: self.time });
         }
         self.hold();
@@ -642,43 +762,45 @@ impl<'p> Machine<'p> {
         self.mode = Mode::Hold;
     }
 
-    /// Checks overloads and divergence on the current basis and records a
-    /// sample if asked. Returns false if the run diverged.
+    /// Checks overloads and divergence on the current basis if asked, and
+    /// records a sample if asked. Returns false if the run diverged.
     #[inline]
-    fn watch(&mut self, record: bool) -> bool {
+    fn watch(&mut self, check: bool, record: bool) -> bool {
+        if check && !self.check() {
+            return false;
+        }
+        if record {
+            self.trace.times.push(self.time);
+            for (i, values) in self.trace.values.iter_mut().enumerate() {
+                values.push(self.channel_rows.eval(i, &self.basis));
+            }
+        }
+        true
+    }
+
+    /// Checks every amplifier on the current basis for overload and
+    /// divergence. Returns false if the run diverged.
+    fn check(&mut self) -> bool {
         let reference = self.program.reference;
         let mut ok = true;
         for i in 0..self.watch.states.len() {
             let (c, j) = self.watch.states[i];
             let v = self.x[j];
-            // `!(|v| <= ref)` also catches NaN.
-            if !(v.abs() <= reference) {
+            if !within(v, reference) {
                 ok &= self.out_of_range(c, v);
             }
         }
-        for i in 0..self.watch.rows.len() {
-            let (c, start, end) = self.watch.rows[i];
-            let v: f64 = self.watch.index[start..end]
-                .iter()
-                .zip(&self.watch.coef[start..end])
-                .map(|(&b, &k)| k * self.basis[b])
-                .sum();
-            if !(v.abs() <= reference) {
+        for i in 0..self.watch.components.len() {
+            let c = self.watch.components[i];
+            let v = self.watch.rows.eval(i, &self.basis);
+            if !within(v, reference) {
                 ok &= self.out_of_range(c, v);
             }
         }
         if !ok {
             self.sanitize();
-            return false;
         }
-        if record {
-            let p = self.program;
-            self.trace.times.push(self.time);
-            for (c, &i) in self.trace.channels.iter().enumerate() {
-                self.trace.values[c].push(p.components[i].output.eval(&self.basis));
-            }
-        }
-        true
+        ok
     }
 
     /// Records an overload of component `c` at value `v`; returns false (and
@@ -688,14 +810,23 @@ impl<'p> Machine<'p> {
         if !v.is_finite() || v.abs() > self.options.divergence_limit {
             if self.stop.is_none() {
                 let value = if v.is_finite() { v } else { f64::NAN };
-                self.stop = Some(Stop::Diverged { at: self.time, component: c, value });
+                self.stop = Some(Stop::Diverged {
+                    at: self.time,
+                    component: c,
+                    value,
+                });
             }
             return false;
         }
         match self.overload_of[c] {
             None => {
                 self.overload_of[c] = Some(self.overloads.len());
-                self.overloads.push(Overload { component: c, first_at: self.time, peak: v, peak_at: self.time });
+                self.overloads.push(Overload {
+                    component: c,
+                    first_at: self.time,
+                    peak: v,
+                    peak_at: self.time,
+                });
             }
             Some(k) => {
                 let o = &mut self.overloads[k];
@@ -718,7 +849,8 @@ impl<'p> Machine<'p> {
     }
 
     /// Ends the run and hands over the results.
-    pub fn finish(self) -> Run {
+    pub fn finish(mut self) -> Run {
+        self.stats.evaluations = 4 * self.stats.steps;
         let meters = self
             .program
             .meters
@@ -748,6 +880,12 @@ fn fill_basis_from(p: &Program, x: &[f64], folded: &Folded, basis: &mut [f64]) {
         let e = folded.squarer_input(k);
         *b = e * e / p.reference;
     }
+}
+
+/// `|v| ≤ reference`; false for NaN, so `!within` catches NaN too.
+#[inline]
+fn within(v: f64, reference: f64) -> bool {
+    v.abs() <= reference
 }
 
 fn settled(prev: &[f64], now: &[f64], tol: f64, reference: f64) -> bool {
