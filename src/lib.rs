@@ -5,7 +5,7 @@
 //! its integral-square meters are converted back to physical mean squares
 //! ([`bookkeeping`]). [`render`] draws strip-chart traces, [`sheet`] prints
 //! a board as an operator's setting sheet, [`output`] writes files
-//! atomically. See ARCHITECTURE.md for the data flow and invariants.
+//! atomically; [`reference`] holds the hand-written yardsticks. See ARCHITECTURE.md for the data flow and invariants.
 
 pub mod board;
 pub mod bookkeeping;
@@ -13,5 +13,6 @@ pub mod compiler;
 pub mod diagnostics;
 pub mod engine;
 pub mod output;
+pub mod reference;
 pub mod render;
 pub mod sheet;

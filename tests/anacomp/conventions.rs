@@ -162,3 +162,20 @@ fn exponential_growth_is_reported_as_diverged_without_nan() {
     // e^τ = 100 at τ = ln 100 = 4.605.
     assert!((o.first_at - 100f64.ln()).abs() < 0.02, "{}", o.first_at);
 }
+
+#[test]
+fn the_documented_example_board_gives_one_half() {
+    // docs/patchboard.md: x' = −x, x(0) = 1, so ∫x² dt = 1/2 and the meter
+    // reads −(50²/100)·½ = −12.5 V.
+    let doc = std::fs::read_to_string(crate::helpers::root().join("docs/patchboard.md")).unwrap();
+    let start = doc.find("```ron\nBoard(").expect("example") + "```ron\n".len();
+    let end = start + doc[start..].find("```").unwrap();
+    let (p, r) = run_text(&doc[start..end]);
+    assert!(matches!(r.stop, Stop::Settled { .. }), "{:?}", r.stop);
+    let reading = &anacomp::bookkeeping::readings(&p, &r.meters)[0];
+    assert!(
+        (reading.integral_square.unwrap() - 0.5).abs() < 1e-8,
+        "{reading:?}"
+    );
+    assert!((r.meters[0] + 12.5).abs() < 1e-6);
+}
