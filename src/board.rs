@@ -28,8 +28,15 @@ pub struct BoardFile {
     /// The machine the board is patched on.
     #[serde(default)]
     pub machine: MachineSpec,
-    /// How machine time maps to problem time and real time.
+    /// How machine time maps to problem time and real time (default: one
+    /// macsec is one second of both).
+    #[serde(default)]
     pub time: TimeSpec,
+    /// Part files (one per figure) whose components, wires, pots,
+    /// variables, meters, recorder channels and parameters join this board;
+    /// paths relative to this file. Parts may not include further parts.
+    #[serde(default)]
+    pub include: Vec<String>,
     /// The amplifiers, pots, squarers and reference sources on the panel.
     pub components: Vec<ComponentSpec>,
     /// Patch cords: `(output, input jack)`, e.g. `("P1", "I1.in2")`.
@@ -46,6 +53,46 @@ pub struct BoardFile {
     /// Integral-square meters (an integrator fed by a squarer).
     #[serde(default)]
     pub meters: Vec<MeterSpec>,
+    /// Physical parameters (autopilot gains, time constants) that set pots.
+    #[serde(default)]
+    pub parameters: Vec<ParameterSpec>,
+}
+
+/// A physical parameter that sets a pot through its scale factors:
+/// `setting = pot_per_unit × |value|` (or `pot_per_unit / value` for a
+/// reciprocal law such as a time constant).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSpec {
+    /// Name used with `--set` (`K1`).
+    pub name: String,
+    /// Physical unit (`rad/g`).
+    pub unit: String,
+    /// What it is.
+    #[serde(default)]
+    pub doc: String,
+    /// The pot it sets for values ≥ 0.
+    pub pot: String,
+    /// The pot, patched from the inverted signal, it sets for values < 0.
+    #[serde(default)]
+    pub negative_pot: Option<String>,
+    /// How the value maps to the setting.
+    #[serde(default)]
+    pub law: Law,
+    /// Default value.
+    pub value: f64,
+    /// Pot setting per unit of the value (for `Reciprocal`: setting × value).
+    pub pot_per_unit: f64,
+}
+
+/// How a parameter maps to its pot setting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+pub enum Law {
+    /// `setting = pot_per_unit × |value|`.
+    #[default]
+    Proportional,
+    /// `setting = pot_per_unit / value` (value > 0).
+    Reciprocal,
 }
 
 /// The machine: reference voltage, RK4 step, longest run and settle rule.
@@ -81,7 +128,7 @@ impl Default for MachineSpec {
 }
 
 /// The time scale: one macsec of machine time in problem and real time.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
     /// Problem-time units per macsec (Fig. 3: 1 s; airplane: 10 airsecs).
@@ -90,6 +137,16 @@ pub struct TimeSpec {
     pub problem_unit: String,
     /// Real seconds per macsec (airplane cruise: 1/9.53).
     pub real_seconds_per_macsec: f64,
+}
+
+impl Default for TimeSpec {
+    fn default() -> Self {
+        Self {
+            problem_per_macsec: 1.0,
+            problem_unit: "s".into(),
+            real_seconds_per_macsec: 1.0,
+        }
+    }
 }
 
 /// One component on the patch panel.
@@ -215,6 +272,10 @@ pub struct MeterSpec {
     pub name: String,
     /// The integrator whose output is read.
     pub integrator: String,
+    /// Which declared variable it meters, when several are declared on the
+    /// amplifier feeding the squarer (default: the first).
+    #[serde(default)]
+    pub variable: Option<String>,
 }
 
 /// A pot sheet: dial settings for a board, kept apart from the patch so one
@@ -224,17 +285,67 @@ pub struct MeterSpec {
 pub struct PotSheet {
     /// What this setting is (e.g. "cruise, K = 0").
     pub title: String,
+    /// Free text (the source of the settings).
+    #[serde(default)]
+    pub notes: String,
     /// Pot name → setting 0.0000…1.0000.
+    #[serde(default)]
     pub pots: BTreeMap<String, f64>,
+    /// Variable name → volts per unit, replacing the board's scale factors.
+    #[serde(default)]
+    pub scales: BTreeMap<String, f64>,
+    /// Replaces the board's time scale.
+    #[serde(default)]
+    pub time: Option<TimeSpec>,
+    /// Parameter name → value and pot per unit, replacing the board's.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, ParameterSetting>,
+    /// The weighted mean-square criterion for this setting.
+    #[serde(default)]
+    pub criterion: Option<CriterionSpec>,
 }
 
-/// A board as loaded: the parsed file plus its text, for positions.
+/// A parameter's value and scaling on one pot sheet.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSetting {
+    /// Value in the parameter's unit.
+    pub value: f64,
+    /// Pot setting per unit (see [`ParameterSpec::pot_per_unit`]).
+    pub pot_per_unit: f64,
+}
+
+/// A weighted sum of integral squares (McClean Eqs. 3.7–3.9, 4.5–4.6).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CriterionSpec {
+    /// Name of the machine-reading criterion (`R`).
+    pub name: String,
+    /// Where it comes from (`Eq. 3.9`).
+    pub source: String,
+    /// Meter name → weight on `∫ e² dτ` (V²·macsec), the paper's readings.
+    pub machine_weights: BTreeMap<String, f64>,
+    /// Meter name → weight on the physical mean square, for `r`.
+    pub physical_weights: BTreeMap<String, f64>,
+}
+
+/// A board as loaded: the parsed file (with its parts merged in) plus the
+/// texts, for positions.
 #[derive(Debug, Clone)]
 pub struct LoadedBoard {
-    /// The parsed file.
+    /// The parsed file, parts merged.
     pub file: BoardFile,
-    /// The source text and its path, to point problems at lines.
+    /// The main file's text and path.
     pub source: SourceText,
+    /// The texts of the included parts.
+    pub parts: Vec<SourceText>,
+}
+
+impl LoadedBoard {
+    /// Every source text, the main file first.
+    pub fn sources(&self) -> Vec<&SourceText> {
+        std::iter::once(&self.source).chain(&self.parts).collect()
+    }
 }
 
 /// A pot sheet as loaded, with its text for positions.
@@ -246,18 +357,48 @@ pub struct LoadedSheet {
     pub source: SourceText,
 }
 
-/// Reads and parses a patchboard file.
+/// Reads and parses a patchboard file and the parts it includes.
 pub fn load_board(path: &Path) -> Result<LoadedBoard, Problem> {
     let source = read_source(path)?;
-    let file = parse_ron::<BoardFile>(&source, "patchboard")?;
-    Ok(LoadedBoard { file, source })
+    with_parts(source)
 }
 
-/// Parses a patchboard from text; `path` only names it in messages.
+/// Parses a patchboard from text; `path` names it in messages and anchors
+/// its includes.
 pub fn parse_board(text: &str, path: &Path) -> Result<LoadedBoard, Problem> {
-    let source = SourceText::new(PathBuf::from(path), text.to_owned());
-    let file = parse_ron::<BoardFile>(&source, "patchboard")?;
-    Ok(LoadedBoard { file, source })
+    with_parts(SourceText::new(PathBuf::from(path), text.to_owned()))
+}
+
+fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
+    let mut file = parse_ron::<BoardFile>(&source, "patchboard")?;
+    let dir = source.path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut parts = Vec::new();
+    for inc in std::mem::take(&mut file.include) {
+        let part_src = read_source(&dir.join(&inc))?;
+        let part = parse_ron::<BoardFile>(&part_src, "patchboard part")?;
+        if !part.include.is_empty() {
+            let (l, c) = part_src.position(part_src.text.find("include").unwrap_or(0));
+            return Err(Problem::new("a part may not include further parts")
+                .at(&part_src, l, c)
+                .with_hint("list every part in the main board's `include`"));
+        }
+        merge(&mut file, part);
+        parts.push(part_src);
+    }
+    Ok(LoadedBoard { file, source, parts })
+}
+
+/// Adds a part's contents to a board; the board's own pots win.
+fn merge(board: &mut BoardFile, part: BoardFile) {
+    board.components.extend(part.components);
+    board.wires.extend(part.wires);
+    for (k, v) in part.pots {
+        board.pots.entry(k).or_insert(v);
+    }
+    board.variables.extend(part.variables);
+    board.recorder.extend(part.recorder);
+    board.meters.extend(part.meters);
+    board.parameters.extend(part.parameters);
 }
 
 /// Reads and parses a pot sheet file.

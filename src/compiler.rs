@@ -14,8 +14,8 @@ use std::collections::{BTreeMap, HashMap};
 
 use nalgebra::DMatrix;
 
-use crate::board::{BoardFile, ComponentSpec, IcSpec, LoadedBoard, LoadedSheet, Polarity};
-use crate::diagnostics::{Problem, Problems, SourceText};
+use crate::board::{BoardFile, ComponentSpec, CriterionSpec, IcSpec, Law, LoadedBoard, LoadedSheet, Polarity};
+use crate::diagnostics::{Problem, Problems, SourceText, locate_in};
 
 /// A sparse linear combination over the basis: `Σ coef · basis[index]`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -219,6 +219,12 @@ pub struct Program {
     pub recorder: Vec<usize>,
     /// Pot settings in force: (name, setting, where it came from).
     pub pots: Vec<(String, f64, String)>,
+    /// Physical parameters in force.
+    pub parameters: Vec<ParamValue>,
+    /// The sheet's weighted criterion, if it has one.
+    pub criterion: Option<CriterionSpec>,
+    /// Title of the pot sheet in use, if any.
+    pub sheet: Option<String>,
 }
 
 impl Program {
@@ -251,38 +257,120 @@ impl Program {
 /// Pot settings and where they come from, applied over the board's own sheet.
 #[derive(Debug, Clone, Default)]
 pub struct Settings<'a> {
-    /// A pot sheet file, overriding the board's `pots`.
+    /// A pot sheet file, overriding the board's `pots`, scales and parameters.
     pub sheet: Option<&'a LoadedSheet>,
-    /// Single overrides (`--pot P1=0.25`), applied last.
+    /// Single pot overrides (`--pot P1=0.25`), applied last.
     pub overrides: Vec<(String, f64)>,
+    /// Parameter values (`--set K3=250`), applied over the sheet's.
+    pub sets: Vec<(String, f64)>,
 }
 
-/// Where a pot setting came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Where a pot setting or parameter value came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Origin {
-    /// The board file's own `pots`.
+    /// The board file's own `pots` or parameter defaults.
     Board,
     /// The pot sheet file.
     Sheet,
     /// A `--pot NAME=VALUE` override.
     Override,
+    /// Set by this parameter.
+    Parameter(String),
+    /// A `--set NAME=VALUE`.
+    Set,
 }
 
 impl Origin {
     /// Short description for sheets and reports.
-    pub fn describe(self, settings: &Settings) -> String {
+    pub fn describe(&self, settings: &Settings) -> String {
         match self {
             Origin::Board => "board".into(),
-            Origin::Sheet => settings.sheet.map_or("sheet".into(), |s| {
-                format!("sheet {}", s.source.path.display())
-            }),
+            Origin::Sheet => settings
+                .sheet
+                .map_or("sheet".into(), |s| format!("sheet {}", s.source.path.display())),
             Origin::Override => "--pot".into(),
+            Origin::Parameter(name) => format!("from {name}"),
+            Origin::Set => "--set".into(),
         }
     }
 }
 
-/// The pot settings in force: the board's own, then the sheet's, then the
-/// overrides, each later one replacing an earlier. Not validated.
+/// A physical parameter's value in force, and the pots it sets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamValue {
+    /// Name (`K1`).
+    pub name: String,
+    /// Unit (`rad/g`).
+    pub unit: String,
+    /// What it is.
+    pub doc: String,
+    /// Value.
+    pub value: f64,
+    /// Pot setting per unit (or setting × value for a reciprocal law).
+    pub pot_per_unit: f64,
+    /// The mapping law.
+    pub law: Law,
+    /// Pot for values ≥ 0.
+    pub pot: String,
+    /// Pot for values < 0, if patched.
+    pub negative_pot: Option<String>,
+    /// Where the value came from.
+    pub origin: Origin,
+}
+
+impl ParamValue {
+    /// The pot settings this value asks for (possibly outside 0…1; the
+    /// compiler refuses those with a repatch hint).
+    pub fn pot_settings(&self) -> Vec<(String, f64)> {
+        match self.law {
+            Law::Reciprocal => vec![(self.pot.clone(), self.pot_per_unit / self.value)],
+            Law::Proportional => {
+                let k = self.pot_per_unit * self.value.abs();
+                match (&self.negative_pot, self.value < 0.0) {
+                    (Some(neg), true) => vec![(self.pot.clone(), 0.0), (neg.clone(), k)],
+                    (Some(neg), false) => vec![(self.pot.clone(), k), (neg.clone(), 0.0)],
+                    (None, _) => vec![(self.pot.clone(), self.pot_per_unit * self.value)],
+                }
+            }
+        }
+    }
+}
+
+/// The parameter values in force: board defaults, then the sheet, then
+/// `--set`. Not validated.
+pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue> {
+    board
+        .parameters
+        .iter()
+        .map(|p| {
+            let mut v = ParamValue {
+                name: p.name.clone(),
+                unit: p.unit.clone(),
+                doc: p.doc.clone(),
+                value: p.value,
+                pot_per_unit: p.pot_per_unit,
+                law: p.law,
+                pot: p.pot.clone(),
+                negative_pot: p.negative_pot.clone(),
+                origin: Origin::Board,
+            };
+            if let Some(s) = settings.sheet.and_then(|s| s.sheet.parameters.get(&p.name)) {
+                v.value = s.value;
+                v.pot_per_unit = s.pot_per_unit;
+                v.origin = Origin::Sheet;
+            }
+            if let Some((_, x)) = settings.sets.iter().rev().find(|(n, _)| *n == p.name) {
+                v.value = *x;
+                v.origin = Origin::Set;
+            }
+            v
+        })
+        .collect()
+}
+
+/// The pot settings in force: the board's own, then the sheet's, then those
+/// set by parameters, then the `--pot` overrides, each later one replacing an
+/// earlier. Not validated.
 pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f64, Origin)> {
     let mut merged: BTreeMap<String, (f64, Origin)> = BTreeMap::new();
     for (k, v) in &board.pots {
@@ -291,6 +379,11 @@ pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f6
     if let Some(s) = settings.sheet {
         for (k, v) in &s.sheet.pots {
             merged.insert(k.clone(), (*v, Origin::Sheet));
+        }
+    }
+    for p in parameter_table(board, settings) {
+        for (pot, v) in p.pot_settings() {
+            merged.insert(pot, (v, Origin::Parameter(p.name.clone())));
         }
     }
     for (k, v) in &settings.overrides {
@@ -303,50 +396,65 @@ pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f6
 const ALLOWED_GAINS: [u32; 2] = [1, 10];
 
 /// Compiles a board with its pot settings.
-pub fn compile(board: &LoadedBoard, settings: &Settings) -> Result<Program, Problems> {
+pub fn compile<'a>(board: &'a LoadedBoard, settings: &Settings<'a>) -> Result<Program, Problems> {
     Compiler::new(board).run(settings)
 }
 
 struct Compiler<'a> {
     file: &'a BoardFile,
-    src: &'a SourceText,
+    sheet: Option<&'a LoadedSheet>,
+    srcs: Vec<&'a SourceText>,
     problems: Problems,
     index: HashMap<&'a str, usize>,
 }
+
+/// A place in one of the board's files.
+type Loc<'a> = (&'a SourceText, (usize, usize));
 
 /// Where each component's input jacks are fed from.
 type Feeds = Vec<Vec<Option<usize>>>;
 
 impl<'a> Compiler<'a> {
     fn new(board: &'a LoadedBoard) -> Self {
+        // `sheet` is set by `run`, which has the settings.
         Self {
             file: &board.file,
-            src: &board.source,
+            sheet: None,
+            srcs: board.sources(),
             problems: Problems::default(),
             index: HashMap::new(),
         }
     }
 
-    fn at_component(&self, name: &str, nth: usize) -> (usize, usize) {
-        self.src.locate("components", name, nth)
+    fn at_component(&self, name: &str, nth: usize) -> Loc<'a> {
+        self.locate("components", name, nth)
     }
 
-    fn problem_at(&mut self, pos: (usize, usize), component: &str, message: String, hint: &str) {
-        let p = Problem::new(message)
-            .at(self.src, pos.0, pos.1)
-            .component(component)
-            .with_hint(hint);
+    fn locate(&self, section: &str, word: &str, nth: usize) -> Loc<'a> {
+        locate_in(&self.srcs, section, word, nth)
+    }
+
+    /// The start of a key in the main file.
+    fn at_key(&self, key: &str) -> Loc<'a> {
+        let main = self.srcs[0];
+        (main, main.position(main.text.find(key).unwrap_or(0)))
+    }
+
+    fn problem_at(&mut self, loc: Loc, component: &str, message: String, hint: &str) {
+        let (src, (l, c)) = loc;
+        let p = Problem::new(message).at(src, l, c).component(component).with_hint(hint);
         self.problems.push(p);
     }
 
-    fn run(mut self, settings: &Settings) -> Result<Program, Problems> {
+    fn run(mut self, settings: &Settings<'a>) -> Result<Program, Problems> {
+        self.sheet = settings.sheet;
         self.check_names();
         self.check_gains();
         let pot_settings = self.pot_settings(settings);
         let feeds = self.wire();
         let m = &self.file.machine;
         if !(m.reference > 0.0 && m.reference.is_finite()) {
-            let pos = self.src.locate("reference", "", 0);
+            let pos = self.at_key("reference");
             self.problem_at(
                 pos,
                 "machine",
@@ -362,9 +470,9 @@ impl<'a> Compiler<'a> {
             ("settle_tolerance", m.settle_tolerance),
         ] {
             if !(v > 0.0 && v.is_finite()) {
-                let (l, c) = self.src.position(self.src.text.find(key).unwrap_or(0));
+                let pos = self.at_key(key);
                 self.problem_at(
-                    (l, c),
+                    pos,
                     "machine",
                     format!("{key} = {v} must be a positive number"),
                     "see the defaults in docs/patchboard.md",
@@ -372,8 +480,9 @@ impl<'a> Compiler<'a> {
             }
         }
         if m.step > 0.0 && m.max_time > 0.0 && m.step > m.max_time {
+            let pos = self.at_key("machine");
             self.problem_at(
-                (1, 1),
+                pos,
                 "machine",
                 format!("step {} exceeds max_time {}", m.step, m.max_time),
                 "make the step smaller than the run",
@@ -386,7 +495,8 @@ impl<'a> Compiler<'a> {
         if !self.problems.0.is_empty() {
             return Err(self.problems);
         }
-        let program = self.build(&feeds, pot_settings);
+        let params = parameter_table(self.file, settings);
+        let program = self.build(&feeds, pot_settings, params);
         match program {
             Some(p) => self.problems.into_result(p),
             None => Err(self.problems),
@@ -453,16 +563,17 @@ impl<'a> Compiler<'a> {
     }
 
     fn pot_settings(&mut self, settings: &Settings) -> BTreeMap<String, (f64, String)> {
-        let board_src = self.src.clone();
+        self.check_parameters(settings);
+        let sheet_srcs: Vec<&SourceText> = settings.sheet.map(|s| &s.source).into_iter().collect();
         for (name, (v, origin)) in pot_table(self.file, settings) {
             let at = match origin {
-                Origin::Board => Some((board_src.clone(), board_src.locate("pots", &name, 0))),
-                Origin::Sheet => settings
-                    .sheet
-                    .map(|s| (s.source.clone(), s.source.locate("pots", &name, 0))),
+                Origin::Board => Some(self.locate("pots", &name, 0)),
+                Origin::Sheet => Some(locate_in(&sheet_srcs, "pots", &name, 0)),
                 Origin::Override => None,
+                // Checked, with a repatch hint, as parameters.
+                Origin::Parameter(_) | Origin::Set => continue,
             };
-            self.check_pot(&name, v, at.as_ref().map(|(s, p)| (s, *p)));
+            self.check_pot(&name, v, at);
         }
         let merged: BTreeMap<String, (f64, String)> = pot_table(self.file, settings)
             .into_iter()
@@ -484,7 +595,106 @@ impl<'a> Compiler<'a> {
         merged
     }
 
-    fn check_pot(&mut self, name: &str, v: f64, at: Option<(&SourceText, (usize, usize))>) {
+    /// Every parameter's pots exist and get settings within 0…1; otherwise
+    /// the problem says which repatch would serve.
+    fn check_parameters(&mut self, settings: &Settings) {
+        let names: Vec<&str> = self.file.parameters.iter().map(|p| p.name.as_str()).collect();
+        let list = if names.is_empty() { "none".to_string() } else { names.join(", ") };
+        for (n, _) in &settings.sets {
+            if !names.contains(&n.as_str()) {
+                self.problems.push(
+                    Problem::new(format!("`{n}` is not a parameter of this board"))
+                        .component(n)
+                        .with_hint(format!("the parameters are: {list}")),
+                );
+            }
+        }
+        if let Some(s) = settings.sheet {
+            for n in s.sheet.parameters.keys() {
+                if !names.contains(&n.as_str()) {
+                    let (src, (l, c)) = locate_in(&[&s.source], "parameters", n, 0);
+                    self.problems.push(
+                        Problem::new(format!("`{n}` is not a parameter of this board"))
+                            .at(src, l, c)
+                            .component(n)
+                            .with_hint(format!("the parameters are: {list}")),
+                    );
+                }
+            }
+        }
+        for p in parameter_table(self.file, settings) {
+            let loc = self.locate("parameters", &p.name, 0);
+            for pot in std::iter::once(&p.pot).chain(p.negative_pot.as_ref()) {
+                if !matches!(self.index.get(pot.as_str()).map(|&i| &self.file.components[i]), Some(ComponentSpec::Pot { .. })) {
+                    self.problem_at(loc, &p.name, format!("parameter {} sets `{pot}`, which is not a pot on this board", p.name), "name a pot in `pot` / `negative_pot`");
+                }
+            }
+            let value = format!("{} = {} {}", p.name, p.value, p.unit);
+            if !p.value.is_finite() || (p.law == Law::Reciprocal && p.value <= 0.0) {
+                self.problems.push(
+                    Problem::new(format!("{value} is not a usable value"))
+                        .component(&p.name)
+                        .with_hint("give a positive, finite value"),
+                );
+                continue;
+            }
+            if p.value < 0.0 && p.law == Law::Proportional && p.negative_pot.is_none() {
+                self.problems.push(
+                    Problem::new(format!("{value} is negative, and this patch has no inverted feed for {}", p.name))
+                        .component(&p.name)
+                        .with_hint(format!(
+                            "patch a second pot from the inverted signal and name it as `negative_pot` of {}",
+                            p.name
+                        )),
+                );
+                continue;
+            }
+            for (pot, k) in p.pot_settings() {
+                if k > 1.0 {
+                    let hint = self.repatch_hint(&pot, k);
+                    self.problems.push(
+                        Problem::new(format!("{value} needs pot {pot} at {k:.4}, above 1.0000"))
+                            .component(&p.name)
+                            .with_hint(hint),
+                    );
+                }
+            }
+        }
+    }
+
+    /// What repatch would let pot `pot` serve a coefficient of `k` > 1.
+    fn repatch_hint(&self, pot: &str, k: f64) -> String {
+        let fed: Vec<(String, u32)> = self
+            .file
+            .wires
+            .iter()
+            .filter(|(from, _)| from == pot)
+            .filter_map(|(_, to)| {
+                let (comp, jack) = to.split_once('.')?;
+                let c = &self.file.components[*self.index.get(comp)?];
+                let j: usize = jack.strip_prefix("in")?.parse().ok()?;
+                match c {
+                    ComponentSpec::Integrator { inputs, .. } | ComponentSpec::Summer { inputs, .. } => {
+                        Some((to.clone(), *inputs.get(j - 1)?))
+                    }
+                    _ => None,
+                }
+            })
+            .collect();
+        match fed.first() {
+            Some((jack, 1)) => format!(
+                "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input (the pot would then read {:.4})",
+                k / 10.0
+            ),
+            Some((jack, _)) => format!(
+                "{pot} already feeds {jack} at gain 10: put a gain-10 summer between the pot and {jack} (pot {:.4}), or lower that variable's scale factor",
+                k / 10.0
+            ),
+            None => "feed the pot's output into a gain-10 input or through another amplifier".into(),
+        }
+    }
+
+    fn check_pot(&mut self, name: &str, v: f64, at: Option<Loc>) {
         let is_pot = matches!(
             self.index.get(name).map(|&i| &self.file.components[i]),
             Some(ComponentSpec::Pot { .. })
@@ -549,11 +759,11 @@ impl<'a> Compiler<'a> {
         let mut seen_to: HashMap<&str, usize> = HashMap::new();
         for (from, to) in &self.file.wires {
             let nth = seen_to.entry(to.as_str()).or_insert(0);
-            let pos = self.src.locate("wires", to, *nth);
+            let pos = self.locate("wires", to, *nth);
             *nth += 1;
             let src_idx = self.index.get(from.as_str()).copied();
             if src_idx.is_none() {
-                let pos_from = self.src.locate("wires", from, 0);
+                let pos_from = self.locate("wires", from, 0);
                 self.problem_at(
                     pos_from,
                     from,
@@ -666,7 +876,7 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn build(&mut self, feeds: &Feeds, pots: BTreeMap<String, (f64, String)>) -> Option<Program> {
+    fn build(&mut self, feeds: &Feeds, pots: BTreeMap<String, (f64, String)>, parameters: Vec<ParamValue>) -> Option<Program> {
         let comps = &self.file.components;
         let reference = self.file.machine.reference;
         // Numbering: states, then squarers in dependency order.
@@ -758,7 +968,9 @@ impl<'a> Compiler<'a> {
                 Some(y) if y.iter().all(|v| v.is_finite()) => y,
                 _ => {
                     let names: Vec<&str> = linear.iter().map(|&i| comps[i].name()).collect();
-                    self.problem_at((1, 1), names.first().copied().unwrap_or("board"), "the algebraic loop through summers and pots has no unique solution (loop gain exactly 1)".into(), "change a pot in the loop or break it with an integrator");
+                    let first = names.first().copied().unwrap_or("board");
+                    let pos = self.at_component(first, 0);
+                    self.problem_at(pos, first, "the algebraic loop through summers and pots has no unique solution (loop gain exactly 1)".into(), "change a pot in the loop or break it with an integrator");
                     return None;
                 }
             }
@@ -864,9 +1076,9 @@ impl<'a> Compiler<'a> {
         let meters = self.meters(&components, &variables, &state_of);
         let recorder = self.recorder();
         let m = &self.file.machine;
-        let t = &self.file.time;
+        let t = self.sheet.and_then(|s| s.sheet.time.as_ref()).unwrap_or(&self.file.time);
         if !(t.problem_per_macsec > 0.0 && t.real_seconds_per_macsec > 0.0) {
-            let pos = self.src.locate("time", "", 0);
+            let pos = self.at_key("time");
             self.problem_at(
                 pos,
                 "time",
@@ -899,13 +1111,33 @@ impl<'a> Compiler<'a> {
             meters,
             recorder,
             pots: pots.into_iter().map(|(k, (v, o))| (k, v, o)).collect(),
+            parameters,
+            criterion: self.sheet.and_then(|s| s.sheet.criterion.clone()),
+            sheet: self.sheet.map(|s| s.sheet.title.clone()),
         })
     }
 
     fn variables(&mut self) -> Vec<Variable> {
         let mut out = Vec::new();
+        if let Some(sheet) = self.sheet {
+            for name in sheet.sheet.scales.keys() {
+                if !self.file.variables.iter().any(|v| &v.name == name) {
+                    let (src, (l, c)) = locate_in(&[&sheet.source], "scales", name, 0);
+                    self.problems.push(
+                        Problem::new(format!("scale factor for `{name}`, which the board does not declare"))
+                            .at(src, l, c)
+                            .component(name)
+                            .with_hint("the sheet's `scales` name variables of the board's `variables`"),
+                    );
+                }
+            }
+        }
+        let sheet = self.sheet;
+        let scale_of = move |name: &str, board: f64| -> f64 {
+            sheet.and_then(|s| s.sheet.scales.get(name).copied()).unwrap_or(board)
+        };
         for (k, v) in self.file.variables.iter().enumerate() {
-            let pos = self.src.locate("variables", &v.at, 0);
+            let pos = self.locate("variables", &v.at, 0);
             match self.index.get(v.at.as_str()) {
                 None => self.problem_at(
                     pos,
@@ -917,7 +1149,8 @@ impl<'a> Compiler<'a> {
                     "name the amplifier whose output carries it",
                 ),
                 Some(&at) => {
-                    if !(v.volts_per_unit.is_finite() && v.volts_per_unit != 0.0) {
+                    let volts_per_unit = scale_of(&v.name, v.volts_per_unit);
+                    if !(volts_per_unit.is_finite() && volts_per_unit != 0.0) {
                         self.problem_at(
                             pos,
                             &v.name,
@@ -940,7 +1173,7 @@ impl<'a> Compiler<'a> {
                         name: v.name.clone(),
                         unit: v.unit.clone(),
                         at,
-                        volts_per_unit: v.volts_per_unit,
+                        volts_per_unit,
                     });
                 }
             }
@@ -954,7 +1187,7 @@ impl<'a> Compiler<'a> {
             match self.index.get(name.as_str()) {
                 Some(&i) => out.push(i),
                 None => {
-                    let pos = self.src.locate("recorder", name, 0);
+                    let pos = self.locate("recorder", name, 0);
                     self.problem_at(
                         pos,
                         name,
@@ -970,7 +1203,7 @@ impl<'a> Compiler<'a> {
     fn meters(&mut self, comps: &[Component], vars: &[Variable], state_of: &[usize]) -> Vec<Meter> {
         let mut out = Vec::new();
         for m in &self.file.meters {
-            let pos = self.src.locate("meters", &m.integrator, 0);
+            let pos = self.locate("meters", &m.integrator, 0);
             let Some(&i) = self.index.get(m.integrator.as_str()) else {
                 self.problem_at(
                     pos,
@@ -983,7 +1216,7 @@ impl<'a> Compiler<'a> {
                 );
                 continue;
             };
-            match trace_meter(comps, vars, i, self.file.machine.reference) {
+            match trace_meter(comps, vars, i, self.file.machine.reference, m.variable.as_deref()) {
                 Ok((after, squarer, before, variable)) => {
                     if let ComponentSpec::Integrator { ic, .. } = &self.file.components[i]
                         && *ic != IcSpec::Zero
@@ -1026,6 +1259,7 @@ fn trace_meter(
     vars: &[Variable],
     meter: usize,
     reference: f64,
+    wanted: Option<&str>,
 ) -> Result<MeterChain, String> {
     let c = &comps[meter];
     if !matches!(c.kind, Kind::Integrator { .. }) {
@@ -1071,7 +1305,7 @@ fn trace_meter(
     let mut before = Vec::new();
     cur = comps[cur].inputs[0].0;
     loop {
-        if let Some(v) = vars.iter().position(|v| v.at == cur) {
+        if let Some(v) = vars.iter().position(|v| v.at == cur && wanted.is_none_or(|w| v.name == w)) {
             return Ok((after, squarer, before, v));
         }
         let k = &comps[cur];

@@ -43,6 +43,16 @@ struct PotArgs {
     /// Set one pot, e.g. --pot P1=0.1250 (repeatable; applied last).
     #[arg(long = "pot", value_name = "NAME=VALUE", value_parser = parse_assignment)]
     pot: Vec<(String, f64)>,
+    /// Set a physical parameter, e.g. --set K3=250 (repeatable); its pots
+    /// follow through the scale factors.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    set: Vec<(String, f64)>,
+}
+
+impl PotArgs {
+    fn settings<'a>(&self, sheet: Option<&'a LoadedSheet>) -> Settings<'a> {
+        Settings { sheet, overrides: self.pot.clone(), sets: self.set.clone() }
+    }
 }
 
 #[derive(Args, Debug)]
@@ -97,10 +107,7 @@ fn main() -> ExitCode {
         Some(Command::Show(args)) => cmd_show(&args),
         None => cmd_run(&RunArgs {
             board: default_board(),
-            pots: PotArgs {
-                pots: None,
-                pot: Vec::new(),
-            },
+            pots: PotArgs { pots: None, pot: Vec::new(), set: Vec::new() },
             out: PathBuf::from("out"),
             csv: true,
             no_plot: false,
@@ -147,25 +154,19 @@ fn load(board: &Path, pots: &PotArgs) -> Result<(LoadedBoard, Option<LoadedSheet
     Ok((b, s))
 }
 
-fn compile(b: &LoadedBoard, s: Option<&LoadedSheet>, pots: &PotArgs) -> Result<Program> {
-    let settings = Settings {
-        sheet: s,
-        overrides: pots.pot.clone(),
-    };
-    compiler::compile(b, &settings).map_err(anyhow::Error::new)
+fn compile<'a>(b: &'a LoadedBoard, s: Option<&'a LoadedSheet>, pots: &PotArgs) -> Result<Program> {
+    compiler::compile(b, &pots.settings(s)).map_err(anyhow::Error::new)
 }
 
 fn cmd_show(args: &ShowArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, &args.pots)?;
-    let settings = Settings {
-        sheet: s.as_ref(),
-        overrides: args.pots.pot.clone(),
-    };
+    let settings = args.pots.settings(s.as_ref());
     let table = compiler::pot_table(&b.file, &settings)
         .into_iter()
         .map(|(k, (v, o))| (k, (v, o.describe(&settings))))
         .collect();
-    print!("{}", sheet::setting_sheet(&b, &table));
+    let params = compiler::parameter_table(&b.file, &settings);
+    print!("{}", sheet::setting_sheet(&b, &table, &params));
     Ok(ExitCode::SUCCESS)
 }
 

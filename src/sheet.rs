@@ -7,11 +7,12 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::board::{ComponentSpec, IcSpec, LoadedBoard, Polarity};
+use crate::board::{ComponentSpec, IcSpec, Law, LoadedBoard, Polarity};
+use crate::compiler::ParamValue;
 
 /// Renders the setting sheet of a board with the given pot settings (name →
-/// (setting, origin)).
-pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>) -> String {
+/// (setting, origin)) and parameter values.
+pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>, params: &[ParamValue]) -> String {
     let f = &board.file;
     let mut s = String::new();
     let m = &f.machine;
@@ -151,6 +152,25 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
         .collect();
     if !refs.is_empty() {
         let _ = writeln!(s, "\nREFERENCE     {}", refs.join("; "));
+    }
+    if !params.is_empty() {
+        let _ = writeln!(s, "\nPARAMETERS (set pots through the scale factors)");
+        for p in params {
+            let law = match p.law {
+                Law::Proportional => format!("{} per {}", p.pot_per_unit, p.unit),
+                Law::Reciprocal => format!("{} / value", p.pot_per_unit),
+            };
+            let pots: Vec<String> = p.pot_settings().iter().map(|(n, v)| format!("{n} = {v:.4}")).collect();
+            let _ = writeln!(
+                s,
+                "  {:<4} = {:<10} {:<18} sets {}  (pot {law}){}",
+                p.name,
+                p.value,
+                p.unit,
+                pots.join(", "),
+                if p.doc.is_empty() { String::new() } else { format!("  — {}", p.doc) }
+            );
+        }
     }
     let _ = writeln!(s, "\nSCALE FACTORS");
     for v in &f.variables {

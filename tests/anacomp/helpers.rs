@@ -28,6 +28,7 @@ pub fn compile_with(b: &LoadedBoard, overrides: &[(&str, f64)]) -> Result<Progra
     let settings = Settings {
         sheet: None,
         overrides: overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        sets: Vec::new(),
     };
     compiler::compile(b, &settings)
 }
