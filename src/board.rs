@@ -38,8 +38,10 @@ pub struct BoardFile {
     #[serde(default)]
     pub include: Vec<String>,
     /// The amplifiers, pots, squarers and reference sources on the panel.
+    #[serde(default)]
     pub components: Vec<ComponentSpec>,
     /// Patch cords: `(output, input jack)`, e.g. `("P1", "I1.in2")`.
+    #[serde(default)]
     pub wires: Vec<(String, String)>,
     /// The board's own pot sheet: pot name → setting 0.0000…1.0000.
     #[serde(default)]
@@ -300,9 +302,10 @@ pub struct PotSheet {
     /// Parameter name → value and pot per unit, replacing the board's.
     #[serde(default)]
     pub parameters: BTreeMap<String, ParameterSetting>,
-    /// The weighted mean-square criterion for this setting.
+    /// Weighted mean-square criteria for this setting; the first is the one
+    /// the optimiser minimises.
     #[serde(default)]
-    pub criterion: Option<CriterionSpec>,
+    pub criteria: Vec<CriterionSpec>,
 }
 
 /// A parameter's value and scaling on one pot sheet.
@@ -371,7 +374,11 @@ pub fn parse_board(text: &str, path: &Path) -> Result<LoadedBoard, Problem> {
 
 fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
     let mut file = parse_ron::<BoardFile>(&source, "patchboard")?;
-    let dir = source.path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let dir = source
+        .path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
     let mut parts = Vec::new();
     for inc in std::mem::take(&mut file.include) {
         let part_src = read_source(&dir.join(&inc))?;
@@ -385,7 +392,11 @@ fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
         merge(&mut file, part);
         parts.push(part_src);
     }
-    Ok(LoadedBoard { file, source, parts })
+    Ok(LoadedBoard {
+        file,
+        source,
+        parts,
+    })
 }
 
 /// Adds a part's contents to a board; the board's own pots win.
@@ -418,6 +429,7 @@ fn read_source(path: &Path) -> Result<SourceText, Problem> {
 
 fn parse_ron<T: for<'de> Deserialize<'de>>(source: &SourceText, what: &str) -> Result<T, Problem> {
     ron::Options::default()
+        .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
         .from_str::<T>(&source.text)
         .map_err(|e| {
             Problem::new(format!("not a valid {what}: {}", e.code))

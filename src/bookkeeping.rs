@@ -112,6 +112,8 @@ fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
     let unit = &var.unit;
     let result_unit = if unit.is_empty() {
         program.time.problem_unit.clone()
+    } else if unit.contains('/') {
+        format!("({unit})²·{}", program.time.problem_unit)
     } else {
         format!("{unit}²·{}", program.time.problem_unit)
     };

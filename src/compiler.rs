@@ -14,7 +14,9 @@ use std::collections::{BTreeMap, HashMap};
 
 use nalgebra::DMatrix;
 
-use crate::board::{BoardFile, ComponentSpec, CriterionSpec, IcSpec, Law, LoadedBoard, LoadedSheet, Polarity};
+use crate::board::{
+    BoardFile, ComponentSpec, CriterionSpec, IcSpec, Law, LoadedBoard, LoadedSheet, Polarity,
+};
 use crate::diagnostics::{Problem, Problems, SourceText, locate_in};
 
 /// A sparse linear combination over the basis: `Σ coef · basis[index]`.
@@ -221,8 +223,8 @@ pub struct Program {
     pub pots: Vec<(String, f64, String)>,
     /// Physical parameters in force.
     pub parameters: Vec<ParamValue>,
-    /// The sheet's weighted criterion, if it has one.
-    pub criterion: Option<CriterionSpec>,
+    /// The sheet's weighted criteria (the first is minimised).
+    pub criteria: Vec<CriterionSpec>,
     /// Title of the pot sheet in use, if any.
     pub sheet: Option<String>,
 }
@@ -285,9 +287,9 @@ impl Origin {
     pub fn describe(&self, settings: &Settings) -> String {
         match self {
             Origin::Board => "board".into(),
-            Origin::Sheet => settings
-                .sheet
-                .map_or("sheet".into(), |s| format!("sheet {}", s.source.path.display())),
+            Origin::Sheet => settings.sheet.map_or("sheet".into(), |s| {
+                format!("sheet {}", s.source.path.display())
+            }),
             Origin::Override => "--pot".into(),
             Origin::Parameter(name) => format!("from {name}"),
             Origin::Set => "--set".into(),
@@ -442,7 +444,10 @@ impl<'a> Compiler<'a> {
 
     fn problem_at(&mut self, loc: Loc, component: &str, message: String, hint: &str) {
         let (src, (l, c)) = loc;
-        let p = Problem::new(message).at(src, l, c).component(component).with_hint(hint);
+        let p = Problem::new(message)
+            .at(src, l, c)
+            .component(component)
+            .with_hint(hint);
         self.problems.push(p);
     }
 
@@ -598,8 +603,17 @@ impl<'a> Compiler<'a> {
     /// Every parameter's pots exist and get settings within 0…1; otherwise
     /// the problem says which repatch would serve.
     fn check_parameters(&mut self, settings: &Settings) {
-        let names: Vec<&str> = self.file.parameters.iter().map(|p| p.name.as_str()).collect();
-        let list = if names.is_empty() { "none".to_string() } else { names.join(", ") };
+        let names: Vec<&str> = self
+            .file
+            .parameters
+            .iter()
+            .map(|p| p.name.as_str())
+            .collect();
+        let list = if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        };
         for (n, _) in &settings.sets {
             if !names.contains(&n.as_str()) {
                 self.problems.push(
@@ -625,8 +639,21 @@ impl<'a> Compiler<'a> {
         for p in parameter_table(self.file, settings) {
             let loc = self.locate("parameters", &p.name, 0);
             for pot in std::iter::once(&p.pot).chain(p.negative_pot.as_ref()) {
-                if !matches!(self.index.get(pot.as_str()).map(|&i| &self.file.components[i]), Some(ComponentSpec::Pot { .. })) {
-                    self.problem_at(loc, &p.name, format!("parameter {} sets `{pot}`, which is not a pot on this board", p.name), "name a pot in `pot` / `negative_pot`");
+                if !matches!(
+                    self.index
+                        .get(pot.as_str())
+                        .map(|&i| &self.file.components[i]),
+                    Some(ComponentSpec::Pot { .. })
+                ) {
+                    self.problem_at(
+                        loc,
+                        &p.name,
+                        format!(
+                            "parameter {} sets `{pot}`, which is not a pot on this board",
+                            p.name
+                        ),
+                        "name a pot in `pot` / `negative_pot`",
+                    );
                 }
             }
             let value = format!("{} = {} {}", p.name, p.value, p.unit);
@@ -674,7 +701,8 @@ impl<'a> Compiler<'a> {
                 let c = &self.file.components[*self.index.get(comp)?];
                 let j: usize = jack.strip_prefix("in")?.parse().ok()?;
                 match c {
-                    ComponentSpec::Integrator { inputs, .. } | ComponentSpec::Summer { inputs, .. } => {
+                    ComponentSpec::Integrator { inputs, .. }
+                    | ComponentSpec::Summer { inputs, .. } => {
                         Some((to.clone(), *inputs.get(j - 1)?))
                     }
                     _ => None,
@@ -690,7 +718,9 @@ impl<'a> Compiler<'a> {
                 "{pot} already feeds {jack} at gain 10: put a gain-10 summer between the pot and {jack} (pot {:.4}), or lower that variable's scale factor",
                 k / 10.0
             ),
-            None => "feed the pot's output into a gain-10 input or through another amplifier".into(),
+            None => {
+                "feed the pot's output into a gain-10 input or through another amplifier".into()
+            }
         }
     }
 
@@ -876,7 +906,12 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn build(&mut self, feeds: &Feeds, pots: BTreeMap<String, (f64, String)>, parameters: Vec<ParamValue>) -> Option<Program> {
+    fn build(
+        &mut self,
+        feeds: &Feeds,
+        pots: BTreeMap<String, (f64, String)>,
+        parameters: Vec<ParamValue>,
+    ) -> Option<Program> {
         let comps = &self.file.components;
         let reference = self.file.machine.reference;
         // Numbering: states, then squarers in dependency order.
@@ -1076,7 +1111,10 @@ impl<'a> Compiler<'a> {
         let meters = self.meters(&components, &variables, &state_of);
         let recorder = self.recorder();
         let m = &self.file.machine;
-        let t = self.sheet.and_then(|s| s.sheet.time.as_ref()).unwrap_or(&self.file.time);
+        let t = self
+            .sheet
+            .and_then(|s| s.sheet.time.as_ref())
+            .unwrap_or(&self.file.time);
         if !(t.problem_per_macsec > 0.0 && t.real_seconds_per_macsec > 0.0) {
             let pos = self.at_key("time");
             self.problem_at(
@@ -1112,7 +1150,10 @@ impl<'a> Compiler<'a> {
             recorder,
             pots: pots.into_iter().map(|(k, (v, o))| (k, v, o)).collect(),
             parameters,
-            criterion: self.sheet.and_then(|s| s.sheet.criterion.clone()),
+            criteria: self
+                .sheet
+                .map(|s| s.sheet.criteria.clone())
+                .unwrap_or_default(),
             sheet: self.sheet.map(|s| s.sheet.title.clone()),
         })
     }
@@ -1124,17 +1165,23 @@ impl<'a> Compiler<'a> {
                 if !self.file.variables.iter().any(|v| &v.name == name) {
                     let (src, (l, c)) = locate_in(&[&sheet.source], "scales", name, 0);
                     self.problems.push(
-                        Problem::new(format!("scale factor for `{name}`, which the board does not declare"))
-                            .at(src, l, c)
-                            .component(name)
-                            .with_hint("the sheet's `scales` name variables of the board's `variables`"),
+                        Problem::new(format!(
+                            "scale factor for `{name}`, which the board does not declare"
+                        ))
+                        .at(src, l, c)
+                        .component(name)
+                        .with_hint(
+                            "the sheet's `scales` name variables of the board's `variables`",
+                        ),
                     );
                 }
             }
         }
         let sheet = self.sheet;
         let scale_of = move |name: &str, board: f64| -> f64 {
-            sheet.and_then(|s| s.sheet.scales.get(name).copied()).unwrap_or(board)
+            sheet
+                .and_then(|s| s.sheet.scales.get(name).copied())
+                .unwrap_or(board)
         };
         for (k, v) in self.file.variables.iter().enumerate() {
             let pos = self.locate("variables", &v.at, 0);
@@ -1216,7 +1263,13 @@ impl<'a> Compiler<'a> {
                 );
                 continue;
             };
-            match trace_meter(comps, vars, i, self.file.machine.reference, m.variable.as_deref()) {
+            match trace_meter(
+                comps,
+                vars,
+                i,
+                self.file.machine.reference,
+                m.variable.as_deref(),
+            ) {
                 Ok((after, squarer, before, variable)) => {
                     if let ComponentSpec::Integrator { ic, .. } = &self.file.components[i]
                         && *ic != IcSpec::Zero
@@ -1305,7 +1358,10 @@ fn trace_meter(
     let mut before = Vec::new();
     cur = comps[cur].inputs[0].0;
     loop {
-        if let Some(v) = vars.iter().position(|v| v.at == cur && wanted.is_none_or(|w| v.name == w)) {
+        if let Some(v) = vars
+            .iter()
+            .position(|v| v.at == cur && wanted.is_none_or(|w| v.name == w))
+        {
             return Ok((after, squarer, before, v));
         }
         let k = &comps[cur];

@@ -47,12 +47,20 @@ impl SourceText {
 /// Finds the `nth` (0-based) occurrence of `"word"` after `section` across
 /// several files in order (a board and its parts); falls back to the start
 /// of `section` in the first file.
-pub fn locate_in<'a>(sources: &[&'a SourceText], section: &str, word: &str, nth: usize) -> (&'a SourceText, (usize, usize)) {
+pub fn locate_in<'a>(
+    sources: &[&'a SourceText],
+    section: &str,
+    word: &str,
+    nth: usize,
+) -> (&'a SourceText, (usize, usize)) {
     let quoted = format!("\"{word}\"");
     let mut left = nth;
     for src in sources {
         let start = src.text.find(section).unwrap_or(0);
-        let hits: Vec<usize> = src.text[start..].match_indices(&quoted).map(|(i, _)| start + i).collect();
+        let hits: Vec<usize> = src.text[start..]
+            .match_indices(&quoted)
+            .map(|(i, _)| start + i)
+            .collect();
         if left < hits.len() {
             return (src, src.position(hits[left]));
         }

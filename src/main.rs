@@ -51,7 +51,11 @@ struct PotArgs {
 
 impl PotArgs {
     fn settings<'a>(&self, sheet: Option<&'a LoadedSheet>) -> Settings<'a> {
-        Settings { sheet, overrides: self.pot.clone(), sets: self.set.clone() }
+        Settings {
+            sheet,
+            overrides: self.pot.clone(),
+            sets: self.set.clone(),
+        }
     }
 }
 
@@ -107,7 +111,11 @@ fn main() -> ExitCode {
         Some(Command::Show(args)) => cmd_show(&args),
         None => cmd_run(&RunArgs {
             board: default_board(),
-            pots: PotArgs { pots: None, pot: Vec::new(), set: Vec::new() },
+            pots: PotArgs {
+                pots: None,
+                pot: Vec::new(),
+                set: Vec::new(),
+            },
             out: PathBuf::from("out"),
             csv: true,
             no_plot: false,

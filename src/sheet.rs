@@ -12,7 +12,11 @@ use crate::compiler::ParamValue;
 
 /// Renders the setting sheet of a board with the given pot settings (name →
 /// (setting, origin)) and parameter values.
-pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>, params: &[ParamValue]) -> String {
+pub fn setting_sheet(
+    board: &LoadedBoard,
+    pots: &BTreeMap<String, (f64, String)>,
+    params: &[ParamValue],
+) -> String {
     let f = &board.file;
     let mut s = String::new();
     let m = &f.machine;
@@ -160,7 +164,11 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
                 Law::Proportional => format!("{} per {}", p.pot_per_unit, p.unit),
                 Law::Reciprocal => format!("{} / value", p.pot_per_unit),
             };
-            let pots: Vec<String> = p.pot_settings().iter().map(|(n, v)| format!("{n} = {v:.4}")).collect();
+            let pots: Vec<String> = p
+                .pot_settings()
+                .iter()
+                .map(|(n, v)| format!("{n} = {v:.4}"))
+                .collect();
             let _ = writeln!(
                 s,
                 "  {:<4} = {:<10} {:<18} sets {}  (pot {law}){}",
@@ -168,7 +176,11 @@ pub fn setting_sheet(board: &LoadedBoard, pots: &BTreeMap<String, (f64, String)>
                 p.value,
                 p.unit,
                 pots.join(", "),
-                if p.doc.is_empty() { String::new() } else { format!("  — {}", p.doc) }
+                if p.doc.is_empty() {
+                    String::new()
+                } else {
+                    format!("  — {}", p.doc)
+                }
             );
         }
     }

@@ -76,3 +76,109 @@ fn closed_form_and_lyapunov_agree_on_fig3() {
     // The closed form satisfies its own initial conditions.
     assert!(second_order_x(1.2, 10.0, 0.1, 0.0).abs() < 1e-12);
 }
+
+/// A flight condition of McClean (1960) in its *physical* nondimensional
+/// form (Eqs. 3.1 and 4.1), coefficients copied from the paper:
+/// `(m_a D + z_a) α − m_a q̂ + 0.24 η = −z_a α_g`,
+/// `(4.2 D + c_a) α + (i_q D + 22.9) q̂ + 0.72 η = (18.7 D − c_a) α_g`,
+/// `n = n_q (q̂ − Dα)`, `(K1 + K2 D) n + (K3 + K4 D) q̂ − (1 + T D) η = 0`,
+/// `α_g = a_g0 e^(−0.0115 t̂)`; `t̂ = airsec_per_s · t`.
+#[derive(Debug, Clone, Copy)]
+pub struct Flight {
+    pub m_a: f64,
+    pub z_a: f64,
+    pub c_a: f64,
+    pub i_q: f64,
+    pub n_q: f64,
+    pub t_lag: f64,
+    pub a_g0: f64,
+    pub airsec_per_s: f64,
+}
+
+/// Cruise, Eq. 3.1.
+pub const CRUISE: Flight = Flight {
+    m_a: 544.0,
+    z_a: 4.90,
+    c_a: 0.488,
+    i_q: 1900.0,
+    n_q: 2160.0,
+    t_lag: 10.0,
+    a_g0: 0.00208,
+    airsec_per_s: 95.3,
+};
+/// Landing approach, Eq. 4.1.
+pub const LANDING: Flight = Flight {
+    m_a: 204.0,
+    z_a: 4.8,
+    c_a: 0.478,
+    i_q: 710.0,
+    n_q: 348.0,
+    t_lag: 4.0,
+    a_g0: -0.00517,
+    airsec_per_s: 38.2,
+};
+
+/// Mean squares by Etkin's theorem, from the physical equations.
+#[derive(Debug, Clone, Copy)]
+pub struct PhysicalMeanSquares {
+    /// `∫ n² dt̂`, g².
+    pub n2: f64,
+    /// `∫ q² dt̂` with q in rad/s real time, (rad/s)².
+    pub q2: f64,
+    /// `∫ η² dt̂`, rad².
+    pub eta2: f64,
+    /// `n(0+)`, g.
+    pub n0: f64,
+    /// `q̂(0+)`, rad/airsec.
+    pub q0: f64,
+}
+
+/// Solves the physical equations exactly: state `(α, w, y, α_g)` with
+/// `i_q q̂ = w + 18.7 α_g − 4.2 α` (the moment equation integrated once, so
+/// the gust step gives the jump in q̂) and `T η = K2 n + K4 q̂ + y` (the
+/// autopilot integrated once). `Dα`, `n`, `η` solve a 3×3 linear system at
+/// every state; the integral squares come from the Lyapunov equation.
+pub fn airplane_exact(f: Flight, k: [f64; 4]) -> PhysicalMeanSquares {
+    let [k1, k2, k3, k4] = k;
+    // q̂ as a row over the state (α, w, y, α_g).
+    let qrow = DVector::from_vec(vec![-4.2 / f.i_q, 1.0 / f.i_q, 0.0, 18.7 / f.i_q]);
+    // Unknowns u = (Dα, n, η): M u = N x.
+    let m = DMatrix::from_row_slice(
+        3,
+        3,
+        &[f.m_a, 0.0, 0.24, f.n_q, 1.0, 0.0, 0.0, -k2, f.t_lag],
+    );
+    let mut nmat = DMatrix::<f64>::zeros(3, 4);
+    for j in 0..4 {
+        let e_a = if j == 0 { 1.0 } else { 0.0 };
+        let e_y = if j == 2 { 1.0 } else { 0.0 };
+        let e_g = if j == 3 { 1.0 } else { 0.0 };
+        nmat[(0, j)] = -f.z_a * e_a + f.m_a * qrow[j] - f.z_a * e_g;
+        nmat[(1, j)] = f.n_q * qrow[j];
+        nmat[(2, j)] = k4 * qrow[j] + e_y;
+    }
+    let u = m.lu().solve(&nmat).expect("solvable");
+    let (da, n, eta) = (
+        u.row(0).transpose(),
+        u.row(1).transpose(),
+        u.row(2).transpose(),
+    );
+    let e = |j: usize| DVector::from_fn(4, |i, _| if i == j { 1.0 } else { 0.0 });
+    let dw = -(e(0) * f.c_a + &qrow * 22.9 + &eta * 0.72 + e(3) * f.c_a);
+    let dy = &n * k1 + &qrow * k3 - &eta;
+    let dg = e(3) * -0.0115;
+    let mut a = DMatrix::<f64>::zeros(4, 4);
+    for (r, row) in [da, dw, dy, dg].iter().enumerate() {
+        for c in 0..4 {
+            a[(r, c)] = row[c];
+        }
+    }
+    let x0 = DVector::from_vec(vec![0.0, 0.0, 0.0, f.a_g0]);
+    PhysicalMeanSquares {
+        n2: lyapunov_integral_square(&a, &x0, &n),
+        q2: lyapunov_integral_square(&a, &x0, &qrow) * f.airsec_per_s * f.airsec_per_s,
+        eta2: lyapunov_integral_square(&a, &x0, &eta),
+        n0: n.dot(&x0),
+        q0: qrow.dot(&x0),
+    }
+}

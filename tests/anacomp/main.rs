@@ -1,6 +1,7 @@
 //! The one integration-test binary: reference solutions, the machine's
 //! conventions, rejections of bad boards, and the command line.
 
+mod airplane;
 mod cli;
 mod conventions;
 mod exact;

@@ -1,0 +1,109 @@
+//! The airplane board (Figs. 6–9) against an exact solution of the paper's
+//! *physical* equations, computed in `exact.rs` without the board.
+
+use anacomp::board::{self, LoadedSheet};
+use anacomp::bookkeeping;
+use anacomp::compiler::{self, Program, Settings};
+use anacomp::engine::{self, Stop};
+
+use crate::exact::{CRUISE, Flight, LANDING, airplane_exact};
+use crate::helpers::{assert_rel, load, root};
+
+fn sheet(name: &str) -> LoadedSheet {
+    board::load_sheet(&root().join(format!("patchboards/{name}.ron"))).unwrap()
+}
+
+fn program(sheet_name: &str, k: [f64; 4]) -> Program {
+    let b = load(&root().join("patchboards/airplane.ron"));
+    let s = sheet(sheet_name);
+    let sets = ["K1", "K2", "K3", "K4"]
+        .iter()
+        .zip(k)
+        .map(|(n, v)| (n.to_string(), v))
+        .collect();
+    compiler::compile(
+        &b,
+        &Settings {
+            sheet: Some(&s),
+            overrides: vec![],
+            sets,
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs the board and checks its physical mean squares against the exact
+/// physical solution to 1e-6.
+fn check(sheet_name: &str, flight: Flight, k: [f64; 4]) {
+    let p = program(sheet_name, k);
+    let run = engine::run(&p);
+    assert!(
+        run.is_valid(),
+        "{sheet_name} {k:?}: {:?} {:?}",
+        run.stop,
+        run.overloads
+    );
+    let r = bookkeeping::readings(&p, &run.meters);
+    let exact = airplane_exact(flight, k);
+    let what = format!("{sheet_name} K = {k:?}");
+    assert_rel(
+        r[0].integral_square.unwrap(),
+        exact.n2,
+        1e-6,
+        &format!("n² {what}"),
+    );
+    assert_rel(
+        r[1].integral_square.unwrap(),
+        exact.q2,
+        1e-6,
+        &format!("q² {what}"),
+    );
+    if k == [0.0; 4] {
+        assert!(
+            r[2].integral_square.unwrap().abs() < 1e-15,
+            "no autopilot, no elevator"
+        );
+    } else {
+        assert_rel(
+            r[2].integral_square.unwrap(),
+            exact.eta2,
+            1e-6,
+            &format!("η² {what}"),
+        );
+    }
+}
+
+#[test]
+fn cruise_board_matches_the_physical_equations() {
+    for k in [
+        [0.0; 4],
+        [0.44, 0.40, 250.0, 0.0],
+        [0.0, 0.68, 0.0, 0.0],
+        [0.04, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 5000.0],
+    ] {
+        check("cruise", CRUISE, k);
+    }
+}
+
+#[test]
+fn landing_board_matches_the_physical_equations() {
+    for k in [
+        [0.0; 4],
+        [0.30, 0.25, 170.0, 0.0],
+        [0.0, 0.11, 0.0, 0.0],
+        [0.25, 0.0, 0.0, 0.0],
+    ] {
+        check("landing", LANDING, k);
+    }
+}
+
+#[test]
+fn large_negative_k1_is_reported_as_diverged_not_as_a_number() {
+    // K1 < −0.07 makes the airplane statically unstable (Sec. 3.3(a)).
+    let p = program("cruise", [-0.5, 0.0, 0.0, 0.0]);
+    let run = engine::run(&p);
+    assert!(!run.is_valid());
+    assert!(matches!(run.stop, Stop::Diverged { .. }), "{:?}", run.stop);
+    assert!(run.meters.iter().all(|v| v.is_finite()));
+}
