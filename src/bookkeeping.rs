@@ -128,6 +128,23 @@ fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
     }
 }
 
+/// Each declared variable's value at τ = 0+ (the initial response to a
+/// gust step, McClean Eqs. 3.13–3.14): `(name, unit, value)`.
+pub fn initial_values(program: &Program) -> Vec<(String, String, f64)> {
+    let volts = crate::engine::outputs_at(program, &program.ic);
+    program
+        .variables
+        .iter()
+        .map(|v| {
+            (
+                v.name.clone(),
+                v.unit.clone(),
+                volts[v.at] / v.volts_per_unit,
+            )
+        })
+        .collect()
+}
+
 fn unit_or_one(unit: &str) -> &str {
     if unit.is_empty() { "unit" } else { unit }
 }

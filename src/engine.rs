@@ -193,6 +193,14 @@ fn derivative(p: &Program, x: &[f64], basis: &mut [f64], out: &mut [f64]) {
     }
 }
 
+/// Every component's output voltage at states `x` (e.g. the initial
+/// conditions: the values at τ = 0+).
+pub fn outputs_at(p: &Program, x: &[f64]) -> Vec<f64> {
+    let mut basis = vec![0.0; p.basis_len()];
+    fill_basis(p, x, &mut basis);
+    p.components.iter().map(|c| c.output.eval(&basis)).collect()
+}
+
 /// `[states…, 1, squarer outputs…]` for states `x`.
 fn fill_basis(p: &Program, x: &[f64], basis: &mut [f64]) {
     let n = x.len();

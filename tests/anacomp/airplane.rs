@@ -107,3 +107,28 @@ fn large_negative_k1_is_reported_as_diverged_not_as_a_number() {
     assert!(matches!(run.stop, Stop::Diverged { .. }), "{:?}", run.stop);
     assert!(run.meters.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn initial_responses_match_the_physical_equations() {
+    // The paper quotes n(0+) ≈ 0.039 and q̂(0+) ≈ 2.02e-5 (cruise); the
+    // physical equations give the values checked here. The landing sheet's
+    // gust has the opposite sign to the paper's (see landing.ron).
+    for (name, flight, sign) in [("cruise", CRUISE, 1.0), ("landing", LANDING, -1.0)] {
+        let p = program(name, [0.0; 4]);
+        let init = bookkeeping::initial_values(&p);
+        let value = |v: &str| init.iter().find(|(n, _, _)| n == v).unwrap().2;
+        let exact = airplane_exact(flight, [0.0; 4]);
+        assert_rel(sign * value("n"), exact.n0, 1e-9, &format!("{name} n(0+)"));
+        assert_rel(
+            sign * value("q_hat"),
+            exact.q0,
+            1e-9,
+            &format!("{name} q̂(0+)"),
+        );
+    }
+    let cruise = airplane_exact(CRUISE, [0.0; 4]);
+    assert!(
+        (cruise.n0 - 0.0405).abs() < 5e-4 && (cruise.q0 - 2.047e-5).abs() < 1e-8,
+        "{cruise:?}"
+    );
+}

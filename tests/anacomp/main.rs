@@ -7,4 +7,5 @@ mod conventions;
 mod exact;
 mod fig3;
 mod helpers;
+mod linear;
 mod rejections;
