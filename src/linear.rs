@@ -355,7 +355,7 @@ impl FrequencyModel {
         let (lo, hi) = self.scales();
         let big = 1e4 * hi;
         let slope = (rr(2.0 * big) / rr(big)).log2();
-        if !(slope < -3.4) {
+        if slope.is_nan() || slope >= -3.4 {
             return None;
         }
         let m2 = quadrature::integrate_0_inf(&|w| w * w * rr(w), lo, hi);
