@@ -302,6 +302,9 @@ pub struct PotSheet {
     /// Parameter name → value and pot per unit, replacing the board's.
     #[serde(default)]
     pub parameters: BTreeMap<String, ParameterSetting>,
+    /// Search range `(low, high)` of each gain for the optimisers.
+    #[serde(default)]
+    pub search: BTreeMap<String, (f64, f64)>,
     /// Weighted mean-square criteria for this setting; the first is the one
     /// the optimiser minimises.
     #[serde(default)]

@@ -9,13 +9,16 @@
 
 pub mod board;
 pub mod bookkeeping;
+pub mod check;
 pub mod compiler;
 pub mod diagnostics;
 pub mod engine;
 pub mod linear;
 pub mod output;
+pub mod plots;
 pub mod quadrature;
 pub mod reference;
 pub mod render;
 pub mod sheet;
 pub mod spectrum;
+pub mod study;

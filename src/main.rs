@@ -9,11 +9,14 @@ use clap::{Args, Parser, Subcommand};
 
 use anacomp::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::bookkeeping::{self, Reading};
+use anacomp::check;
 use anacomp::compiler::{self, Program, Settings};
 use anacomp::engine::{self, Run, Stop};
 use anacomp::output;
+use anacomp::plots;
 use anacomp::render;
 use anacomp::sheet;
+use anacomp::study::{self, Ranges, Status, Study, sig};
 
 /// The board `anacomp` runs when given no command.
 const DEFAULT_BOARD: &str = "patchboards/fig3_etkin.ron";
@@ -33,6 +36,76 @@ enum Command {
     Run(RunArgs),
     /// Print a board as an operator's setting sheet.
     Show(ShowArgs),
+    /// Sweep one parameter: mean squares against the gain (CSV and PNG).
+    Sweep(SweepArgs),
+    /// Overlay the transient responses for several values of one parameter.
+    Transient(TransientArgs),
+    /// Optimise K1–K4: the paper's seven-step procedure and Nelder–Mead.
+    Optimize(OptimizeArgs),
+    /// Check every meter: RK4 against Lyapunov and the frequency domain.
+    Check(CheckArgs),
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    /// Patchboard file (RON).
+    board: PathBuf,
+    #[command(flatten)]
+    pots: PotArgs,
+    /// The parameter and its range, e.g. --vary K1=-0.1:1:0.02.
+    #[arg(long, value_name = "NAME=FROM:TO:STEP")]
+    vary: String,
+    /// Directory for the CSV and PNG.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// File stem for the outputs (default: sweep_NAME).
+    #[arg(long)]
+    name: Option<String>,
+}
+
+#[derive(Args, Debug)]
+struct TransientArgs {
+    /// Patchboard file (RON).
+    board: PathBuf,
+    #[command(flatten)]
+    pots: PotArgs,
+    /// The parameter and its values, e.g. --vary K3=0,3000.
+    #[arg(long, value_name = "NAME=V1,V2,…")]
+    vary: String,
+    /// Directory for the PNG.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// File stem for the PNG (default: transient_NAME).
+    #[arg(long)]
+    name: Option<String>,
+    /// Machine time to show, macsecs.
+    #[arg(long, default_value_t = 30.0)]
+    time: f64,
+}
+
+#[derive(Args, Debug)]
+struct OptimizeArgs {
+    /// Patchboard file (RON).
+    board: PathBuf,
+    #[command(flatten)]
+    pots: PotArgs,
+}
+
+#[derive(Args, Debug)]
+struct CheckArgs {
+    /// Patchboard file (RON).
+    board: PathBuf,
+    #[command(flatten)]
+    pots: PotArgs,
+    /// Largest relative difference allowed between the methods.
+    #[arg(long, default_value_t = 1e-6)]
+    tolerance: f64,
+    /// Directory for the PNGs.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Do not draw the PNGs.
+    #[arg(long)]
+    no_plot: bool,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -109,6 +182,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Run(args)) => cmd_run(&args),
         Some(Command::Show(args)) => cmd_show(&args),
+        Some(Command::Sweep(args)) => cmd_sweep(&args),
+        Some(Command::Transient(args)) => cmd_transient(&args),
+        Some(Command::Optimize(args)) => cmd_optimize(&args),
+        Some(Command::Check(args)) => cmd_check(&args),
         None => cmd_run(&RunArgs {
             board: default_board(),
             pots: PotArgs {
@@ -322,4 +399,356 @@ fn invalid_reason(p: &Program, path: &Path, run: &Run) -> String {
             )
         }
     }
+}
+
+/// Splits `NAME=REST`.
+fn split_assignment<'s>(s: &'s str, flag: &str, example: &str) -> Result<(&'s str, &'s str)> {
+    s.split_once('=')
+        .map(|(a, b)| (a.trim(), b.trim()))
+        .ok_or_else(|| anyhow::anyhow!("{flag} `{s}` is not NAME=…, e.g. {flag} {example}"))
+}
+
+/// Writes a chart as PNG into `dir/stem.png` and says so.
+fn write_png(dir: &Path, stem: &str, chart: &anacomp::render::Chart) -> Result<PathBuf> {
+    output::ensure_dir(dir)?;
+    let png = render::render_png(chart).map_err(anyhow::Error::msg)?;
+    let path = dir.join(format!("{stem}.png"));
+    output::write_atomic(&path, &png)?;
+    println!("wrote     {}", path.display());
+    Ok(path)
+}
+
+fn unit_of(p: &Program, name: &str) -> String {
+    p.parameters
+        .iter()
+        .find(|q| q.name == name)
+        .map_or(String::new(), |q| q.unit.clone())
+}
+
+fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
+    let (b, s) = load(&args.board, &args.pots)?;
+    let (name, range) = split_assignment(&args.vary, "--vary", "K1=-0.1:1:0.02")?;
+    let values = study::parse_range(range).map_err(anyhow::Error::msg)?;
+    let st = Study {
+        board: &b,
+        sheet: s.as_ref(),
+    };
+    let base = args.pots.set.clone();
+    let p = st.program(&base).map_err(anyhow::Error::msg)?;
+    if !p.parameters.iter().any(|q| q.name == name) {
+        bail!(
+            "--vary {name}: not a parameter of this board (the parameters are: {})",
+            p.parameters
+                .iter()
+                .map(|q| q.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let bar = progress(values.len() as u64);
+    let evals = st.sweep(name, &values, &base, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let stem = args.name.clone().unwrap_or_else(|| format!("sweep_{name}"));
+    let (table, csv) = sweep_table(&p, name, &values, &evals);
+    print!("{table}");
+    output::ensure_dir(&args.out)?;
+    let csv_path = args.out.join(format!("{stem}.csv"));
+    output::write_atomic(&csv_path, csv.as_bytes())?;
+    println!("wrote     {}", csv_path.display());
+    let subtitle = format!(
+        "{}; fixed: {}",
+        p.sheet.clone().unwrap_or_default(),
+        fixed_text(&base, name)
+    );
+    write_png(
+        &args.out,
+        &stem,
+        &plots::sweep_chart(&p, name, &unit_of(&p, name), &values, &evals, subtitle),
+    )?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn fixed_text(sets: &[(String, f64)], except: &str) -> String {
+    let v: Vec<String> = sets
+        .iter()
+        .filter(|(n, _)| n != except)
+        .map(|(n, v)| format!("{n} = {v}"))
+        .collect();
+    if v.is_empty() {
+        "other gains as on the sheet".into()
+    } else {
+        v.join(", ")
+    }
+}
+
+/// A progress bar on a terminal for long work; hidden otherwise.
+fn progress(len: u64) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if len < 20 || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs ({eta} left)")
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// The terminal table and the CSV of a sweep.
+fn sweep_table(
+    p: &Program,
+    name: &str,
+    values: &[f64],
+    evals: &[study::Evaluation],
+) -> (String, String) {
+    let mut head = vec![name.to_string(), "status".into()];
+    for m in &p.meters {
+        let v = &p.variables[m.variable];
+        head.push(format!(
+            "{}_mean_square_{}",
+            v.name,
+            plots::squared(&v.unit)
+        ));
+        head.push(format!("{}_machine_V2macsec", m.name));
+    }
+    for c in &p.criteria {
+        head.push(c.name.clone());
+        head.push(format!("{}_physical", c.name));
+    }
+    let mut csv = head.join(",") + "\n";
+    let mut table = format!("{:>12} {:<14}", name, "status");
+    for m in &p.meters {
+        table += &format!(" {:>14}", format!("∫{}²dτ", m.name.trim_end_matches('2')));
+    }
+    for c in &p.criteria {
+        table += &format!(" {:>12}", c.name);
+    }
+    table += "\n";
+    for (v, e) in values.iter().zip(evals) {
+        let ok = e.status == Status::Valid;
+        let mut row = vec![format!("{v}"), e.status.word()];
+        table += &format!("{:>12} {:<14}", sig(*v), e.status.word());
+        for i in 0..p.meters.len() {
+            let (ms, mach) = if ok {
+                (e.mean_squares[i], e.machine[i])
+            } else {
+                (f64::NAN, f64::NAN)
+            };
+            row.push(if ok { format!("{ms}") } else { String::new() });
+            row.push(if ok { format!("{mach}") } else { String::new() });
+            table += &if ok {
+                format!(" {:>14}", sig(mach))
+            } else {
+                format!(" {:>14}", "—")
+            };
+        }
+        for c in &e.criteria {
+            row.push(if ok {
+                format!("{}", c.machine)
+            } else {
+                String::new()
+            });
+            row.push(if ok {
+                format!("{}", c.physical)
+            } else {
+                String::new()
+            });
+            table += &if ok {
+                format!(" {:>12}", sig(c.machine))
+            } else {
+                format!(" {:>12}", "—")
+            };
+        }
+        if !ok && e.criteria.is_empty() {
+            for _ in &p.criteria {
+                row.push(String::new());
+                row.push(String::new());
+                table += &format!(" {:>12}", "—");
+            }
+        }
+        if let Status::Unstable(m) = &e.status {
+            table += &format!(
+                "  λ = {:.4} ± {:.4}i per {}",
+                m.lambda.re, m.lambda.im, p.time.problem_unit
+            );
+        }
+        csv += &(row.join(",") + "\n");
+        table += "\n";
+    }
+    (table, csv)
+}
+
+fn parse_list(text: &str) -> Result<Vec<f64>> {
+    text.split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<f64>()
+                .map_err(|_| anyhow::anyhow!("`{v}` in `{text}` is not a number"))
+        })
+        .collect()
+}
+
+fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
+    let (b, s) = load(&args.board, &args.pots)?;
+    let (name, list) = split_assignment(&args.vary, "--vary", "K3=0,3000")?;
+    let values = parse_list(list)?;
+    let st = Study {
+        board: &b,
+        sheet: s.as_ref(),
+    };
+    let mut runs = Vec::new();
+    let mut last = None;
+    for v in &values {
+        let mut sets = args.pots.set.clone();
+        sets.push((name.to_string(), *v));
+        let mut p = st.program(&sets).map_err(anyhow::Error::msg)?;
+        p.options.max_time = args.time;
+        p.options.settle_window = 2.0 * args.time;
+        p.recorder = p
+            .meters
+            .iter()
+            .map(|m| p.variables[m.variable].at)
+            .collect();
+        let run = engine::run(&p);
+        println!(
+            "{name} = {v}: {}",
+            match run.stop {
+                Stop::Diverged { at, .. } => format!("diverged at τ = {at:.2}"),
+                _ => "ran".into(),
+            }
+        );
+        runs.push((format!("{name} = {v} {}", unit_of(&p, name)), run.trace));
+        last = Some(p);
+    }
+    let Some(p) = last else {
+        bail!("--vary {name}: give at least one value")
+    };
+    let subtitle = format!(
+        "{}; {}",
+        p.sheet.clone().unwrap_or_default(),
+        fixed_text(&args.pots.set, name)
+    );
+    let stem = args
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("transient_{name}"));
+    write_png(
+        &args.out,
+        &stem,
+        &plots::transient_chart(&p, &runs, subtitle),
+    )?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn ranges_of(s: Option<&LoadedSheet>) -> Result<Ranges> {
+    let search = s.map(|s| s.sheet.search.clone()).unwrap_or_default();
+    let mut r = [(0.0, 0.0); 4];
+    for (i, g) in study::GAINS.iter().enumerate() {
+        r[i] = *search.get(*g).ok_or_else(|| anyhow::anyhow!("the pot sheet gives no search range for {g}; add `search: {{ \"{g}\": (LOW, HIGH), … }}`"))?;
+    }
+    Ok(Ranges(r))
+}
+
+fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
+    let (b, s) = load(&args.board, &args.pots)?;
+    let st = Study {
+        board: &b,
+        sheet: s.as_ref(),
+    };
+    let ranges = ranges_of(s.as_ref())?;
+    let p = st.program(&[]).map_err(anyhow::Error::msg)?;
+    let crit = p
+        .criteria
+        .first()
+        .map_or("R".to_string(), |c| format!("{} ({})", c.name, c.source));
+    let base = st.objective(&[0.0; 4]);
+    println!(
+        "minimising {crit}; K = 0 gives {}",
+        base.map_or("no reading".into(), sig)
+    );
+    let mut best: Option<([f64; 4], f64)> = None;
+    for start in 0..4 {
+        println!(
+            "\nthe paper's procedure (Sec. 3.3), starting from {}:",
+            study::GAINS[start]
+        );
+        let (result, log) = st.paper_procedure(start, &ranges);
+        for line in log {
+            println!("  {line}");
+        }
+        if let Some((k, f)) = result {
+            println!("  result: {}  {} = {}", gains_text(&k), crit, sig(f));
+            if best.is_none_or(|b| f < b.1) {
+                best = Some((k, f));
+            }
+        }
+    }
+    let Some((k0, f0)) = best else {
+        bail!("no valid setting found in the search ranges")
+    };
+    let (k, f, evals) = st.nelder_mead(k0, &ranges, 400);
+    println!(
+        "\n{:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>10}",
+        "",
+        "K1",
+        "K2",
+        "K3",
+        "K4",
+        crit.split(' ').next().unwrap_or("R"),
+        "reduction"
+    );
+    for (label, kk, ff) in [("paper's procedure", k0, f0), ("Nelder–Mead", k, f)] {
+        let red = base.map_or(String::new(), |b0| {
+            format!("{:.1} %", 100.0 * (1.0 - ff / b0))
+        });
+        println!(
+            "{label:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>10}",
+            sig(kk[0]),
+            sig(kk[1]),
+            sig(kk[2]),
+            sig(kk[3]),
+            sig(ff),
+            red
+        );
+    }
+    println!(
+        "(Nelder–Mead: {evals} evaluations from the procedure's best; unstable or overloaded settings count as +∞)"
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn gains_text(k: &[f64; 4]) -> String {
+    study::GAINS
+        .iter()
+        .zip(k)
+        .map(|(n, v)| format!("{n} = {}", sig(*v)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {
+    let (b, s) = load(&args.board, &args.pots)?;
+    let p = compile(&b, s.as_ref(), &args.pots)?;
+    let result = check::check(&p).map_err(anyhow::Error::new)?;
+    print!("{}", check::text(&p, &result, args.tolerance));
+    if !args.no_plot {
+        let stem = args
+            .board
+            .file_stem()
+            .map_or("board".into(), |s| s.to_string_lossy().into_owned());
+        for (suffix, chart) in check::charts(&p, &result) {
+            write_png(&args.out, &format!("{stem}_{suffix}"), &chart)?;
+        }
+    }
+    if result.worst_difference() > args.tolerance {
+        eprintln!(
+            "error: the methods disagree by {:.2e}, more than the tolerance {:e}\n    hint: a smaller --step or a longer run brings RK4 closer; a large difference means the board is not what its equations say",
+            result.worst_difference(),
+            args.tolerance
+        );
+        return Ok(ExitCode::from(4));
+    }
+    Ok(ExitCode::SUCCESS)
 }

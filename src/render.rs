@@ -9,15 +9,41 @@ use plotters::style::FontStyle;
 use crate::compiler::Program;
 use crate::engine::Trace;
 
-/// One line on a panel.
+/// One line (or set of marks) on a panel.
 #[derive(Debug, Clone)]
 pub struct Series {
     /// Legend text.
     pub label: String,
     /// Abscissae.
     pub xs: Vec<f64>,
-    /// Ordinates.
+    /// Ordinates (non-finite values are skipped).
     pub ys: Vec<f64>,
+    /// How it is drawn.
+    pub style: Style,
+}
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Style {
+    /// A line through the points.
+    Line,
+    /// A line with a dot at every point.
+    LineDots,
+    /// Red crosses at the bottom of the panel: points with no valid value
+    /// (unstable, diverged, overloaded); only the abscissae matter.
+    Invalid,
+}
+
+impl Series {
+    /// A plain line.
+    pub fn line(label: impl Into<String>, xs: Vec<f64>, ys: Vec<f64>) -> Self {
+        Series {
+            label: label.into(),
+            xs,
+            ys,
+            style: Style::Line,
+        }
+    }
 }
 
 /// One strip of the chart, with its own y axis.
@@ -225,11 +251,7 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
             };
             Panel {
                 y_label: format!("{name} output (V)"),
-                series: vec![Series {
-                    label,
-                    xs: trace.times.clone(),
-                    ys: ys.clone(),
-                }],
+                series: vec![Series::line(label, trace.times.clone(), ys.clone())],
                 limits: vec![program.reference, -program.reference],
             }
         })

@@ -1,0 +1,489 @@
+//! Studies built on "set the parameters, run, read the meters": single
+//! evaluations with their status, parallel sweeps of one parameter, the
+//! paper's seven-step optimisation (McClean Sec. 3.3) and a Nelder–Mead
+//! optimiser over K1–K4 among stable settings.
+
+use rayon::prelude::*;
+
+use crate::board::{LoadedBoard, LoadedSheet};
+use crate::bookkeeping;
+use crate::compiler::{self, Program, Settings};
+use crate::engine::{self, Stop};
+use crate::linear::{LinearModel, ModeInfo};
+
+/// Why an evaluation has no numbers, or that it has.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Status {
+    /// Settled, nothing overloaded.
+    Valid,
+    /// The eigenvalues say it cannot settle (checked before running).
+    Unstable(ModeInfo),
+    /// The run diverged.
+    Diverged,
+    /// An amplifier overloaded (its name).
+    Overloaded(String),
+    /// The meters did not settle within the longest run.
+    NotSettled,
+    /// The settings cannot be patched (the compiler's message).
+    Refused(String),
+}
+
+impl Status {
+    /// Short word for tables.
+    pub fn word(&self) -> String {
+        match self {
+            Status::Valid => "ok".into(),
+            Status::Unstable(_) => "unstable".into(),
+            Status::Diverged => "diverged".into(),
+            Status::Overloaded(c) => format!("overload {c}"),
+            Status::NotSettled => "not settled".into(),
+            Status::Refused(_) => "refused".into(),
+        }
+    }
+}
+
+/// A criterion's value at one evaluation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CriterionValue {
+    /// Name (`R`).
+    pub name: String,
+    /// From the machine readings `∫ e² dτ` (the paper's R).
+    pub machine: f64,
+    /// From the physical mean squares (`r`, time scale kept).
+    pub physical: f64,
+}
+
+/// The outcome of one setting of the parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// The parameter values set (on top of the sheet).
+    pub sets: Vec<(String, f64)>,
+    /// Whether the numbers below mean anything.
+    pub status: Status,
+    /// Physical mean square of each meter's variable (`∫ y² dt`).
+    pub mean_squares: Vec<f64>,
+    /// The paper's machine reading `∫ e² dτ` of each meter (V²·macsec).
+    pub machine: Vec<f64>,
+    /// The sheet's criteria.
+    pub criteria: Vec<CriterionValue>,
+}
+
+impl Evaluation {
+    /// The first criterion's machine value, or `None` if not valid.
+    pub fn objective(&self) -> Option<f64> {
+        (self.status == Status::Valid)
+            .then(|| self.criteria.first().map(|c| c.machine))
+            .flatten()
+    }
+}
+
+/// A board with its sheet and fixed settings, ready to evaluate.
+#[derive(Clone, Copy)]
+pub struct Study<'a> {
+    /// The board.
+    pub board: &'a LoadedBoard,
+    /// Its pot sheet.
+    pub sheet: Option<&'a LoadedSheet>,
+}
+
+impl<'a> Study<'a> {
+    /// Compiles with parameter values `sets` (on top of the sheet).
+    pub fn program(&self, sets: &[(String, f64)]) -> Result<Program, String> {
+        let settings = Settings {
+            sheet: self.sheet,
+            overrides: Vec::new(),
+            sets: sets.to_vec(),
+        };
+        compiler::compile(self.board, &settings).map_err(|e| e.to_string())
+    }
+
+    /// Evaluates one setting: refuse, or check stability, or run and read.
+    pub fn evaluate(&self, sets: &[(String, f64)]) -> Evaluation {
+        let mut ev = Evaluation {
+            sets: sets.to_vec(),
+            status: Status::Valid,
+            mean_squares: Vec::new(),
+            machine: Vec::new(),
+            criteria: Vec::new(),
+        };
+        let p = match self.program(sets) {
+            Ok(p) => p,
+            Err(e) => {
+                ev.status = Status::Refused(e);
+                return ev;
+            }
+        };
+        if let Some(mode) = LinearModel::extract(&p)
+            .ok()
+            .and_then(|l| l.unstable_mode())
+        {
+            ev.status = Status::Unstable(mode);
+            return ev;
+        }
+        let run = engine::run(&p);
+        ev.status = match run.stop {
+            Stop::Diverged { .. } => Status::Diverged,
+            Stop::TimeLimit { .. } => Status::NotSettled,
+            Stop::Settled { .. } => match run.overloads.first() {
+                Some(o) => Status::Overloaded(p.components[o.component].name.clone()),
+                None => Status::Valid,
+            },
+        };
+        let readings = bookkeeping::readings(&p, &run.meters);
+        ev.mean_squares = readings
+            .iter()
+            .map(|r| r.integral_square.unwrap_or(f64::NAN))
+            .collect();
+        ev.machine = p
+            .meters
+            .iter()
+            .zip(&ev.mean_squares)
+            .map(|(m, y2)| {
+                let s = p.variables[m.variable].volts_per_unit;
+                y2 * s * s / p.time.problem_per_macsec
+            })
+            .collect();
+        ev.criteria = p
+            .criteria
+            .iter()
+            .map(|c| {
+                let pick =
+                    |weights: &std::collections::BTreeMap<String, f64>, values: &[f64]| -> f64 {
+                        weights
+                            .iter()
+                            .map(|(meter, w)| {
+                                p.meters
+                                    .iter()
+                                    .position(|m| &m.name == meter)
+                                    .map_or(f64::NAN, |i| w * values[i])
+                            })
+                            .sum()
+                    };
+                CriterionValue {
+                    name: c.name.clone(),
+                    machine: pick(&c.machine_weights, &ev.machine),
+                    physical: pick(&c.physical_weights, &ev.mean_squares),
+                }
+            })
+            .collect();
+        ev
+    }
+
+    /// Evaluates `name = v` for each `v` (with `fixed` set too), in parallel;
+    /// `tick` is called once per point done.
+    pub fn sweep(
+        &self,
+        name: &str,
+        values: &[f64],
+        fixed: &[(String, f64)],
+        tick: &(dyn Fn() + Sync),
+    ) -> Vec<Evaluation> {
+        values
+            .par_iter()
+            .map(|&v| {
+                let mut sets = fixed.to_vec();
+                sets.retain(|(n, _)| n != name);
+                sets.push((name.to_string(), v));
+                let ev = self.evaluate(&sets);
+                tick();
+                ev
+            })
+            .collect()
+    }
+}
+
+/// Parses `FROM:TO:STEP` into the values `FROM, FROM+STEP, …, TO`, checked
+/// up front: a positive step, `TO ≥ FROM`, a whole number of steps, at most
+/// 10 000 points.
+pub fn parse_range(text: &str) -> Result<Vec<f64>, String> {
+    let parts: Vec<&str> = text.split(':').collect();
+    let [from, to, step] = parts.as_slice() else {
+        return Err(format!("`{text}` is not FROM:TO:STEP (e.g. 0:1:0.05)"));
+    };
+    let num = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{s}` in `{text}` is not a number"))
+    };
+    let (from, to, step) = (num(from)?, num(to)?, num(step)?);
+    if !(step > 0.0 && step.is_finite()) {
+        return Err(format!("the step in `{text}` must be positive"));
+    }
+    if to < from {
+        return Err(format!("`{text}` runs backwards: TO must be at least FROM"));
+    }
+    let n = ((to - from) / step).round();
+    if ((from + n * step) - to).abs() > 1e-9 * step.max(to.abs()) {
+        return Err(format!(
+            "`{text}`: TO − FROM is not a whole number of steps"
+        ));
+    }
+    if n > 10_000.0 {
+        return Err(format!("`{text}` has {} points; at most 10 001", n + 1.0));
+    }
+    // Exact decimals: each value from its index, rounded to 12 digits.
+    Ok((0..=n as usize)
+        .map(|i| round12(from + i as f64 * step))
+        .collect())
+}
+
+fn round12(v: f64) -> f64 {
+    if v == 0.0 {
+        return 0.0;
+    }
+    let digits = 12 - v.abs().log10().ceil() as i32;
+    let f = 10f64.powi(digits);
+    (v * f).round() / f
+}
+
+/// The gains the optimisers vary, in order.
+pub const GAINS: [&str; 4] = ["K1", "K2", "K3", "K4"];
+
+/// Search ranges of K1–K4 for the optimisers.
+#[derive(Debug, Clone, Copy)]
+pub struct Ranges(pub [(f64, f64); 4]);
+
+fn sets_of(k: &[f64; 4]) -> Vec<(String, f64)> {
+    GAINS
+        .iter()
+        .zip(k)
+        .map(|(n, v)| (n.to_string(), *v))
+        .collect()
+}
+
+impl Study<'_> {
+    /// The objective (first criterion, machine readings) at gains `k`;
+    /// `None` where the setting is not valid.
+    pub fn objective(&self, k: &[f64; 4]) -> Option<f64> {
+        self.evaluate(&sets_of(k)).objective()
+    }
+
+    /// Minimises over gain `g` in `range` with the other gains as in `k`:
+    /// a grid of 25 points in parallel, then golden-section search around
+    /// the best valid point. Returns the best gain and objective.
+    pub fn minimize_gain(&self, k: &[f64; 4], g: usize, range: (f64, f64)) -> Option<(f64, f64)> {
+        let n = 24;
+        let xs: Vec<f64> = (0..=n)
+            .map(|i| range.0 + (range.1 - range.0) * i as f64 / n as f64)
+            .collect();
+        let fs: Vec<Option<f64>> = xs
+            .par_iter()
+            .map(|&x| {
+                let mut kk = *k;
+                kk[g] = x;
+                self.objective(&kk)
+            })
+            .collect();
+        let (i, f) = fs
+            .iter()
+            .enumerate()
+            .filter_map(|(i, f)| f.map(|f| (i, f)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let (mut a, mut b) = (xs[i.saturating_sub(1)], xs[(i + 1).min(n)]);
+        let (mut best_x, mut best_f) = (xs[i], f);
+        let phi = 0.5 * (5f64.sqrt() - 1.0);
+        let eval = |x: f64| {
+            let mut kk = *k;
+            kk[g] = x;
+            self.objective(&kk).unwrap_or(f64::INFINITY)
+        };
+        let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
+        let (mut fc, mut fd) = (eval(c), eval(d));
+        for _ in 0..24 {
+            if fc < fd {
+                b = d;
+                d = c;
+                fd = fc;
+                c = b - phi * (b - a);
+                fc = eval(c);
+            } else {
+                a = c;
+                c = d;
+                fc = fd;
+                d = a + phi * (b - a);
+                fd = eval(d);
+            }
+        }
+        for (x, fx) in [(c, fc), (d, fd)] {
+            if fx < best_f {
+                best_x = x;
+                best_f = fx;
+            }
+        }
+        Some((best_x, best_f))
+    }
+
+    /// The paper's seven-step procedure (Sec. 3.3), starting from gain
+    /// `start`: returns the gains, the objective and a log line per step.
+    pub fn paper_procedure(
+        &self,
+        start: usize,
+        ranges: &Ranges,
+    ) -> (Option<([f64; 4], f64)>, Vec<String>) {
+        let mut log = Vec::new();
+        let mut k = [0.0; 4];
+        let mut set: Vec<usize> = Vec::new();
+        let mut best = f64::INFINITY;
+        let fmt = |k: &[f64; 4], set: &[usize]| -> String {
+            let parts: Vec<String> = set
+                .iter()
+                .map(|&g| format!("{} = {}", GAINS[g], sig(k[g])))
+                .collect();
+            if parts.is_empty() {
+                "the others zero".into()
+            } else {
+                parts.join(", ")
+            }
+        };
+        // Step 1: the starting gain alone.
+        let Some((x, f)) = self.minimize_gain(&k, start, ranges.0[start]) else {
+            log.push(format!(
+                "step 1: no valid setting of {} alone",
+                GAINS[start]
+            ));
+            return (None, log);
+        };
+        k[start] = x;
+        best = best.min(f);
+        set.push(start);
+        log.push(format!(
+            "step 1: {} alone: optimum {} = {}, R = {}",
+            GAINS[start],
+            GAINS[start],
+            sig(x),
+            sig(f)
+        ));
+        // Steps 2/3, 4/5, 6/7: add the best remaining gain, then readjust.
+        for (add_step, readjust_step) in [(2, 3), (4, 5), (6, 7)] {
+            let remaining: Vec<usize> = (0..4).filter(|g| !set.contains(g)).collect();
+            let mut trials = Vec::new();
+            for &g in &remaining {
+                if let Some((x, f)) = self.minimize_gain(&k, g, ranges.0[g]) {
+                    trials.push((g, x, f));
+                }
+            }
+            let desc: Vec<String> = trials
+                .iter()
+                .map(|(g, x, f)| format!("{} = {} (R = {})", GAINS[*g], sig(*x), sig(*f)))
+                .collect();
+            let Some(&(g, x, f)) = trials.iter().min_by(|a, b| a.2.total_cmp(&b.2)) else {
+                log.push(format!(
+                    "step {add_step}: no valid setting of the remaining gains"
+                ));
+                break;
+            };
+            if f < best {
+                k[g] = x;
+                best = f;
+            }
+            set.push(g);
+            log.push(format!(
+                "step {add_step}: with {}: {}; set {}",
+                fmt(&k, &set[..set.len() - 1]),
+                desc.join(", "),
+                GAINS[g]
+            ));
+            // Readjust: the first gain after step 2, every set gain after 4 and 6.
+            let again: Vec<usize> = if add_step == 2 {
+                vec![set[0]]
+            } else {
+                set.clone()
+            };
+            for &h in &again {
+                if let Some((x, f)) = self.minimize_gain(&k, h, ranges.0[h])
+                    && f < best
+                {
+                    k[h] = x;
+                    best = f;
+                }
+            }
+            log.push(format!(
+                "step {readjust_step}: readjusted: {}, R = {}",
+                fmt(&k, &set),
+                sig(best)
+            ));
+        }
+        (Some((k, best)), log)
+    }
+
+    /// Nelder–Mead over K1–K4 within `ranges` from `start` (coordinates
+    /// scaled by the range widths); invalid settings count as +∞, so the
+    /// optimum is among stable, unoverloaded settings.
+    pub fn nelder_mead(
+        &self,
+        start: [f64; 4],
+        ranges: &Ranges,
+        max_evals: usize,
+    ) -> ([f64; 4], f64, usize) {
+        let width: Vec<f64> = ranges.0.iter().map(|(a, b)| b - a).collect();
+        let to_k = |u: &[f64; 4]| -> [f64; 4] {
+            std::array::from_fn(|i| {
+                (ranges.0[i].0 + u[i] * width[i]).clamp(ranges.0[i].0, ranges.0[i].1)
+            })
+        };
+        let f = |u: &[f64; 4]| self.objective(&to_k(u)).unwrap_or(f64::INFINITY);
+        let u0: [f64; 4] = std::array::from_fn(|i| (start[i] - ranges.0[i].0) / width[i]);
+        let mut simplex: Vec<[f64; 4]> = vec![u0];
+        for i in 0..4 {
+            let mut u = u0;
+            u[i] += if u[i] > 0.9 { -0.05 } else { 0.05 };
+            simplex.push(u);
+        }
+        let mut values: Vec<f64> = simplex.par_iter().map(f).collect();
+        let mut evals = 5;
+        while evals < max_evals {
+            let mut idx: Vec<usize> = (0..5).collect();
+            idx.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+            simplex = idx.iter().map(|&i| simplex[i]).collect();
+            values = idx.iter().map(|&i| values[i]).collect();
+            if (values[4] - values[0]).abs() <= 1e-9 * values[0].abs() {
+                break;
+            }
+            let centroid: [f64; 4] =
+                std::array::from_fn(|j| simplex[..4].iter().map(|u| u[j]).sum::<f64>() / 4.0);
+            let along = |t: f64| -> [f64; 4] {
+                std::array::from_fn(|j| centroid[j] + t * (simplex[4][j] - centroid[j]))
+            };
+            let xr = along(-1.0);
+            let fr = f(&xr);
+            evals += 1;
+            if fr < values[0] {
+                let xe = along(-2.0);
+                let fe = f(&xe);
+                evals += 1;
+                (simplex[4], values[4]) = if fe < fr { (xe, fe) } else { (xr, fr) };
+            } else if fr < values[3] {
+                (simplex[4], values[4]) = (xr, fr);
+            } else {
+                let xc = along(if fr < values[4] { -0.5 } else { 0.5 });
+                let fc = f(&xc);
+                evals += 1;
+                if fc < values[4].min(fr) {
+                    (simplex[4], values[4]) = (xc, fc);
+                } else {
+                    for i in 1..5 {
+                        simplex[i] = std::array::from_fn(|j| {
+                            simplex[0][j] + 0.5 * (simplex[i][j] - simplex[0][j])
+                        });
+                    }
+                    let shrunk: Vec<f64> = simplex[1..].par_iter().map(f).collect();
+                    values[1..].copy_from_slice(&shrunk);
+                    evals += 4;
+                }
+            }
+        }
+        let best = (0..5)
+            .min_by(|&a, &b| values[a].total_cmp(&values[b]))
+            .expect("simplex");
+        (to_k(&simplex[best]), values[best], evals)
+    }
+}
+
+/// A number to four significant figures, for logs and reports.
+pub fn sig(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
+}
