@@ -139,8 +139,18 @@ pub fn run(program: &Program) -> Run {
     run_with(program, &program.options, Method::Auto)
 }
 
+/// Board runs made by this process so far (for reporting how much work a
+/// study did).
+static RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// How many board runs this process has made.
+pub fn runs_so_far() -> u64 {
+    RUNS.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Runs a program with given options and stepper.
 pub fn run_with(program: &Program, options: &RunOptions, method: Method) -> Run {
+    RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut machine = Machine::new(program, options, method);
     machine.operate();
     machine.finish()

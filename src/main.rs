@@ -460,11 +460,8 @@ fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
         p.sheet.clone().unwrap_or_default(),
         fixed_text(&base, name)
     );
-    write_png(
-        &args.out,
-        &stem,
-        &plots::sweep_chart(&p, name, &unit_of(&p, name), &values, &evals, subtitle),
-    )?;
+    let lines = [(format!("{name} varied; {}", fixed_text(&base, name)), values.as_slice(), evals.as_slice())];
+    write_png(&args.out, &stem, &plots::sweep_chart(&p, name, &unit_of(&p, name), &lines, subtitle))?;
     Ok(ExitCode::SUCCESS)
 }
 

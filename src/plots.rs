@@ -18,31 +18,26 @@ pub fn squared(unit: &str) -> String {
     }
 }
 
+/// One sweep to draw: legend, values of the parameter, evaluations.
+pub type SweepLine<'a> = (String, &'a [f64], &'a [Evaluation]);
+
 /// Mean squares of every meter, and the first criterion, against one
-/// parameter; invalid points marked.
-pub fn sweep_chart(
-    p: &Program,
-    name: &str,
-    unit: &str,
-    values: &[f64],
-    evals: &[Evaluation],
-    subtitle: String,
-) -> Chart {
-    let valid: Vec<bool> = evals.iter().map(|e| e.status == Status::Valid).collect();
-    let pick = |f: &dyn Fn(&Evaluation) -> f64| -> Vec<f64> {
-        evals
-            .iter()
-            .zip(&valid)
-            .map(|(e, ok)| if *ok { f(e) } else { f64::NAN })
-            .collect()
-    };
-    let invalid: Vec<f64> = values
+/// parameter, for one or more sweeps overlaid; invalid points marked.
+pub fn sweep_chart(p: &Program, name: &str, unit: &str, sweeps: &[SweepLine], subtitle: String) -> Chart {
+    let invalid: Vec<f64> = sweeps
         .iter()
-        .zip(&valid)
-        .filter(|(_, ok)| !**ok)
-        .map(|(v, _)| *v)
+        .flat_map(|(_, xs, evals)| xs.iter().zip(evals.iter()).filter(|(_, e)| e.status != Status::Valid).map(|(x, _)| *x))
         .collect();
-    let mark = |series: &mut Vec<Series>| {
+    let panel = |y_label: String, value: &dyn Fn(&Evaluation) -> f64| {
+        let mut series: Vec<Series> = sweeps
+            .iter()
+            .map(|(label, xs, evals)| Series {
+                label: label.clone(),
+                xs: xs.to_vec(),
+                ys: evals.iter().map(|e| if e.status == Status::Valid { value(e) } else { f64::NAN }).collect(),
+                style: Style::LineDots,
+            })
+            .collect();
         if !invalid.is_empty() {
             series.push(Series {
                 label: "no reading (unstable, diverged or overloaded)".into(),
@@ -51,43 +46,17 @@ pub fn sweep_chart(
                 style: Style::Invalid,
             });
         }
+        Panel { y_label, series, limits: vec![] }
     };
     let mut panels = Vec::new();
     for (i, m) in p.meters.iter().enumerate() {
         let var = &p.variables[m.variable];
-        let mut series = vec![Series {
-            label: format!("mean square of {}", var.name),
-            xs: values.to_vec(),
-            ys: pick(&|e| e.mean_squares[i]),
-            style: Style::LineDots,
-        }];
-        mark(&mut series);
-        panels.push(Panel {
-            y_label: format!("{} mean square ({})", var.name, squared(&var.unit)),
-            series,
-            limits: vec![],
-        });
+        panels.push(panel(format!("mean square of {} ({})", var.name, squared(&var.unit)), &|e| e.mean_squares[i]));
     }
     if let Some(c) = p.criteria.first() {
-        let mut series = vec![Series {
-            label: format!("{} ({})", c.name, c.source),
-            xs: values.to_vec(),
-            ys: pick(&|e| e.criteria[0].machine),
-            style: Style::LineDots,
-        }];
-        mark(&mut series);
-        panels.push(Panel {
-            y_label: format!("{} (V²·macsec)", c.name),
-            series,
-            limits: vec![],
-        });
+        panels.push(panel(format!("{} ({}), V²·macsec", c.name, c.source), &|e| e.criteria[0].machine));
     }
-    Chart {
-        title: format!("{}: sweep of {name}", p.title),
-        subtitle,
-        x_label: format!("{name} ({unit})"),
-        panels,
-    }
+    Chart { title: format!("{}: {name} varied", p.title), subtitle, x_label: format!("{name} ({unit})"), panels }
 }
 
 /// Recorder traces of several runs overlaid, one panel per channel.
