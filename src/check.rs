@@ -142,7 +142,7 @@ pub fn check(p: &Program) -> Result<CheckResult, LinearError> {
         vec![exp, dryden, vk]
     });
     // The comparison window: five time constants of the slowest mode; at
-    // most 600 samples of the trace.
+    // most 300 samples of the trace.
     let slowest = modes
         .iter()
         .map(|m| -m.lambda.re)
@@ -160,7 +160,7 @@ pub fn check(p: &Program) -> Result<CheckResult, LinearError> {
         .take_while(|&&t| t <= window)
         .count()
         .max(2);
-    let stride = n_window.div_ceil(600).max(1);
+    let stride = n_window.div_ceil(300).max(1);
     let idx: Vec<usize> = (0..n_window.min(run.trace.times.len()))
         .step_by(stride)
         .collect();

@@ -413,6 +413,20 @@ struct Compiler<'a> {
 /// A place in one of the board's files.
 type Loc<'a> = (&'a SourceText, (usize, usize));
 
+/// A place to look up in the board's text: only when there is a problem
+/// there, so compiling a good board searches no text.
+#[derive(Clone)]
+enum Place {
+    /// The `nth` occurrence of `"word"` after `section`.
+    Word {
+        section: &'static str,
+        word: String,
+        nth: usize,
+    },
+    /// The first occurrence of a key in the main file.
+    Key(&'static str),
+}
+
 /// Where each component's input jacks are fed from.
 type Feeds = Vec<Vec<Option<usize>>>;
 
@@ -428,22 +442,38 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn at_component(&self, name: &str, nth: usize) -> Loc<'a> {
+    fn at_component(&self, name: &str, nth: usize) -> Place {
         self.locate("components", name, nth)
     }
 
-    fn locate(&self, section: &str, word: &str, nth: usize) -> Loc<'a> {
-        locate_in(&self.srcs, section, word, nth)
+    /// Where `"word"` stands (the `nth` time) after `section`; searched for
+    /// only if a problem is reported there.
+    fn locate(&self, section: &'static str, word: &str, nth: usize) -> Place {
+        Place::Word {
+            section,
+            word: word.to_string(),
+            nth,
+        }
     }
 
     /// The start of a key in the main file.
-    fn at_key(&self, key: &str) -> Loc<'a> {
-        let main = self.srcs[0];
-        (main, main.position(main.text.find(key).unwrap_or(0)))
+    fn at_key(&self, key: &'static str) -> Place {
+        Place::Key(key)
     }
 
-    fn problem_at(&mut self, loc: Loc, component: &str, message: String, hint: &str) {
-        let (src, (l, c)) = loc;
+    /// Finds a place in the board's files.
+    fn resolve(&self, place: &Place) -> Loc<'a> {
+        match place {
+            Place::Word { section, word, nth } => locate_in(&self.srcs, section, word, *nth),
+            Place::Key(key) => {
+                let main = self.srcs[0];
+                (main, main.position(main.text.find(key).unwrap_or(0)))
+            }
+        }
+    }
+
+    fn problem_at(&mut self, place: Place, component: &str, message: String, hint: &str) {
+        let (src, (l, c)) = self.resolve(&place);
         let p = Problem::new(message)
             .at(src, l, c)
             .component(component)
@@ -570,17 +600,28 @@ impl<'a> Compiler<'a> {
     fn pot_settings(&mut self, settings: &Settings) -> BTreeMap<String, (f64, String)> {
         self.check_parameters(settings);
         let sheet_srcs: Vec<&SourceText> = settings.sheet.map(|s| &s.source).into_iter().collect();
-        for (name, (v, origin)) in pot_table(self.file, settings) {
-            let at = match origin {
-                Origin::Board => Some(self.locate("pots", &name, 0)),
-                Origin::Sheet => Some(locate_in(&sheet_srcs, "pots", &name, 0)),
-                Origin::Override => None,
-                // Checked, with a repatch hint, as parameters.
-                Origin::Parameter(_) | Origin::Set => continue,
-            };
-            self.check_pot(&name, v, at);
+        let table = pot_table(self.file, settings);
+        for (name, (v, origin)) in &table {
+            // Parameter-set pots are checked, with a repatch hint, as parameters.
+            if matches!(origin, Origin::Parameter(_) | Origin::Set) {
+                continue;
+            }
+            // Positions are looked up only for a problem: no text search on
+            // the good path (sweeps compile a board thousands of times).
+            if let Some(q) = self.pot_problem(name, *v) {
+                let at = match origin {
+                    Origin::Board => Some(self.resolve(&self.locate("pots", name, 0))),
+                    Origin::Sheet => Some(locate_in(&sheet_srcs, "pots", name, 0)),
+                    _ => None,
+                };
+                let q = match at {
+                    Some((src, (l, c))) => q.at(src, l, c),
+                    None => q,
+                };
+                self.problems.push(q);
+            }
         }
-        let merged: BTreeMap<String, (f64, String)> = pot_table(self.file, settings)
+        let merged: BTreeMap<String, (f64, String)> = table
             .into_iter()
             .map(|(k, (v, o))| (k, (v, o.describe(settings))))
             .collect();
@@ -637,7 +678,6 @@ impl<'a> Compiler<'a> {
             }
         }
         for p in parameter_table(self.file, settings) {
-            let loc = self.locate("parameters", &p.name, 0);
             for pot in std::iter::once(&p.pot).chain(p.negative_pot.as_ref()) {
                 if !matches!(
                     self.index
@@ -645,6 +685,7 @@ impl<'a> Compiler<'a> {
                         .map(|&i| &self.file.components[i]),
                     Some(ComponentSpec::Pot { .. })
                 ) {
+                    let loc = self.locate("parameters", &p.name, 0);
                     self.problem_at(
                         loc,
                         &p.name,
@@ -724,31 +765,23 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn check_pot(&mut self, name: &str, v: f64, at: Option<Loc>) {
+    /// What is wrong with setting `name` to `v`, if anything.
+    fn pot_problem(&self, name: &str, v: f64) -> Option<Problem> {
         let is_pot = matches!(
             self.index.get(name).map(|&i| &self.file.components[i]),
             Some(ComponentSpec::Pot { .. })
         );
-        let mut p = if !is_pot {
-            Some(
-                Problem::new(format!("`{name}` is not a pot on this board"))
-                    .with_hint(format!("the pots are: {}", self.pot_names().join(", "))),
-            )
+        let p = if !is_pot {
+            Problem::new(format!("`{name}` is not a pot on this board"))
+                .with_hint(format!("the pots are: {}", self.pot_names().join(", ")))
         } else if !(0.0..=1.0).contains(&v) {
-            Some(Problem::new(format!("pot setting {v} is outside 0.0000…1.0000")).with_hint(
+            Problem::new(format!("pot setting {v} is outside 0.0000…1.0000")).with_hint(
                 "a coefficient above 1 takes a gain-10 input or another amplifier; a negative one takes an inverter",
-            ))
+            )
         } else {
-            None
+            return None;
         };
-        if let Some(q) = p.take() {
-            let q = q.component(name);
-            let q = match at {
-                Some((src, (l, c))) => q.at(src, l, c),
-                None => q,
-            };
-            self.problems.push(q);
-        }
+        Some(p.component(name))
     }
 
     fn pot_names(&self) -> Vec<&str> {
@@ -1199,7 +1232,7 @@ impl<'a> Compiler<'a> {
                     let volts_per_unit = scale_of(&v.name, v.volts_per_unit);
                     if !(volts_per_unit.is_finite() && volts_per_unit != 0.0) {
                         self.problem_at(
-                            pos,
+                            pos.clone(),
                             &v.name,
                             format!(
                                 "scale factor {} V/{} is not usable",

@@ -19,6 +19,7 @@ pub mod plots;
 pub mod quadrature;
 pub mod reference;
 pub mod render;
+pub mod report;
 pub mod sheet;
 pub mod spectrum;
 pub mod study;

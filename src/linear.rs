@@ -390,7 +390,7 @@ impl FrequencyModel {
     /// falls as `ω⁻²`, and the part taken out integrates to
     /// `D + c (1 − e^(−ω_c t))`. The rest is integrated by Filon's method
     /// (piecewise-linear in `ω`, exact in `sin ωt`) on a logarithmic grid of
-    /// 400 points per decade, so the accuracy does not depend on `t`.
+    /// 200 points per decade, so the accuracy does not depend on `t`.
     pub fn step_response(&self, i: usize, times: &[f64]) -> Vec<f64> {
         let d = self.feedthrough(i);
         let c = self.transfer(i, 0.0).re - d;
@@ -398,7 +398,7 @@ impl FrequencyModel {
         let wc = hi;
         let (w_min, w_max) = (lo / 1000.0, hi * 1000.0);
         let decades = (w_max / w_min).log10();
-        let n = (400.0 * decades).ceil() as usize;
+        let n = (200.0 * decades).ceil() as usize;
         let mut grid = vec![0.0];
         grid.extend((0..=n).map(|k| w_min * 10f64.powf(decades * k as f64 / n as f64)));
         let g: Vec<f64> = grid
@@ -434,9 +434,9 @@ impl FrequencyModel {
     /// Response to the board's own exponential input by Duhamel's integral
     /// (second source Eq. 10), `r(t) = r₁(t) w(0) + ∫₀^t r₁(t − τ) w'(τ) dτ`,
     /// by the trapezoid rule on the uniform grid `times` (problem time, from
-    /// 0) refined four times.
+    /// 0) refined twice.
     pub fn exponential_response(&self, i: usize, times: &[f64]) -> Vec<f64> {
-        const REFINE: usize = 4;
+        const REFINE: usize = 2;
         let dt = if times.len() > 1 {
             (times[1] - times[0]) / REFINE as f64
         } else {

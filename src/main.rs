@@ -18,8 +18,8 @@ use anacomp::render;
 use anacomp::sheet;
 use anacomp::study::{self, Ranges, Status, Study, sig};
 
-/// The board `anacomp` runs when given no command.
-const DEFAULT_BOARD: &str = "patchboards/fig3_etkin.ron";
+/// Where the shipped boards live.
+const BOARDS: &str = "patchboards";
 
 /// A virtual 1960 analogue computer: patch a board, set the pots, run it,
 /// read the integral-square meters.
@@ -44,6 +44,22 @@ enum Command {
     Optimize(OptimizeArgs),
     /// Check every meter: RK4 against Lyapunov and the frequency domain.
     Check(CheckArgs),
+    /// Re-run McClean (1960) and write out/report.md with its figures (the
+    /// default when no command is given).
+    Reproduce(ReproduceArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+struct ReproduceArgs {
+    /// Directory with the shipped boards.
+    #[arg(long, default_value = "patchboards")]
+    boards: PathBuf,
+    /// Directory for report.md and its PNGs.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args, Debug)]
@@ -186,19 +202,11 @@ fn main() -> ExitCode {
         Some(Command::Transient(args)) => cmd_transient(&args),
         Some(Command::Optimize(args)) => cmd_optimize(&args),
         Some(Command::Check(args)) => cmd_check(&args),
-        None => cmd_run(&RunArgs {
-            board: default_board(),
-            pots: PotArgs {
-                pots: None,
-                pot: Vec::new(),
-                set: Vec::new(),
-            },
+        Some(Command::Reproduce(args)) => cmd_reproduce(&args),
+        None => cmd_reproduce(&ReproduceArgs {
+            boards: default_boards(),
             out: PathBuf::from("out"),
-            csv: true,
-            no_plot: false,
-            explain: true,
-            step: None,
-            max_time: None,
+            threads: None,
         }),
     };
     match result {
@@ -219,14 +227,14 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
         .any(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
-/// The shipped default board, found from the working directory or, failing
-/// that, from the source tree the binary was built in.
-fn default_board() -> PathBuf {
-    let here = PathBuf::from(DEFAULT_BOARD);
-    if here.exists() {
+/// The shipped boards, found from the working directory or, failing that,
+/// in the source tree the binary was built from.
+fn default_boards() -> PathBuf {
+    let here = PathBuf::from(BOARDS);
+    if here.join("airplane.ron").exists() {
         here
     } else {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_BOARD)
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(BOARDS)
     }
 }
 
@@ -432,6 +440,7 @@ fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
+        objective: study::Objective::Criterion0,
     };
     let base = args.pots.set.clone();
     let p = st.program(&base).map_err(anyhow::Error::msg)?;
@@ -460,8 +469,16 @@ fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
         p.sheet.clone().unwrap_or_default(),
         fixed_text(&base, name)
     );
-    let lines = [(format!("{name} varied; {}", fixed_text(&base, name)), values.as_slice(), evals.as_slice())];
-    write_png(&args.out, &stem, &plots::sweep_chart(&p, name, &unit_of(&p, name), &lines, subtitle))?;
+    let lines = [(
+        format!("{name} varied; {}", fixed_text(&base, name)),
+        values.as_slice(),
+        evals.as_slice(),
+    )];
+    write_png(
+        &args.out,
+        &stem,
+        &plots::sweep_chart(&p, name, &unit_of(&p, name), &lines, subtitle),
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -594,6 +611,7 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
+        objective: study::Objective::Criterion0,
     };
     let mut runs = Vec::new();
     let mut last = None;
@@ -653,6 +671,7 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
+        objective: study::Objective::Criterion0,
     };
     let ranges = ranges_of(s.as_ref())?;
     let p = st.program(&[]).map_err(anyhow::Error::msg)?;
@@ -747,5 +766,49 @@ fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::from(4));
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
+    if let Some(n) = args.threads {
+        // Only fails if the pool exists already, which it cannot here.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global();
+    }
+    let start = std::time::Instant::now();
+    let runs0 = engine::runs_so_far();
+    let repro = anacomp::report::reproduce(&args.boards).map_err(anyhow::Error::msg)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let runs = engine::runs_so_far() - runs0;
+    let summary = anacomp::report::summary(runs, seconds, rayon::current_num_threads());
+    output::ensure_dir(&args.out)?;
+    let rendered: Vec<(String, Vec<u8>)> = {
+        use rayon::prelude::*;
+        repro
+            .charts
+            .par_iter()
+            .map(|(stem, chart)| render::render_png(chart).map(|png| (stem.clone(), png)))
+            .collect::<Result<_, _>>()
+            .map_err(anyhow::Error::msg)?
+    };
+    for (stem, png) in &rendered {
+        output::write_atomic(&args.out.join(format!("{stem}.png")), png)?;
+    }
+    let mut report = format!(
+        "{}\n---\n\n*Computation: {summary} (PNG rendering not included).*\n\n| part | wall s | board runs |\n|---|---|---|\n",
+        repro.markdown
+    );
+    for (part, secs, n) in &repro.timing {
+        report += &format!("| {part} | {secs:.2} | {n} |\n");
+    }
+    let path = args.out.join("report.md");
+    output::write_atomic(&path, report.as_bytes())?;
+    println!("{summary}");
+    println!(
+        "wrote     {} and {} PNGs beside it",
+        path.display(),
+        rendered.len()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -23,10 +23,21 @@ pub type SweepLine<'a> = (String, &'a [f64], &'a [Evaluation]);
 
 /// Mean squares of every meter, and the first criterion, against one
 /// parameter, for one or more sweeps overlaid; invalid points marked.
-pub fn sweep_chart(p: &Program, name: &str, unit: &str, sweeps: &[SweepLine], subtitle: String) -> Chart {
+pub fn sweep_chart(
+    p: &Program,
+    name: &str,
+    unit: &str,
+    sweeps: &[SweepLine],
+    subtitle: String,
+) -> Chart {
     let invalid: Vec<f64> = sweeps
         .iter()
-        .flat_map(|(_, xs, evals)| xs.iter().zip(evals.iter()).filter(|(_, e)| e.status != Status::Valid).map(|(x, _)| *x))
+        .flat_map(|(_, xs, evals)| {
+            xs.iter()
+                .zip(evals.iter())
+                .filter(|(_, e)| e.status != Status::Valid)
+                .map(|(x, _)| *x)
+        })
         .collect();
     let panel = |y_label: String, value: &dyn Fn(&Evaluation) -> f64| {
         let mut series: Vec<Series> = sweeps
@@ -34,7 +45,16 @@ pub fn sweep_chart(p: &Program, name: &str, unit: &str, sweeps: &[SweepLine], su
             .map(|(label, xs, evals)| Series {
                 label: label.clone(),
                 xs: xs.to_vec(),
-                ys: evals.iter().map(|e| if e.status == Status::Valid { value(e) } else { f64::NAN }).collect(),
+                ys: evals
+                    .iter()
+                    .map(|e| {
+                        if e.status == Status::Valid {
+                            value(e)
+                        } else {
+                            f64::NAN
+                        }
+                    })
+                    .collect(),
                 style: Style::LineDots,
             })
             .collect();
@@ -46,17 +66,32 @@ pub fn sweep_chart(p: &Program, name: &str, unit: &str, sweeps: &[SweepLine], su
                 style: Style::Invalid,
             });
         }
-        Panel { y_label, series, limits: vec![] }
+        Panel {
+            y_label,
+            series,
+            limits: vec![],
+        }
     };
     let mut panels = Vec::new();
     for (i, m) in p.meters.iter().enumerate() {
         let var = &p.variables[m.variable];
-        panels.push(panel(format!("mean square of {} ({})", var.name, squared(&var.unit)), &|e| e.mean_squares[i]));
+        panels.push(panel(
+            format!("mean square of {} ({})", var.name, squared(&var.unit)),
+            &|e| e.mean_squares[i],
+        ));
     }
     if let Some(c) = p.criteria.first() {
-        panels.push(panel(format!("{} ({}), V²·macsec", c.name, c.source), &|e| e.criteria[0].machine));
+        panels.push(panel(
+            format!("{} ({}), V²·macsec", c.name, c.source),
+            &|e| e.criteria[0].machine,
+        ));
     }
-    Chart { title: format!("{}: {name} varied", p.title), subtitle, x_label: format!("{name} ({unit})"), panels }
+    Chart {
+        title: format!("{}: {name} varied", p.title),
+        subtitle,
+        x_label: format!("{name} ({unit})"),
+        panels,
+    }
 }
 
 /// Recorder traces of several runs overlaid, one panel per channel.

@@ -68,22 +68,38 @@ pub struct Evaluation {
     pub criteria: Vec<CriterionValue>,
 }
 
+/// What an optimiser minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Objective {
+    /// The sheet's first criterion, from machine readings (the paper's R).
+    #[default]
+    Criterion0,
+    /// One meter's machine reading `∫ e² dτ` (index into the meters).
+    Meter(usize),
+}
+
 impl Evaluation {
-    /// The first criterion's machine value, or `None` if not valid.
-    pub fn objective(&self) -> Option<f64> {
-        (self.status == Status::Valid)
-            .then(|| self.criteria.first().map(|c| c.machine))
-            .flatten()
+    /// The objective's value, or `None` if the evaluation is not valid.
+    pub fn value(&self, objective: Objective) -> Option<f64> {
+        if self.status != Status::Valid {
+            return None;
+        }
+        match objective {
+            Objective::Criterion0 => self.criteria.first().map(|c| c.machine),
+            Objective::Meter(i) => self.machine.get(i).copied(),
+        }
     }
 }
 
-/// A board with its sheet and fixed settings, ready to evaluate.
+/// A board with its sheet, ready to evaluate.
 #[derive(Clone, Copy)]
 pub struct Study<'a> {
     /// The board.
     pub board: &'a LoadedBoard,
     /// Its pot sheet.
     pub sheet: Option<&'a LoadedSheet>,
+    /// What the optimisers minimise.
+    pub objective: Objective,
 }
 
 impl<'a> Study<'a> {
@@ -120,7 +136,10 @@ impl<'a> Study<'a> {
             ev.status = Status::Unstable(mode);
             return ev;
         }
-        let run = engine::run(&p);
+        // A study reads meters, not traces: record only the end.
+        let mut options = p.options.clone();
+        options.record_interval = options.max_time;
+        let run = engine::run_with(&p, &options, engine::Method::Auto);
         ev.status = match run.stop {
             Stop::Diverged { .. } => Status::Diverged,
             Stop::TimeLimit { .. } => Status::NotSettled,
@@ -243,7 +262,8 @@ pub const GAINS: [&str; 4] = ["K1", "K2", "K3", "K4"];
 #[derive(Debug, Clone, Copy)]
 pub struct Ranges(pub [(f64, f64); 4]);
 
-fn sets_of(k: &[f64; 4]) -> Vec<(String, f64)> {
+/// `[(K1, k[0]), …, (K4, k[3])]`.
+pub fn sets_of(k: &[f64; 4]) -> Vec<(String, f64)> {
     GAINS
         .iter()
         .zip(k)
@@ -255,14 +275,14 @@ impl Study<'_> {
     /// The objective (first criterion, machine readings) at gains `k`;
     /// `None` where the setting is not valid.
     pub fn objective(&self, k: &[f64; 4]) -> Option<f64> {
-        self.evaluate(&sets_of(k)).objective()
+        self.evaluate(&sets_of(k)).value(self.objective)
     }
 
     /// Minimises over gain `g` in `range` with the other gains as in `k`:
-    /// a grid of 25 points in parallel, then golden-section search around
+    /// a grid of 9 points in parallel, then golden-section search around
     /// the best valid point. Returns the best gain and objective.
     pub fn minimize_gain(&self, k: &[f64; 4], g: usize, range: (f64, f64)) -> Option<(f64, f64)> {
-        let n = 24;
+        let n = 8;
         let xs: Vec<f64> = (0..=n)
             .map(|i| range.0 + (range.1 - range.0) * i as f64 / n as f64)
             .collect();
@@ -289,7 +309,7 @@ impl Study<'_> {
         };
         let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
         let (mut fc, mut fd) = (eval(c), eval(d));
-        for _ in 0..24 {
+        for _ in 0..16 {
             if fc < fd {
                 b = d;
                 d = c;
