@@ -327,7 +327,35 @@ fn settings_line(p: &Program) -> String {
 
 fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain: bool) {
     println!("board     {} ({})", p.title, path.display());
+    if let Some(sheet) = &p.sheet {
+        println!("sheet     {sheet}");
+    }
     println!("settings  {}", settings_line(p));
+    if !p.parameters.is_empty() {
+        let params: Vec<String> = p
+            .parameters
+            .iter()
+            .map(|q| format!("{} = {} {}", q.name, q.value, q.unit))
+            .collect();
+        println!("params    {}", params.join(", "));
+    }
+    // Stability from the eigenvalues, before trusting the run.
+    match anacomp::linear::LinearModel::extract(p) {
+        Ok(lin) => match lin.unstable_mode() {
+            Some(m) => println!(
+                "stability UNSTABLE (eigenvalues): mode λ = {:.5} ± {:.5}i per {}, ω = {:.5} rad/{}, ζ = {:.4}",
+                m.lambda.re, m.lambda.im, p.time.problem_unit, m.omega, p.time.problem_unit, m.zeta
+            ),
+            None => println!(
+                "stability stable: every mode decays (least damped: {})",
+                lin.modes().first().map_or("none".into(), |m| format!(
+                    "λ = {:.5} ± {:.5}i per {}",
+                    m.lambda.re, m.lambda.im, p.time.problem_unit
+                ))
+            ),
+        },
+        Err(e) => println!("stability not analysed: {e}"),
+    }
     let stop = match run.stop {
         Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
         Stop::TimeLimit { at } => {
@@ -349,10 +377,22 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
     if run.overloads.is_empty() {
         println!("overload  none (all amplifiers within ±{} V)", p.reference);
     } else {
-        for o in &run.overloads {
+        const SHOWN: usize = 5;
+        for o in run.overloads.iter().take(SHOWN) {
             println!(
                 "OVERLOAD  {} first at τ = {:.3} macsecs, peak {:.2} V at τ = {:.3}",
                 p.components[o.component].name, o.first_at, o.peak, o.peak_at
+            );
+        }
+        if run.overloads.len() > SHOWN {
+            let rest: Vec<&str> = run.overloads[SHOWN..]
+                .iter()
+                .map(|o| p.components[o.component].name.as_str())
+                .collect();
+            println!(
+                "OVERLOAD  and {} more, in this order: {}",
+                rest.len(),
+                rest.join(", ")
             );
         }
     }
@@ -360,10 +400,15 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
         "{:<10} {:>14}  {:<10} {:>16}  unit",
         "meter", "reading (V)", "variable", "∫ y² dt"
     );
+    let valid = run.is_valid();
     for r in readings {
-        let value = r
-            .integral_square
-            .map_or("—".to_string(), |v| format!("{v:.9}"));
+        // An invalid run's volts are shown (the voltmeter reads something);
+        // its physical values are not.
+        let value = match (valid, r.integral_square) {
+            (true, Some(v)) => format!("{v:.9}"),
+            (false, _) => "invalid".to_string(),
+            (true, None) => "—".to_string(),
+        };
         println!(
             "{:<10} {:>14.9}  {:<10} {:>16}  {}",
             r.meter, r.volts, r.variable, value, r.result_unit
@@ -371,6 +416,45 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
     }
     if !readings.is_empty() {
         println!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
+    }
+    for c in p.criteria.iter().filter(|_| valid) {
+        let machine: f64 = c
+            .machine_weights
+            .iter()
+            .filter_map(|(m, w)| {
+                readings
+                    .iter()
+                    .zip(&p.meters)
+                    .find(|(_, pm)| &pm.name == m)
+                    .map(|(r, pm)| {
+                        let s = p.variables[pm.variable].volts_per_unit;
+                        w * r.integral_square.unwrap_or(f64::NAN) * s * s
+                            / p.time.problem_per_macsec
+                    })
+            })
+            .sum();
+        let physical: f64 = c
+            .physical_weights
+            .iter()
+            .filter_map(|(m, w)| {
+                readings
+                    .iter()
+                    .find(|r| &r.meter == m)
+                    .map(|r| w * r.integral_square.unwrap_or(f64::NAN))
+            })
+            .sum();
+        println!(
+            "criterion {} ({}) = {machine:.6} from the readings ∫e²dτ; physical r = {physical:.6e}",
+            c.name, c.source
+        );
+    }
+    let init = bookkeeping::initial_values(p);
+    if !init.is_empty() {
+        let v: Vec<String> = init
+            .iter()
+            .map(|(n, u, v)| format!("{n} = {v:.4e} {u}"))
+            .collect();
+        println!("at 0+     {}", v.join(", "));
     }
     if explain {
         for r in readings {
@@ -388,10 +472,21 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
 fn invalid_reason(p: &Program, path: &Path, run: &Run) -> String {
     let file = path.display();
     match run.stop {
-        Stop::Diverged { component, .. } => format!(
-            "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: an unstable setting (check the gains), or rescale so the amplifier stays within ±{} V",
-            p.components[component].name, p.reference
-        ),
+        Stop::Diverged { component, .. } => {
+            let mode = anacomp::linear::LinearModel::extract(p)
+                .ok()
+                .and_then(|l| l.unstable_mode());
+            match mode {
+                Some(m) => format!(
+                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: the setting is unstable: mode λ = {:.5} ± {:.5}i per {} grows; change the gains",
+                    p.components[component].name, m.lambda.re, m.lambda.im, p.time.problem_unit
+                ),
+                None => format!(
+                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: check the gains, or rescale so the amplifier stays within ±{} V",
+                    p.components[component].name, p.reference
+                ),
+            }
+        }
         Stop::TimeLimit { .. } => format!(
             "{file}: the meters did not settle within {} macsecs.\n    hint: lengthen machine.max_time or --max-time, or check that the board is stable",
             p.options.max_time

@@ -165,17 +165,34 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
         }
         for (i, s) in panel.series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
-            cc.draw_series(LineSeries::new(
-                s.xs.iter()
-                    .zip(&s.ys)
-                    .filter(|(_, y)| y.is_finite())
-                    .map(|(x, y)| (*x, *y)),
-                color.stroke_width(2),
-            ))?
-            .label(s.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
+            if s.style == Style::Invalid {
+                let red = RGBColor(200, 0, 0);
+                let y = y0 + 0.04 * (y1 - y0);
+                cc.draw_series(
+                    s.xs.iter()
+                        .map(|&x| Cross::new((x, y), 6, red.stroke_width(2))),
+                )?
+                .label(s.label.clone())
+                .legend(move |(x, y)| Cross::new((x + 10, y), 6, red.stroke_width(2)));
+                continue;
+            }
+            // One line per run of finite points: gaps (no reading) stay gaps.
+            let mut first = true;
+            for segment in segments(&s.xs, &s.ys) {
+                let drawn = cc.draw_series(LineSeries::new(
+                    segment.iter().copied(),
+                    color.stroke_width(2),
+                ))?;
+                if first {
+                    drawn.label(s.label.clone()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
+                    first = false;
+                }
+                if s.style == Style::LineDots {
+                    cc.draw_series(segment.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+                }
+            }
         }
         cc.configure_series_labels()
             .background_style(WHITE.mix(0.85))
@@ -186,6 +203,20 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
     }
     root.present()?;
     Ok(())
+}
+
+/// Runs of consecutive points with finite ordinates.
+fn segments(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for (&x, &y) in xs.iter().zip(ys) {
+        if y.is_finite() {
+            out.last_mut().expect("non-empty").push((x, y));
+        } else if !out.last().expect("non-empty").is_empty() {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|s| !s.is_empty());
+    out
 }
 
 fn x_range(chart: &Chart) -> (f64, f64) {
@@ -201,6 +232,7 @@ fn y_range(panel: &Panel) -> (f64, f64) {
     let ys = panel
         .series
         .iter()
+        .filter(|s| s.style != Style::Invalid)
         .flat_map(|s| s.ys.iter().copied().filter(|y| y.is_finite()));
     let (lo, hi) = min_max(ys);
     let (lo, hi) = if hi > lo {

@@ -132,3 +132,34 @@ fn initial_responses_match_the_physical_equations() {
         "{cruise:?}"
     );
 }
+
+#[test]
+fn the_optimiser_finds_the_optimum_of_the_exact_solution() {
+    // Landing, K3 alone: R' = ∫e_n² dτ + ∫e_η² dτ = 1000 (n̄² + η̄²) with
+    // s_n = s_η = 100 V per unit and 10 airsecs per macsec. The exact
+    // physical solution, scanned finely, gives the optimum independently.
+    let exact = |k3: f64| {
+        let e = airplane_exact(LANDING, [0.0, 0.0, k3, 0.0]);
+        1000.0 * (e.n2 + e.eta2)
+    };
+    let (mut best_k, mut best) = (0.0, f64::INFINITY);
+    for i in 0..=2000 {
+        let k = 0.5 * i as f64;
+        if exact(k) < best {
+            (best_k, best) = (k, exact(k));
+        }
+    }
+    let b = load(&root().join("patchboards/airplane.ron"));
+    let s = sheet("landing");
+    let st = anacomp::study::Study {
+        board: &b,
+        sheet: Some(&s),
+        objective: anacomp::study::Objective::Criterion0,
+    };
+    let (k3, r) = st.minimize_gain(&[0.0; 4], 2, (0.0, 1000.0)).unwrap();
+    assert!(
+        (k3 - best_k).abs() < 2.0,
+        "optimum K3 {k3} vs exact {best_k}"
+    );
+    assert_rel(r, best, 1e-5, "R' at the optimum");
+}

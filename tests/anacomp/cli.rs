@@ -252,13 +252,142 @@ fn show_prints_the_setting_sheet() {
 }
 
 #[test]
-fn no_arguments_runs_the_shipped_default_and_says_where_it_wrote() {
+fn no_arguments_reproduces_the_paper_into_out() {
+    // The main job: `cargo run --release` with no arguments.
     let dir = tempfile::tempdir().unwrap();
     anacomp()
         .current_dir(dir.path())
         .assert()
         .success()
-        .stdout(contains("wrote     out/fig3_etkin.png"));
-    assert!(dir.path().join("out/fig3_etkin.png").exists());
+        .stdout(contains("wrote     out/report.md"));
+    let report = std::fs::read_to_string(dir.path().join("out/report.md")).unwrap();
+    for section in [
+        "Fig. 3",
+        "Cruise (Sec. 3.3)",
+        "Landing approach (Sec. 4.2)",
+        "Every number the paper reports",
+        "single setting",
+        "Linear analysis",
+        "Dryden",
+    ] {
+        assert!(report.contains(section), "report lacks {section}");
+    }
+    // Every PNG the report links exists and decodes.
+    for link in report.split("](").skip(1) {
+        let name = &link[..link.find(')').unwrap()];
+        if name.ends_with(".png") {
+            let img = image::open(dir.path().join("out").join(name))
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert!(img.width() == 1200 && img.height() >= 380, "{name}");
+        }
+    }
     let _ = root();
+}
+
+#[test]
+fn sweep_writes_csv_and_png_and_marks_unstable_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let board = root().join("patchboards/airplane.ron");
+    let sheet = root().join("patchboards/cruise.ron");
+    anacomp()
+        .args([
+            "sweep",
+            board.to_str().unwrap(),
+            "--pots",
+            sheet.to_str().unwrap(),
+            "--vary",
+            "K1=-0.2:0.1:0.1",
+            "--out",
+        ])
+        .arg(dir.path())
+        .assert()
+        .success()
+        .stdout(contains("unstable"));
+    let csv = std::fs::read_to_string(dir.path().join("sweep_K1.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + 4, "{csv}");
+    assert!(
+        lines[0].starts_with("K1,status,n_mean_square_g²"),
+        "{}",
+        lines[0]
+    );
+    assert!(lines[1].starts_with("-0.2,unstable,"), "{}", lines[1]);
+    assert!(lines[3].starts_with("0,ok,0.0558"), "{}", lines[3]);
+    image::open(dir.path().join("sweep_K1.png")).unwrap();
+}
+
+#[test]
+fn bad_sweep_ranges_are_refused_up_front() {
+    let board = root().join("patchboards/airplane.ron");
+    for (range, msg) in [
+        ("K1=0:1", "is not FROM:TO:STEP"),
+        ("K1=1:0:0.1", "runs backwards"),
+        ("K1=0:1:0", "must be positive"),
+        ("K1=0:1:0.3", "whole number of steps"),
+        ("K9=0:1:0.5", "not a parameter"),
+    ] {
+        anacomp()
+            .args(["sweep", board.to_str().unwrap(), "--vary", range])
+            .assert()
+            .failure()
+            .stderr(contains(msg));
+    }
+}
+
+#[test]
+fn a_gain_whose_pot_would_exceed_one_is_refused_with_the_repatch() {
+    let board = root().join("patchboards/airplane.ron");
+    anacomp()
+        .args(["run", board.to_str().unwrap(), "--set", "K1=3", "--no-plot"])
+        .assert()
+        .failure()
+        .stderr(contains(
+            "`K1`: K1 = 3 rad/g needs pot P_K1 at 1.5000, above 1.0000",
+        ))
+        .stderr(contains("already feeds I_E.in1 at gain 10"));
+}
+
+#[test]
+fn check_agrees_on_fig3_and_names_the_methods() {
+    anacomp()
+        .args(["check", fig3_path().to_str().unwrap(), "--no-plot"])
+        .assert()
+        .success()
+        .stdout(contains("agreement OK"))
+        .stdout(contains("Lyapunov"))
+        .stdout(contains("von Kármán"));
+}
+
+#[test]
+fn check_exits_non_zero_when_the_methods_disagree() {
+    // A step so coarse that RK4 misses the exact value by far more than 1e-6.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(fig3_path())
+        .unwrap()
+        .replace("step: 0.01", "step: 0.5");
+    let coarse = dir.path().join("coarse.ron");
+    std::fs::write(&coarse, text).unwrap();
+    anacomp()
+        .args(["check", coarse.to_str().unwrap(), "--no-plot"])
+        .assert()
+        .code(4)
+        .stdout(contains("agreement FAILED"));
+}
+
+#[test]
+fn show_lists_parameters_and_a_lone_figure_shows_its_open_jacks() {
+    let board = root().join("patchboards/airplane.ron");
+    anacomp()
+        .args(["show", board.to_str().unwrap(), "--set", "K3=250"])
+        .assert()
+        .success()
+        .stdout(contains("K3   = 250"))
+        .stdout(contains("sets P_K3 = 0.0250"))
+        .stdout(contains("OPEN JACKS     none"));
+    let fig6 = root().join("patchboards/fig6_z_force.ron");
+    anacomp()
+        .args(["show", fig6.to_str().unwrap()])
+        .assert()
+        .success()
+        .stdout(contains("OPEN JACKS     P_AQ.in, P_AE.in"));
 }

@@ -179,3 +179,15 @@ fn the_documented_example_board_gives_one_half() {
     );
     assert!((r.meters[0] + 12.5).abs() < 1e-6);
 }
+
+#[test]
+fn sweep_ranges_are_exact_decimals() {
+    let v = anacomp::study::parse_range("0:1:0.1").unwrap();
+    assert_eq!(v.len(), 11);
+    assert_eq!(v[3], 0.3, "no 0.30000000000000004");
+    assert_eq!(
+        anacomp::study::parse_range("-0.1:0.3:0.01").unwrap()[17],
+        0.07
+    );
+    assert!(anacomp::study::parse_range("0:1:0.3").is_err());
+}
