@@ -468,6 +468,36 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 }
             );
         }
+        // Where the paper's gain ranges overload this scaling.
+        let overloads: Vec<String> = results
+            .iter()
+            .filter_map(|r| {
+                r.values
+                    .iter()
+                    .zip(&r.evals)
+                    .find_map(|(v, e)| match &e.status {
+                        Status::Overloaded(c) => Some(format!(
+                            "{} from {} = {} (`{c}`)",
+                            spec_label(r.spec),
+                            r.spec.gain,
+                            sig(*v)
+                        )),
+                        _ => None,
+                    })
+            })
+            .collect();
+        if overloads.is_empty() {
+            let _ = writeln!(
+                md,
+                "\nNo amplifier overloads anywhere in these sweeps: the paper's scale factors keep the machine inside ±100 V over its gain ranges.\n"
+            );
+        } else {
+            let _ = writeln!(
+                md,
+                "\nWith these scale factors (the paper's for the variables, the sheet's for the meters) the machine overloads (readings invalid, marked ×) in: {}. A real operator would have rescaled there.\n",
+                overloads.join("; ")
+            );
+        }
         let mut figs: Vec<&str> = results.iter().map(|r| r.spec.fig).collect();
         figs.dedup();
         for fig in figs {
