@@ -752,15 +752,6 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn ranges_of(s: Option<&LoadedSheet>) -> Result<Ranges> {
-    let search = s.map(|s| s.sheet.search.clone()).unwrap_or_default();
-    let mut r = [(0.0, 0.0); 4];
-    for (i, g) in study::GAINS.iter().enumerate() {
-        r[i] = *search.get(*g).ok_or_else(|| anyhow::anyhow!("the pot sheet gives no search range for {g}; add `search: {{ \"{g}\": (LOW, HIGH), … }}`"))?;
-    }
-    Ok(Ranges(r))
-}
-
 fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, &args.pots)?;
     let st = Study {
@@ -768,7 +759,7 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         sheet: s.as_ref(),
         objective: study::Objective::Criterion0,
     };
-    let ranges = ranges_of(s.as_ref())?;
+    let ranges = Ranges::from_sheet(s.as_ref()).map_err(anyhow::Error::msg)?;
     let p = st.program(&[]).map_err(anyhow::Error::msg)?;
     let crit = p
         .criteria

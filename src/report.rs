@@ -853,7 +853,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         }
         clock.lap(&format!("{}: table rows and transients", cond.key));
         // Optimisation.
-        let ranges = ranges_of(cond.study.sheet)?;
+        let ranges = Ranges::from_sheet(cond.study.sheet)?;
         let _ = writeln!(
             md,
             "### Optimisation\n\nThe paper's seven-step procedure (Sec. 3.3), started from each gain in turn, then Nelder–Mead over K1–K4 from the procedure's best (unstable, overloaded or unpatchable settings count as +∞). Search ranges: {}.\n",
@@ -1120,17 +1120,6 @@ impl Clock {
         self.start = std::time::Instant::now();
         self.runs = now;
     }
-}
-
-fn ranges_of(sheet: Option<&LoadedSheet>) -> Result<Ranges, String> {
-    let search = sheet.map(|s| s.sheet.search.clone()).unwrap_or_default();
-    let mut r = [(0.0, 0.0); 4];
-    for (i, g) in GAINS.iter().enumerate() {
-        r[i] = *search
-            .get(*g)
-            .ok_or_else(|| format!("the pot sheet gives no search range for {g}"))?;
-    }
-    Ok(Ranges(r))
 }
 
 /// The gain `g` (others as `k`) where the eigenvalues first cross into

@@ -262,6 +262,20 @@ pub const GAINS: [&str; 4] = ["K1", "K2", "K3", "K4"];
 #[derive(Debug, Clone, Copy)]
 pub struct Ranges(pub [(f64, f64); 4]);
 
+impl Ranges {
+    /// The ranges a pot sheet's `search` gives for K1–K4.
+    pub fn from_sheet(sheet: Option<&LoadedSheet>) -> Result<Self, String> {
+        let search = sheet.map(|s| s.sheet.search.clone()).unwrap_or_default();
+        let mut r = [(0.0, 0.0); 4];
+        for (i, g) in GAINS.iter().enumerate() {
+            r[i] = *search.get(*g).ok_or_else(|| {
+                format!("the pot sheet gives no search range for {g}; add `search: {{ \"{g}\": (LOW, HIGH), … }}`")
+            })?;
+        }
+        Ok(Ranges(r))
+    }
+}
+
 /// `[(K1, k[0]), …, (K4, k[3])]`.
 pub fn sets_of(k: &[f64; 4]) -> Vec<(String, f64)> {
     GAINS

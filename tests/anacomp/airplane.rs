@@ -3,39 +3,19 @@
 
 use anacomp::board::{self, LoadedSheet};
 use anacomp::bookkeeping;
-use anacomp::compiler::{self, Program, Settings};
 use anacomp::engine::{self, Stop};
 
 use crate::exact::{CRUISE, Flight, LANDING, airplane_exact};
-use crate::helpers::{assert_rel, load, root};
+use crate::helpers::{airplane, assert_rel, load, root};
 
 fn sheet(name: &str) -> LoadedSheet {
     board::load_sheet(&root().join(format!("patchboards/{name}.ron"))).unwrap()
 }
 
-fn program(sheet_name: &str, k: [f64; 4]) -> Program {
-    let b = load(&root().join("patchboards/airplane.ron"));
-    let s = sheet(sheet_name);
-    let sets = ["K1", "K2", "K3", "K4"]
-        .iter()
-        .zip(k)
-        .map(|(n, v)| (n.to_string(), v))
-        .collect();
-    compiler::compile(
-        &b,
-        &Settings {
-            sheet: Some(&s),
-            overrides: vec![],
-            sets,
-        },
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
-}
-
 /// Runs the board and checks its physical mean squares against the exact
 /// physical solution to 1e-6.
 fn check(sheet_name: &str, flight: Flight, k: [f64; 4]) {
-    let p = program(sheet_name, k);
+    let p = airplane(sheet_name, k);
     let run = engine::run(&p);
     assert!(
         run.is_valid(),
@@ -101,7 +81,7 @@ fn landing_board_matches_the_physical_equations() {
 #[test]
 fn large_negative_k1_is_reported_as_diverged_not_as_a_number() {
     // K1 < −0.07 makes the airplane statically unstable (Sec. 3.3(a)).
-    let p = program("cruise", [-0.5, 0.0, 0.0, 0.0]);
+    let p = airplane("cruise", [-0.5, 0.0, 0.0, 0.0]);
     let run = engine::run(&p);
     assert!(!run.is_valid());
     assert!(matches!(run.stop, Stop::Diverged { .. }), "{:?}", run.stop);
@@ -114,7 +94,7 @@ fn initial_responses_match_the_physical_equations() {
     // physical equations give the values checked here. The landing sheet's
     // gust has the opposite sign to the paper's (see landing.ron).
     for (name, flight, sign) in [("cruise", CRUISE, 1.0), ("landing", LANDING, -1.0)] {
-        let p = program(name, [0.0; 4]);
+        let p = airplane(name, [0.0; 4]);
         let init = bookkeeping::initial_values(&p);
         let value = |v: &str| init.iter().find(|(n, _, _)| n == v).unwrap().2;
         let exact = airplane_exact(flight, [0.0; 4]);

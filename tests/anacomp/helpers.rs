@@ -46,8 +46,8 @@ pub fn run_text(text: &str) -> (Program, Run) {
     (p, r)
 }
 
-/// The first recorded value of a channel (at τ = 0).
-pub fn at_start(p: &Program, r: &Run, name: &str) -> f64 {
+/// The recorded samples of a channel.
+fn channel<'r>(p: &Program, r: &'r Run, name: &str) -> &'r [f64] {
     let c = p.find(name).expect("component");
     let k = r
         .trace
@@ -55,19 +55,37 @@ pub fn at_start(p: &Program, r: &Run, name: &str) -> f64 {
         .iter()
         .position(|&x| x == c)
         .expect("recorded");
-    r.trace.values[k][0]
+    &r.trace.values[k]
+}
+
+/// The first recorded value of a channel (at τ = 0).
+pub fn at_start(p: &Program, r: &Run, name: &str) -> f64 {
+    channel(p, r, name)[0]
 }
 
 /// The last recorded value of a channel.
 pub fn at_end(p: &Program, r: &Run, name: &str) -> f64 {
-    let c = p.find(name).expect("component");
-    let k = r
-        .trace
-        .channels
+    *channel(p, r, name).last().expect("sample")
+}
+
+/// The airplane board with a flight-condition sheet and gains K1–K4.
+pub fn airplane(sheet: &str, k: [f64; 4]) -> Program {
+    let b = load(&root().join("patchboards/airplane.ron"));
+    let s = board::load_sheet(&root().join(format!("patchboards/{sheet}.ron"))).unwrap();
+    let sets = ["K1", "K2", "K3", "K4"]
         .iter()
-        .position(|&x| x == c)
-        .expect("recorded");
-    *r.trace.values[k].last().expect("sample")
+        .zip(k)
+        .map(|(n, v)| (n.to_string(), v))
+        .collect();
+    compiler::compile(
+        &b,
+        &Settings {
+            sheet: Some(&s),
+            overrides: vec![],
+            sets,
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Asserts `a` is within `rel` of `b`, relative.

@@ -2,14 +2,13 @@
 //! against the RK4 runs of the shipped boards.
 
 use anacomp::bookkeeping;
-use anacomp::compiler::Settings;
 use anacomp::engine::{self, Stop};
 use anacomp::linear::{FrequencyModel, LinearModel, exact_physical};
 use anacomp::quadrature;
 use anacomp::spectrum::Spectrum;
 
 use crate::exact::second_order_integral_square;
-use crate::helpers::{assert_rel, compile_with, fig3_path, load, run_text, small_board};
+use crate::helpers::{airplane, assert_rel, compile_with, fig3_path, load, run_text, small_board};
 
 /// `y' = −y + u`, `u = u0 e^(−a t)` with `a = 0.5`, `u0 = 50` (both at 1 V
 /// per unit), so `G(s) = 1/(1 + s)`. Closed forms (derived by hand):
@@ -152,26 +151,6 @@ fn spectra_integrate_to_their_variance() {
         "{}",
         variance.sqrt()
     );
-}
-
-fn airplane(sheet: &str, k: [f64; 4]) -> anacomp::compiler::Program {
-    let root = crate::helpers::root();
-    let b = load(&root.join("patchboards/airplane.ron"));
-    let s = anacomp::board::load_sheet(&root.join(format!("patchboards/{sheet}.ron"))).unwrap();
-    let sets = ["K1", "K2", "K3", "K4"]
-        .iter()
-        .zip(k)
-        .map(|(n, v)| (n.to_string(), v))
-        .collect();
-    anacomp::compiler::compile(
-        &b,
-        &Settings {
-            sheet: Some(&s),
-            overrides: vec![],
-            sets,
-        },
-    )
-    .unwrap()
 }
 
 #[test]
