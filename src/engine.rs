@@ -258,6 +258,29 @@ pub struct Folded {
     p: Vec<f64>,
     /// `matrix · z`.
     out: Vec<f64>,
+    /// Blocks of 4 rows of `out` the product checks: those holding rows
+    /// below `checked_end`.
+    checked_blocks: usize,
+    /// Whether those rows were all within range at the last product.
+    within: bool,
+    /// `(component, row of out)` of each summer and inverter.
+    summer_rows: Vec<(usize, usize)>,
+}
+
+/// Where the folded stepper holds a recorder channel's value at the start
+/// of a step.
+#[derive(Debug, Clone, Copy)]
+enum Source {
+    /// Active state `i`.
+    Active(usize),
+    /// Passive state `i`.
+    Passive(usize),
+    /// Row `i` of the product (a summer or inverter).
+    Row(usize),
+    /// Squarer `k`: its input now, squared over the reference.
+    Square(usize),
+    /// A reference supply.
+    Constant(f64),
 }
 
 impl Folded {
@@ -322,7 +345,8 @@ impl Folded {
             matrix.extend(l.iter());
         }
         let mut quick = true;
-        for c in &p.components {
+        let mut summer_rows = Vec::new();
+        for (ci, c) in p.components.iter().enumerate() {
             if matches!(
                 c.kind,
                 crate::compiler::Kind::Summer | crate::compiler::Kind::Inverter
@@ -332,6 +356,7 @@ impl Folded {
                     .0
                     .iter()
                     .all(|&(b, _)| b == n || active.contains(&b));
+                summer_rows.push((ci, matrix.len() / na));
                 matrix.extend(to_aug(&c.output).iter());
             }
         }
@@ -373,6 +398,9 @@ impl Folded {
             z: vec![0.0; na],
             p: vec![0.0; passive.len()],
             out: vec![0.0; rows],
+            checked_blocks: checked_end.div_ceil(4),
+            within: false,
+            summer_rows,
             active,
             passive,
             matrix,
@@ -401,28 +429,79 @@ impl Folded {
         }
     }
 
-    /// Forms `matrix · z` for the coming step.
+    /// Forms `matrix · z` for the coming step, checking the amplifier rows
+    /// on the way.
     #[inline]
-    fn product(&mut self) {
-        (self.kernel)(&self.matrix, &self.z, &mut self.out);
+    fn product(&mut self, reference: f64) {
+        self.within = (self.kernel)(
+            &self.matrix,
+            &self.z,
+            &mut self.out,
+            self.checked_blocks,
+            reference,
+        );
     }
 
     /// Whether every amplifier is surely within ±`reference` at the start of
     /// the step (after [`Folded::product`]); `false` means "look closer".
+    ///
+    /// The product checked its first blocks of rows: the next active state
+    /// (the current one was checked as "next" a step ago), the squarer inputs
+    /// and summer outputs now, and, sharing their blocks, some stage rows
+    /// (a false alarm there only sends the step to the exact check).
     #[inline]
     fn in_range(&self, reference: f64) -> bool {
-        // One straight run of compares, no short-circuit: the next active
-        // state, the squarer inputs and summer outputs now, the passive
-        // states. (The current active state was checked as "next" one step
-        // ago; `|v| <= ref` is false for NaN too.)
-        let mut ok = self.quick;
-        for v in &self.out[..self.checked_end] {
-            ok &= v.abs() <= reference;
-        }
+        let mut ok = self.quick & self.within;
         for v in &self.p {
             ok &= v.abs() <= reference;
         }
         ok
+    }
+
+    /// Where each of `channels` is held, if every one is (pots are not).
+    fn sources(&self, p: &Program, channels: &[usize]) -> Option<Vec<Source>> {
+        use crate::compiler::Kind;
+        channels
+            .iter()
+            .map(|&c| match p.components[c].kind {
+                Kind::Integrator { state } => self
+                    .active
+                    .iter()
+                    .position(|&j| j == state)
+                    .map(Source::Active)
+                    .or_else(|| {
+                        self.passive
+                            .iter()
+                            .position(|&j| j == state)
+                            .map(Source::Passive)
+                    }),
+                Kind::Summer | Kind::Inverter => self
+                    .summer_rows
+                    .iter()
+                    .find(|(ci, _)| *ci == c)
+                    .map(|&(_, r)| Source::Row(r)),
+                Kind::Squarer { order } => Some(Source::Square(order)),
+                Kind::Reference => {
+                    Some(Source::Constant(p.components[c].output.coef(p.n_states())))
+                }
+                Kind::Pot => None,
+            })
+            .collect()
+    }
+
+    /// A channel's value at the start of the step (after [`Folded::product`]).
+    #[inline]
+    fn value(&self, source: Source, reference: f64) -> f64 {
+        match source {
+            Source::Active(i) => self.z[i],
+            Source::Passive(i) => self.p[i],
+            Source::Row(r) => self.out[r],
+            Source::Square(k) => {
+                let u = self.squarer_input(k);
+                u * u / reference
+            }
+            Source::Constant(v) => v,
+        }
     }
 
     /// Squarer `k`'s input at the start of the step (after [`Folded::product`]).
@@ -451,8 +530,9 @@ impl Folded {
 }
 
 /// `out = matrix · z` over a [`blocked`] matrix (rows padded to a multiple
-/// of 4, `z` of length `na`).
-type Kernel = fn(&[f64], &[f64], &mut [f64]);
+/// of 4, `z` of length `na`); also tells whether every row of the first
+/// `checked` blocks is within `±reference` (false for NaN).
+type Kernel = fn(&[f64], &[f64], &mut [f64], usize, f64) -> bool;
 
 /// Lays a row-major `rows × na` matrix out in blocks of 4 rows, each block
 /// column by column, so one column of a block is 4 contiguous values that
@@ -473,9 +553,20 @@ fn blocked(row_major: &[f64], na: usize) -> Vec<f64> {
 /// multiplies and adds (no fused multiply-add, so results are the same on
 /// every machine).
 #[inline(always)]
-fn blocked_product<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+fn blocked_product<const N: usize>(
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> bool {
     let z: &[f64; N] = z.try_into().expect("z has N entries");
-    for (o, block) in out.chunks_exact_mut(4).zip(matrix.chunks_exact(4 * N)) {
+    let mut ok = true;
+    for (b, (o, block)) in out
+        .chunks_exact_mut(4)
+        .zip(matrix.chunks_exact(4 * N))
+        .enumerate()
+    {
         let mut acc = [0.0f64; 4];
         for (i, zi) in z.iter().enumerate() {
             let col = &block[4 * i..4 * i + 4];
@@ -483,22 +574,45 @@ fn blocked_product<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
                 acc[r] += col[r] * zi;
             }
         }
+        if b < checked {
+            for a in acc {
+                ok &= a.abs() <= reference;
+            }
+        }
         o.copy_from_slice(&acc);
     }
+    ok
 }
 
 /// The blocked product for any `na`.
-fn blocked_product_any(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+fn blocked_product_any(
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> bool {
     let na = z.len();
-    for (o, block) in out.chunks_exact_mut(4).zip(matrix.chunks_exact(4 * na)) {
+    let mut ok = true;
+    for (b, (o, block)) in out
+        .chunks_exact_mut(4)
+        .zip(matrix.chunks_exact(4 * na))
+        .enumerate()
+    {
         let mut acc = [0.0f64; 4];
         for (i, zi) in z.iter().enumerate() {
             for r in 0..4 {
                 acc[r] += block[4 * i + r] * zi;
             }
         }
+        if b < checked {
+            for a in acc {
+                ok &= a.abs() <= reference;
+            }
+        }
         o.copy_from_slice(&acc);
     }
+    ok
 }
 
 /// [`blocked_product`] compiled for AVX2 (4-wide vectors).
@@ -507,17 +621,29 @@ fn blocked_product_any(matrix: &[f64], z: &[f64], out: &mut [f64]) {
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn blocked_product_avx2<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
-    blocked_product::<N>(matrix, z, out)
+unsafe fn blocked_product_avx2<const N: usize>(
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> bool {
+    blocked_product::<N>(matrix, z, out, checked, reference)
 }
 
 /// Safe entry to [`blocked_product_avx2`]; only handed out by
 /// [`kernel_for`] after AVX2 was detected.
 #[cfg(target_arch = "x86_64")]
-fn blocked_product_avx2_checked<const N: usize>(matrix: &[f64], z: &[f64], out: &mut [f64]) {
+fn blocked_product_avx2_checked<const N: usize>(
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> bool {
     // SAFETY: `kernel_for` returns this function only when the running CPU
     // reports AVX2.
-    unsafe { blocked_product_avx2::<N>(matrix, z, out) }
+    unsafe { blocked_product_avx2::<N>(matrix, z, out, checked, reference) }
 }
 
 /// The kernel for `na = n` on this CPU.
@@ -625,6 +751,8 @@ pub struct Machine<'p> {
     overload_of: Vec<Option<usize>>,
     watch: Watch,
     channel_rows: FlatRows,
+    /// Recorder channels read straight from the folded stepper, if it can.
+    channel_sources: Option<Vec<Source>>,
     trace: Trace,
     stats: Stats,
     stop: Option<Stop>,
@@ -639,7 +767,11 @@ impl<'p> Machine<'p> {
         };
         let steps_est = (options.max_time / options.record_interval).ceil() as usize + 2;
         let channels = program.recorder.clone();
+        let channel_sources = folded
+            .as_ref()
+            .and_then(|f| f.sources(program, &program.recorder));
         Self {
+            channel_sources,
             program,
             options: options.clone(),
             mode: Mode::Ic,
@@ -700,7 +832,33 @@ impl<'p> Machine<'p> {
             f.start(&self.x);
         }
         let mut steps_done = 0.0;
-        for _ in 0..full_steps {
+        let mut step = 0u64;
+        while step < full_steps {
+            // The quiet steps before the next record or window end: with the
+            // folded stepper, nothing but the product, the range check and
+            // the update, in a tight loop. A step out of range drops to the
+            // full step below, which looks closer.
+            if let Some(f) = &mut self.folded {
+                let quiet = to_record.min(to_window).min(full_steps - step);
+                let mut done = 0;
+                while done < quiet {
+                    f.product(p.reference);
+                    if !f.in_range(p.reference) {
+                        break;
+                    }
+                    f.advance();
+                    done += 1;
+                }
+                step += done;
+                to_record -= done;
+                to_window -= done;
+                self.stats.steps += done;
+                steps_done += done as f64;
+                if step == full_steps {
+                    break;
+                }
+            }
+            step += 1;
             let record = to_record == 0;
             to_record = if record {
                 record_every - 1
@@ -711,11 +869,24 @@ impl<'p> Machine<'p> {
             if record || window_end {
                 self.time = steps_done * h;
             }
+            let fast_record = self.channel_sources.is_some();
             let quick = match &mut self.folded {
                 Some(f) => {
-                    f.product();
+                    f.product(p.reference);
                     let ok = f.in_range(p.reference);
-                    if !ok || record || window_end {
+                    if ok && record && fast_record {
+                        // Record straight from the stepper.
+                        self.trace.times.push(steps_done * h);
+                        for (values, &src) in self
+                            .trace
+                            .values
+                            .iter_mut()
+                            .zip(self.channel_sources.iter().flatten())
+                        {
+                            values.push(f.value(src, p.reference));
+                        }
+                    }
+                    if !ok || (record && !fast_record) || window_end {
                         self.time = steps_done * h;
                         f.store(&mut self.x);
                         fill_basis_from(p, &self.x, f, &mut self.basis);
@@ -728,7 +899,8 @@ impl<'p> Machine<'p> {
                     false
                 }
             };
-            if (!quick || record) && !self.watch(!quick, record) {
+            let record_slowly = record && !(quick && fast_record);
+            if (!quick || record_slowly) && !self.watch(!quick, record_slowly) {
                 return self.hold();
             }
             if window_end {
