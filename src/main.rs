@@ -182,6 +182,23 @@ struct ShowArgs {
     pots: PotArgs,
 }
 
+/// `println!` that returns an error instead of panicking when stdout is
+/// gone (a closed pipe ends the program quietly, see `main`).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout(), $($arg)*)?
+    }};
+}
+
+/// `print!` likewise.
+macro_rules! out_raw {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout(), $($arg)*)?
+    }};
+}
+
 fn parse_assignment(s: &str) -> Result<(String, f64), String> {
     let (name, value) = s
         .split_once('=')
@@ -259,7 +276,15 @@ fn cmd_show(args: &ShowArgs) -> Result<ExitCode> {
         .map(|(k, (v, o))| (k, (v, o.describe(&settings))))
         .collect();
     let params = compiler::parameter_table(&b.file, &settings);
-    print!("{}", sheet::setting_sheet(&b, &table, &params));
+    let scales = s
+        .as_ref()
+        .map(|s| s.sheet.scales.clone())
+        .unwrap_or_default();
+    let time = s.as_ref().and_then(|s| s.sheet.time.as_ref());
+    out_raw!(
+        "{}",
+        sheet::setting_sheet(&b, &table, &params, &scales, time)
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -283,7 +308,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     }
     let run = engine::run(&program);
     let readings = bookkeeping::readings(&program, &run.meters);
-    print_run(&program, &args.board, &run, &readings, args.explain);
+    print_run(&program, &args.board, &run, &readings, args.explain)?;
     let stem = args
         .board
         .file_stem()
@@ -305,7 +330,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         written.push(path);
     }
     for w in &written {
-        println!("wrote     {}", w.display());
+        out!("wrote     {}", w.display());
     }
     if run.is_valid() {
         Ok(ExitCode::SUCCESS)
@@ -325,28 +350,39 @@ fn settings_line(p: &Program) -> String {
     format!("pots: {}   step {} macsec", pots.join(" "), p.options.step)
 }
 
-fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain: bool) {
-    println!("board     {} ({})", p.title, path.display());
+fn print_run(
+    p: &Program,
+    path: &Path,
+    run: &Run,
+    readings: &[Reading],
+    explain: bool,
+) -> Result<()> {
+    out!("board     {} ({})", p.title, path.display());
     if let Some(sheet) = &p.sheet {
-        println!("sheet     {sheet}");
+        out!("sheet     {sheet}");
     }
-    println!("settings  {}", settings_line(p));
+    out!("settings  {}", settings_line(p));
     if !p.parameters.is_empty() {
         let params: Vec<String> = p
             .parameters
             .iter()
             .map(|q| format!("{} = {} {}", q.name, q.value, q.unit))
             .collect();
-        println!("params    {}", params.join(", "));
+        out!("params    {}", params.join(", "));
     }
     // Stability from the eigenvalues, before trusting the run.
     match anacomp::linear::LinearModel::extract(p) {
         Ok(lin) => match lin.unstable_mode() {
-            Some(m) => println!(
+            Some(m) => out!(
                 "stability UNSTABLE (eigenvalues): mode λ = {:.5} ± {:.5}i per {}, ω = {:.5} rad/{}, ζ = {:.4}",
-                m.lambda.re, m.lambda.im, p.time.problem_unit, m.omega, p.time.problem_unit, m.zeta
+                m.lambda.re,
+                m.lambda.im,
+                p.time.problem_unit,
+                m.omega,
+                p.time.problem_unit,
+                m.zeta
             ),
-            None => println!(
+            None => out!(
                 "stability stable: every mode decays (least damped: {})",
                 lin.modes().first().map_or("none".into(), |m| format!(
                     "λ = {:.5} ± {:.5}i per {}",
@@ -354,7 +390,7 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
                 ))
             ),
         },
-        Err(e) => println!("stability not analysed: {e}"),
+        Err(e) => out!("stability not analysed: {e}"),
     }
     let stop = match run.stop {
         Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
@@ -370,18 +406,23 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
             p.components[component].name
         ),
     };
-    println!(
+    out!(
         "run       {stop}; {} steps of {} macsec, {} evaluations",
-        run.stats.steps, p.options.step, run.stats.evaluations
+        run.stats.steps,
+        p.options.step,
+        run.stats.evaluations
     );
     if run.overloads.is_empty() {
-        println!("overload  none (all amplifiers within ±{} V)", p.reference);
+        out!("overload  none (all amplifiers within ±{} V)", p.reference);
     } else {
         const SHOWN: usize = 5;
         for o in run.overloads.iter().take(SHOWN) {
-            println!(
+            out!(
                 "OVERLOAD  {} first at τ = {:.3} macsecs, peak {:.2} V at τ = {:.3}",
-                p.components[o.component].name, o.first_at, o.peak, o.peak_at
+                p.components[o.component].name,
+                o.first_at,
+                o.peak,
+                o.peak_at
             );
         }
         if run.overloads.len() > SHOWN {
@@ -389,16 +430,19 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
                 .iter()
                 .map(|o| p.components[o.component].name.as_str())
                 .collect();
-            println!(
+            out!(
                 "OVERLOAD  and {} more, in this order: {}",
                 rest.len(),
                 rest.join(", ")
             );
         }
     }
-    println!(
+    out!(
         "{:<10} {:>14}  {:<10} {:>16}  unit",
-        "meter", "reading (V)", "variable", "∫ y² dt"
+        "meter",
+        "reading (V)",
+        "variable",
+        "∫ y² dt"
     );
     let valid = run.is_valid();
     for r in readings {
@@ -409,13 +453,17 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
             (false, _) => "invalid".to_string(),
             (true, None) => "—".to_string(),
         };
-        println!(
+        out!(
             "{:<10} {:>14.9}  {:<10} {:>16}  {}",
-            r.meter, r.volts, r.variable, value, r.result_unit
+            r.meter,
+            r.volts,
+            r.variable,
+            value,
+            r.result_unit
         );
     }
     if !readings.is_empty() {
-        println!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
+        out!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
     }
     for c in p.criteria.iter().filter(|_| valid) {
         let machine: f64 = c
@@ -443,9 +491,10 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
                     .map(|r| w * r.integral_square.unwrap_or(f64::NAN))
             })
             .sum();
-        println!(
+        out!(
             "criterion {} ({}) = {machine:.6} from the readings ∫e²dτ; physical r = {physical:.6e}",
-            c.name, c.source
+            c.name,
+            c.source
         );
     }
     let init = bookkeeping::initial_values(p);
@@ -454,19 +503,20 @@ fn print_run(p: &Program, path: &Path, run: &Run, readings: &[Reading], explain:
             .iter()
             .map(|(n, u, v)| format!("{n} = {v:.4e} {u}"))
             .collect();
-        println!("at 0+     {}", v.join(", "));
+        out!("at 0+     {}", v.join(", "));
     }
     if explain {
         for r in readings {
-            println!("explain   {} = {:.9} V", r.meter, r.volts);
+            out!("explain   {} = {:.9} V", r.meter, r.volts);
             for f in &r.factors {
-                println!("            × {:<14.9} {}", f.value, f.what);
+                out!("            × {:<14.9} {}", f.value, f.what);
             }
             if let Some(v) = r.integral_square {
-                println!("            = {v:.9} {}", r.result_unit);
+                out!("            = {v:.9} {}", r.result_unit);
             }
         }
     }
+    Ok(())
 }
 
 fn invalid_reason(p: &Program, path: &Path, run: &Run) -> String {
@@ -517,7 +567,7 @@ fn write_png(dir: &Path, stem: &str, chart: &anacomp::render::Chart) -> Result<P
     let png = render::render_png(chart).map_err(anyhow::Error::msg)?;
     let path = dir.join(format!("{stem}.png"));
     output::write_atomic(&path, &png)?;
-    println!("wrote     {}", path.display());
+    out!("wrote     {}", path.display());
     Ok(path)
 }
 
@@ -554,11 +604,11 @@ fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
     bar.finish_and_clear();
     let stem = args.name.clone().unwrap_or_else(|| format!("sweep_{name}"));
     let (table, csv) = sweep_table(&p, name, &values, &evals);
-    print!("{table}");
+    out_raw!("{table}");
     output::ensure_dir(&args.out)?;
     let csv_path = args.out.join(format!("{stem}.csv"));
     output::write_atomic(&csv_path, csv.as_bytes())?;
-    println!("wrote     {}", csv_path.display());
+    out!("wrote     {}", csv_path.display());
     let subtitle = format!(
         "{}; fixed: {}",
         p.sheet.clone().unwrap_or_default(),
@@ -722,7 +772,7 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
             .map(|m| p.variables[m.variable].at)
             .collect();
         let run = engine::run(&p);
-        println!(
+        out!(
             "{name} = {v}: {}",
             match run.stop {
                 Stop::Diverged { at, .. } => format!("diverged at τ = {at:.2}"),
@@ -766,22 +816,22 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         .first()
         .map_or("R".to_string(), |c| format!("{} ({})", c.name, c.source));
     let base = st.objective(&[0.0; 4]);
-    println!(
+    out!(
         "minimising {crit}; K = 0 gives {}",
         base.map_or("no reading".into(), sig)
     );
     let mut best: Option<([f64; 4], f64)> = None;
     for start in 0..4 {
-        println!(
+        out!(
             "\nthe paper's procedure (Sec. 3.3), starting from {}:",
             study::GAINS[start]
         );
         let (result, log) = st.paper_procedure(start, &ranges);
         for line in log {
-            println!("  {line}");
+            out!("  {line}");
         }
         if let Some((k, f)) = result {
-            println!("  result: {}  {} = {}", gains_text(&k), crit, sig(f));
+            out!("  result: {}  {} = {}", gains_text(&k), crit, sig(f));
             if best.is_none_or(|b| f < b.1) {
                 best = Some((k, f));
             }
@@ -791,7 +841,7 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         bail!("no valid setting found in the search ranges")
     };
     let (k, f, evals) = st.nelder_mead(k0, &ranges, 400);
-    println!(
+    out!(
         "\n{:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>10}",
         "",
         "K1",
@@ -805,7 +855,7 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         let red = base.map_or(String::new(), |b0| {
             format!("{:.1} %", 100.0 * (1.0 - ff / b0))
         });
-        println!(
+        out!(
             "{label:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>10}",
             sig(kk[0]),
             sig(kk[1]),
@@ -815,7 +865,7 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
             red
         );
     }
-    println!(
+    out!(
         "(Nelder–Mead: {evals} evaluations from the procedure's best; unstable or overloaded settings count as +∞)"
     );
     Ok(ExitCode::SUCCESS)
@@ -834,7 +884,7 @@ fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, &args.pots)?;
     let p = compile(&b, s.as_ref(), &args.pots)?;
     let result = check::check(&p).map_err(anyhow::Error::new)?;
-    print!("{}", check::text(&p, &result, args.tolerance));
+    out_raw!("{}", check::text(&p, &result, args.tolerance));
     if !args.no_plot {
         let stem = args
             .board
@@ -890,8 +940,8 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
     }
     let path = args.out.join("report.md");
     output::write_atomic(&path, report.as_bytes())?;
-    println!("{summary}");
-    println!(
+    out!("{summary}");
+    out!(
         "wrote     {} and {} PNGs beside it",
         path.display(),
         rendered.len()

@@ -7,20 +7,23 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::board::{ComponentSpec, IcSpec, Law, LoadedBoard, Polarity};
+use crate::board::{ComponentSpec, IcSpec, Law, LoadedBoard, Polarity, TimeSpec};
 use crate::compiler::ParamValue;
 
 /// Renders the setting sheet of a board with the given pot settings (name →
-/// (setting, origin)) and parameter values.
+/// (setting, origin)), parameter values, and a pot sheet's scale factors
+/// and time scale (replacing the board's).
 pub fn setting_sheet(
     board: &LoadedBoard,
     pots: &BTreeMap<String, (f64, String)>,
     params: &[ParamValue],
+    scales: &BTreeMap<String, f64>,
+    time: Option<&TimeSpec>,
 ) -> String {
     let f = &board.file;
     let mut s = String::new();
     let m = &f.machine;
-    let t = &f.time;
+    let t = time.unwrap_or(&f.time);
     let _ = writeln!(s, "SETTING SHEET  {}", f.title);
     let _ = writeln!(s, "board file     {}", board.source.path.display());
     if !f.notes.is_empty() {
@@ -191,11 +194,11 @@ pub fn setting_sheet(
         } else {
             v.unit.as_str()
         };
-        let _ = writeln!(
-            s,
-            "  {:<10} on {:<8} {} V/{unit}",
-            v.name, v.at, v.volts_per_unit
-        );
+        let (vpu, origin) = match scales.get(&v.name) {
+            Some(x) => (*x, "  (sheet)"),
+            None => (v.volts_per_unit, ""),
+        };
+        let _ = writeln!(s, "  {:<10} on {:<8} {vpu} V/{unit}{origin}", v.name, v.at);
     }
     if !f.meters.is_empty() {
         let _ = writeln!(s, "\nMETERS (integral square)");
