@@ -56,6 +56,8 @@ struct SweepResult {
     optimum: Option<(f64, f64)>,
     /// Objective with the varied gain at 0 (others held).
     at_zero: Option<f64>,
+    /// What was minimised.
+    objective: Objective,
 }
 
 const CRUISE_SWEEPS: &[SweepSpec] = &[
@@ -216,6 +218,7 @@ impl SweepResult {
             evals,
             optimum,
             at_zero: study.objective(&k0),
+            objective: study.objective,
         }
     }
 
@@ -223,6 +226,43 @@ impl SweepResult {
     fn reduction(&self) -> Option<f64> {
         Some(100.0 * (1.0 - self.optimum?.1 / self.at_zero?))
     }
+
+    /// The gains of the sweep whose objective is within 1 % of the optimum's.
+    fn flat(&self, objective: Objective) -> Option<(f64, f64)> {
+        let best = self.optimum?.1;
+        let near: Vec<f64> = self
+            .values
+            .iter()
+            .zip(&self.evals)
+            .filter(|(_, e)| e.value(objective).is_some_and(|v| v <= 1.01 * best))
+            .map(|(x, _)| *x)
+            .collect();
+        Some((*near.first()?, *near.last()?))
+    }
+}
+
+/// Why an optimum may sit far from the paper's: how flat the curve is there,
+/// or that it is still falling at the end of the range.
+fn optimum_note(r: Option<&SweepResult>) -> String {
+    let Some(r) = r else { return String::new() };
+    let Some((x, _)) = r.optimum else {
+        return "no valid point in the sweep".into();
+    };
+    let (lo, hi) = (r.values[0], *r.values.last().expect("values"));
+    let objective = r.objective;
+    let mut note = String::new();
+    if let Some((a, b)) = r.flat(objective) {
+        note = format!(
+            "objective within 1 % of its minimum for {} = {}…{}",
+            r.spec.gain,
+            sig(a),
+            sig(b)
+        );
+    }
+    if (x - lo).abs() < 1e-9 * (hi - lo) || (x - hi).abs() < 1e-6 * (hi - lo).max(1.0) {
+        note += "; still falling at the end of the sweep's range";
+    }
+    note
 }
 
 /// One row of the comparison table.
@@ -551,7 +591,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.04".into(),
                 paper_value: Some(0.04),
                 emulator: k1.and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(k1),
             });
             rows.push(Row {
                 what: "cruise K1 alone: reduction at the optimum, %".into(),
@@ -587,7 +627,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.44".into(),
                 paper_value: Some(0.44),
                 emulator: k1b.and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(k1b),
             });
             let k2 = find("13", 0);
             rows.push(Row {
@@ -595,7 +635,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.68".into(),
                 paper_value: Some(0.68),
                 emulator: k2.and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(k2),
             });
             rows.push(Row {
                 what: "cruise K2 = 0.68 alone: reduction, %".into(),
@@ -617,7 +657,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.40".into(),
                 paper_value: Some(0.40),
                 emulator: k2b.and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(k2b),
             });
             rows.push(Row {
                 what: "cruise K2 with K1 = 0.44, K3 = 250: reduction due to K2, %".into(),
@@ -653,7 +693,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "250".into(),
                 paper_value: Some(250.0),
                 emulator: k3b.and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(k3b),
             });
             rows.push(Row {
                 what: "cruise K3 with K1 = 0.44, K2 = 0.40: reduction due to K3, %".into(),
@@ -679,7 +719,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0".into(),
                 paper_value: None,
                 emulator: k4b.and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(k4b),
             });
             rows.push(Row {
                 what: "cruise best (0.44, 0.40, 250, 0): reduction, %".into(),
@@ -702,7 +742,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.25".into(),
                 paper_value: Some(0.25),
                 emulator: find("19", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(find("19", 0)),
             });
             rows.push(Row {
                 what: "landing K1 = 0.25 alone: q̄² ratio to K = 0".into(),
@@ -716,7 +756,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.43".into(),
                 paper_value: Some(0.43),
                 emulator: find("19", 1).and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(find("19", 1)),
             });
             rows.push(Row {
                 what: "landing K1 = 0.43, K3 = 170: total reduction, %".into(),
@@ -730,7 +770,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.30".into(),
                 paper_value: Some(0.30),
                 emulator: find("19", 2).and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(find("19", 2)),
             });
             rows.push(Row {
                 what: "landing K2 = 0.11 alone: reduction, %".into(),
@@ -744,7 +784,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.11".into(),
                 paper_value: Some(0.11),
                 emulator: find("20", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(find("20", 0)),
             });
             rows.push(Row {
                 what: "landing K1 = 0.3, K2 = 0.11: reduction, %".into(),
@@ -758,7 +798,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "0.25".into(),
                 paper_value: Some(0.25),
                 emulator: find("20", 2).and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(find("20", 2)),
             });
             rows.push(Row {
                 what: "landing K1 = 0.3, K2 = 0.25, K3 = 180: reduction, %".into(),
@@ -786,14 +826,14 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 paper: "250".into(),
                 paper_value: Some(250.0),
                 emulator: find("21", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(find("21", 0)),
             });
             rows.push(Row {
                 what: "landing K3 with K2 = 0.25: optimum".into(),
                 paper: "175".into(),
                 paper_value: Some(175.0),
                 emulator: find("21", 1).and_then(|r| r.optimum.map(|o| o.0)),
-                note: String::new(),
+                note: optimum_note(find("21", 1)),
             });
             rows.push(Row {
                 what: "landing K2 = 0.25, K3 = 175: reduction, %".into(),
@@ -928,6 +968,19 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         md,
         "| quantity | paper | emulator | deviation | note |\n|---|---|---|---|---|"
     );
+    for r in rows.iter_mut() {
+        let opposite = matches!((r.paper_value, r.emulator), (Some(p), Some(e)) if r.what.ends_with('%') && p > 0.0 && e < 0.0);
+        if opposite {
+            r.note = format!(
+                "{}{}the emulator finds an increase here, not a reduction",
+                r.note,
+                if r.note.is_empty() { "" } else { "; " }
+            );
+        }
+        if r.emulator.is_none() && r.note.is_empty() {
+            r.note = "no valid reading there (unstable, overloaded or outside the patch)".into();
+        }
+    }
     let mut big = Vec::new();
     for r in &rows {
         let dev = match (r.paper_value, r.emulator) {

@@ -202,3 +202,22 @@ fn eigenvalue_unstable_settings_are_exactly_the_diverged_runs() {
         "the sweep crosses the boundary: {seen:?}"
     );
 }
+
+#[test]
+fn a_board_with_a_squarer_in_its_dynamics_is_refused_with_its_name() {
+    // x' = −x²/100: the squarer feeds the integrator, not a meter.
+    let text = small_board(
+        r#"Integrator(name: "X", inputs: [1], ic: Volts(50.0)), Squarer(name: "SQ")"#,
+        r#"("X", "SQ.in"), ("SQ", "X.in1")"#,
+        "",
+        r#""X""#,
+        1.0,
+    );
+    let (p, run) = run_text(&text);
+    assert!(run.states[0] > 0.0, "the machine still runs it");
+    let err = LinearModel::extract(&p).unwrap_err().to_string();
+    assert!(
+        err.contains("`X` feeds the board's dynamics through a squarer"),
+        "{err}"
+    );
+}
