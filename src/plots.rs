@@ -82,7 +82,7 @@ pub fn sweep_chart(
     }
     if let Some(c) = p.criteria.first() {
         panels.push(panel(
-            format!("{} ({}), V²·macsec", c.name, c.source),
+            format!("{} (V²·macsec)", c.name),
             &|e| e.criteria[0].machine,
         ));
     }
