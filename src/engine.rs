@@ -549,22 +549,22 @@ fn blocked(row_major: &[f64], na: usize) -> Vec<f64> {
     out
 }
 
-/// The blocked product for `na = N`: four independent sums per block, plain
-/// multiplies and adds (no fused multiply-add, so results are the same on
-/// every machine).
+/// The blocked product: four independent sums per block, plain multiplies
+/// and adds (no fused multiply-add, so results are the same on every
+/// machine), and the range check of the first `checked` blocks.
 #[inline(always)]
-fn blocked_product<const N: usize>(
+fn blocked_body(
     matrix: &[f64],
     z: &[f64],
     out: &mut [f64],
     checked: usize,
     reference: f64,
 ) -> bool {
-    let z: &[f64; N] = z.try_into().expect("z has N entries");
+    let na = z.len();
     let mut ok = true;
     for (b, (o, block)) in out
         .chunks_exact_mut(4)
-        .zip(matrix.chunks_exact(4 * N))
+        .zip(matrix.chunks_exact(4 * na))
         .enumerate()
     {
         let mut acc = [0.0f64; 4];
@@ -584,7 +584,20 @@ fn blocked_product<const N: usize>(
     ok
 }
 
-/// The blocked product for any `na`.
+/// [`blocked_body`] for `na = N`, known at compile time so the loops unroll.
+#[inline(always)]
+fn blocked_product<const N: usize>(
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> bool {
+    let z: &[f64; N] = z.try_into().expect("z has N entries");
+    blocked_body(matrix, z.as_slice(), out, checked, reference)
+}
+
+/// [`blocked_body`] for any `na`.
 fn blocked_product_any(
     matrix: &[f64],
     z: &[f64],
@@ -592,27 +605,7 @@ fn blocked_product_any(
     checked: usize,
     reference: f64,
 ) -> bool {
-    let na = z.len();
-    let mut ok = true;
-    for (b, (o, block)) in out
-        .chunks_exact_mut(4)
-        .zip(matrix.chunks_exact(4 * na))
-        .enumerate()
-    {
-        let mut acc = [0.0f64; 4];
-        for (i, zi) in z.iter().enumerate() {
-            for r in 0..4 {
-                acc[r] += block[4 * i + r] * zi;
-            }
-        }
-        if b < checked {
-            for a in acc {
-                ok &= a.abs() <= reference;
-            }
-        }
-        o.copy_from_slice(&acc);
-    }
-    ok
+    blocked_body(matrix, z, out, checked, reference)
 }
 
 /// [`blocked_product`] compiled for AVX2 (4-wide vectors).

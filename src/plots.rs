@@ -81,10 +81,9 @@ pub fn sweep_chart(
         ));
     }
     if let Some(c) = p.criteria.first() {
-        panels.push(panel(
-            format!("{} (V²·macsec)", c.name),
-            &|e| e.criteria[0].machine,
-        ));
+        panels.push(panel(format!("{} (V²·macsec)", c.name), &|e| {
+            e.criteria[0].machine
+        }));
     }
     Chart {
         title: format!("{}: {name} varied", p.title),

@@ -274,6 +274,24 @@ struct Row {
     note: String,
 }
 
+impl Row {
+    fn new(
+        what: impl Into<String>,
+        paper: &str,
+        paper_value: Option<f64>,
+        emulator: Option<f64>,
+        note: String,
+    ) -> Self {
+        Row {
+            what: what.into(),
+            paper: paper.to_string(),
+            paper_value,
+            emulator,
+            note,
+        }
+    }
+}
+
 fn pct(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     Some(100.0 * (1.0 - a? / b?))
 }
@@ -348,20 +366,20 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         m3.relative(fd3, m3.lyapunov),
         100.0 * (1.0 - 470.0 / m3.lyapunov)
     );
-    rows.push(Row {
-        what: "Fig. 3: ∫x² dt".into(),
-        paper: "470".into(),
-        paper_value: Some(470.0),
-        emulator: Some(m3.lyapunov),
-        note: "graphical integration in the paper".into(),
-    });
-    rows.push(Row {
-        what: "Fig. 3: area under |G|²Φ, 0…∞".into(),
-        paper: "235".into(),
-        paper_value: Some(235.0),
-        emulator: Some(fd3 / 2.0),
-        note: "as above".into(),
-    });
+    rows.push(Row::new(
+        "Fig. 3: ∫x² dt",
+        "470",
+        Some(470.0),
+        Some(m3.lyapunov),
+        "graphical integration in the paper".to_string(),
+    ));
+    rows.push(Row::new(
+        "Fig. 3: area under |G|²Φ, 0…∞",
+        "235",
+        Some(235.0),
+        Some(fd3 / 2.0),
+        "as above".to_string(),
+    ));
     charts.push((
         "fig3_trace".into(),
         render::trace_chart(&p3, &run3.trace, "pots as shipped".into()),
@@ -453,27 +471,27 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
             fmt_opt(value("q_hat").map(|v| sign * v))
         );
         if cond.key == "cruise" {
-            rows.push(Row {
-                what: "cruise: n(0+), g".into(),
-                paper: "0.039".into(),
-                paper_value: Some(0.039),
-                emulator: value("n"),
-                note: "Eq. 3.13 approximates".into(),
-            });
-            rows.push(Row {
-                what: "cruise: q̂(0+), rad/airsec".into(),
-                paper: "2.02e-5".into(),
-                paper_value: Some(2.02e-5),
-                emulator: value("q_hat"),
-                note: "18.7 α_g(0)/1900 = 2.047e-5 exactly".into(),
-            });
-            rows.push(Row {
-                what: "cruise: useful range of e_n² (K = 0 at the top)".into(),
-                paper: "120–220".into(),
-                paper_value: Some(220.0),
-                emulator: Some(base.machine[0]),
-                note: "machine reading at K = 0".into(),
-            });
+            rows.push(Row::new(
+                "cruise: n(0+), g",
+                "0.039",
+                Some(0.039),
+                value("n"),
+                "Eq. 3.13 approximates".to_string(),
+            ));
+            rows.push(Row::new(
+                "cruise: q̂(0+), rad/airsec",
+                "2.02e-5",
+                Some(2.02e-5),
+                value("q_hat"),
+                "18.7 α_g(0)/1900 = 2.047e-5 exactly".to_string(),
+            ));
+            rows.push(Row::new(
+                "cruise: useful range of e_n² (K = 0 at the top)",
+                "120–220",
+                Some(220.0),
+                Some(base.machine[0]),
+                "machine reading at K = 0".to_string(),
+            ));
         }
         // Sweeps.
         let results: Vec<SweepResult> =
@@ -586,276 +604,276 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         };
         if cond.key == "cruise" {
             let k1 = find("11", 0);
-            rows.push(Row {
-                what: "cruise K1 alone: optimum".into(),
-                paper: "0.04".into(),
-                paper_value: Some(0.04),
-                emulator: k1.and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(k1),
-            });
-            rows.push(Row {
-                what: "cruise K1 alone: reduction at the optimum, %".into(),
-                paper: "≈2".into(),
-                paper_value: Some(2.0),
-                emulator: k1.and_then(SweepResult::reduction),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "cruise K1 = 0.04 alone: reduction, %".into(),
-                paper: "≈2".into(),
-                paper_value: Some(2.0),
-                emulator: red_at([0.04, 0.0, 0.0, 0.0]),
-                note: "at the paper's optimum".into(),
-            });
-            rows.push(Row {
-                what: "cruise K1 = 0.04 alone: q̄² ratio to K = 0".into(),
-                paper: "2.6".into(),
-                paper_value: Some(2.6),
-                emulator: q_ratio([0.04, 0.0, 0.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "cruise K1 alone: divergence limit".into(),
-                paper: "≈ −0.07".into(),
-                paper_value: Some(-0.07),
-                emulator: boundary([0.0; 4], 0, 0.0, -0.5),
-                note: "eigenvalue boundary".into(),
-            });
+            rows.push(Row::new(
+                "cruise K1 alone: optimum",
+                "0.04",
+                Some(0.04),
+                k1.and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(k1),
+            ));
+            rows.push(Row::new(
+                "cruise K1 alone: reduction at the optimum, %",
+                "≈2",
+                Some(2.0),
+                k1.and_then(SweepResult::reduction),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "cruise K1 = 0.04 alone: reduction, %",
+                "≈2",
+                Some(2.0),
+                red_at([0.04, 0.0, 0.0, 0.0]),
+                "at the paper's optimum".to_string(),
+            ));
+            rows.push(Row::new(
+                "cruise K1 = 0.04 alone: q̄² ratio to K = 0",
+                "2.6",
+                Some(2.6),
+                q_ratio([0.04, 0.0, 0.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "cruise K1 alone: divergence limit",
+                "≈ −0.07",
+                Some(-0.07),
+                boundary([0.0; 4], 0, 0.0, -0.5),
+                "eigenvalue boundary".to_string(),
+            ));
             let k1b = find("11", 2);
-            rows.push(Row {
-                what: "cruise K1 with K2 = 0.40, K3 = 250: optimum".into(),
-                paper: "0.44".into(),
-                paper_value: Some(0.44),
-                emulator: k1b.and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(k1b),
-            });
+            rows.push(Row::new(
+                "cruise K1 with K2 = 0.40, K3 = 250: optimum",
+                "0.44",
+                Some(0.44),
+                k1b.and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(k1b),
+            ));
             let k2 = find("13", 0);
-            rows.push(Row {
-                what: "cruise K2 alone: optimum".into(),
-                paper: "0.68".into(),
-                paper_value: Some(0.68),
-                emulator: k2.and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(k2),
-            });
-            rows.push(Row {
-                what: "cruise K2 = 0.68 alone: reduction, %".into(),
-                paper: "20".into(),
-                paper_value: Some(20.0),
-                emulator: red_at([0.0, 0.68, 0.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "cruise K2 = 0.68 alone: q̄² reduction, %".into(),
-                paper: "58".into(),
-                paper_value: Some(58.0),
-                emulator: q_ratio([0.0, 0.68, 0.0, 0.0]).map(|r| 100.0 * (1.0 - r)),
-                note: String::new(),
-            });
+            rows.push(Row::new(
+                "cruise K2 alone: optimum",
+                "0.68",
+                Some(0.68),
+                k2.and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(k2),
+            ));
+            rows.push(Row::new(
+                "cruise K2 = 0.68 alone: reduction, %",
+                "20",
+                Some(20.0),
+                red_at([0.0, 0.68, 0.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "cruise K2 = 0.68 alone: q̄² reduction, %",
+                "58",
+                Some(58.0),
+                q_ratio([0.0, 0.68, 0.0, 0.0]).map(|r| 100.0 * (1.0 - r)),
+                String::new(),
+            ));
             let k2b = find("13", 2);
-            rows.push(Row {
-                what: "cruise K2 with K1 = 0.44, K3 = 250: optimum".into(),
-                paper: "0.40".into(),
-                paper_value: Some(0.40),
-                emulator: k2b.and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(k2b),
-            });
-            rows.push(Row {
-                what: "cruise K2 with K1 = 0.44, K3 = 250: reduction due to K2, %".into(),
-                paper: "5.5".into(),
-                paper_value: Some(5.5),
-                emulator: k2b.and_then(SweepResult::reduction),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "cruise K2 with K1 = 0.44, K3 = 250: instability at".into(),
-                paper: "1.0".into(),
-                paper_value: Some(1.0),
-                emulator: boundary([0.44, 0.4, 250.0, 0.0], 1, 0.4, 5.0),
-                note: "eigenvalue boundary above 0.4".into(),
-            });
-            rows.push(Row {
-                what: "cruise K3 = 3700 alone: reduction, %".into(),
-                paper: "28".into(),
-                paper_value: Some(28.0),
-                emulator: red_at([0.0, 0.0, 3700.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "cruise K3 = 500 alone: reduction, %".into(),
-                paper: "22".into(),
-                paper_value: Some(22.0),
-                emulator: red_at([0.0, 0.0, 500.0, 0.0]),
-                note: "also Sec. 5: 300 deg/(rad/s)".into(),
-            });
+            rows.push(Row::new(
+                "cruise K2 with K1 = 0.44, K3 = 250: optimum",
+                "0.40",
+                Some(0.40),
+                k2b.and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(k2b),
+            ));
+            rows.push(Row::new(
+                "cruise K2 with K1 = 0.44, K3 = 250: reduction due to K2, %",
+                "5.5",
+                Some(5.5),
+                k2b.and_then(SweepResult::reduction),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "cruise K2 with K1 = 0.44, K3 = 250: instability at",
+                "1.0",
+                Some(1.0),
+                boundary([0.44, 0.4, 250.0, 0.0], 1, 0.4, 5.0),
+                "eigenvalue boundary above 0.4".to_string(),
+            ));
+            rows.push(Row::new(
+                "cruise K3 = 3700 alone: reduction, %",
+                "28",
+                Some(28.0),
+                red_at([0.0, 0.0, 3700.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "cruise K3 = 500 alone: reduction, %",
+                "22",
+                Some(22.0),
+                red_at([0.0, 0.0, 500.0, 0.0]),
+                "also Sec. 5: 300 deg/(rad/s)".to_string(),
+            ));
             let k3b = find("15", 2);
-            rows.push(Row {
-                what: "cruise K3 with K1 = 0.44, K2 = 0.40: optimum".into(),
-                paper: "250".into(),
-                paper_value: Some(250.0),
-                emulator: k3b.and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(k3b),
-            });
-            rows.push(Row {
-                what: "cruise K3 with K1 = 0.44, K2 = 0.40: reduction due to K3, %".into(),
-                paper: "14.6".into(),
-                paper_value: Some(14.6),
-                emulator: k3b.and_then(SweepResult::reduction),
-                note: String::new(),
-            });
+            rows.push(Row::new(
+                "cruise K3 with K1 = 0.44, K2 = 0.40: optimum",
+                "250",
+                Some(250.0),
+                k3b.and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(k3b),
+            ));
+            rows.push(Row::new(
+                "cruise K3 with K1 = 0.44, K2 = 0.40: reduction due to K3, %",
+                "14.6",
+                Some(14.6),
+                k3b.and_then(SweepResult::reduction),
+                String::new(),
+            ));
             let k4_630 = 630.0 / 57.3 * cond.airsec_per_s * cond.airsec_per_s;
-            rows.push(Row {
-                what: format!(
+            rows.push(Row::new(
+                format!(
                     "cruise K4 = 630 deg/(rad/s²) = {} alone: reduction, %",
                     sig(k4_630)
                 ),
-                paper: "25".into(),
-                paper_value: Some(25.0),
-                emulator: red_at([0.0, 0.0, 0.0, k4_630]),
-                note: String::new(),
-            });
+                "25",
+                Some(25.0),
+                red_at([0.0, 0.0, 0.0, k4_630]),
+                String::new(),
+            ));
             let k4b = find("17", 3);
-            rows.push(Row {
-                what: "cruise K4 with the others set: optimum".into(),
-                paper: "0".into(),
-                paper_value: None,
-                emulator: k4b.and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(k4b),
-            });
-            rows.push(Row {
-                what: "cruise best (0.44, 0.40, 250, 0): reduction, %".into(),
-                paper: "36".into(),
-                paper_value: Some(36.0),
-                emulator: red_at([0.44, 0.40, 250.0, 0.0]),
-                note: String::new(),
-            });
+            rows.push(Row::new(
+                "cruise K4 with the others set: optimum",
+                "0",
+                None,
+                k4b.and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(k4b),
+            ));
+            rows.push(Row::new(
+                "cruise best (0.44, 0.40, 250, 0): reduction, %",
+                "36",
+                Some(36.0),
+                red_at([0.44, 0.40, 250.0, 0.0]),
+                String::new(),
+            ));
             best_gains.push(("cruise", [0.44, 0.40, 250.0, 0.0]));
         } else {
-            rows.push(Row {
-                what: "landing K1 = 0.25 alone: reduction, %".into(),
-                paper: "16".into(),
-                paper_value: Some(16.0),
-                emulator: red_at([0.25, 0.0, 0.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "landing K1 alone: optimum".into(),
-                paper: "0.25".into(),
-                paper_value: Some(0.25),
-                emulator: find("19", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(find("19", 0)),
-            });
-            rows.push(Row {
-                what: "landing K1 = 0.25 alone: q̄² ratio to K = 0".into(),
-                paper: "2.5".into(),
-                paper_value: Some(2.5),
-                emulator: q_ratio([0.25, 0.0, 0.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "landing K1 with K3 = 170: optimum".into(),
-                paper: "0.43".into(),
-                paper_value: Some(0.43),
-                emulator: find("19", 1).and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(find("19", 1)),
-            });
-            rows.push(Row {
-                what: "landing K1 = 0.43, K3 = 170: total reduction, %".into(),
-                paper: "30".into(),
-                paper_value: Some(30.0),
-                emulator: red_at([0.43, 0.0, 170.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "landing K1 with K2 = 0.25, K3 = 170: optimum".into(),
-                paper: "0.30".into(),
-                paper_value: Some(0.30),
-                emulator: find("19", 2).and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(find("19", 2)),
-            });
-            rows.push(Row {
-                what: "landing K2 = 0.11 alone: reduction, %".into(),
-                paper: "13".into(),
-                paper_value: Some(13.0),
-                emulator: red_at([0.0, 0.11, 0.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "landing K2 alone: optimum".into(),
-                paper: "0.11".into(),
-                paper_value: Some(0.11),
-                emulator: find("20", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(find("20", 0)),
-            });
-            rows.push(Row {
-                what: "landing K1 = 0.3, K2 = 0.11: reduction, %".into(),
-                paper: "27".into(),
-                paper_value: Some(27.0),
-                emulator: red_at([0.3, 0.11, 0.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "landing K2 with K1 = 0.3, K3 = 180: optimum".into(),
-                paper: "0.25".into(),
-                paper_value: Some(0.25),
-                emulator: find("20", 2).and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(find("20", 2)),
-            });
-            rows.push(Row {
-                what: "landing K1 = 0.3, K2 = 0.25, K3 = 180: reduction, %".into(),
-                paper: "30".into(),
-                paper_value: Some(30.0),
-                emulator: red_at([0.3, 0.25, 180.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "landing K2 (K1 = 0.3, K3 = 180): divergence at".into(),
-                paper: "2.4".into(),
-                paper_value: Some(2.4),
-                emulator: boundary([0.3, 0.25, 180.0, 0.0], 1, 0.25, 20.0),
-                note: "eigenvalue boundary above 0.25".into(),
-            });
-            rows.push(Row {
-                what: "landing K3 = 250 alone: reduction, %".into(),
-                paper: "20".into(),
-                paper_value: Some(20.0),
-                emulator: red_at([0.0, 0.0, 250.0, 0.0]),
-                note: "also Sec. 5: 375 deg/(rad/s)".into(),
-            });
-            rows.push(Row {
-                what: "landing K3 alone: optimum".into(),
-                paper: "250".into(),
-                paper_value: Some(250.0),
-                emulator: find("21", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(find("21", 0)),
-            });
-            rows.push(Row {
-                what: "landing K3 with K2 = 0.25: optimum".into(),
-                paper: "175".into(),
-                paper_value: Some(175.0),
-                emulator: find("21", 1).and_then(|r| r.optimum.map(|o| o.0)),
-                note: optimum_note(find("21", 1)),
-            });
-            rows.push(Row {
-                what: "landing K2 = 0.25, K3 = 175: reduction, %".into(),
-                paper: "24".into(),
-                paper_value: Some(24.0),
-                emulator: red_at([0.0, 0.25, 175.0, 0.0]),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "landing K4 alone: best reduction, %".into(),
-                paper: "no appreciable".into(),
-                paper_value: None,
-                emulator: find("22", 0).and_then(SweepResult::reduction),
-                note: String::new(),
-            });
-            rows.push(Row {
-                what: "landing best (0.30, 0.25, 170, 0): reduction, %".into(),
-                paper: "30".into(),
-                paper_value: Some(30.0),
-                emulator: red_at([0.30, 0.25, 170.0, 0.0]),
-                note: String::new(),
-            });
+            rows.push(Row::new(
+                "landing K1 = 0.25 alone: reduction, %",
+                "16",
+                Some(16.0),
+                red_at([0.25, 0.0, 0.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "landing K1 alone: optimum",
+                "0.25",
+                Some(0.25),
+                find("19", 0).and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(find("19", 0)),
+            ));
+            rows.push(Row::new(
+                "landing K1 = 0.25 alone: q̄² ratio to K = 0",
+                "2.5",
+                Some(2.5),
+                q_ratio([0.25, 0.0, 0.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "landing K1 with K3 = 170: optimum",
+                "0.43",
+                Some(0.43),
+                find("19", 1).and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(find("19", 1)),
+            ));
+            rows.push(Row::new(
+                "landing K1 = 0.43, K3 = 170: total reduction, %",
+                "30",
+                Some(30.0),
+                red_at([0.43, 0.0, 170.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "landing K1 with K2 = 0.25, K3 = 170: optimum",
+                "0.30",
+                Some(0.30),
+                find("19", 2).and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(find("19", 2)),
+            ));
+            rows.push(Row::new(
+                "landing K2 = 0.11 alone: reduction, %",
+                "13",
+                Some(13.0),
+                red_at([0.0, 0.11, 0.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "landing K2 alone: optimum",
+                "0.11",
+                Some(0.11),
+                find("20", 0).and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(find("20", 0)),
+            ));
+            rows.push(Row::new(
+                "landing K1 = 0.3, K2 = 0.11: reduction, %",
+                "27",
+                Some(27.0),
+                red_at([0.3, 0.11, 0.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "landing K2 with K1 = 0.3, K3 = 180: optimum",
+                "0.25",
+                Some(0.25),
+                find("20", 2).and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(find("20", 2)),
+            ));
+            rows.push(Row::new(
+                "landing K1 = 0.3, K2 = 0.25, K3 = 180: reduction, %",
+                "30",
+                Some(30.0),
+                red_at([0.3, 0.25, 180.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "landing K2 (K1 = 0.3, K3 = 180): divergence at",
+                "2.4",
+                Some(2.4),
+                boundary([0.3, 0.25, 180.0, 0.0], 1, 0.25, 20.0),
+                "eigenvalue boundary above 0.25".to_string(),
+            ));
+            rows.push(Row::new(
+                "landing K3 = 250 alone: reduction, %",
+                "20",
+                Some(20.0),
+                red_at([0.0, 0.0, 250.0, 0.0]),
+                "also Sec. 5: 375 deg/(rad/s)".to_string(),
+            ));
+            rows.push(Row::new(
+                "landing K3 alone: optimum",
+                "250",
+                Some(250.0),
+                find("21", 0).and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(find("21", 0)),
+            ));
+            rows.push(Row::new(
+                "landing K3 with K2 = 0.25: optimum",
+                "175",
+                Some(175.0),
+                find("21", 1).and_then(|r| r.optimum.map(|o| o.0)),
+                optimum_note(find("21", 1)),
+            ));
+            rows.push(Row::new(
+                "landing K2 = 0.25, K3 = 175: reduction, %",
+                "24",
+                Some(24.0),
+                red_at([0.0, 0.25, 175.0, 0.0]),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "landing K4 alone: best reduction, %",
+                "no appreciable",
+                None,
+                find("22", 0).and_then(SweepResult::reduction),
+                String::new(),
+            ));
+            rows.push(Row::new(
+                "landing best (0.30, 0.25, 170, 0): reduction, %",
+                "30",
+                Some(30.0),
+                red_at([0.30, 0.25, 170.0, 0.0]),
+                String::new(),
+            ));
             best_gains.push(("landing", [0.30, 0.25, 170.0, 0.0]));
         }
         // Transients (cruise, Figs. 12, 14, 16).
