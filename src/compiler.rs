@@ -235,11 +235,6 @@ impl Program {
         self.state_owner.len()
     }
 
-    /// Index of the constant `1` in the basis.
-    pub fn const_index(&self) -> usize {
-        self.n_states()
-    }
-
     /// Length of the basis vector.
     pub fn basis_len(&self) -> usize {
         self.n_states() + 1 + self.squarer_inputs.len()

@@ -117,3 +117,18 @@ fn meter_overload_is_reported_with_amplifier_time_and_peak() {
     // It crosses −100 V where 0.25 ∫₀^τ x² = 100: between τ = 5 and 60.
     assert!(o.first_at > 5.0 && o.first_at < 60.0, "{}", o.first_at);
 }
+
+#[test]
+fn machine_modes_go_ic_op_hold_and_reset_restores_the_initial_conditions() {
+    use anacomp::engine::{Machine, Mode};
+    let b = load(&fig3_path());
+    let p = compile_with(&b, &[]).unwrap();
+    let mut m = Machine::new(&p, &p.options, Method::Auto);
+    assert_eq!(m.mode(), Mode::Ic);
+    m.operate();
+    assert_eq!(m.mode(), Mode::Hold, "the meters are read in HOLD");
+    m.reset();
+    assert_eq!(m.mode(), Mode::Ic);
+    let run = m.finish();
+    assert_eq!(run.states, p.ic, "IC puts every integrator back");
+}
