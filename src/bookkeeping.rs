@@ -128,6 +128,61 @@ fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
     }
 }
 
+/// The paper's machine reading of each meter, `∫ e² dτ` in V²·macsec, from
+/// the physical integral squares: `e = s·y` and `dt = (dt/dτ) dτ`.
+pub fn machine_readings(program: &Program, integral_squares: &[f64]) -> Vec<f64> {
+    program
+        .meters
+        .iter()
+        .zip(integral_squares)
+        .map(|(m, y2)| {
+            let s = program.variables[m.variable].volts_per_unit;
+            y2 * s * s / program.time.problem_per_macsec
+        })
+        .collect()
+}
+
+/// A criterion's value: weighted sum of the meters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CriterionValue {
+    /// Name (`R`).
+    pub name: String,
+    /// From the machine readings `∫ e² dτ` (the paper's R).
+    pub machine: f64,
+    /// From the physical mean squares (`r`, time scale kept).
+    pub physical: f64,
+}
+
+/// The sheet's criteria (McClean Eqs. 3.9, 4.6) from the machine readings
+/// and the physical integral squares of the meters.
+pub fn criteria(
+    program: &Program,
+    machine: &[f64],
+    integral_squares: &[f64],
+) -> Vec<CriterionValue> {
+    let pick = |weights: &std::collections::BTreeMap<String, f64>, values: &[f64]| -> f64 {
+        weights
+            .iter()
+            .map(|(meter, w)| {
+                program
+                    .meters
+                    .iter()
+                    .position(|m| &m.name == meter)
+                    .map_or(f64::NAN, |i| w * values[i])
+            })
+            .sum()
+    };
+    program
+        .criteria
+        .iter()
+        .map(|c| CriterionValue {
+            name: c.name.clone(),
+            machine: pick(&c.machine_weights, machine),
+            physical: pick(&c.physical_weights, integral_squares),
+        })
+        .collect()
+}
+
 /// Each declared variable's value at τ = 0+ (the initial response to a
 /// gust step, McClean Eqs. 3.13–3.14): `(name, unit, value)`.
 pub fn initial_values(program: &Program) -> Vec<(String, String, f64)> {

@@ -465,37 +465,25 @@ fn print_run(
     if !readings.is_empty() {
         out!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
     }
-    for c in p.criteria.iter().filter(|_| valid) {
-        let machine: f64 = c
-            .machine_weights
+    if valid {
+        let squares: Vec<f64> = readings
             .iter()
-            .filter_map(|(m, w)| {
-                readings
-                    .iter()
-                    .zip(&p.meters)
-                    .find(|(_, pm)| &pm.name == m)
-                    .map(|(r, pm)| {
-                        let s = p.variables[pm.variable].volts_per_unit;
-                        w * r.integral_square.unwrap_or(f64::NAN) * s * s
-                            / p.time.problem_per_macsec
-                    })
-            })
-            .sum();
-        let physical: f64 = c
-            .physical_weights
+            .map(|r| r.integral_square.unwrap_or(f64::NAN))
+            .collect();
+        let machine = bookkeeping::machine_readings(p, &squares);
+        for (c, v) in p
+            .criteria
             .iter()
-            .filter_map(|(m, w)| {
-                readings
-                    .iter()
-                    .find(|r| &r.meter == m)
-                    .map(|r| w * r.integral_square.unwrap_or(f64::NAN))
-            })
-            .sum();
-        out!(
-            "criterion {} ({}) = {machine:.6} from the readings ∫e²dτ; physical r = {physical:.6e}",
-            c.name,
-            c.source
-        );
+            .zip(bookkeeping::criteria(p, &machine, &squares))
+        {
+            out!(
+                "criterion {} ({}) = {:.6} from the readings ∫e²dτ; physical r = {:.6e}",
+                c.name,
+                c.source,
+                v.machine,
+                v.physical
+            );
+        }
     }
     let init = bookkeeping::initial_values(p);
     if !init.is_empty() {
@@ -763,15 +751,7 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
     for v in &values {
         let mut sets = args.pots.set.clone();
         sets.push((name.to_string(), *v));
-        let mut p = st.program(&sets).map_err(anyhow::Error::msg)?;
-        p.options.max_time = args.time;
-        p.options.settle_window = 2.0 * args.time;
-        p.recorder = p
-            .meters
-            .iter()
-            .map(|m| p.variables[m.variable].at)
-            .collect();
-        let run = engine::run(&p);
+        let (p, run) = st.transient(&sets, args.time).map_err(anyhow::Error::msg)?;
         out!(
             "{name} = {v}: {}",
             match run.stop {

@@ -886,17 +886,8 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 let mut runs = Vec::new();
                 let mut last = None;
                 for v in vals {
-                    let mut p = st
-                        .program(&[(gain.to_string(), v)])
-                        .map_err(|e| e.to_string())?;
-                    p.options.max_time = 30.0;
-                    p.options.settle_window = 60.0;
-                    p.recorder = p
-                        .meters
-                        .iter()
-                        .map(|m| p.variables[m.variable].at)
-                        .collect();
-                    runs.push((format!("{gain} = {v}"), engine::run(&p).trace));
+                    let (p, run) = st.transient(&[(gain.to_string(), v)], 30.0)?;
+                    runs.push((format!("{gain} = {v}"), run.trace));
                     last = Some(p);
                 }
                 if let Some(p) = last {

@@ -42,16 +42,7 @@ impl Status {
     }
 }
 
-/// A criterion's value at one evaluation.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CriterionValue {
-    /// Name (`R`).
-    pub name: String,
-    /// From the machine readings `∫ e² dτ` (the paper's R).
-    pub machine: f64,
-    /// From the physical mean squares (`r`, time scale kept).
-    pub physical: f64,
-}
+pub use crate::bookkeeping::CriterionValue;
 
 /// The outcome of one setting of the parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -153,39 +144,28 @@ impl<'a> Study<'a> {
             .iter()
             .map(|r| r.integral_square.unwrap_or(f64::NAN))
             .collect();
-        ev.machine = p
+        ev.machine = bookkeeping::machine_readings(&p, &ev.mean_squares);
+        ev.criteria = bookkeeping::criteria(&p, &ev.machine, &ev.mean_squares);
+        ev
+    }
+
+    /// Runs one setting for `time` macsecs with the recorder on every metered
+    /// variable (the transients of Figs. 12, 14, 16), never stopping to settle.
+    pub fn transient(
+        &self,
+        sets: &[(String, f64)],
+        time: f64,
+    ) -> Result<(Program, engine::Run), String> {
+        let mut p = self.program(sets)?;
+        p.options.max_time = time;
+        p.options.settle_window = 2.0 * time;
+        p.recorder = p
             .meters
             .iter()
-            .zip(&ev.mean_squares)
-            .map(|(m, y2)| {
-                let s = p.variables[m.variable].volts_per_unit;
-                y2 * s * s / p.time.problem_per_macsec
-            })
+            .map(|m| p.variables[m.variable].at)
             .collect();
-        ev.criteria = p
-            .criteria
-            .iter()
-            .map(|c| {
-                let pick =
-                    |weights: &std::collections::BTreeMap<String, f64>, values: &[f64]| -> f64 {
-                        weights
-                            .iter()
-                            .map(|(meter, w)| {
-                                p.meters
-                                    .iter()
-                                    .position(|m| &m.name == meter)
-                                    .map_or(f64::NAN, |i| w * values[i])
-                            })
-                            .sum()
-                    };
-                CriterionValue {
-                    name: c.name.clone(),
-                    machine: pick(&c.machine_weights, &ev.machine),
-                    physical: pick(&c.physical_weights, &ev.mean_squares),
-                }
-            })
-            .collect();
-        ev
+        let run = engine::run(&p);
+        Ok((p, run))
     }
 
     /// Evaluates `name = v` for each `v` (with `fixed` set too), in parallel;
