@@ -24,7 +24,7 @@ fn bench(c: &mut Criterion) {
     let program = compiler::compile(&b, &Settings::default()).expect("compiles");
     let run = engine::run(&program);
     let steps = run.stats.steps as usize;
-    let h = program.options.step;
+    let h = program.defaults.step;
     // The baseline computes the same reading.
     let base = hand_written(steps, h);
     assert!((base[3] - run.meters[0]).abs() < 1e-9 * run.meters[0].abs());

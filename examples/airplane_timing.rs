@@ -35,11 +35,10 @@ fn main() {
         steps = engine::run(&p).stats.steps;
     }
     let run = t.elapsed().as_secs_f64() / n as f64;
-    let mut quiet = p.options.clone();
-    quiet.record_interval = quiet.max_time;
+    let quiet = engine::RunRequest::unrecorded(&p);
     let t = Instant::now();
     for _ in 0..n {
-        std::hint::black_box(engine::run_with(&p, &quiet, engine::Method::Auto));
+        std::hint::black_box(engine::run_with(&p, &quiet));
     }
     let unrecorded = t.elapsed().as_secs_f64() / n as f64;
     println!("compile   {:8.1} µs", compile * 1e6);

@@ -25,7 +25,7 @@ fn main() {
     for _ in 0..runs {
         black_box(fig3_hand_written_rk4(
             black_box(steps),
-            black_box(p.options.step),
+            black_box(p.defaults.step),
         ));
     }
     let hand = t.elapsed().as_nanos() as f64 / (runs * steps) as f64;

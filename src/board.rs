@@ -2,8 +2,9 @@
 //! and the pot-sheet format that holds the dial settings.
 //!
 //! These types exist only at the edge: [`crate::compiler`] turns a
-//! [`BoardFile`] into a [`crate::compiler::Program`] explicitly, and nothing
-//! past the compiler sees them. Every struct and enum denies unknown fields, so
+//! [`BoardFile`] into a [`crate::program::Program`] explicitly, and nothing
+//! past the compiler sees them. Each component kind's own syntax lives with
+//! the kind in [`crate::components`]. Every struct and enum denies unknown fields, so
 //! a misspelt key is an error with its line and column, never a silent default.
 //!
 //! The format is documented with a complete example in `docs/patchboard.md`.
@@ -13,6 +14,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+pub use crate::components::ComponentSpec;
+pub use crate::components::integrator::IcSpec;
+pub use crate::components::reference::Polarity;
 use crate::diagnostics::{Problem, SourceText};
 
 /// A whole patchboard file: machine, components, wires, scale factors,
@@ -149,103 +153,6 @@ impl Default for TimeSpec {
             real_seconds_per_macsec: 1.0,
         }
     }
-}
-
-/// One component on the patch panel.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub enum ComponentSpec {
-    /// Inverting integrator: output `-∫(g1 e1 + g2 e2 + …) dτ + IC`.
-    /// Input jacks `NAME.in1`, `NAME.in2`, … with the listed gains.
-    Integrator {
-        /// Panel name.
-        name: String,
-        /// Gain of each input jack, 1 or 10.
-        inputs: Vec<u32>,
-        /// Initial condition (default: 0 V).
-        #[serde(default)]
-        ic: IcSpec,
-    },
-    /// Inverting summer: output `-(g1 e1 + g2 e2 + …)`; jacks `NAME.in1` ….
-    Summer {
-        /// Panel name.
-        name: String,
-        /// Gain of each input jack, 1 or 10.
-        inputs: Vec<u32>,
-    },
-    /// Sign changer: a summer with one gain-1 jack `NAME.in`.
-    Inverter {
-        /// Panel name.
-        name: String,
-    },
-    /// Coefficient potentiometer: output `k · e` with `0 ≤ k ≤ 1` from the
-    /// pot sheet; jack `NAME.in`.
-    Pot {
-        /// Panel name.
-        name: String,
-    },
-    /// Quarter-square squarer: output `e² / reference`; jack `NAME.in`.
-    Squarer {
-        /// Panel name.
-        name: String,
-    },
-    /// The ± reference supply (no inputs), for initial conditions and
-    /// constant inputs.
-    Reference {
-        /// Panel name.
-        name: String,
-        /// Which rail.
-        polarity: Polarity,
-    },
-}
-
-impl ComponentSpec {
-    /// The component's panel name.
-    pub fn name(&self) -> &str {
-        match self {
-            Self::Integrator { name, .. }
-            | Self::Summer { name, .. }
-            | Self::Inverter { name }
-            | Self::Pot { name }
-            | Self::Squarer { name }
-            | Self::Reference { name, .. } => name,
-        }
-    }
-
-    /// What an operator calls this kind of component.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Self::Integrator { .. } => "integrator",
-            Self::Summer { .. } => "summer",
-            Self::Inverter { .. } => "inverter",
-            Self::Pot { .. } => "pot",
-            Self::Squarer { .. } => "squarer",
-            Self::Reference { .. } => "reference",
-        }
-    }
-}
-
-/// Rail of a reference supply.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-pub enum Polarity {
-    /// `+reference` volts.
-    Plus,
-    /// `-reference` volts.
-    Minus,
-}
-
-/// An integrator's initial condition.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
-pub enum IcSpec {
-    /// Output held at 0 V in IC mode.
-    #[default]
-    Zero,
-    /// Output held at this many volts in IC mode.
-    Volts(f64),
-    /// Output held at minus the voltage patched into jack `NAME.ic` (as on
-    /// the real machine's IC network, which inverts). The jack must be fed
-    /// from the reference through pots.
-    Wired,
 }
 
 /// A scale factor: the output of amplifier `at` carries
@@ -432,7 +339,10 @@ fn read_source(path: &Path) -> Result<SourceText, Problem> {
 
 fn parse_ron<T: for<'de> Deserialize<'de>>(source: &SourceText, what: &str) -> Result<T, Problem> {
     ron::Options::default()
-        .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+        .with_default_extension(
+            ron::extensions::Extensions::IMPLICIT_SOME
+                | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
+        )
         .from_str::<T>(&source.text)
         .map_err(|e| {
             Problem::new(format!("not a valid {what}: {}", e.code))

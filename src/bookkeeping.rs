@@ -9,7 +9,7 @@
 //! `∫ y² dt = V · (−1/g) · (1/Πk) · E_ref · (1/Πp²) · (1/s²) · (dt/dτ)`.
 //! [`Reading::factors`] lists each factor so a user can check it by hand.
 
-use crate::compiler::{Link, Meter, Program};
+use crate::program::{Link, Meter, Program};
 
 /// One factor of the chain from volts to physical units.
 #[derive(Debug, Clone, PartialEq)]
@@ -186,7 +186,7 @@ pub fn criteria(
 /// Each declared variable's value at τ = 0+ (the initial response to a
 /// gust step, McClean Eqs. 3.13–3.14): `(name, unit, value)`.
 pub fn initial_values(program: &Program) -> Vec<(String, String, f64)> {
-    let volts = crate::engine::outputs_at(program, &program.ic);
+    let volts = program.outputs_at(&program.ic);
     program
         .variables
         .iter()

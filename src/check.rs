@@ -6,10 +6,10 @@
 use std::fmt::Write;
 
 use crate::bookkeeping;
-use crate::compiler::Program;
 use crate::engine::{self, Run};
 use crate::linear::{FrequencyModel, LinearError, LinearModel, ModeInfo, exact_physical};
 use crate::plots::{curves, squared};
+use crate::program::Program;
 use crate::render::Chart;
 use crate::spectrum::Spectrum;
 use crate::study::sig;

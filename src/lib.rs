@@ -1,21 +1,25 @@
 //! anacomp: a virtual 1960 electronic analogue computer.
 //!
-//! A patchboard file ([`board`]) is compiled ([`compiler`]) into a flat
-//! program, run with fixed-step RK4 through IC → OP → HOLD ([`engine`]), and
-//! its integral-square meters are converted back to physical mean squares
-//! ([`bookkeeping`]). [`render`] draws strip-chart traces, [`sheet`] prints
-//! a board as an operator's setting sheet, [`output`] writes files
-//! atomically; [`reference`] holds the hand-written yardsticks. See ARCHITECTURE.md for the data flow and invariants.
+//! A patchboard file ([`board`]) of component kinds ([`components`]) is
+//! compiled ([`compiler`]) into a flat [`program`], run with fixed-step RK4
+//! through IC → OP → HOLD ([`engine`]), and its integral-square meters are
+//! converted back to physical mean squares ([`bookkeeping`]). [`render`]
+//! draws strip-chart traces, [`sheet`] prints a board as an operator's
+//! setting sheet, [`output`] writes files atomically; [`reference`] holds
+//! the hand-written yardsticks. See ARCHITECTURE.md for the data flow and
+//! invariants.
 
 pub mod board;
 pub mod bookkeeping;
 pub mod check;
 pub mod compiler;
+pub mod components;
 pub mod diagnostics;
 pub mod engine;
 pub mod linear;
 pub mod output;
 pub mod plots;
+pub mod program;
 pub mod quadrature;
 pub mod reference;
 pub mod render;

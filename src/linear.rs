@@ -10,18 +10,19 @@
 use nalgebra::{Complex, DMatrix, DVector};
 
 use crate::bookkeeping;
-use crate::compiler::{Kind, Link, Program};
+use crate::program::{Link, Program, Row, Term};
 use crate::quadrature;
 use crate::spectrum::Spectrum;
 
 /// Why a board has no linear model of the kind asked for.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinearError {
-    /// A squarer feeds the dynamics (not only meters).
+    /// A nonlinear element feeds the dynamics (not only meters): the state
+    /// fed, the element's kind and its name.
     #[error(
-        "`{0}` feeds the board's dynamics through a squarer: the board is not linear, so it has no exact linear analysis"
+        "`{0}` feeds the board's dynamics through a {1} (`{2}`): the board is not linear, so it has no exact linear analysis"
     )]
-    Nonlinear(String),
+    Nonlinear(String, &'static str, String),
     /// The reference feeds the dynamics directly: integral squares grow without bound.
     #[error(
         "`{0}` is driven by the reference: a constant input makes every integral square grow without bound"
@@ -53,12 +54,16 @@ pub struct LinearModel {
     pub a: DMatrix<f64>,
     /// Initial state, volts.
     pub z0: DVector<f64>,
-    /// Per meter (in [`Program::meters`] order): `(weight/E_ref, row)` of
-    /// each squarer it integrates.
-    pub meters: Vec<Vec<(f64, DVector<f64>)>>,
+    /// Per meter (in [`Program::meters`] order): `(weight, l_a, l_b)` of
+    /// each product `weight · (l_a·z)(l_b·z)` it integrates (a squarer:
+    /// `l_a = l_b`, weight over `E_ref`).
+    pub meters: Vec<Vec<MeterTerm>>,
     /// Problem-time units per macsec (to report modes in problem time).
     pub problem_per_macsec: f64,
 }
+
+/// One product a meter integrates: `weight · (l_a·z)(l_b·z)`.
+pub type MeterTerm = (f64, DVector<f64>, DVector<f64>);
 
 /// One mode of the board's dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,36 +89,29 @@ impl LinearModel {
     pub fn extract(p: &Program) -> Result<Self, LinearError> {
         let n = p.n_states();
         let name = |j: usize| p.components[p.state_owner[j]].name.clone();
-        let is_sq = |b: usize| b > n;
-        let used = |j: usize| {
-            p.derivatives.iter().any(|r| r.coef(j) != 0.0)
-                || p.squarer_inputs.iter().any(|r| r.coef(j) != 0.0)
+        let nonlinear = |fed: String, b: usize| {
+            let c = p.owner_of(b).map(|c| &p.components[c]);
+            LinearError::Nonlinear(
+                fed,
+                c.map_or("nonlinear element", |c| c.kind),
+                c.map_or(String::new(), |c| c.name.clone()),
+            )
         };
-        let states: Vec<usize> = (0..n).filter(|&j| used(j)).collect();
+        let passive = p.passive_states();
+        let states: Vec<usize> = (0..n).filter(|j| !passive.contains(j)).collect();
         for &j in &states {
-            if p.derivatives[j].0.iter().any(|&(b, _)| is_sq(b)) {
-                return Err(LinearError::Nonlinear(name(j)));
+            if let Some(&(b, _)) = p.derivatives[j].0.iter().find(|&&(b, _)| b > n) {
+                return Err(nonlinear(name(j), b));
             }
+        }
+        for &j in &states {
             if p.derivatives[j].coef(n) != 0.0 {
                 return Err(LinearError::ConstantInput(name(j)));
             }
         }
-        if let Some(q) = p
-            .squarer_inputs
-            .iter()
-            .position(|r| r.0.iter().any(|&(b, _)| is_sq(b) || b == n))
-        {
-            let c = p
-                .components
-                .iter()
-                .find(|c| c.kind == Kind::Squarer { order: q });
-            return Err(LinearError::Nonlinear(
-                c.map_or("squarer".into(), |c| c.name.clone()),
-            ));
-        }
         let m = states.len();
         let pos = |b: usize| states.iter().position(|&j| j == b);
-        let to_vec = |row: &crate::compiler::Row| {
+        let to_vec = |row: &Row| {
             let mut v = DVector::zeros(m);
             for &(b, c) in &row.0 {
                 if let Some(i) = pos(b) {
@@ -129,16 +127,28 @@ impl LinearModel {
         let z0 = DVector::from_iterator(m, states.iter().map(|&j| p.ic[j]));
         let mut meters = Vec::new();
         for meter in &p.meters {
-            let row = &p.derivatives[meter.state];
-            if row.0.iter().any(|&(b, _)| !is_sq(b)) {
-                return Err(LinearError::NotAMeter(meter.name.clone()));
+            let mut terms = Vec::new();
+            for &(b, w) in &p.derivatives[meter.state].0 {
+                // Each entry must be a product of rows over the states alone.
+                let Some(Term::Nonlinear { op, inputs, .. }) = p.basis.get(b) else {
+                    return Err(LinearError::NotAMeter(meter.name.clone()));
+                };
+                let Some(prod) = op.product() else {
+                    return Err(LinearError::NotAMeter(meter.name.clone()));
+                };
+                if let Some(&(e, _)) = inputs.iter().flat_map(|r| &r.0).find(|&&(e, _)| e >= n) {
+                    if e == n {
+                        return Err(LinearError::ConstantInput(meter.name.clone()));
+                    }
+                    return Err(nonlinear(meter.name.clone(), e));
+                }
+                terms.push((
+                    w * prod.scale,
+                    to_vec(&inputs[prod.a]),
+                    to_vec(&inputs[prod.b]),
+                ));
             }
-            meters.push(
-                row.0
-                    .iter()
-                    .map(|&(b, w)| (w / p.reference, to_vec(&p.squarer_inputs[b - n - 1])))
-                    .collect(),
-            );
+            meters.push(terms);
         }
         Ok(Self {
             states,
@@ -185,6 +195,13 @@ impl LinearModel {
     /// `∫₀^∞ (l·z)² dτ` by the Lyapunov equation `AᵀP + PA = −lᵀl`, solved
     /// as a Kronecker-product linear system; `None` if `A` is not stable.
     pub fn integral_square(&self, l: &DVector<f64>) -> Option<f64> {
+        self.integral_product(l, l)
+    }
+
+    /// `∫₀^∞ (l_a·z)(l_b·z) dτ` by the Lyapunov equation with the
+    /// symmetric weight `(l_a l_bᵀ + l_b l_aᵀ)/2`; `None` if `A` is not
+    /// stable.
+    pub fn integral_product(&self, la: &DVector<f64>, lb: &DVector<f64>) -> Option<f64> {
         if self.unstable_mode().is_some() {
             return None;
         }
@@ -192,7 +209,11 @@ impl LinearModel {
         let id = DMatrix::<f64>::identity(n, n);
         let at = self.a.transpose();
         let k = id.kronecker(&at) + at.kronecker(&id);
-        let q = l * l.transpose();
+        let q = if la == lb {
+            la * la.transpose()
+        } else {
+            (la * lb.transpose() + lb * la.transpose()) * 0.5
+        };
         let rhs = -DVector::from_column_slice(q.as_slice());
         let p = k.lu().solve(&rhs)?;
         let p = DMatrix::from_column_slice(n, n, p.as_slice());
@@ -206,7 +227,7 @@ impl LinearModel {
             .map(|terms| {
                 terms
                     .iter()
-                    .map(|(w, l)| Some(w * self.integral_square(l)?))
+                    .map(|(w, la, lb)| Some(w * self.integral_product(la, lb)?))
                     .sum()
             })
             .collect()
@@ -265,18 +286,10 @@ impl FrequencyModel {
             });
         let mut outputs = Vec::new();
         for meter in &p.meters {
-            let Some(q) = p.components.iter().position(|c| {
-                Link::Squarer {
-                    name: c.name.clone(),
-                    reference: p.reference,
-                } == meter.squarer
-            }) else {
+            let Some(b) = p.components[meter.squarer_component].term else {
                 return Err(LinearError::NotAMeter(meter.name.clone()));
             };
-            let Kind::Squarer { order } = p.components[q].kind else {
-                return Err(LinearError::NotAMeter(meter.name.clone()));
-            };
-            let row = lin_row(p, lin, order);
+            let row = lin_row(p, lin, b);
             let l = DVector::from_iterator(plant.len(), plant.iter().map(|&i| row[i]));
             let var = &p.variables[meter.variable];
             let mut gain = var.volts_per_unit;
@@ -463,12 +476,15 @@ impl FrequencyModel {
     }
 }
 
-/// Squarer `order`'s input row over the model's states.
-fn lin_row(p: &Program, lin: &LinearModel, order: usize) -> DVector<f64> {
+/// The (first) input row of the nonlinear term at basis entry `b` over the
+/// model's states.
+fn lin_row(p: &Program, lin: &LinearModel, b: usize) -> DVector<f64> {
     let mut v = DVector::zeros(lin.states.len());
-    for &(b, c) in &p.squarer_inputs[order].0 {
-        if let Some(i) = lin.states.iter().position(|&j| j == b) {
-            v[i] += c;
+    if let Some(Term::Nonlinear { inputs, .. }) = p.basis.get(b) {
+        for &(e, c) in &inputs[0].0 {
+            if let Some(i) = lin.states.iter().position(|&j| j == e) {
+                v[i] += c;
+            }
         }
     }
     v

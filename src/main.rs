@@ -10,10 +10,11 @@ use clap::{Args, Parser, Subcommand};
 use anacomp::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::bookkeeping::{self, Reading};
 use anacomp::check;
-use anacomp::compiler::{self, Program, Settings};
-use anacomp::engine::{self, Run, Stop};
+use anacomp::compiler::{self, Settings};
+use anacomp::engine::{self, Run, RunOptions, RunRequest, Stop};
 use anacomp::output;
 use anacomp::plots;
+use anacomp::program::Program;
 use anacomp::render;
 use anacomp::sheet;
 use anacomp::study::{self, Ranges, Status, Study, sig};
@@ -273,7 +274,7 @@ fn cmd_show(args: &ShowArgs) -> Result<ExitCode> {
     let settings = args.pots.settings(s.as_ref());
     let table = compiler::pot_table(&b.file, &settings)
         .into_iter()
-        .map(|(k, (v, o))| (k, (v, o.describe(&settings))))
+        .map(|(k, (v, o))| (k, (v, o.describe(settings.sheet_path()))))
         .collect();
     let params = compiler::parameter_table(&b.file, &settings);
     let scales = s
@@ -290,25 +291,34 @@ fn cmd_show(args: &ShowArgs) -> Result<ExitCode> {
 
 fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, &args.pots)?;
-    let mut program = compile(&b, s.as_ref(), &args.pots)?;
+    let program = compile(&b, s.as_ref(), &args.pots)?;
+    let mut request = RunRequest::new(&program);
     if let Some(h) = args.step {
         if !(h > 0.0 && h.is_finite()) {
             bail!("--step {h} must be a positive number of macsecs");
         }
-        program.options.step = h;
+        request.options.step = h;
     }
     if let Some(t) = args.max_time {
-        if !(t > program.options.step && t.is_finite()) {
+        if !(t > request.options.step && t.is_finite()) {
             bail!(
                 "--max-time {t} must be longer than one step ({} macsecs)",
-                program.options.step
+                request.options.step
             );
         }
-        program.options.max_time = t;
+        request.options.max_time = t;
     }
-    let run = engine::run(&program);
+    let options = &request.options;
+    let run = engine::run_with(&program, &request);
     let readings = bookkeeping::readings(&program, &run.meters);
-    print_run(&program, &args.board, &run, &readings, args.explain)?;
+    print_run(
+        &program,
+        options,
+        &args.board,
+        &run,
+        &readings,
+        args.explain,
+    )?;
     let stem = args
         .board
         .file_stem()
@@ -318,7 +328,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         output::ensure_dir(&args.out)?;
     }
     if !args.no_plot {
-        let chart = render::trace_chart(&program, &run.trace, settings_line(&program));
+        let chart = render::trace_chart(&program, &run.trace, settings_line(&program, options));
         let png = render::render_png(&chart).map_err(anyhow::Error::msg)?;
         let path = args.out.join(format!("{stem}.png"));
         output::write_atomic(&path, &png)?;
@@ -335,23 +345,27 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     if run.is_valid() {
         Ok(ExitCode::SUCCESS)
     } else {
-        eprintln!("error: {}", invalid_reason(&program, &args.board, &run));
+        eprintln!(
+            "error: {}",
+            invalid_reason(&program, options, &args.board, &run)
+        );
         Ok(ExitCode::from(3))
     }
 }
 
 /// One line naming the board's pot settings, for plot subtitles.
-fn settings_line(p: &Program) -> String {
+fn settings_line(p: &Program, options: &RunOptions) -> String {
     let pots: Vec<String> = p
         .pots
         .iter()
         .map(|(n, v, _)| format!("{n}={v:.4}"))
         .collect();
-    format!("pots: {}   step {} macsec", pots.join(" "), p.options.step)
+    format!("pots: {}   step {} macsec", pots.join(" "), options.step)
 }
 
 fn print_run(
     p: &Program,
+    options: &RunOptions,
     path: &Path,
     run: &Run,
     readings: &[Reading],
@@ -361,7 +375,7 @@ fn print_run(
     if let Some(sheet) = &p.sheet {
         out!("sheet     {sheet}");
     }
-    out!("settings  {}", settings_line(p));
+    out!("settings  {}", settings_line(p, options));
     if !p.parameters.is_empty() {
         let params: Vec<String> = p
             .parameters
@@ -409,7 +423,7 @@ fn print_run(
     out!(
         "run       {stop}; {} steps of {} macsec, {} evaluations",
         run.stats.steps,
-        p.options.step,
+        options.step,
         run.stats.evaluations
     );
     if run.overloads.is_empty() {
@@ -507,7 +521,7 @@ fn print_run(
     Ok(())
 }
 
-fn invalid_reason(p: &Program, path: &Path, run: &Run) -> String {
+fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, run: &Run) -> String {
     let file = path.display();
     match run.stop {
         Stop::Diverged { component, .. } => {
@@ -527,7 +541,7 @@ fn invalid_reason(p: &Program, path: &Path, run: &Run) -> String {
         }
         Stop::TimeLimit { .. } => format!(
             "{file}: the meters did not settle within {} macsecs.\n    hint: lengthen machine.max_time or --max-time, or check that the board is stable",
-            p.options.max_time
+            options.max_time
         ),
         Stop::Settled { .. } => {
             let first = run

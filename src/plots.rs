@@ -2,8 +2,8 @@
 //! overlaid transients (Figs. 12, 14, 16), spectra (Figs. 4, 5) and
 //! response comparisons. Each builds a [`Chart`] for [`crate::render`].
 
-use crate::compiler::Program;
 use crate::engine::Trace;
+use crate::program::Program;
 use crate::render::{Chart, Panel, Series, Style};
 use crate::study::{Evaluation, Status};
 

@@ -6,8 +6,8 @@ use std::sync::Once;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::compiler::Program;
 use crate::engine::Trace;
+use crate::program::Program;
 
 /// One line (or set of marks) on a panel.
 #[derive(Debug, Clone)]
@@ -278,7 +278,7 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
                 ),
                 None => match program.meters.iter().find(|m| m.component == c) {
                     Some(m) => format!("{name}: integral-square meter {}", m.name),
-                    None => format!("{name} ({})", program.components[c].kind.label()),
+                    None => format!("{name} ({})", program.components[c].kind),
                 },
             };
             Panel {

@@ -7,8 +7,9 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::board::{ComponentSpec, IcSpec, Law, LoadedBoard, Polarity, TimeSpec};
-use crate::compiler::ParamValue;
+use crate::board::{Law, LoadedBoard, TimeSpec};
+use crate::components::{SheetContext, SheetLine};
+use crate::program::ParamValue;
 
 /// Renders the setting sheet of a board with the given pot settings (name →
 /// (setting, origin)), parameter values, and a pot sheet's scale factors
@@ -52,113 +53,38 @@ pub fn setting_sheet(
         }
     };
     let mut open = Vec::new();
-    let mut note_open = |jack: String| {
-        if !feeds.contains_key(jack.as_str()) {
-            open.push(jack);
-        }
-    };
-    let _ = writeln!(s, "\nAMPLIFIERS (all invert)");
+    let mut amplifiers = Vec::new();
+    let mut pot_lines = Vec::new();
+    let mut sources = Vec::new();
     for c in &f.components {
-        match c {
-            ComponentSpec::Integrator { name, inputs, ic } => {
-                let ins: Vec<String> = inputs
-                    .iter()
-                    .enumerate()
-                    .map(|(j, g)| {
-                        format!(
-                            "in{} ×{g} ← {}",
-                            j + 1,
-                            source(format!("{name}.in{}", j + 1))
-                        )
-                    })
-                    .collect();
-                let ic_text = match ic {
-                    IcSpec::Zero => "0 V".to_string(),
-                    IcSpec::Volts(v) => format!("{v} V"),
-                    IcSpec::Wired => format!("−(ic ← {})", source(format!("{name}.ic"))),
-                };
-                let _ = writeln!(
-                    s,
-                    "  {name:<8} integrator  IC {ic_text:<14} {}",
-                    ins.join("; ")
-                );
-                for j in 1..=inputs.len() {
-                    note_open(format!("{name}.in{j}"));
-                }
-                if *ic == IcSpec::Wired {
-                    note_open(format!("{name}.ic"));
-                }
-            }
-            ComponentSpec::Summer { name, inputs } => {
-                let ins: Vec<String> = inputs
-                    .iter()
-                    .enumerate()
-                    .map(|(j, g)| {
-                        format!(
-                            "in{} ×{g} ← {}",
-                            j + 1,
-                            source(format!("{name}.in{}", j + 1))
-                        )
-                    })
-                    .collect();
-                let _ = writeln!(s, "  {name:<8} summer      {:<17} {}", "", ins.join("; "));
-                for j in 1..=inputs.len() {
-                    note_open(format!("{name}.in{j}"));
-                }
-            }
-            ComponentSpec::Inverter { name } => {
-                let _ = writeln!(
-                    s,
-                    "  {name:<8} inverter    {:<17} in ×1 ← {}",
-                    "",
-                    source(format!("{name}.in"))
-                );
-                note_open(format!("{name}.in"));
-            }
-            ComponentSpec::Squarer { name } => {
-                let _ = writeln!(
-                    s,
-                    "  {name:<8} squarer     {:<17} in ← {}  (out = e²/{})",
-                    "",
-                    source(format!("{name}.in")),
-                    m.reference
-                );
-                note_open(format!("{name}.in"));
-            }
-            _ => {}
+        let kind = c.kind();
+        let line = kind.sheet_line(&SheetContext {
+            source: &|jack: &str| source(jack.to_string()),
+            setting: pots.get(c.name()),
+            reference: m.reference,
+        });
+        match line {
+            SheetLine::Amplifier(l) => amplifiers.push(l),
+            SheetLine::Pot(l) => pot_lines.push(l),
+            SheetLine::Source(l) => sources.push(l),
         }
+        for jack in kind.jacks() {
+            let full = format!("{}.{jack}", c.name());
+            if !feeds.contains_key(full.as_str()) {
+                open.push(full);
+            }
+        }
+    }
+    let _ = writeln!(s, "\nAMPLIFIERS (summers and integrators invert)");
+    for l in &amplifiers {
+        let _ = writeln!(s, "{l}");
     }
     let _ = writeln!(s, "\nPOTS");
-    for c in &f.components {
-        if let ComponentSpec::Pot { name } = c {
-            let setting = pots
-                .get(name)
-                .map_or("  NOT SET".to_string(), |(v, o)| format!("{v:.4}  ({o})"));
-            let _ = writeln!(
-                s,
-                "  {name:<8} {setting:<28} in ← {}",
-                source(format!("{name}.in"))
-            );
-            note_open(format!("{name}.in"));
-        }
+    for l in &pot_lines {
+        let _ = writeln!(s, "{l}");
     }
-    let refs: Vec<String> = f
-        .components
-        .iter()
-        .filter_map(|c| match c {
-            ComponentSpec::Reference { name, polarity } => {
-                let sign = if *polarity == Polarity::Plus {
-                    "+"
-                } else {
-                    "−"
-                };
-                Some(format!("{name} = {sign}{} V", m.reference))
-            }
-            _ => None,
-        })
-        .collect();
-    if !refs.is_empty() {
-        let _ = writeln!(s, "\nREFERENCE     {}", refs.join("; "));
+    if !sources.is_empty() {
+        let _ = writeln!(s, "\nSOURCES        {}", sources.join("; "));
     }
     if !params.is_empty() {
         let _ = writeln!(s, "\nPARAMETERS (set pots through the scale factors)");

@@ -7,9 +7,10 @@ use rayon::prelude::*;
 
 use crate::board::{LoadedBoard, LoadedSheet};
 use crate::bookkeeping;
-use crate::compiler::{self, Program, Settings};
+use crate::compiler::{self, Settings};
 use crate::engine::{self, Stop};
 use crate::linear::{LinearModel, ModeInfo};
+use crate::program::Program;
 
 /// Why an evaluation has no numbers, or that it has.
 #[derive(Debug, Clone, PartialEq)]
@@ -127,10 +128,8 @@ impl<'a> Study<'a> {
             ev.status = Status::Unstable(mode);
             return ev;
         }
-        // A study reads meters, not traces: record only the end.
-        let mut options = p.options.clone();
-        options.record_interval = options.max_time;
-        let run = engine::run_with(&p, &options, engine::Method::Auto);
+        // A study reads meters, not traces.
+        let run = engine::run_with(&p, &engine::RunRequest::unrecorded(&p));
         ev.status = match run.stop {
             Stop::Diverged { .. } => Status::Diverged,
             Stop::TimeLimit { .. } => Status::NotSettled,
@@ -156,15 +155,16 @@ impl<'a> Study<'a> {
         sets: &[(String, f64)],
         time: f64,
     ) -> Result<(Program, engine::Run), String> {
-        let mut p = self.program(sets)?;
-        p.options.max_time = time;
-        p.options.settle_window = 2.0 * time;
-        p.recorder = p
+        let p = self.program(sets)?;
+        let mut request = engine::RunRequest::new(&p);
+        request.options.max_time = time;
+        request.options.settle_window = 2.0 * time;
+        request.channels = p
             .meters
             .iter()
             .map(|m| p.variables[m.variable].at)
             .collect();
-        let run = engine::run(&p);
+        let run = engine::run_with(&p, &request);
         Ok((p, run))
     }
 

@@ -1,7 +1,7 @@
 //! The Fig. 3 board against the exact solution of its physical equation.
 
 use anacomp::bookkeeping;
-use anacomp::engine::{self, Method, Stop};
+use anacomp::engine::{self, Method, RunRequest, Stop};
 
 use crate::exact::{second_order_integral_square, second_order_x};
 use crate::helpers::{assert_rel, compile_with, fig3_path, load};
@@ -34,15 +34,13 @@ fn exact_fig3_value_is_the_one_the_readme_states() {
 fn error_at_10(h: f64, method: Method) -> f64 {
     let b = load(&fig3_path());
     let p = compile_with(&b, &[]).unwrap();
-    let mut opts = p.options.clone();
-    opts.step = h;
-    opts.max_time = 10.0;
-    opts.settle_window = 1e9; // never settle: run to the end
-    let run = engine::run_with(&p, &opts, method);
-    let x_state = match p.components[p.find("X").unwrap()].kind {
-        anacomp::compiler::Kind::Integrator { state } => state,
-        _ => unreachable!(),
-    };
+    let mut request = RunRequest::new(&p);
+    request.method = method;
+    request.options.step = h;
+    request.options.max_time = 10.0;
+    request.options.settle_window = 1e9; // never settle: run to the end
+    let run = engine::run_with(&p, &request);
+    let x_state = p.components[p.find("X").unwrap()].state.unwrap();
     (run.states[x_state] - 5.0 * second_order_x(1.2, 10.0, 0.1, 10.0)).abs()
 }
 
@@ -66,8 +64,14 @@ fn rk4_is_fourth_order_on_fig3() {
 fn folded_and_stage_wise_steppers_agree_to_rounding() {
     let b = load(&fig3_path());
     let p = compile_with(&b, &[]).unwrap();
-    let a = engine::run_with(&p, &p.options, Method::Auto);
-    let s = engine::run_with(&p, &p.options, Method::StageWise);
+    let a = engine::run_with(&p, &RunRequest::new(&p));
+    let s = engine::run_with(
+        &p,
+        &RunRequest {
+            method: Method::StageWise,
+            ..RunRequest::new(&p)
+        },
+    );
     assert_eq!(a.stats.steps, s.stats.steps);
     for (x, y) in a.states.iter().zip(&s.states) {
         assert!((x - y).abs() <= 1e-10 * (1.0 + y.abs()), "{x} vs {y}");
@@ -123,7 +127,7 @@ fn machine_modes_go_ic_op_hold_and_reset_restores_the_initial_conditions() {
     use anacomp::engine::{Machine, Mode};
     let b = load(&fig3_path());
     let p = compile_with(&b, &[]).unwrap();
-    let mut m = Machine::new(&p, &p.options, Method::Auto);
+    let mut m = Machine::new(&p, &RunRequest::new(&p));
     assert_eq!(m.mode(), Mode::Ic);
     m.operate();
     assert_eq!(m.mode(), Mode::Hold, "the meters are read in HOLD");

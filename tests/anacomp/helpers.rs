@@ -4,9 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use anacomp::board::{self, LoadedBoard};
-use anacomp::compiler::{self, Program, Settings};
+use anacomp::compiler::{self, Settings};
 use anacomp::diagnostics::Problems;
 use anacomp::engine::{self, Run};
+use anacomp::program::Program;
 
 /// The repository root.
 pub fn root() -> PathBuf {

@@ -1,0 +1,79 @@
+//! The compiler: a patchboard plus pot settings → a flat
+//! [`Program`](crate::program::Program).
+//!
+//! Every component output becomes a sparse row over the basis
+//! `[states…, 1, nonlinear terms…]`. The linear algebraic network (summers,
+//! inverters, pots, with loops: the airplane's K2 loop) is solved once with
+//! nalgebra; nonlinear elements (squarers, multipliers, limiters, …) become
+//! basis terms in dependency order, and a loop through one with no
+//! integrator in it has no such order and is rejected.
+//!
+//! The compiler reports every problem of a board at once, each with its
+//! file, line:column and component. Its parts, by concept:
+//! [`settings`] (pot table and parameters), `places` (validation and source
+//! positions), `topology` (jacks, wires, loops, order), `network` (solving
+//! the algebraic network into rows and terms), `meters` (scale factors,
+//! recorder, meter chains).
+
+mod meters;
+mod network;
+mod places;
+pub mod settings;
+mod topology;
+
+use std::collections::HashMap;
+
+pub use settings::{Settings, parameter_table, pot_table};
+
+use crate::board::{BoardFile, LoadedBoard, LoadedSheet};
+use crate::diagnostics::{Problems, SourceText};
+use crate::program::Program;
+
+/// Compiles a board with its pot settings.
+pub fn compile<'a>(board: &'a LoadedBoard, settings: &Settings<'a>) -> Result<Program, Problems> {
+    Compiler::new(board, settings).run(settings)
+}
+
+/// One compilation: the board, its texts (for positions) and the problems
+/// found so far.
+struct Compiler<'a> {
+    file: &'a BoardFile,
+    sheet: Option<&'a LoadedSheet>,
+    srcs: Vec<&'a SourceText>,
+    problems: Problems,
+    /// Component index by name (first of each name).
+    index: HashMap<&'a str, usize>,
+}
+
+impl<'a> Compiler<'a> {
+    fn new(board: &'a LoadedBoard, settings: &Settings<'a>) -> Self {
+        Self {
+            file: &board.file,
+            sheet: settings.sheet,
+            srcs: board.sources(),
+            problems: Problems::default(),
+            index: HashMap::new(),
+        }
+    }
+
+    fn run(mut self, settings: &Settings<'a>) -> Result<Program, Problems> {
+        self.check_names();
+        self.check_components();
+        let pot_settings = self.pot_settings(settings);
+        let feeds = self.wire();
+        self.check_machine();
+        if !self.problems.0.is_empty() {
+            return Err(self.problems);
+        }
+        let behaviours = self.behaviours(&pot_settings);
+        self.check_algebraic_loops(&feeds, &behaviours);
+        if !self.problems.0.is_empty() {
+            return Err(self.problems);
+        }
+        let params = parameter_table(self.file, settings);
+        match self.build(&feeds, &behaviours, pot_settings, params) {
+            Some(p) => self.problems.into_result(p),
+            None => Err(self.problems),
+        }
+    }
+}

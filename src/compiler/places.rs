@@ -1,0 +1,158 @@
+//! Validation and source positions: names, the machine section, each
+//! component's own checks, and where in the board's files a problem stands.
+//! Positions are looked up only when a problem is reported, so compiling a
+//! good board searches no text.
+
+use std::collections::HashMap;
+
+use super::Compiler;
+use crate::diagnostics::{Problem, SourceText, locate_in};
+
+/// A place in one of the board's files.
+pub(super) type Loc<'a> = (&'a SourceText, (usize, usize));
+
+/// A place to look up in the board's text, only if there is a problem there.
+#[derive(Clone)]
+pub(super) enum Place {
+    /// The `nth` occurrence of `"word"` after `section`.
+    Word {
+        section: &'static str,
+        word: String,
+        nth: usize,
+    },
+    /// The first occurrence of a key in the main file.
+    Key(&'static str),
+}
+
+impl<'a> Compiler<'a> {
+    /// Where component `name` is declared (its `nth` declaration).
+    pub(super) fn at_component(&self, name: &str, nth: usize) -> Place {
+        self.locate("components", name, nth)
+    }
+
+    /// Where `"word"` stands (the `nth` time) after `section`.
+    pub(super) fn locate(&self, section: &'static str, word: &str, nth: usize) -> Place {
+        Place::Word {
+            section,
+            word: word.to_string(),
+            nth,
+        }
+    }
+
+    /// The start of a key in the main file.
+    pub(super) fn at_key(&self, key: &'static str) -> Place {
+        Place::Key(key)
+    }
+
+    /// Finds a place in the board's files.
+    pub(super) fn resolve(&self, place: &Place) -> Loc<'a> {
+        match place {
+            Place::Word { section, word, nth } => locate_in(&self.srcs, section, word, *nth),
+            Place::Key(key) => {
+                let main = self.srcs[0];
+                (main, main.position(main.text.find(key).unwrap_or(0)))
+            }
+        }
+    }
+
+    /// Records a problem at a place.
+    pub(super) fn problem_at(
+        &mut self,
+        place: Place,
+        component: &str,
+        message: String,
+        hint: &str,
+    ) {
+        let (src, (l, c)) = self.resolve(&place);
+        let p = Problem::new(message)
+            .at(src, l, c)
+            .component(component)
+            .with_hint(hint);
+        self.problems.push(p);
+    }
+
+    /// Every name is usable and unique; fills the name index.
+    pub(super) fn check_names(&mut self) {
+        let mut seen: HashMap<&str, usize> = HashMap::new();
+        for (i, c) in self.file.components.iter().enumerate() {
+            let name = c.name();
+            if name.is_empty() || name.contains('.') || name.contains('=') {
+                let pos = self.at_component(name, 0);
+                self.problem_at(
+                    pos,
+                    name,
+                    format!("`{name}` is not a usable panel name"),
+                    "use letters, digits and _ (no `.` or `=`)",
+                );
+            }
+            let count = seen.entry(name).or_insert(0);
+            *count += 1;
+            if *count > 1 {
+                let pos = self.at_component(name, *count - 1);
+                self.problem_at(
+                    pos,
+                    name,
+                    format!("duplicate component name `{name}`"),
+                    "every amplifier, pot and squarer needs its own name",
+                );
+            } else {
+                self.index.insert(name, i);
+            }
+        }
+    }
+
+    /// Each component's own checks (gains, tables, ranges).
+    pub(super) fn check_components(&mut self) {
+        let reference = self.file.machine.reference;
+        for (i, c) in self.file.components.iter().enumerate() {
+            let nth = self.file.components[..i]
+                .iter()
+                .filter(|d| d.name() == c.name())
+                .count();
+            for complaint in c.kind().check(reference) {
+                let pos = self.at_component(c.name(), nth);
+                self.problem_at(pos, c.name(), complaint.message, &complaint.hint);
+            }
+        }
+    }
+
+    /// The machine section: reference, step, run length, settle rule.
+    pub(super) fn check_machine(&mut self) {
+        let m = &self.file.machine;
+        if !(m.reference > 0.0 && m.reference.is_finite()) {
+            let pos = self.at_key("reference");
+            self.problem_at(
+                pos,
+                "machine",
+                format!("reference {} V must be positive", m.reference),
+                "use 100.0",
+            );
+        }
+        for (key, v) in [
+            ("step", m.step),
+            ("max_time", m.max_time),
+            ("settle_window", m.settle_window),
+            ("record_interval", m.record_interval),
+            ("settle_tolerance", m.settle_tolerance),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                let pos = self.at_key(key);
+                self.problem_at(
+                    pos,
+                    "machine",
+                    format!("{key} = {v} must be a positive number"),
+                    "see the defaults in docs/patchboard.md",
+                );
+            }
+        }
+        if m.step > 0.0 && m.max_time > 0.0 && m.step > m.max_time {
+            let pos = self.at_key("machine");
+            self.problem_at(
+                pos,
+                "machine",
+                format!("step {} exceeds max_time {}", m.step, m.max_time),
+                "make the step smaller than the run",
+            );
+        }
+    }
+}

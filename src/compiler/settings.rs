@@ -1,0 +1,280 @@
+//! Resolving settings: the board's own pots, the pot sheet, the physical
+//! parameters (`K1`–`K4`, `T`) and the `--pot` / `--set` overrides, merged
+//! into one pot table, each setting with where it came from. Settings past
+//! 1.0000 are refused with the repatch that would serve.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::Compiler;
+use crate::board::{BoardFile, Law, LoadedSheet};
+use crate::components::ComponentSpec;
+use crate::diagnostics::{Problem, SourceText, locate_in};
+use crate::program::{Origin, ParamValue};
+
+/// Pot settings and where they come from, applied over the board's own sheet.
+#[derive(Debug, Clone, Default)]
+pub struct Settings<'a> {
+    /// A pot sheet file, overriding the board's `pots`, scales and parameters.
+    pub sheet: Option<&'a LoadedSheet>,
+    /// Single pot overrides (`--pot P1=0.25`), applied last.
+    pub overrides: Vec<(String, f64)>,
+    /// Parameter values (`--set K3=250`), applied over the sheet's.
+    pub sets: Vec<(String, f64)>,
+}
+
+impl Settings<'_> {
+    /// The pot sheet's path, if one is in use.
+    pub fn sheet_path(&self) -> Option<&Path> {
+        self.sheet.map(|s| s.source.path.as_path())
+    }
+}
+
+/// The parameter values in force: board defaults, then the sheet, then
+/// `--set`. Not validated.
+pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue> {
+    board
+        .parameters
+        .iter()
+        .map(|p| {
+            let mut v = ParamValue {
+                name: p.name.clone(),
+                unit: p.unit.clone(),
+                doc: p.doc.clone(),
+                value: p.value,
+                pot_per_unit: p.pot_per_unit,
+                law: p.law,
+                pot: p.pot.clone(),
+                negative_pot: p.negative_pot.clone(),
+                origin: Origin::Board,
+            };
+            if let Some(s) = settings.sheet.and_then(|s| s.sheet.parameters.get(&p.name)) {
+                v.value = s.value;
+                v.pot_per_unit = s.pot_per_unit;
+                v.origin = Origin::Sheet;
+            }
+            if let Some((_, x)) = settings.sets.iter().rev().find(|(n, _)| *n == p.name) {
+                v.value = *x;
+                v.origin = Origin::Set;
+            }
+            v
+        })
+        .collect()
+}
+
+/// The pot settings in force: the board's own, then the sheet's, then those
+/// set by parameters, then the `--pot` overrides, each later one replacing an
+/// earlier. Not validated.
+pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f64, Origin)> {
+    let mut merged: BTreeMap<String, (f64, Origin)> = BTreeMap::new();
+    for (k, v) in &board.pots {
+        merged.insert(k.clone(), (*v, Origin::Board));
+    }
+    if let Some(s) = settings.sheet {
+        for (k, v) in &s.sheet.pots {
+            merged.insert(k.clone(), (*v, Origin::Sheet));
+        }
+    }
+    for p in parameter_table(board, settings) {
+        for (pot, v) in p.pot_settings() {
+            merged.insert(pot, (v, Origin::Parameter(p.name.clone())));
+        }
+    }
+    for (k, v) in &settings.overrides {
+        merged.insert(k.clone(), (*v, Origin::Override));
+    }
+    merged
+}
+
+impl<'a> Compiler<'a> {
+    /// The checked pot table: name → (setting, where it came from).
+    pub(super) fn pot_settings(&mut self, settings: &Settings) -> BTreeMap<String, (f64, String)> {
+        self.check_parameters(settings);
+        let sheet_srcs: Vec<&SourceText> = settings.sheet.map(|s| &s.source).into_iter().collect();
+        let table = pot_table(self.file, settings);
+        for (name, (v, origin)) in &table {
+            // Parameter-set pots are checked, with a repatch hint, as parameters.
+            if matches!(origin, Origin::Parameter(_) | Origin::Set) {
+                continue;
+            }
+            // Positions are looked up only for a problem: no text search on
+            // the good path (sweeps compile a board thousands of times).
+            if let Some(q) = self.pot_problem(name, *v) {
+                let at = match origin {
+                    Origin::Board => Some(self.resolve(&self.locate("pots", name, 0))),
+                    Origin::Sheet => Some(locate_in(&sheet_srcs, "pots", name, 0)),
+                    _ => None,
+                };
+                let q = match at {
+                    Some((src, (l, c))) => q.at(src, l, c),
+                    None => q,
+                };
+                self.problems.push(q);
+            }
+        }
+        let merged: BTreeMap<String, (f64, String)> = table
+            .into_iter()
+            .map(|(k, (v, o))| (k, (v, o.describe(settings.sheet_path()))))
+            .collect();
+        for c in &self.file.components {
+            if let ComponentSpec::Pot(pot) = c
+                && !merged.contains_key(&pot.name)
+            {
+                let name = &pot.name;
+                let pos = self.at_component(name, 0);
+                self.problem_at(
+                    pos,
+                    name,
+                    format!("pot `{name}` has no setting"),
+                    "give it one in the board's `pots`, a pot sheet, or --pot NAME=VALUE",
+                );
+            }
+        }
+        merged
+    }
+
+    /// Every parameter's pots exist and get settings within 0…1; otherwise
+    /// the problem says which repatch would serve.
+    fn check_parameters(&mut self, settings: &Settings) {
+        let names: Vec<&str> = self
+            .file
+            .parameters
+            .iter()
+            .map(|p| p.name.as_str())
+            .collect();
+        let list = if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        };
+        for (n, _) in &settings.sets {
+            if !names.contains(&n.as_str()) {
+                self.problems.push(
+                    Problem::new(format!("`{n}` is not a parameter of this board"))
+                        .component(n)
+                        .with_hint(format!("the parameters are: {list}")),
+                );
+            }
+        }
+        if let Some(s) = settings.sheet {
+            for n in s.sheet.parameters.keys() {
+                if !names.contains(&n.as_str()) {
+                    let (src, (l, c)) = locate_in(&[&s.source], "parameters", n, 0);
+                    self.problems.push(
+                        Problem::new(format!("`{n}` is not a parameter of this board"))
+                            .at(src, l, c)
+                            .component(n)
+                            .with_hint(format!("the parameters are: {list}")),
+                    );
+                }
+            }
+        }
+        for p in parameter_table(self.file, settings) {
+            for pot in std::iter::once(&p.pot).chain(p.negative_pot.as_ref()) {
+                if !self.is_pot(pot) {
+                    let loc = self.locate("parameters", &p.name, 0);
+                    self.problem_at(
+                        loc,
+                        &p.name,
+                        format!(
+                            "parameter {} sets `{pot}`, which is not a pot on this board",
+                            p.name
+                        ),
+                        "name a pot in `pot` / `negative_pot`",
+                    );
+                }
+            }
+            let value = format!("{} = {} {}", p.name, p.value, p.unit);
+            if !p.value.is_finite() || (p.law == Law::Reciprocal && p.value <= 0.0) {
+                self.problems.push(
+                    Problem::new(format!("{value} is not a usable value"))
+                        .component(&p.name)
+                        .with_hint("give a positive, finite value"),
+                );
+                continue;
+            }
+            if p.value < 0.0 && p.law == Law::Proportional && p.negative_pot.is_none() {
+                self.problems.push(
+                    Problem::new(format!("{value} is negative, and this patch has no inverted feed for {}", p.name))
+                        .component(&p.name)
+                        .with_hint(format!(
+                            "patch a second pot from the inverted signal and name it as `negative_pot` of {}",
+                            p.name
+                        )),
+                );
+                continue;
+            }
+            for (pot, k) in p.pot_settings() {
+                if k > 1.0 {
+                    let hint = self.repatch_hint(&pot, k);
+                    self.problems.push(
+                        Problem::new(format!("{value} needs pot {pot} at {k:.4}, above 1.0000"))
+                            .component(&p.name)
+                            .with_hint(hint),
+                    );
+                }
+            }
+        }
+    }
+
+    /// What repatch would let pot `pot` serve a coefficient of `k` > 1.
+    fn repatch_hint(&self, pot: &str, k: f64) -> String {
+        let fed: Vec<(String, u32)> = self
+            .file
+            .wires
+            .iter()
+            .filter(|(from, _)| from == pot)
+            .filter_map(|(_, to)| {
+                let (comp, jack) = to.split_once('.')?;
+                let c = &self.file.components[*self.index.get(comp)?];
+                let j: usize = jack.strip_prefix("in")?.parse().ok()?;
+                Some((to.clone(), *c.kind().gains().get(j.checked_sub(1)?)?))
+            })
+            .collect();
+        match fed.first() {
+            Some((jack, 1)) => format!(
+                "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input (the pot would then read {:.4})",
+                k / 10.0
+            ),
+            Some((jack, _)) => format!(
+                "{pot} already feeds {jack} at gain 10: put a gain-10 summer between the pot and {jack} (pot {:.4}), or lower that variable's scale factor",
+                k / 10.0
+            ),
+            None => {
+                "feed the pot's output into a gain-10 input or through another amplifier".into()
+            }
+        }
+    }
+
+    /// Whether `name` is a pot on this board.
+    fn is_pot(&self, name: &str) -> bool {
+        matches!(
+            self.index.get(name).map(|&i| &self.file.components[i]),
+            Some(ComponentSpec::Pot(_))
+        )
+    }
+
+    /// What is wrong with setting `name` to `v`, if anything.
+    fn pot_problem(&self, name: &str, v: f64) -> Option<Problem> {
+        let p = if !self.is_pot(name) {
+            Problem::new(format!("`{name}` is not a pot on this board"))
+                .with_hint(format!("the pots are: {}", self.pot_names().join(", ")))
+        } else if !(0.0..=1.0).contains(&v) {
+            Problem::new(format!("pot setting {v} is outside 0.0000…1.0000")).with_hint(
+                "a coefficient above 1 takes a gain-10 input or another amplifier; a negative one takes an inverter",
+            )
+        } else {
+            return None;
+        };
+        Some(p.component(name))
+    }
+
+    fn pot_names(&self) -> Vec<&str> {
+        self.file
+            .components
+            .iter()
+            .filter(|c| matches!(c, ComponentSpec::Pot(_)))
+            .map(|c| c.name())
+            .collect()
+    }
+}
