@@ -222,6 +222,8 @@ registry! {
     Squarer => squarer,
     /// Reference supply.
     Reference => reference,
+    /// Multiplier.
+    Multiplier => multiplier,
 }
 
 impl ComponentSpec {
