@@ -234,6 +234,65 @@ impl LinearModel {
     }
 }
 
+/// The eigenvalue stability test of a board's dynamics: exact where the
+/// dynamics are linear, and otherwise linearised about the initial
+/// operating point (the states at τ = 0), which the test says.
+#[derive(Debug, Clone)]
+pub struct Stability {
+    /// `ż = A z` over the states the dynamics use (no meters).
+    pub model: LinearModel,
+    /// Whether `A` is a linearisation (a nonlinear element whose output
+    /// depends on the states is in the dynamics).
+    pub linearised: bool,
+}
+
+impl Stability {
+    /// The dynamics' Jacobian at the initial conditions. Sources that
+    /// depend only on time (noise, time base) drive the dynamics but do not
+    /// change `A`.
+    pub fn of(p: &Program) -> Self {
+        let passive = p.passive_states();
+        let states: Vec<usize> = (0..p.n_states()).filter(|j| !passive.contains(j)).collect();
+        let jac = p.basis_jacobian(&p.ic);
+        let m = states.len();
+        let a = DMatrix::from_fn(m, m, |r, c| {
+            p.derivatives[states[r]]
+                .0
+                .iter()
+                .map(|&(b, w)| w * jac[b][states[c]])
+                .sum()
+        });
+        let linearised = p
+            .nonlinear_in_dynamics()
+            .iter()
+            .any(|&b| matches!(&p.basis[b], Term::Nonlinear { inputs, .. } if !inputs.is_empty()));
+        Self {
+            model: LinearModel {
+                z0: DVector::from_iterator(m, states.iter().map(|&j| p.ic[j])),
+                states,
+                a,
+                meters: Vec::new(),
+                problem_per_macsec: p.time.problem_per_macsec,
+            },
+            linearised,
+        }
+    }
+
+    /// The least stable mode if any mode fails to decay.
+    pub fn unstable_mode(&self) -> Option<ModeInfo> {
+        self.model.unstable_mode()
+    }
+
+    /// `""`, or a note that the modes are those of the linearisation.
+    pub fn qualifier(&self) -> &'static str {
+        if self.linearised {
+            " (linearised about the initial operating point, τ = 0)"
+        } else {
+            ""
+        }
+    }
+}
+
 /// The board as a plant driven by its exponential generator: the
 /// frequency-domain view of the second source.
 #[derive(Debug, Clone)]

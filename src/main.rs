@@ -385,26 +385,26 @@ fn print_run(
         out!("params    {}", params.join(", "));
     }
     // Stability from the eigenvalues, before trusting the run.
-    match anacomp::linear::LinearModel::extract(p) {
-        Ok(lin) => match lin.unstable_mode() {
-            Some(m) => out!(
-                "stability UNSTABLE (eigenvalues): mode λ = {:.5} ± {:.5}i per {}, ω = {:.5} rad/{}, ζ = {:.4}",
-                m.lambda.re,
-                m.lambda.im,
-                p.time.problem_unit,
-                m.omega,
-                p.time.problem_unit,
-                m.zeta
-            ),
-            None => out!(
-                "stability stable: every mode decays (least damped: {})",
-                lin.modes().first().map_or("none".into(), |m| format!(
-                    "λ = {:.5} ± {:.5}i per {}",
-                    m.lambda.re, m.lambda.im, p.time.problem_unit
-                ))
-            ),
-        },
-        Err(e) => out!("stability not analysed: {e}"),
+    let st = anacomp::linear::Stability::of(p);
+    match st.unstable_mode() {
+        Some(m) => out!(
+            "stability UNSTABLE (eigenvalues{}): mode λ = {:.5} ± {:.5}i per {}, ω = {:.5} rad/{}, ζ = {:.4}",
+            st.qualifier(),
+            m.lambda.re,
+            m.lambda.im,
+            p.time.problem_unit,
+            m.omega,
+            p.time.problem_unit,
+            m.zeta
+        ),
+        None => out!(
+            "stability stable{}: every mode decays (least damped: {})",
+            st.qualifier(),
+            st.model.modes().first().map_or("none".into(), |m| format!(
+                "λ = {:.5} ± {:.5}i per {}",
+                m.lambda.re, m.lambda.im, p.time.problem_unit
+            ))
+        ),
     }
     let stop = match run.stop {
         Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
@@ -525,9 +525,7 @@ fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, run: &Run) -> 
     let file = path.display();
     match run.stop {
         Stop::Diverged { component, .. } => {
-            let mode = anacomp::linear::LinearModel::extract(p)
-                .ok()
-                .and_then(|l| l.unstable_mode());
+            let mode = anacomp::linear::Stability::of(p).unstable_mode();
             match mode {
                 Some(m) => format!(
                     "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: the setting is unstable: mode λ = {:.5} ± {:.5}i per {} grows; change the gains",

@@ -15,7 +15,7 @@ use crate::bookkeeping;
 use crate::check::{self, CheckResult};
 use crate::compiler::{Settings, compile};
 use crate::engine;
-use crate::linear::LinearModel;
+use crate::linear::Stability;
 use crate::plots;
 use crate::render::{self, Chart};
 use crate::study::{Evaluation, GAINS, Objective, Ranges, Status, Study, sets_of, sig};
@@ -1197,7 +1197,7 @@ fn stability_boundary(
         let mut kk = k;
         kk[g] = x;
         let p = st.program(&sets_of(&kk)).ok()?;
-        Some(LinearModel::extract(&p).ok()?.unstable_mode().is_some())
+        Some(Stability::of(&p).unstable_mode().is_some())
     };
     // Scan for the first unstable point, then bisect.
     let n = 200;

@@ -9,7 +9,7 @@ use crate::board::{LoadedBoard, LoadedSheet};
 use crate::bookkeeping;
 use crate::compiler::{self, Settings};
 use crate::engine::{self, Stop};
-use crate::linear::{LinearModel, ModeInfo};
+use crate::linear::{ModeInfo, Stability};
 use crate::program::Program;
 
 /// Why an evaluation has no numbers, or that it has.
@@ -121,10 +121,7 @@ impl<'a> Study<'a> {
                 return ev;
             }
         };
-        if let Some(mode) = LinearModel::extract(&p)
-            .ok()
-            .and_then(|l| l.unstable_mode())
-        {
+        if let Some(mode) = Stability::of(&p).unstable_mode() {
             ev.status = Status::Unstable(mode);
             return ev;
         }

@@ -8,4 +8,6 @@ mod exact;
 mod fig3;
 mod helpers;
 mod linear;
+mod multiplier;
+mod properties;
 mod rejections;
