@@ -118,6 +118,9 @@ pub struct MachineSpec {
     pub settle_window: f64,
     /// Recorder sample interval in macsecs (default 0.1).
     pub record_interval: f64,
+    /// Most RK4 steps one run may take (default 10 000 000): a bound on
+    /// the cost of every run, checked when the board is compiled.
+    pub max_steps: u64,
 }
 
 impl Default for MachineSpec {
@@ -129,6 +132,7 @@ impl Default for MachineSpec {
             settle_tolerance: 1e-10,
             settle_window: 10.0,
             record_interval: 0.1,
+            max_steps: 10_000_000,
         }
     }
 }

@@ -308,6 +308,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         }
         request.options.max_time = t;
     }
+    request.options.check().map_err(anyhow::Error::msg)?;
     let options = &request.options;
     let run = engine::run_with(&program, &request);
     let readings = bookkeeping::readings(&program, &run.meters);

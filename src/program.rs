@@ -222,6 +222,50 @@ pub struct RunOptions {
     /// Any voltage beyond this many volts ends the run as diverged
     /// (default 10⁴ × reference).
     pub divergence_limit: f64,
+    /// Most RK4 steps one run may take (board `machine.max_steps`, default
+    /// 10 000 000).
+    pub max_steps: u64,
+}
+
+/// Shortest RK4 step the machine accepts, macsecs: below it rounding in
+/// `τ + h` loses the step.
+pub const MIN_STEP: f64 = 1e-6;
+
+impl RunOptions {
+    /// The number of steps a run of `max_time` takes, if the options are
+    /// usable; otherwise what is wrong and what to do.
+    pub fn check(&self) -> Result<u64, String> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !(positive(self.step) && self.step >= MIN_STEP) {
+            return Err(format!(
+                "step {} macsec is not usable: it must be a finite number of at least {MIN_STEP:e} macsec",
+                self.step
+            ));
+        }
+        if !positive(self.max_time) || self.max_time < self.step {
+            return Err(format!(
+                "max_time {} macsecs must be finite and at least one step ({} macsec)",
+                self.max_time, self.step
+            ));
+        }
+        for (what, v) in [
+            ("settle_window", self.settle_window),
+            ("record_interval", self.record_interval),
+            ("settle_tolerance", self.settle_tolerance),
+        ] {
+            if !positive(v) {
+                return Err(format!("{what} = {v} must be a positive, finite number"));
+            }
+        }
+        let steps = (self.max_time / self.step).ceil();
+        if steps > self.max_steps as f64 {
+            return Err(format!(
+                "a run of {} macsecs in steps of {} macsec takes {steps:.0} steps, more than max_steps = {}: lengthen the step, shorten the run, or raise machine.max_steps",
+                self.max_time, self.step, self.max_steps
+            ));
+        }
+        Ok(steps as u64)
+    }
 }
 
 /// Where a pot setting or parameter value came from.

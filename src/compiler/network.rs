@@ -8,9 +8,10 @@ use std::collections::BTreeMap;
 use nalgebra::DMatrix;
 
 use super::Compiler;
+use super::places::run_options;
 use super::topology::{Feeds, nonlinear_order};
 use crate::components::{Behaviour, InitialCondition, Machine};
-use crate::program::{Component, ParamValue, Program, Row, RunOptions, Term, TimeScale};
+use crate::program::{Component, ParamValue, Program, Row, Term, TimeScale};
 
 impl<'a> Compiler<'a> {
     /// Builds the program, or `None` if the linear network has no unique
@@ -213,14 +214,7 @@ impl<'a> Compiler<'a> {
         Some(Program {
             title: self.file.title.clone(),
             reference,
-            defaults: RunOptions {
-                step: m.step,
-                max_time: m.max_time,
-                settle_tolerance: m.settle_tolerance,
-                settle_window: m.settle_window,
-                record_interval: m.record_interval,
-                divergence_limit: 1e4 * reference,
-            },
+            defaults: run_options(m),
             time: TimeScale {
                 problem_per_macsec: t.problem_per_macsec,
                 problem_unit: t.problem_unit.clone(),

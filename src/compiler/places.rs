@@ -6,7 +6,9 @@
 use std::collections::HashMap;
 
 use super::Compiler;
+use crate::board::MachineSpec;
 use crate::diagnostics::{Problem, SourceText, locate_in};
+use crate::program::RunOptions;
 
 /// A place in one of the board's files.
 pub(super) type Loc<'a> = (&'a SourceText, (usize, usize));
@@ -22,6 +24,19 @@ pub(super) enum Place {
     },
     /// The first occurrence of a key in the main file.
     Key(&'static str),
+}
+
+/// The run options a board's machine section declares.
+pub(super) fn run_options(m: &MachineSpec) -> RunOptions {
+    RunOptions {
+        step: m.step,
+        max_time: m.max_time,
+        settle_tolerance: m.settle_tolerance,
+        settle_window: m.settle_window,
+        record_interval: m.record_interval,
+        divergence_limit: 1e4 * m.reference,
+        max_steps: m.max_steps,
+    }
 }
 
 impl<'a> Compiler<'a> {
@@ -153,6 +168,16 @@ impl<'a> Compiler<'a> {
                 format!("step {} exceeds max_time {}", m.step, m.max_time),
                 "make the step smaller than the run",
             );
+        } else if self.problems.0.is_empty() {
+            if let Err(why) = run_options(m).check() {
+                let pos = self.at_key("step");
+                self.problem_at(
+                    pos,
+                    "machine",
+                    why,
+                    "see the machine section in docs/patchboard.md",
+                );
+            }
         }
     }
 }

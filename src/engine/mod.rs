@@ -399,8 +399,15 @@ impl<'p> Machine<'p> {
         let reference = p.reference;
         let options = self.request.options.clone();
         let h = options.step;
-        let full_steps = ((options.max_time / h) * (1.0 + 1e-12)).floor() as u64;
-        let remainder = options.max_time - full_steps as f64 * h;
+        // The options were checked when the program or request was made;
+        // the cap holds whatever the caller passes.
+        let full_steps =
+            (((options.max_time / h) * (1.0 + 1e-12)).floor() as u64).min(options.max_steps);
+        let remainder = if full_steps == options.max_steps {
+            0.0
+        } else {
+            options.max_time - full_steps as f64 * h
+        };
         let window = ((options.settle_window / h).round() as u64).max(1);
         let can_settle = !p.meters.is_empty();
         let mut previous = vec![0.0; p.meters.len()];

@@ -174,3 +174,47 @@ fn malformed_ron_and_unknown_fields_carry_line_and_column() {
         "{e}"
     );
 }
+
+#[test]
+fn a_run_longer_than_max_steps_is_refused_with_the_way_to_raise_it() {
+    let board = base().replace(
+        r#"title: "reject","#,
+        r#"title: "reject", machine: (step: 0.01, max_time: 1e12),"#,
+    );
+    let e = err(&board);
+    assert!(e.contains("test.ron:2:32: `machine`"), "{e}");
+    assert!(
+        e.contains("takes 100000000000000 steps, more than max_steps = 10000000"),
+        "{e}"
+    );
+    assert!(e.contains("raise machine.max_steps"), "{e}");
+}
+
+#[test]
+fn subnormal_and_tiny_steps_are_refused() {
+    for step in ["1e-320", "1e-9"] {
+        let board = base().replace(
+            r#"title: "reject","#,
+            &format!(r#"title: "reject", machine: (step: {step}, max_time: 1.0),"#),
+        );
+        let e = err(&board);
+        assert!(
+            e.contains("is not usable: it must be a finite number of at least 1e-6 macsec"),
+            "{step}: {e}"
+        );
+    }
+}
+
+#[test]
+fn a_meter_chain_through_a_pot_that_feeds_itself_names_the_loop() {
+    let board = r#"Board(
+    title: "self-fed pot",
+    components: [Pot(name: "P"), Integrator(name: "M", inputs: [1])],
+    wires: [("P", "P.in"), ("P", "M.in1")],
+    pots: { "P": 0.5 },
+    variables: [],
+    meters: [(name: "m", integrator: "M")],
+)"#;
+    let e = err(board);
+    assert!(e.contains("the meter's chain runs in a loop: P ← P"), "{e}");
+}
