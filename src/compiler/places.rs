@@ -168,16 +168,16 @@ impl<'a> Compiler<'a> {
                 format!("step {} exceeds max_time {}", m.step, m.max_time),
                 "make the step smaller than the run",
             );
-        } else if self.problems.0.is_empty() {
-            if let Err(why) = run_options(m).check() {
-                let pos = self.at_key("step");
-                self.problem_at(
-                    pos,
-                    "machine",
-                    why,
-                    "see the machine section in docs/patchboard.md",
-                );
-            }
+        } else if self.problems.0.is_empty()
+            && let Err(why) = run_options(m).check()
+        {
+            let pos = self.at_key("step");
+            self.problem_at(
+                pos,
+                "machine",
+                why,
+                "see the machine section in docs/patchboard.md",
+            );
         }
     }
 }
