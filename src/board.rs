@@ -4,14 +4,21 @@
 //! These types exist only at the edge: [`crate::compiler`] turns a
 //! [`BoardFile`] into a [`crate::compiler::Program`] explicitly, and nothing
 //! past the compiler sees them. Every struct and enum denies unknown fields, so
-//! a misspelt key is an error with its line and column, never a silent default.
+//! a misspelt key is an error with its line and column, never a silent default;
+//! every map refuses a key given twice (and so does a pot set both in a board
+//! and in one of its parts). Files are read only up to [`MAX_FILE_BYTES`], and
+//! only if they are regular files (or devices), never directories or pipes.
 //!
 //! The format is documented with a complete example in `docs/patchboard.md`.
 
 use std::collections::BTreeMap;
+use std::fmt;
+use std::io::Read;
+use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
+use serde::de::{Deserializer, MapAccess, Visitor};
+use serde::{Deserialize, de::Error as _};
 
 use crate::diagnostics::{Problem, SourceText};
 
@@ -44,7 +51,7 @@ pub struct BoardFile {
     #[serde(default)]
     pub wires: Vec<(String, String)>,
     /// The board's own pot sheet: pot name → setting 0.0000…1.0000.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub pots: BTreeMap<String, f64>,
     /// What physical quantity an amplifier's output voltage stands for.
     #[serde(default)]
@@ -291,19 +298,19 @@ pub struct PotSheet {
     #[serde(default)]
     pub notes: String,
     /// Pot name → setting 0.0000…1.0000.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub pots: BTreeMap<String, f64>,
     /// Variable name → volts per unit, replacing the board's scale factors.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub scales: BTreeMap<String, f64>,
     /// Replaces the board's time scale.
     #[serde(default)]
     pub time: Option<TimeSpec>,
     /// Parameter name → value and pot per unit, replacing the board's.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub parameters: BTreeMap<String, ParameterSetting>,
     /// Search range `(low, high)` of each gain for the optimisers.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub search: BTreeMap<String, (f64, f64)>,
     /// Weighted mean-square criteria for this setting; the first is the one
     /// the optimiser minimises.
@@ -330,9 +337,46 @@ pub struct CriterionSpec {
     /// Where it comes from (`Eq. 3.9`).
     pub source: String,
     /// Meter name → weight on `∫ e² dτ` (V²·macsec), the paper's readings.
+    #[serde(deserialize_with = "unique_keys")]
     pub machine_weights: BTreeMap<String, f64>,
     /// Meter name → weight on the physical mean square, for `r`.
+    #[serde(deserialize_with = "unique_keys")]
     pub physical_weights: BTreeMap<String, f64>,
+}
+
+/// Deserializes a map of names, refusing a name given twice (serde's own
+/// map would silently keep the last). The error is raised right after the
+/// second key is read, so the parser's position points at it.
+fn unique_keys<'de, D, V>(deserializer: D) -> Result<BTreeMap<String, V>, D::Error>
+where
+    D: Deserializer<'de>,
+    V: Deserialize<'de>,
+{
+    struct Unique<V>(PhantomData<V>);
+
+    impl<'de, V: Deserialize<'de>> Visitor<'de> for Unique<V> {
+        type Value = BTreeMap<String, V>;
+
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a map of names, e.g. { \"P1\": 0.5 }")
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+            let mut out = BTreeMap::new();
+            while let Some(key) = map.next_key::<String>()? {
+                if out.contains_key(&key) {
+                    return Err(A::Error::custom(format!(
+                        "duplicate key {key:?}: each name may be given once in a map"
+                    )));
+                }
+                let value = map.next_value()?;
+                out.insert(key, value);
+            }
+            Ok(out)
+        }
+    }
+
+    deserializer.deserialize_map(Unique(PhantomData))
 }
 
 /// A board as loaded: the parsed file (with its parts merged in) plus the
@@ -363,9 +407,14 @@ pub struct LoadedSheet {
     pub source: SourceText,
 }
 
+/// The largest board, part or pot sheet that is read, in bytes (4 MiB; the
+/// shipped files are a few kB). Reading stops one byte past it, so a huge
+/// file or an endless device such as `/dev/zero` is refused, not exhausted.
+pub const MAX_FILE_BYTES: u64 = 4 * 1024 * 1024;
+
 /// Reads and parses a patchboard file and the parts it includes.
 pub fn load_board(path: &Path) -> Result<LoadedBoard, Problem> {
-    let source = read_source(path)?;
+    let source = read_source(path, "patchboard")?;
     with_parts(source)
 }
 
@@ -382,15 +431,41 @@ fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_default();
-    let mut parts = Vec::new();
-    for inc in std::mem::take(&mut file.include) {
-        let part_src = read_source(&dir.join(&inc))?;
+    let includes = std::mem::take(&mut file.include);
+    // Which file (0: the main board, k: part k) set each pot.
+    let mut pot_file: BTreeMap<String, usize> = file.pots.keys().map(|k| (k.clone(), 0)).collect();
+    let mut parts: Vec<SourceText> = Vec::new();
+    for (k, inc) in includes.iter().enumerate() {
+        // Errors about a part's file are placed at its entry in `include`.
+        let nth = includes[..k].iter().filter(|i| *i == inc).count();
+        let (l, c) = source.locate("include", inc, nth);
+        let part_src =
+            read_source(&dir.join(inc), "patchboard part").map_err(|p| p.at(&source, l, c))?;
         let part = parse_ron::<BoardFile>(&part_src, "patchboard part")?;
         if !part.include.is_empty() {
             let (l, c) = part_src.position(part_src.text.find("include").unwrap_or(0));
             return Err(Problem::new("a part may not include further parts")
                 .at(&part_src, l, c)
                 .with_hint("list every part in the main board's `include`"));
+        }
+        for name in part.pots.keys() {
+            if let Some(&first) = pot_file.get(name) {
+                let earlier = if first == 0 {
+                    &source
+                } else {
+                    &parts[first - 1]
+                };
+                let (l0, c0) = earlier.locate("pots:", name, 0);
+                let (l, c) = part_src.locate("pots:", name, 0);
+                return Err(Problem::new(format!(
+                    "pot `{name}` is set here and also in {}:{l0}:{c0}",
+                    earlier.path.display()
+                ))
+                .at(&part_src, l, c)
+                .component(name)
+                .with_hint("set each pot in one file: the main board, one part, or a pot sheet"));
+            }
+            pot_file.insert(name.clone(), k + 1);
         }
         merge(&mut file, part);
         parts.push(part_src);
@@ -402,13 +477,11 @@ fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
     })
 }
 
-/// Adds a part's contents to a board; the board's own pots win.
+/// Adds a part's contents to a board (no pot is in both: checked before).
 fn merge(board: &mut BoardFile, part: BoardFile) {
     board.components.extend(part.components);
     board.wires.extend(part.wires);
-    for (k, v) in part.pots {
-        board.pots.entry(k).or_insert(v);
-    }
+    board.pots.extend(part.pots);
     board.variables.extend(part.variables);
     board.recorder.extend(part.recorder);
     board.meters.extend(part.meters);
@@ -417,15 +490,59 @@ fn merge(board: &mut BoardFile, part: BoardFile) {
 
 /// Reads and parses a pot sheet file.
 pub fn load_sheet(path: &Path) -> Result<LoadedSheet, Problem> {
-    let source = read_source(path)?;
+    parse_sheet_source(read_source(path, "pot sheet")?)
+}
+
+/// Parses a pot sheet from text; `path` names it in messages.
+pub fn parse_sheet(text: &str, path: &Path) -> Result<LoadedSheet, Problem> {
+    parse_sheet_source(SourceText::new(PathBuf::from(path), text.to_owned()))
+}
+
+fn parse_sheet_source(source: SourceText) -> Result<LoadedSheet, Problem> {
     let sheet = parse_ron::<PotSheet>(&source, "pot sheet")?;
     Ok(LoadedSheet { sheet, source })
 }
 
-fn read_source(path: &Path) -> Result<SourceText, Problem> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Problem::new(format!("cannot read {}: {e}", path.display()))
-            .with_hint("check the path; boards live in patchboards/")
+/// Reads an input file of at most [`MAX_FILE_BYTES`]: refuses directories,
+/// pipes and sockets before opening them (opening a pipe would wait for a
+/// writer), and stops reading one byte past the limit. Every error names the
+/// file; `what` says what it should have been.
+fn read_source(path: &Path, what: &str) -> Result<SourceText, Problem> {
+    let shown = path.display();
+    let refuse = |why: String| {
+        Problem::new(format!("cannot read {shown}: {why}")).with_hint(format!(
+            "give the path of a {what} file; boards live in patchboards/"
+        ))
+    };
+    let meta = std::fs::metadata(path).map_err(|e| refuse(e.to_string()))?;
+    let kind = meta.file_type();
+    if kind.is_dir() {
+        return Err(refuse(format!("it is a directory, not a {what}")));
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() || kind.is_socket() {
+            return Err(refuse(format!("it is a pipe or socket, not a {what} file")));
+        }
+    }
+    let file = std::fs::File::open(path).map_err(|e| refuse(e.to_string()))?;
+    let mut bytes = Vec::new();
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| refuse(e.to_string()))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(Problem::new(format!(
+            "{shown} is larger than {} MiB: not a {what}",
+            MAX_FILE_BYTES >> 20
+        ))
+        .with_hint(format!("a {what} is a small text file; check the path")));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        refuse(format!(
+            "it is not UTF-8 text (byte {} is not), so not a {what}",
+            e.utf8_error().valid_up_to()
+        ))
     })?;
     Ok(SourceText::new(path.to_path_buf(), text))
 }
