@@ -1,5 +1,11 @@
 //! Rendering: strip-chart PNGs (plotters, bundled Noto Sans font) and CSV
 //! tables. Rendering produces bytes; [`crate::output`] writes them.
+//!
+//! [`render_png`] takes any chart: non-finite values are gaps, a panel with
+//! no finite value is drawn empty and says so, axes are kept finite and
+//! within ±[`AXIS_LIMIT`] (plotters' tick search never ends on an infinite
+//! or NaN range), every string drawn is cut to [`MAX_TEXT_CHARS`] and at
+//! most [`MAX_PANELS`] panels are drawn.
 
 use std::sync::Once;
 
@@ -77,9 +83,32 @@ pub const PANEL_HEIGHT: u32 = 300;
 /// Height of the title band, pixels.
 pub const TITLE_HEIGHT: u32 = 80;
 
-/// Height of a chart with `panels` strips.
+/// Most panels drawn in one chart (the rest are left out, and the subtitle
+/// says so), which bounds the image's memory.
+pub const MAX_PANELS: usize = 16;
+/// Longest string drawn, in characters; longer ones end in "…".
+pub const MAX_TEXT_CHARS: usize = 200;
+/// Largest magnitude an axis shows: values beyond are drawn at it, so axis
+/// spans and tick arithmetic stay finite.
+pub const AXIS_LIMIT: f64 = 1e300;
+/// What an empty panel says.
+pub const NO_DATA: &str = "no finite data to plot";
+
+/// Height of a chart with `panels` strips (at most [`MAX_PANELS`] drawn).
 pub fn chart_height(panels: usize) -> u32 {
-    TITLE_HEIGHT + PANEL_HEIGHT * panels.max(1) as u32
+    TITLE_HEIGHT + PANEL_HEIGHT * panels.clamp(1, MAX_PANELS) as u32
+}
+
+/// `text` cut to [`MAX_TEXT_CHARS`] characters, ending in "…" if cut.
+pub fn clip(text: &str) -> String {
+    if text.char_indices().nth(MAX_TEXT_CHARS).is_none() {
+        return text.to_string();
+    }
+    let end = text
+        .char_indices()
+        .nth(MAX_TEXT_CHARS - 1)
+        .map_or(text.len(), |(i, _)| i);
+    format!("{}…", &text[..end])
 }
 
 static FONT: Once = Once::new();
@@ -122,20 +151,40 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(TITLE_HEIGHT);
     top.draw(&Text::new(
-        chart.title.clone(),
+        clip(&chart.title),
         (20, 12),
         ("sans-serif", 26).into_font().style(FontStyle::Bold),
     ))?;
+    let empty = Panel {
+        y_label: String::new(),
+        series: Vec::new(),
+        limits: Vec::new(),
+    };
+    let mut drawn: Vec<&Panel> = chart.panels.iter().take(MAX_PANELS).collect();
+    let subtitle = if chart.panels.len() > MAX_PANELS {
+        format!(
+            "{} (first {MAX_PANELS} of {} panels drawn)",
+            clip(&chart.subtitle),
+            chart.panels.len()
+        )
+    } else {
+        clip(&chart.subtitle)
+    };
+    if drawn.is_empty() {
+        drawn.push(&empty);
+    }
     top.draw(&Text::new(
-        chart.subtitle.clone(),
+        subtitle,
         (20, 48),
         ("sans-serif", 18).into_font(),
     ))?;
-    let panels = body.split_evenly((chart.panels.len().max(1), 1));
-    let (x0, x1) = x_range(chart);
-    for (k, (area, panel)) in panels.iter().zip(&chart.panels).enumerate() {
-        let (y0, y1) = y_range(panel);
-        let last = k + 1 == chart.panels.len();
+    let areas = body.split_evenly((drawn.len(), 1));
+    let (x0, x1) = x_range(&drawn);
+    let x_label = clip(&chart.x_label);
+    for (k, (area, panel)) in areas.iter().zip(&drawn).enumerate() {
+        let y_axis = y_range(panel);
+        let (y0, y1) = y_axis.unwrap_or((0.0, 1.0));
+        let last = k + 1 == drawn.len();
         let mut cc = ChartBuilder::on(area)
             .margin_left(10)
             .margin_right(30)
@@ -145,12 +194,19 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
             .y_label_area_size(90)
             .build_cartesian_2d(x0..x1, y0..y1)?;
         cc.configure_mesh()
-            .x_desc(chart.x_label.as_str())
-            .y_desc(panel.y_label.as_str())
+            .x_desc(x_label.as_str())
+            .y_desc(clip(&panel.y_label))
             .label_style(("sans-serif", 16))
             .axis_desc_style(("sans-serif", 18))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
+        if y_axis.is_none() {
+            cc.draw_series(std::iter::once(Text::new(
+                NO_DATA,
+                (x0 + 0.38 * (x1 - x0), 0.55),
+                ("sans-serif", 22).into_font(),
+            )))?;
+        }
         for &lim in &panel.limits {
             if lim > y0 && lim < y1 {
                 cc.draw_series(DashedLineSeries::new(
@@ -159,20 +215,26 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
                     6,
                     RGBColor(160, 0, 0).stroke_width(1),
                 ))?
-                .label(format!("overload ±{:.0} V", lim.abs()))
+                .label(clip(&format!("overload ±{:.0} V", lim.abs())))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(160, 0, 0)));
             }
         }
         for (i, s) in panel.series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
+            let label = clip(&s.label);
             if s.style == Style::Invalid {
                 let red = RGBColor(200, 0, 0);
                 let y = y0 + 0.04 * (y1 - y0);
+                let marks: Vec<f64> = s.xs.iter().copied().filter(|x| x.is_finite()).collect();
+                if marks.is_empty() {
+                    continue;
+                }
                 cc.draw_series(
-                    s.xs.iter()
-                        .map(|&x| Cross::new((x, y), 6, red.stroke_width(2))),
+                    marks
+                        .into_iter()
+                        .map(|x| Cross::new((shown(x), y), 6, red.stroke_width(2))),
                 )?
-                .label(s.label.clone())
+                .label(label)
                 .legend(move |(x, y)| Cross::new((x + 10, y), 6, red.stroke_width(2)));
                 continue;
             }
@@ -184,7 +246,7 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
                     color.stroke_width(2),
                 ))?;
                 if first {
-                    drawn.label(s.label.clone()).legend(move |(x, y)| {
+                    drawn.label(label.clone()).legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                     });
                     first = false;
@@ -205,12 +267,19 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
     Ok(())
 }
 
-/// Runs of consecutive points with finite ordinates.
+/// A finite value as drawn: within ±[`AXIS_LIMIT`].
+fn shown(v: f64) -> f64 {
+    v.clamp(-AXIS_LIMIT, AXIS_LIMIT)
+}
+
+/// Runs of consecutive points with finite coordinates, as drawn.
 fn segments(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
     for (&x, &y) in xs.iter().zip(ys) {
-        if y.is_finite() {
-            out.last_mut().expect("non-empty").push((x, y));
+        if x.is_finite() && y.is_finite() {
+            out.last_mut()
+                .expect("non-empty")
+                .push((shown(x), shown(y)));
         } else if !out.last().expect("non-empty").is_empty() {
             out.push(Vec::new());
         }
@@ -219,26 +288,42 @@ fn segments(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
     out
 }
 
-fn x_range(chart: &Chart) -> (f64, f64) {
-    let xs = chart
-        .panels
-        .iter()
-        .flat_map(|p| p.series.iter().flat_map(|s| s.xs.iter().copied()));
-    let (lo, hi) = min_max(xs);
-    if hi > lo { (lo, hi) } else { (lo, lo + 1.0) }
+/// The shared x axis: every finite abscissa drawn (of points with a finite
+/// ordinate, and of invalid marks); `0…1` if there are none.
+fn x_range(panels: &[&Panel]) -> (f64, f64) {
+    let xs = panels.iter().flat_map(|p| {
+        p.series.iter().flat_map(|s| {
+            s.xs.iter()
+                .zip(s.ys.iter().chain(std::iter::repeat(&f64::NAN)))
+                .filter(move |(_, y)| s.style == Style::Invalid || y.is_finite())
+                .map(|(&x, _)| x)
+        })
+    });
+    match finite_range(xs) {
+        Some((lo, hi)) if hi - lo > 1e-12 * lo.abs().max(hi.abs()) => (lo, hi),
+        Some((lo, _)) => (lo, lo + (1e-3 * lo.abs()).max(1.0)),
+        None => (0.0, 1.0),
+    }
 }
 
-fn y_range(panel: &Panel) -> (f64, f64) {
+/// A panel's y axis, padded; `None` if it has no finite ordinate.
+fn y_range(panel: &Panel) -> Option<(f64, f64)> {
     let ys = panel
         .series
         .iter()
         .filter(|s| s.style != Style::Invalid)
-        .flat_map(|s| s.ys.iter().copied().filter(|y| y.is_finite()));
-    let (lo, hi) = min_max(ys);
-    let (lo, hi) = if hi > lo {
+        .flat_map(|s| {
+            s.xs.iter()
+                .zip(&s.ys)
+                .filter(|(x, _)| x.is_finite())
+                .map(|(_, &y)| y)
+        });
+    let (lo, hi) = finite_range(ys)?;
+    let (lo, hi) = if hi - lo > 1e-12 * lo.abs().max(hi.abs()) {
         (lo, hi)
     } else {
-        (lo - 1.0, hi + 1.0)
+        let w = (1e-3 * lo.abs()).max(1.0);
+        (lo - w, hi + w)
     };
     let pad = 0.08 * (hi - lo);
     let (mut lo, mut hi) = (lo - pad, hi + pad);
@@ -251,13 +336,19 @@ fn y_range(panel: &Panel) -> (f64, f64) {
             lo = 1.05 * lim;
         }
     }
-    (lo, hi)
+    Some((lo, hi))
 }
 
-fn min_max(it: impl Iterator<Item = f64>) -> (f64, f64) {
-    it.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    })
+/// Smallest and largest finite value, each within ±[`AXIS_LIMIT`]; `None`
+/// if no value is finite.
+fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    values
+        .filter(|v| v.is_finite())
+        .map(shown)
+        .fold(None, |acc, v| match acc {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((v.min(lo), v.max(hi))),
+        })
 }
 
 /// A strip chart of a run's recorder trace: one panel per channel, machine

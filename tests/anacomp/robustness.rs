@@ -353,3 +353,234 @@ fn a_missing_or_binary_include_is_placed_at_its_entry() {
         "{e}"
     );
 }
+
+mod charts {
+    //! Charts with nothing finite, absurd ranges, huge strings and many
+    //! panels: each renders (no hang, no panic) to an image of the right
+    //! size.
+
+    use anacomp::board;
+    use anacomp::compiler::{self, Settings};
+    use anacomp::engine::Trace;
+    use anacomp::plots;
+    use anacomp::render::{
+        self, Chart, MAX_PANELS, MAX_TEXT_CHARS, PANEL_HEIGHT, Panel, Series, Style, TITLE_HEIGHT,
+        WIDTH,
+    };
+    use anacomp::study::{Evaluation, Status};
+    use image::RgbImage;
+
+    use crate::helpers::fig3_path;
+
+    fn chart(panels: Vec<Panel>) -> Chart {
+        Chart {
+            title: "robustness".into(),
+            subtitle: "test".into(),
+            x_label: "x".into(),
+            panels,
+        }
+    }
+
+    fn panel(series: Vec<Series>) -> Panel {
+        Panel {
+            y_label: "y".into(),
+            series,
+            limits: vec![100.0, -100.0],
+        }
+    }
+
+    /// Renders and decodes; checks the image size for `panels` strips.
+    fn render(c: &Chart, panels: usize) -> RgbImage {
+        let png = render::render_png(c).unwrap_or_else(|e| panic!("{e}"));
+        let img = image::load_from_memory_with_format(&png, image::ImageFormat::Png)
+            .expect("a PNG")
+            .to_rgb8();
+        assert_eq!(img.width(), WIDTH);
+        assert_eq!(img.height(), TITLE_HEIGHT + PANEL_HEIGHT * panels as u32);
+        img
+    }
+
+    /// Near-black pixels in the middle of the first panel's plotting area,
+    /// where the "no finite data" note is written and nothing else black is
+    /// drawn (grid lines are light grey, series coloured, the legend sits
+    /// in the upper right).
+    fn dark_pixels_mid_panel(img: &RgbImage) -> usize {
+        let (x0, x1) = (WIDTH * 35 / 100, WIDTH * 65 / 100);
+        let (y0, y1) = (TITLE_HEIGHT + 100, TITLE_HEIGHT + 160);
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| img.get_pixel(x, y).0.iter().all(|&c| c < 80))
+            .count()
+    }
+
+    #[test]
+    fn a_chart_without_finite_data_says_so() {
+        let xs: Vec<f64> = (0..50).map(f64::from).collect();
+        for ys in [
+            vec![f64::NAN; 50],
+            vec![f64::INFINITY; 50],
+            (0..50)
+                .map(|i| {
+                    if i % 2 == 0 {
+                        f64::NAN
+                    } else {
+                        f64::NEG_INFINITY
+                    }
+                })
+                .collect(),
+        ] {
+            let img = render(
+                &chart(vec![panel(vec![Series::line("s", xs.clone(), ys)])]),
+                1,
+            );
+            assert!(dark_pixels_mid_panel(&img) > 50, "no note drawn");
+        }
+        // Empty series, no series, no panels at all.
+        let empty = Series::line("empty", vec![], vec![]);
+        for c in [
+            chart(vec![panel(vec![empty])]),
+            chart(vec![panel(vec![])]),
+            chart(vec![]),
+        ] {
+            let img = render(&c, 1);
+            assert!(dark_pixels_mid_panel(&img) > 50, "no note drawn");
+        }
+        // Finite ordinates at non-finite abscissae are not drawable either.
+        let img = render(
+            &chart(vec![panel(vec![Series::line(
+                "s",
+                vec![f64::NAN, f64::INFINITY],
+                vec![1.0, 2.0],
+            )])]),
+            1,
+        );
+        assert!(dark_pixels_mid_panel(&img) > 50);
+    }
+
+    #[test]
+    fn a_chart_with_data_has_no_note() {
+        // The line runs along the bottom of the panel, away from the note.
+        let xs = vec![0.0, 1.0, 2.0];
+        let img = render(
+            &chart(vec![panel(vec![Series::line(
+                "s",
+                xs,
+                vec![0.0, 0.0, 1e-6],
+            )])]),
+            1,
+        );
+        assert_eq!(dark_pixels_mid_panel(&img), 0);
+    }
+
+    #[test]
+    fn a_sweep_where_every_point_is_refused_renders() {
+        // The chart of `sweep … --vary K3=2000:3000:500` with every point
+        // refused: every value NaN, every point marked invalid.
+        let b = board::load_board(&fig3_path()).unwrap();
+        let p = compiler::compile(&b, &Settings::default()).unwrap();
+        let xs = [2000.0, 2500.0, 3000.0];
+        let evals: Vec<Evaluation> = xs
+            .iter()
+            .map(|&x| Evaluation {
+                sets: vec![("K3".into(), x)],
+                status: Status::Refused("pot past 1.0000".into()),
+                mean_squares: vec![],
+                machine: vec![],
+                criteria: vec![],
+            })
+            .collect();
+        let c = plots::sweep_chart(&p, "K3", "1", &[("K3".into(), &xs, &evals)], "s".into());
+        let img = render(&c, c.panels.len());
+        assert!(dark_pixels_mid_panel(&img) > 50);
+    }
+
+    #[test]
+    fn a_run_that_recorded_nothing_renders() {
+        // `run fig3_etkin.ron --step 1000`: the run diverges in its first
+        // step and the trace has channels but no samples.
+        let b = board::load_board(&fig3_path()).unwrap();
+        let p = compiler::compile(&b, &Settings::default()).unwrap();
+        let trace = Trace {
+            channels: p.recorder.clone(),
+            times: vec![],
+            values: vec![vec![]; p.recorder.len()],
+        };
+        let c = render::trace_chart(&p, &trace, "step 1000".into());
+        render(&c, p.recorder.len());
+    }
+
+    #[test]
+    fn absurd_ranges_render() {
+        let xs = vec![0.0, 1.0, 2.0, 3.0];
+        let cases: Vec<(Vec<f64>, Vec<f64>)> = vec![
+            (xs.clone(), vec![1.0, f64::INFINITY, -f64::INFINITY, 2.0]),
+            (xs.clone(), vec![-1e308, 1e308, f64::MAX, f64::MIN]),
+            (xs.clone(), vec![1e300, 1e300, 1e300, 1e300]),
+            (xs.clone(), vec![0.0, 1e-300, 0.0, 1e-300]),
+            (xs.clone(), vec![1.0, 1.0 + 1e-300, 1.0, 1.0]),
+            (xs.clone(), vec![1e-320, 2e-320, 5e-324, 0.0]),
+            (xs.clone(), vec![1e10, 1e10 + 1e-5, 1e10, 1e10]),
+            (
+                vec![0.0, f64::INFINITY, 1e308, -1e308],
+                vec![1.0, 2.0, 3.0, 4.0],
+            ),
+            (vec![5.0; 4], vec![1.0, 2.0, 3.0, 4.0]),
+            (
+                vec![1e-300, 2e-300, 3e-300, 4e-300],
+                vec![1.0, 2.0, 3.0, 4.0],
+            ),
+        ];
+        for (xs, ys) in cases {
+            let invalid = Series {
+                label: "invalid".into(),
+                xs: xs.clone(),
+                ys: vec![0.0; xs.len()],
+                style: Style::Invalid,
+            };
+            let dots = Series {
+                style: Style::LineDots,
+                ..Series::line("dots", xs.clone(), ys.clone())
+            };
+            render(
+                &chart(vec![panel(vec![Series::line("s", xs, ys), dots, invalid])]),
+                1,
+            );
+        }
+    }
+
+    #[test]
+    fn strings_are_cut_to_the_limit() {
+        assert_eq!(MAX_TEXT_CHARS, 200);
+        let short = "µ".repeat(MAX_TEXT_CHARS);
+        assert_eq!(render::clip(&short), short);
+        let long = "µ".repeat(300_000);
+        let cut = render::clip(&long);
+        assert_eq!(cut.chars().count(), MAX_TEXT_CHARS);
+        assert_eq!(cut, format!("{}…", "µ".repeat(MAX_TEXT_CHARS - 1)));
+        assert_eq!(render::clip(""), "");
+    }
+
+    #[test]
+    fn a_chart_of_huge_strings_renders() {
+        let unit = "m".repeat(300_000);
+        let c = Chart {
+            title: unit.clone(),
+            subtitle: unit.clone(),
+            x_label: unit.clone(),
+            panels: vec![Panel {
+                y_label: unit.clone(),
+                series: vec![Series::line(unit, vec![0.0, 1.0], vec![0.0, 1.0])],
+                limits: vec![1e300],
+            }],
+        };
+        render(&c, 1);
+    }
+
+    #[test]
+    fn at_most_max_panels_are_drawn() {
+        let panels = (0..MAX_PANELS + 5)
+            .map(|_| panel(vec![Series::line("s", vec![0.0, 1.0], vec![0.0, 1.0])]))
+            .collect();
+        render(&chart(panels), MAX_PANELS);
+    }
+}
