@@ -584,3 +584,152 @@ mod charts {
         render(&chart(panels), MAX_PANELS);
     }
 }
+
+mod outputs {
+    //! Output names and directories, checked before any work; stale
+    //! temporary files of killed writes.
+
+    use anacomp::output::{self, MAX_NAME_BYTES};
+
+    #[test]
+    fn an_output_name_is_a_plain_file_name() {
+        for good in [
+            "fig3",
+            "sweep_K3",
+            "a.b",
+            "K3=2000",
+            "ünïcode µ",
+            &"n".repeat(MAX_NAME_BYTES),
+        ] {
+            output::check_name(good).unwrap_or_else(|e| panic!("{good:?}: {e}"));
+        }
+        let long = "n".repeat(MAX_NAME_BYTES + 1);
+        for (bad, reason) in [
+            ("", "it is empty"),
+            ("../x", "it contains a path separator"),
+            ("/abs", "it contains a path separator"),
+            ("a/b", "it contains a path separator"),
+            ("a\\b", "it contains a path separator"),
+            (".", "it starts with `.`"),
+            ("..", "it starts with `.`"),
+            (".hidden", "it starts with `.`"),
+            ("a\0b", "it contains a control character"),
+            ("a\nb", "it contains a control character"),
+            ("a\u{7f}", "it contains a control character"),
+            (long.as_str(), "it is longer than 200 bytes"),
+        ] {
+            let e = output::check_name(bad).expect_err(bad).to_string();
+            let shown: String = bad.chars().take(60).collect();
+            assert!(
+                e.starts_with(&format!(
+                    "--name {shown:?} is not a plain file name: {reason}"
+                )),
+                "{bad:?}: {e}"
+            );
+            assert!(e.contains("hint: give a short name such as `sweep_K3`, without a directory (choose the directory with --out)"), "{e}");
+        }
+    }
+
+    #[test]
+    fn an_out_directory_is_created_and_probed() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("a/b/out");
+        output::check_out_dir(&out).unwrap_or_else(|e| panic!("{e}"));
+        assert!(out.is_dir());
+        // The probe is gone: the directory is as empty as it was made.
+        assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
+        // An existing directory is fine too.
+        output::check_out_dir(&out).unwrap_or_else(|e| panic!("{e}"));
+    }
+
+    #[test]
+    fn a_file_given_as_out_directory_is_refused_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("report.md");
+        std::fs::write(&file, "keep me").unwrap();
+        let e = output::check_out_dir(&file).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!(
+                "cannot write {}: it exists and is not a directory",
+                file.display()
+            )),
+            "{e}"
+        );
+        assert!(
+            e.contains("hint: check that the directory exists and is writable"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep me");
+        // Nor can a directory be made under a file.
+        let under = file.join("sub");
+        let e = output::check_out_dir(&under).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("cannot write {}: ", under.display())),
+            "{e}"
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_read_only_out_directory_is_refused() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let ro = dir.path().join("ro");
+        std::fs::create_dir(&ro).unwrap();
+        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+        // A superuser writes anyway: then there is nothing to refuse.
+        let writable = std::fs::write(ro.join("x"), "").is_ok();
+        let result = output::check_out_dir(&ro);
+        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
+        if writable {
+            result.unwrap_or_else(|e| panic!("{e}"));
+        } else {
+            let e = result.unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("cannot write {}: Permission denied", ro.display())),
+                "{e}"
+            );
+        }
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_write_removes_the_temporaries_of_killed_writes() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        // No process has id u32::MAX (Linux ids stop at 2^22); process 1
+        // always runs.
+        let dead = format!(".chart.png.tmp-{}", u32::MAX);
+        let mine = format!(".chart.png.tmp-{}", std::process::id());
+        let planted = [
+            dead.as_str(),
+            ".chart.png.tmp-1",
+            mine.as_str(),
+            ".other.png.tmp-4294967295",
+            ".chart.png.tmp-12ab",
+            ".chart.png.tmp-",
+        ];
+        for name in planted {
+            std::fs::write(d.join(name), "partial").unwrap();
+        }
+        output::write_atomic(&d.join("chart.png"), b"complete").unwrap();
+        assert_eq!(std::fs::read(d.join("chart.png")).unwrap(), b"complete");
+        let mut left: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        left.sort();
+        // Gone: the dead writer's, and ours (renamed into place). Kept: a
+        // running writer's, another target's, and names not of our making.
+        assert_eq!(
+            left,
+            [
+                ".chart.png.tmp-",
+                ".chart.png.tmp-1",
+                ".chart.png.tmp-12ab",
+                ".other.png.tmp-4294967295",
+                "chart.png",
+            ]
+        );
+    }
+}
