@@ -11,3 +11,4 @@ mod linear;
 mod multiplier;
 mod properties;
 mod rejections;
+mod robustness;
