@@ -224,6 +224,8 @@ registry! {
     Reference => reference,
     /// Multiplier.
     Multiplier => multiplier,
+    /// Diode-bound summer.
+    Limiter => limiter,
 }
 
 impl ComponentSpec {
