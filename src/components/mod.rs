@@ -226,6 +226,8 @@ registry! {
     Multiplier => multiplier,
     /// Diode-bound summer.
     Limiter => limiter,
+    /// Diode function generator.
+    FunctionGenerator => function_generator,
 }
 
 impl ComponentSpec {
