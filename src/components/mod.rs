@@ -228,6 +228,8 @@ registry! {
     Limiter => limiter,
     /// Diode function generator.
     FunctionGenerator => function_generator,
+    /// Time base (ramp source).
+    TimeBase => time_base,
 }
 
 impl ComponentSpec {
