@@ -48,7 +48,7 @@ pub fn run_text(text: &str) -> (Program, Run) {
 }
 
 /// The recorded samples of a channel.
-fn channel<'r>(p: &Program, r: &'r Run, name: &str) -> &'r [f64] {
+pub fn channel<'r>(p: &Program, r: &'r Run, name: &str) -> &'r [f64] {
     let c = p.find(name).expect("component");
     let k = r
         .trace
