@@ -262,10 +262,15 @@ impl Stability {
                 .map(|&(b, w)| w * jac[b][states[c]])
                 .sum()
         });
-        let linearised = p
-            .nonlinear_in_dynamics()
-            .iter()
-            .any(|&b| matches!(&p.basis[b], Term::Nonlinear { inputs, .. } if !inputs.is_empty()));
+        // Terms that depend on the states, directly or through earlier ones
+        // (sources, and what only shapes them such as a limited ramp, do not).
+        let n = p.n_states();
+        let mut on_states = vec![false; p.basis_len()];
+        on_states[..n].iter_mut().for_each(|d| *d = true);
+        for (b, _, inputs) in p.nonlinear() {
+            on_states[b] = inputs.iter().flat_map(|r| &r.0).any(|&(e, _)| on_states[e]);
+        }
+        let linearised = p.nonlinear_in_dynamics().iter().any(|&b| on_states[b]);
         Self {
             model: LinearModel {
                 z0: DVector::from_iterator(m, states.iter().map(|&j| p.ic[j])),

@@ -201,9 +201,11 @@ pub(super) fn nonlinear_order(
         while let Some(&mut (node, ref mut next)) = stack.last_mut() {
             if let Some(&s) = feeds[node].get(*next) {
                 *next += 1;
+                // Walk through every element evaluated with the basis:
+                // algebraic ones, and sources whose outputs are terms.
                 if let Some(s) = s
                     && !seen[s]
-                    && comps[s].kind().is_algebraic()
+                    && (comps[s].kind().is_algebraic() || is_nonlinear(s))
                 {
                     seen[s] = true;
                     stack.push((s, 0));

@@ -224,6 +224,12 @@ registry! {
     Reference => reference,
     /// Multiplier.
     Multiplier => multiplier,
+    /// Diode-bound summer.
+    Limiter => limiter,
+    /// Diode function generator.
+    FunctionGenerator => function_generator,
+    /// Time base (ramp source).
+    TimeBase => time_base,
 }
 
 impl ComponentSpec {

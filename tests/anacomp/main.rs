@@ -12,3 +12,4 @@ mod multiplier;
 mod properties;
 mod rejections;
 mod robustness;
+mod shaping;
