@@ -27,37 +27,62 @@ impl Avx2 {
 /// generic loop.
 pub const UNROLLED: usize = 16;
 
-/// A product kernel for one width: portable, or AVX2 with its token.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The signature every kernel entry shares: the token (present for the
+/// AVX2 entries, which need it), matrix, `z`, `out`, checked blocks,
+/// reference.
+type Entry = fn(Option<Avx2>, &[f64], &[f64], &mut [f64], usize, f64) -> bool;
+
+/// A product kernel for one width: portable, or AVX2 with its token. The
+/// entry is chosen once, so the hot loop makes one indirect call.
+#[derive(Debug, Clone, Copy)]
 pub struct Kernel {
-    width: usize,
+    entry: Entry,
     avx2: Option<Avx2>,
+}
+
+macro_rules! entries {
+    ($f:ident, $($k:literal)*) => {
+        |width: usize| -> Entry {
+            match width {
+                $($k => $f::<$k>,)*
+                _ => any_width,
+            }
+        }
+    };
 }
 
 impl Kernel {
     /// The fastest kernel for `width` on this CPU.
     pub fn best(width: usize) -> Self {
-        Self {
-            width,
-            avx2: Avx2::detect(),
+        match Avx2::detect() {
+            Some(token) => Self::avx2(width, token),
+            None => Self::portable(width),
         }
     }
 
     /// The portable kernel for `width`.
     pub fn portable(width: usize) -> Self {
-        Self { width, avx2: None }
+        let pick = entries!(portable, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+        Self {
+            entry: pick(width),
+            avx2: None,
+        }
     }
 
     /// The AVX2 kernel for `width`; the token proves the CPU has it.
     pub fn avx2(width: usize, token: Avx2) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        let pick = entries!(avx2_entry, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+        #[cfg(not(target_arch = "x86_64"))]
+        let pick = entries!(portable, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
         Self {
-            width,
+            entry: pick(width),
             avx2: Some(token),
         }
     }
 
     /// `out = matrix · z` for a [`blocked`] matrix (rows padded to a
-    /// multiple of 4, `z.len()` equal to the kernel's width); returns
+    /// multiple of 4, `z.len()` the width the kernel was made for); returns
     /// whether every row of the first `checked` blocks is within
     /// `±reference` (false for NaN).
     #[inline]
@@ -69,28 +94,33 @@ impl Kernel {
         checked: usize,
         reference: f64,
     ) -> bool {
-        assert_eq!(z.len(), self.width, "z must have the kernel's width");
-        assert!(
-            matrix.len() >= out.len() * self.width,
-            "the matrix must cover every output row"
-        );
-        macro_rules! dispatch {
-            ($($k:literal)*) => {{
-                #[cfg(target_arch = "x86_64")]
-                if let Some(token) = self.avx2 {
-                    match self.width {
-                        $($k => return product_avx2::<$k>(token, matrix, z, out, checked, reference),)*
-                        _ => {}
-                    }
-                }
-                match self.width {
-                    $($k => body(matrix, <&[f64; $k]>::try_from(z).expect("width checked"), out, checked, reference),)*
-                    _ => body(matrix, z, out, checked, reference),
-                }
-            }};
-        }
-        dispatch!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+        (self.entry)(self.avx2, matrix, z, out, checked, reference)
     }
+}
+
+/// The portable kernel for width `N` (unrolled).
+fn portable<const N: usize>(
+    _token: Option<Avx2>,
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> bool {
+    let z: &[f64; N] = z.try_into().expect("z has the kernel's width");
+    body(matrix, z, out, checked, reference)
+}
+
+/// The portable kernel for any width.
+fn any_width(
+    _token: Option<Avx2>,
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> bool {
+    body(matrix, z, out, checked, reference)
 }
 
 /// Lays a row-major `rows × na` matrix out in blocks of 4 rows, each block
@@ -144,11 +174,11 @@ fn body<Z: AsRef<[f64]> + ?Sized>(
     ok
 }
 
-/// [`body`] compiled for AVX2; the token proves the CPU supports it.
+/// [`body`] compiled for AVX2 for width `N`; only reachable with a token,
+/// which proves the CPU supports it.
 #[cfg(target_arch = "x86_64")]
-#[inline]
-fn product_avx2<const N: usize>(
-    _token: Avx2,
+fn avx2_entry<const N: usize>(
+    token: Option<Avx2>,
     matrix: &[f64],
     z: &[f64],
     out: &mut [f64],
@@ -167,7 +197,10 @@ fn product_avx2<const N: usize>(
     ) -> bool {
         body(matrix, z, out, checked, reference)
     }
-    let z: &[f64; N] = z.try_into().expect("width checked");
+    let Some(_proof) = token else {
+        return body(matrix, z, out, checked, reference);
+    };
+    let z: &[f64; N] = z.try_into().expect("z has the kernel's width");
     // SAFETY: an `Avx2` token exists only if `Avx2::detect` found AVX2 on
     // the running CPU.
     unsafe { inner::<N>(matrix, z, out, checked, reference) }

@@ -330,7 +330,7 @@ impl<'p> Machine<'p> {
             Method::StageWise => Steppers::StageWise,
         };
         let channels = request.channels.clone();
-        let record_every = ((request.options.record_interval / h).round() as u64).max(1);
+        let record_every = record_every(request);
         Self {
             program,
             request: request.clone(),
@@ -371,9 +371,7 @@ impl<'p> Machine<'p> {
         self.overload_of.iter_mut().for_each(|o| *o = None);
         self.trace.times.clear();
         self.trace.values.iter_mut().for_each(Vec::clear);
-        self.record_every = ((self.request.options.record_interval / self.request.options.step)
-            .round() as u64)
-            .max(1);
+        self.record_every = record_every(&self.request);
         self.stats = Stats::default();
     }
 
@@ -428,13 +426,14 @@ impl<'p> Machine<'p> {
             let quiet = to_record.min(to_window).min(full_steps - step);
             let mut done = 0;
             while done < quiet {
-                if !s.begin(reference, steps_done * h) {
+                let t = (steps_done + done as f64) * h;
+                if !s.begin(reference, t) {
                     break;
                 }
-                s.advance(p, steps_done * h, h);
+                s.advance(p, t, h);
                 done += 1;
-                steps_done += 1.0;
             }
+            steps_done += done as f64;
             step += done;
             to_record -= done;
             to_window -= done;
@@ -640,6 +639,15 @@ impl<'p> Machine<'p> {
             stats: self.stats,
         }
     }
+}
+
+/// Steps between recorder samples: the request's interval, or (with no
+/// channels) never after the first, so nothing interrupts the quiet steps.
+fn record_every(request: &RunRequest) -> u64 {
+    if request.channels.is_empty() {
+        return u64::MAX / 2;
+    }
+    ((request.options.record_interval / request.options.step).round() as u64).max(1)
 }
 
 /// `|v| ≤ reference`; false for NaN, so `!within` catches NaN too.
