@@ -224,6 +224,8 @@ registry! {
     Reference => reference,
     /// Multiplier.
     Multiplier => multiplier,
+    /// Comparator and switch (electronic or relay).
+    Switch => switch,
 }
 
 impl ComponentSpec {
