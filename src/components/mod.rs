@@ -226,6 +226,8 @@ registry! {
     Multiplier => multiplier,
     /// Comparator and switch (electronic or relay).
     Switch => switch,
+    /// Noise generator.
+    Noise => noise,
 }
 
 impl ComponentSpec {
