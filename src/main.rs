@@ -342,7 +342,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     for w in &written {
         out!("wrote     {}", w.display());
     }
-    if run.is_valid() {
+    if complete(&program, &run) {
         Ok(ExitCode::SUCCESS)
     } else {
         eprintln!(
@@ -351,6 +351,23 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(3))
     }
+}
+
+/// Whether a board runs for its whole `max_time` rather than until its
+/// meters settle: one with no meters has nothing to settle, and the meters
+/// of one driven by a time-dependent source (a noise generator) grow with
+/// the run, so their readings are over its length.
+fn runs_full_length(p: &Program) -> bool {
+    p.meters.is_empty() || p.nonlinear().any(|(_, op, _)| op.depends_on_time())
+}
+
+/// Whether a run ended as its board means to end, with nothing overloaded:
+/// settled, or at the longest run for a board that runs its full length.
+fn complete(p: &Program, run: &Run) -> bool {
+    run.is_valid()
+        || (matches!(run.stop, Stop::TimeLimit { .. })
+            && run.overloads.is_empty()
+            && runs_full_length(p))
 }
 
 /// One line naming the board's pot settings, for plot subtitles.
@@ -408,6 +425,9 @@ fn print_run(
     }
     let stop = match run.stop {
         Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
+        Stop::TimeLimit { at } if runs_full_length(p) => {
+            format!("ran its full length to τ = {at:.2} macsecs (HOLD)")
+        }
         Stop::TimeLimit { at } => {
             format!("NOT settled: longest run reached at τ = {at:.2} macsecs")
         }
@@ -458,7 +478,7 @@ fn print_run(
         "variable",
         "∫ y² dt"
     );
-    let valid = run.is_valid();
+    let valid = complete(p, run);
     for r in readings {
         // An invalid run's volts are shown (the voltmeter reads something);
         // its physical values are not.
@@ -477,7 +497,15 @@ fn print_run(
         );
     }
     if !readings.is_empty() {
-        out!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
+        if runs_full_length(p) {
+            out!(
+                "          (∫ y² dt over the run's {} {} of problem time; divided by it, the mean square of y)",
+                run.time * p.time.problem_per_macsec,
+                p.time.problem_unit
+            );
+        } else {
+            out!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
+        }
     }
     if valid {
         let squares: Vec<f64> = readings
