@@ -23,8 +23,13 @@
 //! Each piece is smooth, so RK4 keeps its fourth order across switchings; a
 //! board such as `x'' = −A·sign(x)`, whose pieces are parabolas, is
 //! integrated exactly to rounding. A control that crosses 0 and back
-//! within one step is not seen. A switch in the dynamics also keeps the
-//! board off the folded fast path and out of the linear analysis.
+//! within one step is not seen. When both positions drive the control back
+//! to 0 (a relay holding its own loop at the switching point), the ideal
+//! relay would chatter infinitely fast: the stepper then slides along
+//! `ctl = 0`, averaging the two positions by the time fractions that keep
+//! the control there (Filippov's rule), rather than chattering by a step.
+//! A switch in the dynamics also keeps the board off the folded fast path
+//! and out of the linear analysis.
 
 use std::sync::Arc;
 
