@@ -33,7 +33,9 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Run a board until its meters settle; print readings, write traces.
+    /// Run a board until its meters settle (a board with no meters, or driven
+    /// by a noise generator, for its full length); print readings, write
+    /// traces.
     Run(RunArgs),
     /// Print a board as an operator's setting sheet.
     Show(ShowArgs),
