@@ -9,3 +9,4 @@ mod fig3;
 mod helpers;
 mod linear;
 mod rejections;
+mod switching;
