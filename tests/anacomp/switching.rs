@@ -1,7 +1,9 @@
 //! The comparator's switch and the noise generator against closed forms:
 //! the bang-bang oscillator's parabolas, a piecewise-harmonic oscillator's
-//! fourth-order convergence across switchings, the held Gaussian sequence's
-//! moments, and the exact variance of filtered held noise.
+//! fourth-order convergence across switchings, a sliding relay's Filippov
+//! average, the held Gaussian sequence's moments, and the exact variance of
+//! filtered held noise; with their rejections and the linear analysis's
+//! refusal.
 
 use std::f64::consts::PI;
 
