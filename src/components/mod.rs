@@ -230,6 +230,10 @@ registry! {
     FunctionGenerator => function_generator,
     /// Time base (ramp source).
     TimeBase => time_base,
+    /// Comparator and switch (electronic or relay).
+    Switch => switch,
+    /// Noise generator.
+    Noise => noise,
 }
 
 impl ComponentSpec {

@@ -13,3 +13,4 @@ mod properties;
 mod rejections;
 mod robustness;
 mod shaping;
+mod switching;
