@@ -13,6 +13,7 @@ pub mod check;
 pub mod compiler;
 pub mod diagnostics;
 pub mod engine;
+pub mod fuzz;
 pub mod linear;
 pub mod output;
 pub mod plots;

@@ -733,3 +733,90 @@ mod outputs {
         );
     }
 }
+
+mod fuzzing {
+    //! A seeded slice of the fuzz driver: no panic, and every stage reached.
+
+    use anacomp::board;
+    use anacomp::fuzz::{self, Fuzzer, Outcome, Summary};
+
+    use crate::helpers::{fig3_path, root};
+
+    /// The slice: seed and number of cases.
+    const SEED: u64 = 8;
+    const CASES: u64 = 4000;
+
+    #[test]
+    fn a_seeded_slice_of_fuzz_cases_does_not_panic() {
+        let fuzzer = Fuzzer::new(&root().join("patchboards")).expect("shipped patchboards");
+        let mut summary = Summary::default();
+        for index in 0..CASES {
+            let case = fuzzer.case(SEED, index);
+            let verdict = fuzzer.check(&case);
+            summary.add(&case, &verdict);
+        }
+        let report = summary.report();
+        assert_eq!(summary.cases, CASES);
+        assert_eq!(summary.count(Outcome::Panic), 0, "{report}");
+        // The slice reaches every stage: the parser, the compiler's
+        // refusals, and runs that settle, diverge and overload.
+        for o in [
+            Outcome::ParseError,
+            Outcome::CompileErrorLocated,
+            Outcome::Settled,
+            Outcome::Diverged,
+            Outcome::Overloaded,
+        ] {
+            assert!(summary.count(o) > 0, "no case was {}:\n{report}", o.label());
+        }
+    }
+
+    #[test]
+    fn cases_are_a_function_of_seed_and_index() {
+        let fuzzer = Fuzzer::new(&root().join("patchboards")).expect("shipped patchboards");
+        let (a, b) = (fuzzer.case(3, 17), fuzzer.case(3, 17));
+        assert_eq!(a.to_string(), b.to_string());
+        assert_ne!(a.to_string(), fuzzer.case(3, 18).to_string());
+    }
+
+    #[test]
+    fn the_known_compiler_hang_is_recognised() {
+        // Issue 8: a meter's chain through a pot that feeds itself.
+        let text = r#"Board(
+            title: "self-fed pot",
+            components: [Pot(name: "P"), Integrator(name: "M", inputs: [1])],
+            wires: [("P", "P.in"), ("P", "M.in1")],
+            pots: {"P": 0.5},
+            meters: [(name: "m", integrator: "M")],
+        )"#;
+        let b = board::parse_board(text, std::path::Path::new("hang.ron")).unwrap();
+        assert!(fuzz::known_compiler_hang(&b.file));
+        // The same past the squarer: two inverters feeding each other.
+        let text = r#"Board(
+            title: "inverter ring before the squarer",
+            components: [Inverter(name: "A"), Inverter(name: "B"), Squarer(name: "Q"),
+                         Integrator(name: "M", inputs: [1])],
+            wires: [("B", "A.in"), ("A", "B.in"), ("A", "Q.in"), ("Q", "M.in1")],
+            meters: [(name: "m", integrator: "M")],
+        )"#;
+        let b = board::parse_board(text, std::path::Path::new("hang.ron")).unwrap();
+        assert!(fuzz::known_compiler_hang(&b.file));
+        // A shipped board is not.
+        let b = board::load_board(&fig3_path()).unwrap();
+        assert!(!fuzz::known_compiler_hang(&b.file));
+    }
+
+    #[test]
+    fn the_budget_skips_long_runs_and_fine_recording() {
+        let b = board::load_board(&fig3_path()).unwrap();
+        let p = anacomp::compiler::compile(&b, &Default::default()).unwrap();
+        let mut o = p.options.clone();
+        assert!(!fuzz::over_budget(&o), "the shipped board is within budget");
+        o.step = o.max_time / (fuzz::MAX_STEPS * 2.0);
+        o.record_interval = o.max_time;
+        assert!(fuzz::over_budget(&o), "too many steps");
+        let mut o = p.options.clone();
+        o.record_interval = o.step / 2.0;
+        assert!(fuzz::over_budget(&o), "recording finer than the step");
+    }
+}
