@@ -173,7 +173,8 @@ pub struct Summary {
     pub outcomes: BTreeMap<Outcome, u64>,
     /// Cases per kind of case and outcome class.
     pub by_kind: BTreeMap<(&'static str, Outcome), u64>,
-    /// Per finding class: how many cases, and the first few cases' dumps.
+    /// Per finding class: how many cases (a case counts once per class),
+    /// and the first few cases' dumps.
     pub findings: BTreeMap<String, (u64, Vec<String>)>,
 }
 
@@ -189,7 +190,12 @@ impl Summary {
             .by_kind
             .entry((case.kind, verdict.outcome))
             .or_default() += 1;
+        // Each class counts once per case.
+        let mut seen = std::collections::BTreeSet::new();
         for f in &verdict.findings {
+            if !seen.insert(&f.class) {
+                continue;
+            }
             let (n, examples) = self.findings.entry(f.class.clone()).or_default();
             *n += 1;
             if examples.len() < EXAMPLES_KEPT {
@@ -509,8 +515,9 @@ pub fn over_budget(options: &RunOptions) -> bool {
 /// squarer, and on to a declared variable, without a cycle check (issue 8:
 /// "a pot that feeds itself"). This follows the same path, on a board whose
 /// jacks are each wired once (else the compiler stops earlier), and says
-/// whether it comes back to a component. Delete this when the compiler
-/// checks for cycles.
+/// whether it comes back to a component. It errs on the side of skipping:
+/// a board the compiler would refuse for another reason before tracing its
+/// meters is skipped too. Delete this when the compiler checks for cycles.
 pub fn known_compiler_hang(board: &BoardFile) -> bool {
     let mut source: HashMap<(&str, &str), &str> = HashMap::new();
     for (from, to) in &board.wires {
@@ -646,19 +653,26 @@ fn read(case: &Case, p: &Program, run: &Run, findings: &mut Vec<Finding>) -> Out
     if run.is_valid() {
         for ((r, &sq), &m) in readings.iter().zip(&squares).zip(&machine) {
             if r.integral_square.is_some() && !(sq.is_finite() && m.is_finite()) {
-                bad(&format!("valid reading of {}: ∫y² dt, ∫e² dτ", r.meter), sq);
+                bad(
+                    &format!("valid reading of {}: ∫y² dt = {sq}, ∫e² dτ", r.meter),
+                    m,
+                );
             }
         }
         let all_read = readings.iter().all(|r| r.integral_square.is_some());
+        let why = if all_read {
+            "every meter read"
+        } else {
+            "some meter without a reading"
+        };
         for c in &criteria {
             for (what, v) in [("machine", c.machine), ("physical", c.physical)] {
                 if !v.is_finite() {
-                    let why = if all_read {
-                        "every meter read"
-                    } else {
-                        "some meter without a reading"
-                    };
-                    bad(&format!("criterion {} ({what}), {why}", c.name), v);
+                    // Grouped by the reason, not by the criterion's name.
+                    findings.push(Finding {
+                        class: format!("non-finite number: criterion, {why} = {v}"),
+                        detail: format!("criterion {} ({what}), {why} = {v}", c.name),
+                    });
                 }
             }
         }
@@ -729,7 +743,7 @@ struct Rng(u64);
 
 /// Numbers that break things: zero, signs, subnormals, the ends of f64 and
 /// of the integers, and what RON reads as infinities and NaN.
-const EXTREMES: [&str; 30] = [
+const EXTREMES: [&str; 38] = [
     "0",
     "0.0",
     "-0.0",
@@ -760,6 +774,14 @@ const EXTREMES: [&str; 30] = [
     "99999999999999999999999",
     "-9223372036854775809",
     "1e",
+    "+inf",
+    "-NaN",
+    "infinity",
+    "1e+400",
+    ".5",
+    "5.",
+    "0x10",
+    "1_000",
 ];
 
 impl Rng {
@@ -956,7 +978,8 @@ const IDENTS: [&str; 18] = [
 ];
 
 /// Applies one random mutation to `text` (`other` is a file to splice
-/// lines from) and says what it was.
+/// lines from) and says what it was: at the level of characters, tokens
+/// (numbers, strings, identifiers, punctuation) or lines.
 fn mutate(text: &mut String, other: &str, rng: &mut Rng) -> String {
     let toks = tokens(text);
     if toks.is_empty() {
@@ -972,8 +995,8 @@ fn mutate(text: &mut String, other: &str, rng: &mut Rng) -> String {
     let replace = |text: &mut String, (s, e): (usize, usize), with: &str| {
         text.replace_range(s..e, with);
     };
-    const WEIGHTED: [u8; 22] = [
-        0, 0, 0, 0, 0, 1, 3, 3, 4, 4, 5, 6, 7, 7, 8, 8, 9, 10, 11, 12, 13, 14,
+    const WEIGHTED: [u8; 24] = [
+        0, 0, 0, 0, 0, 1, 3, 3, 4, 4, 5, 6, 7, 7, 8, 8, 9, 10, 11, 12, 13, 14, 15, 16,
     ];
     match WEIGHTED[rng.below(WEIGHTED.len())] {
         0 => {
@@ -1091,6 +1114,21 @@ fn mutate(text: &mut String, other: &str, rng: &mut Rng) -> String {
             text.insert_str(at, &other[s..e]);
             "splice a line of another file".into()
         }
+        15 => {
+            let at = char_boundary(text, rng.below(text.len() + 1));
+            let c = *rng.pick(&[
+                '\0', '\u{7f}', '\r', '\t', '\u{feff}', 'é', '€', '"', '\\', '9',
+            ]);
+            text.insert(at, c);
+            format!("insert {c:?}")
+        }
+        16 => {
+            let at = char_boundary(text, rng.below(text.len().max(1)));
+            if at < text.len() {
+                text.remove(at);
+            }
+            "delete a character".into()
+        }
         _ => {
             if lines.len() < 2 {
                 return "one line".into();
@@ -1102,6 +1140,14 @@ fn mutate(text: &mut String, other: &str, rng: &mut Rng) -> String {
             "swap two lines".into()
         }
     }
+}
+
+/// The nearest character boundary of `text` at or before byte `at`.
+fn char_boundary(text: &str, at: usize) -> usize {
+    (0..=at.min(text.len()))
+        .rev()
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(0)
 }
 
 /// Byte ranges of the lines of `text`, each with its newline.
