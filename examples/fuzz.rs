@@ -137,6 +137,8 @@ fn main() {
         }
     }
     let elapsed = t0.elapsed().as_secs_f64();
+    // The watchdog holds the fuzzer to the end, so it is never dropped.
+    let _ = std::fs::remove_dir_all(fuzzer.scratch_dir());
     let summary = summary.lock().unwrap();
     println!(
         "seed {}, cases {}..{}: {:.0} cases/s",
