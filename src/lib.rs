@@ -16,6 +16,7 @@ pub mod compiler;
 pub mod components;
 pub mod diagnostics;
 pub mod engine;
+pub mod fuzz;
 pub mod linear;
 pub mod output;
 pub mod plots;
