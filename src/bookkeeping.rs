@@ -147,9 +147,11 @@ pub fn machine_readings(program: &Program, integral_squares: &[f64]) -> Vec<f64>
 pub struct CriterionValue {
     /// Name (`R`).
     pub name: String,
-    /// From the machine readings `∫ e² dτ` (the paper's R).
+    /// From the machine readings `∫ e² dτ` (the paper's R); NaN when a
+    /// weighted meter has no reading.
     pub machine: f64,
-    /// From the physical mean squares (`r`, time scale kept).
+    /// From the physical mean squares (`r`, time scale kept); NaN when a
+    /// weighted meter has no reading.
     pub physical: f64,
 }
 
@@ -170,15 +172,17 @@ pub fn criteria(
                     .position(|m| &m.name == meter)
                     .map_or(f64::NAN, |i| w * values[i])
             })
-            .sum()
+            .sum::<f64>()
     };
+    // NaN, never ±inf, stands for "no reading" (a weighted meter without one).
+    let no_inf = |v: f64| if v.is_finite() { v } else { f64::NAN };
     program
         .criteria
         .iter()
         .map(|c| CriterionValue {
             name: c.name.clone(),
-            machine: pick(&c.machine_weights, machine),
-            physical: pick(&c.physical_weights, integral_squares),
+            machine: no_inf(pick(&c.machine_weights, machine)),
+            physical: no_inf(pick(&c.physical_weights, integral_squares)),
         })
         .collect()
 }

@@ -604,7 +604,9 @@ fn read(case: &Case, p: &Program, run: &Run, findings: &mut Vec<Finding>) -> Out
         };
         for c in &criteria {
             for (what, v) in [("machine", c.machine), ("physical", c.physical)] {
-                if !v.is_finite() {
+                // NaN is how a criterion says "no reading", allowed only
+                // when a meter it weighs has none.
+                if !v.is_finite() && (all_read || !v.is_nan()) {
                     // Grouped by the reason, not by the criterion's name.
                     findings.push(Finding {
                         class: format!("non-finite number: criterion, {why} = {v}"),

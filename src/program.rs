@@ -239,13 +239,14 @@ impl RunOptions {
         if !(positive(self.step) && self.step >= MIN_STEP) {
             return Err(format!(
                 "step {} macsec is not usable: it must be a finite number of at least {MIN_STEP:e} macsec",
-                self.step
+                crate::diagnostics::number(self.step)
             ));
         }
         if !positive(self.max_time) || self.max_time < self.step {
             return Err(format!(
                 "max_time {} macsecs must be finite and at least one step ({} macsec)",
-                self.max_time, self.step
+                crate::diagnostics::number(self.max_time),
+                crate::diagnostics::number(self.step)
             ));
         }
         for (what, v) in [
@@ -254,14 +255,20 @@ impl RunOptions {
             ("settle_tolerance", self.settle_tolerance),
         ] {
             if !positive(v) {
-                return Err(format!("{what} = {v} must be a positive, finite number"));
+                return Err(format!(
+                    "{what} = {} must be a positive, finite number",
+                    crate::diagnostics::number(v)
+                ));
             }
         }
         let steps = (self.max_time / self.step).ceil();
         if steps > self.max_steps as f64 {
             return Err(format!(
-                "a run of {} macsecs in steps of {} macsec takes {steps:.0} steps, more than max_steps = {}: lengthen the step, shorten the run, or raise machine.max_steps",
-                self.max_time, self.step, self.max_steps
+                "a run of {} macsecs in steps of {} macsec takes {} steps, more than max_steps = {}: lengthen the step, shorten the run, or raise machine.max_steps",
+                crate::diagnostics::number(self.max_time),
+                crate::diagnostics::number(self.step),
+                crate::diagnostics::number(steps),
+                self.max_steps
             ));
         }
         Ok(steps as u64)

@@ -4,9 +4,10 @@
 //! way (a pot that feeds itself is named, never followed forever).
 
 use super::Compiler;
+use super::places::{SCALE_RANGE, usable_scale};
 use crate::components::ComponentSpec;
 use crate::components::integrator::IcSpec;
-use crate::diagnostics::{Problem, locate_in};
+use crate::diagnostics::{Problem, locate_in, number};
 use crate::program::{Component, Link, Meter, Variable};
 
 impl<'a> Compiler<'a> {
@@ -50,16 +51,27 @@ impl<'a> Compiler<'a> {
                 ),
                 Some(&at) => {
                     let volts_per_unit = scale_of(&v.name, v.volts_per_unit);
-                    if !(volts_per_unit.is_finite() && volts_per_unit != 0.0) {
-                        self.problem_at(
-                            pos.clone(),
-                            &v.name,
-                            format!(
-                                "scale factor {} V/{} is not usable",
-                                v.volts_per_unit, v.unit
-                            ),
-                            "give volts per unit, non-zero",
+                    if !usable_scale(volts_per_unit) {
+                        let (lo, hi) = SCALE_RANGE;
+                        let msg = format!(
+                            "scale factor {} V/{} of `{}` is not usable",
+                            number(volts_per_unit),
+                            v.unit,
+                            v.name
                         );
+                        let hint = format!("give volts per unit, of magnitude {lo:e} to {hi:e}");
+                        match sheet.filter(|s| s.sheet.scales.contains_key(&v.name)) {
+                            Some(s) => {
+                                let (src, (l, c)) = locate_in(&[&s.source], "scales", &v.name, 0);
+                                self.problems.push(
+                                    Problem::new(msg)
+                                        .at(src, l, c)
+                                        .component(&v.name)
+                                        .with_hint(hint),
+                                );
+                            }
+                            None => self.problem_at(pos.clone(), &v.name, msg, &hint),
+                        }
                     }
                     if self.file.variables[..k].iter().any(|w| w.name == v.name) {
                         self.problem_at(
@@ -104,8 +116,17 @@ impl<'a> Compiler<'a> {
     /// Every meter with its traced chain.
     pub(super) fn meters(&mut self, comps: &[Component], vars: &[Variable]) -> Vec<Meter> {
         let mut out = Vec::new();
-        for m in &self.file.meters {
+        for (k, m) in self.file.meters.iter().enumerate() {
             let pos = self.locate("meters", &m.integrator, 0);
+            if self.file.meters[..k].iter().any(|o| o.name == m.name) {
+                let at = self.locate("meters", &m.name, 1);
+                self.problem_at(
+                    at,
+                    &m.name,
+                    format!("two meters are named `{}`", m.name),
+                    "give each meter its own name: criteria and readings name them",
+                );
+            }
             let Some(&i) = self.index.get(m.integrator.as_str()) else {
                 self.problem_at(
                     pos,
@@ -238,5 +259,48 @@ fn trace_meter(
             }
         }
         cur = k.inputs[0].0;
+    }
+}
+
+/// The largest criterion weight accepted: with scale factors in range it
+/// keeps every weighted sum finite.
+pub const MAX_WEIGHT: f64 = 1e12;
+
+impl Compiler<'_> {
+    /// Every criterion weight names a meter of this board and is a finite,
+    /// non-negative number up to [`MAX_WEIGHT`].
+    pub(super) fn check_criteria(&mut self, meters: &[Meter]) {
+        let Some(sheet) = self.sheet else { return };
+        let names: Vec<&str> = meters.iter().map(|m| m.name.as_str()).collect();
+        for c in &sheet.sheet.criteria {
+            for (section, weights) in [
+                ("machine_weights", &c.machine_weights),
+                ("physical_weights", &c.physical_weights),
+            ] {
+                for (meter, w) in weights {
+                    let problem = if !names.contains(&meter.as_str()) {
+                        Problem::new(format!(
+                            "criterion {} weighs `{meter}`, which is not a meter of this board",
+                            c.name
+                        ))
+                        .with_hint(format!("the meters are: {}", names.join(", ")))
+                    } else if !(0.0..=MAX_WEIGHT).contains(w) {
+                        Problem::new(format!(
+                            "criterion {} gives `{meter}` the weight {}",
+                            c.name,
+                            number(*w)
+                        ))
+                        .with_hint(format!(
+                            "weights are non-negative numbers up to {MAX_WEIGHT:e}"
+                        ))
+                    } else {
+                        continue;
+                    };
+                    let (src, (l, col)) = locate_in(&[&sheet.source], section, meter, 0);
+                    self.problems
+                        .push(problem.at(src, l, col).component(&c.name));
+                }
+            }
+        }
     }
 }

@@ -8,9 +8,10 @@ use std::collections::BTreeMap;
 use nalgebra::DMatrix;
 
 use super::Compiler;
-use super::places::run_options;
+use super::places::{SCALE_RANGE, run_options, usable_scale};
 use super::topology::{Feeds, nonlinear_order};
 use crate::components::{Behaviour, InitialCondition, Machine};
+use crate::diagnostics::{Problem, number};
 use crate::program::{Component, ParamValue, Program, Row, Term, TimeScale};
 
 impl<'a> Compiler<'a> {
@@ -202,15 +203,37 @@ impl<'a> Compiler<'a> {
             .sheet
             .and_then(|s| s.sheet.time.as_ref())
             .unwrap_or(&self.file.time);
-        if !(t.problem_per_macsec > 0.0 && t.real_seconds_per_macsec > 0.0) {
-            let pos = self.at_key("time");
-            self.problem_at(
-                pos,
-                "time",
-                "time scale factors must be positive".into(),
-                "e.g. problem_per_macsec: 1.0, real_seconds_per_macsec: 1.0",
+        if !(t.problem_per_macsec > 0.0
+            && t.real_seconds_per_macsec > 0.0
+            && usable_scale(t.problem_per_macsec)
+            && usable_scale(t.real_seconds_per_macsec))
+        {
+            let (lo, hi) = SCALE_RANGE;
+            let msg = format!(
+                "time scale {} {} and {} s per macsec is not usable: each must be positive, {lo:e} to {hi:e}",
+                number(t.problem_per_macsec),
+                t.problem_unit,
+                number(t.real_seconds_per_macsec)
             );
+            let hint = "e.g. problem_per_macsec: 1.0, real_seconds_per_macsec: 1.0";
+            match self.sheet.filter(|s| s.sheet.time.is_some()) {
+                Some(s) => {
+                    let main = &s.source;
+                    let (l, c) = main.position(main.text.find("time").unwrap_or(0));
+                    self.problems.push(
+                        Problem::new(msg)
+                            .at(main, l, c)
+                            .component("time")
+                            .with_hint(hint),
+                    );
+                }
+                None => {
+                    let pos = self.at_key("time");
+                    self.problem_at(pos, "time", msg, hint);
+                }
+            }
         }
+        self.check_criteria(&meters);
         Some(Program {
             title: self.file.title.clone(),
             reference,

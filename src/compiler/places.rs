@@ -7,7 +7,7 @@ use std::collections::HashMap;
 
 use super::Compiler;
 use crate::board::MachineSpec;
-use crate::diagnostics::{Problem, SourceText, locate_in};
+use crate::diagnostics::{Problem, SourceText, locate_in, number};
 use crate::program::RunOptions;
 
 /// A place in one of the board's files.
@@ -24,6 +24,22 @@ pub(super) enum Place {
     },
     /// The first occurrence of a key in the main file.
     Key(&'static str),
+}
+
+/// The lowest reference voltage a board may declare, volts.
+pub const MIN_REFERENCE: f64 = 1.0;
+
+/// The highest reference voltage a board may declare, volts.
+pub const MAX_REFERENCE: f64 = 1000.0;
+
+/// The range of a usable scale factor's magnitude, volts per unit, and of a
+/// time scale, units per macsec: beyond it the bookkeeping's factors leave
+/// the range where every reading stays a finite number.
+pub const SCALE_RANGE: (f64, f64) = (1e-12, 1e12);
+
+/// Whether `v`'s magnitude is within [`SCALE_RANGE`] (false for NaN).
+pub(super) fn usable_scale(v: f64) -> bool {
+    (SCALE_RANGE.0..=SCALE_RANGE.1).contains(&v.abs())
 }
 
 /// The run options a board's machine section declares.
@@ -134,13 +150,16 @@ impl<'a> Compiler<'a> {
     /// The machine section: reference, step, run length, settle rule.
     pub(super) fn check_machine(&mut self) {
         let m = &self.file.machine;
-        if !(m.reference > 0.0 && m.reference.is_finite()) {
+        if !(MIN_REFERENCE..=MAX_REFERENCE).contains(&m.reference) {
             let pos = self.at_key("reference");
             self.problem_at(
                 pos,
                 "machine",
-                format!("reference {} V must be positive", m.reference),
-                "use 100.0",
+                format!(
+                    "reference {} V is not a machine's: it must be between {MIN_REFERENCE} and {MAX_REFERENCE} V",
+                    number(m.reference)
+                ),
+                "1960 machines ran at ±10, ±50 or ±100 V: use 100.0",
             );
         }
         for (key, v) in [
@@ -155,7 +174,7 @@ impl<'a> Compiler<'a> {
                 self.problem_at(
                     pos,
                     "machine",
-                    format!("{key} = {v} must be a positive number"),
+                    format!("{key} = {} must be a positive number", number(v)),
                     "see the defaults in docs/patchboard.md",
                 );
             }

@@ -7,9 +7,10 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::Compiler;
+use super::places::Loc;
 use crate::board::{BoardFile, Law, LoadedSheet};
 use crate::components::ComponentSpec;
-use crate::diagnostics::{Problem, SourceText, locate_in};
+use crate::diagnostics::{Problem, SourceText, locate_in, number};
 use crate::program::{Origin, ParamValue};
 
 /// Pot settings and where they come from, applied over the board's own sheet.
@@ -184,36 +185,59 @@ impl<'a> Compiler<'a> {
                     );
                 }
             }
-            let value = format!("{} = {} {}", p.name, p.value, p.unit);
-            if !p.value.is_finite() || (p.law == Law::Reciprocal && p.value <= 0.0) {
-                self.problems.push(
-                    Problem::new(format!("{value} is not a usable value"))
-                        .component(&p.name)
-                        .with_hint("give a positive, finite value"),
-                );
-                continue;
-            }
-            if p.value < 0.0 && p.law == Law::Proportional && p.negative_pot.is_none() {
-                self.problems.push(
-                    Problem::new(format!("{value} is negative, and this patch has no inverted feed for {}", p.name))
+            let value = format!("{} = {} {}", p.name, number(p.value), p.unit);
+            // Where the value was written: the sheet, the board, or the
+            // command line (`--set`, no place); the scaling likewise.
+            let in_sheet = settings
+                .sheet
+                .filter(|s| s.sheet.parameters.contains_key(&p.name));
+            let place = |origin: &Origin| -> Option<Loc> {
+                match (origin, in_sheet) {
+                    (Origin::Set, _) => None,
+                    (_, Some(s)) => Some(locate_in(&[&s.source], "parameters", &p.name, 0)),
+                    (_, None) => Some(self.resolve(&self.locate("parameters", &p.name, 0))),
+                }
+            };
+            let placed = |q: Problem, at: Option<Loc>| match at {
+                Some((src, (l, c))) => q.at(src, l, c),
+                None => q,
+            };
+            let mut found = Vec::new();
+            if !(p.pot_per_unit.is_finite() && p.pot_per_unit > 0.0) {
+                let q = Problem::new(format!(
+                    "{}: pot_per_unit = {} is not usable",
+                    p.name,
+                    number(p.pot_per_unit)
+                ))
+                .component(&p.name)
+                .with_hint("give the pot setting per unit as a positive, finite number");
+                found.push(placed(q, place(&Origin::Sheet)));
+            } else if !p.value.is_finite() || (p.law == Law::Reciprocal && p.value <= 0.0) {
+                let q = Problem::new(format!("{value} is not a usable value"))
+                    .component(&p.name)
+                    .with_hint("give a positive, finite value");
+                found.push(placed(q, place(&p.origin)));
+            } else if p.value < 0.0 && p.law == Law::Proportional && p.negative_pot.is_none() {
+                let q = Problem::new(format!("{value} is negative, and this patch has no inverted feed for {}", p.name))
                         .component(&p.name)
                         .with_hint(format!(
                             "patch a second pot from the inverted signal and name it as `negative_pot` of {}",
                             p.name
-                        )),
-                );
-                continue;
-            }
-            for (pot, k) in p.pot_settings() {
-                if k > 1.0 {
-                    let hint = self.repatch_hint(&pot, k);
-                    self.problems.push(
-                        Problem::new(format!("{value} needs pot {pot} at {k:.4}, above 1.0000"))
-                            .component(&p.name)
-                            .with_hint(hint),
-                    );
+                        ));
+                found.push(placed(q, place(&p.origin)));
+            } else {
+                for (pot, k) in p.pot_settings() {
+                    if k > 1.0 || k.is_nan() {
+                        let q = Problem::new(format!(
+                            "{value} needs pot {pot} at {k:.4}, above 1.0000"
+                        ))
+                        .component(&p.name)
+                        .with_hint(self.repatch_hint(&pot, k));
+                        found.push(placed(q, place(&p.origin)));
+                    }
                 }
             }
+            self.problems.0.extend(found);
         }
     }
 
@@ -260,7 +284,7 @@ impl<'a> Compiler<'a> {
             Problem::new(format!("`{name}` is not a pot on this board"))
                 .with_hint(format!("the pots are: {}", self.pot_names().join(", ")))
         } else if !(0.0..=1.0).contains(&v) {
-            Problem::new(format!("pot setting {v} is outside 0.0000…1.0000")).with_hint(
+            Problem::new(format!("pot setting {} is outside 0.0000…1.0000", number(v))).with_hint(
                 "a coefficient above 1 takes a gain-10 input or another amplifier; a negative one takes an inverter",
             )
         } else {

@@ -67,7 +67,8 @@ pub enum Stop {
         at: f64,
         /// Component index.
         component: usize,
-        /// Its last finite value, volts.
+        /// Its value, volts; ± the divergence limit if it overflowed
+        /// within one step (0 V if it became NaN).
         value: f64,
     },
 }
@@ -465,7 +466,8 @@ impl<'p> Machine<'p> {
             }
             let record_slowly = record && !fast_record;
             if (!quick || record_slowly) && !self.watch(!quick, record_slowly) {
-                s.store(&mut self.x);
+                // The states were stored above (the quick check failed) and
+                // made finite by the watch.
                 return self.hold();
             }
             if record {
@@ -580,7 +582,16 @@ impl<'p> Machine<'p> {
     fn out_of_range(&mut self, c: usize, v: f64) -> bool {
         if !v.is_finite() || v.abs() > self.request.options.divergence_limit {
             if self.stop.is_none() {
-                let value = if v.is_finite() { v } else { f64::NAN };
+                // A value that overflowed in one step is reported as the
+                // limit it passed, with its sign (0 V for NaN).
+                let limit = self.request.options.divergence_limit;
+                let value = if v.is_finite() {
+                    v
+                } else if v.is_nan() {
+                    0.0
+                } else {
+                    limit.copysign(v)
+                };
                 self.stop = Some(Stop::Diverged {
                     at: self.time,
                     component: c,
@@ -610,11 +621,15 @@ impl<'p> Machine<'p> {
         true
     }
 
-    /// After divergence: keep states finite so no NaN reaches a reading.
+    /// After divergence: keep states finite so no NaN reaches a reading
+    /// (an infinite state is held at ± the divergence limit, a NaN at 0 V).
     fn sanitize(&mut self) {
+        let limit = self.request.options.divergence_limit;
         for v in &mut self.x {
-            if !v.is_finite() {
-                *v = v.signum() * f64::MAX;
+            if v.is_nan() {
+                *v = 0.0;
+            } else if v.is_infinite() {
+                *v = limit.copysign(*v);
             }
         }
     }

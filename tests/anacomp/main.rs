@@ -9,6 +9,7 @@ mod fig3;
 mod helpers;
 mod linear;
 mod multiplier;
+mod numeric_inputs;
 mod properties;
 mod rejections;
 mod robustness;

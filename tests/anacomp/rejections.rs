@@ -184,7 +184,7 @@ fn a_run_longer_than_max_steps_is_refused_with_the_way_to_raise_it() {
     let e = err(&board);
     assert!(e.contains("test.ron:2:32: `machine`"), "{e}");
     assert!(
-        e.contains("takes 100000000000000 steps, more than max_steps = 10000000"),
+        e.contains("takes 1e14 steps, more than max_steps = 10000000"),
         "{e}"
     );
     assert!(e.contains("raise machine.max_steps"), "{e}");
