@@ -166,3 +166,31 @@ fn a_state_that_overflows_in_one_step_leaves_nothing_non_finite() {
     assert!(value.is_finite(), "{value}");
     assert!(run.meters.iter().chain(&run.states).all(|v| v.is_finite()));
 }
+
+#[test]
+fn the_recorder_keeps_a_bounded_number_of_evenly_spaced_samples() {
+    let p = compile_text(&small(
+        "max_time: 200.0",
+        "max_time: 200.0, record_interval: 0.01",
+    ))
+    .unwrap();
+    let mut request = engine::RunRequest::new(&p);
+    request.channels = vec![p.find("X").unwrap()];
+    request.options.settle_window = 1e9;
+    request.max_samples = 100;
+    let run = engine::run_with(&p, &request);
+    let t = &run.trace.times;
+    assert!(t.len() <= 101, "{} samples", t.len());
+    assert!(t.len() >= 50, "{} samples", t.len());
+    // Evenly spaced (the last sample, at the end of the run, aside).
+    let gaps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let first = gaps[0];
+    for g in &gaps[..gaps.len() - 1] {
+        assert!((g - first).abs() < 1e-9, "gap {g} vs {first}");
+    }
+    // Each kept sample is the exact solution there: x = e^(−τ) at 50 V.
+    let x = &run.trace.values[0];
+    for (ti, xi) in t.iter().zip(x) {
+        assert!((xi - 50.0 * (-ti).exp()).abs() < 1e-6, "x({ti}) = {xi}");
+    }
+}
