@@ -15,6 +15,7 @@ fn main() {
         sheet: Some(&s),
         overrides: vec![],
         sets: vec![("K3".into(), 250.0)],
+        profile: None,
     };
     let n = 200;
     let t = Instant::now();

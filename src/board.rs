@@ -26,6 +26,7 @@ pub use crate::components::ComponentSpec;
 pub use crate::components::integrator::IcSpec;
 pub use crate::components::reference::Polarity;
 use crate::diagnostics::{Problem, SourceText};
+use crate::profile::Profile;
 
 /// A whole patchboard file: machine, components, wires, scale factors,
 /// recorder channels and meters.
@@ -70,6 +71,10 @@ pub struct BoardFile {
     /// Physical parameters (autopilot gains, time constants) that set pots.
     #[serde(default)]
     pub parameters: Vec<ParameterSpec>,
+    /// The machine's imperfections (default: the ideal machine); see
+    /// [`crate::profile`].
+    #[serde(default)]
+    pub machine_profile: Option<Profile>,
 }
 
 /// A physical parameter that sets a pot through its scale factors:
@@ -224,6 +229,9 @@ pub struct PotSheet {
     /// Search range `(low, high)` of each gain for the optimisers.
     #[serde(default, deserialize_with = "unique_keys")]
     pub search: BTreeMap<String, (f64, f64)>,
+    /// The machine's imperfections, replacing the board's profile.
+    #[serde(default)]
+    pub machine_profile: Option<Profile>,
     /// Weighted mean-square criteria for this setting; the first is the one
     /// the optimiser minimises.
     #[serde(default)]
@@ -398,6 +406,9 @@ fn merge(board: &mut BoardFile, part: BoardFile) {
     board.recorder.extend(part.recorder);
     board.meters.extend(part.meters);
     board.parameters.extend(part.parameters);
+    if board.machine_profile.is_none() {
+        board.machine_profile = part.machine_profile;
+    }
 }
 
 /// Reads and parses a pot sheet file.

@@ -117,6 +117,8 @@ fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
     } else {
         format!("{unit}²·{}", program.time.problem_unit)
     };
+    // The operator reads the voltmeter to its resolution.
+    let volts = program.profile.read_meter(volts);
     Reading {
         meter: meter.name.clone(),
         volts,

@@ -442,6 +442,7 @@ impl Fuzzer {
             sheet: sheet.as_ref(),
             overrides: case.overrides.clone(),
             sets: case.sets.clone(),
+            profile: None,
         };
         match compile_and_run(&board, &settings) {
             Err(problems) => compile_error(case, &problems, findings),

@@ -20,6 +20,7 @@ pub mod fuzz;
 pub mod linear;
 pub mod output;
 pub mod plots;
+pub mod profile;
 pub mod program;
 pub mod quadrature;
 pub mod reference;

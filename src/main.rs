@@ -147,6 +147,7 @@ impl PotArgs {
             sheet,
             overrides: self.pot.clone(),
             sets: self.set.clone(),
+            profile: None,
         }
     }
 }

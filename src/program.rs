@@ -381,6 +381,9 @@ pub struct Program {
     pub criteria: Vec<CriterionSpec>,
     /// Title of the pot sheet in use, if any.
     pub sheet: Option<String>,
+    /// The machine's imperfections compiled in (the meter's reading
+    /// resolution is applied by the bookkeeping).
+    pub profile: crate::profile::Profile,
 }
 
 impl Program {

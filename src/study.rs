@@ -101,6 +101,7 @@ impl<'a> Study<'a> {
             sheet: self.sheet,
             overrides: Vec::new(),
             sets: sets.to_vec(),
+            profile: None,
         };
         compiler::compile(self.board, &settings).map_err(|e| e.to_string())
     }

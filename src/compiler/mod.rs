@@ -27,6 +27,7 @@ pub use settings::{Settings, parameter_table, pot_table};
 
 use crate::board::{BoardFile, LoadedBoard, LoadedSheet};
 use crate::diagnostics::{Problems, SourceText};
+use crate::profile::Profile;
 use crate::program::Program;
 
 /// Compiles a board with its pot settings.
@@ -43,6 +44,9 @@ struct Compiler<'a> {
     problems: Problems,
     /// Component index by name (first of each name).
     index: HashMap<&'a str, usize>,
+    /// The imperfections in force: `--machine`, else the sheet's, else the
+    /// board's, else the ideal machine.
+    profile: Profile,
 }
 
 impl<'a> Compiler<'a> {
@@ -53,11 +57,18 @@ impl<'a> Compiler<'a> {
             srcs: board.sources(),
             problems: Problems::default(),
             index: HashMap::new(),
+            profile: settings
+                .profile
+                .clone()
+                .or_else(|| settings.sheet.and_then(|s| s.sheet.machine_profile.clone()))
+                .or_else(|| board.file.machine_profile.clone())
+                .unwrap_or_default(),
         }
     }
 
     fn run(mut self, settings: &Settings<'a>) -> Result<Program, Problems> {
         self.check_names();
+        self.check_profile(settings);
         self.check_components();
         let pot_settings = self.pot_settings(settings);
         let feeds = self.wire();
@@ -65,7 +76,7 @@ impl<'a> Compiler<'a> {
         if !self.problems.0.is_empty() {
             return Err(self.problems);
         }
-        let behaviours = self.behaviours(&pot_settings);
+        let behaviours = self.behaviours(&pot_settings, &feeds);
         self.check_algebraic_loops(&feeds, &behaviours);
         if !self.problems.0.is_empty() {
             return Err(self.problems);

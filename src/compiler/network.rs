@@ -10,7 +10,7 @@ use nalgebra::DMatrix;
 use super::Compiler;
 use super::places::{SCALE_RANGE, run_options, usable_scale};
 use super::topology::{Feeds, nonlinear_order};
-use crate::components::{Behaviour, InitialCondition, Machine};
+use crate::components::{Behaviour, InitialCondition};
 use crate::diagnostics::{Problem, number};
 use crate::program::{Component, ParamValue, Program, Row, Term, TimeScale};
 
@@ -64,13 +64,16 @@ impl<'a> Compiler<'a> {
         let mut mm = DMatrix::<f64>::identity(nl, nl);
         let mut nn = DMatrix::<f64>::zeros(nl, nb);
         for (k, &i) in linear.iter().enumerate() {
-            let Behaviour::Linear { coefs } = &behaviours[i] else {
+            let Behaviour::Linear { coefs, offset } = &behaviours[i] else {
                 unreachable!("only linear elements are unknowns")
             };
             let mut m_row = vec![0.0; nl];
             let mut n_row = vec![0.0; nb];
             for (j, c) in coefs.iter().enumerate() {
                 direct(src(i, j), *c, &mut m_row, &mut n_row);
+            }
+            if *offset != 0.0 {
+                n_row[n] += offset;
             }
             for (j, v) in m_row.iter().enumerate() {
                 mm[(k, j)] -= v;
@@ -131,17 +134,14 @@ impl<'a> Compiler<'a> {
         let mut ic = vec![0.0; n];
         for (i, c) in comps.iter().enumerate() {
             let kind = c.kind();
-            let machine = Machine {
-                reference,
-                setting: pots.get(c.name()).map(|p| p.0),
-            };
+            let link = kind.link(&self.machine(i, &pots, feeds));
             let inputs: Vec<(usize, f64)> = match &behaviours[i] {
                 Behaviour::Integrator { gains, .. } => gains
                     .iter()
                     .enumerate()
                     .map(|(j, g)| (src(i, j), *g))
                     .collect(),
-                Behaviour::Linear { coefs } => coefs
+                Behaviour::Linear { coefs, .. } => coefs
                     .iter()
                     .enumerate()
                     .map(|(j, k)| (src(i, j), k.abs()))
@@ -149,12 +149,25 @@ impl<'a> Compiler<'a> {
                 _ => (0..feeds[i].len()).map(|j| (src(i, j), 1.0)).collect(),
             };
             if let Behaviour::Integrator {
-                rates, ic: ic_spec, ..
+                rates,
+                ic: ic_spec,
+                leak,
+                drift,
+                ..
             } = &behaviours[i]
             {
                 let s = state_of[i];
                 let terms: Vec<(usize, f64)> = rates.iter().copied().enumerate().collect();
                 derivatives[s] = combine(i, &terms);
+                if *leak != 0.0 || *drift != 0.0 {
+                    let mut dense = vec![0.0; nb];
+                    for &(b, c) in &derivatives[s].0 {
+                        dense[b] = c;
+                    }
+                    dense[s] -= leak;
+                    dense[n] += drift;
+                    derivatives[s] = Row::from_dense(&dense);
+                }
                 ic[s] = match *ic_spec {
                     InitialCondition::Volts(v) => v,
                     InitialCondition::Jack(j) => {
@@ -192,7 +205,7 @@ impl<'a> Compiler<'a> {
                 amplifier: kind.is_amplifier(),
                 output: outputs[i].clone(),
                 inputs,
-                link: kind.link(&machine),
+                link,
             });
         }
         let variables = self.variables();
@@ -258,6 +271,7 @@ impl<'a> Compiler<'a> {
                 .map(|s| s.sheet.criteria.clone())
                 .unwrap_or_default(),
             sheet: self.sheet.map(|s| s.sheet.title.clone()),
+            profile: self.profile.clone(),
         })
     }
 }

@@ -132,6 +132,33 @@ impl<'a> Compiler<'a> {
         }
     }
 
+    /// The machine profile's numbers, placed where the profile was given.
+    pub(super) fn check_profile(&mut self, settings: &super::Settings) {
+        let Err(why) = self.profile.check() else {
+            return;
+        };
+        let hint = "see the machine profile in docs/patchboard.md";
+        if settings.profile.is_some() {
+            self.problems.push(
+                Problem::new(why)
+                    .component("machine_profile")
+                    .with_hint(hint),
+            );
+        } else if let Some(s) = settings.sheet.filter(|s| s.sheet.machine_profile.is_some()) {
+            let src = &s.source;
+            let (l, c) = src.position(src.text.find("machine_profile").unwrap_or(0));
+            self.problems.push(
+                Problem::new(why)
+                    .at(src, l, c)
+                    .component("machine_profile")
+                    .with_hint(hint),
+            );
+        } else {
+            let pos = self.at_key("machine_profile");
+            self.problem_at(pos, "machine_profile", why, hint);
+        }
+    }
+
     /// Each component's own checks (gains, tables, ranges).
     pub(super) fn check_components(&mut self) {
         let reference = self.file.machine.reference;

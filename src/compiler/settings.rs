@@ -22,6 +22,9 @@ pub struct Settings<'a> {
     pub overrides: Vec<(String, f64)>,
     /// Parameter values (`--set K3=250`), applied over the sheet's.
     pub sets: Vec<(String, f64)>,
+    /// The machine's imperfections (`--machine 1960`), replacing the
+    /// sheet's and the board's profile.
+    pub profile: Option<crate::profile::Profile>,
 }
 
 impl Settings<'_> {

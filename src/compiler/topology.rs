@@ -103,19 +103,58 @@ impl<'a> Compiler<'a> {
             .any(|p| p.component.as_deref() == Some(full.as_str()))
     }
 
-    /// Each component's behaviour with its pot setting in force.
-    pub(super) fn behaviours(&self, pots: &BTreeMap<String, (f64, String)>) -> Vec<Behaviour> {
-        let reference = self.file.machine.reference;
-        self.file
-            .components
-            .iter()
-            .map(|c| {
-                c.kind().compile(&Machine {
-                    reference,
-                    setting: pots.get(c.name()).map(|p| p.0),
-                })
-            })
+    /// Each component's behaviour with its pot setting and the machine
+    /// profile in force.
+    pub(super) fn behaviours(
+        &self,
+        pots: &BTreeMap<String, (f64, String)>,
+        feeds: &Feeds,
+    ) -> Vec<Behaviour> {
+        let comps = &self.file.components;
+        (0..comps.len())
+            .map(|i| comps[i].kind().compile(&self.machine(i, pots, feeds)))
             .collect()
+    }
+
+    /// What component `i` knows of the machine when it compiles.
+    pub(super) fn machine(
+        &self,
+        i: usize,
+        pots: &BTreeMap<String, (f64, String)>,
+        feeds: &Feeds,
+    ) -> Machine<'_> {
+        let comps = &self.file.components;
+        let setting = pots.get(comps[i].name()).map(|p| p.0);
+        let load = if setting.is_some() && self.profile.pot_loading.is_some() {
+            // The gains of every jack this pot feeds (1 for jacks without one).
+            let gains: Vec<f64> = feeds
+                .iter()
+                .enumerate()
+                .flat_map(|(c, jacks)| {
+                    jacks
+                        .iter()
+                        .enumerate()
+                        .filter(move |(_, src)| **src == Some(i))
+                        .map(move |(j, _)| {
+                            comps[c]
+                                .kind()
+                                .gains()
+                                .get(j)
+                                .map_or(1.0, |&g| f64::from(g))
+                        })
+                })
+                .collect();
+            self.profile.load_of(&gains)
+        } else {
+            0.0
+        };
+        Machine {
+            reference: self.file.machine.reference,
+            setting,
+            profile: &self.profile,
+            index: i,
+            load,
+        }
     }
 
     /// Rejects any loop of algebraic elements through a nonlinear one: it

@@ -71,9 +71,14 @@ impl Kind for Integrator {
         super::check_gains(self.label(), &self.name, &self.inputs)
     }
 
-    fn compile(&self, _machine: &Machine) -> Behaviour {
+    fn compile(&self, machine: &Machine) -> Behaviour {
         let gains: Vec<f64> = self.inputs.iter().map(|&g| f64::from(g)).collect();
+        let profile = machine.profile;
         Behaviour::Integrator {
+            leak: profile.integrator_leak.unwrap_or(0.0),
+            drift: profile
+                .integrator_drift
+                .map_or(0.0, |d| d * profile.draw(machine.index, 1)),
             rates: gains.iter().map(|g| -g).collect(),
             ic: match self.ic {
                 IcSpec::Zero => InitialCondition::Volts(0.0),

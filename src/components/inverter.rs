@@ -37,8 +37,11 @@ impl Kind for Inverter {
         true
     }
 
-    fn compile(&self, _machine: &Machine) -> Behaviour {
-        Behaviour::Linear { coefs: vec![-1.0] }
+    fn compile(&self, machine: &Machine) -> Behaviour {
+        Behaviour::Linear {
+            coefs: vec![-machine.profile.summer_factor(&[1.0])],
+            offset: super::drawn_offset(machine),
+        }
     }
 
     fn link(&self, _machine: &Machine) -> Option<Link> {

@@ -117,17 +117,19 @@ impl Kind for Limiter {
         out
     }
 
-    fn compile(&self, _machine: &Machine) -> Behaviour {
+    fn compile(&self, machine: &Machine) -> Behaviour {
+        let gains: Vec<f64> = self.inputs.iter().map(|&g| f64::from(g)).collect();
+        let factor = machine.profile.summer_factor(&gains);
         Behaviour::Nonlinear {
             op: Arc::new(Clamp {
                 lower: self.lower,
                 upper: self.upper,
             }),
             inputs: vec![
-                self.inputs
+                gains
                     .iter()
                     .enumerate()
-                    .map(|(j, &g)| (j, -f64::from(g)))
+                    .map(|(j, g)| (j, -g * factor))
                     .collect(),
             ],
         }

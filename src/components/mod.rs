@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
+use crate::profile::Profile;
 use crate::program::{Link, Op};
 
 /// What the compiler asks of every component kind.
@@ -70,11 +71,18 @@ impl Complaint {
 
 /// What a component knows of the machine when it compiles.
 #[derive(Debug, Clone, Copy)]
-pub struct Machine {
+pub struct Machine<'a> {
     /// Reference voltage.
     pub reference: f64,
     /// This component's pot setting, if it is a pot and has one.
     pub setting: Option<f64>,
+    /// The imperfections in force (ideal by default).
+    pub profile: &'a Profile,
+    /// The component's place on the panel (for drawn offsets and drifts).
+    pub index: usize,
+    /// For a pot: its resistance over that of the inputs it feeds
+    /// ([`Profile::load_of`]); 0 unloaded.
+    pub load: f64,
 }
 
 /// How a component computes, in terms of its jacks (by index).
@@ -89,12 +97,18 @@ pub enum Behaviour {
         ic: InitialCondition,
         /// Gain of each input jack as patched (for meter chains).
         gains: Vec<f64>,
+        /// Leak: `− leak · out` joins the rate (0 ideal).
+        leak: f64,
+        /// Drift: a constant rate, volts per macsec (0 ideal).
+        drift: f64,
     },
-    /// A linear algebraic element: `out = Σ coef_j · in_j`, solved with the
-    /// rest of the network (loops included).
+    /// A linear algebraic element: `out = Σ coef_j · in_j + offset`,
+    /// solved with the rest of the network (loops included).
     Linear {
         /// Coefficient of each input jack.
         coefs: Vec<f64>,
+        /// Output offset, volts (0 ideal).
+        offset: f64,
     },
     /// A constant voltage.
     Constant(f64),
@@ -177,6 +191,14 @@ pub(crate) fn check_gains(label: &str, name: &str, gains: &[u32]) -> Vec<Complai
         }
     }
     out
+}
+
+/// A summer's output offset drawn from the profile (0 V ideal).
+pub(crate) fn drawn_offset(machine: &Machine) -> f64 {
+    machine
+        .profile
+        .amplifier_offset
+        .map_or(0.0, |o| o * machine.profile.draw(machine.index, 2))
 }
 
 /// `in1 … inN`.

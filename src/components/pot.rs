@@ -40,8 +40,10 @@ impl Kind for Pot {
     }
 
     fn compile(&self, machine: &Machine) -> Behaviour {
+        let setting = machine.setting.unwrap_or(0.0);
         Behaviour::Linear {
-            coefs: vec![machine.setting.unwrap_or(0.0)],
+            coefs: vec![machine.profile.delivered(setting, machine.load)],
+            offset: 0.0,
         }
     }
 

@@ -1,4 +1,6 @@
-//! The quarter-square squarer: output `e² / reference` (never negative).
+//! The quarter-square squarer: output `e² / reference` (never negative);
+//! with the machine profile's `squarer_segments`, the diode-segment
+//! approximation of that law.
 //! A meter is a squarer feeding an integrator; the bookkeeping undoes the
 //! `1/reference`.
 
@@ -49,6 +51,48 @@ impl Op for Square {
     }
 }
 
+/// The quarter-square law as the diodes build it: `|e|²/reference` by
+/// chords between `segments + 1` breakpoints evenly spaced over
+/// 0…reference (the last chord extended beyond), so the error is at most
+/// `(reference/segments)²/(4·reference)` volts, at the chords' midpoints.
+#[derive(Debug, Clone, Copy)]
+struct SegmentedSquare {
+    reference: f64,
+    /// Breakpoint spacing, volts.
+    width: f64,
+    /// Last segment's index.
+    last: f64,
+}
+
+impl SegmentedSquare {
+    /// The chord's segment index and slope at `|e|`.
+    #[inline]
+    fn segment(&self, a: f64) -> (f64, f64) {
+        let i = (a / self.width).floor().clamp(0.0, self.last);
+        // Chord from (iw)² to ((i+1)w)², over the reference.
+        (i, (2.0 * i + 1.0) * self.width / self.reference)
+    }
+}
+
+impl Op for SegmentedSquare {
+    fn name(&self) -> &'static str {
+        "square (diode segments)"
+    }
+
+    #[inline]
+    fn eval(&self, inputs: &[f64], _clock: Clock) -> f64 {
+        let a = inputs[0].abs();
+        let (i, slope) = self.segment(a);
+        let x0 = i * self.width;
+        x0 * x0 / self.reference + slope * (a - x0)
+    }
+
+    fn slopes(&self, inputs: &[f64], slopes: &mut [f64]) {
+        let (_, slope) = self.segment(inputs[0].abs());
+        slopes[0] = slope * inputs[0].signum();
+    }
+}
+
 impl Kind for Squarer {
     fn name(&self) -> &str {
         &self.name
@@ -71,10 +115,17 @@ impl Kind for Squarer {
     }
 
     fn compile(&self, machine: &Machine) -> Behaviour {
-        Behaviour::Nonlinear {
-            op: Arc::new(Square {
-                reference: machine.reference,
+        let reference = machine.reference;
+        let op: Arc<dyn Op> = match machine.profile.squarer_segments {
+            None => Arc::new(Square { reference }),
+            Some(n) => Arc::new(SegmentedSquare {
+                reference,
+                width: reference / f64::from(n),
+                last: f64::from(n) - 1.0,
             }),
+        };
+        Behaviour::Nonlinear {
+            op,
             inputs: vec![vec![(0, 1.0)]],
         }
     }

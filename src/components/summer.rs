@@ -47,9 +47,12 @@ impl Kind for Summer {
         super::check_gains(self.label(), &self.name, &self.inputs)
     }
 
-    fn compile(&self, _machine: &Machine) -> Behaviour {
+    fn compile(&self, machine: &Machine) -> Behaviour {
+        let gains: Vec<f64> = self.inputs.iter().map(|&g| f64::from(g)).collect();
+        let factor = machine.profile.summer_factor(&gains);
         Behaviour::Linear {
-            coefs: self.inputs.iter().map(|&g| -f64::from(g)).collect(),
+            coefs: gains.iter().map(|g| -g * factor).collect(),
+            offset: super::drawn_offset(machine),
         }
     }
 

@@ -30,6 +30,7 @@ pub fn compile_with(b: &LoadedBoard, overrides: &[(&str, f64)]) -> Result<Progra
         sheet: None,
         overrides: overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
         sets: Vec::new(),
+        profile: None,
     };
     compiler::compile(b, &settings)
 }
@@ -84,6 +85,7 @@ pub fn airplane(sheet: &str, k: [f64; 4]) -> Program {
             sheet: Some(&s),
             overrides: vec![],
             sets,
+            profile: None,
         },
     )
     .unwrap_or_else(|e| panic!("{e}"))

@@ -10,6 +10,7 @@ mod helpers;
 mod linear;
 mod multiplier;
 mod numeric_inputs;
+mod profile;
 mod properties;
 mod rejections;
 mod robustness;
