@@ -7,6 +7,7 @@ mod conventions;
 mod exact;
 mod fig3;
 mod helpers;
+mod imperfections;
 mod linear;
 mod multiplier;
 mod numeric_inputs;
