@@ -158,6 +158,9 @@ fn read(
     ))
 }
 
+/// The values of [`QUANTITIES`] (`None`: no reading).
+type Quantities = [Option<f64>; 4];
+
 /// The four quantities for one profile, read at the ideal settle times.
 fn quantities(
     board: &LoadedBoard,
@@ -165,7 +168,7 @@ fn quantities(
     profile: &Profile,
     best: [f64; 4],
     times: Option<(f64, f64)>,
-) -> Result<([Option<f64>; 4], (f64, f64)), String> {
+) -> Result<(Quantities, (f64, f64)), String> {
     let (n0, r0, t0) = read(board, sheet, profile, [0.0; 4], times.map(|t| t.0))?;
     let (_, rb, tb) = read(board, sheet, profile, best, times.map(|t| t.1))?;
     let reduction = match (r0, rb) {
