@@ -9,6 +9,7 @@ use std::fmt::Write;
 
 use crate::board::{Law, LoadedBoard, TimeSpec};
 use crate::components::{SheetContext, SheetLine};
+use crate::profile::Profile;
 use crate::program::ParamValue;
 
 /// Renders the setting sheet of a board with the given pot settings (name →
@@ -143,6 +144,68 @@ pub fn setting_sheet(
             s,
             "OPEN JACKS     {} (wired to nothing on this board)",
             open.join(", ")
+        );
+    }
+    s
+}
+
+/// The MACHINE PROFILE section: which imperfections are on.
+pub fn profile_section(profile: &Profile) -> String {
+    let lines = profile.describe();
+    if lines.is_empty() {
+        "MACHINE PROFILE ideal (no imperfections)\n".to_string()
+    } else {
+        let mut s = String::from("MACHINE PROFILE\n");
+        for l in lines {
+            let _ = writeln!(s, "  {l}");
+        }
+        s
+    }
+}
+
+/// The operator's "pot setting under load": for each pot, the ratio it
+/// should deliver, the ratio it delivers if set to that value under load,
+/// and the dial setting that delivers the intended ratio.
+pub fn loaded_dials(
+    profile: &Profile,
+    loads: &[(String, f64)],
+    pots: &BTreeMap<String, (f64, String)>,
+) -> String {
+    let mut s = String::new();
+    match profile.pot_loading {
+        Some(l) => {
+            let _ = writeln!(
+                s,
+                "POT SETTINGS UNDER LOAD  (pots of {} Ω; inputs of {} Ω / gain)",
+                l.pot_ohms, l.feedback_ohms
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "POT SETTINGS UNDER LOAD  (no pot loading in this machine profile: every dial reads its ratio)"
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  {:<8} {:>10} {:>10} {:>14} {:>10}",
+        "pot", "ratio", "load R/RL", "if set so", "set dial"
+    );
+    for (name, load) in loads {
+        let Some((intended, _)) = pots.get(name) else {
+            let _ = writeln!(s, "  {name:<8} {:>10}", "NOT SET");
+            continue;
+        };
+        let unloaded = Profile {
+            pot_digits: None,
+            ..profile.clone()
+        };
+        let delivered = unloaded.delivered(*intended, *load);
+        let dial = Profile::dial_for(*intended, *load);
+        let _ = writeln!(
+            s,
+            "  {name:<8} {intended:>10.4} {load:>10.4} {delivered:>14.6} {dial:>10.4}"
         );
     }
     s

@@ -30,6 +30,36 @@ use crate::diagnostics::{Problems, SourceText};
 use crate::profile::Profile;
 use crate::program::Program;
 
+/// Each pot's load under the profile in force: its resistance over that of
+/// the inputs it feeds ([`Profile::load_of`]; 0 without pot loading), for
+/// the operator's "pot setting under load" ([`Profile::dial_for`]).
+pub fn pot_loads<'a>(
+    board: &'a LoadedBoard,
+    settings: &Settings<'a>,
+) -> Result<(Profile, Vec<(String, f64)>), Problems> {
+    let mut c = Compiler::new(board, settings);
+    c.check_names();
+    c.check_profile(settings);
+    let pots = c.pot_settings(settings);
+    let feeds = c.wire();
+    if !c.problems.0.is_empty() {
+        return Err(c.problems);
+    }
+    let loads = (0..board.file.components.len())
+        .filter(|&i| {
+            matches!(
+                board.file.components[i],
+                crate::components::ComponentSpec::Pot(_)
+            )
+        })
+        .map(|i| {
+            let name = board.file.components[i].name().to_string();
+            (name, c.machine(i, &pots, &feeds).load)
+        })
+        .collect();
+    Ok((c.profile.clone(), loads))
+}
+
 /// Compiles a board with its pot settings.
 pub fn compile<'a>(board: &'a LoadedBoard, settings: &Settings<'a>) -> Result<Program, Problems> {
     Compiler::new(board, settings).run(settings)

@@ -125,7 +125,8 @@ impl<'a> Compiler<'a> {
     ) -> Machine<'_> {
         let comps = &self.file.components;
         let setting = pots.get(comps[i].name()).map(|p| p.0);
-        let load = if setting.is_some() && self.profile.pot_loading.is_some() {
+        let is_pot = matches!(comps[i], crate::components::ComponentSpec::Pot(_));
+        let load = if is_pot && self.profile.pot_loading.is_some() {
             // The gains of every jack this pot feeds (1 for jacks without one).
             let gains: Vec<f64> = feeds
                 .iter()

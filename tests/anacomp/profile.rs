@@ -255,3 +255,25 @@ fn the_1960_machine_is_reproducible() {
     let i = engine::run(&ideal);
     assert_ne!(a.meters, i.meters, "the imperfections show in the readings");
 }
+
+#[test]
+fn the_loaded_pot_table_gives_the_dial_that_delivers_the_intended_ratio() {
+    let b = board::parse_board(&ramp_board(0.5, 10), Path::new("ramp.ron")).unwrap();
+    let settings = Settings {
+        profile: Some(Profile::machine_1960(0)),
+        ..Settings::default()
+    };
+    let (profile, loads) = compiler::pot_loads(&b, &settings).unwrap();
+    // A 30 kΩ pot into a gain-10 input of a 1 MΩ-feedback amplifier.
+    assert_eq!(loads, vec![("P".to_string(), 0.3)]);
+    let pots = compiler::pot_table(&b.file, &settings)
+        .into_iter()
+        .map(|(k, (v, o))| (k, (v, o.describe(None))))
+        .collect();
+    let text = anacomp::sheet::loaded_dials(&profile, &loads, &pots);
+    // d(0.5) = 0.5/(1 + 0.3·0.25) = 0.465116; the dial for 0.5 solves d(k) = 0.5.
+    let dial = Profile::dial_for(0.5, 0.3);
+    assert!(text.contains("0.465116"), "{text}");
+    assert!(text.contains(&format!("{dial:.4}")), "{text}");
+    assert_rel(dial / (1.0 + 0.3 * dial * (1.0 - dial)), 0.5, 1e-12, "dial");
+}
