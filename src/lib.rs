@@ -19,6 +19,7 @@ pub mod engine;
 pub mod linear;
 pub mod output;
 pub mod plots;
+pub mod present;
 pub mod program;
 pub mod quadrature;
 pub mod reference;

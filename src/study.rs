@@ -490,11 +490,8 @@ impl Study<'_> {
     }
 }
 
-/// A number to four significant figures, for logs and reports.
+/// A number to four significant figures, for logs and reports (see
+/// [`present::sig`](crate::present::sig)).
 pub fn sig(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
-    format!("{v:.digits$}")
+    crate::present::sig(v, 4)
 }
