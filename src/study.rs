@@ -8,6 +8,7 @@ use rayon::prelude::*;
 use crate::board::{LoadedBoard, LoadedSheet};
 use crate::bookkeeping;
 use crate::compiler::{self, Settings};
+use crate::diagnostics::{Problem, locate_in};
 use crate::engine::{self, Stop};
 use crate::linear::{ModeInfo, Stability};
 use crate::program::Program;
@@ -71,7 +72,9 @@ pub enum Objective {
 }
 
 impl Evaluation {
-    /// The objective's value, or `None` if the evaluation is not valid.
+    /// The objective's value, or `None` if the evaluation is not valid or
+    /// the value is not a finite number (a criterion weighing a meter that
+    /// has no reading).
     pub fn value(&self, objective: Objective) -> Option<f64> {
         if self.status != Status::Valid {
             return None;
@@ -80,6 +83,7 @@ impl Evaluation {
             Objective::Criterion0 => self.criteria.first().map(|c| c.machine),
             Objective::Meter(i) => self.machine.get(i).copied(),
         }
+        .filter(|v| v.is_finite())
     }
 }
 
@@ -153,14 +157,7 @@ impl<'a> Study<'a> {
         time: f64,
     ) -> Result<(Program, engine::Run), String> {
         let p = self.program(sets)?;
-        let mut request = engine::RunRequest::new(&p);
-        request.options.max_time = time;
-        request.options.settle_window = 2.0 * time;
-        request.channels = p
-            .meters
-            .iter()
-            .map(|m| p.variables[m.variable].at)
-            .collect();
+        let request = transient_request(&p, time)?;
         let run = engine::run_with(&p, &request);
         Ok((p, run))
     }
@@ -188,48 +185,91 @@ impl<'a> Study<'a> {
     }
 }
 
+/// The request of a transient of `p` over `time` macsecs: the board's
+/// options run for `time` without settling, the recorder on every metered
+/// variable; refused (with how to fix it) if `time` is not a usable length
+/// for the board's step, as [`RunOptions::check`](crate::program::RunOptions::check) says.
+pub fn transient_request(p: &Program, time: f64) -> Result<engine::RunRequest, String> {
+    let mut request = engine::RunRequest::new(p);
+    request.options.max_time = time;
+    request.options.settle_window = (2.0 * time).min(f64::MAX);
+    request.channels = p
+        .meters
+        .iter()
+        .map(|m| p.variables[m.variable].at)
+        .collect();
+    request.options.check()?;
+    Ok(request)
+}
+
+/// Most points a sweep range may have.
+pub const MAX_SWEEP_POINTS: usize = 10_001;
+
 /// Parses `FROM:TO:STEP` into the values `FROM, FROM+STEP, …, TO`, checked
-/// up front: a positive step, `TO ≥ FROM`, a whole number of steps, at most
-/// 10 000 points.
+/// up front, each refusal with its reason: finite bounds, a positive,
+/// finite and normal (not subnormal) step, `TO ≥ FROM`, at most
+/// [`MAX_SWEEP_POINTS`] points, a whole number of steps, and points that
+/// stay apart when rounded to 12 significant digits.
 pub fn parse_range(text: &str) -> Result<Vec<f64>, String> {
     let parts: Vec<&str> = text.split(':').collect();
     let [from, to, step] = parts.as_slice() else {
         return Err(format!("`{text}` is not FROM:TO:STEP (e.g. 0:1:0.05)"));
     };
-    let num = |s: &str| {
-        s.trim()
-            .parse::<f64>()
-            .map_err(|_| format!("`{s}` in `{text}` is not a number"))
+    let num = |s: &str| match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!("`{s}` in `{text}` is not a finite number")),
+        Err(_) => Err(format!("`{s}` in `{text}` is not a number")),
     };
     let (from, to, step) = (num(from)?, num(to)?, num(step)?);
-    if !(step > 0.0 && step.is_finite()) {
-        return Err(format!("the step in `{text}` must be positive"));
+    if step <= 0.0 {
+        return Err(format!("the step {step} in `{text}` must be positive"));
+    }
+    if !step.is_normal() {
+        return Err(format!(
+            "the step {step:e} in `{text}` is subnormal (below {:e}): too small to step by",
+            f64::MIN_POSITIVE
+        ));
     }
     if to < from {
         return Err(format!("`{text}` runs backwards: TO must be at least FROM"));
     }
     let n = ((to - from) / step).round();
+    if n >= MAX_SWEEP_POINTS as f64 {
+        let count = crate::present::finite(n + 1.0)
+            .map_or("more than 10³⁰⁸".into(), |c| crate::present::sig(c, 4));
+        return Err(format!(
+            "`{text}` has {count} points; at most {MAX_SWEEP_POINTS}"
+        ));
+    }
     if ((from + n * step) - to).abs() > 1e-9 * step.max(to.abs()) {
         return Err(format!(
             "`{text}`: TO − FROM is not a whole number of steps"
         ));
     }
-    if n > 10_000.0 {
-        return Err(format!("`{text}` has {} points; at most 10 001", n + 1.0));
+    // Exact decimals: each value from its index, rounded to 12 digits; a
+    // point within rounding of zero is zero.
+    let values: Vec<f64> = (0..=n as usize)
+        .map(|i| from + i as f64 * step)
+        .map(|v| {
+            if v.abs() < 1e-9 * step {
+                0.0
+            } else {
+                round12(v)
+            }
+        })
+        .collect();
+    if values.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(format!(
+            "the step in `{text}` is too small for its bounds: points 12 significant digits apart at least are needed"
+        ));
     }
-    // Exact decimals: each value from its index, rounded to 12 digits.
-    Ok((0..=n as usize)
-        .map(|i| round12(from + i as f64 * step))
-        .collect())
+    Ok(values)
 }
 
+/// `v` rounded to 12 significant digits (through its decimal text, so no
+/// power of ten overflows for tiny or huge values).
 fn round12(v: f64) -> f64 {
-    if v == 0.0 {
-        return 0.0;
-    }
-    let digits = 12 - v.abs().log10().ceil() as i32;
-    let f = 10f64.powi(digits);
-    (v * f).round() / f
+    format!("{v:.11e}").parse().unwrap_or(v)
 }
 
 /// The gains the optimisers vary, in order.
@@ -240,14 +280,43 @@ pub const GAINS: [&str; 4] = ["K1", "K2", "K3", "K4"];
 pub struct Ranges(pub [(f64, f64); 4]);
 
 impl Ranges {
-    /// The ranges a pot sheet's `search` gives for K1–K4.
+    /// The ranges a pot sheet's `search` gives for K1–K4, each finite with
+    /// `LOW < HIGH`; a range that is not is refused at its place in the
+    /// sheet (file, line:column, key).
     pub fn from_sheet(sheet: Option<&LoadedSheet>) -> Result<Self, String> {
-        let search = sheet.map(|s| s.sheet.search.clone()).unwrap_or_default();
+        let Some(sheet) = sheet else {
+            return Err(
+                "no pot sheet: the optimisers search the ranges of a sheet's `search`; give one with --pots SHEET"
+                    .into(),
+            );
+        };
+        let search = &sheet.sheet.search;
         let mut r = [(0.0, 0.0); 4];
         for (i, g) in GAINS.iter().enumerate() {
-            r[i] = *search.get(*g).ok_or_else(|| {
-                format!("the pot sheet gives no search range for {g}; add `search: {{ \"{g}\": (LOW, HIGH), … }}`")
-            })?;
+            let Some(&(low, high)) = search.get(*g) else {
+                return Err(format!(
+                    "{}: the pot sheet gives no search range for {g}; add `search: {{ \"{g}\": (LOW, HIGH), … }}`",
+                    sheet.source.path.display()
+                ));
+            };
+            if !(low.is_finite() && high.is_finite() && low < high) {
+                let why = if !(low.is_finite() && high.is_finite()) {
+                    "its bounds must be finite numbers"
+                } else if low > high {
+                    "it runs backwards: LOW must be below HIGH"
+                } else {
+                    "it is empty: LOW must be below HIGH"
+                };
+                let (src, (l, c)) = locate_in(&[&sheet.source], "search", g, 0);
+                return Err(Problem::new(format!("search range ({low}, {high}): {why}"))
+                    .at(src, l, c)
+                    .component(*g)
+                    .with_hint(format!(
+                        "give {g} as (LOW, HIGH) with LOW < HIGH, e.g. (0.0, 1.0)"
+                    ))
+                    .to_string());
+            }
+            r[i] = (low, high);
         }
         Ok(Ranges(r))
     }
