@@ -9,10 +9,10 @@ use crate::bookkeeping;
 use crate::engine::{self, Run};
 use crate::linear::{FrequencyModel, LinearError, LinearModel, ModeInfo, exact_physical};
 use crate::plots::{curves, squared};
+use crate::present::{NO_READING, finite, sig};
 use crate::program::Program;
 use crate::render::Chart;
 use crate::spectrum::Spectrum;
-use crate::study::sig;
 
 /// One meter checked three ways, plus what the spectra beyond the paper give.
 #[derive(Debug, Clone)]
@@ -94,21 +94,52 @@ pub struct CheckResult {
 
 impl CheckResult {
     /// The largest relative difference between the methods (RK4 vs
-    /// Lyapunov, frequency domain vs Lyapunov); infinite if the run failed.
-    pub fn worst_difference(&self) -> f64 {
-        if !self.run_valid {
-            return f64::INFINITY;
+    /// Lyapunov, frequency domain vs Lyapunov), or why there is nothing to
+    /// compare: no meters, a run that is not valid, or a meter without an
+    /// RK4 or Lyapunov value.
+    pub fn worst_difference(&self) -> Result<f64, String> {
+        if self.meters.is_empty() {
+            return Err("the board has no meters, so there is nothing to check".into());
         }
-        self.meters
-            .iter()
-            .flat_map(|m| {
-                [
-                    Some(m.relative(m.rk4, m.lyapunov)),
-                    m.frequency.map(|f| m.relative(f, m.lyapunov)),
-                ]
-            })
-            .flatten()
-            .fold(0.0, f64::max)
+        if !self.run_valid {
+            return Err(
+                "the RK4 run is not valid (unstable, diverged, overloaded or not settled), so it has no readings to compare"
+                    .into(),
+            );
+        }
+        let mut worst = 0.0f64;
+        for m in &self.meters {
+            if !m.rk4.is_finite() {
+                return Err(format!(
+                    "meter {} has no RK4 reading (a pot in its chain is at 0)",
+                    m.name
+                ));
+            }
+            if !m.lyapunov.is_finite() {
+                return Err(format!(
+                    "meter {} has no Lyapunov value (the board is unstable, or a pot in its chain is at 0)",
+                    m.name
+                ));
+            }
+            if m.frequency.is_some_and(|f| !f.is_finite()) {
+                return Err(format!(
+                    "meter {}: the frequency-domain mean square is not a finite number",
+                    m.name
+                ));
+            }
+            for d in std::iter::once(m.relative(m.rk4, m.lyapunov))
+                .chain(m.frequency.map(|f| m.relative(f, m.lyapunov)))
+            {
+                if !d.is_finite() {
+                    return Err(format!(
+                        "meter {}: the difference of the methods is not a finite number",
+                        m.name
+                    ));
+                }
+                worst = worst.max(d);
+            }
+        }
+        Ok(worst)
     }
 }
 
@@ -226,10 +257,25 @@ pub fn check(p: &Program) -> Result<CheckResult, LinearError> {
 }
 
 fn rel(m: &MeterCheck, a: f64, b: f64) -> String {
-    if !a.is_finite() || !b.is_finite() {
-        "—".into()
+    match finite(m.relative(a, b)) {
+        Some(d) if a.is_finite() && b.is_finite() => format!("{d:.1e}"),
+        _ => "—".into(),
+    }
+}
+
+/// A value in exponent form to `decimals`, or "no reading" if it is not
+/// finite (or missing).
+fn e_form(v: Option<f64>, decimals: usize) -> String {
+    v.and_then(finite)
+        .map_or(NO_READING.into(), |v| format!("{v:.decimals$e}"))
+}
+
+/// An imaginary part with its sign, e.g. `+0.5`.
+fn signed(v: f64) -> String {
+    if v < 0.0 {
+        sig(v, 6)
     } else {
-        format!("{:.1e}", m.relative(a, b))
+        format!("+{}", sig(v, 6))
     }
 }
 
@@ -242,11 +288,11 @@ pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
     for m in &r.modes {
         let _ = writeln!(
             s,
-            "          λ = {:>11.5} {:+.5}i   ω = {:.5} rad/{unit}   ζ = {:>7.4}   {}",
-            m.lambda.re,
-            m.lambda.im,
-            m.omega,
-            m.zeta,
+            "          λ = {:>11} {:>12}i   ω = {} rad/{unit}   ζ = {:>7}   {}",
+            sig(m.lambda.re, 6),
+            signed(m.lambda.im),
+            sig(m.omega, 6),
+            sig(m.zeta, 4),
             if m.is_stable() { "stable" } else { "UNSTABLE" }
         );
     }
@@ -264,23 +310,24 @@ pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
     for m in &r.meters {
         let _ = writeln!(
             s,
-            "{:<8} {:<8} {:>15.9e} {:>15.9e} {:>15} {:>9} {:>9}",
+            "{:<8} {:<8} {:>15} {:>15} {:>15} {:>9} {:>9}",
             m.name,
             m.variable,
-            m.rk4,
-            m.lyapunov,
-            m.frequency.map_or("—".into(), |f| format!("{f:.9e}")),
+            e_form(Some(m.rk4), 9),
+            e_form(Some(m.lyapunov), 9),
+            m.frequency.map_or("—".into(), |f| e_form(Some(f), 9)),
             rel(m, m.rk4, m.lyapunov),
             m.frequency.map_or("—".into(), |f| rel(m, f, m.lyapunov))
         );
     }
-    let worst = r.worst_difference();
-    let _ = writeln!(
-        s,
-        "agreement {} (worst {:.1e}, tolerance {tolerance:e})",
-        if worst <= tolerance { "OK" } else { "FAILED" },
-        worst
-    );
+    let _ = match r.worst_difference() {
+        Ok(worst) => writeln!(
+            s,
+            "agreement {} (worst {worst:.1e}, tolerance {tolerance:e})",
+            if worst <= tolerance { "OK" } else { "FAILED" },
+        ),
+        Err(why) => writeln!(s, "agreement not judged: {why}"),
+    };
     if let Some(note) = &r.frequency_note {
         let _ = writeln!(s, "frequency domain: {note}");
     } else {
@@ -298,10 +345,10 @@ pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
                 s,
                 "  input {}: the board's A e^(−bt), A = {}, b = {}/{unit}, stands for σ² = {} with scale λ = {} {unit}",
                 r.input,
-                sig(*amplitude),
-                sig(*rate),
-                sig(*variance),
-                sig(*scale)
+                sig(*amplitude, 4),
+                sig(*rate, 4),
+                sig(*variance, 4),
+                sig(*scale, 4)
             );
         }
         let _ = writeln!(
@@ -311,18 +358,20 @@ pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
         );
         for m in &r.meters {
             let d = |v: Option<f64>| match (v, m.frequency) {
-                (Some(a), Some(b)) if b != 0.0 => format!("{:+.1} %", 100.0 * (a / b - 1.0)),
+                (Some(a), Some(b)) if b != 0.0 && finite(a / b).is_some() => {
+                    format!("{:+.1} %", 100.0 * (a / b - 1.0))
+                }
                 _ => "—".into(),
             };
-            let n0 = |v: Option<f64>| v.map_or("∞".into(), |x| format!("{x:.4e}"));
+            let n0 = |v: Option<f64>| v.map_or("∞".into(), |x| e_form(Some(x), 4));
             let _ = writeln!(
                 s,
                 "{:<8} {:>14} {:>14} {:>9} {:>14} {:>9} {:>12} {:>12}",
                 m.name,
-                m.frequency.map_or("—".into(), |v| format!("{v:.6e}")),
-                m.dryden.map_or("—".into(), |v| format!("{v:.6e}")),
+                m.frequency.map_or("—".into(), |v| e_form(Some(v), 6)),
+                m.dryden.map_or("—".into(), |v| e_form(Some(v), 6)),
                 d(m.dryden),
-                m.von_karman.map_or("—".into(), |v| format!("{v:.6e}")),
+                m.von_karman.map_or("—".into(), |v| e_form(Some(v), 6)),
                 d(m.von_karman),
                 n0(m.n0_exponential),
                 n0(m.n0_dryden)
@@ -335,9 +384,9 @@ pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
         for m in &r.meters {
             let _ = writeln!(
                 s,
-                "duhamel   {}: Eq. 10 over the Eq. A8 step response vs the RK4 trace: {:.1e} of peak",
+                "duhamel   {}: Eq. 10 over the Eq. A8 step response vs the RK4 trace: {} of peak",
                 m.name,
-                m.duhamel_difference()
+                e_form(Some(m.duhamel_difference()), 1)
             );
         }
     }

@@ -1,5 +1,14 @@
 //! The `anacomp` command line: argument definitions and glue over the
 //! library. No numerics live here.
+//!
+//! Exit codes, as README documents them: 0 good; 1 bad input in a file (a
+//! board or sheet with a problem, a file that cannot be read or written);
+//! 2 bad command line (clap's own errors and every [`UsageError`]: a value
+//! that is not finite or out of range, a setting the board refuses, an
+//! output name or directory that cannot be used); 3 a run overloaded,
+//! diverged or did not settle; 4 `check` failed. Every command-line value is
+//! checked where it enters, and output names and directories before any
+//! work starts.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -11,16 +20,29 @@ use anacomp::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::bookkeeping::{self, Reading};
 use anacomp::check;
 use anacomp::compiler::{self, Settings};
+use anacomp::diagnostics::{Problem, Problems};
 use anacomp::engine::{self, Run, RunOptions, RunRequest, Stop};
 use anacomp::output;
 use anacomp::plots;
+use anacomp::present::{self, NO_READING, exact, finite, reading, reading_because};
 use anacomp::program::Program;
 use anacomp::render;
 use anacomp::sheet;
-use anacomp::study::{self, Ranges, Status, Study, sig};
+use anacomp::study::{self, Ranges, Status, Study};
 
 /// Where the shipped boards live.
 const BOARDS: &str = "patchboards";
+
+/// Exit code of a bad command line (as clap's own errors).
+const EXIT_USAGE: u8 = 2;
+/// Exit code of a run that overloaded, diverged or did not settle.
+const EXIT_RUN: u8 = 3;
+/// Exit code of a failed `check`.
+const EXIT_CHECK: u8 = 4;
+
+/// `reproduce --threads` accepts up to this many worker threads, or the
+/// number of cores if there are more.
+const MAX_THREADS: usize = 64;
 
 /// A virtual 1960 analogue computer: patch a board, set the pots, run it,
 /// read the integral-square meters.
@@ -60,8 +82,9 @@ struct ReproduceArgs {
     /// Directory for report.md and its PNGs.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
+    /// Worker threads (default: all cores; at most 64, or the number of
+    /// cores if more).
+    #[arg(long, value_parser = parse_threads, allow_negative_numbers = true)]
     threads: Option<usize>,
 }
 
@@ -70,14 +93,14 @@ struct SweepArgs {
     /// Patchboard file (RON).
     board: PathBuf,
     #[command(flatten)]
-    pots: PotArgs,
+    setting: SettingArgs,
     /// The parameter and its range, e.g. --vary K1=-0.1:1:0.02.
     #[arg(long, value_name = "NAME=FROM:TO:STEP")]
     vary: String,
     /// Directory for the CSV and PNG.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// File stem for the outputs (default: sweep_NAME).
+    /// File stem for the outputs, a plain file name (default: sweep_NAME).
     #[arg(long)]
     name: Option<String>,
 }
@@ -87,18 +110,18 @@ struct TransientArgs {
     /// Patchboard file (RON).
     board: PathBuf,
     #[command(flatten)]
-    pots: PotArgs,
+    setting: SettingArgs,
     /// The parameter and its values, e.g. --vary K3=0,3000.
     #[arg(long, value_name = "NAME=V1,V2,…")]
     vary: String,
     /// Directory for the PNG.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// File stem for the PNG (default: transient_NAME).
+    /// File stem for the PNG, a plain file name (default: transient_NAME).
     #[arg(long)]
     name: Option<String>,
-    /// Machine time to show, macsecs.
-    #[arg(long, default_value_t = 30.0)]
+    /// Machine time to show, macsecs (positive).
+    #[arg(long, default_value_t = 30.0, value_parser = parse_macsecs, allow_negative_numbers = true)]
     time: f64,
 }
 
@@ -106,8 +129,10 @@ struct TransientArgs {
 struct OptimizeArgs {
     /// Patchboard file (RON).
     board: PathBuf,
-    #[command(flatten)]
-    pots: PotArgs,
+    /// Pot sheet file with the dial settings and the `search` ranges of
+    /// K1–K4.
+    #[arg(long, value_name = "SHEET")]
+    pots: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -115,9 +140,10 @@ struct CheckArgs {
     /// Patchboard file (RON).
     board: PathBuf,
     #[command(flatten)]
-    pots: PotArgs,
-    /// Largest relative difference allowed between the methods.
-    #[arg(long, default_value_t = 1e-6)]
+    panel: PanelArgs,
+    /// Largest relative difference allowed between the methods (finite, not
+    /// negative).
+    #[arg(long, default_value_t = 1e-6, value_parser = parse_tolerance, allow_negative_numbers = true)]
     tolerance: f64,
     /// Directory for the PNGs.
     #[arg(long, default_value = "out")]
@@ -127,28 +153,28 @@ struct CheckArgs {
     no_plot: bool,
 }
 
+/// The pot sheet and the parameter values: what every command that
+/// evaluates settings takes.
 #[derive(Args, Debug, Clone)]
-struct PotArgs {
+struct SettingArgs {
     /// Pot sheet file with the dial settings (overrides the board's own).
     #[arg(long, value_name = "SHEET")]
     pots: Option<PathBuf>,
-    /// Set one pot, e.g. --pot P1=0.1250 (repeatable; applied last).
-    #[arg(long = "pot", value_name = "NAME=VALUE", value_parser = parse_assignment)]
-    pot: Vec<(String, f64)>,
     /// Set a physical parameter, e.g. --set K3=250 (repeatable); its pots
     /// follow through the scale factors.
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
     set: Vec<(String, f64)>,
 }
 
-impl PotArgs {
-    fn settings<'a>(&self, sheet: Option<&'a LoadedSheet>) -> Settings<'a> {
-        Settings {
-            sheet,
-            overrides: self.pot.clone(),
-            sets: self.set.clone(),
-        }
-    }
+/// The settings and single pots: what the commands that patch one setting
+/// (`run`, `show`, `check`) take.
+#[derive(Args, Debug, Clone)]
+struct PanelArgs {
+    #[command(flatten)]
+    setting: SettingArgs,
+    /// Set one pot, e.g. --pot P1=0.1250 (repeatable; applied last).
+    #[arg(long = "pot", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pot: Vec<(String, f64)>,
 }
 
 #[derive(Args, Debug)]
@@ -156,7 +182,7 @@ struct RunArgs {
     /// Patchboard file (RON).
     board: PathBuf,
     #[command(flatten)]
-    pots: PotArgs,
+    panel: PanelArgs,
     /// Directory for the PNG (and CSV) files.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -169,11 +195,11 @@ struct RunArgs {
     /// Show the chain of factors from each meter's volts to physical units.
     #[arg(long)]
     explain: bool,
-    /// Override the board's RK4 step (macsecs).
-    #[arg(long, value_name = "MACSECS")]
+    /// Override the board's RK4 step (macsecs; at least 1e-6).
+    #[arg(long, value_name = "MACSECS", value_parser = parse_macsecs, allow_negative_numbers = true)]
     step: Option<f64>,
-    /// Override the board's longest run (macsecs).
-    #[arg(long, value_name = "MACSECS")]
+    /// Override the board's longest run (macsecs; at least one step).
+    #[arg(long, value_name = "MACSECS", value_parser = parse_macsecs, allow_negative_numbers = true)]
     max_time: Option<f64>,
 }
 
@@ -182,7 +208,19 @@ struct ShowArgs {
     /// Patchboard file (RON).
     board: PathBuf,
     #[command(flatten)]
-    pots: PotArgs,
+    panel: PanelArgs,
+}
+
+/// A command-line value that cannot be used: exits 2, as clap's own errors.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct UsageError(String);
+
+/// Returns a [`UsageError`] from the enclosing function.
+macro_rules! usage {
+    ($($arg:tt)*) => {
+        return Err(UsageError(format!($($arg)*)).into())
+    };
 }
 
 /// `println!` that returns an error instead of panicking when stdout is
@@ -202,14 +240,69 @@ macro_rules! out_raw {
     }};
 }
 
+/// A finite number.
+fn parse_finite(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) => Err(format!("{v} is not a finite number")),
+        Err(_) => Err(format!("`{s}` is not a number")),
+    }
+}
+
+/// A length of machine time: positive and finite (whether it is usable
+/// with the board's step is checked with the board).
+fn parse_macsecs(s: &str) -> Result<f64, String> {
+    let v = parse_finite(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} macsecs: a length of machine time must be positive"
+        ))
+    }
+}
+
+/// A tolerance: finite and not negative.
+fn parse_tolerance(s: &str) -> Result<f64, String> {
+    let v = parse_finite(s)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: a tolerance cannot be negative"))
+    }
+}
+
+/// The most worker threads `reproduce` takes here.
+fn max_threads() -> usize {
+    std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .max(MAX_THREADS)
+}
+
+/// A number of worker threads: 1 up to [`max_threads`].
+fn parse_threads(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a whole number of threads"))?;
+    let max = max_threads();
+    if n == 0 {
+        Err("at least one worker thread is needed".into())
+    } else if n > max {
+        Err(format!(
+            "{n} threads is more than the {max} allowed ({MAX_THREADS}, or the number of cores if more)"
+        ))
+    } else {
+        Ok(n)
+    }
+}
+
+/// `NAME=VALUE` with a finite value.
 fn parse_assignment(s: &str) -> Result<(String, f64), String> {
     let (name, value) = s
         .split_once('=')
         .ok_or_else(|| format!("`{s}` is not NAME=VALUE (e.g. P1=0.25)"))?;
-    let v: f64 = value
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{value}` in `{s}` is not a number"))?;
+    let v = parse_finite(value).map_err(|why| format!("`{s}`: {why}"))?;
     Ok((name.trim().to_string(), v))
 }
 
@@ -236,7 +329,11 @@ fn main() -> ExitCode {
                 return ExitCode::SUCCESS;
             }
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            if e.chain().any(|c| c.is::<UsageError>()) {
+                ExitCode::from(EXIT_USAGE)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }
@@ -258,22 +355,96 @@ fn default_boards() -> PathBuf {
     }
 }
 
-fn load(board: &Path, pots: &PotArgs) -> Result<(LoadedBoard, Option<LoadedSheet>)> {
+/// Loads the board and the pot sheet, if one is given.
+fn load(board: &Path, sheet: Option<&Path>) -> Result<(LoadedBoard, Option<LoadedSheet>)> {
     let b = board::load_board(board).map_err(anyhow::Error::new)?;
-    let s = match &pots.pots {
+    let s = match sheet {
         Some(p) => Some(board::load_sheet(p).map_err(anyhow::Error::new)?),
         None => None,
     };
     Ok((b, s))
 }
 
-fn compile<'a>(b: &'a LoadedBoard, s: Option<&'a LoadedSheet>, pots: &PotArgs) -> Result<Program> {
-    compiler::compile(b, &pots.settings(s)).map_err(anyhow::Error::new)
+/// The compiler's settings: the sheet, `--pot` overrides and `--set` values.
+fn settings<'a>(
+    sheet: Option<&'a LoadedSheet>,
+    pots: &[(String, f64)],
+    sets: &[(String, f64)],
+) -> Settings<'a> {
+    Settings {
+        sheet,
+        overrides: pots.to_vec(),
+        sets: sets.to_vec(),
+    }
+}
+
+/// The problems of a compile with the command line's `pots` and `sets` that
+/// the board and sheet alone do not have, and whether those alone compile.
+fn command_line_share(
+    b: &LoadedBoard,
+    s: Option<&LoadedSheet>,
+    with: &Problems,
+    given: bool,
+) -> (Vec<Problem>, bool) {
+    if !given {
+        return (Vec::new(), false);
+    }
+    match compiler::compile(b, &settings(s, &[], &[])) {
+        Ok(_) => (with.0.clone(), true),
+        Err(alone) => (
+            with.0
+                .iter()
+                .filter(|p| !alone.0.contains(p))
+                .cloned()
+                .collect(),
+            false,
+        ),
+    }
+}
+
+/// Compiles the board with the command line's `--pot` values and `--set`
+/// parameters. Problems of a board and sheet that compile alone come from
+/// the command line (a [`UsageError`], exit 2); otherwise they are the
+/// files' (exit 1).
+fn compile(
+    b: &LoadedBoard,
+    s: Option<&LoadedSheet>,
+    pots: &[(String, f64)],
+    sets: &[(String, f64)],
+) -> Result<Program> {
+    compiler::compile(b, &settings(s, pots, sets)).map_err(|problems| {
+        let given = !(pots.is_empty() && sets.is_empty());
+        if command_line_share(b, s, &problems, given).1 {
+            UsageError(problems.to_string()).into()
+        } else {
+            anyhow::Error::new(problems)
+        }
+    })
+}
+
+/// Checks `--out` before any work (exit 2 if it cannot take files).
+fn check_out(dir: &Path) -> Result<()> {
+    output::check_out_dir(dir).map_err(|e| UsageError(format!("--out: {e}")).into())
+}
+
+/// Checks an output stem (`--name` or its default) before any work.
+fn check_stem(stem: &str) -> Result<()> {
+    output::check_name(stem).map_err(|e| UsageError(e.to_string()).into())
 }
 
 fn cmd_show(args: &ShowArgs) -> Result<ExitCode> {
-    let (b, s) = load(&args.board, &args.pots)?;
-    let settings = args.pots.settings(s.as_ref());
+    let set = &args.panel.setting;
+    let (b, s) = load(&args.board, set.pots.as_deref())?;
+    let settings = settings(s.as_ref(), &args.panel.pot, &set.set);
+    // Refuse what `run` would refuse of the command line's settings; the
+    // files' own problems (a lone figure's unset pots) still show.
+    if let Err(with) = compiler::compile(&b, &settings) {
+        let given = !(args.panel.pot.is_empty() && set.set.is_empty());
+        let (from_command_line, _) = command_line_share(&b, s.as_ref(), &with, given);
+        if !from_command_line.is_empty() {
+            usage!("{}", Problems(from_command_line));
+        }
+    }
     let table = compiler::pot_table(&b.file, &settings)
         .into_iter()
         .map(|(k, (v, o))| (k, (v, o.describe(settings.sheet_path()))))
@@ -292,25 +463,29 @@ fn cmd_show(args: &ShowArgs) -> Result<ExitCode> {
 }
 
 fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
-    let (b, s) = load(&args.board, &args.pots)?;
-    let program = compile(&b, s.as_ref(), &args.pots)?;
+    let set = &args.panel.setting;
+    let (b, s) = load(&args.board, set.pots.as_deref())?;
+    let program = compile(&b, s.as_ref(), &args.panel.pot, &set.set)?;
     let mut request = RunRequest::new(&program);
+    let mut given = Vec::new();
     if let Some(h) = args.step {
-        if !(h > 0.0 && h.is_finite()) {
-            bail!("--step {h} must be a positive number of macsecs");
-        }
         request.options.step = h;
+        given.push(format!("--step {}", exact(h)));
     }
     if let Some(t) = args.max_time {
-        if !(t > request.options.step && t.is_finite()) {
-            bail!(
-                "--max-time {t} must be longer than one step ({} macsecs)",
-                request.options.step
-            );
-        }
         request.options.max_time = t;
+        given.push(format!("--max-time {}", exact(t)));
     }
-    request.options.check().map_err(anyhow::Error::msg)?;
+    // The board's own options were checked when it compiled.
+    if !given.is_empty()
+        && let Err(why) = request.options.check()
+    {
+        usage!("{}: {why}", given.join(" "));
+    }
+    let writes = !args.no_plot || args.csv;
+    if writes {
+        check_out(&args.out)?;
+    }
     let options = &request.options;
     let run = engine::run_with(&program, &request);
     let readings = bookkeeping::readings(&program, &run.meters);
@@ -327,9 +502,6 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         .file_stem()
         .map_or("board".into(), |s| s.to_string_lossy().into_owned());
     let mut written = Vec::new();
-    if !args.no_plot || args.csv {
-        output::ensure_dir(&args.out)?;
-    }
     if !args.no_plot {
         let chart = render::trace_chart(&program, &run.trace, settings_line(&program, options));
         let png = render::render_png(&chart).map_err(anyhow::Error::msg)?;
@@ -352,7 +524,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
             "error: {}",
             invalid_reason(&program, options, &args.board, &run)
         );
-        Ok(ExitCode::from(3))
+        Ok(ExitCode::from(EXIT_RUN))
     }
 }
 
@@ -380,7 +552,35 @@ fn settings_line(p: &Program, options: &RunOptions) -> String {
         .iter()
         .map(|(n, v, _)| format!("{n}={v:.4}"))
         .collect();
-    format!("pots: {}   step {} macsec", pots.join(" "), options.step)
+    format!(
+        "pots: {}   step {} macsec",
+        pots.join(" "),
+        exact(options.step)
+    )
+}
+
+/// A mode's eigenvalue as `λ = re ± im i per UNIT`.
+fn eigenvalue(m: &anacomp::linear::ModeInfo, unit: &str) -> String {
+    format!(
+        "λ = {} ± {}i per {unit}",
+        present::sig(m.lambda.re, 6),
+        present::sig(m.lambda.im.abs(), 6)
+    )
+}
+
+/// Why a criterion has no value: a weighted meter that is not on the board
+/// or has no reading.
+fn criterion_gap(c: &anacomp::board::CriterionSpec, readings: &[Reading]) -> String {
+    for meter in c.machine_weights.keys().chain(c.physical_weights.keys()) {
+        match readings.iter().find(|r| &r.meter == meter) {
+            None => return format!("it weighs meter {meter}, which is not on this board"),
+            Some(r) if r.integral_square.is_none() => {
+                return format!("meter {meter} has no reading");
+            }
+            Some(_) => {}
+        }
+    }
+    "its weighted sum is not a finite number".into()
 }
 
 fn print_run(
@@ -391,6 +591,7 @@ fn print_run(
     readings: &[Reading],
     explain: bool,
 ) -> Result<()> {
+    let sig = present::sig;
     out!("board     {} ({})", p.title, path.display());
     if let Some(sheet) = &p.sheet {
         out!("sheet     {sheet}");
@@ -400,30 +601,28 @@ fn print_run(
         let params: Vec<String> = p
             .parameters
             .iter()
-            .map(|q| format!("{} = {} {}", q.name, q.value, q.unit))
+            .map(|q| format!("{} = {} {}", q.name, exact(q.value), q.unit))
             .collect();
         out!("params    {}", params.join(", "));
     }
     // Stability from the eigenvalues, before trusting the run.
+    let unit = &p.time.problem_unit;
     let st = anacomp::linear::Stability::of(p);
     match st.unstable_mode() {
         Some(m) => out!(
-            "stability UNSTABLE (eigenvalues{}): mode λ = {:.5} ± {:.5}i per {}, ω = {:.5} rad/{}, ζ = {:.4}",
+            "stability UNSTABLE (eigenvalues{}): mode {}, ω = {} rad/{unit}, ζ = {}",
             st.qualifier(),
-            m.lambda.re,
-            m.lambda.im,
-            p.time.problem_unit,
-            m.omega,
-            p.time.problem_unit,
-            m.zeta
+            eigenvalue(&m, unit),
+            sig(m.omega, 6),
+            sig(m.zeta, 4)
         ),
         None => out!(
             "stability stable{}: every mode decays (least damped: {})",
             st.qualifier(),
-            st.model.modes().first().map_or("none".into(), |m| format!(
-                "λ = {:.5} ± {:.5}i per {}",
-                m.lambda.re, m.lambda.im, p.time.problem_unit
-            ))
+            st.model
+                .modes()
+                .first()
+                .map_or("none".into(), |m| eigenvalue(m, unit))
         ),
     }
     let stop = match run.stop {
@@ -439,26 +638,33 @@ fn print_run(
             component,
             value,
         } => format!(
-            "DIVERGED at τ = {at:.3} macsecs: {} reached {value:.3e} V",
-            p.components[component].name
+            "DIVERGED at τ = {at:.3} macsecs: {} reached {}",
+            p.components[component].name,
+            finite(value).map_or("a value that is not a finite number".into(), |v| format!(
+                "{} V",
+                sig(v, 4)
+            ))
         ),
     };
     out!(
         "run       {stop}; {} steps of {} macsec, {} evaluations",
         run.stats.steps,
-        options.step,
+        exact(options.step),
         run.stats.evaluations
     );
     if run.overloads.is_empty() {
-        out!("overload  none (all amplifiers within ±{} V)", p.reference);
+        out!(
+            "overload  none (all amplifiers within ±{} V)",
+            exact(p.reference)
+        );
     } else {
         const SHOWN: usize = 5;
         for o in run.overloads.iter().take(SHOWN) {
             out!(
-                "OVERLOAD  {} first at τ = {:.3} macsecs, peak {:.2} V at τ = {:.3}",
+                "OVERLOAD  {} first at τ = {:.3} macsecs, peak {} V at τ = {:.3}",
                 p.components[o.component].name,
                 o.first_at,
-                o.peak,
+                sig(o.peak, 5),
                 o.peak_at
             );
         }
@@ -485,15 +691,15 @@ fn print_run(
     for r in readings {
         // An invalid run's volts are shown (the voltmeter reads something);
         // its physical values are not.
-        let value = match (valid, r.integral_square) {
-            (true, Some(v)) => format!("{v:.9}"),
-            (false, _) => "invalid".to_string(),
-            (true, None) => "—".to_string(),
+        let value = if valid {
+            reading_because(r.integral_square, "a pot in its chain is at 0")
+        } else {
+            "invalid".to_string()
         };
         out!(
-            "{:<10} {:>14.9}  {:<10} {:>16}  {}",
+            "{:<10} {:>14}  {:<10} {:>16}  {}",
             r.meter,
-            r.volts,
+            reading(Some(r.volts)),
             r.variable,
             value,
             r.result_unit
@@ -502,9 +708,8 @@ fn print_run(
     if !readings.is_empty() {
         if runs_full_length(p) {
             out!(
-                "          (∫ y² dt over the run's {} {} of problem time; divided by it, the mean square of y)",
-                run.time * p.time.problem_per_macsec,
-                p.time.problem_unit
+                "          (∫ y² dt over the run's {} {unit} of problem time; divided by it, the mean square of y)",
+                sig(run.time * p.time.problem_per_macsec, 6),
             );
         } else {
             out!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
@@ -521,31 +726,43 @@ fn print_run(
             .iter()
             .zip(bookkeeping::criteria(p, &machine, &squares))
         {
-            out!(
-                "criterion {} ({}) = {:.6} from the readings ∫e²dτ; physical r = {:.6e}",
-                c.name,
-                c.source,
-                v.machine,
-                v.physical
-            );
+            match (finite(v.machine), finite(v.physical)) {
+                (Some(m), Some(r)) => out!(
+                    "criterion {} ({}) = {} from the readings ∫e²dτ; physical r = {}",
+                    c.name,
+                    c.source,
+                    reading(Some(m)),
+                    reading(Some(r))
+                ),
+                _ => out!(
+                    "criterion {} ({}) = {}",
+                    c.name,
+                    c.source,
+                    reading_because(None, &criterion_gap(c, readings))
+                ),
+            }
         }
     }
     let init = bookkeeping::initial_values(p);
     if !init.is_empty() {
         let v: Vec<String> = init
             .iter()
-            .map(|(n, u, v)| format!("{n} = {v:.4e} {u}"))
+            .map(|(n, u, v)| format!("{n} = {} {u}", sig(*v, 5)))
             .collect();
         out!("at 0+     {}", v.join(", "));
     }
     if explain {
         for r in readings {
-            out!("explain   {} = {:.9} V", r.meter, r.volts);
+            out!("explain   {} = {} V", r.meter, reading(Some(r.volts)));
             for f in &r.factors {
-                out!("            × {:<14.9} {}", f.value, f.what);
+                out!(
+                    "            × {:<14} {}",
+                    reading_because(finite(f.value), "divides by a pot at 0"),
+                    f.what
+                );
             }
             if let Some(v) = r.integral_square {
-                out!("            = {v:.9} {}", r.result_unit);
+                out!("            = {} {}", reading(Some(v)), r.result_unit);
             }
         }
     }
@@ -554,23 +771,26 @@ fn print_run(
 
 fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, run: &Run) -> String {
     let file = path.display();
+    let unit = &p.time.problem_unit;
     match run.stop {
         Stop::Diverged { component, .. } => {
             let mode = anacomp::linear::Stability::of(p).unstable_mode();
             match mode {
                 Some(m) => format!(
-                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: the setting is unstable: mode λ = {:.5} ± {:.5}i per {} grows; change the gains",
-                    p.components[component].name, m.lambda.re, m.lambda.im, p.time.problem_unit
+                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: the setting is unstable: mode {} grows; change the gains",
+                    p.components[component].name,
+                    eigenvalue(&m, unit)
                 ),
                 None => format!(
                     "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: check the gains, or rescale so the amplifier stays within ±{} V",
-                    p.components[component].name, p.reference
+                    p.components[component].name,
+                    exact(p.reference)
                 ),
             }
         }
         Stop::TimeLimit { .. } => format!(
             "{file}: the meters did not settle within {} macsecs.\n    hint: lengthen machine.max_time or --max-time, or check that the board is stable",
-            options.max_time
+            exact(options.max_time)
         ),
         Stop::Settled { .. } => {
             let first = run
@@ -579,17 +799,18 @@ fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, run: &Run) -> 
                 .map_or("?".to_string(), |o| p.components[o.component].name.clone());
             format!(
                 "{file}: `{first}`: overloaded; a real machine's readings would be wrong.\n    hint: lower that amplifier's scale factor (or the gain feeding it) so it stays within ±{} V",
-                p.reference
+                exact(p.reference)
             )
         }
     }
 }
 
-/// Splits `NAME=REST`.
+/// Splits `NAME=REST` (a [`UsageError`] if there is no `=`).
 fn split_assignment<'s>(s: &'s str, flag: &str, example: &str) -> Result<(&'s str, &'s str)> {
-    s.split_once('=')
-        .map(|(a, b)| (a.trim(), b.trim()))
-        .ok_or_else(|| anyhow::anyhow!("{flag} `{s}` is not NAME=…, e.g. {flag} {example}"))
+    match s.split_once('=') {
+        Some((a, b)) => Ok((a.trim(), b.trim())),
+        None => usage!("{flag} `{s}` is not NAME=…, e.g. {flag} {example}"),
+    }
 }
 
 /// Writes a chart as PNG into `dir/stem.png` and says so.
@@ -609,34 +830,45 @@ fn unit_of(p: &Program, name: &str) -> String {
         .map_or(String::new(), |q| q.unit.clone())
 }
 
+/// Refuses `--vary NAME` if `NAME` is not a parameter of the board.
+fn check_parameter(p: &Program, name: &str) -> Result<()> {
+    if !p.parameters.iter().any(|q| q.name == name) {
+        usage!(
+            "--vary {name}: not a parameter of this board (the parameters are: {})",
+            if p.parameters.is_empty() {
+                "none".to_string()
+            } else {
+                p.parameters
+                    .iter()
+                    .map(|q| q.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        );
+    }
+    Ok(())
+}
+
 fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
-    let (b, s) = load(&args.board, &args.pots)?;
     let (name, range) = split_assignment(&args.vary, "--vary", "K1=-0.1:1:0.02")?;
-    let values = study::parse_range(range).map_err(anyhow::Error::msg)?;
+    let values = study::parse_range(range).map_err(|why| UsageError(format!("--vary: {why}")))?;
+    let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
+    let base = args.setting.set.clone();
+    let p = compile(&b, s.as_ref(), &[], &base)?;
+    check_parameter(&p, name)?;
+    let stem = args.name.clone().unwrap_or_else(|| format!("sweep_{name}"));
+    check_stem(&stem)?;
+    check_out(&args.out)?;
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
         objective: study::Objective::Criterion0,
     };
-    let base = args.pots.set.clone();
-    let p = st.program(&base).map_err(anyhow::Error::msg)?;
-    if !p.parameters.iter().any(|q| q.name == name) {
-        bail!(
-            "--vary {name}: not a parameter of this board (the parameters are: {})",
-            p.parameters
-                .iter()
-                .map(|q| q.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
     let bar = progress(values.len() as u64);
     let evals = st.sweep(name, &values, &base, &|| bar.inc(1));
     bar.finish_and_clear();
-    let stem = args.name.clone().unwrap_or_else(|| format!("sweep_{name}"));
     let (table, csv) = sweep_table(&p, name, &values, &evals);
     out_raw!("{table}");
-    output::ensure_dir(&args.out)?;
     let csv_path = args.out.join(format!("{stem}.csv"));
     output::write_atomic(&csv_path, csv.as_bytes())?;
     out!("wrote     {}", csv_path.display());
@@ -662,7 +894,7 @@ fn fixed_text(sets: &[(String, f64)], except: &str) -> String {
     let v: Vec<String> = sets
         .iter()
         .filter(|(n, _)| n != except)
-        .map(|(n, v)| format!("{n} = {v}"))
+        .map(|(n, v)| format!("{n} = {}", exact(*v)))
         .collect();
     if v.is_empty() {
         "other gains as on the sheet".into()
@@ -717,52 +949,30 @@ fn sweep_table(
     }
     table += "\n";
     for (v, e) in values.iter().zip(evals) {
+        // Numbers only for a valid point, and only finite ones.
         let ok = e.status == Status::Valid;
-        let mut row = vec![format!("{v}"), e.status.word()];
-        table += &format!("{:>12} {:<14}", sig(*v), e.status.word());
+        let shown = |x: Option<&f64>| x.copied().filter(|_| ok).and_then(finite);
+        let csv_cell = |x: Option<&f64>| shown(x).map_or(String::new(), exact);
+        let table_cell = |x: Option<&f64>| match shown(x) {
+            Some(x) => study::sig(x),
+            None if ok => NO_READING.into(),
+            None => "—".into(),
+        };
+        let mut row = vec![exact(*v), e.status.word()];
+        table += &format!("{:>12} {:<14}", study::sig(*v), e.status.word());
         for i in 0..p.meters.len() {
-            let (ms, mach) = if ok {
-                (e.mean_squares[i], e.machine[i])
-            } else {
-                (f64::NAN, f64::NAN)
-            };
-            row.push(if ok { format!("{ms}") } else { String::new() });
-            row.push(if ok { format!("{mach}") } else { String::new() });
-            table += &if ok {
-                format!(" {:>14}", sig(mach))
-            } else {
-                format!(" {:>14}", "—")
-            };
+            row.push(csv_cell(e.mean_squares.get(i)));
+            row.push(csv_cell(e.machine.get(i)));
+            table += &format!(" {:>14}", table_cell(e.machine.get(i)));
         }
-        for c in &e.criteria {
-            row.push(if ok {
-                format!("{}", c.machine)
-            } else {
-                String::new()
-            });
-            row.push(if ok {
-                format!("{}", c.physical)
-            } else {
-                String::new()
-            });
-            table += &if ok {
-                format!(" {:>12}", sig(c.machine))
-            } else {
-                format!(" {:>12}", "—")
-            };
-        }
-        if !ok && e.criteria.is_empty() {
-            for _ in &p.criteria {
-                row.push(String::new());
-                row.push(String::new());
-                table += &format!(" {:>12}", "—");
-            }
+        for j in 0..p.criteria.len() {
+            let c = e.criteria.get(j);
+            row.push(csv_cell(c.map(|c| &c.machine)));
+            row.push(csv_cell(c.map(|c| &c.physical)));
+            table += &format!(" {:>12}", table_cell(c.map(|c| &c.machine)));
         }
         if let Status::Unstable(m) = &e.status {
-            table += &format!(
-                "  λ = {:.4} ± {:.4}i per {}",
-                m.lambda.re, m.lambda.im, p.time.problem_unit
-            );
+            table += &format!("  {}", eigenvalue(m, &p.time.problem_unit));
         }
         csv += &(row.join(",") + "\n");
         table += "\n";
@@ -770,70 +980,80 @@ fn sweep_table(
     (table, csv)
 }
 
+/// Parses `V1,V2,…`: finite numbers (a [`UsageError`] otherwise).
 fn parse_list(text: &str) -> Result<Vec<f64>> {
     text.split(',')
         .map(|v| {
-            v.trim()
-                .parse::<f64>()
-                .map_err(|_| anyhow::anyhow!("`{v}` in `{text}` is not a number"))
+            parse_finite(v)
+                .map_err(|why| UsageError(format!("--vary: `{v}` in `{text}`: {why}")).into())
         })
         .collect()
 }
 
 fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
-    let (b, s) = load(&args.board, &args.pots)?;
     let (name, list) = split_assignment(&args.vary, "--vary", "K3=0,3000")?;
     let values = parse_list(list)?;
-    let st = Study {
-        board: &b,
-        sheet: s.as_ref(),
-        objective: study::Objective::Criterion0,
-    };
-    let mut runs = Vec::new();
-    let mut last = None;
+    let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
+    // Every setting compiled and the time checked before anything runs.
+    let mut settings = Vec::new();
     for v in &values {
-        let mut sets = args.pots.set.clone();
+        let mut sets = args.setting.set.clone();
+        sets.retain(|(n, _)| n != name);
         sets.push((name.to_string(), *v));
-        let (p, run) = st.transient(&sets, args.time).map_err(anyhow::Error::msg)?;
+        let p = compile(&b, s.as_ref(), &[], &sets)?;
+        check_parameter(&p, name)?;
+        let request = study::transient_request(&p, args.time)
+            .map_err(|why| UsageError(format!("--time {}: {why}", exact(args.time))))?;
+        settings.push((*v, p, request));
+    }
+    let stem = args
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("transient_{name}"));
+    check_stem(&stem)?;
+    check_out(&args.out)?;
+    let mut runs = Vec::new();
+    for (v, p, request) in &settings {
+        let run = engine::run_with(p, request);
         out!(
-            "{name} = {v}: {}",
+            "{name} = {}: {}",
+            exact(*v),
             match run.stop {
                 Stop::Diverged { at, .. } => format!("diverged at τ = {at:.2}"),
                 _ => "ran".into(),
             }
         );
-        runs.push((format!("{name} = {v} {}", unit_of(&p, name)), run.trace));
-        last = Some(p);
+        runs.push((
+            format!("{name} = {} {}", exact(*v), unit_of(p, name)),
+            run.trace,
+        ));
     }
-    let Some(p) = last else {
-        bail!("--vary {name}: give at least one value")
+    let Some((_, p, _)) = settings.last() else {
+        usage!("--vary {name}: give at least one value")
     };
     let subtitle = format!(
         "{}; {}",
         p.sheet.clone().unwrap_or_default(),
-        fixed_text(&args.pots.set, name)
+        fixed_text(&args.setting.set, name)
     );
-    let stem = args
-        .name
-        .clone()
-        .unwrap_or_else(|| format!("transient_{name}"));
     write_png(
         &args.out,
         &stem,
-        &plots::transient_chart(&p, &runs, subtitle),
+        &plots::transient_chart(p, &runs, subtitle),
     )?;
     Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
-    let (b, s) = load(&args.board, &args.pots)?;
+    let sig = study::sig;
+    let (b, s) = load(&args.board, Some(&args.pots))?;
+    let p = compile(&b, s.as_ref(), &[], &[])?;
+    let ranges = Ranges::from_sheet(s.as_ref()).map_err(anyhow::Error::msg)?;
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
         objective: study::Objective::Criterion0,
     };
-    let ranges = Ranges::from_sheet(s.as_ref()).map_err(anyhow::Error::msg)?;
-    let p = st.program(&[]).map_err(anyhow::Error::msg)?;
     let crit = p
         .criteria
         .first()
@@ -841,7 +1061,7 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     let base = st.objective(&[0.0; 4]);
     out!(
         "minimising {crit}; K = 0 gives {}",
-        base.map_or("no reading".into(), sig)
+        base.map_or(NO_READING.into(), sig)
     );
     let mut best: Option<([f64; 4], f64)> = None;
     for start in 0..4 {
@@ -861,7 +1081,11 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         }
     }
     let Some((k0, f0)) = best else {
-        bail!("no valid setting found in the search ranges")
+        eprintln!(
+            "error: {}: no setting in the search ranges settled without overload\n    hint: widen or move the sheet's `search` ranges, or check that the board is stable at K = 0",
+            args.pots.display()
+        );
+        return Ok(ExitCode::from(EXIT_RUN));
     };
     let (k, f, evals) = st.nelder_mead(k0, &ranges, 400);
     out!(
@@ -875,9 +1099,9 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         "reduction"
     );
     for (label, kk, ff) in [("paper's procedure", k0, f0), ("Nelder–Mead", k, f)] {
-        let red = base.map_or(String::new(), |b0| {
-            format!("{:.1} %", 100.0 * (1.0 - ff / b0))
-        });
+        let red = base
+            .and_then(|b0| finite(100.0 * (1.0 - ff / b0)))
+            .map_or(String::new(), |r| format!("{r:.1} %"));
         out!(
             "{label:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>10}",
             sig(kk[0]),
@@ -898,14 +1122,24 @@ fn gains_text(k: &[f64; 4]) -> String {
     study::GAINS
         .iter()
         .zip(k)
-        .map(|(n, v)| format!("{n} = {}", sig(*v)))
+        .map(|(n, v)| format!("{n} = {}", study::sig(*v)))
         .collect::<Vec<_>>()
         .join(", ")
 }
 
 fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {
-    let (b, s) = load(&args.board, &args.pots)?;
-    let p = compile(&b, s.as_ref(), &args.pots)?;
+    let set = &args.panel.setting;
+    let (b, s) = load(&args.board, set.pots.as_deref())?;
+    let p = compile(&b, s.as_ref(), &args.panel.pot, &set.set)?;
+    let file = args.board.display();
+    if p.meters.is_empty() {
+        bail!(
+            "{file}: the board has no meters, so there is nothing to check\n    hint: meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md), or look at its traces with `anacomp run`"
+        );
+    }
+    if !args.no_plot {
+        check_out(&args.out)?;
+    }
     let result = check::check(&p).map_err(anyhow::Error::new)?;
     out_raw!("{}", check::text(&p, &result, args.tolerance));
     if !args.no_plot {
@@ -917,22 +1151,34 @@ fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {
             write_png(&args.out, &format!("{stem}_{suffix}"), &chart)?;
         }
     }
-    if result.worst_difference() > args.tolerance {
-        eprintln!(
-            "error: the methods disagree by {:.2e}, more than the tolerance {:e}\n    hint: a smaller --step or a longer run brings RK4 closer; a large difference means the board is not what its equations say",
-            result.worst_difference(),
-            args.tolerance
-        );
-        return Ok(ExitCode::from(4));
+    match result.worst_difference() {
+        Err(why) if !result.run_valid => {
+            eprintln!(
+                "error: {file}: {why}\n    hint: `anacomp run` on the same board says what stopped the run"
+            );
+            Ok(ExitCode::from(EXIT_RUN))
+        }
+        Err(why) => {
+            eprintln!("error: {file}: the check failed: {why}");
+            Ok(ExitCode::from(EXIT_CHECK))
+        }
+        Ok(worst) if worst > args.tolerance => {
+            eprintln!(
+                "error: {file}: the methods disagree by {worst:.2e}, more than the tolerance {:e}\n    hint: a smaller --step or a longer run brings RK4 closer; a large difference means the board is not what its equations say",
+                args.tolerance
+            );
+            Ok(ExitCode::from(EXIT_CHECK))
+        }
+        Ok(_) => Ok(ExitCode::SUCCESS),
     }
-    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
+    check_out(&args.out)?;
     if let Some(n) = args.threads {
         // Only fails if the pool exists already, which it cannot here.
         let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
+            .num_threads(n)
             .build_global();
     }
     let start = std::time::Instant::now();
@@ -941,7 +1187,6 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
     let seconds = start.elapsed().as_secs_f64();
     let runs = engine::runs_so_far() - runs0;
     let summary = anacomp::report::summary(runs, seconds, rayon::current_num_threads());
-    output::ensure_dir(&args.out)?;
     let rendered: Vec<(String, Vec<u8>)> = {
         use rayon::prelude::*;
         repro

@@ -1074,7 +1074,9 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     }
     let worst = checks
         .iter()
-        .map(|(_, c)| c.worst_difference())
+        .map(|(label, c)| c.worst_difference().map_err(|e| format!("{label}: {e}")))
+        .collect::<Result<Vec<f64>, String>>()?
+        .into_iter()
         .fold(0.0, f64::max);
     let _ = writeln!(
         md,

@@ -133,7 +133,7 @@ fn bad_pot_is_refused_with_a_hint_and_nothing_written() {
         ])
         .arg(dir.path())
         .assert()
-        .failure()
+        .code(2)
         .stderr(contains(
             "`P_DAMP`: pot setting 1.2 is outside 0.0000…1.0000",
         ))
@@ -146,7 +146,7 @@ fn malformed_assignment_is_a_usage_error() {
     anacomp()
         .args(["run", fig3_path().to_str().unwrap(), "--pot", "P_DAMP"])
         .assert()
-        .failure()
+        .code(2)
         .stderr(contains("is not NAME=VALUE"));
 }
 
@@ -155,7 +155,7 @@ fn missing_board_file_names_the_path() {
     anacomp()
         .args(["run", "no/such/board.ron"])
         .assert()
-        .failure()
+        .code(1)
         .stderr(contains("cannot read no/such/board.ron"));
 }
 
@@ -168,7 +168,7 @@ fn unwritable_output_directory_fails_cleanly() {
         .args(["run", fig3_path().to_str().unwrap(), "--out"])
         .arg(blocker.join("sub"))
         .assert()
-        .failure()
+        .code(2)
         .stderr(contains("cannot write"))
         .stderr(contains("blocker"));
     assert_eq!(
@@ -233,7 +233,7 @@ fn bad_pot_sheet_points_at_its_line() {
         .args(["run", fig3_path().to_str().unwrap(), "--no-plot", "--pots"])
         .arg(&sheet)
         .assert()
-        .failure()
+        .code(1)
         .stderr(contains(
             "sheet.ron:3:11: `P_DAMP`: pot setting 3 is outside",
         ));
@@ -329,7 +329,7 @@ fn bad_sweep_ranges_are_refused_up_front() {
         anacomp()
             .args(["sweep", board.to_str().unwrap(), "--vary", range])
             .assert()
-            .failure()
+            .code(2)
             .stderr(contains(msg));
     }
 }
@@ -340,7 +340,7 @@ fn a_gain_whose_pot_would_exceed_one_is_refused_with_the_repatch() {
     anacomp()
         .args(["run", board.to_str().unwrap(), "--set", "K1=3", "--no-plot"])
         .assert()
-        .failure()
+        .code(2)
         .stderr(contains(
             "`K1`: K1 = 3 rad/g needs pot P_K1 at 1.5000, above 1.0000",
         ))
@@ -390,4 +390,443 @@ fn show_lists_parameters_and_a_lone_figure_shows_its_open_jacks() {
         .assert()
         .success()
         .stdout(contains("OPEN JACKS     P_AQ.in, P_AE.in"));
+}
+
+// --- Issue 8: every command-line value checked where it enters ----------
+
+/// No number on stdout or stderr is NaN or infinite.
+fn assert_all_finite(text: &str) {
+    for word in text.split(|c: char| c.is_whitespace() || c == ',' || c == '(' || c == ')') {
+        let w = word.to_ascii_lowercase();
+        assert!(
+            !(w == "nan" || w == "inf" || w == "-inf" || w == "infinity"),
+            "non-finite number printed: {text}"
+        );
+    }
+}
+
+/// Runs `anacomp` and returns its exit code, stdout and stderr.
+fn outcome(args: &[&str]) -> (i32, String, String) {
+    let out = anacomp().args(args).output().unwrap();
+    (
+        out.status.code().unwrap(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn numeric_arguments_are_refused_with_their_reason_and_exit_2() {
+    let fig3 = fig3_path();
+    let fig3 = fig3.to_str().unwrap();
+    let board = root().join("patchboards/airplane.ron");
+    let board = board.to_str().unwrap();
+    let cruise = root().join("patchboards/cruise.ron");
+    let cruise = cruise.to_str().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["run", fig3, "--step", "-0.01"],
+            "-0.01 macsecs: a length of machine time must be positive",
+        ),
+        (
+            &["run", fig3, "--step", "1e-320"],
+            "it must be a finite number of at least 1e-6 macsec",
+        ),
+        (
+            &["run", fig3, "--step", "inf"],
+            "inf is not a finite number",
+        ),
+        (
+            &["run", fig3, "--step", "1000"],
+            "--step 1000: max_time 400 macsecs must be finite and at least one step",
+        ),
+        (
+            &["run", fig3, "--max-time", "1e12"],
+            "more than max_steps = 10000000",
+        ),
+        (
+            &["run", fig3, "--max-time", "nan"],
+            "NaN is not a finite number",
+        ),
+        (
+            &["check", fig3, "--tolerance", "-1"],
+            "-1: a tolerance cannot be negative",
+        ),
+        (
+            &["check", fig3, "--tolerance", "nan"],
+            "NaN is not a finite number",
+        ),
+        (
+            &["run", board, "--set", "K3=nan"],
+            "`K3=nan`: NaN is not a finite number",
+        ),
+        (
+            &["run", board, "--set", "K3=inf"],
+            "`K3=inf`: inf is not a finite number",
+        ),
+        (
+            &["run", fig3, "--pot", "P_DAMP=nan"],
+            "`P_DAMP=nan`: NaN is not a finite number",
+        ),
+        (
+            &["show", fig3, "--pot", "P_DAMP=7"],
+            "`P_DAMP`: pot setting 7 is outside 0.0000…1.0000",
+        ),
+        (
+            &["show", board, "--set", "K1=3"],
+            "K1 = 3 rad/g needs pot P_K1 at 1.5000, above 1.0000",
+        ),
+        (
+            &[
+                "transient",
+                board,
+                "--pots",
+                cruise,
+                "--vary",
+                "K3=0",
+                "--time",
+                "0",
+            ],
+            "0 macsecs: a length of machine time must be positive",
+        ),
+        (
+            &[
+                "transient",
+                board,
+                "--pots",
+                cruise,
+                "--vary",
+                "K3=0",
+                "--time",
+                "-5",
+            ],
+            "-5 macsecs: a length of machine time must be positive",
+        ),
+        (
+            &[
+                "transient",
+                board,
+                "--pots",
+                cruise,
+                "--vary",
+                "K3=0",
+                "--time",
+                "1e9",
+            ],
+            "--time 1e9: a run of 1000000000 macsecs in steps of 0.01 macsec",
+        ),
+        (
+            &["transient", board, "--pots", cruise, "--vary", "K3=0,nan"],
+            "--vary: `nan` in `0,nan`: NaN is not a finite number",
+        ),
+        (
+            &["reproduce", "--threads", "0"],
+            "at least one worker thread is needed",
+        ),
+        (
+            &["reproduce", "--threads", "100000"],
+            "100000 threads is more than the",
+        ),
+    ];
+    for (args, message) in cases {
+        let (code, stdout, stderr) = outcome(args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(message), "{args:?}: {stderr}");
+        assert_eq!(stdout, "", "{args:?}: nothing done");
+    }
+}
+
+#[test]
+fn show_refuses_what_run_refuses_but_shows_a_lone_figure() {
+    let fig6 = root().join("patchboards/fig6_z_force.ron");
+    let fig6 = fig6.to_str().unwrap();
+    // The figure's own unset pots do not stop the sheet; a bad --pot does.
+    anacomp()
+        .args(["show", fig6, "--pot", "P_GIC=0.5"])
+        .assert()
+        .code(0)
+        .stdout(contains("P_GIC"));
+    anacomp()
+        .args(["show", fig6, "--pot", "P_GIC=7"])
+        .assert()
+        .code(2)
+        .stderr(contains("`P_GIC`: pot setting 7 is outside 0.0000…1.0000"));
+}
+
+#[test]
+fn sweep_ranges_are_checked_for_finiteness_size_and_step() {
+    let board = root().join("patchboards/airplane.ron");
+    for (range, msg) in [
+        (
+            "K3=0:1:1e-320",
+            "the step 1e-320 in `0:1:1e-320` is subnormal",
+        ),
+        ("K3=0:1e6:1", "`0:1e6:1` has 1000001 points; at most 10001"),
+        ("K3=0:inf:1", "`inf` in `0:inf:1` is not a finite number"),
+        ("K3=nan:1:1", "`nan` in `nan:1:1` is not a finite number"),
+        (
+            "K3=0:1:-0.5",
+            "the step -0.5 in `0:1:-0.5` must be positive",
+        ),
+        ("K3=1:0:0.5", "`1:0:0.5` runs backwards"),
+        ("K3=1:1.0000000000001:1e-13", "too small for its bounds"),
+    ] {
+        anacomp()
+            .args(["sweep", board.to_str().unwrap(), "--vary", range])
+            .assert()
+            .code(2)
+            .stderr(contains(msg))
+            .stdout("");
+    }
+}
+
+#[test]
+fn a_sweep_of_tiny_values_prints_them_in_exponent_form_and_no_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let board = root().join("patchboards/airplane.ron");
+    let sheet = root().join("patchboards/cruise.ron");
+    let (code, stdout, stderr) = outcome(&[
+        "sweep",
+        board.to_str().unwrap(),
+        "--pots",
+        sheet.to_str().unwrap(),
+        "--vary",
+        "K3=0:1e-300:1e-301",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_all_finite(&stdout);
+    assert!(stdout.contains("5.000e-301 ok"), "{stdout}");
+    assert!(stdout.contains("1.000e-300 ok"), "{stdout}");
+    let csv = std::fs::read_to_string(dir.path().join("sweep_K3.csv")).unwrap();
+    assert_all_finite(&csv);
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 11, "{csv}");
+    for (i, row) in rows.iter().enumerate() {
+        let v: f64 = row.split(',').next().unwrap().parse().unwrap();
+        // Exact decimals: i·10⁻³⁰¹ as written.
+        assert_eq!(v, format!("{i}e-301").parse::<f64>().unwrap(), "{row}");
+        assert!(row.contains(",ok,"), "{row}");
+    }
+}
+
+#[test]
+fn output_names_are_plain_file_names_and_nothing_is_written_otherwise() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let board = root().join("patchboards/airplane.ron");
+    let sheet = root().join("patchboards/cruise.ron");
+    for (command, vary) in [("sweep", "K3=0:1000:1000"), ("transient", "K3=0")] {
+        for (name, reason) in [
+            ("../x", "it contains a path separator"),
+            ("/abs", "it contains a path separator"),
+            ("", "it is empty"),
+            (".hidden", "it starts with `.`"),
+        ] {
+            let (code, stdout, stderr) = outcome(&[
+                command,
+                board.to_str().unwrap(),
+                "--pots",
+                sheet.to_str().unwrap(),
+                "--vary",
+                vary,
+                "--out",
+                out.to_str().unwrap(),
+                "--name",
+                name,
+            ]);
+            assert_eq!(code, 2, "{command} --name {name:?}: {stderr}");
+            assert!(
+                stderr.contains(&format!(
+                    "--name {name:?} is not a plain file name: {reason}"
+                )),
+                "{stderr}"
+            );
+            assert_eq!(stdout, "", "no work done");
+        }
+    }
+    // Nothing anywhere: not the out directory, not beside it.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn an_out_that_is_a_file_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("report");
+    std::fs::write(&file, "a file").unwrap();
+    let file = file.to_str().unwrap();
+    let board = root().join("patchboards/airplane.ron");
+    let sheet = root().join("patchboards/cruise.ron");
+    for args in [
+        vec!["reproduce", "--out", file],
+        vec!["run", fig3_path().to_str().unwrap(), "--out", file],
+        vec!["check", fig3_path().to_str().unwrap(), "--out", file],
+        vec![
+            "sweep",
+            board.to_str().unwrap(),
+            "--pots",
+            sheet.to_str().unwrap(),
+            "--vary",
+            "K3=0:1000:1000",
+            "--out",
+            file,
+        ],
+    ] {
+        let (code, stdout, stderr) = outcome(&args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(&format!(
+                "--out: cannot write {file}: it exists and is not a directory"
+            )),
+            "{stderr}"
+        );
+        // No work: no report summary, no readings, no sweep table.
+        assert_eq!(stdout, "", "{args:?}");
+    }
+    assert_eq!(std::fs::read_to_string(file).unwrap(), "a file");
+}
+
+#[test]
+fn check_on_a_board_without_meters_says_there_is_nothing_to_check() {
+    let board = root().join("patchboards/examples/relay_oscillator.ron");
+    let (code, stdout, stderr) = outcome(&["check", board.to_str().unwrap(), "--no-plot"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains(
+            "relay_oscillator.ron: the board has no meters, so there is nothing to check"
+        ),
+        "{stderr}"
+    );
+    assert!(stderr.contains("hint:"), "{stderr}");
+    assert!(!stderr.contains("disagree"), "{stderr}");
+    assert_all_finite(&(stdout + &stderr));
+}
+
+#[test]
+fn a_reversed_search_range_is_refused_at_its_place_in_the_sheet() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("patchboards/cruise.ron"))
+        .unwrap()
+        .replace("\"K1\": (-0.06, 1.0)", "\"K1\": (1.0, -0.1)");
+    let sheet = dir.path().join("reversed.ron");
+    std::fs::write(&sheet, &text).unwrap();
+    // Where the key is, found independently of the program.
+    let (line, col) = text
+        .lines()
+        .enumerate()
+        .find_map(|(i, l)| {
+            l.trim_start()
+                .starts_with("search:")
+                .then(|| (i + 1, l.find("\"K1\"").unwrap() + 1))
+        })
+        .unwrap();
+    let board = root().join("patchboards/airplane.ron");
+    anacomp()
+        .args(["optimize", board.to_str().unwrap(), "--pots"])
+        .arg(&sheet)
+        .assert()
+        .code(1)
+        .stderr(contains(format!(
+            "reversed.ron:{line}:{col}: `K1`: search range (1, -0.1): it runs backwards: LOW must be below HIGH"
+        )))
+        .stderr(contains("hint:"))
+        .stdout("");
+}
+
+#[test]
+fn values_that_cannot_be_computed_print_as_no_reading_with_the_reason() {
+    // A meter pot at 0: the reading carries nothing.
+    let (code, stdout, stderr) = outcome(&[
+        "run",
+        fig3_path().to_str().unwrap(),
+        "--pot",
+        "P_METER=0",
+        "--no-plot",
+        "--explain",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stdout.contains("no reading (a pot in its chain is at 0)"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("no reading (divides by a pot at 0)"),
+        "{stdout}"
+    );
+    assert_all_finite(&stdout);
+    // A criterion that weighs a meter the board does not have.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("patchboards/cruise.ron"))
+        .unwrap()
+        .replace("\"n2\": 1.0, \"q2\"", "\"n9\": 1.0, \"q2\"");
+    let sheet = dir.path().join("criterion.ron");
+    std::fs::write(&sheet, text).unwrap();
+    let board = root().join("patchboards/airplane.ron");
+    let (_, stdout, stderr) = outcome(&[
+        "run",
+        board.to_str().unwrap(),
+        "--pots",
+        sheet.to_str().unwrap(),
+        "--no-plot",
+    ]);
+    assert!(
+        stdout.contains(
+            "criterion R (Eq. 3.9) = no reading (it weighs meter n9, which is not on this board)"
+        ),
+        "{stdout}{stderr}"
+    );
+    assert_all_finite(&stdout);
+}
+
+#[test]
+fn check_of_a_run_that_is_not_valid_exits_3_without_a_nan() {
+    // Undamped: the meter never settles; the run is not valid.
+    let (code, stdout, stderr) = outcome(&[
+        "check",
+        fig3_path().to_str().unwrap(),
+        "--pot",
+        "P_DAMP=0",
+        "--no-plot",
+    ]);
+    assert_eq!(code, 3, "{stderr}");
+    assert!(
+        stdout.contains("agreement not judged: the RK4 run is not valid"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("no reading"), "{stdout}");
+    assert!(!stderr.contains("disagree"), "{stderr}");
+    assert_all_finite(&(stdout + &stderr));
+}
+
+#[test]
+fn the_formatter_keeps_significant_digits_and_never_shows_non_finite() {
+    use anacomp::present::{exact, reading, reading_because, sig};
+    assert_eq!(sig(0.25, 4), "0.2500");
+    assert_eq!(sig(250.0, 4), "250.0");
+    assert_eq!(sig(123_456.7, 4), "123457");
+    assert_eq!(sig(9.9996, 4), "10.00");
+    assert_eq!(sig(-0.000_123_44, 4), "-0.0001234");
+    assert_eq!(sig(1.234e-5, 4), "1.234e-5");
+    assert_eq!(sig(1e300, 4), "1.000e300");
+    assert_eq!(sig(12_345_678.0, 4), "1.235e7");
+    assert_eq!(sig(-0.0, 4), "0");
+    assert_eq!(sig(479.351_032_457, 10), "479.3510325");
+    assert_eq!(exact(250.0), "250");
+    assert_eq!(exact(-0.2), "-0.2");
+    assert_eq!(exact(1e300), "1e300");
+    assert_eq!(exact(1e-9), "1e-9");
+    assert_eq!(reading(None), "no reading");
+    assert_eq!(
+        reading_because(None, "a pot is at 0"),
+        "no reading (a pot is at 0)"
+    );
+    assert_eq!(reading(Some(2.0)), "2.000000000");
+}
+
+#[test]
+#[cfg(debug_assertions)]
+#[should_panic(expected = "non-finite value NaN reached formatting")]
+fn a_non_finite_value_that_reaches_the_formatter_is_caught_in_tests() {
+    let _ = anacomp::present::sig(f64::NAN, 4);
 }

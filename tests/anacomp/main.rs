@@ -5,6 +5,7 @@ mod airplane;
 mod cli;
 mod conventions;
 mod exact;
+mod exit_codes;
 mod fig3;
 mod helpers;
 mod linear;
