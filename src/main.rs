@@ -240,10 +240,10 @@ macro_rules! out_raw {
     }};
 }
 
-/// A finite number.
+/// A finite number (`-0` is read as `0`).
 fn parse_finite(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) if v.is_finite() => Ok(v + 0.0),
         Ok(v) => Err(format!("{v} is not a finite number")),
         Err(_) => Err(format!("`{s}` is not a number")),
     }
@@ -550,7 +550,8 @@ fn settings_line(p: &Program, options: &RunOptions) -> String {
     let pots: Vec<String> = p
         .pots
         .iter()
-        .map(|(n, v, _)| format!("{n}={v:.4}"))
+        // `+ 0.0`: a pot at −0 (from a sheet) reads 0.0000.
+        .map(|(n, v, _)| format!("{n}={:.4}", v + 0.0))
         .collect();
     format!(
         "pots: {}   step {} macsec",

@@ -830,3 +830,25 @@ fn the_formatter_keeps_significant_digits_and_never_shows_non_finite() {
 fn a_non_finite_value_that_reaches_the_formatter_is_caught_in_tests() {
     let _ = anacomp::present::sig(f64::NAN, 4);
 }
+
+#[test]
+fn a_negative_zero_on_the_command_line_prints_as_zero() {
+    let board = root().join("patchboards/airplane.ron");
+    let sheet = root().join("patchboards/cruise.ron");
+    let (code, stdout, stderr) = outcome(&[
+        "run",
+        board.to_str().unwrap(),
+        "--pots",
+        sheet.to_str().unwrap(),
+        "--set",
+        "K3=-0",
+        "--no-plot",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("P_K3=0.0000 "), "{stdout}");
+    assert!(stdout.contains("K3 = 0 rad/rad/airsec"), "{stdout}");
+    assert!(
+        !stdout.contains("-0.0000") && !stdout.contains("= -0 "),
+        "{stdout}"
+    );
+}
