@@ -789,11 +789,12 @@ fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, run: &Run) -> 
                 ),
             }
         }
-        Stop::TimeLimit { .. } => format!(
+        Stop::TimeLimit { .. } if !runs_full_length(p) => format!(
             "{file}: the meters did not settle within {} macsecs.\n    hint: lengthen machine.max_time or --max-time, or check that the board is stable",
             exact(options.max_time)
         ),
-        Stop::Settled { .. } => {
+        // Settled, or ran its full length as it means to: overloaded.
+        Stop::Settled { .. } | Stop::TimeLimit { .. } => {
             let first = run
                 .overloads
                 .first()

@@ -108,6 +108,15 @@ fn exit_3_a_run_that_overloaded_diverged_or_did_not_settle() {
         .assert()
         .code(3)
         .stderr(contains("`M`: overloaded").and(contains("hint:")));
+    // A board that runs its full length (no meters) and overloads says so,
+    // not that it did not settle: x0 = 2 units, A = 100 V/macsec².
+    let relay = root().join("patchboards/examples/relay_oscillator.ron");
+    anacomp()
+        .args(["run", relay.to_str().unwrap(), "--no-plot"])
+        .args(["--pot", "P_X0=1", "--pot", "P_AN=1", "--pot", "P_AP=1"])
+        .assert()
+        .code(3)
+        .stderr(contains("`V`: overloaded").and(contains("did not settle").not()));
     // Not settled: too short a run for the meter.
     anacomp()
         .args(["run", &fig3(), "--max-time", "5", "--no-plot"])
