@@ -1063,7 +1063,10 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     let base = st.objective(&[0.0; 4]);
     out!(
         "minimising {crit}; K = 0 gives {}",
-        base.map_or(NO_READING.into(), sig)
+        base.map_or_else(
+            || reading_because(None, "K = 0 is unstable, overloaded or does not settle"),
+            sig
+        )
     );
     let mut best: Option<([f64; 4], f64)> = None;
     for start in 0..4 {

@@ -473,6 +473,10 @@ fn numeric_arguments_are_refused_with_their_reason_and_exit_2() {
             "`P_DAMP`: pot setting 7 is outside 0.0000…1.0000",
         ),
         (
+            &["show", board, "--pots", cruise, "--set", "T=0"],
+            "`T`: T = 0 airsec is not a usable value",
+        ),
+        (
             &["show", board, "--set", "K1=3"],
             "K1 = 3 rad/g needs pot P_K1 at 1.5000, above 1.0000",
         ),
