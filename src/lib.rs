@@ -21,6 +21,7 @@ pub mod imperfections;
 pub mod linear;
 pub mod output;
 pub mod plots;
+pub mod present;
 pub mod profile;
 pub mod program;
 pub mod quadrature;

@@ -32,19 +32,17 @@ use crate::program::Program;
 
 /// Each pot's load under the profile in force: its resistance over that of
 /// the inputs it feeds ([`Profile::load_of`]; 0 without pot loading), for
-/// the operator's "pot setting under load" ([`Profile::dial_for`]).
+/// the operator's "pot setting under load" ([`Profile::dial_for`]). Works
+/// on a partial board too (open jacks load nothing); the board's problems
+/// are the compiler's to report.
 pub fn pot_loads<'a>(
     board: &'a LoadedBoard,
     settings: &Settings<'a>,
-) -> Result<(Profile, Vec<(String, f64)>), Problems> {
+) -> (Profile, Vec<(String, f64)>) {
     let mut c = Compiler::new(board, settings);
     c.check_names();
-    c.check_profile(settings);
     let pots = c.pot_settings(settings);
     let feeds = c.wire();
-    if !c.problems.0.is_empty() {
-        return Err(c.problems);
-    }
     let loads = (0..board.file.components.len())
         .filter(|&i| {
             matches!(
@@ -57,7 +55,7 @@ pub fn pot_loads<'a>(
             (name, c.machine(i, &pots, &feeds).load)
         })
         .collect();
-    Ok((c.profile.clone(), loads))
+    (c.profile.clone(), loads)
 }
 
 /// Compiles a board with its pot settings.

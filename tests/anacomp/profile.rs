@@ -263,7 +263,7 @@ fn the_loaded_pot_table_gives_the_dial_that_delivers_the_intended_ratio() {
         profile: Some(Profile::machine_1960(0)),
         ..Settings::default()
     };
-    let (profile, loads) = compiler::pot_loads(&b, &settings).unwrap();
+    let (profile, loads) = compiler::pot_loads(&b, &settings);
     // A 30 kΩ pot into a gain-10 input of a 1 MΩ-feedback amplifier.
     assert_eq!(loads, vec![("P".to_string(), 0.3)]);
     let pots = compiler::pot_table(&b.file, &settings)
