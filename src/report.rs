@@ -15,6 +15,7 @@ use crate::bookkeeping;
 use crate::check::{self, CheckResult};
 use crate::compiler::{Settings, compile};
 use crate::engine;
+use crate::imperfections;
 use crate::linear::Stability;
 use crate::plots;
 use crate::render::{self, Chart};
@@ -1151,6 +1152,23 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         }
     );
     clock.lap("linear checks and spectra");
+
+    // --- The real machine ------------------------------------------------------
+    sec += 1;
+    let _ = writeln!(md, "## {sec}. The 1960 machine's imperfections\n");
+    let mut studies = Vec::new();
+    for (cond, best) in [
+        (&cruise, [0.44, 0.40, 250.0, 0.0]),
+        (&landing, [0.30, 0.25, 170.0, 0.0]),
+    ] {
+        let sheet = cond
+            .study
+            .sheet
+            .ok_or_else(|| format!("{}: no sheet", cond.title))?;
+        studies.push(imperfections::study(cond.study.board, sheet, best, 1)?);
+    }
+    let _ = writeln!(md, "{}", imperfections::section(&studies));
+    clock.lap("imperfection study");
     Ok(Reproduction {
         markdown: md,
         charts,
