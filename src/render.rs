@@ -239,12 +239,17 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
                 continue;
             }
             // One line per run of finite points: gaps (no reading) stay gaps.
+            // Each is drawn piece by piece: plotters joins the pieces of a
+            // thick polyline with mitres that it does not cap on the inner
+            // side of a sharp angle, so a zigzag (held noise) would throw
+            // spikes far beyond the panel.
             let mut first = true;
             for segment in segments(&s.xs, &s.ys) {
-                let drawn = cc.draw_series(LineSeries::new(
-                    segment.iter().copied(),
-                    color.stroke_width(2),
-                ))?;
+                let drawn = cc.draw_series(
+                    segment
+                        .windows(2)
+                        .map(|w| PathElement::new(vec![w[0], w[1]], color.stroke_width(2))),
+                )?;
                 if first {
                     drawn.label(label.clone()).legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))

@@ -458,6 +458,24 @@ mod charts {
     }
 
     #[test]
+    fn a_zigzag_stays_inside_its_panel() {
+        // Held noise: a sharp angle at every point. A thick polyline's
+        // mitres, uncapped on the inner side of such angles, used to throw
+        // spikes far outside the panel, up into the title band.
+        let xs: Vec<f64> = (0..2000).map(f64::from).collect();
+        let ys: Vec<f64> = (0..2000)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 } * (1.0 + (i % 7) as f64))
+            .collect();
+        let img = render(&chart(vec![panel(vec![Series::line("zigzag", xs, ys)])]), 1);
+        let line = image::Rgb([31u8, 119, 180]);
+        let stray = (0..TITLE_HEIGHT)
+            .flat_map(|y| (0..WIDTH).map(move |x| (x, y)))
+            .filter(|&(x, y)| *img.get_pixel(x, y) == line)
+            .count();
+        assert_eq!(stray, 0, "line pixels in the title band");
+    }
+
+    #[test]
     fn a_chart_with_data_has_no_note() {
         // The line runs along the bottom of the panel, away from the note.
         let xs = vec![0.0, 1.0, 2.0];
