@@ -259,7 +259,8 @@ static FUZZERS: AtomicU64 = AtomicU64::new(0);
 
 /// The shipped main boards, parts and sheets by file name.
 const MAIN_BOARDS: [&str; 2] = ["fig3_etkin.ron", "airplane.ron"];
-const PARTS: [&str; 4] = [
+const PARTS: [&str; 5] = [
+    "fig6_gust.ron",
     "fig6_z_force.ron",
     "fig7_moment.ron",
     "fig8_autopilot.ron",
