@@ -6,7 +6,8 @@
 //! converted back to physical mean squares ([`bookkeeping`]). [`render`]
 //! draws strip-chart traces, [`sheet`] prints a board as an operator's
 //! setting sheet, [`output`] writes files atomically; [`reference`] holds
-//! the hand-written yardsticks. See ARCHITECTURE.md for the data flow and
+//! the hand-written yardsticks; [`turbulence`] runs noise-driven boards
+//! many times over (Etkin's theorem by experiment). See ARCHITECTURE.md for the data flow and
 //! invariants.
 
 pub mod board;
@@ -28,3 +29,4 @@ pub mod report;
 pub mod sheet;
 pub mod spectrum;
 pub mod study;
+pub mod turbulence;

@@ -15,3 +15,4 @@ mod rejections;
 mod robustness;
 mod shaping;
 mod switching;
+mod turbulence;
