@@ -546,15 +546,15 @@ fn show_refuses_what_run_refuses_but_shows_a_lone_figure() {
     let fig6 = fig6.to_str().unwrap();
     // The figure's own unset pots do not stop the sheet; a bad --pot does.
     anacomp()
-        .args(["show", fig6, "--pot", "P_GIC=0.5"])
+        .args(["show", fig6, "--pot", "P_AA=0.5"])
         .assert()
         .code(0)
-        .stdout(contains("P_GIC"));
+        .stdout(contains("P_AA"));
     anacomp()
-        .args(["show", fig6, "--pot", "P_GIC=7"])
+        .args(["show", fig6, "--pot", "P_AA=7"])
         .assert()
         .code(2)
-        .stderr(contains("`P_GIC`: pot setting 7 is outside 0.0000…1.0000"));
+        .stderr(contains("`P_AA`: pot setting 7 is outside 0.0000…1.0000"));
 }
 
 #[test]

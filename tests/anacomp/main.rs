@@ -18,3 +18,4 @@ mod rejections;
 mod robustness;
 mod shaping;
 mod switching;
+mod turbulence;
