@@ -73,6 +73,34 @@ enum Command {
     /// Re-run McClean (1960) and write out/report.md with its figures (the
     /// default when no command is given).
     Reproduce(ReproduceArgs),
+    /// Etkin's theorem by experiment: many long random-turbulence runs of a
+    /// noise-driven board, each mean square with its 95 % interval beside
+    /// the exact value and the exponential-gust board's integral square.
+    Turbulence(TurbulenceArgs),
+}
+
+#[derive(Args, Debug)]
+struct TurbulenceArgs {
+    /// A noise-driven board, e.g. patchboards/fig3_turbulence.ron or
+    /// patchboards/airplane_turbulence.ron.
+    board: PathBuf,
+    #[command(flatten)]
+    setting: SettingArgs,
+    /// Length of each run, macsecs.
+    #[arg(long, default_value_t = 5000.0, value_parser = parse_macsecs, allow_negative_numbers = true)]
+    duration: f64,
+    /// Number of independent runs (seeds SEED, SEED+1, …).
+    #[arg(long, default_value_t = 16, value_parser = parse_runs)]
+    runs: usize,
+    /// The first seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Directory for the strip chart and the convergence chart.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Stem of the PNG names (`STEM_strip.png`, `STEM_convergence.png`).
+    #[arg(long, default_value = "turbulence")]
+    name: String,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -314,6 +342,14 @@ fn max_threads() -> usize {
 }
 
 /// A number of worker threads: 1 up to [`max_threads`].
+/// A number of runs: 1 to 10 000.
+fn parse_runs(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if (1..=10_000).contains(&n) => Ok(n),
+        _ => Err(format!("`{s}` is not a number of runs from 1 to 10000")),
+    }
+}
+
 fn parse_threads(s: &str) -> Result<usize, String> {
     let n: usize = s
         .trim()
@@ -350,6 +386,7 @@ fn main() -> ExitCode {
         Some(Command::Optimize(args)) => cmd_optimize(&args),
         Some(Command::Check(args)) => cmd_check(&args),
         Some(Command::Reproduce(args)) => cmd_reproduce(&args),
+        Some(Command::Turbulence(args)) => cmd_turbulence(&args),
         None => cmd_reproduce(&ReproduceArgs {
             boards: default_boards(),
             out: PathBuf::from("out"),
@@ -1273,5 +1310,93 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
         path.display(),
         rendered.len()
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
+    check_out(&args.out)?;
+    check_stem(&args.name)?;
+    let set = &args.setting;
+    let (b, s) = load(&args.board, set.pots.as_deref())?;
+    let with = settings(s.as_ref(), &[], &set.set, None);
+    let request = anacomp::turbulence::Request::new(args.duration, args.runs, args.seed);
+    let bar = progress(1);
+    bar.set_message("random-turbulence runs");
+    let t = anacomp::turbulence::run(&b, &with, &request).map_err(|e| {
+        let e = anyhow::Error::new(e);
+        match e.downcast_ref::<anacomp::turbulence::TurbulenceError>() {
+            Some(anacomp::turbulence::TurbulenceError::Request(_)) => {
+                anyhow::Error::new(UsageError(format!("{e:#}")))
+            }
+            _ => e,
+        }
+    })?;
+    bar.finish_and_clear();
+    let gust =
+        anacomp::turbulence::paired_gust(&args.board, set.pots.as_deref()).and_then(|(g, gs)| {
+            let gb = board::load_board(&g).ok()?;
+            let gs = match gs {
+                Some(p) => Some(board::load_sheet(&p).ok()?),
+                None => None,
+            };
+            anacomp::turbulence::gust_reference(&gb, &settings(gs.as_ref(), &[], &set.set, None))
+                .ok()
+        });
+    out!("board     {}", t.program.title);
+    out!(
+        "runs      {} × {} macsecs from seed {}, averaged after {} macsecs ({} {} each)",
+        t.runs,
+        exact(t.duration),
+        t.seed,
+        present::sig(t.warm_up, 4),
+        present::sig(t.averaged_problem_time(), 4),
+        t.program.time.problem_unit
+    );
+    match &gust {
+        Some(g) => out!(
+            "gust      {} (exponential gust, by Etkin's theorem)",
+            g.title
+        ),
+        None => out!("gust      no exponential-gust board pairs with this one"),
+    }
+    out!(
+        "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}",
+        "meter",
+        "mean square",
+        "95 % interval (Student t)",
+        "exact held",
+        "gust RK4",
+        "gust exact"
+    );
+    for (i, m) in t.meters.iter().enumerate() {
+        let interval = m.ci95.map_or("one run: none".to_string(), |(lo, hi)| {
+            format!("[{}, {}]", present::sig(lo, 5), present::sig(hi, 5))
+        });
+        let held = t.exact.as_ref().ok().map(|e| e.held[i]);
+        let g = gust
+            .as_ref()
+            .and_then(|g| g.meters.iter().find(|x| x.name == m.name));
+        out!(
+            "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}",
+            m.name,
+            present::sig(m.mean, 5),
+            interval,
+            reading(held),
+            reading(g.map(|g| g.rk4).and_then(finite)),
+            reading(g.map(|g| g.lyapunov))
+        );
+    }
+    if let Err(e) = &t.exact {
+        out!("exact     not available: {e}");
+    }
+    for (suffix, chart) in [
+        ("strip", anacomp::turbulence::plots::strip_chart(&t)),
+        (
+            "convergence",
+            anacomp::turbulence::plots::convergence_chart(&t),
+        ),
+    ] {
+        write_png(&args.out, &format!("{}_{suffix}", args.name), &chart)?;
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -20,6 +20,7 @@ use crate::linear::Stability;
 use crate::plots;
 use crate::render::{self, Chart};
 use crate::study::{Evaluation, GAINS, Objective, Ranges, Status, Study, sets_of, sig};
+use crate::turbulence;
 
 /// The report and its charts.
 pub struct Reproduction {
@@ -1169,6 +1170,99 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     }
     let _ = writeln!(md, "{}", imperfections::section(&studies));
     clock.lap("imperfection study");
+
+    // --- Etkin's theorem on the machine ------------------------------------
+    sec += 1;
+    let _ = writeln!(md, "## {sec}. Etkin's theorem on the machine\n");
+    let _ = writeln!(
+        md,
+        "The boards `fig3_turbulence.ron` and `airplane_turbulence.ron` drive the same systems from a noise generator through the first-order filter whose output has the exponential spectrum that Etkin's theorem pairs with the gust. By the theorem, each mean square in that random turbulence equals the exponential gust's integral square. The runs below are short, to keep the reproduction quick (`anacomp turbulence` runs as many and as long as asked); the interval is Student's t at 95 %; \"held exact\" is the stationary mean square of the machine's held noise (discrete Lyapunov equation).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| board | meter | runs × macsecs | mean square | 95 % interval | held exact | exponential gust (Lyapunov) | inside |\n|---|---|---|---|---|---|---|---|"
+    );
+    for (board_file, sheet_file, gust_board, gust_sheet, runs, duration) in [
+        (
+            "fig3_turbulence.ron",
+            None,
+            "fig3_etkin.ron",
+            None,
+            8,
+            4000.0,
+        ),
+        (
+            "airplane_turbulence.ron",
+            Some("cruise_turbulence.ron"),
+            "airplane.ron",
+            Some("cruise.ron"),
+            4,
+            4000.0,
+        ),
+    ] {
+        let b = load_b(board_file)?;
+        let s = sheet_file.map(load_s).transpose()?;
+        let settings = Settings {
+            sheet: s.as_ref(),
+            ..Settings::default()
+        };
+        let t = turbulence::run(&b, &settings, &turbulence::Request::new(duration, runs, 1))
+            .map_err(|e| e.to_string())?;
+        let gb = load_b(gust_board)?;
+        let gs = gust_sheet.map(load_s).transpose()?;
+        let g = turbulence::gust_reference(
+            &gb,
+            &Settings {
+                sheet: gs.as_ref(),
+                ..Settings::default()
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        for (i, m) in t.meters.iter().enumerate() {
+            let exact = g
+                .meters
+                .iter()
+                .find(|x| x.name == m.name)
+                .map(|x| x.lyapunov);
+            let held = t.exact.as_ref().ok().map(|e| e.held[i]);
+            let inside = match (m.ci95, exact) {
+                (Some((lo, hi)), Some(x)) => {
+                    if (lo..=hi).contains(&x) {
+                        "yes"
+                    } else {
+                        "no"
+                    }
+                }
+                _ => "—",
+            };
+            let _ = writeln!(
+                md,
+                "| `{board_file}` | {} ({}) | {runs} × {} | {} | {} | {} | {} | {inside} |",
+                m.name,
+                m.variable,
+                sig(duration),
+                sig(m.mean),
+                m.ci95.map_or("—".into(), |(lo, hi)| format!(
+                    "{} … {}",
+                    sig(lo),
+                    sig(hi)
+                )),
+                fmt_opt(held),
+                fmt_opt(exact),
+            );
+        }
+        if board_file == "fig3_turbulence.ron" {
+            charts.push((
+                "turbulence_fig3_convergence".into(),
+                turbulence::plots::convergence_chart(&t),
+            ));
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\n![Fig. 3 in random turbulence: the running mean square converging](turbulence_fig3_convergence.png)\n"
+    );
+    clock.lap("Etkin's theorem on the machine");
     Ok(Reproduction {
         markdown: md,
         charts,
