@@ -133,12 +133,14 @@ pub struct PhysicalMeanSquares {
     pub q0: f64,
 }
 
-/// Solves the physical equations exactly: state `(α, w, y, α_g)` with
-/// `i_q q̂ = w + 18.7 α_g − 4.2 α` (the moment equation integrated once, so
-/// the gust step gives the jump in q̂) and `T η = K2 n + K4 q̂ + y` (the
-/// autopilot integrated once). `Dα`, `n`, `η` solve a 3×3 linear system at
-/// every state; the integral squares come from the Lyapunov equation.
-pub fn airplane_exact(f: Flight, k: [f64; 4]) -> PhysicalMeanSquares {
+/// The physical equations as a linear system over the state `(α, w, y,
+/// α_g)`, with `i_q q̂ = w + 18.7 α_g − 4.2 α` (the moment equation
+/// integrated once, so a gust step gives the jump in q̂) and `T η = K2 n +
+/// K4 q̂ + y` (the autopilot integrated once). `Dα`, `n`, `η` solve a 3×3
+/// linear system at every state. Returns the derivatives of `(α, w, y)` as
+/// the rows of a 3×4 matrix, and the rows of `n`, `q̂`, `η`: all linear in
+/// the state, `α_g` included, whatever drives `α_g`.
+pub fn airplane_rows(f: Flight, k: [f64; 4]) -> (DMatrix<f64>, [DVector<f64>; 3]) {
     let [k1, k2, k3, k4] = k;
     // q̂ as a row over the state (α, w, y, α_g).
     let qrow = DVector::from_vec(vec![-4.2 / f.i_q, 1.0 / f.i_q, 0.0, 18.7 / f.i_q]);
@@ -166,13 +168,23 @@ pub fn airplane_exact(f: Flight, k: [f64; 4]) -> PhysicalMeanSquares {
     let e = |j: usize| DVector::from_fn(4, |i, _| if i == j { 1.0 } else { 0.0 });
     let dw = -(e(0) * f.c_a + &qrow * 22.9 + &eta * 0.72 + e(3) * f.c_a);
     let dy = &n * k1 + &qrow * k3 - &eta;
-    let dg = e(3) * -0.0115;
-    let mut a = DMatrix::<f64>::zeros(4, 4);
-    for (r, row) in [da, dw, dy, dg].iter().enumerate() {
+    let mut a = DMatrix::<f64>::zeros(3, 4);
+    for (r, row) in [da, dw, dy].iter().enumerate() {
         for c in 0..4 {
             a[(r, c)] = row[c];
         }
     }
+    (a, [n, qrow, eta])
+}
+
+/// Solves the physical equations exactly for the exponential gust
+/// (`Dα_g = −0.0115 α_g`, [`airplane_rows`] for the rest); the integral
+/// squares come from the Lyapunov equation.
+pub fn airplane_exact(f: Flight, k: [f64; 4]) -> PhysicalMeanSquares {
+    let (rows, [n, qrow, eta]) = airplane_rows(f, k);
+    let mut a = DMatrix::<f64>::zeros(4, 4);
+    a.view_mut((0, 0), (3, 4)).copy_from(&rows);
+    a[(3, 3)] = -0.0115;
     let x0 = DVector::from_vec(vec![0.0, 0.0, 0.0, f.a_g0]);
     PhysicalMeanSquares {
         n2: lyapunov_integral_square(&a, &x0, &n),
