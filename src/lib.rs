@@ -17,6 +17,7 @@ pub mod components;
 pub mod diagnostics;
 pub mod engine;
 pub mod fuzz;
+pub mod gusts;
 pub mod imperfections;
 pub mod linear;
 pub mod output;

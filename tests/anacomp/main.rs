@@ -6,6 +6,7 @@ mod cli;
 mod conventions;
 mod exact;
 mod fig3;
+mod gusts;
 mod helpers;
 mod imperfections;
 mod linear;
