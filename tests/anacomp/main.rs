@@ -7,6 +7,7 @@ mod conventions;
 mod exact;
 mod exit_codes;
 mod fig3;
+mod gusts;
 mod helpers;
 mod imperfections;
 mod linear;
