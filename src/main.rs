@@ -77,6 +77,20 @@ enum Command {
     /// noise-driven board, each mean square with its 95 % interval beside
     /// the exact value and the exponential-gust board's integral square.
     Turbulence(TurbulenceArgs),
+    /// Discrete ramp gusts (RAE paper): peak n, q and η against ramp length
+    /// 0–300 ft, unalleviated and at the paper's best gains, both flight
+    /// conditions; a table and a PNG like the RAE paper's Fig. 8.
+    Gusts(GustsArgs),
+}
+
+#[derive(Args, Debug)]
+struct GustsArgs {
+    /// Directory with the shipped boards (airplane_ramp.ron and the sheets).
+    #[arg(long, default_value = "patchboards")]
+    boards: PathBuf,
+    /// Directory for gusts.png.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -387,6 +401,7 @@ fn main() -> ExitCode {
         Some(Command::Check(args)) => cmd_check(&args),
         Some(Command::Reproduce(args)) => cmd_reproduce(&args),
         Some(Command::Turbulence(args)) => cmd_turbulence(&args),
+        Some(Command::Gusts(args)) => cmd_gusts(&args),
         None => cmd_reproduce(&ReproduceArgs {
             boards: default_boards(),
             out: PathBuf::from("out"),
@@ -1398,5 +1413,17 @@ fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
     ] {
         write_png(&args.out, &format!("{}_{suffix}", args.name), &chart)?;
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_gusts(args: &GustsArgs) -> Result<ExitCode> {
+    check_out(&args.out)?;
+    let bar = progress(1);
+    bar.set_message("ramp-gust runs");
+    let study = anacomp::gusts::study(&args.boards, &anacomp::gusts::rae_lengths())
+        .map_err(anyhow::Error::msg)?;
+    bar.finish_and_clear();
+    out_raw!("{}", anacomp::gusts::table(&study));
+    write_png(&args.out, "gusts", &anacomp::gusts::chart(&study))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1263,6 +1263,22 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         "\n![Fig. 3 in random turbulence: the running mean square converging](turbulence_fig3_convergence.png)\n"
     );
     clock.lap("Etkin's theorem on the machine");
+
+    // --- Discrete ramp gusts -------------------------------------------------
+    sec += 1;
+    let _ = writeln!(md, "## {sec}. Discrete ramp gusts (the RAE paper)\n");
+    let _ = writeln!(
+        md,
+        "The RAE paper computes the peak responses to ramp gusts of 0–300 ft, the gust velocity rising linearly to a held maximum. `airplane_ramp.ron` patches that gust from a time base and a limiter in place of the exponential generator; each ramp length is one run, peaks per unit gust velocity.\n"
+    );
+    let gusts = crate::gusts::study(patchboards, &crate::gusts::rae_lengths())?;
+    let _ = writeln!(md, "{}", crate::gusts::table(&gusts));
+    charts.push(("gusts".into(), crate::gusts::chart(&gusts)));
+    let _ = writeln!(
+        md,
+        "![Response to discrete ramp gusts: peak per unit gust velocity against ramp length](gusts.png)\n"
+    );
+    clock.lap("discrete ramp gusts");
     Ok(Reproduction {
         markdown: md,
         charts,
