@@ -511,6 +511,12 @@ fn compile(
     })
 }
 
+/// Compiles the board with a command's panel arguments: `--pot`, `--set`
+/// and `--machine`.
+fn compile_panel(b: &LoadedBoard, s: Option<&LoadedSheet>, panel: &PanelArgs) -> Result<Program> {
+    compile(b, s, &panel.pot, &panel.setting.set, panel.profile())
+}
+
 /// Checks `--out` before any work (exit 2 if it cannot take files).
 fn check_out(dir: &Path) -> Result<()> {
     output::check_out_dir(dir).map_err(|e| UsageError(format!("--out: {e}")).into())
@@ -559,13 +565,7 @@ fn cmd_show(args: &ShowArgs) -> Result<ExitCode> {
 fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     let set = &args.panel.setting;
     let (b, s) = load(&args.board, set.pots.as_deref())?;
-    let program = compile(
-        &b,
-        s.as_ref(),
-        &args.panel.pot,
-        &set.set,
-        args.panel.profile(),
-    )?;
+    let program = compile_panel(&b, s.as_ref(), &args.panel)?;
     let mut request = RunRequest::new(&program);
     let mut given = Vec::new();
     if let Some(h) = args.step {
@@ -1235,13 +1235,7 @@ fn gains_text(k: &[f64; 4]) -> String {
 fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {
     let set = &args.panel.setting;
     let (b, s) = load(&args.board, set.pots.as_deref())?;
-    let p = compile(
-        &b,
-        s.as_ref(),
-        &args.panel.pot,
-        &set.set,
-        args.panel.profile(),
-    )?;
+    let p = compile_panel(&b, s.as_ref(), &args.panel)?;
     let file = args.board.display();
     if p.meters.is_empty() {
         bail!(
