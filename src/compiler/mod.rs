@@ -95,6 +95,11 @@ impl<'a> Compiler<'a> {
     }
 
     fn run(mut self, settings: &Settings<'a>) -> Result<Program, Problems> {
+        if let Some(q) = self.foreign_sheet(settings) {
+            // One problem, not one per pot, for a sheet made for another board.
+            self.problems.push(q);
+            return Err(self.problems);
+        }
         self.check_names();
         self.check_profile(settings);
         self.check_components();

@@ -34,8 +34,36 @@ impl Settings<'_> {
     }
 }
 
+/// The name among `names` that `given` most likely means: the same but for
+/// case, or the closest by Jaro–Winkler similarity (at least 0.8).
+pub fn did_you_mean<'n>(given: &str, names: impl IntoIterator<Item = &'n str>) -> Option<&'n str> {
+    let mut best: Option<(&str, f64)> = None;
+    for n in names {
+        if n.eq_ignore_ascii_case(given) {
+            return Some(n);
+        }
+        let score = strsim::jaro_winkler(&n.to_ascii_lowercase(), &given.to_ascii_lowercase());
+        if score >= 0.8 && best.is_none_or(|(_, b)| score > b) {
+            best = Some((n, score));
+        }
+    }
+    best.map(|(n, _)| n)
+}
+
+/// `given`, or the name of `names` it matches but for case.
+fn canonical<'n>(given: &'n str, names: &[&'n str]) -> &'n str {
+    if names.contains(&given) {
+        return given;
+    }
+    names
+        .iter()
+        .find(|n| n.eq_ignore_ascii_case(given))
+        .copied()
+        .unwrap_or(given)
+}
+
 /// The parameter values in force: board defaults, then the sheet, then
-/// `--set`. Not validated.
+/// `--set` (names matched regardless of case). Not validated.
 pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue> {
     board
         .parameters
@@ -57,7 +85,12 @@ pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue
                 v.pot_per_unit = s.pot_per_unit;
                 v.origin = Origin::Sheet;
             }
-            if let Some((_, x)) = settings.sets.iter().rev().find(|(n, _)| *n == p.name) {
+            if let Some((_, x)) = settings
+                .sets
+                .iter()
+                .rev()
+                .find(|(n, _)| n.eq_ignore_ascii_case(&p.name))
+            {
                 v.value = *x;
                 v.origin = Origin::Set;
             }
@@ -67,8 +100,8 @@ pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue
 }
 
 /// The pot settings in force: the board's own, then the sheet's, then those
-/// set by parameters, then the `--pot` overrides, each later one replacing an
-/// earlier. Not validated.
+/// set by parameters, then the `--pot` overrides (names matched regardless
+/// of case), each later one replacing an earlier. Not validated.
 pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f64, Origin)> {
     let mut merged: BTreeMap<String, (f64, Origin)> = BTreeMap::new();
     for (k, v) in &board.pots {
@@ -84,8 +117,14 @@ pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f6
             merged.insert(pot, (v, Origin::Parameter(p.name.clone())));
         }
     }
+    let pots: Vec<&str> = board
+        .components
+        .iter()
+        .filter(|c| matches!(c, ComponentSpec::Pot(_)))
+        .map(|c| c.name())
+        .collect();
     for (k, v) in &settings.overrides {
-        merged.insert(k.clone(), (*v, Origin::Override));
+        merged.insert(canonical(k, &pots).to_string(), (*v, Origin::Override));
     }
     merged
 }
@@ -152,12 +191,43 @@ impl<'a> Compiler<'a> {
             names.join(", ")
         };
         for (n, _) in &settings.sets {
-            if !names.contains(&n.as_str()) {
+            if !names.iter().any(|p| p.eq_ignore_ascii_case(n)) {
+                let hint = match did_you_mean(n, names.iter().copied()) {
+                    Some(m) => format!("did you mean {m}? The parameters are: {list}"),
+                    None => format!("the parameters are: {list}"),
+                };
                 self.problems.push(
                     Problem::new(format!("`{n}` is not a parameter of this board"))
                         .component(n)
-                        .with_hint(format!("the parameters are: {list}")),
+                        .with_hint(hint),
                 );
+            }
+        }
+        // A `--pot` on a pot that a `--set` parameter drives contradicts it.
+        for p in parameter_table(self.file, settings) {
+            if p.origin != Origin::Set {
+                continue;
+            }
+            for (pot, _) in p.pot_settings() {
+                if let Some((given, v)) = settings
+                    .overrides
+                    .iter()
+                    .find(|(o, _)| o.eq_ignore_ascii_case(&pot))
+                {
+                    self.problems.push(
+                        Problem::new(format!(
+                            "--pot {given}={} and --set {}={} both set pot {pot}",
+                            number(*v),
+                            p.name,
+                            number(p.value)
+                        ))
+                        .component(&pot)
+                        .with_hint(format!(
+                            "{} drives {pot} through its scale factor: give either the parameter or the pot",
+                            p.name
+                        )),
+                    );
+                }
             }
         }
         if let Some(s) = settings.sheet {
@@ -273,19 +343,60 @@ impl<'a> Compiler<'a> {
         }
     }
 
+    /// A problem if the pot sheet plainly belongs to another board: most of
+    /// its pots (and at least three) are not on this one.
+    pub(super) fn foreign_sheet(&self, settings: &Settings) -> Option<Problem> {
+        let sheet = settings.sheet?;
+        let pots: Vec<&String> = sheet.sheet.pots.keys().collect();
+        let foreign: Vec<&str> = pots
+            .iter()
+            .filter(|p| !self.is_pot(p))
+            .map(|p| p.as_str())
+            .collect();
+        if foreign.len() < 3 || 2 * foreign.len() <= pots.len() {
+            return None;
+        }
+        let src = &sheet.source;
+        let (l, c) = src.position(src.text.find("pots").unwrap_or(0));
+        let shown: Vec<&str> = foreign.iter().take(4).copied().collect();
+        Some(
+            Problem::new(format!(
+                "this sheet belongs to another board: {} of its {} pots ({}{}) are not on `{}`",
+                foreign.len(),
+                pots.len(),
+                shown.join(", "),
+                if foreign.len() > shown.len() {
+                    ", …"
+                } else {
+                    ""
+                },
+                self.file.title
+            ))
+            .at(src, l, c)
+            .component("pots")
+            .with_hint(
+                "give the pot sheet made for this board, or the board this sheet was made for",
+            ),
+        )
+    }
+
     /// Whether `name` is a pot on this board.
     fn is_pot(&self, name: &str) -> bool {
-        matches!(
-            self.index.get(name).map(|&i| &self.file.components[i]),
-            Some(ComponentSpec::Pot(_))
-        )
+        self.file
+            .components
+            .iter()
+            .any(|c| matches!(c, ComponentSpec::Pot(p) if p.name == name))
     }
 
     /// What is wrong with setting `name` to `v`, if anything.
     fn pot_problem(&self, name: &str, v: f64) -> Option<Problem> {
         let p = if !self.is_pot(name) {
-            Problem::new(format!("`{name}` is not a pot on this board"))
-                .with_hint(format!("the pots are: {}", self.pot_names().join(", ")))
+            let pots = self.pot_names();
+            let hint = match did_you_mean(name, pots.iter().copied()) {
+                Some(m) => format!("did you mean {m}? The pots are: {}", pots.join(", ")),
+                None => format!("the pots are: {}", pots.join(", ")),
+            };
+            Problem::new(format!("`{name}` is not a pot on this board")).with_hint(hint)
         } else if !(0.0..=1.0).contains(&v) {
             Problem::new(format!("pot setting {} is outside 0.0000…1.0000", number(v))).with_hint(
                 "a coefficient above 1 takes a gain-10 input or another amplifier; a negative one takes an inverter",

@@ -218,3 +218,70 @@ fn a_meter_chain_through_a_pot_that_feeds_itself_names_the_loop() {
     let e = err(board);
     assert!(e.contains("the meter's chain runs in a loop: P ← P"), "{e}");
 }
+
+mod names {
+    use anacomp::board;
+    use anacomp::compiler::{self, Settings};
+
+    use crate::helpers::root;
+
+    fn airplane_with(sets: &[(&str, f64)], pots: &[(&str, f64)]) -> Result<(), String> {
+        let b = board::load_board(&root().join("patchboards/airplane.ron")).unwrap();
+        let s = board::load_sheet(&root().join("patchboards/cruise.ron")).unwrap();
+        let settings = Settings {
+            sheet: Some(&s),
+            sets: sets.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+            overrides: pots.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+            ..Settings::default()
+        };
+        compiler::compile(&b, &settings)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn misspelt_pot_and_parameter_names_get_did_you_mean() {
+        let e = airplane_with(&[("K33", 250.0)], &[]).unwrap_err();
+        assert!(
+            e.contains("`K33` is not a parameter") && e.contains("did you mean K3?"),
+            "{e}"
+        );
+        let e = airplane_with(&[], &[("P_QQQ", 0.1)]).unwrap_err();
+        assert!(e.contains("did you mean P_QQ?"), "{e}");
+    }
+
+    #[test]
+    fn parameter_and_pot_names_match_regardless_of_case() {
+        airplane_with(&[("k3", 250.0)], &[("p_qq", 0.12)]).unwrap();
+    }
+
+    #[test]
+    fn a_pot_set_both_directly_and_through_its_parameter_is_refused_naming_both() {
+        let e = airplane_with(&[("K3", 250.0)], &[("P_K3", 0.05)]).unwrap_err();
+        assert!(
+            e.contains("--pot P_K3=0.05 and --set K3=250 both set pot P_K3"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_sheet_for_another_board_is_one_problem_that_says_so() {
+        let b = board::load_board(&root().join("patchboards/fig3_etkin.ron")).unwrap();
+        let s = board::load_sheet(&root().join("patchboards/cruise.ron")).unwrap();
+        let e = compiler::compile(
+            &b,
+            &Settings {
+                sheet: Some(&s),
+                ..Settings::default()
+            },
+        )
+        .unwrap_err();
+        assert_eq!(e.0.len(), 1, "{e}");
+        assert!(
+            e.to_string()
+                .contains("this sheet belongs to another board"),
+            "{e}"
+        );
+        assert!(e.to_string().contains("cruise.ron:"), "{e}");
+    }
+}
