@@ -20,7 +20,7 @@ use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
 use serde::de::{Deserializer, MapAccess, Visitor};
-use serde::{Deserialize, de::Error as _};
+use serde::{Deserialize, Serialize, de::Error as _};
 
 pub use crate::components::ComponentSpec;
 pub use crate::components::integrator::IcSpec;
@@ -151,7 +151,7 @@ impl Default for MachineSpec {
 }
 
 /// The time scale: one macsec of machine time in problem and real time.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
     /// Problem-time units per macsec (Fig. 3: 1 s; airplane: 10 airsecs).
@@ -206,7 +206,7 @@ pub struct MeterSpec {
 
 /// A pot sheet: dial settings for a board, kept apart from the patch so one
 /// patch can be run with several sheets.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PotSheet {
     /// What this setting is (e.g. "cruise, K = 0").
@@ -239,7 +239,7 @@ pub struct PotSheet {
 }
 
 /// A parameter's value and scaling on one pot sheet.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParameterSetting {
     /// Value in the parameter's unit.
@@ -249,7 +249,7 @@ pub struct ParameterSetting {
 }
 
 /// A weighted sum of integral squares (McClean Eqs. 3.7–3.9, 4.5–4.6).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CriterionSpec {
     /// Name of the machine-reading criterion (`R`).

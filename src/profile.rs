@@ -23,10 +23,10 @@
 //! of the seed and the component's place on the panel), so a run is
 //! reproducible.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// The imperfections in force; `Profile::default()` is the ideal machine.
-#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Profile {
     /// Decimals a pot is set to (`None`: exact).
@@ -51,7 +51,7 @@ pub struct Profile {
 
 /// A pot's resistance and the feedback resistance of the amplifiers it
 /// feeds (an input of gain `g` is `feedback_ohms / g`).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PotLoading {
     /// End-to-end resistance of every pot, ohms.
