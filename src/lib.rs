@@ -6,7 +6,8 @@
 //! converted back to physical mean squares ([`bookkeeping`]). [`render`]
 //! draws strip-chart traces, [`sheet`] prints a board as an operator's
 //! setting sheet, [`output`] writes files atomically; [`reference`] holds
-//! the hand-written yardsticks. See ARCHITECTURE.md for the data flow and
+//! the hand-written yardsticks; [`record`] keeps runs so they can be
+//! compared. See ARCHITECTURE.md for the data flow and
 //! invariants.
 
 pub mod board;
@@ -25,6 +26,7 @@ pub mod present;
 pub mod profile;
 pub mod program;
 pub mod quadrature;
+pub mod record;
 pub mod reference;
 pub mod render;
 pub mod report;

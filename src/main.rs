@@ -27,9 +27,12 @@ use anacomp::plots;
 use anacomp::present::{self, NO_READING, exact, finite, reading, reading_because};
 use anacomp::profile::Profile;
 use anacomp::program::Program;
+use anacomp::record::{self, Record, complete, runs_full_length};
 use anacomp::render;
 use anacomp::sheet;
 use anacomp::study::{self, Ranges, Status, Study};
+
+mod cli;
 
 /// Where the shipped boards live.
 const BOARDS: &str = "patchboards";
@@ -230,6 +233,16 @@ struct RunArgs {
     /// Override the board's longest run (macsecs; at least one step).
     #[arg(long, value_name = "MACSECS", value_parser = parse_macsecs, allow_negative_numbers = true)]
     max_time: Option<f64>,
+    /// File stem of the PNG and CSVs, a plain file name (default: the
+    /// board's and sheet's stems and the settings given, e.g.
+    /// airplane-cruise-K3=250).
+    #[arg(long)]
+    name: Option<String>,
+    /// A run written with --csv to compare with: its traces are overlaid on
+    /// the chart and the differences of the readings printed (reads
+    /// OTHER.csv and OTHER.readings.csv).
+    #[arg(long, value_name = "OTHER.csv")]
+    compare: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -531,9 +544,15 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         usage!("{}: {why}", given.join(" "));
     }
     let writes = !args.no_plot || args.csv;
-    if writes {
+    // The output name only matters, and is only checked, if files are written.
+    let stem = if writes {
+        let stem = cli::compare::stem(args)?;
         check_out(&args.out)?;
-    }
+        stem
+    } else {
+        String::new()
+    };
+    let other = cli::compare::other(args)?;
     let options = &request.options;
     let run = engine::run_with(&program, &request);
     let readings = bookkeeping::readings(&program, &run.meters);
@@ -545,13 +564,16 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         &readings,
         args.explain,
     )?;
-    let stem = args
-        .board
-        .file_stem()
-        .map_or("board".into(), |s| s.to_string_lossy().into_owned());
+    let record = Record::of_run("this run", &program, &run);
+    if let (Some(o), Some(path)) = (&other, &args.compare) {
+        out_raw!("{}", cli::compare::text(&record, o, path));
+    }
     let mut written = Vec::new();
     if !args.no_plot {
-        let chart = render::trace_chart(&program, &run.trace, settings_line(&program, options));
+        let mut chart = render::trace_chart(&program, &run.trace, settings_line(&program, options));
+        if let Some(o) = &other {
+            record::overlay(&mut chart, &record.traces.names, &o.traces, &o.label);
+        }
         let png = render::render_png(&chart).map_err(anyhow::Error::msg)?;
         let path = args.out.join(format!("{stem}.png"));
         output::write_atomic(&path, &png)?;
@@ -560,7 +582,10 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     if args.csv {
         let path = args.out.join(format!("{stem}.csv"));
         output::write_atomic(&path, render::trace_csv(&program, &run.trace).as_bytes())?;
+        let readings = record::readings_path(&path);
+        output::write_atomic(&readings, record.readings_csv().as_bytes())?;
         written.push(path);
+        written.push(readings);
     }
     for w in &written {
         out!("wrote     {}", w.display());
@@ -574,23 +599,6 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(EXIT_RUN))
     }
-}
-
-/// Whether a board runs for its whole `max_time` rather than until its
-/// meters settle: one with no meters has nothing to settle, and the meters
-/// of one driven by a time-dependent source (a noise generator) grow with
-/// the run, so their readings are over its length.
-fn runs_full_length(p: &Program) -> bool {
-    p.meters.is_empty() || p.nonlinear().any(|(_, op, _)| op.depends_on_time())
-}
-
-/// Whether a run ended as its board means to end, with nothing overloaded:
-/// settled, or at the longest run for a board that runs its full length.
-fn complete(p: &Program, run: &Run) -> bool {
-    run.is_valid()
-        || (matches!(run.stop, Stop::TimeLimit { .. })
-            && run.overloads.is_empty()
-            && runs_full_length(p))
 }
 
 /// One line naming the board's pot settings, for plot subtitles.

@@ -3,6 +3,7 @@
 
 mod airplane;
 mod cli;
+mod compare;
 mod conventions;
 mod exact;
 mod exit_codes;
