@@ -6,8 +6,8 @@
 //! converted back to physical mean squares ([`bookkeeping`]). [`render`]
 //! draws strip-chart traces, [`sheet`] prints a board as an operator's
 //! setting sheet, [`output`] writes files atomically; [`reference`] holds
-//! the hand-written yardsticks; [`record`] keeps runs so they can be
-//! compared. See ARCHITECTURE.md for the data flow and
+//! the hand-written yardsticks. [`session`] is the operator's console and
+//! [`record`] keeps runs so they can be compared. See ARCHITECTURE.md for the data flow and
 //! invariants.
 
 pub mod board;
@@ -30,6 +30,7 @@ pub mod record;
 pub mod reference;
 pub mod render;
 pub mod report;
+pub mod session;
 pub mod sheet;
 pub mod spectrum;
 pub mod study;

@@ -76,6 +76,10 @@ enum Command {
     /// Re-run McClean (1960) and write out/report.md with its figures (the
     /// default when no command is given).
     Reproduce(ReproduceArgs),
+    /// An interactive session at the machine: set pots and parameters, run,
+    /// compare runs, sweep, save a pot sheet (commands from stdin when it is
+    /// not a terminal).
+    Console(cli::console::ConsoleArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -363,6 +367,7 @@ fn main() -> ExitCode {
         Some(Command::Optimize(args)) => cmd_optimize(&args),
         Some(Command::Check(args)) => cmd_check(&args),
         Some(Command::Reproduce(args)) => cmd_reproduce(&args),
+        Some(Command::Console(args)) => cli::console::console(&args),
         None => cmd_reproduce(&ReproduceArgs {
             boards: default_boards(),
             out: PathBuf::from("out"),

@@ -1,4 +1,5 @@
-//! Commands of the binary kept in files of their own: `run`'s output
-//! names and `--compare`.
+//! Commands of the binary kept in files of their own: the operator's
+//! console, and `run`'s output names and `--compare`.
 
 pub mod compare;
+pub mod console;

@@ -4,6 +4,7 @@
 mod airplane;
 mod cli;
 mod compare;
+mod console;
 mod conventions;
 mod exact;
 mod exit_codes;
