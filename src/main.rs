@@ -247,6 +247,13 @@ struct RunArgs {
     /// OTHER.csv and OTHER.readings.csv).
     #[arg(long, value_name = "OTHER.csv")]
     compare: Option<PathBuf>,
+    /// Rerun whenever the board, its parts or the sheet change on disk,
+    /// until interrupted.
+    #[arg(long)]
+    watch: bool,
+    /// For testing: with --watch, stop after this many reruns.
+    #[arg(long, value_name = "N", requires = "watch")]
+    watch_max: Option<u64>,
 }
 
 #[derive(Args, Debug)]
@@ -360,6 +367,7 @@ fn parse_assignment(s: &str) -> Result<(String, f64), String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Some(Command::Run(args)) if args.watch => cli::watch::watch(&args),
         Some(Command::Run(args)) => cmd_run(&args),
         Some(Command::Show(args)) => cmd_show(&args),
         Some(Command::Sweep(args)) => cmd_sweep(&args),

@@ -1,5 +1,7 @@
 //! Commands of the binary kept in files of their own: the operator's
-//! console, and `run`'s output names and `--compare`.
+//! console, `run --watch`, and
+//! `run`'s output names and `--compare`.
 
 pub mod compare;
 pub mod console;
+pub mod watch;

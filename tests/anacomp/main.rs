@@ -20,3 +20,4 @@ mod rejections;
 mod robustness;
 mod shaping;
 mod switching;
+mod watch;
