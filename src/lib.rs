@@ -7,7 +7,9 @@
 //! draws strip-chart traces, [`sheet`] prints a board as an operator's
 //! setting sheet, [`output`] writes files atomically; [`reference`] holds
 //! the hand-written yardsticks; [`turbulence`] runs noise-driven boards
-//! many times over (Etkin's theorem by experiment). See ARCHITECTURE.md for the data flow and
+//! many times over (Etkin's theorem by experiment); [`session`] is the
+//! operator's console and [`record`] keeps runs so they can be compared.
+//! See ARCHITECTURE.md for the data flow and
 //! invariants.
 
 pub mod board;
@@ -27,9 +29,11 @@ pub mod present;
 pub mod profile;
 pub mod program;
 pub mod quadrature;
+pub mod record;
 pub mod reference;
 pub mod render;
 pub mod report;
+pub mod session;
 pub mod sheet;
 pub mod spectrum;
 pub mod study;

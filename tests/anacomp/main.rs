@@ -3,6 +3,8 @@
 
 mod airplane;
 mod cli;
+mod compare;
+mod console;
 mod conventions;
 mod exact;
 mod exit_codes;
@@ -20,3 +22,4 @@ mod robustness;
 mod shaping;
 mod switching;
 mod turbulence;
+mod watch;
