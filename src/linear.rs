@@ -65,6 +65,10 @@ pub struct LinearModel {
 /// One product a meter integrates: `weight · (l_a·z)(l_b·z)`.
 pub type MeterTerm = (f64, DVector<f64>, DVector<f64>);
 
+/// Relative distance from the imaginary axis within which a mode counts as
+/// marginal (neither growing nor decaying, to rounding).
+pub const MARGINAL: f64 = 1e-9;
+
 /// One mode of the board's dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModeInfo {
@@ -77,9 +81,15 @@ pub struct ModeInfo {
 }
 
 impl ModeInfo {
-    /// Whether the mode decays.
+    /// Whether the mode decays (faster than rounding: a mode within
+    /// 1e-9 of the imaginary axis, relative to its size, is marginal).
     pub fn is_stable(&self) -> bool {
-        self.lambda.re < 0.0
+        self.lambda.re < -MARGINAL * (1.0 + self.omega)
+    }
+
+    /// Whether the mode neither grows nor decays, to rounding.
+    pub fn is_marginal(&self) -> bool {
+        self.lambda.re.abs() <= MARGINAL * (1.0 + self.omega)
     }
 }
 

@@ -119,9 +119,10 @@ struct TurbulenceArgs {
     /// Directory for the strip chart and the convergence chart.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Stem of the PNG names (`STEM_strip.png`, `STEM_convergence.png`).
-    #[arg(long, default_value = "turbulence")]
-    name: String,
+    /// Stem of the PNG names (`STEM_strip.png`, `STEM_convergence.png`;
+    /// default: the board's file stem).
+    #[arg(long)]
+    name: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -731,6 +732,11 @@ fn print_run(
     let unit = &p.time.problem_unit;
     let st = anacomp::linear::Stability::of(p);
     match st.unstable_mode() {
+        Some(m) if m.is_marginal() => out!(
+            "stability marginal (eigenvalues{}): mode {} neither grows nor decays, so the meters may not settle",
+            st.qualifier(),
+            eigenvalue(&m, unit)
+        ),
         Some(m) => out!(
             "stability UNSTABLE (eigenvalues{}): mode {}, ω = {} rad/{unit}, ζ = {}",
             st.qualifier(),
@@ -1345,7 +1351,12 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
 
 fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
     check_out(&args.out)?;
-    check_stem(&args.name)?;
+    let stem = args.name.clone().unwrap_or_else(|| {
+        args.board
+            .file_stem()
+            .map_or("turbulence".into(), |s| s.to_string_lossy().into_owned())
+    });
+    check_stem(&stem)?;
     let set = &args.setting;
     let (b, s) = load(&args.board, set.pots.as_deref())?;
     let with = settings(s.as_ref(), &[], &set.set, None);
@@ -1390,7 +1401,7 @@ fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
         None => out!("gust      no exponential-gust board pairs with this one"),
     }
     out!(
-        "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}",
+        "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}  exact held value",
         "meter",
         "mean square",
         "95 % interval (Student t)",
@@ -1406,8 +1417,13 @@ fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
         let g = gust
             .as_ref()
             .and_then(|g| g.meters.iter().find(|x| x.name == m.name));
+        let inside = match (m.ci95, held) {
+            (Some((lo, hi)), Some(x)) if (lo..=hi).contains(&x) => "inside the interval",
+            (Some(_), Some(_)) => "OUTSIDE the interval",
+            _ => "",
+        };
         out!(
-            "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}",
+            "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}  {inside}",
             m.name,
             present::sig(m.mean, 5),
             interval,
@@ -1419,6 +1435,11 @@ fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
     if let Err(e) = &t.exact {
         out!("exact     not available: {e}");
     }
+    out!(
+        "          (seeds {}…{}; a 95 % interval misses the true value one time in twenty, and a rerun whose seeds overlap these repeats those runs)",
+        t.seed,
+        t.seed + t.runs as u64 - 1
+    );
     for (suffix, chart) in [
         ("strip", anacomp::turbulence::plots::strip_chart(&t)),
         (
@@ -1426,7 +1447,7 @@ fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
             anacomp::turbulence::plots::convergence_chart(&t),
         ),
     ] {
-        write_png(&args.out, &format!("{}_{suffix}", args.name), &chart)?;
+        write_png(&args.out, &format!("{stem}_{suffix}"), &chart)?;
     }
     Ok(ExitCode::SUCCESS)
 }

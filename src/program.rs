@@ -88,6 +88,11 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn depends_on_time(&self) -> bool {
         false
     }
+    /// Whether the output is random (a noise source): a board driven by one
+    /// runs its full length rather than settling.
+    fn is_random(&self) -> bool {
+        false
+    }
     /// If the output jumps when an input changes sign, that input's index:
     /// the engine then locates the switching instant inside a step.
     fn switches_on(&self) -> Option<usize> {

@@ -34,10 +34,10 @@ pub const MAX_CSV_BYTES: u64 = 64 * 1024 * 1024;
 
 /// Whether a board runs for its whole `max_time` rather than until its
 /// meters settle: one with no meters has nothing to settle, and the meters
-/// of one driven by a time-dependent source (a noise generator) grow with
-/// the run, so their readings are over its length.
+/// of one driven by a random source (a noise generator) grow with the run,
+/// so their readings are over its length. (A time base's ramp settles.)
 pub fn runs_full_length(p: &Program) -> bool {
-    p.meters.is_empty() || p.nonlinear().any(|(_, op, _)| op.depends_on_time())
+    p.meters.is_empty() || p.nonlinear().any(|(_, op, _)| op.is_random())
 }
 
 /// Whether a run ended as its board means to end, with nothing overloaded:

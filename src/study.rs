@@ -126,7 +126,11 @@ impl<'a> Study<'a> {
                 return ev;
             }
         };
-        if let Some(mode) = Stability::of(&p).unstable_mode() {
+        // Only the exact test refuses a setting before running: a
+        // linearisation about τ = 0 says nothing certain about a nonlinear
+        // board's fate.
+        let st = Stability::of(&p);
+        if let Some(mode) = st.unstable_mode().filter(|_| !st.linearised) {
             ev.status = Status::Unstable(mode);
             return ev;
         }

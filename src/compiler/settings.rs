@@ -203,30 +203,33 @@ impl<'a> Compiler<'a> {
                 );
             }
         }
-        // A `--pot` on a pot that a `--set` parameter drives contradicts it.
+        // A `--pot` on a pot that a parameter drives would leave the
+        // parameter's value saying one thing and the pot another.
         for p in parameter_table(self.file, settings) {
-            if p.origin != Origin::Set {
-                continue;
-            }
             for (pot, _) in p.pot_settings() {
                 if let Some((given, v)) = settings
                     .overrides
                     .iter()
                     .find(|(o, _)| o.eq_ignore_ascii_case(&pot))
                 {
-                    self.problems.push(
-                        Problem::new(format!(
+                    let message = if p.origin == Origin::Set {
+                        format!(
                             "--pot {given}={} and --set {}={} both set pot {pot}",
                             number(*v),
                             p.name,
                             number(p.value)
-                        ))
-                        .component(&pot)
-                        .with_hint(format!(
-                            "{} drives {pot} through its scale factor: give either the parameter or the pot",
+                        )
+                    } else {
+                        format!(
+                            "--pot {given}={} sets pot {pot}, which the parameter {} drives",
+                            number(*v),
                             p.name
-                        )),
-                    );
+                        )
+                    };
+                    self.problems.push(Problem::new(message).component(&pot).with_hint(format!(
+                        "{} drives {pot} through its scale factor: give --set {}=VALUE instead (the pot follows)",
+                        p.name, p.name
+                    )));
                 }
             }
         }

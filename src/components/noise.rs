@@ -108,6 +108,10 @@ impl Op for HeldGaussian {
     fn depends_on_time(&self) -> bool {
         true
     }
+
+    fn is_random(&self) -> bool {
+        true
+    }
 }
 
 /// Output `n` of the SplitMix64 generator seeded with `seed`.

@@ -519,7 +519,8 @@ pub fn gust_reference(
             } else {
                 f64::NAN
             },
-            lyapunov: exact[i],
+            // A mean square is never negative: −1e-18 is rounding of 0.
+            lyapunov: exact[i].max(0.0),
             dryden: fm.mean_square(i, &dryden),
         })
         .collect();

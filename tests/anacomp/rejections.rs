@@ -265,6 +265,16 @@ mod names {
     }
 
     #[test]
+    fn a_pot_that_a_parameter_drives_takes_the_parameter_not_a_pot() {
+        let e = airplane_with(&[], &[("P_K3", 0.025)]).unwrap_err();
+        assert!(
+            e.contains("--pot P_K3=0.025 sets pot P_K3, which the parameter K3 drives"),
+            "{e}"
+        );
+        assert!(e.contains("give --set K3=VALUE instead"), "{e}");
+    }
+
+    #[test]
     fn a_sheet_for_another_board_is_one_problem_that_says_so() {
         let b = board::load_board(&root().join("patchboards/fig3_etkin.ron")).unwrap();
         let s = board::load_sheet(&root().join("patchboards/cruise.ron")).unwrap();
