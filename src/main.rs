@@ -609,6 +609,28 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     {
         usage!("{}: {why}", given.join(" "));
     }
+    // A drifting machine never settles by the settle rule: the operator
+    // reads it when the ideal machine's meters settle.
+    let read_at = match (&program.profile, args.max_time) {
+        (profile, None) if drifts(profile) && !record::runs_full_length(&program) => {
+            let ideal = compile(&b, s.as_ref(), &args.panel.pot, &set.set, None)?;
+            let mut plain = RunRequest::unrecorded(&ideal);
+            plain.options.step = request.options.step;
+            match engine::run_with(&ideal, &plain).stop {
+                Stop::Settled { at } => Some(at),
+                _ => None,
+            }
+        }
+        _ => None,
+    };
+    if let Some(t) = read_at {
+        request.options.max_time = t;
+        request.options.settle_window = 2.0 * t;
+        out!(
+            "reading   at τ = {} macsecs, when the ideal machine's meters settle (this machine's offsets, drift and leak keep its meters moving)",
+            present::sig(t, 6)
+        );
+    }
     let writes = !args.no_plot || args.csv;
     // The output name only matters, and is only checked, if files are written.
     let stem = if writes {
@@ -629,6 +651,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         &run,
         &readings,
         args.explain,
+        read_at.is_some(),
     )?;
     let record = Record::of_run("this run", &program, &run);
     if let (Some(o), Some(path)) = (&other, &args.compare) {
@@ -656,7 +679,9 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     for w in &written {
         out!("wrote     {}", w.display());
     }
-    if complete(&program, &run) {
+    let read_as_planned =
+        read_at.is_some() && matches!(run.stop, Stop::TimeLimit { .. }) && run.overloads.is_empty();
+    if complete(&program, &run) || read_as_planned {
         Ok(ExitCode::SUCCESS)
     } else {
         eprintln!(
@@ -713,6 +738,7 @@ fn print_run(
     run: &Run,
     readings: &[Reading],
     explain: bool,
+    planned_end: bool,
 ) -> Result<()> {
     let sig = present::sig;
     out!("board     {} ({})", p.title, path.display());
@@ -757,6 +783,9 @@ fn print_run(
         Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
         Stop::TimeLimit { at } if runs_full_length(p) => {
             format!("ran its full length to τ = {at:.2} macsecs (HOLD)")
+        }
+        Stop::TimeLimit { at } if planned_end => {
+            format!("read at τ = {at:.2} macsecs (HOLD), as planned")
         }
         Stop::TimeLimit { at } => {
             format!("NOT settled: longest run reached at τ = {at:.2} macsecs")
@@ -815,7 +844,8 @@ fn print_run(
         "variable",
         "∫ y² dt"
     );
-    let valid = complete(p, run);
+    let valid = complete(p, run)
+        || (planned_end && matches!(run.stop, Stop::TimeLimit { .. }) && run.overloads.is_empty());
     for r in readings {
         // An invalid run's volts are shown (the voltmeter reads something);
         // its physical values are not.
@@ -1462,4 +1492,12 @@ fn cmd_gusts(args: &GustsArgs) -> Result<ExitCode> {
     out_raw!("{}", anacomp::gusts::table(&study));
     write_png(&args.out, "gusts", &anacomp::gusts::chart(&study))?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Whether a machine profile keeps the meters from settling: offsets,
+/// drifts or leaks.
+fn drifts(profile: &Profile) -> bool {
+    profile.amplifier_offset.is_some()
+        || profile.integrator_drift.is_some()
+        || profile.integrator_leak.is_some()
 }

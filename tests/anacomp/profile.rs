@@ -277,3 +277,31 @@ fn the_loaded_pot_table_gives_the_dial_that_delivers_the_intended_ratio() {
     assert!(text.contains(&format!("{dial:.4}")), "{text}");
     assert_rel(dial / (1.0 + 0.3 * dial * (1.0 - dial)), 0.5, 1e-12, "dial");
 }
+
+#[test]
+fn run_on_the_1960_machine_reads_when_the_ideal_machine_settles() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_anacomp"))
+        .args([
+            "run",
+            "patchboards/fig3_etkin.ron",
+            "--machine",
+            "1960",
+            "--seed",
+            "2",
+            "--no-plot",
+        ])
+        .current_dir(crate::helpers::root())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    // The ideal Fig. 3 board settles at τ = 140 macsecs.
+    assert!(
+        text.contains("at τ = 140.000 macsecs, when the ideal machine's meters settle"),
+        "{text}"
+    );
+    assert!(
+        text.contains("read at τ = 140.00 macsecs (HOLD), as planned"),
+        "{text}"
+    );
+}
