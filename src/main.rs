@@ -88,6 +88,14 @@ enum Command {
     /// compare runs, sweep, save a pot sheet (commands from stdin when it is
     /// not a terminal).
     Console(cli::console::ConsoleArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish,
+    /// powershell) to stdout.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff) to stdout.
+    Man,
 }
 
 #[derive(Args, Debug)]
@@ -429,6 +437,19 @@ fn main() -> ExitCode {
         Some(Command::Turbulence(args)) => cmd_turbulence(&args),
         Some(Command::Gusts(args)) => cmd_gusts(&args),
         Some(Command::Console(args)) => cli::console::console(&args),
+        Some(Command::Completions { shell }) => {
+            use clap::CommandFactory;
+            let mut cmd = Cli::command();
+            clap_complete::generate(shell, &mut cmd, "anacomp", &mut std::io::stdout());
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Command::Man) => {
+            use clap::CommandFactory;
+            clap_mangen::Man::new(Cli::command())
+                .render(&mut std::io::stdout())
+                .map(|()| ExitCode::SUCCESS)
+                .map_err(anyhow::Error::new)
+        }
         None => cmd_reproduce(&ReproduceArgs {
             boards: default_boards(),
             out: PathBuf::from("out"),

@@ -159,3 +159,23 @@ fn exit_4_check_failed() {
             "the check failed: meter x2 has no RK4 reading (a pot in its chain is at 0)",
         ));
 }
+
+#[test]
+fn completions_and_the_manual_page_are_printed() {
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_anacomp"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let bash = run(&["completions", "bash"]);
+    assert_eq!(bash.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&bash.stdout);
+    assert!(
+        text.contains("_anacomp()") && text.contains("turbulence"),
+        "{text}"
+    );
+    let man = run(&["man"]);
+    assert_eq!(man.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&man.stdout).contains(".TH anacomp 1"));
+}
