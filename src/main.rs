@@ -1084,6 +1084,19 @@ fn fixed_text(sets: &[(String, f64)], except: &str) -> String {
 }
 
 /// A progress bar on a terminal for long work; hidden otherwise.
+/// A spinner with a message on stderr while long work runs (only on a
+/// terminal; nothing otherwise).
+fn spinner(message: &str) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message(message.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    bar
+}
+
 fn progress(len: u64) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
     if len < 20 || !std::io::stderr().is_terminal() {
@@ -1270,7 +1283,9 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::from(EXIT_RUN));
     };
+    let bar = spinner("Nelder–Mead over K1–K4");
     let (k, f, evals) = st.nelder_mead(k0, &ranges, 400);
+    bar.finish_and_clear();
     out!(
         "\n{:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>10}",
         "",
@@ -1323,7 +1338,10 @@ fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {
     if !args.no_plot {
         check_out(&args.out)?;
     }
-    let result = check::check(&p).map_err(anyhow::Error::new)?;
+    let bar = spinner("checking every meter three ways");
+    let result = check::check(&p).map_err(anyhow::Error::new);
+    bar.finish_and_clear();
+    let result = result?;
     out_raw!("{}", check::text(&p, &result, args.tolerance));
     if !args.no_plot {
         let stem = args
@@ -1366,7 +1384,9 @@ fn cmd_reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
     }
     let start = std::time::Instant::now();
     let runs0 = engine::runs_so_far();
+    let bar = spinner("re-running the paper (sweeps, optimisations, checks, studies)");
     let repro = anacomp::report::reproduce(&args.boards).map_err(anyhow::Error::msg)?;
+    bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
     let runs = engine::runs_so_far() - runs0;
     let summary = anacomp::report::summary(runs, seconds, rayon::current_num_threads());
@@ -1412,8 +1432,7 @@ fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, set.pots.as_deref())?;
     let with = settings(s.as_ref(), &[], &set.set, None);
     let request = anacomp::turbulence::Request::new(args.duration, args.runs, args.seed);
-    let bar = progress(1);
-    bar.set_message("random-turbulence runs");
+    let bar = spinner("random-turbulence runs");
     let t = anacomp::turbulence::run(&b, &with, &request).map_err(|e| {
         let e = anyhow::Error::new(e);
         match e.downcast_ref::<anacomp::turbulence::TurbulenceError>() {
@@ -1505,8 +1524,7 @@ fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
 
 fn cmd_gusts(args: &GustsArgs) -> Result<ExitCode> {
     check_out(&args.out)?;
-    let bar = progress(1);
-    bar.set_message("ramp-gust runs");
+    let bar = spinner("ramp-gust runs");
     let study = anacomp::gusts::study(&args.boards, &anacomp::gusts::rae_lengths())
         .map_err(anyhow::Error::msg)?;
     bar.finish_and_clear();
