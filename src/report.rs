@@ -18,6 +18,7 @@ use crate::engine;
 use crate::imperfections;
 use crate::linear::Stability;
 use crate::plots;
+use crate::present;
 use crate::render::{self, Chart};
 use crate::study::{Evaluation, GAINS, Objective, Ranges, Status, Study, sets_of, sig};
 use crate::turbulence;
@@ -298,6 +299,11 @@ fn pct(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     Some(100.0 * (1.0 - a? / b?))
 }
 
+/// Text for a Markdown table cell: `|` escaped, so it does not end the cell.
+fn cell(text: &str) -> String {
+    text.replace('|', "\\|")
+}
+
 fn fmt_opt(v: Option<f64>) -> String {
     v.map_or("—".into(), sig)
 }
@@ -343,7 +349,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     );
     let _ = writeln!(
         md,
-        "| method | `∫x² dt` | area under `|G|²Φ` (two-sided Φ), 0…∞ |\n|---|---|---|"
+        "| method | `∫x² dt` | area under `\\|G\\|²Φ` (two-sided Φ), 0…∞ |\n|---|---|---|"
     );
     let _ = writeln!(
         md,
@@ -355,7 +361,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     let fd3 = m3.frequency.unwrap_or(f64::NAN);
     let _ = writeln!(
         md,
-        "| frequency domain `∫|G|²Φ dω` | {:.9} | {:.4} |",
+        "| frequency domain `∫\\|G\\|²Φ dω` | {:.9} | {:.4} |",
         fd3,
         fd3 / 2.0
     );
@@ -1001,11 +1007,11 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} |",
-            r.what,
-            r.paper,
+            cell(&r.what),
+            cell(&r.paper),
             fmt_opt(r.emulator),
             dev.map_or("—".into(), |d| format!("{d:+.0} %")),
-            r.note
+            cell(&r.note)
         );
         if dev.is_none_or(|d| d.abs() > 10.0) {
             big.push(r);
@@ -1061,11 +1067,11 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         for m in &c.meters {
             let _ = writeln!(
                 md,
-                "| {label} | | {} | {:.9e} | {:.9e} | {} | {:.1e} | {} |",
+                "| {label} | | {} | {} | {} | {} | {:.1e} | {} |",
                 m.variable,
-                m.rk4,
-                m.lyapunov,
-                m.frequency.map_or("—".into(), |f| format!("{f:.9e}")),
+                present::sig(m.rk4, 10),
+                present::sig(m.lyapunov, 10),
+                m.frequency.map_or("—".into(), |f| present::sig(f, 10)),
                 m.relative(m.rk4, m.lyapunov),
                 m.frequency.map_or("—".into(), |f| format!(
                     "{:.1e}",

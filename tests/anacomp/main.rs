@@ -13,6 +13,7 @@ mod imperfections;
 mod linear;
 mod multiplier;
 mod numeric_inputs;
+mod presentation;
 mod profile;
 mod properties;
 mod rejections;
