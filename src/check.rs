@@ -420,7 +420,13 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
                 .unwrap_or(grid.len() - 1)]
         })
         .fold(b, f64::max);
-    let ws: Vec<f64> = (0..=400).map(|i| w_max * i as f64 / 400.0).collect();
+    // Log-log axes: from two decades below the input's corner to a decade
+    // past where the responses have 98 % of their area.
+    let ws: Vec<f64> = grid
+        .iter()
+        .copied()
+        .filter(|&w| w <= 10.0 * w_max)
+        .collect();
     let mut panels = vec![(
         format!("Φ of {} ({}/(rad/{unit}))", r.input, squared(&r.input_unit)),
         r.spectra
@@ -455,12 +461,16 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
                 .collect(),
         ));
     }
-    let spectrum = curves(
+    let mut spectrum = curves(
         format!("{}: spectra (one-sided)", p.title),
-        "input spectra and response spectra |G(iω)|²Φ(ω); area = mean square".into(),
-        format!("ω (rad/{unit})"),
+        "input spectra and response spectra |G(iω)|²Φ(ω); area = mean square; log-log axes".into(),
+        format!("ω (rad/{unit}), log scale"),
         panels,
     );
+    spectrum.log_x = true;
+    for panel in &mut spectrum.panels {
+        panel.log_y = true;
+    }
     let mut resp = Vec::new();
     for m in &r.meters {
         resp.push((

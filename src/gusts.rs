@@ -464,6 +464,7 @@ pub fn chart(s: &GustStudy) -> Chart {
                     })
                     .into(),
                 limits: vec![],
+                ..Panel::default()
             });
         }
     }
@@ -481,6 +482,7 @@ pub fn chart(s: &GustStudy) -> Chart {
         ),
         x_label: "ramp length (ft)".into(),
         panels,
+        ..Chart::default()
     }
 }
 

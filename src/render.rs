@@ -9,6 +9,7 @@
 
 use std::sync::Once;
 
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -18,7 +19,7 @@ use crate::program::Program;
 /// One line (or set of marks) on a panel.
 #[derive(Debug, Clone)]
 pub struct Series {
-    /// Legend text.
+    /// Legend text (empty: not in the legend).
     pub label: String,
     /// Abscissae.
     pub xs: Vec<f64>,
@@ -28,16 +29,37 @@ pub struct Series {
     pub style: Style,
 }
 
-/// How a series is drawn.
+/// A mark's shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Marker {
+    /// ×
+    Cross,
+    /// A filled triangle.
+    Triangle,
+    /// A hollow square.
+    Square,
+    /// A hollow circle.
+    Circle,
+    /// A hollow diamond.
+    Diamond,
+    /// A filled star (an asterisk of eight strokes).
+    Star,
+}
+
+/// How a series is drawn. Lines take the palette's colours in order; marks
+/// name their colour: `Some(k)` the `k`-th line's, `None` black.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Style {
     /// A line through the points.
     Line,
     /// A line with a dot at every point.
     LineDots,
-    /// Red crosses at the bottom of the panel: points with no valid value
-    /// (unstable, diverged, overloaded); only the abscissae matter.
-    Invalid,
+    /// Marks along the bottom of the panel at points with no valid value
+    /// (unstable, diverged, overloaded, not settled); only the abscissae
+    /// matter.
+    Flagged(Marker, Option<usize>),
+    /// Marks at the points (kept at the panel's edge if outside it).
+    Points(Marker, Option<usize>),
 }
 
 impl Series {
@@ -53,7 +75,7 @@ impl Series {
 }
 
 /// One strip of the chart, with its own y axis.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Panel {
     /// Y-axis label with unit, e.g. "I2 output (V)".
     pub y_label: String,
@@ -61,10 +83,26 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Horizontal limit lines to draw dashed (e.g. ±100 V overload).
     pub limits: Vec<f64>,
+    /// A logarithmic y axis (values ≤ 0 are gaps).
+    pub log_y: bool,
+    /// A fixed y range `(low, high)`; lines beyond it are cut at its edges.
+    /// `None`: the range of the data.
+    pub y_range: Option<(f64, f64)>,
+}
+
+/// How prominent a chart's banner is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Severity {
+    /// All is well (green).
+    Ok,
+    /// Readings not to be trusted (orange).
+    Warning,
+    /// The run failed (red).
+    Failure,
 }
 
 /// A chart: panels stacked over one shared x axis.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Chart {
     /// Title line.
     pub title: String,
@@ -74,14 +112,21 @@ pub struct Chart {
     pub x_label: String,
     /// The strips, top to bottom.
     pub panels: Vec<Panel>,
+    /// A status line drawn boxed in its severity's colour under the title.
+    pub banner: Option<(String, Severity)>,
+    /// A logarithmic x axis (values ≤ 0 are gaps).
+    pub log_x: bool,
 }
 
 /// Image size of rendered charts, pixels.
 pub const WIDTH: u32 = 1200;
 /// Height of one panel, pixels.
 pub const PANEL_HEIGHT: u32 = 300;
-/// Height of the title band, pixels.
-pub const TITLE_HEIGHT: u32 = 80;
+/// Height of the title band (title, subtitle, banner), pixels.
+pub const TITLE_HEIGHT: u32 = 116;
+/// Width of the legend column right of every panel, pixels: the legend
+/// never covers a trace.
+pub const LEGEND_WIDTH: u32 = 300;
 
 /// Most panels drawn in one chart (the rest are left out, and the subtitle
 /// says so), which bounds the image's memory.
@@ -93,6 +138,8 @@ pub const MAX_TEXT_CHARS: usize = 200;
 pub const AXIS_LIMIT: f64 = 1e300;
 /// What an empty panel says.
 pub const NO_DATA: &str = "no finite data to plot";
+/// What an empty panel with a logarithmic y axis says.
+pub const NO_POSITIVE_DATA: &str = "no positive data for a log axis";
 
 /// Height of a chart with `panels` strips (at most [`MAX_PANELS`] drawn).
 pub fn chart_height(panels: usize) -> u32 {
@@ -109,6 +156,58 @@ pub fn clip(text: &str) -> String {
         .nth(MAX_TEXT_CHARS - 1)
         .map_or(text.len(), |(i, _)| i);
     format!("{}…", &text[..end])
+}
+
+/// A tick label on a linear axis spanning `span`: as many decimals as the
+/// span needs, exponent form for huge or finely resolved values, and never
+/// a negative zero ("-0", "-0.0" read "0").
+pub fn tick_label(v: f64, span: f64) -> String {
+    if !v.is_finite() {
+        return String::new();
+    }
+    let span = if span.is_finite() && span > 0.0 {
+        span
+    } else {
+        1.0
+    };
+    let text = if v.abs() >= 1e6 || span < 1e-4 * v.abs().max(1e-300) || span < 1e-4 {
+        let digits = ((v.abs().max(span) / span).log10().floor() as i64 + 2).clamp(2, 12);
+        crate::present::sig(v, digits as usize)
+    } else {
+        let decimals = (-(span / 10.0).log10().floor()).clamp(0.0, 12.0) as usize;
+        format!("{v:.decimals$}")
+    };
+    unsigned_zero(text)
+}
+
+/// A tick label on a logarithmic axis: two significant digits, trailing
+/// zeros dropped (0.01, 0.2, 5, 1e-5).
+pub fn log_tick_label(v: f64) -> String {
+    if !v.is_finite() || v <= 0.0 {
+        return String::new();
+    }
+    let text = crate::present::sig(v, 2);
+    let (mantissa, exponent) = match text.split_once('e') {
+        Some((m, e)) => (m.to_string(), format!("e{e}")),
+        None => (text, String::new()),
+    };
+    let mantissa = if mantissa.contains('.') {
+        mantissa
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    } else {
+        mantissa
+    };
+    format!("{mantissa}{exponent}")
+}
+
+/// "0" for a text that shows only zeros after a minus sign.
+fn unsigned_zero(text: String) -> String {
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => "0".into(),
+        _ => text,
+    }
 }
 
 static FONT: Once = Once::new();
@@ -131,6 +230,11 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(23, 190, 207),
 ];
 
+/// The colour of the `k`-th line (`None`: black).
+fn ink(k: Option<usize>) -> RGBColor {
+    k.map_or(BLACK, |k| COLORS[k % COLORS.len()])
+}
+
 /// Renders a chart to PNG bytes.
 pub fn render_png(chart: &Chart) -> Result<Vec<u8>, String> {
     register_font();
@@ -146,20 +250,19 @@ pub fn render_png(chart: &Chart) -> Result<Vec<u8>, String> {
 
 use image::ImageEncoder;
 
-fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn std::error::Error>> {
+type Root<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> DrawResult {
     let root = BitMapBackend::with_buffer(buf, size).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(TITLE_HEIGHT);
     top.draw(&Text::new(
         clip(&chart.title),
-        (20, 12),
+        (20, 8),
         ("sans-serif", 26).into_font().style(FontStyle::Bold),
     ))?;
-    let empty = Panel {
-        y_label: String::new(),
-        series: Vec::new(),
-        limits: Vec::new(),
-    };
+    let empty = Panel::default();
     let mut drawn: Vec<&Panel> = chart.panels.iter().take(MAX_PANELS).collect();
     let subtitle = if chart.panels.len() > MAX_PANELS {
         format!(
@@ -175,101 +278,333 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> Result<(), Box<dyn s
     }
     top.draw(&Text::new(
         subtitle,
-        (20, 48),
+        (20, 42),
         ("sans-serif", 18).into_font(),
     ))?;
+    if let Some((text, severity)) = &chart.banner {
+        let (fill, fg) = match severity {
+            Severity::Ok => (RGBColor(225, 245, 225), RGBColor(0, 110, 0)),
+            Severity::Warning => (RGBColor(255, 236, 200), RGBColor(170, 80, 0)),
+            Severity::Failure => (RGBColor(200, 0, 0), WHITE),
+        };
+        top.draw(&Rectangle::new(
+            [(16, 72), (WIDTH as i32 - 16, 108)],
+            fill.filled(),
+        ))?;
+        top.draw(&Text::new(
+            clip(text),
+            (26, 76),
+            ("sans-serif", 22)
+                .into_font()
+                .style(FontStyle::Bold)
+                .color(&fg),
+        ))?;
+    }
     let areas = body.split_evenly((drawn.len(), 1));
-    let (x0, x1) = x_range(&drawn);
+    let (x0, x1) = x_range(&drawn, chart.log_x);
     let x_label = clip(&chart.x_label);
     for (k, (area, panel)) in areas.iter().zip(&drawn).enumerate() {
-        let y_axis = y_range(panel);
-        let (y0, y1) = y_axis.unwrap_or((0.0, 1.0));
+        let (plot_area, legend_area) = area.split_horizontally(WIDTH - LEGEND_WIDTH);
+        let y_axis = y_axis(panel);
+        let (y0, y1) = y_axis.unwrap_or(if panel.log_y { (1.0, 10.0) } else { (0.0, 1.0) });
         let last = k + 1 == drawn.len();
-        let mut cc = ChartBuilder::on(area)
+        let mut builder = ChartBuilder::on(&plot_area);
+        builder
             .margin_left(10)
-            .margin_right(30)
+            .margin_right(10)
             .margin_top(10)
             .margin_bottom(if last { 5 } else { 10 })
             .x_label_area_size(50)
-            .y_label_area_size(90)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
-        cc.configure_mesh()
-            .x_desc(x_label.as_str())
-            .y_desc(clip(&panel.y_label))
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 18))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()?;
-        if y_axis.is_none() {
-            cc.draw_series(std::iter::once(Text::new(
-                NO_DATA,
-                (x0 + 0.38 * (x1 - x0), 0.55),
-                ("sans-serif", 22).into_font(),
-            )))?;
-        }
-        for &lim in &panel.limits {
-            if lim > y0 && lim < y1 {
-                cc.draw_series(DashedLineSeries::new(
-                    vec![(x0, lim), (x1, lim)],
-                    8,
-                    6,
-                    RGBColor(160, 0, 0).stroke_width(1),
-                ))?
-                .label(clip(&format!("overload ±{:.0} V", lim.abs())))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(160, 0, 0)));
+            .y_label_area_size(90);
+        let view = View {
+            x: (x0, x1),
+            y: (y0, y1),
+            x_label: &x_label,
+            empty: y_axis.is_none(),
+            log_x: chart.log_x,
+        };
+        let entries = match (chart.log_x, panel.log_y) {
+            (false, false) => {
+                let mut cc = builder.build_cartesian_2d(x0..x1, y0..y1)?;
+                draw_panel(&root, &mut cc, panel, &view)?
             }
-        }
-        for (i, s) in panel.series.iter().enumerate() {
-            let color = COLORS[i % COLORS.len()];
-            let label = clip(&s.label);
-            if s.style == Style::Invalid {
-                let red = RGBColor(200, 0, 0);
-                let y = y0 + 0.04 * (y1 - y0);
-                let marks: Vec<f64> = s.xs.iter().copied().filter(|x| x.is_finite()).collect();
-                if marks.is_empty() {
-                    continue;
-                }
-                cc.draw_series(
-                    marks
-                        .into_iter()
-                        .map(|x| Cross::new((shown(x), y), 6, red.stroke_width(2))),
-                )?
-                .label(label)
-                .legend(move |(x, y)| Cross::new((x + 10, y), 6, red.stroke_width(2)));
-                continue;
+            (true, false) => {
+                let mut cc = builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
+                draw_panel(&root, &mut cc, panel, &view)?
             }
-            // One line per run of finite points: gaps (no reading) stay gaps.
-            // Each is drawn piece by piece: plotters joins the pieces of a
-            // thick polyline with mitres that it does not cap on the inner
-            // side of a sharp angle, so a zigzag (held noise) would throw
-            // spikes far beyond the panel.
-            let mut first = true;
-            for segment in segments(&s.xs, &s.ys) {
-                let drawn = cc.draw_series(
-                    segment
-                        .windows(2)
-                        .map(|w| PathElement::new(vec![w[0], w[1]], color.stroke_width(2))),
-                )?;
-                if first {
-                    drawn.label(label.clone()).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                    });
-                    first = false;
-                }
-                if s.style == Style::LineDots {
-                    cc.draw_series(segment.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
-                }
+            (false, true) => {
+                let mut cc = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
+                draw_panel(&root, &mut cc, panel, &view)?
             }
-        }
-        cc.configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 16))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+            (true, true) => {
+                let mut cc =
+                    builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+                draw_panel(&root, &mut cc, panel, &view)?
+            }
+        };
+        draw_legend(&root, &legend_area, &entries)?;
     }
     root.present()?;
     Ok(())
+}
+
+/// What one panel's axes show.
+struct View<'a> {
+    x: (f64, f64),
+    y: (f64, f64),
+    x_label: &'a str,
+    empty: bool,
+    log_x: bool,
+}
+
+/// How a legend entry's swatch is drawn.
+#[derive(Clone, Copy)]
+enum Swatch {
+    Line(RGBColor),
+    Dashed(RGBColor),
+    Mark(Marker, RGBColor),
+}
+
+/// Most characters on one legend line; longer labels wrap.
+const LEGEND_CHARS: usize = 27;
+
+/// Draws a panel's axes and series; returns its legend entries.
+fn draw_panel<X, Y>(
+    root: &Root,
+    cc: &mut ChartContext<BitMapBackend, Cartesian2d<X, Y>>,
+    panel: &Panel,
+    view: &View,
+) -> Result<Vec<(String, Swatch)>, Box<dyn std::error::Error>>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let (x0, x1) = view.x;
+    let (y0, y1) = view.y;
+    let log_x = |v: &f64| log_tick_label(*v);
+    let lin_x = |v: &f64| tick_label(*v, x1 - x0);
+    let log_y = |v: &f64| log_tick_label(*v);
+    let lin_y = |v: &f64| tick_label(*v, y1 - y0);
+    let y_desc = clip(&panel.y_label);
+    let x_is_log = view.log_x;
+    let mut mesh = cc.configure_mesh();
+    mesh.x_desc(view.x_label)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 18))
+        .light_line_style(RGBColor(235, 235, 235));
+    if x_is_log {
+        mesh.x_label_formatter(&log_x);
+    } else {
+        mesh.x_label_formatter(&lin_x);
+    }
+    if panel.log_y {
+        mesh.y_label_formatter(&log_y);
+    } else {
+        mesh.y_label_formatter(&lin_y);
+    }
+    mesh.draw()?;
+    let mut entries = Vec::new();
+    let (xs_px, ys_px) = cc.plotting_area().get_pixel_range();
+    if view.empty {
+        root.draw(&Text::new(
+            if panel.log_y {
+                NO_POSITIVE_DATA
+            } else {
+                NO_DATA
+            },
+            (
+                xs_px.start + (0.38 * f64::from(xs_px.end - xs_px.start)) as i32,
+                (ys_px.start + ys_px.end) / 2,
+            ),
+            ("sans-serif", 22).into_font(),
+        ))?;
+    }
+    let inside = |v: f64| v > y0 && v < y1;
+    for &lim in &panel.limits {
+        if inside(lim) {
+            cc.draw_series(DashedLineSeries::new(
+                vec![(x0, lim), (x1, lim)],
+                8,
+                6,
+                RGBColor(160, 0, 0).stroke_width(1),
+            ))?;
+            let label = clip(&format!("overload ±{:.0} V", lim.abs()));
+            if !entries.iter().any(|(l, _)| *l == label) {
+                entries.push((label, Swatch::Dashed(RGBColor(160, 0, 0))));
+            }
+        }
+    }
+    let mut line_index = 0;
+    for s in &panel.series {
+        let label = clip(&s.label);
+        match s.style {
+            Style::Flagged(marker, colour) => {
+                let color = ink(colour);
+                let row = colour.map_or(0, |k| k as i32 % 4);
+                let py = ys_px.end - 10 - 13 * row;
+                let mut any = false;
+                for &x in
+                    s.xs.iter()
+                        .filter(|x| x.is_finite() && **x >= x0 && **x <= x1)
+                {
+                    let (px, _) = cc.plotting_area().map_coordinate(&(x, y0));
+                    mark(root, (px, py), marker, color)?;
+                    any = true;
+                }
+                if any && !label.is_empty() {
+                    entries.push((label, Swatch::Mark(marker, color)));
+                }
+            }
+            Style::Points(marker, colour) => {
+                let color = ink(colour);
+                let mut any = false;
+                for (&x, &y) in s.xs.iter().zip(&s.ys) {
+                    if !(x.is_finite() && y.is_finite() && x >= x0 && x <= x1) {
+                        continue;
+                    }
+                    let at = cc.plotting_area().map_coordinate(&(x, y.clamp(y0, y1)));
+                    mark(root, at, marker, color)?;
+                    any = true;
+                }
+                if any && !label.is_empty() {
+                    entries.push((label, Swatch::Mark(marker, color)));
+                }
+            }
+            Style::Line | Style::LineDots => {
+                let color = COLORS[line_index % COLORS.len()];
+                line_index += 1;
+                // One line per run of finite points: gaps (no reading) stay
+                // gaps. Each is drawn piece by piece, cut at the panel's
+                // edges: plotters joins the pieces of a thick polyline with
+                // mitres that it does not cap on the inner side of a sharp
+                // angle, so a zigzag (held noise) would throw spikes far
+                // beyond the panel.
+                let mut any = false;
+                for segment in segments(&s.xs, &s.ys, view.x, view.y, x_is_log, panel.log_y) {
+                    any = true;
+                    cc.draw_series(segment.windows(2).filter_map(|w| {
+                        cut(w[0], w[1], y0, y1)
+                            .map(|(a, b)| PathElement::new(vec![a, b], color.stroke_width(2)))
+                    }))?;
+                    if s.style == Style::LineDots {
+                        cc.draw_series(
+                            segment
+                                .iter()
+                                .filter(|p| inside(p.1) || p.1 == y0 || p.1 == y1)
+                                .map(|&p| Circle::new(p, 3, color.filled())),
+                        )?;
+                    }
+                }
+                if any && !label.is_empty() {
+                    entries.push((label, Swatch::Line(color)));
+                }
+            }
+        }
+    }
+    Ok(entries)
+}
+
+/// Draws `marker` centred on pixel `at`.
+fn mark(root: &Root, at: (i32, i32), marker: Marker, color: RGBColor) -> DrawResult {
+    let (x, y) = at;
+    let s = color.stroke_width(2);
+    match marker {
+        Marker::Cross => root.draw(&Cross::new((x, y), 6, s))?,
+        Marker::Triangle => root.draw(&TriangleMarker::new((x, y), 7, color.filled()))?,
+        Marker::Square => root.draw(&Rectangle::new([(x - 5, y - 5), (x + 5, y + 5)], s))?,
+        Marker::Circle => root.draw(&Circle::new((x, y), 6, s))?,
+        Marker::Diamond => root.draw(&Polygon::new(
+            vec![(x, y - 8), (x + 8, y), (x, y + 8), (x - 8, y)],
+            color.mix(0.25).filled(),
+        ))?,
+        Marker::Star => {
+            root.draw(&Cross::new((x, y), 8, color.stroke_width(3)))?;
+            root.draw(&PathElement::new(
+                vec![(x - 10, y), (x + 10, y)],
+                color.stroke_width(3),
+            ))?;
+            root.draw(&PathElement::new(
+                vec![(x, y - 10), (x, y + 10)],
+                color.stroke_width(3),
+            ))?;
+        }
+    }
+    Ok(())
+}
+
+/// The legend in the column right of a panel: a swatch and the label,
+/// wrapped at [`LEGEND_CHARS`]; entries that do not fit are left out.
+fn draw_legend(root: &Root, area: &Root, entries: &[(String, Swatch)]) -> DrawResult {
+    let (xs, ys) = area.get_pixel_range();
+    let mut y = ys.start + 14;
+    let font = ("sans-serif", 15).into_font();
+    for (label, swatch) in entries {
+        let lines = wrap(label, LEGEND_CHARS);
+        if y + 18 * lines.len() as i32 > ys.end - 4 {
+            break;
+        }
+        let (sx, sy) = (xs.start + 4, y + 9);
+        match *swatch {
+            Swatch::Line(c) => root.draw(&PathElement::new(
+                vec![(sx, sy), (sx + 22, sy)],
+                c.stroke_width(3),
+            ))?,
+            Swatch::Dashed(c) => {
+                root.draw(&PathElement::new(vec![(sx, sy), (sx + 8, sy)], c))?;
+                root.draw(&PathElement::new(vec![(sx + 14, sy), (sx + 22, sy)], c))?;
+            }
+            Swatch::Mark(m, c) => mark(root, (sx + 11, sy), m, c)?,
+        }
+        for line in lines {
+            root.draw(&Text::new(line, (sx + 30, y), font.clone()))?;
+            y += 18;
+        }
+        y += 6;
+    }
+    Ok(())
+}
+
+/// `text` in lines of at most `width` characters, broken at spaces.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    lines
+}
+
+/// The piece `a`–`b` cut to `lo ≤ y ≤ hi` (`None` if wholly outside).
+fn cut(a: (f64, f64), b: (f64, f64), lo: f64, hi: f64) -> Option<((f64, f64), (f64, f64))> {
+    let at = |y: f64| {
+        let t = if b.1 == a.1 {
+            0.0
+        } else {
+            (y - a.1) / (b.1 - a.1)
+        };
+        (a.0 + t * (b.0 - a.0), y)
+    };
+    let (mut p, mut q) = (a, b);
+    for bound in [lo, hi] {
+        let below = |v: f64| if bound == lo { v < lo } else { v > hi };
+        match (below(p.1), below(q.1)) {
+            (true, true) => return None,
+            (true, false) => p = at(bound),
+            (false, true) => q = at(bound),
+            (false, false) => {}
+        }
+    }
+    Some((p, q))
 }
 
 /// A finite value as drawn: within ±[`AXIS_LIMIT`].
@@ -277,14 +612,32 @@ fn shown(v: f64) -> f64 {
     v.clamp(-AXIS_LIMIT, AXIS_LIMIT)
 }
 
-/// Runs of consecutive points with finite coordinates, as drawn.
-fn segments(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
+/// Runs of consecutive points with finite coordinates (positive on a
+/// logarithmic axis), as drawn.
+fn segments(
+    xs: &[f64],
+    ys: &[f64],
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+    log_x: bool,
+    log_y: bool,
+) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    // Far beyond the panel is as good as at its edge, and keeps the cut
+    // arithmetic finite.
+    let far = |(lo, hi): (f64, f64), v: f64| {
+        let w = hi - lo;
+        v.clamp(lo - 10.0 * w, hi + 10.0 * w)
+    };
     for (&x, &y) in xs.iter().zip(ys) {
-        if x.is_finite() && y.is_finite() {
-            out.last_mut()
-                .expect("non-empty")
-                .push((shown(x), shown(y)));
+        if x.is_finite() && y.is_finite() && (!log_x || x > 0.0) && (!log_y || y > 0.0) {
+            let y = if log_y {
+                y.clamp(y_range.0 / 10.0, y_range.1 * 10.0)
+            } else {
+                far(y_range, y)
+            };
+            let x = if log_x { x } else { far(x_range, x) };
+            out.last_mut().expect("non-empty").push((x, y));
         } else if !out.last().expect("non-empty").is_empty() {
             out.push(Vec::new());
         }
@@ -294,16 +647,25 @@ fn segments(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
 }
 
 /// The shared x axis: every finite abscissa drawn (of points with a finite
-/// ordinate, and of invalid marks); `0…1` if there are none.
-fn x_range(panels: &[&Panel]) -> (f64, f64) {
+/// ordinate, and of flagged marks; positive ones on a logarithmic axis);
+/// `0…1` (`1…10` logarithmic) if there are none.
+fn x_range(panels: &[&Panel], log: bool) -> (f64, f64) {
     let xs = panels.iter().flat_map(|p| {
         p.series.iter().flat_map(|s| {
             s.xs.iter()
                 .zip(s.ys.iter().chain(std::iter::repeat(&f64::NAN)))
-                .filter(move |(_, y)| s.style == Style::Invalid || y.is_finite())
+                .filter(move |(_, y)| matches!(s.style, Style::Flagged(..)) || y.is_finite())
                 .map(|(&x, _)| x)
+                .filter(move |&x| !log || x > 0.0)
         })
     });
+    if log {
+        return match finite_range(xs) {
+            Some((lo, hi)) if hi > lo * (1.0 + 1e-9) => (lo, hi),
+            Some((lo, _)) => (lo / 2.0, lo * 2.0),
+            None => (1.0, 10.0),
+        };
+    }
     match finite_range(xs) {
         Some((lo, hi)) if hi - lo > 1e-12 * lo.abs().max(hi.abs()) => (lo, hi),
         Some((lo, _)) => (lo, lo + (1e-3 * lo.abs()).max(1.0)),
@@ -311,19 +673,33 @@ fn x_range(panels: &[&Panel]) -> (f64, f64) {
     }
 }
 
-/// A panel's y axis, padded; `None` if it has no finite ordinate.
-fn y_range(panel: &Panel) -> Option<(f64, f64)> {
+/// A panel's y axis as drawn: its fixed range if it has a valid one, else
+/// its data's, padded (multiplicatively on a logarithmic axis); `None` if
+/// it has no finite ordinate (positive, on a logarithmic axis).
+pub fn y_axis(panel: &Panel) -> Option<(f64, f64)> {
+    if let Some((lo, hi)) = panel.y_range
+        && lo.is_finite()
+        && hi.is_finite()
+        && lo < hi
+        && (!panel.log_y || lo > 0.0)
+    {
+        return Some((shown(lo), shown(hi)));
+    }
     let ys = panel
         .series
         .iter()
-        .filter(|s| s.style != Style::Invalid)
+        .filter(|s| !matches!(s.style, Style::Flagged(..)))
         .flat_map(|s| {
             s.xs.iter()
                 .zip(&s.ys)
                 .filter(|(x, _)| x.is_finite())
                 .map(|(_, &y)| y)
-        });
+        })
+        .filter(|&y| !panel.log_y || y > 0.0);
     let (lo, hi) = finite_range(ys)?;
+    if panel.log_y {
+        return Some((lo / 1.5, hi * 1.5));
+    }
     let (lo, hi) = if hi - lo > 1e-12 * lo.abs().max(hi.abs()) {
         (lo, hi)
     } else {
@@ -381,6 +757,7 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
                 y_label: format!("{name} output (V)"),
                 series: vec![Series::line(label, trace.times.clone(), ys.clone())],
                 limits: vec![program.reference, -program.reference],
+                ..Panel::default()
             }
         })
         .collect();
@@ -389,6 +766,7 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
         subtitle,
         x_label: "machine time τ (macsecs)".into(),
         panels,
+        ..Chart::default()
     }
 }
 

@@ -19,7 +19,7 @@ use crate::imperfections;
 use crate::linear::Stability;
 use crate::plots;
 use crate::present;
-use crate::render::{self, Chart};
+use crate::render::Chart;
 use crate::study::{Evaluation, GAINS, Objective, Ranges, Status, Study, sets_of, sig};
 use crate::turbulence;
 
@@ -48,6 +48,8 @@ struct SweepSpec {
     gain: &'static str,
     range: &'static str,
     fixed: &'static [(&'static str, f64)],
+    /// The paper's optimum of the varied gain, where it gives one.
+    paper_optimum: Option<f64>,
 }
 
 /// A finished sweep with its optimum.
@@ -69,48 +71,56 @@ const CRUISE_SWEEPS: &[SweepSpec] = &[
         gain: "K1",
         range: "-0.1:0.3:0.01",
         fixed: &[],
+        paper_optimum: Some(0.04),
     },
     SweepSpec {
         fig: "11",
         gain: "K1",
         range: "0:1:0.025",
         fixed: &[("K2", 0.40), ("K3", 250.0)],
+        paper_optimum: Some(0.44),
     },
     SweepSpec {
         fig: "13",
         gain: "K2",
         range: "-0.5:1.5:0.05",
         fixed: &[],
+        paper_optimum: Some(0.68),
     },
     SweepSpec {
         fig: "13",
         gain: "K2",
         range: "-0.2:1.2:0.05",
         fixed: &[("K1", 0.44), ("K3", 250.0)],
+        paper_optimum: Some(0.40),
     },
     SweepSpec {
         fig: "15",
         gain: "K3",
         range: "0:6000:200",
         fixed: &[],
+        paper_optimum: None,
     },
     SweepSpec {
         fig: "15",
         gain: "K3",
         range: "0:1000:25",
         fixed: &[("K1", 0.44), ("K2", 0.40)],
+        paper_optimum: Some(250.0),
     },
     SweepSpec {
         fig: "17",
         gain: "K4",
         range: "0:100000:5000",
         fixed: &[],
+        paper_optimum: None,
     },
     SweepSpec {
         fig: "17",
         gain: "K4",
         range: "0:20000:1000",
         fixed: &[("K1", 0.44), ("K2", 0.40), ("K3", 250.0)],
+        paper_optimum: Some(0.0),
     },
 ];
 
@@ -120,60 +130,70 @@ const LANDING_SWEEPS: &[SweepSpec] = &[
         gain: "K1",
         range: "-0.1:1:0.025",
         fixed: &[],
+        paper_optimum: Some(0.25),
     },
     SweepSpec {
         fig: "19",
         gain: "K1",
         range: "0:1:0.025",
         fixed: &[("K3", 170.0)],
+        paper_optimum: Some(0.43),
     },
     SweepSpec {
         fig: "19",
         gain: "K1",
         range: "0:1:0.025",
         fixed: &[("K2", 0.25), ("K3", 170.0)],
+        paper_optimum: Some(0.30),
     },
     SweepSpec {
         fig: "20",
         gain: "K2",
         range: "-0.2:2.6:0.05",
         fixed: &[],
+        paper_optimum: Some(0.11),
     },
     SweepSpec {
         fig: "20",
         gain: "K2",
         range: "-0.2:2.6:0.05",
         fixed: &[("K1", 0.3)],
+        paper_optimum: None,
     },
     SweepSpec {
         fig: "20",
         gain: "K2",
         range: "-0.2:2.6:0.05",
         fixed: &[("K1", 0.3), ("K3", 180.0)],
+        paper_optimum: Some(0.25),
     },
     SweepSpec {
         fig: "21",
         gain: "K3",
         range: "0:600:20",
         fixed: &[],
+        paper_optimum: Some(250.0),
     },
     SweepSpec {
         fig: "21",
         gain: "K3",
         range: "0:600:20",
         fixed: &[("K2", 0.25)],
+        paper_optimum: Some(175.0),
     },
     SweepSpec {
         fig: "21",
         gain: "K3",
         range: "0:600:20",
         fixed: &[("K1", 0.3), ("K2", 0.25)],
+        paper_optimum: None,
     },
     SweepSpec {
         fig: "22",
         gain: "K4",
         range: "0:5000:250",
         fixed: &[],
+        paper_optimum: None,
     },
 ];
 
@@ -390,7 +410,13 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     ));
     charts.push((
         "fig3_trace".into(),
-        render::trace_chart(&p3, &run3.trace, "pots as shipped".into()),
+        plots::run_chart(
+            &p3,
+            &run3,
+            &r3,
+            format!("{} (fig3_etkin.ron)", p3.title),
+            "pots as shipped".into(),
+        ),
     ));
     for (suffix, chart) in check::charts(&p3, &c3) {
         charts.push((format!("fig3_{suffix}"), chart));
@@ -582,14 +608,26 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 .find(|q| q.name == gain)
                 .map_or(String::new(), |q| q.unit.clone());
             let stem = format!("{}_fig{fig}", cond.key);
+            let references: Vec<(usize, String, f64)> = results
+                .iter()
+                .filter(|r| r.spec.fig == fig)
+                .enumerate()
+                .filter_map(|(k, r)| {
+                    r.spec
+                        .paper_optimum
+                        .map(|x| (k, format!("{}: paper's optimum", spec_label(r.spec)), x))
+                })
+                .collect();
             charts.push((
                 stem.clone(),
-                plots::sweep_chart(
+                plots::sweep_chart_with(
                     &p0,
                     gain,
                     &unit,
                     &lines,
                     format!("{}: the counterpart of the paper's Fig. {fig}", cond.title),
+                    plots::DEFAULT_Y_SCALE,
+                    &references,
                 ),
             ));
             let _ = writeln!(md, "\n![Fig. {fig} counterpart]({stem}.png)");

@@ -122,6 +122,7 @@ pub fn convergence_chart(t: &Turbulence) -> Chart {
                 ),
                 series,
                 limits: vec![],
+                ..Panel::default()
             }
         })
         .collect();
@@ -133,6 +134,7 @@ pub fn convergence_chart(t: &Turbulence) -> Chart {
         ),
         x_label: format!("problem time ({unit})"),
         panels,
+        ..Chart::default()
     }
 }
 

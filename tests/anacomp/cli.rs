@@ -43,7 +43,10 @@ fn run_fig3_prints_the_reading_and_writes_a_png_of_the_stated_size() {
     assert!(text.contains("settled at"), "{text}");
     let png = dir.path().join("fig3_etkin.png");
     let img = image::open(&png).expect("PNG decodes");
-    assert_eq!((img.width(), img.height()), (1200, 80 + 4 * 300));
+    assert_eq!(
+        (img.width(), img.height()),
+        (1200, anacomp::render::chart_height(4))
+    );
     // Nothing but the PNG: no temporary files left behind.
     let names: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()

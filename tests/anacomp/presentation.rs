@@ -5,10 +5,15 @@
 
 use std::sync::OnceLock;
 
+use anacomp::bookkeeping;
+use anacomp::engine;
+use anacomp::plots::{self, YScale};
+use anacomp::render::{self, Marker, Severity, Style};
 use anacomp::report::{self, Reproduction};
+use anacomp::study::{Evaluation, Status};
 use pulldown_cmark::{Event, Options, Parser, Tag, TagEnd};
 
-use crate::helpers::root;
+use crate::helpers::{compile_with, fig3_path, load, root, run_text, small_board};
 
 /// The one reproduction of this test binary (it takes a few seconds).
 fn reproduction() -> &'static Reproduction {
@@ -140,4 +145,166 @@ fn the_report_shows_no_negative_zero() {
         vec!["x = -0.000 V".to_string()]
     );
     assert!(negative_zeros("K1=-0.2, K3 = 0, a-0 b").is_empty());
+}
+
+/// A fig3 evaluation with mean square `y` and the given status.
+fn evaluation(y: f64, status: Status) -> Evaluation {
+    Evaluation {
+        sets: vec![],
+        status,
+        mean_squares: vec![y],
+        machine: vec![y],
+        criteria: vec![],
+    }
+}
+
+#[test]
+fn a_blow_up_near_a_stability_edge_does_not_squash_the_sweep() {
+    let p = compile_with(&load(&fig3_path()), &[]).unwrap();
+    let xs: Vec<f64> = (0..9).map(f64::from).collect();
+    let ys = [1e6, 300.0, 50.0, 20.0, 10.0, 12.0, 30.0, 0.0, 0.0];
+    let mut evals: Vec<Evaluation> = ys.iter().map(|&y| evaluation(y, Status::Valid)).collect();
+    evals[7] = evaluation(0.0, Status::Diverged);
+    evals[8] = evaluation(0.0, Status::Overloaded("A3".into()));
+    let chart = plots::sweep_chart(&p, "K", "1", &[("K".into(), &xs, &evals)], "s".into());
+    let panel = &chart.panels[0];
+    let (lo, hi) = render::y_axis(panel).expect("a range");
+    assert!((10.0..=40.0 + 1e-9).contains(&hi), "{lo}…{hi}");
+    assert!(lo <= 0.0 && lo > -5.0, "{lo}…{hi}");
+    assert!(
+        panel.y_label.contains("clipped at 4× least"),
+        "{}",
+        panel.y_label
+    );
+    // Each cause its own mark, in the sweep's colour; the least value starred.
+    let styles: Vec<Style> = panel.series.iter().map(|s| s.style).collect();
+    assert!(styles.contains(&Style::Flagged(Marker::Triangle, Some(0))));
+    assert!(styles.contains(&Style::Flagged(Marker::Square, Some(0))));
+    let star = panel
+        .series
+        .iter()
+        .find(|s| s.style == Style::Points(Marker::Star, Some(0)))
+        .expect("optimum marked");
+    assert_eq!((star.xs[0], star.ys[0]), (4.0, 10.0));
+    // Full scale and log scale, by option.
+    let full = plots::sweep_chart_with(
+        &p,
+        "K",
+        "1",
+        &[("K".into(), &xs, &evals)],
+        "s".into(),
+        YScale::Full,
+        &[(0, "paper".into(), 5.0)],
+    );
+    let (_, hi) = render::y_axis(&full.panels[0]).unwrap();
+    assert!(hi >= 1e6, "{hi}");
+    assert!(
+        full.panels[0]
+            .series
+            .iter()
+            .any(|s| s.style == Style::Points(Marker::Diamond, None) && s.ys[0] == 12.0)
+    );
+    let log = plots::sweep_chart_with(
+        &p,
+        "K",
+        "1",
+        &[("K".into(), &xs, &evals)],
+        "s".into(),
+        YScale::Log,
+        &[],
+    );
+    assert!(log.panels[0].log_y);
+    for c in [chart, full, log] {
+        render::render_png(&c).unwrap();
+    }
+}
+
+#[test]
+fn tick_labels_never_read_minus_zero() {
+    for span in [1e-9, 1e-3, 0.14, 1.0, 2.0, 200.0, 1e5, 1e9] {
+        for v in [
+            -0.0,
+            -1e-17,
+            -1e-12 * span,
+            -0.04 * span,
+            -0.004 * span,
+            -0.0004 * span,
+        ] {
+            let t = render::tick_label(v, span);
+            assert!(
+                !(t.starts_with('-') && t[1..].chars().all(|c| c == '0' || c == '.')),
+                "{v} over {span}: {t}"
+            );
+            assert!(!t.starts_with("-0e") && t != "-0", "{v}: {t}");
+        }
+    }
+    assert_eq!(render::tick_label(-50.0, 200.0), "-50");
+    assert_eq!(render::tick_label(0.12, 0.14), "0.12");
+    assert_eq!(render::log_tick_label(0.01), "0.01");
+    assert_eq!(render::log_tick_label(1e-5), "1e-5");
+    assert_eq!(render::log_tick_label(200.0), "200");
+}
+
+/// The banner of a small board's run.
+fn banner_of(components: &str, wires: &str, pots: &str, time: f64) -> (String, Severity) {
+    let (p, r) = run_text(&small_board(components, wires, pots, r#""I""#, time));
+    plots::banner(&p, &r)
+}
+
+#[test]
+fn the_banner_says_how_the_run_ended() {
+    let refs = r#"Reference(name: "P100", polarity: Plus), Pot(name: "K"), Integrator(name: "I", inputs: [1])"#;
+    // dI/dτ = I from 1 V: diverges.
+    let (text, severity) = banner_of(
+        r#"Integrator(name: "I", inputs: [1], ic: Volts(1.0)), Inverter(name: "N")"#,
+        r#"("I", "N.in"), ("N", "I.in1")"#,
+        "",
+        100.0,
+    );
+    assert!(text.starts_with("DIVERGED: "), "{text}");
+    assert!(text.contains("at τ = "), "{text}");
+    assert_eq!(severity, Severity::Failure);
+    // A ramp of −100 V per macsec for 1.5 macsecs: overloads at τ = 1.
+    let (text, severity) = banner_of(
+        refs,
+        r#"("P100", "K.in"), ("K", "I.in1")"#,
+        r#""K": 1.0"#,
+        1.5,
+    );
+    assert!(
+        text.starts_with("OVERLOAD: I beyond ±100 V from τ = 1.0"),
+        "{text}"
+    );
+    assert!(text.contains("peak -150"), "{text}");
+    assert_eq!(severity, Severity::Failure);
+    // No meters and nothing wrong: runs to the end, never settled.
+    let (text, severity) = banner_of(
+        refs,
+        r#"("P100", "K.in"), ("K", "I.in1")"#,
+        r#""K": 0.1"#,
+        0.5,
+    );
+    assert!(text.starts_with("NOT SETTLED by τ = 0.5"), "{text}");
+    assert_eq!(severity, Severity::Warning);
+    // Fig. 3 settles; its chart labels the meter with its reading.
+    let p = compile_with(&load(&fig3_path()), &[]).unwrap();
+    let run = engine::run(&p);
+    let (text, severity) = plots::banner(&p, &run);
+    assert!(text.starts_with("settled at τ = "), "{text}");
+    assert_eq!(severity, Severity::Ok);
+    let readings = bookkeeping::readings(&p, &run.meters);
+    let chart = plots::run_chart(&p, &run, &readings, "Fig. 3".into(), "as shipped".into());
+    assert_eq!(chart.banner, Some((text, severity)));
+    let labels: Vec<&str> = chart
+        .panels
+        .iter()
+        .flat_map(|panel| panel.series.iter().map(|s| s.label.as_str()))
+        .collect();
+    assert!(
+        labels
+            .iter()
+            .any(|l| l.starts_with("M = -59.9") && l.contains("(∫x² dt = 479.3")),
+        "{labels:?}"
+    );
+    render::render_png(&chart).unwrap();
 }

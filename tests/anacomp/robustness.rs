@@ -378,6 +378,7 @@ mod charts {
             subtitle: "test".into(),
             x_label: "x".into(),
             panels,
+            ..Chart::default()
         }
     }
 
@@ -386,6 +387,7 @@ mod charts {
             y_label: "y".into(),
             series,
             limits: vec![100.0, -100.0],
+            ..Panel::default()
         }
     }
 
@@ -553,7 +555,7 @@ mod charts {
                 label: "invalid".into(),
                 xs: xs.clone(),
                 ys: vec![0.0; xs.len()],
-                style: Style::Invalid,
+                style: Style::Flagged(render::Marker::Cross, None),
             };
             let dots = Series {
                 style: Style::LineDots,
@@ -585,10 +587,13 @@ mod charts {
             title: unit.clone(),
             subtitle: unit.clone(),
             x_label: unit.clone(),
+            banner: Some((unit.clone(), render::Severity::Failure)),
+            log_x: false,
             panels: vec![Panel {
                 y_label: unit.clone(),
                 series: vec![Series::line(unit, vec![0.0, 1.0], vec![0.0, 1.0])],
                 limits: vec![1e300],
+                ..Panel::default()
             }],
         };
         render(&c, 1);
