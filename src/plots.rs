@@ -310,7 +310,9 @@ pub fn run_chart(
     chart
 }
 
-/// Recorder traces of several runs overlaid, one panel per channel.
+/// Recorder traces of several runs overlaid, one panel per channel, each
+/// clipped by [`render::machine_range`] where a run leaves the machine's
+/// range.
 pub fn transient_chart(p: &Program, runs: &[(String, Trace)], subtitle: String) -> Chart {
     let channels = runs.first().map_or(vec![], |(_, t)| t.channels.clone());
     let panels = channels
@@ -327,8 +329,17 @@ pub fn transient_chart(p: &Program, runs: &[(String, Trace)], subtitle: String) 
                 ),
                 None => format!("{name} (V)"),
             };
+            let all: Vec<f64> = runs
+                .iter()
+                .flat_map(|(_, t)| t.values[c].iter().copied())
+                .collect();
+            let y_range = render::machine_range(&all, p.reference);
             Panel {
-                y_label,
+                y_label: if y_range.is_some() {
+                    format!("{y_label}{}", render::CLIPPED)
+                } else {
+                    y_label
+                },
                 series: runs
                     .iter()
                     .map(|(label, t)| {
@@ -336,6 +347,7 @@ pub fn transient_chart(p: &Program, runs: &[(String, Trace)], subtitle: String) 
                     })
                     .collect(),
                 limits: vec![p.reference, -p.reference],
+                y_range,
                 ..Panel::default()
             }
         })

@@ -516,7 +516,7 @@ fn mark(root: &Root, at: (i32, i32), marker: Marker, color: RGBColor) -> DrawRes
         Marker::Circle => root.draw(&Circle::new((x, y), 6, s))?,
         Marker::Diamond => root.draw(&Polygon::new(
             vec![(x, y - 8), (x + 8, y), (x, y + 8), (x - 8, y)],
-            color.mix(0.25).filled(),
+            color.mix(0.7).filled(),
         ))?,
         Marker::Star => {
             root.draw(&Cross::new((x, y), 8, color.stroke_width(3)))?;
@@ -732,8 +732,33 @@ fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
         })
 }
 
+/// What a clipped strip's y label adds.
+pub const CLIPPED: &str = ", clipped";
+
+/// The y range of a strip whose trace leaves the machine's ±`reference`
+/// by more than a fifth: the trace's range cut to ±1.2 `reference`, so the
+/// overload lines and the trace inside them stay readable; `None` (the
+/// trace's own range) otherwise.
+pub fn machine_range(ys: &[f64], reference: f64) -> Option<(f64, f64)> {
+    let (lo, hi) = finite_range(ys.iter().copied())?;
+    let r = reference.abs();
+    if r.is_nan() || r == 0.0 || (lo >= -1.2 * r && hi <= 1.2 * r) {
+        return None;
+    }
+    let cap = 1.2 * r;
+    let (lo, hi) = (lo.max(-cap), hi.min(cap));
+    let lo = if lo > -r {
+        lo.min(0.0) - 0.05 * r
+    } else {
+        -cap
+    };
+    let hi = if hi < r { hi.max(0.0) + 0.05 * r } else { cap };
+    Some((lo, hi))
+}
+
 /// A strip chart of a run's recorder trace: one panel per channel, machine
-/// volts against macsecs, ±reference drawn where the trace comes near it.
+/// volts against macsecs, ±reference drawn where the trace comes near it,
+/// a trace far beyond the machine's range clipped by [`machine_range`].
 pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart {
     let panels = trace
         .channels
@@ -753,10 +778,15 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
                     None => format!("{name} ({})", program.components[c].kind),
                 },
             };
+            let y_range = machine_range(ys, program.reference);
             Panel {
-                y_label: format!("{name} output (V)"),
+                y_label: format!(
+                    "{name} output (V){}",
+                    if y_range.is_some() { CLIPPED } else { "" }
+                ),
                 series: vec![Series::line(label, trace.times.clone(), ys.clone())],
                 limits: vec![program.reference, -program.reference],
+                y_range,
                 ..Panel::default()
             }
         })

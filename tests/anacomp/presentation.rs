@@ -220,6 +220,14 @@ fn a_blow_up_near_a_stability_edge_does_not_squash_the_sweep() {
 }
 
 #[test]
+fn a_strip_far_beyond_the_machines_range_is_clipped_near_it() {
+    let ys: Vec<f64> = (0..100).map(|i| f64::from(i).exp()).collect();
+    assert_eq!(render::machine_range(&ys, 100.0), Some((-5.0, 120.0)));
+    let inside: Vec<f64> = (0..100).map(|i| f64::from(i) - 50.0).collect();
+    assert_eq!(render::machine_range(&inside, 100.0), None);
+}
+
+#[test]
 fn tick_labels_never_read_minus_zero() {
     for span in [1e-9, 1e-3, 0.14, 1.0, 2.0, 200.0, 1e5, 1e9] {
         for v in [
