@@ -51,21 +51,36 @@ pub fn cause_mark(status: &Status) -> Option<(Marker, &'static str)> {
     }
 }
 
-/// The y range of a panel whose valid values are `ys` under `scale`:
-/// `Some((0 or below, cap))` when clipping cuts something off, else `None`
-/// (the data's own range).
-pub fn clipped_range(ys: &[f64], scale: YScale) -> Option<(f64, f64)> {
+/// The y range of a panel whose curves have the valid values `curves`
+/// under `scale`: `Some((just below 0, cap))`, the cap the largest of
+/// `factor ×` each curve's least value (so every curve's optimum stays in
+/// view), when clipping cuts something off; else `None` (the data's range).
+pub fn clipped_range(curves: &[Vec<f64>], scale: YScale) -> Option<(f64, f64)> {
     let YScale::Clip(factor) = scale else {
         return None;
     };
-    let finite = ys.iter().copied().filter(|y| y.is_finite());
-    let lo = finite.clone().fold(f64::INFINITY, f64::min);
-    let hi = finite.fold(f64::NEG_INFINITY, f64::max);
-    if !(lo > 0.0 && factor > 1.0 && hi > factor * lo) {
+    let finite = |c: &Vec<f64>| {
+        c.iter()
+            .copied()
+            .filter(|y| y.is_finite())
+            .collect::<Vec<_>>()
+    };
+    let curves: Vec<Vec<f64>> = curves
+        .iter()
+        .map(finite)
+        .filter(|c| !c.is_empty())
+        .collect();
+    let least = |c: &Vec<f64>| c.iter().copied().fold(f64::INFINITY, f64::min);
+    if factor <= 1.0 || curves.is_empty() || curves.iter().any(|c| least(c) <= 0.0) {
         return None;
     }
-    let cap = factor * lo;
-    Some((-0.04 * cap, cap))
+    let cap = curves.iter().map(|c| factor * least(c)).fold(0.0, f64::max);
+    let hi = curves
+        .iter()
+        .flatten()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    (hi > cap).then_some((-0.04 * cap, cap))
 }
 
 /// Mean squares of every meter, and the first criterion, against one
@@ -109,7 +124,7 @@ pub fn sweep_chart_with(
                     }
                 })
                 .collect();
-            all.extend(ys.iter().copied().filter(|y| y.is_finite()));
+            all.push(ys.clone());
             let mut causes: Vec<(Marker, &str, Vec<f64>)> = Vec::new();
             for (x, e) in xs.iter().zip(evals.iter()) {
                 if let Some((m, word)) = cause_mark(&e.status) {
