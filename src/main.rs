@@ -615,6 +615,12 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, set.pots.as_deref())?;
     let program = compile_panel(&b, s.as_ref(), &args.panel)?;
     let mut request = RunRequest::new(&program);
+    // The meters are on the chart too: their settling is the point of a run.
+    for m in &program.meters {
+        if !request.channels.contains(&m.component) {
+            request.channels.push(m.component);
+        }
+    }
     let mut given = Vec::new();
     if let Some(h) = args.step {
         request.options.step = h;
@@ -680,7 +686,13 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     }
     let mut written = Vec::new();
     if !args.no_plot {
-        let mut chart = render::trace_chart(&program, &run.trace, settings_line(&program, options));
+        let mut chart = anacomp::plots::run_chart(
+            &program,
+            &run,
+            &readings,
+            run_title(&program, args),
+            chart_settings_line(&program, options),
+        );
         if let Some(o) = &other {
             record::overlay(&mut chart, &record.traces.names, &o.traces, &o.label);
         }
@@ -726,6 +738,20 @@ fn settings_line(p: &Program, options: &RunOptions) -> String {
         pots.join(" "),
         exact(options.step)
     )
+}
+
+/// [`settings_line`] for a chart: a long pot list (which would run off the
+/// chart) becomes its count.
+fn chart_settings_line(p: &Program, options: &RunOptions) -> String {
+    if p.pots.len() > 8 {
+        format!(
+            "{} pots as set (`anacomp show` lists them)   step {} macsec",
+            p.pots.len(),
+            exact(options.step)
+        )
+    } else {
+        settings_line(p, options)
+    }
 }
 
 /// A mode's eigenvalue as `λ = re ± im i per UNIT`.
@@ -1539,4 +1565,28 @@ fn drifts(profile: &Profile) -> bool {
     profile.amplifier_offset.is_some()
         || profile.integrator_drift.is_some()
         || profile.integrator_leak.is_some()
+}
+
+/// A run chart's title: the board and sheet files, and the parameter and
+/// pot values the command line gives on top of the sheet.
+fn run_title(p: &Program, args: &RunArgs) -> String {
+    let file = |path: &Path| {
+        path.file_name()
+            .map_or(String::new(), |f| f.to_string_lossy().into_owned())
+    };
+    let mut parts = vec![file(&args.board)];
+    if let Some(s) = &args.panel.setting.pots {
+        parts.push(file(s));
+    }
+    for (k, v) in args.panel.setting.set.iter().chain(&args.panel.pot) {
+        parts.push(format!("{k} = {}", exact(*v)));
+    }
+    if let Some(m) = args.panel.machine {
+        parts.push(
+            format!("machine {m:?}")
+                .replace("M1960", "1960")
+                .to_lowercase(),
+        );
+    }
+    format!("{} — {}", p.title, parts.join(" · "))
 }
