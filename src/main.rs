@@ -298,6 +298,10 @@ struct RunArgs {
     /// OTHER.csv and OTHER.readings.csv).
     #[arg(long, value_name = "OTHER.csv")]
     compare: Option<PathBuf>,
+    /// Print the run as one JSON object (schema in README) instead of the
+    /// text; files are still written, silently.
+    #[arg(long, conflicts_with_all = ["watch", "compare", "explain"])]
+    json: bool,
     /// Rerun whenever the board, its parts or the sheet change on disk,
     /// until interrupted.
     #[arg(long)]
@@ -653,6 +657,8 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     if let Some(t) = read_at {
         request.options.max_time = t;
         request.options.settle_window = 2.0 * t;
+    }
+    if let Some(t) = read_at.filter(|_| !args.json) {
         out!(
             "reading   at τ = {} macsecs, when the ideal machine's meters settle (this machine's offsets, drift and leak keep its meters moving)",
             present::sig(t, 6)
@@ -671,15 +677,26 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     let options = &request.options;
     let run = engine::run_with(&program, &request);
     let readings = bookkeeping::readings(&program, &run.meters);
-    print_run(
-        &program,
-        options,
-        &args.board,
-        &run,
-        &readings,
-        args.explain,
-        read_at.is_some(),
-    )?;
+    let valid = complete(&program, &run)
+        || (read_at.is_some()
+            && matches!(run.stop, Stop::TimeLimit { .. })
+            && run.overloads.is_empty());
+    if args.json {
+        out!(
+            "{}",
+            run_json(&program, &args.board, &run, &readings, valid)
+        );
+    } else {
+        print_run(
+            &program,
+            options,
+            &args.board,
+            &run,
+            &readings,
+            args.explain,
+            read_at.is_some(),
+        )?;
+    }
     let record = Record::of_run("this run", &program, &run);
     if let (Some(o), Some(path)) = (&other, &args.compare) {
         out_raw!("{}", cli::compare::text(&record, o, path));
@@ -709,7 +726,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         written.push(path);
         written.push(readings);
     }
-    for w in &written {
+    for w in written.iter().filter(|_| !args.json) {
         out!("wrote     {}", w.display());
     }
     let read_as_planned =
@@ -1589,4 +1606,79 @@ fn run_title(p: &Program, args: &RunArgs) -> String {
         );
     }
     format!("{} — {}", p.title, parts.join(" · "))
+}
+
+/// A run as one JSON object (the schema README documents): the board, the
+/// stop, the overloads, each meter's reading and physical value, the
+/// criteria. A value that cannot be computed is `null`, never NaN.
+fn run_json(p: &Program, path: &Path, run: &Run, readings: &[Reading], valid: bool) -> String {
+    use serde_json::{Value, json};
+    let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    let stop = match run.stop {
+        Stop::Settled { at } => json!({"kind": "settled", "at_macsecs": at}),
+        Stop::TimeLimit { at } => json!({"kind": "time_limit", "at_macsecs": at}),
+        Stop::Diverged {
+            at,
+            component,
+            value,
+        } => json!({
+            "kind": "diverged",
+            "at_macsecs": at,
+            "component": p.components[component].name,
+            "volts": num(value),
+        }),
+    };
+    let overloads: Vec<Value> = run
+        .overloads
+        .iter()
+        .map(|o| {
+            json!({
+                "component": p.components[o.component].name,
+                "first_at_macsecs": o.first_at,
+                "peak_volts": num(o.peak),
+                "peak_at_macsecs": o.peak_at,
+            })
+        })
+        .collect();
+    let meters: Vec<Value> = readings
+        .iter()
+        .map(|r| {
+            json!({
+                "name": r.meter,
+                "volts": num(r.volts),
+                "variable": r.variable,
+                "unit": r.unit,
+                "integral_square": if valid { r.integral_square.map_or(Value::Null, num) } else { Value::Null },
+                "integral_square_unit": r.result_unit,
+            })
+        })
+        .collect();
+    let squares: Vec<f64> = readings
+        .iter()
+        .map(|r| r.integral_square.unwrap_or(f64::NAN))
+        .collect();
+    let machine = bookkeeping::machine_readings(p, &squares);
+    let criteria: Vec<Value> = bookkeeping::criteria(p, &machine, &squares)
+        .into_iter()
+        .map(|c| {
+            json!({
+                "name": c.name,
+                "machine": if valid { num(c.machine) } else { Value::Null },
+                "physical": if valid { num(c.physical) } else { Value::Null },
+            })
+        })
+        .collect();
+    json!({
+        "schema": "anacomp-run-1",
+        "board": path.display().to_string(),
+        "title": p.title,
+        "sheet": p.sheet,
+        "valid": valid,
+        "stop": stop,
+        "steps": run.stats.steps,
+        "overloads": overloads,
+        "meters": meters,
+        "criteria": criteria,
+    })
+    .to_string()
 }

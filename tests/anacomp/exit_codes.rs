@@ -179,3 +179,20 @@ fn completions_and_the_manual_page_are_printed() {
     assert_eq!(man.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&man.stdout).contains(".TH anacomp 1"));
 }
+
+#[test]
+fn run_json_parses_and_carries_the_exact_reading() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_anacomp"))
+        .args(["run", "patchboards/fig3_etkin.ron", "--json", "--no-plot"])
+        .current_dir(crate::helpers::root())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(v["schema"], "anacomp-run-1");
+    assert_eq!(v["valid"], true);
+    assert_eq!(v["stop"]["kind"], "settled");
+    let x2 = v["meters"][0]["integral_square"].as_f64().unwrap();
+    let exact = crate::exact::second_order_integral_square(1.2, 10.0, 0.1);
+    assert!((x2 / exact - 1.0).abs() < 1e-6, "{x2} vs {exact}");
+}
