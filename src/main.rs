@@ -1178,12 +1178,12 @@ fn sweep_table(
     let mut csv = head.join(",") + "\n";
     let mut table = format!("{:>12} {:<14}", name, "status");
     for m in &p.meters {
-        table += &format!(" {:>14}", format!("∫{}²dτ", m.name.trim_end_matches('2')));
+        table += &format!(" {:>14}", format!("∫e_{}²dτ", m.name.trim_end_matches('2')));
     }
     for c in &p.criteria {
         table += &format!(" {:>12}", c.name);
     }
-    table += "\n";
+    table += "\n          (the paper's machine readings ∫e² dτ, V²·macsec; criteria on them)\n";
     for (v, e) in values.iter().zip(evals) {
         // Numbers only for a valid point, and only finite ones.
         let ok = e.status == Status::Valid;
