@@ -858,14 +858,7 @@ fn print_run(
             at,
             component,
             value,
-        } => format!(
-            "DIVERGED at τ = {at:.3} macsecs: {} reached {}",
-            p.components[component].name,
-            finite(value).map_or("a value that is not a finite number".into(), |v| format!(
-                "{} V",
-                sig(v, 4)
-            ))
-        ),
+        } => record::diverged_text(p, at, component, value),
     };
     out!(
         "run       {stop}; {} steps of {} macsec, {} evaluations",

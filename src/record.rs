@@ -117,14 +117,7 @@ pub fn status_line(p: &Program, run: &Run) -> String {
             at,
             component,
             value,
-        } => format!(
-            "DIVERGED at τ = {at:.3} macsecs: {} reached {}",
-            p.components[component].name,
-            finite(value).map_or("a value that is not a finite number".into(), |v| format!(
-                "{} V",
-                present::sig(v, 4)
-            ))
-        ),
+        } => diverged_text(p, at, component, value),
     };
     if let Some(o) = run.overloads.first() {
         line += &format!(
@@ -655,4 +648,17 @@ pub fn stem(board: &Path, sheet: Option<&Path>, tags: &[String]) -> String {
     parts.extend(sheet.map(file_stem));
     parts.extend(tags.iter().cloned());
     parts.join("-")
+}
+
+/// `DIVERGED at τ = … macsecs: X reached … V`, for the status of a run that
+/// diverged.
+pub fn diverged_text(p: &Program, at: f64, component: usize, value: f64) -> String {
+    format!(
+        "DIVERGED at τ = {at:.3} macsecs: {} reached {}",
+        p.components[component].name,
+        finite(value).map_or("a value that is not a finite number".into(), |v| format!(
+            "{} V",
+            present::sig(v, 4)
+        ))
+    )
 }

@@ -223,18 +223,7 @@ impl Session {
     /// parameters and where the chart goes.
     pub fn banner(&self) -> String {
         let p = &self.program;
-        let mut out = format!(
-            "board     {} ({})\n",
-            p.title,
-            self.board.source.path.display()
-        );
-        if let Some(s) = &self.sheet {
-            out += &format!(
-                "sheet     {} ({})\n",
-                s.sheet.title,
-                s.source.path.display()
-            );
-        }
+        let mut out = self.board_lines();
         if !p.parameters.is_empty() {
             out += &format!("params    {}\n", self.parameters_text(p));
         }
@@ -586,6 +575,23 @@ impl Session {
     }
 
     /// `K1 = 0 rad/g, …`.
+    /// The `board` and `sheet` lines: titles and files.
+    fn board_lines(&self) -> String {
+        let mut out = format!(
+            "board     {} ({})\n",
+            self.program.title,
+            self.board.source.path.display()
+        );
+        if let Some(s) = &self.sheet {
+            out += &format!(
+                "sheet     {} ({})\n",
+                s.sheet.title,
+                s.source.path.display()
+            );
+        }
+        out
+    }
+
     fn parameters_text(&self, p: &Program) -> String {
         p.parameters
             .iter()
@@ -608,18 +614,7 @@ impl Session {
                 .any(|(m, _)| m == n)
         };
         let mark = |n: &str| if changed(n) { "*" } else { " " };
-        let mut out = format!(
-            "board     {} ({})\n",
-            p.title,
-            self.board.source.path.display()
-        );
-        if let Some(s) = &self.sheet {
-            out += &format!(
-                "sheet     {} ({})\n",
-                s.sheet.title,
-                s.source.path.display()
-            );
-        }
+        let mut out = self.board_lines();
         if !p.parameters.is_empty() {
             out += &format!(
                 "{:<12} {:>16} {:<12} pots it sets\n",
