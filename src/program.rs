@@ -389,6 +389,12 @@ pub struct Program {
     /// The machine's imperfections compiled in (the meter's reading
     /// resolution is applied by the bookkeeping).
     pub profile: crate::profile::Profile,
+    /// `det(I − M)` of the linear algebraic network solved at compile time
+    /// (1 with no linear elements). Every row of the program times it is a
+    /// polynomial of degree at most one in each pot's setting, which lets
+    /// studies interpolate a board exactly in its pots
+    /// (`forensics::exact`).
+    pub network_determinant: f64,
 }
 
 impl Program {

@@ -82,10 +82,12 @@ impl<'a> Compiler<'a> {
                 nn[(k, j)] = *v;
             }
         }
+        let lu = mm.clone().lu();
+        let network_determinant = if nl == 0 { 1.0 } else { lu.determinant() };
         let solved = if nl == 0 {
             DMatrix::zeros(0, nb)
         } else {
-            match mm.clone().lu().solve(&nn) {
+            match lu.solve(&nn) {
                 Some(y) if y.iter().all(|v| v.is_finite()) => y,
                 _ => {
                     let names: Vec<&str> = linear.iter().map(|&i| comps[i].name()).collect();
@@ -272,6 +274,7 @@ impl<'a> Compiler<'a> {
                 .unwrap_or_default(),
             sheet: self.sheet.map(|s| s.sheet.title.clone()),
             profile: self.profile.clone(),
+            network_determinant,
         })
     }
 }
