@@ -10,13 +10,14 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use crate::board::{self, LoadedSheet};
+use crate::board;
 use crate::bookkeeping;
 use crate::check::{self, CheckResult};
 use crate::compiler::{Settings, compile};
 use crate::engine;
+use crate::forensics::section;
 use crate::imperfections;
-use crate::linear::Stability;
+use crate::paper;
 use crate::plots;
 use crate::present;
 use crate::render::Chart;
@@ -38,8 +39,6 @@ struct Condition<'a> {
     key: &'static str,
     title: &'static str,
     study: Study<'a>,
-    /// Degrees of elevator per unit of K3 in rad/(rad/s): 57.3 / (airsecs per s).
-    airsec_per_s: f64,
 }
 
 /// One sweep of the paper: the figure, the gain varied, its range, the gains held.
@@ -264,64 +263,8 @@ impl SweepResult {
     }
 }
 
-/// Why an optimum may sit far from the paper's: how flat the curve is there,
-/// or that it is still falling at the end of the range.
-fn optimum_note(r: Option<&SweepResult>) -> String {
-    let Some(r) = r else { return String::new() };
-    let Some((x, _)) = r.optimum else {
-        return "no valid point in the sweep".into();
-    };
-    let (lo, hi) = (r.values[0], *r.values.last().expect("values"));
-    let objective = r.objective;
-    let mut note = String::new();
-    if let Some((a, b)) = r.flat(objective) {
-        note = format!(
-            "objective within 1 % of its minimum for {} = {}…{}",
-            r.spec.gain,
-            sig(a),
-            sig(b)
-        );
-    }
-    if (x - lo).abs() < 1e-9 * (hi - lo) || (x - hi).abs() < 1e-6 * (hi - lo).max(1.0) {
-        note += "; still falling at the end of the sweep's range";
-    }
-    note
-}
-
-/// One row of the comparison table.
-struct Row {
-    what: String,
-    paper: String,
-    paper_value: Option<f64>,
-    emulator: Option<f64>,
-    note: String,
-}
-
-impl Row {
-    fn new(
-        what: impl Into<String>,
-        paper: &str,
-        paper_value: Option<f64>,
-        emulator: Option<f64>,
-        note: String,
-    ) -> Self {
-        Row {
-            what: what.into(),
-            paper: paper.to_string(),
-            paper_value,
-            emulator,
-            note,
-        }
-    }
-}
-
 fn pct(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     Some(100.0 * (1.0 - a? / b?))
-}
-
-/// Text for a Markdown table cell: `|` escaped, so it does not end the cell.
-fn cell(text: &str) -> String {
-    text.replace('|', "\\|")
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
@@ -338,7 +281,6 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     let landing_sheet = load_s("landing.ron")?;
     let mut md = String::new();
     let mut charts: Vec<(String, Chart)> = Vec::new();
-    let mut rows: Vec<Row> = Vec::new();
     let mut clock = Clock::new();
 
     let _ = writeln!(
@@ -394,20 +336,6 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         m3.relative(fd3, m3.lyapunov),
         100.0 * (1.0 - 470.0 / m3.lyapunov)
     );
-    rows.push(Row::new(
-        "Fig. 3: ∫x² dt",
-        "470",
-        Some(470.0),
-        Some(m3.lyapunov),
-        "graphical integration in the paper".to_string(),
-    ));
-    rows.push(Row::new(
-        "Fig. 3: area under |G|²Φ, 0…∞",
-        "235",
-        Some(235.0),
-        Some(fd3 / 2.0),
-        "as above".to_string(),
-    ));
     charts.push((
         "fig3_trace".into(),
         plots::run_chart(
@@ -436,7 +364,6 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
             sheet: Some(&cruise_sheet),
             objective: Objective::Meter(0),
         },
-        airsec_per_s: 95.3,
     };
     let landing = Condition {
         key: "landing",
@@ -446,7 +373,6 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
             sheet: Some(&landing_sheet),
             objective: Objective::Criterion0,
         },
-        airsec_per_s: 38.2,
     };
     let mut best_gains: Vec<(&str, [f64; 4])> = Vec::new();
     let mut sec = 2;
@@ -504,36 +430,13 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
             fmt_opt(value("n").map(|v| sign * v)),
             fmt_opt(value("q_hat").map(|v| sign * v))
         );
-        if cond.key == "cruise" {
-            rows.push(Row::new(
-                "cruise: n(0+), g",
-                "0.039",
-                Some(0.039),
-                value("n"),
-                "Eq. 3.13 approximates".to_string(),
-            ));
-            rows.push(Row::new(
-                "cruise: q̂(0+), rad/airsec",
-                "2.02e-5",
-                Some(2.02e-5),
-                value("q_hat"),
-                "18.7 α_g(0)/1900 = 2.047e-5 exactly".to_string(),
-            ));
-            rows.push(Row::new(
-                "cruise: useful range of e_n² (K = 0 at the top)",
-                "120–220",
-                Some(220.0),
-                Some(base.machine[0]),
-                "machine reading at K = 0".to_string(),
-            ));
-        }
         // Sweeps.
         let results: Vec<SweepResult> =
             sweeps.par_iter().map(|s| SweepResult::run(st, s)).collect();
         clock.lap(&format!("{}: sweeps and their optima", cond.key));
         let _ = writeln!(
             md,
-            "### Sweeps\n\n| figure | sweep | optimum | objective there | reduction from the gain at 0 | first invalid points |\n|---|---|---|---|---|---|"
+            "### Sweeps\n\n| figure | sweep | optimum | objective there | within 1 % of it for | reduction from the gain at 0 | first invalid points |\n|---|---|---|---|---|---|---|"
         );
         for r in &results {
             let invalid: Vec<String> = r
@@ -546,12 +449,18 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 .collect();
             let _ = writeln!(
                 md,
-                "| {} | {} | {} = {} | {} | {} | {} |",
+                "| {} | {} | {} = {} | {} | {} | {} | {} |",
                 r.spec.fig,
                 spec_label(r.spec),
                 r.spec.gain,
                 fmt_opt(r.optimum.map(|o| o.0)),
                 fmt_opt(r.optimum.map(|o| o.1)),
+                r.flat(r.objective).map_or("—".into(), |(a, b)| format!(
+                    "{} = {}…{}",
+                    r.spec.gain,
+                    sig(a),
+                    sig(b)
+                )),
                 r.reduction().map_or("—".into(), |v| format!("{v:.1} %")),
                 if invalid.is_empty() {
                     "none".into()
@@ -633,295 +542,14 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
             let _ = writeln!(md, "\n![Fig. {fig} counterpart]({stem}.png)");
         }
         let _ = writeln!(md);
-        // Paper rows from the sweeps.
-        let find = |fig: &str, fixed_len: usize| {
-            results
-                .iter()
-                .find(|r| r.spec.fig == fig && r.spec.fixed.len() == fixed_len)
-        };
-        let q_ratio = |k: [f64; 4]| -> Option<f64> {
-            let e = st.evaluate(&sets_of(&k));
-            (e.status == Status::Valid && base.status == Status::Valid)
-                .then(|| e.mean_squares[1] / base.mean_squares[1])
-        };
-        let red_at = |k: [f64; 4]| pct(st.objective(&k), st.objective(&[0.0; 4]));
-        let boundary = |k: [f64; 4], g: usize, stable: f64, unstable: f64| {
-            stability_boundary(st, k, g, stable, unstable)
-        };
-        if cond.key == "cruise" {
-            let k1 = find("11", 0);
-            rows.push(Row::new(
-                "cruise K1 alone: optimum",
-                "0.04",
-                Some(0.04),
-                k1.and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(k1),
-            ));
-            rows.push(Row::new(
-                "cruise K1 alone: reduction at the optimum, %",
-                "≈2",
-                Some(2.0),
-                k1.and_then(SweepResult::reduction),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "cruise K1 = 0.04 alone: reduction, %",
-                "≈2",
-                Some(2.0),
-                red_at([0.04, 0.0, 0.0, 0.0]),
-                "at the paper's optimum".to_string(),
-            ));
-            rows.push(Row::new(
-                "cruise K1 = 0.04 alone: q̄² ratio to K = 0",
-                "2.6",
-                Some(2.6),
-                q_ratio([0.04, 0.0, 0.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "cruise K1 alone: divergence limit",
-                "≈ −0.07",
-                Some(-0.07),
-                boundary([0.0; 4], 0, 0.0, -0.5),
-                "eigenvalue boundary".to_string(),
-            ));
-            let k1b = find("11", 2);
-            rows.push(Row::new(
-                "cruise K1 with K2 = 0.40, K3 = 250: optimum",
-                "0.44",
-                Some(0.44),
-                k1b.and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(k1b),
-            ));
-            let k2 = find("13", 0);
-            rows.push(Row::new(
-                "cruise K2 alone: optimum",
-                "0.68",
-                Some(0.68),
-                k2.and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(k2),
-            ));
-            rows.push(Row::new(
-                "cruise K2 = 0.68 alone: reduction, %",
-                "20",
-                Some(20.0),
-                red_at([0.0, 0.68, 0.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "cruise K2 = 0.68 alone: q̄² reduction, %",
-                "58",
-                Some(58.0),
-                q_ratio([0.0, 0.68, 0.0, 0.0]).map(|r| 100.0 * (1.0 - r)),
-                String::new(),
-            ));
-            let k2b = find("13", 2);
-            rows.push(Row::new(
-                "cruise K2 with K1 = 0.44, K3 = 250: optimum",
-                "0.40",
-                Some(0.40),
-                k2b.and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(k2b),
-            ));
-            rows.push(Row::new(
-                "cruise K2 with K1 = 0.44, K3 = 250: reduction due to K2, %",
-                "5.5",
-                Some(5.5),
-                k2b.and_then(SweepResult::reduction),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "cruise K2 with K1 = 0.44, K3 = 250: instability at",
-                "1.0",
-                Some(1.0),
-                boundary([0.44, 0.4, 250.0, 0.0], 1, 0.4, 5.0),
-                "eigenvalue boundary above 0.4".to_string(),
-            ));
-            rows.push(Row::new(
-                "cruise K3 = 3700 alone: reduction, %",
-                "28",
-                Some(28.0),
-                red_at([0.0, 0.0, 3700.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "cruise K3 = 500 alone: reduction, %",
-                "22",
-                Some(22.0),
-                red_at([0.0, 0.0, 500.0, 0.0]),
-                "also Sec. 5: 300 deg/(rad/s)".to_string(),
-            ));
-            let k3b = find("15", 2);
-            rows.push(Row::new(
-                "cruise K3 with K1 = 0.44, K2 = 0.40: optimum",
-                "250",
-                Some(250.0),
-                k3b.and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(k3b),
-            ));
-            rows.push(Row::new(
-                "cruise K3 with K1 = 0.44, K2 = 0.40: reduction due to K3, %",
-                "14.6",
-                Some(14.6),
-                k3b.and_then(SweepResult::reduction),
-                String::new(),
-            ));
-            let k4_630 = 630.0 / 57.3 * cond.airsec_per_s * cond.airsec_per_s;
-            rows.push(Row::new(
-                format!(
-                    "cruise K4 = 630 deg/(rad/s²) = {} alone: reduction, %",
-                    sig(k4_630)
-                ),
-                "25",
-                Some(25.0),
-                red_at([0.0, 0.0, 0.0, k4_630]),
-                String::new(),
-            ));
-            let k4b = find("17", 3);
-            rows.push(Row::new(
-                "cruise K4 with the others set: optimum",
-                "0",
-                None,
-                k4b.and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(k4b),
-            ));
-            rows.push(Row::new(
-                "cruise best (0.44, 0.40, 250, 0): reduction, %",
-                "36",
-                Some(36.0),
-                red_at([0.44, 0.40, 250.0, 0.0]),
-                String::new(),
-            ));
-            best_gains.push(("cruise", [0.44, 0.40, 250.0, 0.0]));
-        } else {
-            rows.push(Row::new(
-                "landing K1 = 0.25 alone: reduction, %",
-                "16",
-                Some(16.0),
-                red_at([0.25, 0.0, 0.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "landing K1 alone: optimum",
-                "0.25",
-                Some(0.25),
-                find("19", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(find("19", 0)),
-            ));
-            rows.push(Row::new(
-                "landing K1 = 0.25 alone: q̄² ratio to K = 0",
-                "2.5",
-                Some(2.5),
-                q_ratio([0.25, 0.0, 0.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "landing K1 with K3 = 170: optimum",
-                "0.43",
-                Some(0.43),
-                find("19", 1).and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(find("19", 1)),
-            ));
-            rows.push(Row::new(
-                "landing K1 = 0.43, K3 = 170: total reduction, %",
-                "30",
-                Some(30.0),
-                red_at([0.43, 0.0, 170.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "landing K1 with K2 = 0.25, K3 = 170: optimum",
-                "0.30",
-                Some(0.30),
-                find("19", 2).and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(find("19", 2)),
-            ));
-            rows.push(Row::new(
-                "landing K2 = 0.11 alone: reduction, %",
-                "13",
-                Some(13.0),
-                red_at([0.0, 0.11, 0.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "landing K2 alone: optimum",
-                "0.11",
-                Some(0.11),
-                find("20", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(find("20", 0)),
-            ));
-            rows.push(Row::new(
-                "landing K1 = 0.3, K2 = 0.11: reduction, %",
-                "27",
-                Some(27.0),
-                red_at([0.3, 0.11, 0.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "landing K2 with K1 = 0.3, K3 = 180: optimum",
-                "0.25",
-                Some(0.25),
-                find("20", 2).and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(find("20", 2)),
-            ));
-            rows.push(Row::new(
-                "landing K1 = 0.3, K2 = 0.25, K3 = 180: reduction, %",
-                "30",
-                Some(30.0),
-                red_at([0.3, 0.25, 180.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "landing K2 (K1 = 0.3, K3 = 180): divergence at",
-                "2.4",
-                Some(2.4),
-                boundary([0.3, 0.25, 180.0, 0.0], 1, 0.25, 20.0),
-                "eigenvalue boundary above 0.25".to_string(),
-            ));
-            rows.push(Row::new(
-                "landing K3 = 250 alone: reduction, %",
-                "20",
-                Some(20.0),
-                red_at([0.0, 0.0, 250.0, 0.0]),
-                "also Sec. 5: 375 deg/(rad/s)".to_string(),
-            ));
-            rows.push(Row::new(
-                "landing K3 alone: optimum",
-                "250",
-                Some(250.0),
-                find("21", 0).and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(find("21", 0)),
-            ));
-            rows.push(Row::new(
-                "landing K3 with K2 = 0.25: optimum",
-                "175",
-                Some(175.0),
-                find("21", 1).and_then(|r| r.optimum.map(|o| o.0)),
-                optimum_note(find("21", 1)),
-            ));
-            rows.push(Row::new(
-                "landing K2 = 0.25, K3 = 175: reduction, %",
-                "24",
-                Some(24.0),
-                red_at([0.0, 0.25, 175.0, 0.0]),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "landing K4 alone: best reduction, %",
-                "no appreciable",
-                None,
-                find("22", 0).and_then(SweepResult::reduction),
-                String::new(),
-            ));
-            rows.push(Row::new(
-                "landing best (0.30, 0.25, 170, 0): reduction, %",
-                "30",
-                Some(30.0),
-                red_at([0.30, 0.25, 170.0, 0.0]),
-                String::new(),
-            ));
-            best_gains.push(("landing", [0.30, 0.25, 170.0, 0.0]));
-        }
+        best_gains.push((
+            cond.key,
+            if cond.key == "cruise" {
+                paper::CRUISE_BEST
+            } else {
+                paper::LANDING_BEST
+            },
+        ));
         // Transients (cruise, Figs. 12, 14, 16).
         if cond.key == "cruise" {
             for (fig, gain, vals) in [
@@ -1009,70 +637,37 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         clock.lap(&format!("{}: optimisation", cond.key));
     }
 
-    // --- The comparison table ----------------------------------------------
+    // --- The paper's numbers and the forensic search --------------------------
     let _ = writeln!(
         md,
         "## {sec}. Every number the paper reports, beside the emulator's\n"
     );
     sec += 1;
-    let _ = writeln!(
-        md,
-        "Reductions are of the quantity minimised (cruise: `∫e_n² dτ`; landing: R'), from K = 0 unless the row says otherwise.\n"
-    );
-    let _ = writeln!(
-        md,
-        "| quantity | paper | emulator | deviation | note |\n|---|---|---|---|---|"
-    );
-    for r in rows.iter_mut() {
-        let opposite = matches!((r.paper_value, r.emulator), (Some(p), Some(e)) if r.what.ends_with('%') && p > 0.0 && e < 0.0);
-        if opposite {
-            r.note = format!(
-                "{}{}the emulator finds an increase here, not a reduction",
-                r.note,
-                if r.note.is_empty() { "" } else { "; " }
-            );
-        }
-        if r.emulator.is_none() && r.note.is_empty() {
-            r.note = "no valid reading there (unstable, overloaded or outside the patch)".into();
-        }
+    let as_shipped = board::parse_sheet(
+        "PotSheet(title: \"as shipped\")",
+        &patchboards.join("fig3_etkin.ron"),
+    )
+    .map_err(|e| e.to_string())?;
+    let numbers_of =
+        |c: paper::Condition| -> Vec<paper::PaperNumber> { paper::of(c).copied().collect() };
+    let mut stated =
+        section::answer_all(&fig3, &as_shipped, &[], &numbers_of(paper::Condition::Fig3))?;
+    for (c, sheet) in [
+        (paper::Condition::Cruise, &cruise_sheet),
+        (paper::Condition::Landing, &landing_sheet),
+    ] {
+        stated.extend(section::answer_all(&airplane, sheet, &[], &numbers_of(c))?);
     }
-    let mut big = Vec::new();
-    for r in &rows {
-        let dev = match (r.paper_value, r.emulator) {
-            (Some(p), Some(e)) if p != 0.0 => Some(100.0 * (e - p) / p.abs()),
-            _ => None,
-        };
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} | {} |",
-            cell(&r.what),
-            cell(&r.paper),
-            fmt_opt(r.emulator),
-            dev.map_or("—".into(), |d| format!("{d:+.0} %")),
-            cell(&r.note)
-        );
-        if dev.is_none_or(|d| d.abs() > 10.0) {
-            big.push(r);
-        }
-    }
-    let _ = writeln!(
-        md,
-        "\n{} of {} numbers differ by more than 10 % (or cannot be compared).\n",
-        big.len(),
-        rows.len()
-    );
-
-    // --- Explaining the deviations -----------------------------------------
-    let _ = writeln!(
-        md,
-        "## {sec}. Why they differ, and the one setting that best explains the paper\n"
-    );
+    let _ = writeln!(md, "{}", section::comparison(&stated));
+    clock.lap("the paper's numbers (machine runs)");
+    let _ = writeln!(md, "## {sec}. What the 1960 machine computed\n");
     sec += 1;
-    let _ = writeln!(md, "{}", explanation());
-    for cond in [&cruise, &landing] {
-        let _ = writeln!(md, "{}", hypothesis_search(cond)?);
-    }
-    clock.lap("single-setting search");
+    let _ = writeln!(
+        md,
+        "{}",
+        section::forensics(&airplane, &cruise_sheet, &landing_sheet, &stated)?
+    );
+    clock.lap("forensic search");
 
     // --- Linear cross-checks -------------------------------------------------
     let _ = writeln!(
@@ -1356,204 +951,6 @@ impl Clock {
         self.start = std::time::Instant::now();
         self.runs = now;
     }
-}
-
-/// The gain `g` (others as `k`) where the eigenvalues first cross into
-/// instability between `stable` and `unstable`, by bisection.
-fn stability_boundary(
-    st: &Study,
-    k: [f64; 4],
-    g: usize,
-    stable: f64,
-    unstable: f64,
-) -> Option<f64> {
-    let is_unstable = |x: f64| -> Option<bool> {
-        let mut kk = k;
-        kk[g] = x;
-        let p = st.program(&sets_of(&kk)).ok()?;
-        Some(Stability::of(&p).unstable_mode().is_some())
-    };
-    // Scan for the first unstable point, then bisect.
-    let n = 200;
-    let mut prev = stable;
-    if is_unstable(stable)? {
-        return None;
-    }
-    for i in 1..=n {
-        let x = stable + (unstable - stable) * i as f64 / n as f64;
-        if is_unstable(x)? {
-            let (mut a, mut b) = (prev, x);
-            for _ in 0..40 {
-                let m = 0.5 * (a + b);
-                if is_unstable(m)? { b = m } else { a = m }
-            }
-            return Some(0.5 * (a + b));
-        }
-        prev = x;
-    }
-    None
-}
-
-fn explanation() -> &'static str {
-    "The emulated boards are checked against an exact solution of the paper's physical equations (Eqs. 3.1, 4.1) to 1e-6, \
-so where a number above differs from the paper, it is the paper's machine or its reading of it that differs from those equations, \
-not the emulator. Likely causes, in the paper's own account: the equations were set up with hand-derived scale factors on a \
-machine whose pots were set to four digits and read by eye from a voltmeter; the optima were read off curves drawn through a \
-few points each; and the scan is garbled exactly in the machine equations (Eq. 3.6). The low values of `e_η²` the paper quotes \
-(0–25) against the emulator's hundreds at the paper's best cruise gains, and the small effect of K1 at cruise, suggest that \
-the elevator loop on the 1960 machine had a different gain from the one the equations give. The search below tests that idea \
-one setting at a time.\n"
-}
-
-/// Tries each single machine setting (a pot, a parameter's pot per unit, the
-/// elevator lag) scaled by factors 0.1…10, scores how well the paper's
-/// fixed-gain reductions are then reproduced, and reports the best.
-fn hypothesis_search(cond: &Condition) -> Result<String, String> {
-    let sheet = cond.study.sheet.ok_or("no sheet")?;
-    let targets: Vec<([f64; 4], f64)> = if cond.key == "cruise" {
-        vec![
-            ([0.04, 0.0, 0.0, 0.0], 2.0),
-            ([0.0, 0.68, 0.0, 0.0], 20.0),
-            ([0.0, 0.0, 3700.0, 0.0], 28.0),
-            ([0.0, 0.0, 500.0, 0.0], 22.0),
-            ([0.0, 0.0, 0.0, 99856.0], 25.0),
-            ([0.44, 0.40, 250.0, 0.0], 36.0),
-        ]
-    } else {
-        vec![
-            ([0.25, 0.0, 0.0, 0.0], 16.0),
-            ([0.0, 0.11, 0.0, 0.0], 13.0),
-            ([0.3, 0.11, 0.0, 0.0], 27.0),
-            ([0.0, 0.0, 250.0, 0.0], 20.0),
-            ([0.0, 0.25, 175.0, 0.0], 24.0),
-            ([0.30, 0.25, 170.0, 0.0], 30.0),
-        ]
-    };
-    let score = |s: &LoadedSheet| -> Option<(f64, Vec<f64>)> {
-        let st = Study {
-            sheet: Some(s),
-            ..cond.study
-        };
-        let b0 = st.objective(&[0.0; 4])?;
-        let reds: Vec<f64> = targets
-            .iter()
-            .map(|(k, _)| st.objective(k).map_or(f64::NAN, |f| 100.0 * (1.0 - f / b0)))
-            .collect();
-        // A target with no reading (unstable or overloaded there) counts as
-        // missing the paper by its whole value.
-        let miss: Vec<f64> = targets
-            .iter()
-            .zip(&reds)
-            .map(|((_, t), r)| if r.is_finite() { t - r } else { *t })
-            .collect();
-        let rms = (miss.iter().map(|d| d * d).sum::<f64>() / targets.len() as f64).sqrt();
-        Some((rms, reds))
-    };
-    let mut knobs: Vec<(String, LoadedSheet)> = Vec::new();
-    let factors = [0.1, 0.2, 0.5, 0.8, 1.25, 2.0, 5.0, 10.0];
-    for (pot, v) in &sheet.sheet.pots {
-        if pot.starts_with("PM_") || pot == "P_GIC" {
-            continue; // meter scaling and gust size cancel out of every reduction
-        }
-        for f in factors {
-            if v * f <= 1.0 {
-                let mut s = sheet.clone();
-                s.sheet.pots.insert(pot.clone(), v * f);
-                knobs.push((format!("pot {pot} × {f}"), s));
-            }
-        }
-    }
-    for (name, ps) in &sheet.sheet.parameters {
-        for f in factors {
-            let mut s = sheet.clone();
-            let e = s.sheet.parameters.get_mut(name).expect("present");
-            if name == "T" {
-                e.value = ps.value * f;
-                knobs.push((format!("elevator lag T × {f}"), s));
-            } else {
-                e.pot_per_unit = ps.pot_per_unit * f;
-                knobs.push((format!("{name} scaling (pot per unit) × {f}"), s));
-            }
-        }
-    }
-    let nominal = score(sheet);
-    let mut scored: Vec<(String, f64, Vec<f64>)> = knobs
-        .par_iter()
-        .filter_map(|(n, s)| score(s).map(|(r, v)| (n.clone(), r, v)))
-        .collect();
-    scored.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "### {}: which single setting explains the paper's reductions?\n",
-        cond.title
-    );
-    let _ = writeln!(
-        md,
-        "Targets (paper's reductions at fixed gains, %): {}. Score: RMS difference in percentage points over the {} targets (a target with no reading, shown as NaN, counts as its whole value). {} candidate settings tried ({} pots and parameters × factors 0.1…10).\n",
-        targets
-            .iter()
-            .map(|(k, t)| format!(
-                "{t} at ({}, {}, {}, {})",
-                sig(k[0]),
-                sig(k[1]),
-                sig(k[2]),
-                sig(k[3])
-            ))
-            .collect::<Vec<_>>()
-            .join("; "),
-        targets.len(),
-        knobs.len(),
-        knobs.len() / factors.len()
-    );
-    let _ = writeln!(md, "| setting | RMS (pp) | reductions (%) |\n|---|---|---|");
-    if let Some((r, v)) = &nominal {
-        let _ = writeln!(
-            md,
-            "| as the equations say | {r:.1} | {} |",
-            v.iter()
-                .map(|x| format!("{x:.1}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    for (n, r, v) in scored.iter().take(5) {
-        let _ = writeln!(
-            md,
-            "| {n} | {r:.1} | {} |",
-            v.iter()
-                .map(|x| format!("{x:.1}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    let _ = writeln!(
-        md,
-        "| paper | 0 | {} |\n",
-        targets
-            .iter()
-            .map(|(_, t)| format!("{t:.1}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    if let (Some((r0, _)), Some((n, r1, _))) = (&nominal, scored.first()) {
-        let second = scored
-            .iter()
-            .find(|(m, _, _)| m.split(" ×").next() != n.split(" ×").next())
-            .map_or(f64::NAN, |x| x.1);
-        let verdict = if *r1 < 0.5 * r0 && *r1 < 0.8 * second {
-            "a clear best: it more than halves the misfit and no other setting comes close"
-        } else if *r1 < 0.7 * r0 {
-            "a plausible explanation, but other settings do nearly as well; weak evidence"
-        } else {
-            "no single setting explains the paper much better than the equations as stated; the differences are more likely reading and plotting errors spread over many numbers"
-        };
-        let _ = writeln!(
-            md,
-            "Best: **{n}**, misfit {r1:.1} pp against {r0:.1} pp as stated (next different setting: {second:.1} pp): {verdict}.\n"
-        );
-    }
-    Ok(md)
 }
 
 /// Tallies what a reproduction cost: runs made and threads used.

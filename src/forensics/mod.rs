@@ -16,6 +16,7 @@
 pub mod exact;
 pub mod hypothesis;
 pub mod machine;
+pub mod section;
 
 use rayon::prelude::*;
 
