@@ -141,6 +141,32 @@ pub enum Link {
     },
 }
 
+/// How a component's output scales when the operator rescales amplitudes
+/// ([`crate::scale`]): every output's volts become `s ×` its old volts,
+/// each output with its own factor `s`, and the physical results must not
+/// change. Jacks are numbered in the kind's jack order
+/// ([`crate::components::Kind::jacks`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Scaling {
+    /// The output and these input jacks carry one factor: a fixed-gain
+    /// linear element (summer, inverter, integrator with its IC jack), or
+    /// a switch's signal jacks. Jacks not listed matter only by their sign
+    /// (a switch's control) and take any factor.
+    Shared(Vec<usize>),
+    /// The output takes any factor: its setting absorbs the ratio of the
+    /// output's factor to that of its one input (a coefficient pot, set
+    /// from the sheet).
+    Adjustable,
+    /// The output's factor is the product of these jacks' factors (a jack
+    /// twice for a square): `e²/reference` scales as `s²`, `e₁e₂/reference`
+    /// as `s₁s₂`.
+    Product(Vec<usize>),
+    /// The output and every input at factor 1: something set on the board
+    /// that a sheet cannot change (the reference, a limiter's bounds, a
+    /// function table, a ramp rate, a noise level, an IC in volts).
+    Fixed,
+}
+
 /// One component after compilation.
 #[derive(Debug, Clone)]
 pub struct Component {
@@ -160,6 +186,12 @@ pub struct Component {
     /// For each input jack in order: source component index and gain (pots:
     /// their setting; unit-gain jacks: 1).
     pub inputs: Vec<(usize, f64)>,
+    /// The source component of every jack, in the kind's jack order
+    /// ([`crate::components::Kind::jacks`], an integrator's IC jack
+    /// included).
+    pub feeds: Vec<usize>,
+    /// How its output scales when amplitudes are rescaled.
+    pub scaling: Scaling,
     /// What it contributes to a meter chain that passes through it.
     pub link: Option<Link>,
 }

@@ -205,6 +205,8 @@ impl<'a> Compiler<'a> {
                 amplifier: kind.is_amplifier(),
                 output: outputs[i].clone(),
                 inputs,
+                feeds: (0..feeds[i].len()).map(|j| src(i, j)).collect(),
+                scaling: kind.scaling(),
                 link,
             });
         }

@@ -17,7 +17,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::program::{Clock, Op};
+use crate::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "diode function generator: piecewise-linear y = f(x) through (x, y) breakpoints in volts, end segments extrapolated; jack in";
@@ -158,6 +158,11 @@ impl Kind for FunctionGenerator {
             op: Arc::new(Table { xs, ys, slopes }),
             inputs: vec![vec![(0, 1.0)]],
         }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // The breakpoints are volts on the board, out of a sheet's reach.
+        Scaling::Fixed
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

@@ -4,6 +4,7 @@
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, InitialCondition, Kind, Machine, SheetContext, SheetLine};
+use crate::program::Scaling;
 
 /// The doc line of the kind.
 pub const DOC: &str =
@@ -86,6 +87,15 @@ impl Kind for Integrator {
                 IcSpec::Wired => InitialCondition::Jack(self.inputs.len()),
             },
             gains,
+        }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // An IC in volts is written on the board, out of a sheet's reach;
+        // a wired IC comes through a pot, which scales.
+        match self.ic {
+            IcSpec::Volts(v) if v != 0.0 => Scaling::Fixed,
+            _ => Scaling::Shared((0..self.jacks().len()).collect()),
         }
     }
 

@@ -3,7 +3,7 @@
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
-use crate::program::Link;
+use crate::program::{Link, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "sign changer −e; jack in";
@@ -46,6 +46,10 @@ impl Kind for Inverter {
 
     fn link(&self, _machine: &Machine) -> Option<Link> {
         Some(Link::Inverter(self.name.clone()))
+    }
+
+    fn scaling(&self) -> Scaling {
+        Scaling::Shared(vec![0])
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

@@ -14,7 +14,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::program::{Clock, Op};
+use crate::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str =
@@ -133,6 +133,11 @@ impl Kind for Limiter {
                     .collect(),
             ],
         }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // The bounds are volts on the board, out of a sheet's reach.
+        Scaling::Fixed
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

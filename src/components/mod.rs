@@ -13,7 +13,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use crate::profile::Profile;
-use crate::program::{Link, Op};
+use crate::program::{Link, Op, Scaling};
 
 /// What the compiler asks of every component kind.
 pub trait Kind {
@@ -48,6 +48,10 @@ pub trait Kind {
     }
     /// Its line on the operator's setting sheet.
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine;
+    /// How its output scales when the operator rescales amplitudes
+    /// ([`crate::scale`]): which jacks share its factor, whether a setting
+    /// takes up the ratio, or whether the board fixes it.
+    fn scaling(&self) -> Scaling;
 }
 
 /// A problem with one component as written.

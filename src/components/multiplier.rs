@@ -10,7 +10,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
-use crate::program::{Clock, Op, Product};
+use crate::program::{Clock, Op, Product, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "multiplier e₁·e₂/reference (quarter-square or servo); jacks in1, in2";
@@ -94,6 +94,11 @@ impl Kind for Multiplier {
             }),
             inputs: vec![vec![(0, 1.0)], vec![(1, 1.0)]],
         }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // e₁e₂/reference: the product of the inputs' factors.
+        Scaling::Product(vec![0, 1])
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

@@ -54,7 +54,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::program::{Clock, Op};
+use crate::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str =
@@ -201,6 +201,11 @@ impl Kind for Noise {
             }),
             inputs: Vec::new(),
         }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // The rms is volts on the board.
+        Scaling::Fixed
     }
 
     fn sheet_line(&self, _sheet: &SheetContext) -> SheetLine {

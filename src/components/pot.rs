@@ -5,7 +5,7 @@
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
-use crate::program::Link;
+use crate::program::{Link, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "coefficient potentiometer k·e, 0 ≤ k ≤ 1 from the pot sheet; jack in";
@@ -52,6 +52,10 @@ impl Kind for Pot {
             name: self.name.clone(),
             setting: machine.setting.unwrap_or(0.0),
         })
+    }
+
+    fn scaling(&self) -> Scaling {
+        Scaling::Adjustable
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

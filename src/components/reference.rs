@@ -4,6 +4,7 @@
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
+use crate::program::Scaling;
 
 /// The doc line of the kind.
 pub const DOC: &str = "reference supply ±reference volts; no jacks";
@@ -53,6 +54,10 @@ impl Kind for Reference {
             Polarity::Plus => machine.reference,
             Polarity::Minus => -machine.reference,
         })
+    }
+
+    fn scaling(&self) -> Scaling {
+        Scaling::Fixed
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
-use crate::program::{Clock, Link, Op, Product};
+use crate::program::{Clock, Link, Op, Product, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "quarter-square squarer e²/reference; jack in";
@@ -135,6 +135,11 @@ impl Kind for Squarer {
             name: self.name.clone(),
             reference: machine.reference,
         })
+    }
+
+    fn scaling(&self) -> Scaling {
+        // e²/reference: the input's factor squared.
+        Scaling::Product(vec![0, 0])
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

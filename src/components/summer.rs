@@ -4,6 +4,7 @@
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use crate::program::Scaling;
 
 /// The doc line of the kind.
 pub const DOC: &str = "inverting summer −(g₁e₁ + g₂e₂ + …); jacks in1…";
@@ -54,6 +55,11 @@ impl Kind for Summer {
             coefs: gains.iter().map(|g| -g * factor).collect(),
             offset: super::drawn_offset(machine),
         }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // The gains are patched: every input carries the output's factor.
+        Scaling::Shared((0..self.inputs.len()).collect())
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

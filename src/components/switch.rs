@@ -36,7 +36,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
-use crate::program::{Clock, Op};
+use crate::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "comparator and switch (electronic or relay): e₁ if ctl ≥ 0, else e₂; jacks in1, in2, ctl";
@@ -121,6 +121,12 @@ impl Kind for Switch {
             op: Arc::new(Select),
             inputs: vec![vec![(0, 1.0)], vec![(1, 1.0)], vec![(CONTROL, 1.0)]],
         }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // The output is one of the signal inputs; the control counts only
+        // by its sign.
+        Scaling::Shared(vec![0, 1])
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {

@@ -19,7 +19,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::program::{Clock, Op};
+use crate::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "time base: ramp rate·max(0, τ − start) volts, rate in V per macsec, start in macsecs; overloads past ±reference; no jacks";
@@ -111,6 +111,11 @@ impl Kind for TimeBase {
             }),
             inputs: Vec::new(),
         }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // The rate is volts per macsec on the board.
+        Scaling::Fixed
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {
