@@ -426,6 +426,19 @@ fn parse_sheet_source(source: SourceText) -> Result<LoadedSheet, Problem> {
     Ok(LoadedSheet { sheet, source })
 }
 
+/// A pot sheet as RON text, written as the sheets are read (struct names,
+/// implicit `Some`), after the lines of `header` as `//` comments: what the
+/// console's `save` and `anacomp scale` write. Numbers are written in their
+/// shortest form that reads back to the same value.
+pub fn sheet_text(sheet: &PotSheet, header: &[String]) -> Result<String, String> {
+    let config = ron::ser::PrettyConfig::new()
+        .struct_names(true)
+        .extensions(ron::extensions::Extensions::IMPLICIT_SOME);
+    let body = ron::ser::to_string_pretty(sheet, config).map_err(|e| e.to_string())?;
+    let comments: String = header.iter().map(|l| format!("// {l}\n")).collect();
+    Ok(format!("{comments}{body}\n"))
+}
+
 /// Reads an input file of at most [`MAX_FILE_BYTES`]: refuses directories,
 /// pipes and sockets before opening them (opening a pipe would wait for a
 /// writer), and stops reading one byte past the limit. Every error names the

@@ -892,15 +892,16 @@ impl Session {
             ),
             None => self.board.source.path.display().to_string(),
         };
-        // Written as the sheets are read: with implicit `Some`.
-        let config = ron::ser::PrettyConfig::new()
-            .struct_names(true)
-            .extensions(ron::extensions::Extensions::IMPLICIT_SOME);
-        let body = ron::ser::to_string_pretty(&sheet, config).map_err(|e| e.to_string())?;
-        Ok(format!(
-            "// Pot sheet saved by `anacomp console` from {from}.\n// Changed in the console: {}.\n{body}\n",
-            changed.unwrap_or_else(|| "nothing".into())
-        ))
+        board::sheet_text(
+            &sheet,
+            &[
+                format!("Pot sheet saved by `anacomp console` from {from}."),
+                format!(
+                    "Changed in the console: {}.",
+                    changed.unwrap_or_else(|| "nothing".into())
+                ),
+            ],
+        )
     }
 
     fn save(&self, args: &[&str]) -> Result<String, String> {
