@@ -8,7 +8,8 @@
 //! setting sheet, [`output`] writes files atomically; [`reference`] holds
 //! the hand-written yardsticks; [`turbulence`] runs noise-driven boards
 //! many times over (Etkin's theorem by experiment); [`session`] is the
-//! operator's console and [`record`] keeps runs so they can be compared.
+//! operator's console and [`record`] keeps runs so they can be compared;
+//! [`scale`] rescales a sheet as an operator did after an overload.
 //! See ARCHITECTURE.md for the data flow and
 //! invariants.
 
@@ -33,6 +34,7 @@ pub mod record;
 pub mod reference;
 pub mod render;
 pub mod report;
+pub mod scale;
 pub mod session;
 pub mod sheet;
 pub mod spectrum;
