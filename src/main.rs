@@ -88,6 +88,10 @@ enum Command {
     /// compare runs, sweep, save a pot sheet (commands from stdin when it is
     /// not a terminal).
     Console(cli::console::ConsoleArgs),
+    /// Rescale a pot sheet as an operator did after an overload: new scale
+    /// factors, pots and meter pots so every amplifier peaks inside
+    /// ±reference, the physical results unchanged; writes a new sheet.
+    Scale(cli::scale::ScaleArgs),
     /// Print a shell completion script (bash, zsh, fish, elvish,
     /// powershell) to stdout.
     Completions {
@@ -441,6 +445,7 @@ fn main() -> ExitCode {
         Some(Command::Turbulence(args)) => cmd_turbulence(&args),
         Some(Command::Gusts(args)) => cmd_gusts(&args),
         Some(Command::Console(args)) => cli::console::console(&args),
+        Some(Command::Scale(args)) => cli::scale::scale(&args),
         Some(Command::Completions { shell }) => {
             use clap::CommandFactory;
             let mut cmd = Cli::command();

@@ -1,0 +1,116 @@
+//! `anacomp scale BOARD --pots SHEET [--set K=V]… [--out NEW.ron]
+//! [--force]`: rescale a pot sheet as an operator did after an overload
+//! ([`anacomp::scale`]), print the peaks before and after, the groups'
+//! factors and every change, and write the new sheet (atomically, never
+//! over an existing file without `--force`). Exit codes as README: 1 for a
+//! bad file or a board that cannot be rescaled as patched, 2 for a bad
+//! command line (a refused `--set`, an existing file without `--force`),
+//! 3 when the setting diverges or the rescaled run does not settle.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+use anacomp::board;
+use anacomp::output;
+use anacomp::present::sig;
+use anacomp::scale::{self, Rescaled, ScaleError};
+
+/// The arguments of `anacomp scale`.
+#[derive(Args, Debug)]
+pub struct ScaleArgs {
+    /// Patchboard file (RON).
+    board: PathBuf,
+    /// The pot sheet to rescale.
+    #[arg(long, value_name = "SHEET")]
+    pots: PathBuf,
+    /// Rescale at this parameter value, e.g. --set K4=99855 (repeatable);
+    /// the value is written into the new sheet.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::parse_assignment)]
+    set: Vec<(String, f64)>,
+    /// The new sheet (default: beside SHEET, named after it with the
+    /// setting, e.g. cruise-K4=99855-scaled.ron).
+    #[arg(long, value_name = "NEW.ron")]
+    out: Option<PathBuf>,
+    /// Replace the new sheet's file if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+/// Rescales, prints the tables and writes the sheet.
+pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
+    let b = board::load_board(&args.board)?;
+    let s = board::load_sheet(&args.pots)?;
+    // The setting compiles (a refused --set exits 2, a bad file 1) before
+    // anything runs.
+    let p = crate::compile(&b, Some(&s), &[], &args.set, None)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| scale::default_path(&args.pots, &scale::setting_tags(&p)));
+    if !args.force && std::fs::symlink_metadata(&out).is_ok() {
+        return Err(crate::UsageError(format!(
+            "{} exists: give --force to replace it, or another --out",
+            out.display()
+        ))
+        .into());
+    }
+    let rescaled = match scale::rescale(&b, &s, &args.set) {
+        Ok(r) => r,
+        Err(e @ ScaleError::Diverged(_)) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(crate::EXIT_RUN));
+        }
+        Err(e) => return Err(anyhow::Error::new(e)),
+    };
+    print(&rescaled)?;
+    output::write_atomic(&out, rescaled.sheet.source.text.as_bytes())?;
+    writeln!(std::io::stdout(), "wrote     {}", out.display())?;
+    if rescaled.complete {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "error: the rescaled sheet's run did not end as its board means to: {}",
+            rescaled.after
+        );
+        Ok(ExitCode::from(crate::EXIT_RUN))
+    }
+}
+
+/// The peak table, the groups' factors and the changes.
+fn print(r: &Rescaled) -> std::io::Result<()> {
+    let mut o = std::io::stdout().lock();
+    writeln!(o, "before    {}", r.before)?;
+    writeln!(o, "after     {}", r.after)?;
+    writeln!(o, "\namplifier    peak before (V)  peak after (V)")?;
+    for p in &r.peaks {
+        writeln!(
+            o,
+            "{:<12} {:>15}  {:>14}",
+            p.component,
+            sig(p.before, 5),
+            sig(p.after, 5)
+        )?;
+    }
+    writeln!(o, "\nfactors   new volts = factor × old volts")?;
+    for g in &r.groups {
+        writeln!(
+            o,
+            "  {:<9} {}: {}",
+            scale::factor_text(g.factor),
+            g.members.join(", "),
+            g.why
+        )?;
+    }
+    writeln!(o, "\nchanges")?;
+    if r.changes.is_empty() {
+        writeln!(o, "  none")?;
+    }
+    for c in &r.changes {
+        writeln!(o, "  {}", c.line())?;
+    }
+    Ok(())
+}
