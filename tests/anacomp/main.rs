@@ -20,6 +20,7 @@ mod profile;
 mod properties;
 mod rejections;
 mod robustness;
+mod scale;
 mod shaping;
 mod switching;
 mod turbulence;
