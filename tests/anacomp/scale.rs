@@ -432,3 +432,42 @@ fn the_command_writes_a_new_sheet_and_never_overwrites_one_without_force() {
         .assert()
         .code(1);
 }
+
+#[test]
+fn the_command_exits_1_for_a_board_it_cannot_rescale_and_3_for_a_setting_that_diverges() {
+    let dir = tempfile::tempdir().unwrap();
+    let sheet = dir.path().join("s.ron");
+    std::fs::write(&sheet, r#"PotSheet(title: "as patched")"#).unwrap();
+    let scale = |board: &str, name: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, board).unwrap();
+        let out = anacomp()
+            .args(["scale", &path.display().to_string(), "--pots"])
+            .arg(&sheet)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        (out.status.code(), stderr)
+    };
+    let held = held("").replace(r#"("X", "SQ.in")"#, r#"("S", "L.in1"), ("X", "SQ.in")"#);
+    let (code, stderr) = scale(&held, "held.ron");
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("cannot rescale") && stderr.contains("repatch"),
+        "{stderr}"
+    );
+    // x' = +0.5 x: the feedback through an inverter.
+    let growing = SMALL
+        .replace(
+            r#"Pot(name: "P_FB"),"#,
+            r#"Pot(name: "P_FB"), Inverter(name: "NX"),"#,
+        )
+        .replace(
+            r#"("X", "P_FB.in")"#,
+            r#"("X", "NX.in"), ("NX", "P_FB.in")"#,
+        );
+    let (code, stderr) = scale(&growing, "growing.ron");
+    assert_eq!(code, Some(3), "{stderr}");
+    assert!(stderr.contains("diverges"), "{stderr}");
+    assert!(!dir.path().join("s-scaled.ron").exists());
+}
