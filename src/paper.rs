@@ -145,12 +145,16 @@ impl Query {
                 as_reduction: true, ..
             } => Misfit::Points,
             Query::Optimum { range, .. } => Misfit::Relative {
-                floor: 0.05 * (range.1 - range.0),
+                floor: OPTIMUM_FLOOR * (range.1 - range.0),
             },
             _ => Misfit::Relative { floor: 0.0 },
         }
     }
 }
+
+/// The least magnitude an optimum's misfit is relative to, as a fraction of
+/// the range searched (so an optimum of 0 can be compared).
+pub const OPTIMUM_FLOOR: f64 = 0.05;
 
 /// How far an emulator value is from the paper's.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -469,22 +469,35 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 }
             );
         }
-        // Where the paper's gain ranges overload this scaling.
+        // Where the paper's gain ranges overload this scaling: the range of
+        // overloaded points of each sweep and the amplifiers.
         let overloads: Vec<String> = results
             .iter()
             .filter_map(|r| {
-                r.values
-                    .iter()
-                    .zip(&r.evals)
-                    .find_map(|(v, e)| match &e.status {
-                        Status::Overloaded(c) => Some(format!(
-                            "{} from {} = {} (`{c}`)",
-                            spec_label(r.spec),
-                            r.spec.gain,
-                            sig(*v)
-                        )),
-                        _ => None,
-                    })
+                let mut at: Vec<f64> = Vec::new();
+                let mut who: Vec<String> = Vec::new();
+                for (v, e) in r.values.iter().zip(&r.evals) {
+                    if let Status::Overloaded(c) = &e.status {
+                        at.push(*v);
+                        if !who.contains(c) {
+                            who.push(c.clone());
+                        }
+                    }
+                }
+                let (first, last) = (at.first()?, at.last()?);
+                Some(format!(
+                    "{} for {} = {}…{} ({} of {} points; {})",
+                    spec_label(r.spec),
+                    r.spec.gain,
+                    sig(*first),
+                    sig(*last),
+                    at.len(),
+                    r.values.len(),
+                    who.iter()
+                        .map(|c| format!("`{c}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
             })
             .collect();
         if overloads.is_empty() {
@@ -495,7 +508,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         } else {
             let _ = writeln!(
                 md,
-                "\nWith these scale factors (the paper's for the variables, the sheet's for the meters) the machine overloads (readings invalid, marked ×) in: {}. A real operator would have rescaled there.\n",
+                "\nWith these scale factors (the paper's for the variables, the sheet's for the meters) the machine overloads (readings invalid, marked ×) in: {}. An operator would have rescaled there: `anacomp scale` writes such a sheet, and the table of the paper's numbers below uses one wherever a number's reading overloads.\n",
                 overloads.join("; ")
             );
         }

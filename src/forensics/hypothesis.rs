@@ -34,20 +34,25 @@ impl Element {
     }
 }
 
+/// An element with the range of factors it admits.
+pub type Candidate = (Element, (f64, f64));
+
 /// Elements with their factors.
 pub type Changes = [(Element, f64)];
 
 /// The elements of `board` on `sheet` that a hypothesis may change, with
-/// the largest factor each admits (a pot cannot be set above 1): every pot
-/// not set by a parameter or in a meter chain, each gain in `gains`
-/// (scaled), every other parameter (its value), and every meter.
+/// the factors each admits (a pot cannot be set above 1): every pot not set
+/// by a parameter or in a meter chain, each gain in `gains` (scaled; its
+/// settings are checked where it is set), every other parameter (its
+/// value), and every meter.
 pub fn elements(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
     gains: &[&str],
     meter_pots: &[String],
     meters: &[String],
-) -> Vec<(Element, f64)> {
+) -> Vec<Candidate> {
+    let any = (0.0, f64::INFINITY);
     let parameter_pots: Vec<&str> = board
         .file
         .parameters
@@ -59,17 +64,28 @@ pub fn elements(
         if parameter_pots.contains(&pot.as_str()) || meter_pots.contains(pot) || v <= 0.0 {
             continue;
         }
-        out.push((Element::Pot(pot.clone()), 1.0 / v));
+        out.push((Element::Pot(pot.clone()), (0.0, 1.0 / v)));
     }
     for p in &board.file.parameters {
         if gains.contains(&p.name.as_str()) {
-            out.push((Element::Gain(p.name.clone()), f64::INFINITY));
-        } else {
-            out.push((Element::Parameter(p.name.clone()), f64::INFINITY));
+            out.push((Element::Gain(p.name.clone()), any));
+            continue;
         }
+        let (value, per_unit) = sheet
+            .sheet
+            .parameters
+            .get(&p.name)
+            .map_or((p.value, p.pot_per_unit), |s| (s.value, s.pot_per_unit));
+        // The pot the value sets now; a factor must keep it at or below 1.
+        let range = match p.law {
+            Law::Reciprocal if value > 0.0 => (per_unit / value, f64::INFINITY),
+            Law::Proportional if value != 0.0 => (0.0, 1.0 / (per_unit * value.abs())),
+            _ => any,
+        };
+        out.push((Element::Parameter(p.name.clone()), range));
     }
     for m in meters {
-        out.push((Element::Meter(m.clone()), f64::INFINITY));
+        out.push((Element::Meter(m.clone()), any));
     }
     out
 }

@@ -11,7 +11,8 @@ use crate::compiler::{Settings, compile};
 use crate::linear::Stability;
 use crate::paper::{Evaluator, Point};
 use crate::program::Program;
-use crate::study::{GAINS, Status, Study, sets_of};
+use crate::scale;
+use crate::study::{Evaluation, GAINS, Status, Study, sets_of};
 
 use super::hypothesis::{self, Changes};
 
@@ -67,11 +68,75 @@ impl<'a> Machine<'a> {
             .collect()
     }
 
-    fn study(&self) -> Study<'_> {
-        Study {
-            board: self.board,
+    /// The board with its step cut by a power of 2 until the fastest mode
+    /// has `h·|λ| ≤ 1`, well inside RK4's stability region, and what was
+    /// done; `None` if the dynamics at `sets` are unstable or the step
+    /// would not change.
+    fn finer(&self, sets: &[(String, f64)]) -> Option<(LoadedBoard, String)> {
+        let p = compile_sets(self.board, &self.sheet, sets.to_vec()).ok()?;
+        let st = Stability::of(&p);
+        if st.linearised || st.unstable_mode().is_some() {
+            return None;
+        }
+        let fastest = st
+            .model
+            .eigenvalues()
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max);
+        let h = self.board.file.machine.step;
+        let mut cut = 1u32;
+        while h / f64::from(cut) * fastest > 1.0 && cut < 1024 {
+            cut *= 2;
+        }
+        if cut == 1 {
+            return None;
+        }
+        let mut board = self.board.clone();
+        board.file.machine.step = h / f64::from(cut);
+        board.file.machine.max_steps = board.file.machine.max_steps.saturating_mul(u64::from(cut));
+        Some((
+            board,
+            format!(
+                "at 1/{cut} of the board's step (its fastest mode, |λ| = {} per macsec, is beyond RK4 at the board's step)",
+                crate::present::sig(fastest, 3)
+            ),
+        ))
+    }
+
+    /// Evaluates `sets` on `board`, rescaling the sheet where an amplifier
+    /// overloads, as an operator would have: the evaluation and the notes.
+    fn evaluate_on(
+        &self,
+        board: &LoadedBoard,
+        sets: &[(String, f64)],
+    ) -> (Evaluation, Vec<String>) {
+        let study = Study {
+            board,
             sheet: Some(&self.sheet),
             objective: Default::default(),
+        };
+        let ev = study.evaluate(sets);
+        let Status::Overloaded(c) = &ev.status else {
+            return (ev, Vec::new());
+        };
+        match scale::rescale(board, &self.sheet, sets) {
+            Ok(r) => {
+                let study = Study {
+                    sheet: Some(&r.sheet),
+                    ..study
+                };
+                (
+                    study.evaluate(sets),
+                    vec![format!(
+                        "on a sheet rescaled by `anacomp scale` (`{c}` overloads on the sheet as given)"
+                    )],
+                )
+            }
+            Err(e) => {
+                let why = format!("`{c}` overloads, and the sheet cannot be rescaled: {e}");
+                (ev, vec![why])
+            }
         }
     }
 }
@@ -96,14 +161,27 @@ impl Evaluator for Machine<'_> {
         if let Some(p) = self.cache.lock().expect("cache").get(&key) {
             return p.clone();
         }
-        let ev = self.study().evaluate(&self.sets(k));
-        let note = match &ev.status {
-            Status::Valid => None,
-            Status::Overloaded(c) => Some(format!("`{c}` overloads")),
-            s => Some(s.word()),
-        };
+        let sets = self.sets(k);
+        let (mut ev, mut notes) = self.evaluate_on(self.board, &sets);
+        // The emulator's RK4 diverges where a mode is too fast for the
+        // board's step although the equations are stable (the 1960
+        // machine, being continuous, had no step): run again finer.
+        if ev.status == Status::Diverged
+            && let Some((board, why)) = self.finer(&sets)
+        {
+            (ev, notes) = self.evaluate_on(&board, &sets);
+            notes.insert(0, why);
+        }
+        if ev.status != Status::Valid && notes.is_empty() {
+            notes.push(match &ev.status {
+                Status::Overloaded(c) => format!("`{c}` overloads"),
+                s => s.word(),
+            });
+        }
+        let note = (!notes.is_empty()).then(|| notes.join("; "));
         let point = if ev.status == Status::Valid {
-            let mut machine = ev.machine.clone();
+            // Readings in the volts of the sheet as given, whatever sheet ran.
+            let mut machine = bookkeeping::machine_readings(&self.base, &ev.mean_squares);
             for (name, f) in &self.meter_factors {
                 if let Some(i) = self.base.meters.iter().position(|m| &m.name == name) {
                     machine[i] *= f;

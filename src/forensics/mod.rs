@@ -26,7 +26,7 @@ use crate::paper::{self, Condition, Evaluator, PaperNumber};
 use crate::program::Link;
 use crate::study::GAINS;
 
-use hypothesis::Element;
+use hypothesis::{Candidate, Element};
 
 /// The factors a hypothesis may take: 0.05…20.
 pub const FACTOR_RANGE: (f64, f64) = (0.05, 20.0);
@@ -192,33 +192,38 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> 
         .iter()
         .flat_map(|c| scored(numbers, *c))
         .collect();
-    // The elements every case has.
-    let mut candidates: Option<Vec<(Element, f64)>> = None;
+    // The elements every case has, each with the factors every case admits.
+    let mut candidates: Option<Vec<Candidate>> = None;
     for case in cases {
         let els = case_elements(case)?;
         candidates = Some(match candidates {
             None => els,
             Some(prev) => prev
                 .into_iter()
-                .filter_map(|(e, m)| {
+                .filter_map(|(e, (lo, hi))| {
                     els.iter()
                         .find(|(f, _)| *f == e)
-                        .map(|(_, n)| (e.clone(), m.min(*n)))
+                        .map(|(_, (l, h))| (e.clone(), (lo.max(*l), hi.min(*h))))
                 })
                 .collect(),
         });
     }
-    let candidates = candidates.unwrap_or_default();
+    let candidates: Vec<Candidate> = candidates
+        .unwrap_or_default()
+        .into_iter()
+        .map(|(e, (lo, hi))| (e, (lo.max(FACTOR_RANGE.0), hi.min(FACTOR_RANGE.1))))
+        .filter(|(_, (lo, hi))| lo < hi)
+        .collect();
     let stated = evaluate(cases, &rows, &[], &[])?;
     let stated_misfit = misfit(&rows, &stated, None);
     let singles: Vec<Result<Option<Fit>, String>> = candidates
         .par_iter()
-        .map(|(e, max)| {
+        .map(|(e, range)| {
             fit(
                 cases,
                 &rows,
                 std::slice::from_ref(e),
-                &[(1.0, *max)],
+                &[(1.0, *range)],
                 &stated,
             )
         })
@@ -240,14 +245,19 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> 
             pairs.push((top[i].clone(), top[j].clone()));
         }
     }
-    let max_of = |e: &Element| candidates.iter().find(|c| c.0 == *e).map_or(20.0, |c| c.1);
+    let range_of = |e: &Element| {
+        candidates
+            .iter()
+            .find(|c| c.0 == *e)
+            .map_or(FACTOR_RANGE, |c| c.1)
+    };
     let fitted: Vec<Result<Option<Fit>, String>> = pairs
         .par_iter()
         .map(|(a, b)| {
             let els = [a.elements[0].clone(), b.elements[0].clone()];
             let starts = [
-                (a.factors[0], max_of(&els[0])),
-                (b.factors[0], max_of(&els[1])),
+                (a.factors[0], range_of(&els[0])),
+                (b.factors[0], range_of(&els[1])),
             ];
             fit(cases, &rows, &els, &starts, &stated)
         })
@@ -279,9 +289,9 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> 
     })
 }
 
-/// The elements a hypothesis may change in `case`, with the largest factor
-/// each admits (a pot stays at or below 1).
-fn case_elements(case: &Case) -> Result<Vec<(Element, f64)>, String> {
+/// The elements a hypothesis may change in `case`, with the factors each
+/// admits (a pot stays at or below 1).
+fn case_elements(case: &Case) -> Result<Vec<Candidate>, String> {
     let base = crate::study::Study {
         board: case.board,
         sheet: Some(case.sheet),
@@ -322,14 +332,14 @@ fn evaluate(
     Ok(out)
 }
 
-/// Fits the factors of `elements` (each from its start, at most its
-/// maximum) by Brent's method over log factor, coordinate by coordinate;
-/// `None` if no factor moves any row.
+/// Fits the factors of `elements` (each from its start, within its range)
+/// by Brent's method over log factor, coordinate by coordinate; `None` if
+/// no factor moves any row.
 fn fit(
     cases: &[Case],
     rows: &[PaperNumber],
     elements: &[Element],
-    starts: &[(f64, f64)],
+    starts: &[(f64, (f64, f64))],
     stated: &[Option<f64>],
 ) -> Result<Option<Fit>, String> {
     let models: Vec<exact::Model> = cases
@@ -357,10 +367,13 @@ fn fit(
             (Some(a), Some(b)) => (a - b).abs() <= 1e-9 * a.abs().max(b.abs()),
             (a, b) => a.is_none() && b.is_none(),
         };
-        let moved = [0.5, 2.0_f64.min(starts[0].1)].iter().any(|&f| {
-            let v = eval(&[f]);
-            v.iter().zip(stated).any(|(a, b)| !same(a, b))
-        });
+        let (lo, hi) = starts[0].1;
+        let moved = [0.5_f64.clamp(lo, hi), 2.0_f64.clamp(lo, hi)]
+            .iter()
+            .any(|&f| {
+                let v = eval(&[f]);
+                v.iter().zip(stated).any(|(a, b)| !same(a, b))
+            });
         if !moved {
             return Ok(None);
         }
@@ -371,8 +384,7 @@ fn fit(
     for _ in 0..rounds {
         at_bound = false;
         for j in 0..elements.len() {
-            let hi = FACTOR_RANGE.1.min(starts[j].1);
-            let (lo, hi) = (FACTOR_RANGE.0.ln(), hi.ln());
+            let (lo, hi) = (starts[j].1.0.ln(), starts[j].1.1.ln());
             let g = |u: f64| {
                 let mut f = factors.clone();
                 f[j] = u.exp();

@@ -74,13 +74,13 @@ pub fn comparison(rows: &[Compared]) -> String {
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "Each row is a number of the paper with the query that computes its counterpart on the emulated machine, by machine runs on the shipped sheets. Reductions are of the quantity the paper minimises ({}), from K = 0 unless the row says otherwise. The misfit is in percentage points (pp) for reductions and in per cent of the paper's value otherwise{}, capped at ±{}; a number with no counterpart counts as the cap.\n",
+        "Each row is a number of the paper with the query that computes its counterpart on the emulated machine, by machine runs on the shipped sheets. Reductions are of the quantity the paper minimises ({}), from K = 0 unless the row says otherwise. The misfit is in percentage points (pp) for reductions and in per cent of the paper's value otherwise (for an optimum's location, of at least {} % of the range searched), capped at ±{}; a number with no counterpart counts as the cap.\n",
         Condition::FLIGHT
             .iter()
             .map(|c| format!("{}: `{}`", c.key(), c.quantity()))
             .collect::<Vec<_>>()
             .join("; "),
-        ", for an optimum's location of at least 5 % of the range searched",
+        100.0 * paper::OPTIMUM_FLOOR,
         paper::MISFIT_CAP
     );
     let _ = writeln!(

@@ -269,7 +269,7 @@ fn no_arguments_reproduces_the_paper_into_out() {
         "Cruise (Sec. 3.3)",
         "Landing approach (Sec. 4.2)",
         "Every number the paper reports",
-        "single setting",
+        "What the 1960 machine computed",
         "Linear analysis",
         "Dryden",
     ] {
