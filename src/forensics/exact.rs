@@ -129,36 +129,37 @@ impl Parts {
         diff / size.max(f64::MIN_POSITIVE)
     }
 
-    /// Exact meter volts: `Σ w l_aᵀ X l_b` with the Gramian `X` solving
-    /// `A X + X Aᵀ + z0 z0ᵀ = 0`; `None` if `A` is not stable.
-    fn meter_volts(&self) -> Option<Vec<f64>> {
+    /// The Gramians `X_z` and `X_I` solving `A X + X Aᵀ + Q = 0` for
+    /// `Q = z0 z0ᵀ` and `Q = I`, both with one factorisation of the
+    /// Kronecker sum; `None` if `A` is not stable. By Lyapunov's theorem
+    /// `A` is stable exactly when `X_I` is positive definite, which a
+    /// Cholesky factorisation decides.
+    fn gramian(&self) -> Option<DMatrix<f64>> {
         let n = self.a.nrows();
         let id = DMatrix::<f64>::identity(n, n);
         let k = id.kronecker(&self.a) + self.a.kronecker(&id);
         let q = &self.z0 * self.z0.transpose();
-        let x = k.lu().solve(&-DVector::from_column_slice(q.as_slice()))?;
-        let x = DMatrix::from_column_slice(n, n, x.as_slice());
-        Some(
-            self.meters
-                .iter()
-                .map(|terms| {
-                    terms
-                        .iter()
-                        .map(|(w, a, b)| w * (a.transpose() * &x * b)[(0, 0)])
-                        .sum()
-                })
-                .collect(),
-        )
+        let mut rhs = DMatrix::<f64>::zeros(n * n, 2);
+        rhs.column_mut(0).copy_from_slice(q.as_slice());
+        rhs.column_mut(1).copy_from_slice(id.as_slice());
+        let x = k.lu().solve(&-rhs)?;
+        let xi = DMatrix::from_column_slice(n, n, x.column(1).as_slice());
+        let xi = (&xi + xi.transpose()) * 0.5;
+        let stable = xi.iter().all(|v| v.is_finite()) && xi.cholesky().is_some();
+        stable.then(|| DMatrix::from_column_slice(n, n, x.column(0).as_slice()))
     }
 
-    fn model(&self, like: &LinearModel) -> LinearModel {
-        LinearModel {
-            states: like.states.clone(),
-            a: self.a.clone(),
-            z0: self.z0.clone(),
-            meters: Vec::new(),
-            problem_per_macsec: like.problem_per_macsec,
-        }
+    /// Exact meter volts from the Gramian `X_z`: `Σ w l_aᵀ X l_b`.
+    fn meter_volts(&self, x: &DMatrix<f64>) -> Vec<f64> {
+        self.meters
+            .iter()
+            .map(|terms| {
+                terms
+                    .iter()
+                    .map(|(w, a, b)| w * (a.transpose() * x * b)[(0, 0)])
+                    .sum()
+            })
+            .collect()
     }
 }
 
@@ -191,7 +192,6 @@ pub struct Model<'a> {
     cornered: Vec<usize>,
     /// The nominal program at K = 0: the operator's bookkeeping.
     base: Program,
-    like: LinearModel,
     gains: [GainPatch; 4],
     /// The parts at each corner of the box (bit `i` < 4: gain `i` at
     /// [`Model::unit`], bit 4 + j: cornered element `j` at [`CORNER`]),
@@ -234,7 +234,7 @@ impl<'a> Model<'a> {
         sheet: &'a LoadedSheet,
         elements: Vec<Element>,
     ) -> Result<Self, String> {
-        let (base, like) = compile_linear(board, sheet, &[0.0; 4])?;
+        let (base, _) = compile_linear(board, sheet, &[0.0; 4])?;
         let patch = |name: &str| -> Result<GainPatch, String> {
             let p = base
                 .parameters
@@ -279,7 +279,6 @@ impl<'a> Model<'a> {
             elements,
             cornered,
             base,
-            like,
             gains,
             corners: None,
             unit,
@@ -467,12 +466,10 @@ impl Evaluator for Exact<'_> {
         let Some(parts) = self.parts(k) else {
             return invalid("cannot be patched");
         };
-        if parts.model(&self.model.like).unstable_mode().is_some() {
-            return invalid("unstable");
-        }
-        let Some(volts) = parts.meter_volts() else {
+        let Some(x) = parts.gramian() else {
             return invalid("unstable");
         };
+        let volts = parts.meter_volts(&x);
         let base = &self.model.base;
         let physical: Vec<f64> = match &self.model.meter_scale {
             Some(scale) => volts.iter().zip(scale).map(|(v, s)| v * s).collect(),
@@ -508,7 +505,7 @@ impl Evaluator for Exact<'_> {
             return None;
         }
         let parts = self.parts(k)?;
-        Some(parts.model(&self.model.like).unstable_mode().is_some())
+        Some(parts.gramian().is_none())
     }
 
     fn initial(&self, variable: &str) -> Option<f64> {

@@ -361,27 +361,11 @@ fn fit(
         samples.lock().expect("samples").push((factors.to_vec(), v));
         m
     };
-    // An element that moves no row at half and twice its value is inert.
-    if elements.len() == 1 {
-        let same = |a: &Option<f64>, b: &Option<f64>| match (a, b) {
-            (Some(a), Some(b)) => (a - b).abs() <= 1e-9 * a.abs().max(b.abs()),
-            (a, b) => a.is_none() && b.is_none(),
-        };
-        let (lo, hi) = starts[0].1;
-        let moved = [0.5_f64.clamp(lo, hi), 2.0_f64.clamp(lo, hi)]
-            .iter()
-            .any(|&f| {
-                let v = eval(&[f]);
-                v.iter().zip(stated).any(|(a, b)| !same(a, b))
-            });
-        if !moved {
-            return Ok(None);
-        }
-    }
+    // Coordinate by coordinate, each over its whole range from the others'
+    // current factors; a pair takes two passes.
     let mut factors: Vec<f64> = starts.iter().map(|s| s.0).collect();
-    let rounds = if elements.len() == 1 { 1 } else { 2 };
     let mut at_bound = false;
-    for _ in 0..rounds {
+    for _ in 0..elements.len() {
         at_bound = false;
         for j in 0..elements.len() {
             let (lo, hi) = (starts[j].1.0.ln(), starts[j].1.1.ln());
@@ -397,7 +381,26 @@ fn fit(
             }
         }
     }
-    let values = eval(&factors);
+    let samples = samples.into_inner().expect("samples");
+    // An element that moves no row anywhere in its range is inert.
+    let same = |a: &Option<f64>, b: &Option<f64>| match (a, b) {
+        (Some(a), Some(b)) => (a - b).abs() <= 1e-9 * a.abs().max(b.abs()),
+        (a, b) => a.is_none() && b.is_none(),
+    };
+    if samples
+        .iter()
+        .all(|(_, v)| v.iter().zip(stated).all(|(a, b)| same(a, b)))
+    {
+        return Ok(None);
+    }
+    // The best factors evaluated (where the last minimisation ended).
+    let Some((factors, values)) = samples
+        .iter()
+        .min_by(|a, b| misfit(rows, &a.1, None).total_cmp(&misfit(rows, &b.1, None)))
+        .cloned()
+    else {
+        return Ok(None);
+    };
     let misfit = misfit(rows, &values, None);
     Ok(Some(Fit {
         elements: elements.to_vec(),
@@ -405,7 +408,7 @@ fn fit(
         factors,
         misfit,
         values,
-        samples: samples.into_inner().expect("samples"),
+        samples,
         at_bound,
         interpolated,
     }))
