@@ -457,8 +457,8 @@ pub fn forensics(
         let sheet = sheet_of(s.conditions[0]).unwrap_or(cruise);
         let _ = writeln!(md, "{}", ranking(s, sheet, 5));
     }
-    // The winners by machine runs.
-    for s in &scopes {
+    // The winner across both conditions, by machine runs.
+    for s in scopes.iter().filter(|s| s.conditions.len() == 2) {
         let Some(best) = s.best() else { continue };
         let mut stated_rows = Vec::new();
         let mut hypothesis_rows = Vec::new();
@@ -486,7 +486,7 @@ pub fn forensics(
         }
         let _ = writeln!(
             md,
-            "The winner for {}, {}, beside the paper and the sheet as stated, by machine runs:\n",
+            "The winner for {}, {}, beside the paper and the sheets as stated, by machine runs:\n",
             scope_name(s),
             best.label()
         );
