@@ -17,10 +17,12 @@ use crate::compiler::{Settings, compile};
 use crate::engine;
 use crate::forensics::section;
 use crate::imperfections;
+use crate::linear::{FrequencyModel, LinearModel};
 use crate::paper;
 use crate::plots;
 use crate::present;
 use crate::render::Chart;
+use crate::spectrum::Spectrum;
 use crate::study::{Evaluation, GAINS, Objective, Ranges, Status, Study, sets_of, sig};
 use crate::turbulence;
 
@@ -327,14 +329,26 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         fd3,
         fd3 / 2.0
     );
-    let _ = writeln!(md, "| paper (graphical, Figs. 4–5) | 470 | 235 |\n");
+    let fig3_paper: Vec<&paper::PaperNumber> = paper::of(paper::Condition::Fig3).collect();
     let _ = writeln!(
         md,
-        "RK4 − Lyapunov: {:.1e} relative; frequency domain − Lyapunov: {:.1e}. The paper's 470 is {:.1} % below the exact value: \
-         it is twice an area measured by hand under a plotted curve whose tall, narrow peak at ω → 0 and long ω⁻⁶ tail a graph resolves poorly.\n",
+        "| paper (graphical integration, Figs. 4–5) | {} | {} |\n",
+        fig3_paper.first().map_or("—", |n| n.paper),
+        fig3_paper.get(1).map_or("—", |n| n.paper)
+    );
+    let _ = writeln!(
+        md,
+        "RK4 − Lyapunov: {:.1e} relative; frequency domain − Lyapunov: {:.1e}.{}\n",
         m3.relative(m3.rk4, m3.lyapunov),
         m3.relative(fd3, m3.lyapunov),
-        100.0 * (1.0 - 470.0 / m3.lyapunov)
+        fig3_paper
+            .first()
+            .and_then(|n| n.value)
+            .map_or(String::new(), |v| format!(
+                " The paper's graphical value {} is {:.1} % below the exact value.",
+                sig(v),
+                100.0 * (1.0 - v / m3.lyapunov)
+            ))
     );
     charts.push((
         "fig3_trace".into(),
@@ -795,9 +809,32 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         .skip(1)
         .flat_map(|(_, c)| c.meters.iter())
         .any(|m| m.n0_dryden.is_some());
+    // The densities compared where they matter: at ω = 0 and at the cruise
+    // short-period frequency (K = 0).
+    let p = cruise.study.program(&[]).map_err(|e| e.to_string())?;
+    let lin = LinearModel::extract(&p).map_err(|e| e.to_string())?;
+    let fm = FrequencyModel::new(&p, &lin).map_err(|e| e.to_string())?;
+    let exponential = fm.exponential_spectrum();
+    let densities = Spectrum::dryden_of(&exponential).and_then(|d| {
+        let vk = Spectrum::von_karman_of(&d)?;
+        let w = lin.modes().iter().find(|m| m.lambda.im > 0.0)?.omega;
+        Some((
+            exponential.density(0.0) / d.density(0.0),
+            w,
+            exponential.density(w) / d.density(w),
+            vk.density(w) / d.density(w),
+        ))
+    });
     let _ = writeln!(
         md,
-        "The Dryden spectrum itself gives mean squares {d0:+.1} % to {d1:+.1} % different from the exponential approximation that stands for it (the exponential spectrum has 4/3 of the Dryden density at ω = 0 and less at the frequencies the airplane responds to). The von Kármán spectrum of the same σ and L, which falls as ω^(−5/3) instead of ω⁻² and so puts more power near the short-period frequency, changes them by {v0:+.1} % to {v1:+.1} %. {}\n",
+        "The Dryden spectrum itself gives mean squares {d0:+.1} % to {d1:+.1} % different from the exponential approximation that stands for it, and the von Kármán spectrum of the same σ and L changes them by {v0:+.1} % to {v1:+.1} %.{} {}\n",
+        densities.map_or(String::new(), |(r0, w, r1, r2)| format!(
+            " Against the Dryden density, the exponential spectrum has {} times it at ω = 0 and {} times it at the cruise short-period frequency (ω = {} rad/airsec at K = 0), where the von Kármán spectrum has {} times it.",
+            present::sig(r0, 3),
+            present::sig(r1, 3),
+            present::sig(w, 3),
+            present::sig(r2, 3)
+        )),
         if finite_n0 {
             "Zero-crossing counts (Eq. 9) are in the output of `anacomp check`."
         } else {
