@@ -397,6 +397,51 @@ fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
     })
 }
 
+/// The boards beside `part` (in its directory) whose `include` lists it,
+/// by path in that directory, sorted by file name: empty when `part` is a
+/// board of its own (or does not exist on disk). Reads every `.ron` file of
+/// the directory, so it is for messages about a board that failed, not for
+/// the good path.
+pub fn including_boards(part: &Path) -> Vec<PathBuf> {
+    /// Only a board's `include`, every other field skipped.
+    #[derive(Deserialize)]
+    #[serde(rename = "Board")]
+    struct Includes {
+        #[serde(default)]
+        include: Vec<String>,
+    }
+    let Ok(me) = std::fs::canonicalize(part) else {
+        return Vec::new();
+    };
+    let dir = part.parent().map(Path::to_path_buf).unwrap_or_default();
+    let listed = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir.as_path()
+    };
+    let Ok(entries) = std::fs::read_dir(listed) else {
+        return Vec::new();
+    };
+    let mut found: Vec<PathBuf> = entries
+        .filter_map(Result::ok)
+        .map(|e| dir.join(e.file_name()))
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .filter(|p| std::fs::canonicalize(p).is_ok_and(|c| c != me))
+        .filter(|p| {
+            read_source(p, "patchboard")
+                .ok()
+                .and_then(|src| parse_ron::<Includes>(&src, "patchboard").ok())
+                .is_some_and(|b| {
+                    b.include
+                        .iter()
+                        .any(|inc| std::fs::canonicalize(dir.join(inc)).is_ok_and(|c| c == me))
+                })
+        })
+        .collect();
+    found.sort();
+    found
+}
+
 /// Adds a part's contents to a board (no pot is in both: checked before).
 fn merge(board: &mut BoardFile, part: BoardFile) {
     board.components.extend(part.components);

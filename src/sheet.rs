@@ -2,7 +2,8 @@
 //! settings, wiring, scale factors, meters and open jacks.
 //!
 //! Works from the board as written (not the compiled program), so a partial
-//! board such as one figure of the airplane shows with its open jacks listed.
+//! board such as one figure of the airplane shows with its open jacks listed
+//! and the boards that include it.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -144,6 +145,16 @@ pub fn setting_sheet(
             s,
             "OPEN JACKS     {} (wired to nothing on this board)",
             open.join(", ")
+        );
+    }
+    // A figure shown alone: say which boards patch it in (read only here).
+    let whole = crate::board::including_boards(&board.source.path);
+    if !whole.is_empty() {
+        let names: Vec<String> = whole.iter().map(|b| b.display().to_string()).collect();
+        let _ = writeln!(
+            s,
+            "PART OF        {} (run one of those; this part alone is not a whole board)",
+            names.join(", ")
         );
     }
     s

@@ -17,6 +17,7 @@
 
 mod meters;
 mod network;
+mod parts;
 mod places;
 pub mod settings;
 mod topology;
@@ -75,6 +76,8 @@ struct Compiler<'a> {
     /// The imperfections in force: `--machine`, else the sheet's, else the
     /// board's, else the ideal machine.
     profile: Profile,
+    /// The problems (by index) that a part file has when run alone, and why.
+    incomplete: Vec<(usize, parts::Missing)>,
 }
 
 impl<'a> Compiler<'a> {
@@ -85,6 +88,7 @@ impl<'a> Compiler<'a> {
             srcs: board.sources(),
             problems: Problems::default(),
             index: HashMap::new(),
+            incomplete: Vec::new(),
             profile: settings
                 .profile
                 .clone()
@@ -98,7 +102,8 @@ impl<'a> Compiler<'a> {
         if let Some(q) = self.foreign_sheet(settings) {
             // One problem, not one per pot, for a sheet made for another board.
             self.problems.push(q);
-            return Err(self.problems);
+            self.missing(parts::Missing::Sheet);
+            return Err(self.failed(settings));
         }
         self.check_names();
         self.check_profile(settings);
@@ -107,17 +112,17 @@ impl<'a> Compiler<'a> {
         let feeds = self.wire();
         self.check_machine();
         if !self.problems.0.is_empty() {
-            return Err(self.problems);
+            return Err(self.failed(settings));
         }
         let behaviours = self.behaviours(&pot_settings, &feeds);
         self.check_algebraic_loops(&feeds, &behaviours);
         if !self.problems.0.is_empty() {
-            return Err(self.problems);
+            return Err(self.failed(settings));
         }
         let params = parameter_table(self.file, settings);
         match self.build(&feeds, &behaviours, pot_settings, params) {
-            Some(p) => self.problems.into_result(p),
-            None => Err(self.problems),
+            Some(p) if self.problems.0.is_empty() => Ok(p),
+            _ => Err(self.failed(settings)),
         }
     }
 }

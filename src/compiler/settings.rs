@@ -153,6 +153,10 @@ impl<'a> Compiler<'a> {
                     None => q,
                 };
                 self.problems.push(q);
+                if matches!(origin, Origin::Sheet) && !self.is_pot(name) {
+                    // A sheet made for the whole board names its other pots.
+                    self.missing(super::parts::Missing::Sheet);
+                }
             }
         }
         let merged: BTreeMap<String, (f64, String)> = table
@@ -171,6 +175,7 @@ impl<'a> Compiler<'a> {
                     format!("pot `{name}` has no setting"),
                     "give it one in the board's `pots`, a pot sheet, or --pot NAME=VALUE",
                 );
+                self.missing(super::parts::Missing::Setting);
             }
         }
         merged

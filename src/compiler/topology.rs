@@ -89,6 +89,7 @@ impl<'a> Compiler<'a> {
                         format!("input `{name}.{jack}` is wired to nothing"),
                         "patch a cord to it, or remove the unused input from the list",
                     );
+                    self.missing(super::parts::Missing::Input);
                 }
             }
         }

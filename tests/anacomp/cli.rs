@@ -1,6 +1,7 @@
 //! The command line as a user drives it.
 
 use assert_cmd::Command;
+use predicates::prelude::PredicateBooleanExt;
 use predicates::str::contains;
 
 use crate::exact::second_order_integral_square;
@@ -392,7 +393,16 @@ fn show_lists_parameters_and_a_lone_figure_shows_its_open_jacks() {
         .args(["show", fig6.to_str().unwrap()])
         .assert()
         .success()
-        .stdout(contains("OPEN JACKS     P_AQ.in, P_AE.in"));
+        .stdout(contains("OPEN JACKS     P_AQ.in, P_AE.in"))
+        .stdout(contains("PART OF        ").and(contains("airplane.ron, ")));
+    // Run, the figure is one problem that names the board to run.
+    anacomp()
+        .args(["run", fig6.to_str().unwrap(), "--out"])
+        .arg(tempfile::tempdir().unwrap().path())
+        .assert()
+        .code(1)
+        .stderr(contains("this is a part file of airplane.ron, "))
+        .stderr(contains("(2 problems)").not());
 }
 
 // --- Issue 8: every command-line value checked where it enters ----------

@@ -295,3 +295,148 @@ mod names {
         assert!(e.to_string().contains("cruise.ron:"), "{e}");
     }
 }
+
+/// A part file run alone (issue 10): one problem that says it is a part of
+/// the boards that include it and which to run, instead of its open inputs
+/// and unset pots one by one.
+mod part_files {
+    use std::path::Path;
+
+    use anacomp::board::{self, LoadedSheet};
+    use anacomp::compiler::{self, Settings};
+    use anacomp::diagnostics::Problems;
+
+    use crate::helpers::root;
+
+    fn compile_part(part: &Path, sheet: Option<&LoadedSheet>) -> Problems {
+        let b = board::load_board(part).unwrap();
+        compiler::compile(
+            &b,
+            &Settings {
+                sheet,
+                ..Settings::default()
+            },
+        )
+        .unwrap_err()
+    }
+
+    #[test]
+    fn a_figure_with_the_whole_boards_sheet_names_its_boards_and_the_command() {
+        let part = root().join("patchboards/fig7_moment.ron");
+        let cruise = root().join("patchboards/cruise.ron");
+        let s = board::load_sheet(&cruise).unwrap();
+        let e = compile_part(&part, Some(&s));
+        assert_eq!(e.0.len(), 1, "{e}");
+        let p = &e.0[0];
+        assert_eq!(p.file.as_deref(), Some(part.as_path()), "{e}");
+        assert!(
+            p.message.starts_with(
+                "this is a part file of airplane.ron, airplane_dryden.ron, \
+                 airplane_ramp.ron and airplane_turbulence.ron, not a board to run alone"
+            ),
+            "{e}"
+        );
+        let whole = root().join("patchboards/airplane.ron");
+        let hint = format!(
+            "run the whole board: `anacomp run {} --pots {}`",
+            whole.display(),
+            cruise.display()
+        );
+        assert_eq!(p.hint.as_deref(), Some(hint.as_str()), "{e}");
+    }
+
+    #[test]
+    fn a_figure_alone_is_one_problem_not_its_open_inputs_and_unset_pots() {
+        let e = compile_part(&root().join("patchboards/fig7_moment.ron"), None);
+        assert_eq!(e.0.len(), 1, "{e}");
+        assert!(
+            e.0[0].message.ends_with(
+                "its inputs from the rest of the board are open and pots have no setting"
+            ),
+            "{e}"
+        );
+        let whole = root().join("patchboards/airplane.ron");
+        assert_eq!(
+            e.0[0].hint.as_deref(),
+            Some(format!("run the whole board: `anacomp run {}`", whole.display()).as_str())
+        );
+    }
+
+    #[test]
+    fn the_suggested_board_is_one_the_sheet_fits() {
+        // cruise_turbulence.ron sets P_GN, a pot of the turbulence boards only.
+        let s = board::load_sheet(&root().join("patchboards/cruise_turbulence.ron")).unwrap();
+        let e = compile_part(&root().join("patchboards/fig9_meters.ron"), Some(&s));
+        let hint = e.0[0].hint.clone().unwrap();
+        assert!(
+            hint.contains("airplane_dryden.ron --pots")
+                || hint.contains("airplane_turbulence.ron --pots"),
+            "{hint}"
+        );
+    }
+
+    /// A board `whole.ron` with the part `part.ron` in a scratch directory.
+    fn scratch(part: &str) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("whole.ron"),
+            r#"Board(title: "whole", include: ["part.ron"],
+                components: [Reference(name: "R", polarity: Plus)],
+                wires: [("R", "K.in")])"#,
+        )
+        .unwrap();
+        std::fs::write(dir.path().join("part.ron"), part).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_parts_own_mistakes_follow_the_one_problem() {
+        let dir = scratch(
+            r#"Board(title: "part",
+                components: [Pot(name: "K"), Integrator(name: "I", inputs: [1]), Squarer(name: "Q")],
+                wires: [("K", "I.in1"), ("J", "Q.in")],
+                pots: { "K": 0.5 })"#,
+        );
+        let e = compile_part(&dir.path().join("part.ron"), None);
+        assert_eq!(e.0.len(), 2, "{e}");
+        assert!(
+            e.0[0]
+                .message
+                .starts_with("this is a part file of whole.ron"),
+            "{e}"
+        );
+        assert!(
+            e.0[1].message.contains("wire from unknown component `J`"),
+            "{e}"
+        );
+        // The whole board has the same mistake, and is no part.
+        let whole = board::load_board(&dir.path().join("whole.ron")).unwrap();
+        let e = compiler::compile(&whole, &Settings::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("wire from unknown component `J`"), "{e}");
+        assert!(!e.contains("part file"), "{e}");
+    }
+
+    #[test]
+    fn a_part_that_is_complete_alone_runs_and_a_lone_board_keeps_its_list() {
+        let complete = r#"Board(title: "part",
+                components: [Reference(name: "S", polarity: Plus), Pot(name: "K"),
+                             Integrator(name: "I", inputs: [1])],
+                wires: [("S", "K.in"), ("K", "I.in1")],
+                pots: { "K": 0.5 })"#;
+        let dir = scratch(complete);
+        let b = board::load_board(&dir.path().join("part.ron")).unwrap();
+        compiler::compile(&b, &Settings::default()).unwrap();
+        // Not included by any board: each open input is its own problem.
+        std::fs::remove_file(dir.path().join("whole.ron")).unwrap();
+        let open = complete.replace(r#"("S", "K.in"), "#, "");
+        std::fs::write(dir.path().join("part.ron"), open).unwrap();
+        let e = compile_part(&dir.path().join("part.ron"), None);
+        assert_eq!(e.0.len(), 1, "{e}");
+        assert!(
+            e.0[0].message.contains("input `K.in` is wired to nothing"),
+            "{e}"
+        );
+    }
+}
