@@ -13,6 +13,10 @@ use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
+pub mod typeset;
+
+use typeset::Typeset;
+
 use crate::engine::Trace;
 use crate::program::Program;
 
@@ -212,6 +216,8 @@ fn unsigned_zero(text: String) -> String {
 
 static FONT: Once = Once::new();
 
+/// Registers the bundled font with plotters, whose text styles look it up
+/// (the glyphs themselves are set by [`typeset`]).
 fn register_font() {
     FONT.call_once(|| {
         // The bundled font is valid; registration cannot fail for it.
@@ -250,11 +256,13 @@ pub fn render_png(chart: &Chart) -> Result<Vec<u8>, String> {
 
 use image::ImageEncoder;
 
-type Root<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+/// The backend charts are drawn on: a bitmap, its text set by [`typeset`].
+type Backend<'a> = Typeset<BitMapBackend<'a>>;
+type Root<'a> = DrawingArea<Backend<'a>, plotters::coord::Shift>;
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> DrawResult {
-    let root = BitMapBackend::with_buffer(buf, size).into_drawing_area();
+    let root = Typeset(BitMapBackend::with_buffer(buf, size)).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(TITLE_HEIGHT);
     top.draw(&Text::new(
@@ -371,7 +379,7 @@ const LEGEND_CHARS: usize = 27;
 /// Draws a panel's axes and series; returns its legend entries.
 fn draw_panel<X, Y>(
     root: &Root,
-    cc: &mut ChartContext<BitMapBackend, Cartesian2d<X, Y>>,
+    cc: &mut ChartContext<Backend, Cartesian2d<X, Y>>,
     panel: &Panel,
     view: &View,
 ) -> Result<Vec<(String, Swatch)>, Box<dyn std::error::Error>>
