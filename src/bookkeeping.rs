@@ -9,6 +9,7 @@
 //! `∫ y² dt = V · (−1/g) · (1/Πk) · E_ref · (1/Πp²) · (1/s²) · (dt/dτ)`.
 //! [`Reading::factors`] lists each factor so a user can check it by hand.
 
+use crate::present;
 use crate::program::{Link, Meter, Program};
 
 /// One factor of the chain from volts to physical units.
@@ -87,9 +88,9 @@ pub fn factors(program: &Program, meter: &Meter) -> Vec<Factor> {
     let var = &program.variables[meter.variable];
     out.push(Factor {
         what: format!(
-            "scale factor {} V/{} on {} (squared)",
+            "scale factor {} {} on {} (squared)",
             var.volts_per_unit,
-            unit_or_one(&var.unit),
+            present::volts_per(&var.unit),
             var.name
         ),
         value: 1.0 / (var.volts_per_unit * var.volts_per_unit),
@@ -110,13 +111,7 @@ fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
     let var = &program.variables[meter.variable];
     let product: f64 = factors.iter().map(|f| f.value).product();
     let unit = &var.unit;
-    let result_unit = if unit.is_empty() {
-        program.time.problem_unit.clone()
-    } else if unit.contains('/') {
-        format!("({unit})²·{}", program.time.problem_unit)
-    } else {
-        format!("{unit}²·{}", program.time.problem_unit)
-    };
+    let result_unit = present::unit(&[(unit, 2), (&program.time.problem_unit, 1)]);
     // The operator reads the voltmeter to its resolution.
     let volts = program.profile.read_meter(volts);
     Reading {
@@ -204,8 +199,4 @@ pub fn initial_values(program: &Program) -> Vec<(String, String, f64)> {
             )
         })
         .collect()
-}
-
-fn unit_or_one(unit: &str) -> &str {
-    if unit.is_empty() { "unit" } else { unit }
 }

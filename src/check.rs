@@ -8,8 +8,8 @@ use std::fmt::Write;
 use crate::bookkeeping;
 use crate::engine::{self, Run};
 use crate::linear::{FrequencyModel, LinearError, LinearModel, ModeInfo, exact_physical};
-use crate::plots::{curves, squared};
-use crate::present::{NO_READING, finite, sig};
+use crate::plots::curves;
+use crate::present::{self, NO_READING, finite, labelled, sig};
 use crate::program::Program;
 use crate::render::Chart;
 use crate::spectrum::Spectrum;
@@ -282,16 +282,18 @@ fn signed(v: f64) -> String {
 /// The check as text for the terminal.
 pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
     let mut s = String::new();
+    let time = p.time.problem_unit.as_str();
     let unit = &p.time.problem_unit;
     let _ = writeln!(s, "board     {}", p.title);
     let _ = writeln!(s, "modes     (per {unit}; least stable first)");
     for m in &r.modes {
         let _ = writeln!(
             s,
-            "          λ = {:>11} {:>12}i   ω = {} rad/{unit}   ζ = {:>7}   {}",
+            "          λ = {:>11} {:>12}i   ω = {} {}   ζ = {:>7}   {}",
             sig(m.lambda.re, 6),
             signed(m.lambda.im),
             sig(m.omega, 6),
+            present::unit(&[("rad", 1), (time, -1)]),
             sig(m.zeta, 4),
             if m.is_stable() { "stable" } else { "UNSTABLE" }
         );
@@ -343,7 +345,7 @@ pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
         {
             let _ = writeln!(
                 s,
-                "  input {}: the board's A e^(−bt), A = {}, b = {}/{unit}, stands for σ² = {} with scale λ = {} {unit}",
+                "  input {}: the board's A e^(−bt), A = {}, b = {} per {unit}, stands for σ² = {} with scale λ = {} {unit}",
                 r.input,
                 sig(*amplitude, 4),
                 sig(*rate, 4),
@@ -396,7 +398,10 @@ pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
 /// The plots: input spectra and `|G|²Φ` (Figs. 4, 5), and the responses.
 pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
     let Some(f) = &r.frequency else { return vec![] };
-    let unit = &p.time.problem_unit;
+    let unit = p.time.problem_unit.as_str();
+    // Angular frequency in rad per problem-time unit; densities per it.
+    let omega = present::unit(&[("rad", 1), (unit, -1)]);
+    let density = |of: &str| present::unit(&[(of, 2), (&omega, -1)]);
     // Frequency range: up to where every response spectrum (exponential
     // input) has 98 % of its area, on a logarithmic grid.
     let b = f.rate / f.k;
@@ -428,7 +433,7 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
         .filter(|&w| w <= 10.0 * w_max)
         .collect();
     let mut panels = vec![(
-        format!("Φ of {} ({}/(rad/{unit}))", r.input, squared(&r.input_unit)),
+        labelled(&format!("Φ of {}", r.input), &density(&r.input_unit)),
         r.spectra
             .iter()
             .map(|s| {
@@ -442,11 +447,7 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
     )];
     for (i, m) in r.meters.iter().enumerate() {
         panels.push((
-            format!(
-                "|G|²Φ of {} ({}/(rad/{unit}))",
-                m.variable,
-                squared(&m.unit)
-            ),
+            labelled(&format!("|G|²Φ of {}", m.variable), &density(&m.unit)),
             r.spectra
                 .iter()
                 .map(|s| {
@@ -464,7 +465,7 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
     let mut spectrum = curves(
         format!("{}: spectra (one-sided)", p.title),
         "input spectra and response spectra |G(iω)|²Φ(ω); area = mean square; log-log axes".into(),
-        format!("ω (rad/{unit}), log scale"),
+        format!("{}, log scale", labelled("ω", &omega)),
         panels,
     );
     spectrum.log_x = true;
@@ -474,11 +475,7 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
     let mut resp = Vec::new();
     for m in &r.meters {
         resp.push((
-            format!(
-                "{} ({})",
-                m.variable,
-                if m.unit.is_empty() { "1" } else { &m.unit }
-            ),
+            labelled(&m.variable, &m.unit),
             vec![
                 ("RK4 trace".to_string(), m.times.clone(), m.trace.clone()),
                 (
@@ -489,16 +486,9 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
             ],
         ));
         resp.push((
-            format!(
-                "{} per unit step of {} ({} per {})",
-                m.variable,
-                r.input,
-                if m.unit.is_empty() { "1" } else { &m.unit },
-                if r.input_unit.is_empty() {
-                    "unit"
-                } else {
-                    &r.input_unit
-                }
+            labelled(
+                &format!("{} per unit step of {}", m.variable, r.input),
+                &present::unit(&[(&m.unit, 1), (&r.input_unit, -1)]),
             ),
             vec![(
                 "step response (Eq. A8)".to_string(),
@@ -511,7 +501,7 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
         format!("{}: response to the board's input", p.title),
         "RK4 trace against Duhamel's integral; unit-step response from the transfer function"
             .into(),
-        format!("problem time ({unit})"),
+        labelled("problem time", unit),
         resp,
     );
     vec![("spectrum".into(), spectrum), ("response".into(), response)]

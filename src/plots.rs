@@ -9,15 +9,10 @@ use crate::program::Program;
 use crate::render::{self, Chart, Marker, Panel, Series, Severity, Style};
 use crate::study::{Evaluation, Status};
 
-/// `unit²`, with parentheses where the unit is a ratio.
+/// `unit²` as [`present::unit`] composes it: `g²`, `(rad/s)²`, `1` for a
+/// pure number.
 pub fn squared(unit: &str) -> String {
-    if unit.is_empty() {
-        "1".into()
-    } else if unit.contains('/') {
-        format!("({unit})²")
-    } else {
-        format!("{unit}²")
-    }
+    present::unit(&[(unit, 2)])
 }
 
 /// One sweep to draw: legend, values of the parameter, evaluations.
@@ -196,19 +191,19 @@ pub fn sweep_chart_with(
     for (i, m) in p.meters.iter().enumerate() {
         let var = &p.variables[m.variable];
         panels.push(panel(
-            format!("mean square of {} ({})", var.name, squared(&var.unit)),
+            present::labelled(&format!("mean square of {}", var.name), &squared(&var.unit)),
             &|e| e.mean_squares[i],
         ));
     }
     if let Some(c) = p.criteria.first() {
-        panels.push(panel(format!("{} (V²·macsec)", c.name), &|e| {
+        panels.push(panel(present::labelled(&c.name, "V²·macsec"), &|e| {
             e.criteria[0].machine
         }));
     }
     Chart {
         title: format!("{}: {name} varied", p.title),
         subtitle,
-        x_label: format!("{name} ({unit})"),
+        x_label: present::labelled(name, unit),
         panels,
         ..Chart::default()
     }
@@ -294,7 +289,7 @@ pub fn banner(p: &Program, run: &Run) -> (String, Severity) {
 /// A run's strip chart as the operator reads it: `title` (board, sheet,
 /// parameters), the settings line, the status [`banner`], and each meter
 /// channel on the recorder labelled by its final reading, e.g.
-/// `M = 59.92 V (∫x² dt = 479.35 unit²·s)`.
+/// `M = 59.92 V (∫x² dt = 479.35 s)`.
 pub fn run_chart(
     p: &Program,
     run: &Run,
@@ -337,10 +332,10 @@ pub fn transient_chart(p: &Program, runs: &[(String, Trace)], subtitle: String) 
             let name = &p.components[comp].name;
             let y_label = match p.variable_at(comp) {
                 Some(v) => format!(
-                    "{name}: {} × {} V/{} (V)",
+                    "{name}: {} × {} {} (V)",
                     v.name,
                     v.volts_per_unit,
-                    if v.unit.is_empty() { "unit" } else { &v.unit }
+                    present::volts_per(&v.unit)
                 ),
                 None => format!("{name} (V)"),
             };

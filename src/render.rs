@@ -776,9 +776,9 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
             let name = &program.components[c].name;
             let label = match program.variable_at(c) {
                 Some(v) => format!(
-                    "{name} = {} V/{} × {}",
+                    "{name} = {} {} × {}",
                     v.volts_per_unit,
-                    unit_or(&v.unit),
+                    crate::present::volts_per(&v.unit),
                     v.name
                 ),
                 None => match program.meters.iter().find(|m| m.component == c) {
@@ -805,16 +805,6 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
         x_label: "machine time τ (macsecs)".into(),
         panels,
         ..Chart::default()
-    }
-}
-
-fn unit_or(unit: &str) -> String {
-    if unit.is_empty() {
-        "unit".into()
-    } else if unit.contains('/') {
-        format!("({unit})")
-    } else {
-        unit.into()
     }
 }
 

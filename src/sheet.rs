@@ -117,16 +117,12 @@ pub fn setting_sheet(
     }
     let _ = writeln!(s, "\nSCALE FACTORS");
     for v in &f.variables {
-        let unit = if v.unit.is_empty() {
-            "unit"
-        } else {
-            v.unit.as_str()
-        };
+        let unit = crate::present::volts_per(&v.unit);
         let (vpu, origin) = match scales.get(&v.name) {
             Some(x) => (*x, "  (sheet)"),
             None => (v.volts_per_unit, ""),
         };
-        let _ = writeln!(s, "  {:<10} on {:<8} {vpu} V/{unit}{origin}", v.name, v.at);
+        let _ = writeln!(s, "  {:<10} on {:<8} {vpu} {unit}{origin}", v.name, v.at);
     }
     if !f.meters.is_empty() {
         let _ = writeln!(s, "\nMETERS (integral square)");

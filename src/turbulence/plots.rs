@@ -115,10 +115,9 @@ pub fn convergence_chart(t: &Turbulence) -> Chart {
                 }
             }
             Panel {
-                y_label: format!(
-                    "running mean square of {} ({})",
-                    m.variable,
-                    squared(&m.unit)
+                y_label: crate::present::labelled(
+                    &format!("running mean square of {}", m.variable),
+                    &squared(&m.unit),
                 ),
                 series,
                 limits: vec![],

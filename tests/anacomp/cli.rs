@@ -859,7 +859,7 @@ fn a_negative_zero_on_the_command_line_prints_as_zero() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("P_K3=0.0000 "), "{stdout}");
-    assert!(stdout.contains("K3 = 0 rad/rad/airsec"), "{stdout}");
+    assert!(stdout.contains("K3 = 0 rad/(rad/airsec)"), "{stdout}");
     assert!(
         !stdout.contains("-0.0000") && !stdout.contains("= -0 "),
         "{stdout}"

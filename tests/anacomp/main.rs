@@ -23,4 +23,5 @@ mod robustness;
 mod shaping;
 mod switching;
 mod turbulence;
+mod units;
 mod watch;
