@@ -206,6 +206,25 @@ pub fn log_tick_label(v: f64) -> String {
     format!("{mantissa}{exponent}")
 }
 
+/// Whether a tick at `v` on a logarithmic axis from `lo` to `hi` is
+/// labelled: over more than two decades only the powers of ten, else the
+/// 1, 2 and 5 of each decade, so labels never crowd (plotters puts a tick
+/// at every digit of a short axis).
+pub fn labels_log_tick(v: f64, lo: f64, hi: f64) -> bool {
+    if !(v > 0.0 && v.is_finite()) {
+        return false;
+    }
+    let mantissa = v / 10f64.powf(v.log10().floor());
+    // 9.9999… is the next power of ten, rounded below it.
+    let mantissa = if mantissa > 9.9999 { 1.0 } else { mantissa };
+    let near = |m: f64| (mantissa - m).abs() < 1e-4 * m;
+    if (hi / lo).log10() > 2.0 {
+        near(1.0)
+    } else {
+        near(1.0) || near(2.0) || near(5.0)
+    }
+}
+
 /// "0" for a text that shows only zeros after a minus sign.
 fn unsigned_zero(text: String) -> String {
     match text.strip_prefix('-') {
@@ -227,18 +246,32 @@ fn register_font() {
     });
 }
 
-const COLORS: [RGBColor; 6] = [
+/// The line colours, in order (the "tab10" palette).
+const COLORS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(188, 189, 34),
+    RGBColor(127, 127, 127),
 ];
+
+/// The `k`-th line's colour: the palette, then the palette darker on each
+/// round past it, so no two of the first thirty lines share a colour.
+fn palette(k: usize) -> RGBColor {
+    let RGBColor(r, g, b) = COLORS[k % COLORS.len()];
+    let shade = 0.6f64.powi((k / COLORS.len()).min(2) as i32);
+    let dim = |c: u8| (f64::from(c) * shade).round() as u8;
+    RGBColor(dim(r), dim(g), dim(b))
+}
 
 /// The colour of the `k`-th line (`None`: black).
 fn ink(k: Option<usize>) -> RGBColor {
-    k.map_or(BLACK, |k| COLORS[k % COLORS.len()])
+    k.map_or(BLACK, palette)
 }
 
 /// Renders a chart to PNG bytes.
@@ -323,7 +356,7 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> DrawResult {
             .margin_top(10)
             .margin_bottom(if last { 5 } else { 10 })
             .x_label_area_size(50)
-            .y_label_area_size(90);
+            .y_label_area_size(Y_LABEL_AREA);
         let view = View {
             x: (x0, x1),
             y: (y0, y1),
@@ -373,9 +406,6 @@ enum Swatch {
     Mark(Marker, RGBColor),
 }
 
-/// Most characters on one legend line; longer labels wrap.
-const LEGEND_CHARS: usize = 27;
-
 /// Draws a panel's axes and series; returns its legend entries.
 fn draw_panel<X, Y>(
     root: &Root,
@@ -389,15 +419,20 @@ where
 {
     let (x0, x1) = view.x;
     let (y0, y1) = view.y;
-    let log_x = |v: &f64| log_tick_label(*v);
+    let log_label = |v: f64, (lo, hi): (f64, f64)| {
+        if labels_log_tick(v, lo, hi) {
+            log_tick_label(v)
+        } else {
+            String::new()
+        }
+    };
+    let log_x = |v: &f64| log_label(*v, view.x);
     let lin_x = |v: &f64| tick_label(*v, x1 - x0);
-    let log_y = |v: &f64| log_tick_label(*v);
+    let log_y = |v: &f64| log_label(*v, view.y);
     let lin_y = |v: &f64| tick_label(*v, y1 - y0);
-    let y_desc = clip(&panel.y_label);
     let x_is_log = view.log_x;
     let mut mesh = cc.configure_mesh();
     mesh.x_desc(view.x_label)
-        .y_desc(y_desc)
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
         .light_line_style(RGBColor(235, 235, 235));
@@ -414,6 +449,12 @@ where
     mesh.draw()?;
     let mut entries = Vec::new();
     let (xs_px, ys_px) = cc.plotting_area().get_pixel_range();
+    draw_y_label(
+        root,
+        &clip(&panel.y_label),
+        xs_px.start - Y_LABEL_AREA,
+        &ys_px,
+    )?;
     if view.empty {
         root.draw(&Text::new(
             if panel.log_y {
@@ -480,7 +521,7 @@ where
                 }
             }
             Style::Line | Style::LineDots => {
-                let color = COLORS[line_index % COLORS.len()];
+                let color = palette(line_index);
                 line_index += 1;
                 // One line per run of finite points: gaps (no reading) stay
                 // gaps. Each is drawn piece by piece, cut at the panel's
@@ -513,46 +554,265 @@ where
     Ok(entries)
 }
 
-/// Draws `marker` centred on pixel `at`.
+/// Draws `marker` centred on pixel `at`, at its full size.
 fn mark(root: &Root, at: (i32, i32), marker: Marker, color: RGBColor) -> DrawResult {
+    mark_scaled(root, at, marker, color, 1.0)
+}
+
+/// Draws `marker` centred on pixel `at`, its size times `scale` (a small
+/// legend's marks shrink with its type).
+fn mark_scaled(
+    root: &Root,
+    at: (i32, i32),
+    marker: Marker,
+    color: RGBColor,
+    scale: f64,
+) -> DrawResult {
     let (x, y) = at;
+    let r = |px: i32| ((f64::from(px) * scale).round() as i32).max(2);
     let s = color.stroke_width(2);
     match marker {
-        Marker::Cross => root.draw(&Cross::new((x, y), 6, s))?,
-        Marker::Triangle => root.draw(&TriangleMarker::new((x, y), 7, color.filled()))?,
-        Marker::Square => root.draw(&Rectangle::new([(x - 5, y - 5), (x + 5, y + 5)], s))?,
-        Marker::Circle => root.draw(&Circle::new((x, y), 6, s))?,
+        Marker::Cross => root.draw(&Cross::new((x, y), r(6), s))?,
+        Marker::Triangle => root.draw(&TriangleMarker::new((x, y), r(7), color.filled()))?,
+        Marker::Square => root.draw(&Rectangle::new(
+            [(x - r(5), y - r(5)), (x + r(5), y + r(5))],
+            s,
+        ))?,
+        Marker::Circle => root.draw(&Circle::new((x, y), r(6), s))?,
         Marker::Diamond => root.draw(&Polygon::new(
-            vec![(x, y - 8), (x + 8, y), (x, y + 8), (x - 8, y)],
+            vec![(x, y - r(8)), (x + r(8), y), (x, y + r(8)), (x - r(8), y)],
             color.mix(0.7).filled(),
         ))?,
         Marker::Star => {
-            root.draw(&Cross::new((x, y), 8, color.stroke_width(3)))?;
+            let wide = color.stroke_width(if scale < 1.0 { 2 } else { 3 });
+            root.draw(&Cross::new((x, y), r(8), wide))?;
             root.draw(&PathElement::new(
-                vec![(x - 10, y), (x + 10, y)],
-                color.stroke_width(3),
+                vec![(x - r(10), y), (x + r(10), y)],
+                wide,
             ))?;
             root.draw(&PathElement::new(
-                vec![(x, y - 10), (x, y + 10)],
-                color.stroke_width(3),
+                vec![(x, y - r(10)), (x, y + r(10))],
+                wide,
             ))?;
         }
     }
     Ok(())
 }
 
-/// The legend in the column right of a panel: a swatch and the label,
-/// wrapped at [`LEGEND_CHARS`]; entries that do not fit are left out.
+/// Width of the band left of a panel for its tick labels and its y label,
+/// pixels.
+const Y_LABEL_AREA: i32 = 100;
+
+/// A y label's type size and lines: one line at the largest size from 18
+/// down to 14 pixels that fits along `length` pixels, else two lines at 14
+/// down to 12, else two lines at 12, the second cut with "…".
+pub fn y_label_lines(label: &str, length: i32) -> (f64, Vec<String>) {
+    let length = length as f32;
+    for size in [18.0, 16.0, 14.0] {
+        if typeset::width(label, FontStyle::Normal, size) <= length {
+            return (size, vec![label.to_string()]);
+        }
+    }
+    for size in [14.0, 13.0, 12.0] {
+        let lines = wrap_px(label, length, size);
+        if lines.len() <= 2 {
+            return (size, lines);
+        }
+    }
+    let lines = wrap_px(label, length, 12.0);
+    let rest = lines[1..].join(" ");
+    (12.0, vec![lines[0].clone(), ellipsis(&rest, length, 12.0)])
+}
+
+/// Draws a panel's y label upright along its left edge (reading upwards),
+/// centred on the panel's height, fitted by [`y_label_lines`]; `left` is
+/// the label band's left edge.
+fn draw_y_label(root: &Root, label: &str, left: i32, ys: &std::ops::Range<i32>) -> DrawResult {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let (size, lines) = y_label_lines(label, ys.end - ys.start - 4);
+    let line = line_height(size);
+    let style = TextStyle::from(
+        ("sans-serif", size)
+            .into_font()
+            .transform(FontTransform::Rotate270),
+    )
+    .pos(Pos::new(HPos::Center, VPos::Center));
+    for (k, text) in lines.iter().enumerate() {
+        root.draw(&Text::new(
+            text.clone(),
+            (
+                left + 4 + line * k as i32 + line / 2,
+                (ys.start + ys.end) / 2,
+            ),
+            style.clone(),
+        ))?;
+    }
+    Ok(())
+}
+
+/// Legend type sizes and column counts tried in turn, largest first, until
+/// every entry fits beside its panel.
+const LEGEND_FITS: [(f64, usize); 7] = [
+    (15.0, 1),
+    (13.0, 1),
+    (12.0, 1),
+    (13.0, 2),
+    (11.0, 2),
+    (10.0, 2),
+    (10.0, 3),
+];
+
+/// Width of a legend swatch and the gap after it, pixels.
+const SWATCH: i32 = 30;
+
+/// A legend laid out: type size, line and entry spacing, and each entry's
+/// lines with its column and top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LegendLayout {
+    /// Type size, pixels.
+    pub size: f64,
+    /// Columns used.
+    pub columns: usize,
+    /// Each entry: its wrapped lines, column and top offset, pixels.
+    pub entries: Vec<(Vec<String>, usize, i32)>,
+    /// Entries left out, only when not even the smallest type and the
+    /// most columns with one line per entry hold them all (then the last
+    /// line says how many).
+    pub left_out: usize,
+}
+
+/// Line height of legend type of `size` pixels.
+fn line_height(size: f64) -> i32 {
+    (1.2 * size).round() as i32
+}
+
+/// Lays out a legend of `labels` in a box `width` × `height` pixels: the
+/// largest type of [`LEGEND_FITS`] at which every label, wrapped to its
+/// column, fits; failing that, the same with each label `SERIES: what`
+/// shortened to `what` where `SERIES` has an entry of its own (its mark is
+/// in the series' colour); then the smallest type with each label on one
+/// line (cut with "…"), and, only beyond that, the last line counting the
+/// labels left out. No label is dropped while one line each can hold it.
+pub fn legend_layout(labels: &[&str], width: i32, height: i32) -> LegendLayout {
+    let short = shortened(labels);
+    let short: Vec<&str> = short.iter().map(String::as_str).collect();
+    for labels in [labels, short.as_slice()] {
+        if let Some(fit) = LEGEND_FITS
+            .iter()
+            .find_map(|&(size, cols)| legend_fit(labels, width, height, size, cols, false))
+        {
+            return fit;
+        }
+    }
+    let (size, columns) = LEGEND_FITS[LEGEND_FITS.len() - 1];
+    if let Some(fit) = legend_fit(&short, width, height, size, columns, true) {
+        return fit;
+    }
+    // One line each: as many rows as the height holds, the last saying
+    // how many are left out.
+    let per_column = ((height + 3) / (line_height(size) + 3)).max(1) as usize;
+    let shown = (per_column * columns).saturating_sub(1).min(labels.len());
+    let mut fit = legend_layout_one_line(&short[..shown], width, height, size, columns);
+    fit.left_out = labels.len() - shown;
+    fit
+}
+
+/// Each label `SERIES: what` as `what` where `SERIES` is another label.
+fn shortened(labels: &[&str]) -> Vec<String> {
+    labels
+        .iter()
+        .map(|label| {
+            labels
+                .iter()
+                .filter_map(|series| label.strip_prefix(series)?.strip_prefix(": "))
+                .min_by_key(|rest| rest.len())
+                .unwrap_or(label)
+                .to_string()
+        })
+        .collect()
+}
+
+/// `labels` at `size` in at most `columns`, each wrapped to its column (or
+/// cut to one line with `one_line`), filled down each column in turn;
+/// `None` if they do not fit.
+fn legend_fit(
+    labels: &[&str],
+    width: i32,
+    height: i32,
+    size: f64,
+    columns: usize,
+    one_line: bool,
+) -> Option<LegendLayout> {
+    let text_width = (width / columns as i32 - SWATCH - 6) as f32;
+    let (line, gap) = (line_height(size), (size / 3.0).round() as i32);
+    let mut entries = Vec::new();
+    let (mut column, mut top) = (0, 0);
+    for label in labels {
+        let mut lines = wrap_px(label, text_width, size);
+        if one_line && lines.len() > 1 {
+            lines = vec![ellipsis(label, text_width, size)];
+        }
+        let tall = line * lines.len() as i32;
+        if top > 0 && top + tall > height {
+            column += 1;
+            top = 0;
+        }
+        if column == columns || tall > height {
+            return None;
+        }
+        entries.push((lines, column, top));
+        top += tall + gap;
+    }
+    Some(LegendLayout {
+        size,
+        columns: (column + 1).min(columns),
+        entries,
+        left_out: 0,
+    })
+}
+
+/// One line per label at `size` in `columns`, filled down each column.
+fn legend_layout_one_line(
+    labels: &[&str],
+    width: i32,
+    height: i32,
+    size: f64,
+    columns: usize,
+) -> LegendLayout {
+    let text_width = (width / columns as i32 - SWATCH - 6) as f32;
+    let step = line_height(size) + 3;
+    let per_column = ((height + 3) / step).max(1) as usize;
+    LegendLayout {
+        size,
+        columns,
+        entries: labels
+            .iter()
+            .enumerate()
+            .map(|(k, label)| {
+                (
+                    vec![ellipsis(label, text_width, size)],
+                    (k / per_column).min(columns - 1),
+                    (k % per_column) as i32 * step,
+                )
+            })
+            .collect(),
+        left_out: 0,
+    }
+}
+
+/// The legend in the column right of a panel: a swatch and the label per
+/// entry, laid out by [`legend_layout`] so that every entry is shown.
 fn draw_legend(root: &Root, area: &Root, entries: &[(String, Swatch)]) -> DrawResult {
     let (xs, ys) = area.get_pixel_range();
-    let mut y = ys.start + 14;
-    let font = ("sans-serif", 15).into_font();
-    for (label, swatch) in entries {
-        let lines = wrap(label, LEGEND_CHARS);
-        if y + 18 * lines.len() as i32 > ys.end - 4 {
-            break;
-        }
-        let (sx, sy) = (xs.start + 4, y + 9);
+    let (x0, y0) = (xs.start + 4, ys.start + 14);
+    let labels: Vec<&str> = entries.iter().map(|(l, _)| l.as_str()).collect();
+    let fit = legend_layout(&labels, xs.end - x0, ys.end - 4 - y0);
+    let font = ("sans-serif", fit.size).into_font();
+    let column_width = (xs.end - x0) / fit.columns.max(1) as i32;
+    let line = line_height(fit.size);
+    for ((lines, column, top), (_, swatch)) in fit.entries.iter().zip(entries) {
+        let (sx, y) = (x0 + *column as i32 * column_width, y0 + top);
+        let sy = y + line / 2;
         match *swatch {
             Swatch::Line(c) => root.draw(&PathElement::new(
                 vec![(sx, sy), (sx + 22, sy)],
@@ -562,34 +822,79 @@ fn draw_legend(root: &Root, area: &Root, entries: &[(String, Swatch)]) -> DrawRe
                 root.draw(&PathElement::new(vec![(sx, sy), (sx + 8, sy)], c))?;
                 root.draw(&PathElement::new(vec![(sx + 14, sy), (sx + 22, sy)], c))?;
             }
-            Swatch::Mark(m, c) => mark(root, (sx + 11, sy), m, c)?,
+            Swatch::Mark(m, c) => {
+                mark_scaled(root, (sx + 11, sy), m, c, (fit.size / 15.0).min(1.0))?
+            }
         }
-        for line in lines {
-            root.draw(&Text::new(line, (sx + 30, y), font.clone()))?;
-            y += 18;
+        for (k, text) in lines.iter().enumerate() {
+            root.draw(&Text::new(
+                text.clone(),
+                (sx + SWATCH, y + k as i32 * line),
+                font.clone(),
+            ))?;
         }
-        y += 6;
+    }
+    if fit.left_out > 0 {
+        let (column, top) = fit
+            .entries
+            .last()
+            .map_or((0, 0), |(_, c, t)| (*c, t + line + 3));
+        root.draw(&Text::new(
+            format!("… and {} more", fit.left_out),
+            (x0 + column as i32 * column_width + SWATCH, y0 + top),
+            font,
+        ))?;
     }
     Ok(())
 }
 
-/// `text` in lines of at most `width` characters, broken at spaces.
-fn wrap(text: &str, width: usize) -> Vec<String> {
+/// `text` in lines at most `width` pixels wide in type of `size`, broken
+/// at spaces (a word wider than a line is broken between characters).
+fn wrap_px(text: &str, width: f32, size: f64) -> Vec<String> {
+    let fits = |t: &str| typeset::width(t, FontStyle::Normal, size) <= width;
     let mut lines: Vec<String> = Vec::new();
     let mut line = String::new();
     for word in text.split(' ') {
-        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
-            lines.push(std::mem::take(&mut line));
+        let joined = if line.is_empty() {
+            word.to_string()
+        } else {
+            format!("{line} {word}")
+        };
+        if fits(&joined) {
+            line = joined;
+            continue;
         }
         if !line.is_empty() {
-            line.push(' ');
+            lines.push(std::mem::take(&mut line));
         }
-        line.push_str(word);
+        // The word alone, broken where it is wider than a line.
+        for c in word.chars() {
+            line.push(c);
+            if !fits(&line) && line.chars().count() > 1 {
+                line.pop();
+                lines.push(std::mem::take(&mut line));
+                line.push(c);
+            }
+        }
     }
     if !line.is_empty() {
         lines.push(line);
     }
     lines
+}
+
+/// `text` cut to one line of `width` pixels in type of `size`, ending in
+/// "…" if cut.
+fn ellipsis(text: &str, width: f32, size: f64) -> String {
+    let fits = |t: &str| typeset::width(t, FontStyle::Normal, size) <= width;
+    if fits(text) {
+        return text.to_string();
+    }
+    let mut cut: String = text.to_string();
+    while !cut.is_empty() && !fits(&format!("{cut}…")) {
+        cut.pop();
+    }
+    format!("{}…", cut.trim_end())
 }
 
 /// The piece `a`–`b` cut to `lo ≤ y ≤ hi` (`None` if wholly outside).

@@ -46,20 +46,39 @@ pub struct Layout {
     pub pixels: Vec<(i32, i32, f32)>,
 }
 
-/// Lays out `text` in `style` at `size` pixels (the font's ascent −
-/// descent, as plotters sizes fonts).
-pub fn layout(text: &str, style: FontStyle, size: f64) -> Layout {
-    let font = face(style).as_scaled(PxScale::from(size as f32));
-    let ascent = font.ascent();
+/// Each glyph of `text` with its pen position, and the pen's end: the
+/// advances plus the font's kerning.
+fn pen_positions<F: Font, S: ScaleFont<F>>(font: &S, text: &str) -> (Vec<(GlyphId, f32)>, f32) {
     let mut pen = 0.0f32;
     let mut prev: Option<GlyphId> = None;
-    let mut pixels = Vec::new();
+    let mut placed = Vec::with_capacity(text.len());
     for c in text.chars() {
         let id = font.glyph_id(c);
         if let Some(p) = prev {
             pen += font.kern(p, id);
         }
         prev = Some(id);
+        placed.push((id, pen));
+        pen += font.h_advance(id);
+    }
+    (placed, pen)
+}
+
+/// The advance width of `text` in `style` at `size` pixels, without
+/// rasterising it (for fitting legends and labels).
+pub fn width(text: &str, style: FontStyle, size: f64) -> f32 {
+    let font = face(style).as_scaled(PxScale::from(size as f32));
+    pen_positions(&font, text).1
+}
+
+/// Lays out `text` in `style` at `size` pixels (the font's ascent −
+/// descent, as plotters sizes fonts).
+pub fn layout(text: &str, style: FontStyle, size: f64) -> Layout {
+    let font = face(style).as_scaled(PxScale::from(size as f32));
+    let ascent = font.ascent();
+    let (placed, width) = pen_positions(&font, text);
+    let mut pixels = Vec::new();
+    for (id, pen) in placed {
         let glyph = id.with_scale_and_position(font.scale(), point(pen, ascent));
         if let Some(outline) = font.outline_glyph(glyph) {
             let bounds = outline.px_bounds();
@@ -70,10 +89,9 @@ pub fn layout(text: &str, style: FontStyle, size: f64) -> Layout {
                 }
             });
         }
-        pen += font.h_advance(id);
     }
     Layout {
-        width: pen,
+        width,
         height: font.height(),
         pixels,
     }

@@ -2,6 +2,7 @@
 //! conventions, rejections of bad boards, and the command line.
 
 mod airplane;
+mod charts;
 mod cli;
 mod compare;
 mod console;

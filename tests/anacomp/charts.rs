@@ -1,0 +1,171 @@
+//! Text on the charts: glyphs placed by their bearings (not from the pen,
+//! as plotters' own path draws them), legends that show every series,
+//! y labels fitted to their panel, log ticks that do not crowd.
+
+use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
+use anacomp::render::{self, typeset};
+use plotters::style::FontStyle;
+
+/// Noto Sans as the font file has it, independently of the renderer.
+fn noto() -> FontRef<'static> {
+    FontRef::try_from_slice(notosans::REGULAR_TTF).unwrap()
+}
+
+/// The leftmost column with more than half coverage.
+fn ink_start(pixels: &[(i32, i32, f32)]) -> i32 {
+    pixels
+        .iter()
+        .filter(|p| p.2 > 0.5)
+        .map(|p| p.0)
+        .min()
+        .expect("inked")
+}
+
+#[test]
+fn each_glyph_stands_at_the_pen_plus_its_bearing() {
+    let font = noto();
+    let scaled = font.as_scaled(PxScale::from(40.0));
+    for (first, second) in [('m', 'e'), ('t', 'i'), (')', 'g'), ('(', 'm')] {
+        let a = scaled.glyph_id(first);
+        let b = scaled.glyph_id(second);
+        let both = typeset::layout(&format!("{first}{second}"), FontStyle::Normal, 40.0);
+        let alone = typeset::layout(&first.to_string(), FontStyle::Normal, 40.0);
+        let second_only: Vec<_> = both
+            .pixels
+            .iter()
+            .copied()
+            .filter(|p| !alone.pixels.contains(p))
+            .collect();
+        let expected = scaled.h_advance(a) + scaled.kern(a, b) + scaled.h_side_bearing(b);
+        let start = ink_start(&second_only) as f32;
+        assert!(
+            (start - expected).abs() <= 1.5,
+            "{first}{second}: the second glyph's ink starts at {start}, the font puts it at {expected}"
+        );
+    }
+    // A glyph with a wide bearing is not drawn from the pen.
+    let i = typeset::layout("i", FontStyle::Normal, 40.0);
+    let bearing = scaled.h_side_bearing(scaled.glyph_id('i'));
+    assert!(bearing > 2.0);
+    assert!((ink_start(&i.pixels) as f32 - bearing).abs() <= 1.5);
+}
+
+#[test]
+fn a_line_is_its_advances_wide_and_its_size_tall() {
+    let font = noto();
+    let scaled = font.as_scaled(PxScale::from(16.0));
+    let text = "machine time τ (macsecs)";
+    let advances: f32 = text
+        .chars()
+        .map(|c| scaled.h_advance(scaled.glyph_id(c)))
+        .sum();
+    let set = typeset::layout(text, FontStyle::Normal, 16.0);
+    assert!(
+        (set.width - advances).abs() <= 1e-3 * advances,
+        "{} vs {advances}",
+        set.width
+    );
+    assert!((typeset::width(text, FontStyle::Normal, 16.0) - set.width).abs() < 1e-3);
+    assert!((set.height - 16.0).abs() < 0.5, "{}", set.height);
+    assert!(set.pixels.iter().all(|&(x, y, _)| x >= -1
+        && x as f32 <= set.width + 1.0
+        && y >= 0
+        && y as f32 <= set.height + 1.0));
+    // Bold is its own, wider face.
+    assert!(typeset::width(text, FontStyle::Bold, 16.0) > set.width);
+    assert!(
+        typeset::layout("", FontStyle::Normal, 16.0)
+            .pixels
+            .is_empty()
+    );
+}
+
+/// The labels of a crowded sweep panel: two curves, each with its
+/// invalid-point causes, least value and the paper's optimum.
+fn crowded(series: usize) -> Vec<String> {
+    (0..series)
+        .flat_map(|k| {
+            let name = format!("K1 with K2 = 0.{k}, K3 = 250");
+            [
+                name.clone(),
+                format!("{name}: unstable"),
+                format!("{name}: not settled"),
+                format!("{name}: overload at I_Q"),
+                format!("{name}: least 0.03647 at K1 = 0.2250"),
+                format!("{name}: paper's optimum: K1 = 0.4400"),
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn a_legend_shows_every_entry_shrinking_and_wrapping_to_columns() {
+    let (width, height) = (render::LEGEND_WIDTH as i32 - 4, 280);
+    for series in [1, 2, 3, 4, 5] {
+        let labels = crowded(series);
+        let refs: Vec<&str> = labels.iter().map(String::as_str).collect();
+        let fit = render::legend_layout(&refs, width, height);
+        assert_eq!(fit.left_out, 0, "{series} series: {fit:?}");
+        assert_eq!(fit.entries.len(), labels.len());
+        // Every word of every label is drawn (a mark's without its series'
+        // name when the series has an entry, the colour saying which), each
+        // line within its column and every entry within the box.
+        let column = (width / fit.columns as i32 - 36) as f32;
+        for ((lines, col, top), label) in fit.entries.iter().zip(&labels) {
+            let shown = lines.join(" ");
+            assert!(
+                shown == *label || label.ends_with(&format!(": {shown}")),
+                "{shown} for {label}"
+            );
+            assert!(*col < fit.columns);
+            assert!(top + (1.2 * fit.size).round() as i32 * lines.len() as i32 <= height);
+            for l in lines {
+                assert!(
+                    typeset::width(l, FontStyle::Normal, fit.size) <= column,
+                    "{l}"
+                );
+            }
+        }
+    }
+    // A short legend keeps the largest type in one column.
+    let fit = render::legend_layout(&["seed 1", "mean of 8 runs"], width, height);
+    assert_eq!((fit.size, fit.columns), (15.0, 1));
+    // Far more than a panel can hold: as many as fit, and the count of the rest.
+    let labels = crowded(20);
+    let refs: Vec<&str> = labels.iter().map(String::as_str).collect();
+    let fit = render::legend_layout(&refs, width, height);
+    assert!(fit.left_out > 0);
+    assert_eq!(fit.entries.len() + fit.left_out, labels.len());
+}
+
+#[test]
+fn a_long_y_label_shrinks_then_wraps_to_fit_its_panel() {
+    let (size, lines) = render::y_label_lines("S_N output (V)", 230);
+    assert_eq!((size, lines.len()), (18.0, 1));
+    let long = "mean square of q in (rad/s)², clipped at 4× least";
+    let (size, lines) = render::y_label_lines(long, 230);
+    assert!(size >= 12.0 && lines.len() <= 2, "{size} {lines:?}");
+    assert_eq!(lines.join(" "), long);
+    for l in &lines {
+        assert!(typeset::width(l, FontStyle::Normal, size) <= 230.0, "{l}");
+    }
+    let absurd = "x".repeat(20) + &" very long words".repeat(20);
+    let (_, lines) = render::y_label_lines(&absurd, 230);
+    assert_eq!(lines.len(), 2);
+    assert!(lines[1].ends_with('…'));
+}
+
+#[test]
+fn log_ticks_are_labelled_at_one_two_five_or_at_powers_of_ten() {
+    // One decade: 1, 2, 5, 10 of the digits plotters ticks.
+    let labelled: Vec<f64> = (1..=10)
+        .map(f64::from)
+        .filter(|&v| render::labels_log_tick(v, 1.0, 10.0))
+        .collect();
+    assert_eq!(labelled, [1.0, 2.0, 5.0, 10.0]);
+    // Many decades: only the powers of ten.
+    assert!(render::labels_log_tick(1e-5, 1e-7, 1e-1));
+    assert!(render::labels_log_tick(1000.0, 1e-7, 1e4));
+    assert!(!render::labels_log_tick(2e-5, 1e-7, 1e-1));
+    assert!(!render::labels_log_tick(0.0, 1e-7, 1e-1));
+}
