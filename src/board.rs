@@ -41,10 +41,11 @@ pub struct BoardFile {
     /// The machine the board is patched on.
     #[serde(default)]
     pub machine: MachineSpec,
-    /// How machine time maps to problem time and real time (default: one
-    /// macsec is one second of both).
+    /// How machine time maps to problem time and real time; none: one
+    /// macsec is taken as one second of problem time, and the real time is
+    /// not known (a real-time chart axis is refused).
     #[serde(default)]
-    pub time: TimeSpec,
+    pub time: Option<TimeSpec>,
     /// Part files (one per figure) whose components, wires, pots,
     /// variables, meters, recorder channels and parameters join this board;
     /// paths relative to this file. Parts may not include further parts.

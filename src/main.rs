@@ -182,6 +182,8 @@ struct TransientArgs {
     /// Machine time to show, macsecs (positive).
     #[arg(long, default_value_t = 30.0, value_parser = parse_macsecs, allow_negative_numbers = true)]
     time: f64,
+    #[command(flatten)]
+    time_axis: TimeAxisArg,
 }
 
 #[derive(Args, Debug)]
@@ -309,6 +311,29 @@ struct RunArgs {
     /// For testing: with --watch, stop after this many reruns.
     #[arg(long, value_name = "N", requires = "watch")]
     watch_max: Option<u64>,
+    #[command(flatten)]
+    time_axis: TimeAxisArg,
+}
+
+/// The strip chart's time axis (`run`, `transient`).
+#[derive(Args, Debug, Clone)]
+struct TimeAxisArg {
+    /// The chart's x axis: machine time in macsecs, the board's problem
+    /// time (its problem_unit, e.g. airsecs) or real seconds (refused if
+    /// the board declares no time scale).
+    #[arg(long = "time-axis", value_name = "TIME", default_value = "machine",
+          value_parser = clap::builder::TypedValueParser::map(
+              clap::builder::PossibleValuesParser::new(render::TimeAxis::NAMES),
+              |s: String| render::TimeAxis::from_name(&s).unwrap_or_default()))]
+    time_axis: render::TimeAxis,
+}
+
+impl TimeAxisArg {
+    /// The axis for a board of time scale `time`; a refused one is a
+    /// command-line error.
+    fn scale(&self, time: &anacomp::program::TimeScale) -> Result<render::AxisScale> {
+        Ok(self.time_axis.scale(time).map_err(UsageError)?)
+    }
 }
 
 #[derive(Args, Debug)]
@@ -618,6 +643,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
     let set = &args.panel.setting;
     let (b, s) = load(&args.board, set.pots.as_deref())?;
     let program = compile_panel(&b, s.as_ref(), &args.panel)?;
+    let axis = args.time_axis.scale(&program.time)?;
     let mut request = RunRequest::new(&program);
     // The meters are on the chart too: their settling is the point of a run.
     for m in &program.meters {
@@ -713,7 +739,7 @@ fn cmd_run(args: &RunArgs) -> Result<ExitCode> {
         if let Some(o) = &other {
             record::overlay(&mut chart, &record.traces.names, &o.traces, &o.label);
         }
-        let png = render::render_png(&chart).map_err(anyhow::Error::msg)?;
+        let png = render::render_png(&axis.applied(chart)).map_err(anyhow::Error::msg)?;
         let path = args.out.join(format!("{stem}.png"));
         output::write_atomic(&path, &png)?;
         written.push(path);
@@ -1233,6 +1259,7 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
         check_parameter(&p, name)?;
         let request = study::transient_request(&p, args.time)
             .map_err(|why| UsageError(format!("--time {}: {why}", exact(args.time))))?;
+        args.time_axis.scale(&p.time)?;
         settings.push((*v, p, request));
     }
     let stem = args
@@ -1268,7 +1295,10 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
     write_png(
         &args.out,
         &stem,
-        &plots::transient_chart(p, &runs, subtitle),
+        &args
+            .time_axis
+            .scale(&p.time)?
+            .applied(plots::transient_chart(p, &runs, subtitle)),
     )?;
     Ok(ExitCode::SUCCESS)
 }

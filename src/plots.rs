@@ -365,7 +365,7 @@ pub fn transient_chart(p: &Program, runs: &[(String, Trace)], subtitle: String) 
     Chart {
         title: format!("{}: transient response", p.title),
         subtitle,
-        x_label: "machine time τ (macsecs)".into(),
+        x_label: render::MACHINE_TIME.into(),
         panels,
         ..Chart::default()
     }

@@ -208,6 +208,10 @@ pub struct TimeScale {
     pub problem_unit: String,
     /// Real seconds per macsec.
     pub real_seconds_per_macsec: f64,
+    /// Whether the board or its sheet declares the time scale; if not, one
+    /// macsec is taken as one second of problem time and the real time is
+    /// not known.
+    pub declared: bool,
 }
 
 /// Machine settings that govern a run; every field documents its default.

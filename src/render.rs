@@ -18,7 +18,7 @@ pub mod typeset;
 use typeset::Typeset;
 
 use crate::engine::Trace;
-use crate::program::Program;
+use crate::program::{Program, TimeScale};
 
 /// One line (or set of marks) on a panel.
 #[derive(Debug, Clone)]
@@ -1069,6 +1069,93 @@ pub fn machine_range(ys: &[f64], reference: f64) -> Option<(f64, f64)> {
     Some((lo, hi))
 }
 
+/// The x label of a strip chart in machine time.
+pub const MACHINE_TIME: &str = "machine time τ (macsecs)";
+
+/// Which time a strip chart's x axis shows (`run` and `transient`
+/// `--time-axis`): machine time in macsecs (the default), the board's
+/// problem time (its `problem_unit`, e.g. airsecs) or real seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TimeAxis {
+    /// Macsecs, as the machine runs.
+    #[default]
+    Machine,
+    /// The problem's time: `problem_per_macsec` units per macsec.
+    Problem,
+    /// Real seconds: `real_seconds_per_macsec` per macsec.
+    Real,
+}
+
+impl TimeAxis {
+    /// The names the command line takes, in the order of the variants.
+    pub const NAMES: [&'static str; 3] = ["machine", "problem", "real"];
+
+    /// The axis called `name` (one of [`TimeAxis::NAMES`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "machine" => Some(Self::Machine),
+            "problem" => Some(Self::Problem),
+            "real" => Some(Self::Real),
+            _ => None,
+        }
+    }
+
+    /// This axis for a board of time scale `time`: units per macsec and the
+    /// label. Real time is refused for a board (and sheet) that declares
+    /// no time scale, whose real seconds per macsec are not known.
+    pub fn scale(self, time: &TimeScale) -> Result<AxisScale, String> {
+        match self {
+            Self::Machine => Ok(AxisScale {
+                per_macsec: 1.0,
+                label: MACHINE_TIME.into(),
+            }),
+            Self::Problem => Ok(AxisScale {
+                per_macsec: time.problem_per_macsec,
+                label: crate::present::labelled("problem time", &time.problem_unit),
+            }),
+            Self::Real if !time.declared => Err(
+                "--time-axis real: the board declares no time scale, so its real seconds per macsec are not known; give it (or its sheet) time: (problem_per_macsec: …, problem_unit: …, real_seconds_per_macsec: …)"
+                    .into(),
+            ),
+            Self::Real => Ok(AxisScale {
+                per_macsec: time.real_seconds_per_macsec,
+                label: "real time (s)".into(),
+            }),
+        }
+    }
+}
+
+/// A time axis for one board: how many of its units a macsec is, and its
+/// label.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisScale {
+    /// Axis units per macsec.
+    pub per_macsec: f64,
+    /// The x label, with the unit.
+    pub label: String,
+}
+
+impl AxisScale {
+    /// A chart drawn against macsecs put on this axis: every abscissa
+    /// times [`AxisScale::per_macsec`], and the label.
+    pub fn applied(&self, mut chart: Chart) -> Chart {
+        for series in chart.panels.iter_mut().flat_map(|p| p.series.iter_mut()) {
+            for x in &mut series.xs {
+                *x *= self.per_macsec;
+            }
+        }
+        chart.x_label = self.label.clone();
+        chart
+    }
+}
+
+/// The shared x axis of a chart as drawn: every finite abscissa of its
+/// drawn panels (see [`MAX_PANELS`]).
+pub fn x_axis(chart: &Chart) -> (f64, f64) {
+    let drawn: Vec<&Panel> = chart.panels.iter().take(MAX_PANELS).collect();
+    x_range(&drawn, chart.log_x)
+}
+
 /// A strip chart of a run's recorder trace: one panel per channel, machine
 /// volts against macsecs, ±reference drawn where the trace comes near it,
 /// a trace far beyond the machine's range clipped by [`machine_range`].
@@ -1107,7 +1194,7 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
     Chart {
         title: program.title.clone(),
         subtitle,
-        x_label: "machine time τ (macsecs)".into(),
+        x_label: MACHINE_TIME.into(),
         panels,
         ..Chart::default()
     }

@@ -26,7 +26,7 @@ pub fn setting_sheet(
     let f = &board.file;
     let mut s = String::new();
     let m = &f.machine;
-    let t = time.unwrap_or(&f.time);
+    let t = &time.or(f.time.as_ref()).cloned().unwrap_or_default();
     let _ = writeln!(s, "SETTING SHEET  {}", f.title);
     let _ = writeln!(s, "board file     {}", board.source.path.display());
     if !f.notes.is_empty() {

@@ -212,10 +212,11 @@ impl<'a> Compiler<'a> {
         let meters = self.meters(&components, &variables);
         let recorder = self.recorder();
         let m = &self.file.machine;
-        let t = self
+        let declared = self
             .sheet
             .and_then(|s| s.sheet.time.as_ref())
-            .unwrap_or(&self.file.time);
+            .or(self.file.time.as_ref());
+        let t = &declared.cloned().unwrap_or_default();
         if !(t.problem_per_macsec > 0.0
             && t.real_seconds_per_macsec > 0.0
             && usable_scale(t.problem_per_macsec)
@@ -255,6 +256,7 @@ impl<'a> Compiler<'a> {
                 problem_per_macsec: t.problem_per_macsec,
                 problem_unit: t.problem_unit.clone(),
                 real_seconds_per_macsec: t.real_seconds_per_macsec,
+                declared: declared.is_some(),
             },
             components,
             state_owner,

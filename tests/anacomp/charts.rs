@@ -169,3 +169,155 @@ fn log_ticks_are_labelled_at_one_two_five_or_at_powers_of_ten() {
     assert!(!render::labels_log_tick(2e-5, 1e-7, 1e-1));
     assert!(!render::labels_log_tick(0.0, 1e-7, 1e-1));
 }
+
+mod time_axis {
+    use std::path::Path;
+
+    use anacomp::board;
+    use anacomp::bookkeeping;
+    use anacomp::engine;
+    use anacomp::plots;
+    use anacomp::render::{self, TimeAxis};
+    use anacomp::study;
+
+    use crate::helpers::{airplane, compile_text, root};
+
+    /// `x`, within rounding of `y`.
+    fn close(x: f64, y: f64) -> bool {
+        (x - y).abs() <= 1e-12 * y.abs().max(1.0)
+    }
+
+    #[test]
+    fn a_run_chart_spans_the_runs_end_times_the_axis_factor() {
+        let p = airplane("cruise", [0.0; 4]);
+        let run = engine::run(&p);
+        let readings = bookkeeping::readings(&p, &run.meters);
+        assert!(run.time > 100.0, "{}", run.time);
+        // Cruise: 10 airsecs and 1/9.53 s per macsec.
+        for (axis, factor, label) in [
+            (TimeAxis::Machine, 1.0, "machine time τ (macsecs)"),
+            (TimeAxis::Problem, 10.0, "problem time (airsec)"),
+            (TimeAxis::Real, 0.1049317943, "real time (s)"),
+        ] {
+            let scale = axis.scale(&p.time).unwrap();
+            assert_eq!(scale.per_macsec, factor);
+            let chart = scale.applied(plots::run_chart(
+                &p,
+                &run,
+                &readings,
+                "t".into(),
+                "s".into(),
+            ));
+            let (lo, hi) = render::x_axis(&chart);
+            assert_eq!(lo, 0.0);
+            assert!(
+                close(hi, run.time * factor),
+                "{axis:?}: {hi} vs {}",
+                run.time * factor
+            );
+            assert_eq!(chart.x_label, label);
+            // The meters' panels move with the rest.
+            assert!(chart.panels.iter().all(|panel| {
+                panel
+                    .series
+                    .iter()
+                    .all(|s| s.xs.last().is_some_and(|&x| close(x, run.time * factor)))
+            }));
+        }
+    }
+
+    #[test]
+    fn a_transient_chart_spans_its_time_times_the_axis_factor() {
+        let p = airplane("landing", [0.0; 4]);
+        let request = study::transient_request(&p, 30.0).unwrap();
+        let runs: Vec<(String, engine::Trace)> = (0..2)
+            .map(|k| (format!("run {k}"), engine::run_with(&p, &request).trace))
+            .collect();
+        for axis in [TimeAxis::Machine, TimeAxis::Problem, TimeAxis::Real] {
+            let scale = axis.scale(&p.time).unwrap();
+            let chart = scale.applied(plots::transient_chart(&p, &runs, String::new()));
+            let (lo, hi) = render::x_axis(&chart);
+            assert_eq!(lo, 0.0);
+            assert!(close(hi, 30.0 * scale.per_macsec), "{axis:?}: {hi}");
+            assert_eq!(chart.x_label, scale.label);
+        }
+    }
+
+    const NO_TIME: &str = r#"Board(
+    title: "no time scale",
+    components: [Reference(name: "R", polarity: Plus), Pot(name: "K"), Integrator(name: "I", inputs: [1])],
+    wires: [("R", "K.in"), ("K", "I.in1")],
+    pots: { "K": 0.5 },
+    machine: (max_time: 10.0),
+)"#;
+
+    #[test]
+    fn real_time_is_refused_for_a_board_that_declares_no_time_scale() {
+        let p = compile_text(NO_TIME).unwrap();
+        assert!(!p.time.declared);
+        let why = TimeAxis::Real.scale(&p.time).unwrap_err();
+        assert!(
+            why.contains("--time-axis real: the board declares no time scale"),
+            "{why}"
+        );
+        // Machine and problem time (one second per macsec, by default) serve.
+        assert_eq!(TimeAxis::Problem.scale(&p.time).unwrap().per_macsec, 1.0);
+        // A sheet's time scale declares it.
+        let b = board::parse_board(NO_TIME, Path::new("t.ron")).unwrap();
+        let s = board::parse_sheet(
+            r#"PotSheet(title: "s", time: (problem_per_macsec: 2.0, problem_unit: "s", real_seconds_per_macsec: 0.5))"#,
+            Path::new("s.ron"),
+        )
+        .unwrap();
+        let p = anacomp::compiler::compile(
+            &b,
+            &anacomp::compiler::Settings {
+                sheet: Some(&s),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(TimeAxis::Real.scale(&p.time).unwrap().per_macsec, 0.5);
+    }
+
+    #[test]
+    fn the_command_line_refuses_real_time_before_running_and_takes_the_others() {
+        let dir = tempfile::tempdir().unwrap();
+        let board = dir.path().join("no_time.ron");
+        std::fs::write(&board, NO_TIME).unwrap();
+        let out = assert_cmd::Command::cargo_bin("anacomp")
+            .unwrap()
+            .args([
+                "run",
+                board.to_str().unwrap(),
+                "--time-axis",
+                "real",
+                "--out",
+            ])
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("the board declares no time scale"),
+            "{stderr}"
+        );
+        assert!(out.stdout.is_empty(), "nothing ran");
+        let airplane = root().join("patchboards/airplane.ron");
+        for axis in ["problem", "real"] {
+            assert_cmd::Command::cargo_bin("anacomp")
+                .unwrap()
+                .args([
+                    "transient",
+                    airplane.to_str().unwrap(),
+                    "--vary",
+                    "K3=0,250",
+                ])
+                .args(["--time-axis", axis, "--out"])
+                .arg(dir.path())
+                .assert()
+                .success();
+        }
+    }
+}
