@@ -788,7 +788,7 @@ fn settings_line(p: &Program, options: &RunOptions) -> String {
 fn chart_settings_line(p: &Program, options: &RunOptions) -> String {
     if p.pots.len() > 8 {
         format!(
-            "{} pots as set (`anacomp show` lists them)   step {} macsec",
+            "{} pots as set (anacomp show lists them)   step {} macsec",
             p.pots.len(),
             exact(options.step)
         )
