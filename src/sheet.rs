@@ -2,7 +2,8 @@
 //! settings, wiring, scale factors, meters and open jacks.
 //!
 //! Works from the board as written (not the compiled program), so a partial
-//! board such as one figure of the airplane shows with its open jacks listed.
+//! board such as one figure of the airplane shows with its open jacks listed
+//! and the boards that include it.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -25,7 +26,7 @@ pub fn setting_sheet(
     let f = &board.file;
     let mut s = String::new();
     let m = &f.machine;
-    let t = time.unwrap_or(&f.time);
+    let t = &time.or(f.time.as_ref()).cloned().unwrap_or_default();
     let _ = writeln!(s, "SETTING SHEET  {}", f.title);
     let _ = writeln!(s, "board file     {}", board.source.path.display());
     if !f.notes.is_empty() {
@@ -116,16 +117,12 @@ pub fn setting_sheet(
     }
     let _ = writeln!(s, "\nSCALE FACTORS");
     for v in &f.variables {
-        let unit = if v.unit.is_empty() {
-            "unit"
-        } else {
-            v.unit.as_str()
-        };
+        let unit = crate::present::volts_per(&v.unit);
         let (vpu, origin) = match scales.get(&v.name) {
             Some(x) => (*x, "  (sheet)"),
             None => (v.volts_per_unit, ""),
         };
-        let _ = writeln!(s, "  {:<10} on {:<8} {vpu} V/{unit}{origin}", v.name, v.at);
+        let _ = writeln!(s, "  {:<10} on {:<8} {vpu} {unit}{origin}", v.name, v.at);
     }
     if !f.meters.is_empty() {
         let _ = writeln!(s, "\nMETERS (integral square)");
@@ -144,6 +141,16 @@ pub fn setting_sheet(
             s,
             "OPEN JACKS     {} (wired to nothing on this board)",
             open.join(", ")
+        );
+    }
+    // A figure shown alone: say which boards patch it in (read only here).
+    let whole = crate::board::including_boards(&board.source.path);
+    if !whole.is_empty() {
+        let names: Vec<String> = whole.iter().map(|b| b.display().to_string()).collect();
+        let _ = writeln!(
+            s,
+            "PART OF        {} (run one of those; this part alone is not a whole board)",
+            names.join(", ")
         );
     }
     s
