@@ -1274,16 +1274,23 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
     check_stem(&stem)?;
     check_out(&args.out)?;
     let mut runs = Vec::new();
+    let mut failed = 0;
     for (v, p, request) in &settings {
         let run = engine::run_with(p, request);
-        out!(
-            "{name} = {}: {}",
-            exact(*v),
-            match run.stop {
-                Stop::Diverged { at, .. } => format!("diverged at τ = {at:.2}"),
-                _ => "ran".into(),
-            }
-        );
+        // A transient is meant to run its whole time without settling: it
+        // fails only by diverging or overloading.
+        let (text, severity) = plots::banner(p, &run);
+        let status = if severity == anacomp::render::Severity::Failure {
+            failed += 1;
+            text.trim_end_matches("; readings invalid").to_string()
+        } else {
+            format!(
+                "ran to τ = {} macsecs, every amplifier inside ±{} V",
+                study::sig(args.time),
+                exact(p.reference)
+            )
+        };
+        out!("{name} = {}: {status}", exact(*v));
         runs.push((
             format!("{name} = {} {}", exact(*v), unit_of(p, name)),
             run.trace,
@@ -1305,6 +1312,14 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
             .scale(&p.time)?
             .applied(plots::transient_chart(p, &runs, subtitle)),
     )?;
+    if failed > 0 {
+        eprintln!(
+            "{failed} of {} runs failed (diverged or overloaded): their traces beyond ±{} V are clipped on the chart",
+            settings.len(),
+            exact(p.reference)
+        );
+        return Ok(ExitCode::from(EXIT_RUN));
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -196,3 +196,44 @@ fn run_json_parses_and_carries_the_exact_reading() {
     let exact = crate::exact::second_order_integral_square(1.2, 10.0, 0.1);
     assert!((x2 / exact - 1.0).abs() < 1e-6, "{x2} vs {exact}");
 }
+
+#[test]
+fn exit_3_a_transient_that_overloads_and_its_status_per_run() {
+    // K1 = 0.5 alone makes the cruise airplane unstable (its eigenvalues,
+    // checked here independently of the run), so its transient must leave
+    // the machine's ±100 V; K1 = 0 stays inside.
+    let board = root().join("patchboards/airplane.ron");
+    let sheet = root().join("patchboards/cruise.ron");
+    let b = anacomp::board::load_board(&board).unwrap();
+    let s = anacomp::board::load_sheet(&sheet).unwrap();
+    let p = anacomp::compiler::compile(
+        &b,
+        &anacomp::compiler::Settings {
+            sheet: Some(&s),
+            sets: vec![("K1".into(), 0.5)],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(anacomp::linear::Stability::of(&p).unstable_mode().is_some());
+    let dir = tempfile::tempdir().unwrap();
+    anacomp()
+        .args([
+            "transient",
+            board.to_str().unwrap(),
+            "--pots",
+            sheet.to_str().unwrap(),
+            "--vary",
+            "K1=0,0.5",
+            "--out",
+            dir.path().to_str().unwrap(),
+        ])
+        .assert()
+        .code(3)
+        .stdout(contains(
+            "K1 = 0: ran to τ = 30.00 macsecs, every amplifier inside ±100 V",
+        ))
+        .stdout(contains("K1 = 0.5: OVERLOAD: "))
+        .stderr(contains("1 of 2 runs failed"));
+    assert!(dir.path().join("transient_K1.png").exists());
+}
