@@ -242,6 +242,18 @@ pub const CRUISE_BEST: [f64; 4] = [0.44, 0.40, 250.0, 0.0];
 pub const LANDING_BEST: [f64; 4] = [0.30, 0.25, 170.0, 0.0];
 
 /// Shorthands for the table below.
+const fn optimum(gain: usize, fixed: [f64; 4], range: (f64, f64)) -> Query {
+    Query::Optimum { gain, fixed, range }
+}
+
+const fn ratio(meter: &'static str, at: [f64; 4], as_reduction: bool) -> Query {
+    Query::Ratio {
+        meter,
+        at,
+        as_reduction,
+    }
+}
+
 const fn reduction(at: [f64; 4]) -> Query {
     Query::Reduction {
         at,
@@ -360,11 +372,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K1 alone: optimum",
         "0.04",
         Some(0.04),
-        Query::Optimum {
-            gain: 0,
-            fixed: Z,
-            range: (-0.1, 0.3),
-        },
+        optimum(0, Z, (-0.1, 0.3)),
     ),
     number(
         Cruise,
@@ -380,11 +388,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K1 = 0.04 alone: q̄² ratio to K = 0",
         "2.6",
         Some(2.6),
-        Query::Ratio {
-            meter: "q2",
-            at: [0.04, 0.0, 0.0, 0.0],
-            as_reduction: false,
-        },
+        ratio("q2", [0.04, 0.0, 0.0, 0.0], false),
     ),
     number(
         Cruise,
@@ -405,11 +409,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K1 with K2 = 0.40, K3 = 250: optimum",
         "0.44",
         Some(0.44),
-        Query::Optimum {
-            gain: 0,
-            fixed: [0.0, 0.40, 250.0, 0.0],
-            range: (0.0, 1.0),
-        },
+        optimum(0, [0.0, 0.40, 250.0, 0.0], (0.0, 1.0)),
     ),
     number(
         Cruise,
@@ -417,11 +417,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K2 alone: optimum",
         "0.68",
         Some(0.68),
-        Query::Optimum {
-            gain: 1,
-            fixed: Z,
-            range: (-0.5, 1.5),
-        },
+        optimum(1, Z, (-0.5, 1.5)),
     ),
     number(
         Cruise,
@@ -437,11 +433,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K2 = 0.68 alone: q̄² reduction, %",
         "58",
         Some(58.0),
-        Query::Ratio {
-            meter: "q2",
-            at: [0.0, 0.68, 0.0, 0.0],
-            as_reduction: true,
-        },
+        ratio("q2", [0.0, 0.68, 0.0, 0.0], true),
     ),
     number(
         Cruise,
@@ -449,11 +441,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K2 with K1 = 0.44, K3 = 250: optimum",
         "0.40",
         Some(0.40),
-        Query::Optimum {
-            gain: 1,
-            fixed: [0.44, 0.0, 250.0, 0.0],
-            range: (-0.2, 1.2),
-        },
+        optimum(1, [0.44, 0.0, 250.0, 0.0], (-0.2, 1.2)),
     ),
     number(
         Cruise,
@@ -502,11 +490,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K3 with K1 = 0.44, K2 = 0.40: optimum",
         "250",
         Some(250.0),
-        Query::Optimum {
-            gain: 2,
-            fixed: [0.44, 0.40, 0.0, 0.0],
-            range: (0.0, 1000.0),
-        },
+        optimum(2, [0.44, 0.40, 0.0, 0.0], (0.0, 1000.0)),
     ),
     number(
         Cruise,
@@ -534,11 +518,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K4 with K1 = 0.44, K2 = 0.40, K3 = 250: optimum",
         "0",
         Some(0.0),
-        Query::Optimum {
-            gain: 3,
-            fixed: CRUISE_BEST,
-            range: (0.0, 20000.0),
-        },
+        optimum(3, CRUISE_BEST, (0.0, 20000.0)),
     ),
     number(
         Cruise,
@@ -574,11 +554,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K1 alone: optimum",
         "0.25",
         Some(0.25),
-        Query::Optimum {
-            gain: 0,
-            fixed: Z,
-            range: (-0.1, 1.0),
-        },
+        optimum(0, Z, (-0.1, 1.0)),
     ),
     number(
         Landing,
@@ -586,11 +562,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K1 = 0.25 alone: q̄² ratio to K = 0",
         "2.5",
         Some(2.5),
-        Query::Ratio {
-            meter: "q2",
-            at: [0.25, 0.0, 0.0, 0.0],
-            as_reduction: false,
-        },
+        ratio("q2", [0.25, 0.0, 0.0, 0.0], false),
     ),
     number(
         Landing,
@@ -598,11 +570,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K1 with K3 = 170: optimum",
         "0.43",
         Some(0.43),
-        Query::Optimum {
-            gain: 0,
-            fixed: [0.0, 0.0, 170.0, 0.0],
-            range: (0.0, 1.0),
-        },
+        optimum(0, [0.0, 0.0, 170.0, 0.0], (0.0, 1.0)),
     ),
     number(
         Landing,
@@ -618,11 +586,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K1 with K2 = 0.25, K3 = 170: optimum",
         "0.30",
         Some(0.30),
-        Query::Optimum {
-            gain: 0,
-            fixed: [0.0, 0.25, 170.0, 0.0],
-            range: (0.0, 1.0),
-        },
+        optimum(0, [0.0, 0.25, 170.0, 0.0], (0.0, 1.0)),
     ),
     number(
         Landing,
@@ -638,11 +602,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K2 alone: optimum",
         "0.11",
         Some(0.11),
-        Query::Optimum {
-            gain: 1,
-            fixed: Z,
-            range: (-0.2, 2.6),
-        },
+        optimum(1, Z, (-0.2, 2.6)),
     ),
     number(
         Landing,
@@ -658,11 +618,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K2 with K1 = 0.3, K3 = 180: optimum",
         "0.25",
         Some(0.25),
-        Query::Optimum {
-            gain: 1,
-            fixed: [0.3, 0.0, 180.0, 0.0],
-            range: (-0.2, 2.6),
-        },
+        optimum(1, [0.3, 0.0, 180.0, 0.0], (-0.2, 2.6)),
     ),
     number(
         Landing,
@@ -699,11 +655,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K3 alone: optimum",
         "250",
         Some(250.0),
-        Query::Optimum {
-            gain: 2,
-            fixed: Z,
-            range: (0.0, 600.0),
-        },
+        optimum(2, Z, (0.0, 600.0)),
     ),
     number(
         Landing,
@@ -711,11 +663,7 @@ pub const NUMBERS: &[PaperNumber] = &[
         "K3 with K2 = 0.25: optimum",
         "175",
         Some(175.0),
-        Query::Optimum {
-            gain: 2,
-            fixed: [0.0, 0.25, 0.0, 0.0],
-            range: (0.0, 600.0),
-        },
+        optimum(2, [0.0, 0.25, 0.0, 0.0], (0.0, 600.0)),
     ),
     number(
         Landing,
