@@ -232,10 +232,15 @@ pub struct PotSheet {
     /// The machine's imperfections, replacing the board's profile.
     #[serde(default)]
     pub machine_profile: Option<Profile>,
-    /// Weighted mean-square criteria for this setting; the first is the one
-    /// the optimiser minimises.
+    /// Weighted mean-square criteria for this setting.
     #[serde(default)]
     pub criteria: Vec<CriterionSpec>,
+    /// What the optimisers minimise by default: a criterion's name (`R`,
+    /// `R'`) or a meter's (`n2`), matched regardless of case; without it,
+    /// the first criterion, else the first meter. Checked when the board is
+    /// compiled with the sheet.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<String>,
 }
 
 /// A parameter's value and scaling on one pot sheet.

@@ -23,6 +23,7 @@ pub mod fuzz;
 pub mod gusts;
 pub mod imperfections;
 pub mod linear;
+pub mod optimize;
 pub mod output;
 pub mod plots;
 pub mod present;

@@ -22,6 +22,7 @@ use anacomp::check;
 use anacomp::compiler::{self, Settings};
 use anacomp::diagnostics::{Problem, Problems};
 use anacomp::engine::{self, Run, RunOptions, RunRequest, Stop};
+use anacomp::optimize;
 use anacomp::output;
 use anacomp::plots;
 use anacomp::present::{self, NO_READING, exact, finite, reading, reading_because};
@@ -30,7 +31,7 @@ use anacomp::program::Program;
 use anacomp::record::{self, Record, complete, runs_full_length};
 use anacomp::render;
 use anacomp::sheet;
-use anacomp::study::{self, Ranges, Status, Study};
+use anacomp::study::{self, Objective, Ranges, Status, Study};
 
 mod cli;
 
@@ -192,6 +193,11 @@ struct OptimizeArgs {
     /// K1–K4.
     #[arg(long, value_name = "SHEET")]
     pots: PathBuf,
+    /// What to minimise: a criterion of the sheet (R, R') or a meter of the
+    /// board (n2, q2, eta2), regardless of case (default: the sheet's
+    /// `objective`, else its first criterion, else the first meter).
+    #[arg(long, value_name = "NAME")]
+    objective: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -1075,10 +1081,16 @@ fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
     let stem = args.name.clone().unwrap_or_else(|| format!("sweep_{name}"));
     check_stem(&stem)?;
     check_out(&args.out)?;
+    if p.meters.is_empty() {
+        bail!(
+            "{}: the board has no meters, so a sweep has nothing to read\n    hint: meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md), or look at its traces with `anacomp transient`",
+            args.board.display()
+        );
+    }
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
-        objective: study::Objective::Criterion0,
+        objective: Objective::default_for(&p).map_err(anyhow::Error::msg)?,
     };
     let bar = progress(values.len() as u64);
     let evals = st.sweep(name, &values, &base, &|| bar.inc(1));
@@ -1274,91 +1286,56 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
 }
 
 fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
-    let sig = study::sig;
     let (b, s) = load(&args.board, Some(&args.pots))?;
     let p = compile(&b, s.as_ref(), &[], &[], None)?;
     let ranges = Ranges::from_sheet(s.as_ref()).map_err(anyhow::Error::msg)?;
+    let (objective, from) = match &args.objective {
+        Some(name) => (
+            Objective::resolve(&p, name)
+                .map_err(|why| UsageError(format!("--objective {name}: {why}")))?,
+            "--objective",
+        ),
+        None => (
+            Objective::default_for(&p)
+                .map_err(|why| anyhow::anyhow!("{}: {why}", args.pots.display()))?,
+            if p.objective.is_some() {
+                "the sheet's `objective`"
+            } else if p.criteria.is_empty() {
+                "the board's first meter (the sheet names no objective and has no criteria)"
+            } else {
+                "the sheet's first criterion (the sheet names no objective)"
+            },
+        ),
+    };
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
-        objective: study::Objective::Criterion0,
+        objective,
     };
-    let crit = p
-        .criteria
-        .first()
-        .map_or("R".to_string(), |c| format!("{} ({})", c.name, c.source));
-    let base = st.objective(&[0.0; 4]);
+    let bar = spinner(&format!(
+        "minimising {}: the paper's procedure from each gain, then Nelder–Mead",
+        st.objective.name()
+    ));
+    let opt = st.optimize(&ranges);
+    bar.finish_and_clear();
+    let names = anacomp::compiler::objective_names(&p.criteria, &p.meters);
+    out!("objective: {}", opt.objective.definition());
     out!(
-        "minimising {crit}; K = 0 gives {}",
-        base.map_or_else(
-            || reading_because(None, "K = 0 is unstable, overloaded or does not settle"),
-            sig
-        )
+        "  chosen by {from}; --objective NAME for another of: {}",
+        names.join(", ")
     );
-    let mut best: Option<([f64; 4], f64)> = None;
-    for start in 0..4 {
-        out!(
-            "\nthe paper's procedure (Sec. 3.3), starting from {}:",
-            study::GAINS[start]
-        );
-        let (result, log) = st.paper_procedure(start, &ranges);
-        for line in log {
-            out!("  {line}");
-        }
-        if let Some((k, f)) = result {
-            out!("  result: {}  {} = {}", gains_text(&k), crit, sig(f));
-            if best.is_none_or(|b| f < b.1) {
-                best = Some((k, f));
-            }
-        }
-    }
-    let Some((k0, f0)) = best else {
+    out!("search ranges: {}\n", optimize::ranges_text(&ranges));
+    out_raw!("{}", optimize::procedure_text(&opt));
+    out!();
+    out_raw!("{}", optimize::result_text(&opt));
+    if opt.procedure_best.is_none() {
         eprintln!(
             "error: {}: no setting in the search ranges settled without overload\n    hint: widen or move the sheet's `search` ranges, or check that the board is stable at K = 0",
             args.pots.display()
         );
         return Ok(ExitCode::from(EXIT_RUN));
-    };
-    let bar = spinner("Nelder–Mead over K1–K4");
-    let (k, f, evals) = st.nelder_mead(k0, &ranges, 400);
-    bar.finish_and_clear();
-    out!(
-        "\n{:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>10}",
-        "",
-        "K1",
-        "K2",
-        "K3",
-        "K4",
-        crit.split(' ').next().unwrap_or("R"),
-        "reduction"
-    );
-    for (label, kk, ff) in [("paper's procedure", k0, f0), ("Nelder–Mead", k, f)] {
-        let red = base
-            .and_then(|b0| finite(100.0 * (1.0 - ff / b0)))
-            .map_or(String::new(), |r| format!("{r:.1} %"));
-        out!(
-            "{label:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>10}",
-            sig(kk[0]),
-            sig(kk[1]),
-            sig(kk[2]),
-            sig(kk[3]),
-            sig(ff),
-            red
-        );
     }
-    out!(
-        "(Nelder–Mead: {evals} evaluations from the procedure's best; unstable or overloaded settings count as +∞)"
-    );
     Ok(ExitCode::SUCCESS)
-}
-
-fn gains_text(k: &[f64; 4]) -> String {
-    study::GAINS
-        .iter()
-        .zip(k)
-        .map(|(n, v)| format!("{n} = {}", study::sig(*v)))
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {

@@ -382,8 +382,12 @@ pub struct Program {
     pub pots: Vec<(String, f64, String)>,
     /// Physical parameters in force.
     pub parameters: Vec<ParamValue>,
-    /// The sheet's weighted criteria (the first is minimised).
+    /// The sheet's weighted criteria.
     pub criteria: Vec<CriterionSpec>,
+    /// The sheet's `objective` as the sheet or board spells it (checked to
+    /// name a criterion or a meter), if the sheet gives one; see
+    /// [`crate::study::Objective::default_for`].
+    pub objective: Option<String>,
     /// Title of the pot sheet in use, if any.
     pub sheet: Option<String>,
     /// The machine's imperfections compiled in (the meter's reading

@@ -17,6 +17,7 @@ use crate::compiler::{Settings, compile};
 use crate::engine;
 use crate::imperfections;
 use crate::linear::Stability;
+use crate::optimize;
 use crate::plots;
 use crate::present;
 use crate::render::Chart;
@@ -241,7 +242,7 @@ impl SweepResult {
             evals,
             optimum,
             at_zero: study.objective(&k0),
-            objective: study.objective,
+            objective: study.objective.clone(),
         }
     }
 
@@ -251,7 +252,7 @@ impl SweepResult {
     }
 
     /// The gains of the sweep whose objective is within 1 % of the optimum's.
-    fn flat(&self, objective: Objective) -> Option<(f64, f64)> {
+    fn flat(&self, objective: &Objective) -> Option<(f64, f64)> {
         let best = self.optimum?.1;
         let near: Vec<f64> = self
             .values
@@ -272,7 +273,7 @@ fn optimum_note(r: Option<&SweepResult>) -> String {
         return "no valid point in the sweep".into();
     };
     let (lo, hi) = (r.values[0], *r.values.last().expect("values"));
-    let objective = r.objective;
+    let objective = &r.objective;
     let mut note = String::new();
     if let Some((a, b)) = r.flat(objective) {
         note = format!(
@@ -431,21 +432,13 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     let cruise = Condition {
         key: "cruise",
         title: "Cruise (Sec. 3.3)",
-        study: Study {
-            board: &airplane,
-            sheet: Some(&cruise_sheet),
-            objective: Objective::Meter(0),
-        },
+        study: Study::new(&airplane, Some(&cruise_sheet), None)?,
         airsec_per_s: 95.3,
     };
     let landing = Condition {
         key: "landing",
         title: "Landing approach (Sec. 4.2)",
-        study: Study {
-            board: &airplane,
-            sheet: Some(&landing_sheet),
-            objective: Objective::Criterion0,
-        },
+        study: Study::new(&airplane, Some(&landing_sheet), None)?,
         airsec_per_s: 38.2,
     };
     let mut best_gains: Vec<(&str, [f64; 4])> = Vec::new();
@@ -454,13 +447,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         let st = &cond.study;
         let p0 = st.program(&[]).map_err(|e| e.to_string())?;
         let base = st.evaluate(&sets_of(&[0.0; 4]));
-        let quantity = match st.objective {
-            Objective::Meter(_) => "∫e_n² dτ (mean-square load factor)".to_string(),
-            Objective::Criterion0 => p0
-                .criteria
-                .first()
-                .map_or("R".into(), |c| format!("{} ({})", c.name, c.source)),
-        };
+        let quantity = st.objective.definition();
         let _ = writeln!(md, "## {sec}. {}\n", cond.title);
         sec += 1;
         let _ = writeln!(
@@ -949,63 +936,12 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         clock.lap(&format!("{}: table rows and transients", cond.key));
         // Optimisation.
         let ranges = Ranges::from_sheet(cond.study.sheet)?;
-        let _ = writeln!(
-            md,
-            "### Optimisation\n\nThe paper's seven-step procedure (Sec. 3.3), started from each gain in turn, then Nelder–Mead over K1–K4 from the procedure's best (unstable, overloaded or unpatchable settings count as +∞). Search ranges: {}.\n",
-            GAINS
-                .iter()
-                .zip(ranges.0)
-                .map(|(g, (a, b))| format!("{g} ∈ [{}, {}]", sig(a), sig(b)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        let procedures: Vec<_> = (0..4)
-            .into_par_iter()
-            .map(|s| st.paper_procedure(s, &ranges))
-            .collect();
-        let _ = writeln!(md, "```");
-        let mut best: Option<([f64; 4], f64)> = None;
-        for (s, (result, log)) in procedures.iter().enumerate() {
-            let _ = writeln!(md, "starting from {}:", GAINS[s]);
-            for line in log {
-                let _ = writeln!(md, "  {line}");
-            }
-            if let Some((k, f)) = result
-                && best.is_none_or(|b| *f < b.1)
-            {
-                best = Some((*k, *f));
-            }
-        }
-        let _ = writeln!(md, "```\n");
-        let b0 = st.objective(&[0.0; 4]);
+        let opt = st.optimize(&ranges);
         let paper_best = *best_gains.last().map(|(_, k)| k).expect("pushed above");
-        let mut table = vec![(
-            "paper's best gains".to_string(),
-            paper_best,
-            st.objective(&paper_best),
-        )];
-        if let Some((k, f)) = best {
-            table.push(("the procedure, on the emulator".into(), k, Some(f)));
-            let (kn, fnm, evals) = st.nelder_mead(k, &ranges, 300);
-            table.push((format!("Nelder–Mead ({evals} evaluations)"), kn, Some(fnm)));
-        }
-        let _ = writeln!(
-            md,
-            "| | K1 | K2 | K3 | K4 | objective | reduction |\n|---|---|---|---|---|---|---|"
+        md += &optimize::report_section(
+            &opt,
+            &[("paper's best gains", paper_best, st.objective(&paper_best))],
         );
-        for (label, k, f) in &table {
-            let _ = writeln!(
-                md,
-                "| {label} | {} | {} | {} | {} | {} | {} |",
-                sig(k[0]),
-                sig(k[1]),
-                sig(k[2]),
-                sig(k[3]),
-                fmt_opt(*f),
-                pct(*f, b0).map_or("—".into(), |v| format!("{v:.1} %"))
-            );
-        }
-        let _ = writeln!(md);
         clock.lap(&format!("{}: optimisation", cond.key));
     }
 
@@ -1432,7 +1368,7 @@ fn hypothesis_search(cond: &Condition) -> Result<String, String> {
     let score = |s: &LoadedSheet| -> Option<(f64, Vec<f64>)> {
         let st = Study {
             sheet: Some(s),
-            ..cond.study
+            ..cond.study.clone()
         };
         let b0 = st.objective(&[0.0; 4])?;
         let reds: Vec<f64> = targets

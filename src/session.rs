@@ -26,7 +26,7 @@ use crate::present::{self, NO_READING, exact, finite};
 use crate::program::Program;
 use crate::record::{self, Kind, Record, differences_text, percent, signed};
 use crate::render;
-use crate::study::{self, Objective, Status, Study};
+use crate::study::{self, Status, Study};
 
 /// Every command: name, usage, what it does. `help` prints them; the
 /// command names complete.
@@ -764,11 +764,7 @@ impl Session {
         )?;
         let values = study::parse_range(range).map_err(|why| format!("sweep {name}: {why}"))?;
         let sheet = self.current_sheet()?;
-        let st = Study {
-            board: &self.board,
-            sheet: Some(&sheet),
-            objective: Objective::Criterion0,
-        };
+        let st = Study::new(&self.board, Some(&sheet), None)?;
         let evals = st.sweep(&name, &values, &[], &|| {});
         let p = &self.program;
         let mut out = format!("{:>12} {:<14}", name, "status");
@@ -798,12 +794,12 @@ impl Session {
         let best = values
             .iter()
             .zip(&evals)
-            .filter_map(|(v, e)| e.value(Objective::Criterion0).map(|f| (*v, f)))
+            .filter_map(|(v, e)| e.value(&st.objective).map(|f| (*v, f)))
             .min_by(|a, b| a.1.total_cmp(&b.1));
-        if let (Some((v, f)), Some(c)) = (best, p.criteria.first()) {
+        if let Some((v, f)) = best {
             out += &format!(
                 "least {}: {} at {name} = {}\n",
-                c.name,
+                st.objective.name(),
                 present::sig(f, 7),
                 exact(v)
             );
@@ -854,6 +850,7 @@ impl Session {
                 search: BTreeMap::new(),
                 machine_profile: None,
                 criteria: Vec::new(),
+                objective: None,
             },
         };
         for (n, v) in &self.setting.pots {

@@ -1,7 +1,7 @@
 //! Studies built on "set the parameters, run, read the meters": single
 //! evaluations with their status, parallel sweeps of one parameter, the
-//! paper's seven-step optimisation (McClean Sec. 3.3) and a Nelder–Mead
-//! optimiser over K1–K4 among stable settings.
+//! named objective the optimiser ([`crate::optimize`]) minimises, and the
+//! search ranges of K1–K4.
 
 use rayon::prelude::*;
 
@@ -61,34 +61,141 @@ pub struct Evaluation {
     pub criteria: Vec<CriterionValue>,
 }
 
-/// What an optimiser minimises.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Objective {
-    /// The sheet's first criterion, from machine readings (the paper's R).
-    #[default]
-    Criterion0,
-    /// One meter's machine reading `∫ e² dτ` (index into the meters).
+/// What an objective is, by index into the program's criteria or meters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// A criterion of the sheet, from the machine readings (the paper's R).
+    Criterion(usize),
+    /// One meter's machine reading `∫ e² dτ`.
     Meter(usize),
+}
+
+/// What the optimisers minimise, chosen by name: a criterion of the sheet
+/// (`R`, `R'`) or a meter of the board (`n2`, `q2`, `eta2`), always from the
+/// machine readings in V²·macsec. It knows its name and says what it is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Objective {
+    name: String,
+    target: Target,
+    definition: String,
+}
+
+impl Objective {
+    /// The objective `name` names in `p`: a criterion of its sheet, or else
+    /// one of its meters, matched regardless of case. Refused, with the
+    /// name it most likely means, if it is neither.
+    pub fn resolve(p: &Program, name: &str) -> Result<Self, String> {
+        let names = compiler::objective_names(&p.criteria, &p.meters);
+        let found = compiler::settings::resolve_name(name, &names).map_err(|guess| {
+            let list = if names.is_empty() {
+                "none: the sheet has no criteria and the board no meters".to_string()
+            } else {
+                names.join(", ")
+            };
+            match guess {
+                Some(m) => format!(
+                    "`{name}` is neither a criterion of the sheet nor a meter of the board; did you mean {m}? The objectives are: {list}"
+                ),
+                None => format!(
+                    "`{name}` is neither a criterion of the sheet nor a meter of the board; the objectives are: {list}"
+                ),
+            }
+        })?;
+        let target = match p.criteria.iter().position(|c| c.name == found) {
+            Some(i) => Target::Criterion(i),
+            None => Target::Meter(
+                p.meters
+                    .iter()
+                    .position(|m| m.name == found)
+                    .expect("a name resolve_name returned"),
+            ),
+        };
+        Ok(Self {
+            name: found.to_string(),
+            target,
+            definition: definition(p, target),
+        })
+    }
+
+    /// The sheet's objective: the one its `objective` names, else its first
+    /// criterion, else the board's first meter; `Err` if there is none.
+    pub fn default_for(p: &Program) -> Result<Self, String> {
+        let name = p
+            .objective
+            .as_deref()
+            .or_else(|| p.criteria.first().map(|c| c.name.as_str()))
+            .or_else(|| p.meters.first().map(|m| m.name.as_str()))
+            .ok_or("nothing to minimise: the sheet has no criteria and the board no meters")?;
+        Self::resolve(p, name)
+    }
+
+    /// Its name as the sheet or board spells it (`R`, `n2`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// What it picks out of an evaluation.
+    pub fn target(&self) -> Target {
+        self.target
+    }
+
+    /// What it is: `R (Eq. 3.9), from machine readings: …` or
+    /// `n2: machine reading ∫e_n² dτ, V²·macsec`.
+    pub fn definition(&self) -> &str {
+        &self.definition
+    }
+}
+
+/// The text of [`Objective::definition`].
+fn definition(p: &Program, target: Target) -> String {
+    match target {
+        Target::Criterion(i) => {
+            let c = &p.criteria[i];
+            // In the board's order of the meters (the compiler checked
+            // that every weight names one).
+            let terms: Vec<String> = p
+                .meters
+                .iter()
+                .filter_map(|m| {
+                    let w = c.machine_weights.get(&m.name)?;
+                    Some(format!("{}·{}", crate::present::exact(*w), m.name))
+                })
+                .collect();
+            format!(
+                "{} ({}), from machine readings: {} (V²·macsec)",
+                c.name,
+                c.source,
+                terms.join(" + ")
+            )
+        }
+        Target::Meter(i) => {
+            let m = &p.meters[i];
+            format!(
+                "{}: machine reading ∫e_{}² dτ, V²·macsec",
+                m.name, p.variables[m.variable].name
+            )
+        }
+    }
 }
 
 impl Evaluation {
     /// The objective's value, or `None` if the evaluation is not valid or
     /// the value is not a finite number (a criterion weighing a meter that
     /// has no reading).
-    pub fn value(&self, objective: Objective) -> Option<f64> {
+    pub fn value(&self, objective: &Objective) -> Option<f64> {
         if self.status != Status::Valid {
             return None;
         }
-        match objective {
-            Objective::Criterion0 => self.criteria.first().map(|c| c.machine),
-            Objective::Meter(i) => self.machine.get(i).copied(),
+        match objective.target {
+            Target::Criterion(i) => self.criteria.get(i).map(|c| c.machine),
+            Target::Meter(i) => self.machine.get(i).copied(),
         }
         .filter(|v| v.is_finite())
     }
 }
 
 /// A board with its sheet, ready to evaluate.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 pub struct Study<'a> {
     /// The board.
     pub board: &'a LoadedBoard,
@@ -99,15 +206,44 @@ pub struct Study<'a> {
 }
 
 impl<'a> Study<'a> {
-    /// Compiles with parameter values `sets` (on top of the sheet).
-    pub fn program(&self, sets: &[(String, f64)]) -> Result<Program, String> {
+    /// The board and sheet with the sheet's objective
+    /// ([`Objective::default_for`]), or the one `objective` names; `Err`
+    /// (the compiler's problems, or the refusal of the name) if the board
+    /// does not compile with the sheet or the name is not an objective.
+    pub fn new(
+        board: &'a LoadedBoard,
+        sheet: Option<&'a LoadedSheet>,
+        objective: Option<&str>,
+    ) -> Result<Self, String> {
+        let p = Study::program_of(board, sheet, &[])?;
+        let objective = match objective {
+            Some(name) => Objective::resolve(&p, name)?,
+            None => Objective::default_for(&p)?,
+        };
+        Ok(Study {
+            board,
+            sheet,
+            objective,
+        })
+    }
+
+    fn program_of(
+        board: &LoadedBoard,
+        sheet: Option<&LoadedSheet>,
+        sets: &[(String, f64)],
+    ) -> Result<Program, String> {
         let settings = Settings {
-            sheet: self.sheet,
+            sheet,
             overrides: Vec::new(),
             sets: sets.to_vec(),
             profile: None,
         };
-        compiler::compile(self.board, &settings).map_err(|e| e.to_string())
+        compiler::compile(board, &settings).map_err(|e| e.to_string())
+    }
+
+    /// Compiles with parameter values `sets` (on top of the sheet).
+    pub fn program(&self, sets: &[(String, f64)]) -> Result<Program, String> {
+        Study::program_of(self.board, self.sheet, sets)
     }
 
     /// Evaluates one setting: refuse, or check stability, or run and read.
@@ -281,7 +417,7 @@ fn round12(v: f64) -> f64 {
 pub const GAINS: [&str; 4] = ["K1", "K2", "K3", "K4"];
 
 /// Search ranges of K1–K4 for the optimisers.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ranges(pub [(f64, f64); 4]);
 
 impl Ranges {
@@ -337,230 +473,10 @@ pub fn sets_of(k: &[f64; 4]) -> Vec<(String, f64)> {
 }
 
 impl Study<'_> {
-    /// The objective (first criterion, machine readings) at gains `k`;
-    /// `None` where the setting is not valid.
+    /// The study's objective at gains `k`; `None` where the setting is not
+    /// valid.
     pub fn objective(&self, k: &[f64; 4]) -> Option<f64> {
-        self.evaluate(&sets_of(k)).value(self.objective)
-    }
-
-    /// Minimises over gain `g` in `range` with the other gains as in `k`:
-    /// a grid of 9 points in parallel, then golden-section search around
-    /// the best valid point. Returns the best gain and objective.
-    pub fn minimize_gain(&self, k: &[f64; 4], g: usize, range: (f64, f64)) -> Option<(f64, f64)> {
-        let n = 8;
-        let xs: Vec<f64> = (0..=n)
-            .map(|i| range.0 + (range.1 - range.0) * i as f64 / n as f64)
-            .collect();
-        let fs: Vec<Option<f64>> = xs
-            .par_iter()
-            .map(|&x| {
-                let mut kk = *k;
-                kk[g] = x;
-                self.objective(&kk)
-            })
-            .collect();
-        let (i, f) = fs
-            .iter()
-            .enumerate()
-            .filter_map(|(i, f)| f.map(|f| (i, f)))
-            .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        let (mut a, mut b) = (xs[i.saturating_sub(1)], xs[(i + 1).min(n)]);
-        let (mut best_x, mut best_f) = (xs[i], f);
-        let phi = 0.5 * (5f64.sqrt() - 1.0);
-        let eval = |x: f64| {
-            let mut kk = *k;
-            kk[g] = x;
-            self.objective(&kk).unwrap_or(f64::INFINITY)
-        };
-        let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
-        let (mut fc, mut fd) = (eval(c), eval(d));
-        for _ in 0..16 {
-            if fc < fd {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - phi * (b - a);
-                fc = eval(c);
-            } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + phi * (b - a);
-                fd = eval(d);
-            }
-        }
-        for (x, fx) in [(c, fc), (d, fd)] {
-            if fx < best_f {
-                best_x = x;
-                best_f = fx;
-            }
-        }
-        Some((best_x, best_f))
-    }
-
-    /// The paper's seven-step procedure (Sec. 3.3), starting from gain
-    /// `start`: returns the gains, the objective and a log line per step.
-    pub fn paper_procedure(
-        &self,
-        start: usize,
-        ranges: &Ranges,
-    ) -> (Option<([f64; 4], f64)>, Vec<String>) {
-        let mut log = Vec::new();
-        let mut k = [0.0; 4];
-        let mut set: Vec<usize> = Vec::new();
-        let mut best = f64::INFINITY;
-        let fmt = |k: &[f64; 4], set: &[usize]| -> String {
-            let parts: Vec<String> = set
-                .iter()
-                .map(|&g| format!("{} = {}", GAINS[g], sig(k[g])))
-                .collect();
-            if parts.is_empty() {
-                "the others zero".into()
-            } else {
-                parts.join(", ")
-            }
-        };
-        // Step 1: the starting gain alone.
-        let Some((x, f)) = self.minimize_gain(&k, start, ranges.0[start]) else {
-            log.push(format!(
-                "step 1: no valid setting of {} alone",
-                GAINS[start]
-            ));
-            return (None, log);
-        };
-        k[start] = x;
-        best = best.min(f);
-        set.push(start);
-        log.push(format!(
-            "step 1: {} alone: optimum {} = {}, R = {}",
-            GAINS[start],
-            GAINS[start],
-            sig(x),
-            sig(f)
-        ));
-        // Steps 2/3, 4/5, 6/7: add the best remaining gain, then readjust.
-        for (add_step, readjust_step) in [(2, 3), (4, 5), (6, 7)] {
-            let remaining: Vec<usize> = (0..4).filter(|g| !set.contains(g)).collect();
-            let mut trials = Vec::new();
-            for &g in &remaining {
-                if let Some((x, f)) = self.minimize_gain(&k, g, ranges.0[g]) {
-                    trials.push((g, x, f));
-                }
-            }
-            let desc: Vec<String> = trials
-                .iter()
-                .map(|(g, x, f)| format!("{} = {} (R = {})", GAINS[*g], sig(*x), sig(*f)))
-                .collect();
-            let Some(&(g, x, f)) = trials.iter().min_by(|a, b| a.2.total_cmp(&b.2)) else {
-                log.push(format!(
-                    "step {add_step}: no valid setting of the remaining gains"
-                ));
-                break;
-            };
-            if f < best {
-                k[g] = x;
-                best = f;
-            }
-            set.push(g);
-            log.push(format!(
-                "step {add_step}: with {}: {}; set {}",
-                fmt(&k, &set[..set.len() - 1]),
-                desc.join(", "),
-                GAINS[g]
-            ));
-            // Readjust: the first gain after step 2, every set gain after 4 and 6.
-            let again: Vec<usize> = if add_step == 2 {
-                vec![set[0]]
-            } else {
-                set.clone()
-            };
-            for &h in &again {
-                if let Some((x, f)) = self.minimize_gain(&k, h, ranges.0[h])
-                    && f < best
-                {
-                    k[h] = x;
-                    best = f;
-                }
-            }
-            log.push(format!(
-                "step {readjust_step}: readjusted: {}, R = {}",
-                fmt(&k, &set),
-                sig(best)
-            ));
-        }
-        (Some((k, best)), log)
-    }
-
-    /// Nelder–Mead over K1–K4 within `ranges` from `start` (coordinates
-    /// scaled by the range widths); invalid settings count as +∞, so the
-    /// optimum is among stable, unoverloaded settings.
-    pub fn nelder_mead(
-        &self,
-        start: [f64; 4],
-        ranges: &Ranges,
-        max_evals: usize,
-    ) -> ([f64; 4], f64, usize) {
-        let width: Vec<f64> = ranges.0.iter().map(|(a, b)| b - a).collect();
-        let to_k = |u: &[f64; 4]| -> [f64; 4] {
-            std::array::from_fn(|i| {
-                (ranges.0[i].0 + u[i] * width[i]).clamp(ranges.0[i].0, ranges.0[i].1)
-            })
-        };
-        let f = |u: &[f64; 4]| self.objective(&to_k(u)).unwrap_or(f64::INFINITY);
-        let u0: [f64; 4] = std::array::from_fn(|i| (start[i] - ranges.0[i].0) / width[i]);
-        let mut simplex: Vec<[f64; 4]> = vec![u0];
-        for i in 0..4 {
-            let mut u = u0;
-            u[i] += if u[i] > 0.9 { -0.05 } else { 0.05 };
-            simplex.push(u);
-        }
-        let mut values: Vec<f64> = simplex.par_iter().map(f).collect();
-        let mut evals = 5;
-        while evals < max_evals {
-            let mut idx: Vec<usize> = (0..5).collect();
-            idx.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
-            simplex = idx.iter().map(|&i| simplex[i]).collect();
-            values = idx.iter().map(|&i| values[i]).collect();
-            if (values[4] - values[0]).abs() <= 1e-9 * values[0].abs() {
-                break;
-            }
-            let centroid: [f64; 4] =
-                std::array::from_fn(|j| simplex[..4].iter().map(|u| u[j]).sum::<f64>() / 4.0);
-            let along = |t: f64| -> [f64; 4] {
-                std::array::from_fn(|j| centroid[j] + t * (simplex[4][j] - centroid[j]))
-            };
-            let xr = along(-1.0);
-            let fr = f(&xr);
-            evals += 1;
-            if fr < values[0] {
-                let xe = along(-2.0);
-                let fe = f(&xe);
-                evals += 1;
-                (simplex[4], values[4]) = if fe < fr { (xe, fe) } else { (xr, fr) };
-            } else if fr < values[3] {
-                (simplex[4], values[4]) = (xr, fr);
-            } else {
-                let xc = along(if fr < values[4] { -0.5 } else { 0.5 });
-                let fc = f(&xc);
-                evals += 1;
-                if fc < values[4].min(fr) {
-                    (simplex[4], values[4]) = (xc, fc);
-                } else {
-                    for i in 1..5 {
-                        simplex[i] = std::array::from_fn(|j| {
-                            simplex[0][j] + 0.5 * (simplex[i][j] - simplex[0][j])
-                        });
-                    }
-                    let shrunk: Vec<f64> = simplex[1..].par_iter().map(f).collect();
-                    values[1..].copy_from_slice(&shrunk);
-                    evals += 4;
-                }
-            }
-        }
-        let best = (0..5)
-            .min_by(|&a, &b| values[a].total_cmp(&values[b]))
-            .expect("simplex");
-        (to_k(&simplex[best]), values[best], evals)
+        self.evaluate(&sets_of(k)).value(&self.objective)
     }
 }
 

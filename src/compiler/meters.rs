@@ -5,6 +5,8 @@
 
 use super::Compiler;
 use super::places::{SCALE_RANGE, usable_scale};
+use super::settings::resolve_name;
+use crate::board::CriterionSpec;
 use crate::components::ComponentSpec;
 use crate::components::integrator::IcSpec;
 use crate::diagnostics::{Problem, locate_in, number};
@@ -303,4 +305,50 @@ impl Compiler<'_> {
             }
         }
     }
+
+    /// The sheet's `objective`, if it gives one, names a criterion of the
+    /// sheet or a meter of this board (regardless of case); returns the
+    /// name as the sheet or board spells it, or records the problem at its
+    /// place in the sheet with the name it most likely means.
+    pub(super) fn check_objective(&mut self, meters: &[Meter]) -> Option<String> {
+        let sheet = self.sheet?;
+        let given = sheet.sheet.objective.as_deref()?;
+        let names = objective_names(&sheet.sheet.criteria, meters);
+        match resolve_name(given, &names) {
+            Ok(name) => Some(name.to_string()),
+            Err(guess) => {
+                let list = if names.is_empty() {
+                    "none: the sheet has no criteria and the board no meters".to_string()
+                } else {
+                    names.join(", ")
+                };
+                let hint = match guess {
+                    Some(m) => format!("did you mean {m}? The objectives are: {list}"),
+                    None => format!(
+                        "the objectives are the sheet's criteria and the board's meters: {list}"
+                    ),
+                };
+                let (src, (l, c)) = locate_in(&[&sheet.source], "objective:", given, 0);
+                self.problems.push(
+                    Problem::new(format!(
+                        "objective `{given}` is neither a criterion of this sheet nor a meter of this board"
+                    ))
+                    .at(src, l, c)
+                    .component(given)
+                    .with_hint(hint),
+                );
+                None
+            }
+        }
+    }
+}
+
+/// The names an objective may take, in order of precedence: the sheet's
+/// criteria, then the board's meters.
+pub fn objective_names<'n>(criteria: &'n [CriterionSpec], meters: &'n [Meter]) -> Vec<&'n str> {
+    criteria
+        .iter()
+        .map(|c| c.name.as_str())
+        .chain(meters.iter().map(|m| m.name.as_str()))
+        .collect()
 }

@@ -23,6 +23,7 @@ mod topology;
 
 use std::collections::HashMap;
 
+pub use meters::objective_names;
 pub use settings::{Settings, parameter_table, pot_table};
 
 use crate::board::{BoardFile, LoadedBoard, LoadedSheet};

@@ -247,6 +247,7 @@ impl<'a> Compiler<'a> {
             }
         }
         self.check_criteria(&meters);
+        let objective = self.check_objective(&meters);
         Some(Program {
             title: self.file.title.clone(),
             reference,
@@ -270,6 +271,7 @@ impl<'a> Compiler<'a> {
                 .sheet
                 .map(|s| s.sheet.criteria.clone())
                 .unwrap_or_default(),
+            objective,
             sheet: self.sheet.map(|s| s.sheet.title.clone()),
             profile: self.profile.clone(),
         })

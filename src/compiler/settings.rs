@@ -50,6 +50,19 @@ pub fn did_you_mean<'n>(given: &str, names: impl IntoIterator<Item = &'n str>) -
     best.map(|(n, _)| n)
 }
 
+/// The name among `names` that `given` is: itself, or else the first name
+/// that matches it but for case (`names` in order of precedence). `Err`
+/// carries the name it most likely means, as [`did_you_mean`] finds it.
+pub fn resolve_name<'n>(given: &str, names: &[&'n str]) -> Result<&'n str, Option<&'n str>> {
+    if let Some(n) = names.iter().find(|n| **n == given) {
+        return Ok(n);
+    }
+    if let Some(n) = names.iter().find(|n| n.eq_ignore_ascii_case(given)) {
+        return Ok(n);
+    }
+    Err(did_you_mean(given, names.iter().copied()))
+}
+
 /// `given`, or the name of `names` it matches but for case.
 fn canonical<'n>(given: &'n str, names: &[&'n str]) -> &'n str {
     if names.contains(&given) {

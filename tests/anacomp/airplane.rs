@@ -131,11 +131,7 @@ fn the_optimiser_finds_the_optimum_of_the_exact_solution() {
     }
     let b = load(&root().join("patchboards/airplane.ron"));
     let s = sheet("landing");
-    let st = anacomp::study::Study {
-        board: &b,
-        sheet: Some(&s),
-        objective: anacomp::study::Objective::Criterion0,
-    };
+    let st = anacomp::study::Study::new(&b, Some(&s), Some("R'")).unwrap();
     let (k3, r) = st.minimize_gain(&[0.0; 4], 2, (0.0, 1000.0)).unwrap();
     assert!(
         (k3 - best_k).abs() < 2.0,
