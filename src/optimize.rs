@@ -6,9 +6,13 @@
 //! both print.
 //!
 //! Cost: every evaluation is a board run. One gain's search is a grid of
-//! [`GRID_INTERVALS`]` + 1` points run in parallel, then golden section
-//! around the best of them; the four starts run in parallel, and one
-//! optimisation answers a setting it has run before from a cache.
+//! [`GRID_INTERVALS`]` + 1` points run in parallel, then Brent's method
+//! (golden section with parabolic steps) from the best grid point and its
+//! neighbours, to [`GAIN_TOLERANCE`] of the range's width. Independent
+//! searches run together (the four starts, and each step's trials over the
+//! remaining gains), Nelder–Mead evaluates its reflection and expansion
+//! together when more than one thread is available, and one optimisation
+//! answers a setting it has run before from a cache.
 
 use std::collections::HashMap;
 use std::fmt::Write;
@@ -22,12 +26,21 @@ use crate::study::{GAINS, Objective, Ranges, Study, sig};
 /// Intervals of the coarse grid each gain's search starts from.
 pub const GRID_INTERVALS: usize = 8;
 
+/// Where a gain's search stops: its bracket is a few times this fraction
+/// of the search range's width (the optimum located to better than four
+/// significant figures of the range).
+pub const GAIN_TOLERANCE: f64 = 1e-5;
+
 /// A gain within this fraction of its search range's width from a bound
 /// is at that bound (well inside one search's resolution).
 pub const BOUND_TOLERANCE: f64 = 1e-4;
 
 /// Most objective evaluations Nelder–Mead spends after the procedure.
 pub const NELDER_MEAD_EVALS: usize = 400;
+
+/// Most iterations of one gain's Brent search (it stops at the tolerance
+/// long before).
+const BRENT_ITERATIONS: usize = 100;
 
 /// Which bound of its search range a gain sits on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -261,8 +274,8 @@ impl<'s, 'a> Evaluator<'s, 'a> {
     }
 
     /// Gain `g`'s best value in `range` with the other gains as in `k`, and
-    /// the objective there: the grid in parallel, then 16 steps of golden
-    /// section around the best valid grid point.
+    /// the objective there: the grid in parallel, then Brent's method from
+    /// the best valid grid point, bracketed by its neighbours.
     fn line_search(&self, k: &[f64; 4], g: usize, range: (f64, f64)) -> Option<(f64, f64)> {
         let n = GRID_INTERVALS;
         let xs: Vec<f64> = (0..=n)
@@ -275,34 +288,108 @@ impl<'s, 'a> Evaluator<'s, 'a> {
             .enumerate()
             .filter(|(_, f)| f.is_finite())
             .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        let (mut a, mut b) = (xs[i.saturating_sub(1)], xs[(i + 1).min(n)]);
-        let (mut best_x, mut best_f) = (xs[i], f);
-        let phi = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
-        let (mut fc, mut fd) = (self.along(k, g, c), self.along(k, g, d));
-        for _ in 0..16 {
-            if fc < fd {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - phi * (b - a);
-                fc = self.along(k, g, c);
+        let (lo, hi) = (i.saturating_sub(1), (i + 1).min(n));
+        let tol = GAIN_TOLERANCE * (range.1 - range.0);
+        let seeds = if i == 0 || i == n {
+            // Best at a bound: one probe just inside says whether the
+            // objective still falls towards the bound (then the optimum is
+            // there, to the tolerance) or turns within the first interval.
+            let inward = if i == 0 {
+                xs[0] + 2.0 * tol
             } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + phi * (b - a);
-                fd = self.along(k, g, d);
+                xs[n] - 2.0 * tol
+            };
+            let f_in = self.along(k, g, inward);
+            if f_in >= f {
+                return Some((xs[i], f));
             }
-        }
-        for (x, fx) in [(c, fc), (d, fd)] {
-            if fx < best_f {
-                best_x = x;
-                best_f = fx;
-            }
-        }
-        Some((best_x, best_f))
+            let other = if i == 0 { hi } else { lo };
+            [(inward, f_in), (xs[i], f), (xs[other], fs[other])]
+        } else {
+            // The neighbours seed the first parabolic step.
+            [(xs[i], f), (xs[lo], fs[lo]), (xs[hi], fs[hi])]
+        };
+        Some(brent(|x| self.along(k, g, x), (xs[lo], xs[hi]), seeds, tol))
     }
+}
+
+/// Brent's minimisation (golden section with parabolic steps; Brent 1973,
+/// as in Numerical Recipes' `brent`) of `f` on `(a, b)` from `seeds`: the
+/// best point so far, then the second and third best. Stops when the
+/// bracket is within `4 tol` around the best point; returns it and its
+/// value. Non-finite values (invalid settings) only allow golden steps.
+fn brent(
+    f: impl Fn(f64) -> f64,
+    (mut a, mut b): (f64, f64),
+    seeds: [(f64, f64); 3],
+    tol: f64,
+) -> (f64, f64) {
+    const CGOLD: f64 = 0.381_966_011_250_105_1;
+    let [(mut x, mut fx), (mut w, mut fw), (mut v, mut fv)] = seeds;
+    // A parabolic step may be tried at once: the seeds are grid points.
+    let mut e: f64 = b - a;
+    let mut d: f64 = 0.0;
+    for _ in 0..BRENT_ITERATIONS {
+        let xm = 0.5 * (a + b);
+        let tol2 = 2.0 * tol;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let mut golden = true;
+        if e.abs() > tol && fx.is_finite() && fw.is_finite() && fv.is_finite() {
+            let r = (x - w) * (fx - fv);
+            let q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            let mut q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let e_before = e;
+            e = d;
+            if p.abs() < (0.5 * q * e_before).abs() && p > q * (a - x) && p < q * (b - x) {
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = CGOLD * e;
+        }
+        let u = if d.abs() >= tol {
+            x + d
+        } else {
+            x + tol.copysign(d)
+        };
+        let fu = f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, fv) = (w, fw);
+            (w, fw) = (x, fx);
+            (x, fx) = (u, fu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv) = (w, fw);
+                (w, fw) = (u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
+        }
+    }
+    (x, fx)
 }
 
 /// The paper's seven-step procedure from gain `start`.
@@ -323,7 +410,7 @@ fn procedure(ev: &Evaluator, start: usize, ranges: &Ranges) -> Procedure {
         let fixed: Vec<(usize, f64)> = set.iter().map(|&g| (g, k[g])).collect();
         let remaining: Vec<usize> = (0..4).filter(|g| !set.contains(g)).collect();
         let trials: Vec<(usize, Option<(f64, f64)>)> = remaining
-            .iter()
+            .par_iter()
             .map(|&g| (g, ev.line_search(&k, g, ranges.0[g])))
             .collect();
         let chosen = trials
@@ -367,7 +454,9 @@ fn procedure(ev: &Evaluator, start: usize, ranges: &Ranges) -> Procedure {
 
 /// Nelder–Mead over K1–K4 within `ranges` from `start` (coordinates scaled
 /// by the range widths, clamped to the ranges); invalid settings count as
-/// +∞, so the optimum is among valid settings.
+/// +∞, so the optimum is among valid settings. With more than one thread
+/// the expansion is evaluated beside the reflection; the path taken is the
+/// same either way.
 fn nelder_mead(ev: &Evaluator, start: [f64; 4], ranges: &Ranges, max_evals: usize) -> NelderMead {
     let width: [f64; 4] = std::array::from_fn(|i| ranges.0[i].1 - ranges.0[i].0);
     let to_k = |u: &[f64; 4]| -> [f64; 4] {
@@ -376,6 +465,7 @@ fn nelder_mead(ev: &Evaluator, start: [f64; 4], ranges: &Ranges, max_evals: usiz
         })
     };
     let f = |u: &[f64; 4]| ev.value(&to_k(u)).unwrap_or(f64::INFINITY);
+    let speculate = rayon::current_num_threads() > 1;
     let u0: [f64; 4] = std::array::from_fn(|i| (start[i] - ranges.0[i].0) / width[i]);
     let mut simplex: Vec<[f64; 4]> = vec![u0];
     for i in 0..4 {
@@ -398,12 +488,16 @@ fn nelder_mead(ev: &Evaluator, start: [f64; 4], ranges: &Ranges, max_evals: usiz
         let along = |t: f64| -> [f64; 4] {
             std::array::from_fn(|j| centroid[j] + t * (simplex[4][j] - centroid[j]))
         };
-        let xr = along(-1.0);
-        let fr = f(&xr);
+        let (xr, xe) = (along(-1.0), along(-2.0));
+        let (fr, fe_ahead) = if speculate {
+            let (fr, fe) = rayon::join(|| f(&xr), || f(&xe));
+            (fr, Some(fe))
+        } else {
+            (f(&xr), None)
+        };
         evals += 1;
         if fr < values[0] {
-            let xe = along(-2.0);
-            let fe = f(&xe);
+            let fe = fe_ahead.unwrap_or_else(|| f(&xe));
             evals += 1;
             (simplex[4], values[4]) = if fe < fr { (xe, fe) } else { (xr, fr) };
         } else if fr < values[3] {
@@ -438,7 +532,7 @@ fn nelder_mead(ev: &Evaluator, start: [f64; 4], ranges: &Ranges, max_evals: usiz
 impl Study<'_> {
     /// Minimises the objective over gain `g` in `range` with the other
     /// gains as in `k`: a grid of [`GRID_INTERVALS`]` + 1` points in
-    /// parallel, then golden section around the best valid point. Returns
+    /// parallel, then Brent's method around the best valid point. Returns
     /// the best gain and the objective there; `None` if no grid point is
     /// valid.
     pub fn minimize_gain(&self, k: &[f64; 4], g: usize, range: (f64, f64)) -> Option<(f64, f64)> {
