@@ -15,6 +15,7 @@ mod imperfections;
 mod linear;
 mod multiplier;
 mod numeric_inputs;
+mod optimize;
 mod presentation;
 mod profile;
 mod properties;

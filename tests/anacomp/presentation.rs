@@ -16,7 +16,7 @@ use pulldown_cmark::{Event, Options, Parser, Tag, TagEnd};
 use crate::helpers::{compile_with, fig3_path, load, root, run_text, small_board};
 
 /// The one reproduction of this test binary (it takes a few seconds).
-fn reproduction() -> &'static Reproduction {
+pub(crate) fn reproduction() -> &'static Reproduction {
     static REPRO: OnceLock<Reproduction> = OnceLock::new();
     REPRO.get_or_init(|| report::reproduce(&root().join("patchboards")).expect("reproduce"))
 }
