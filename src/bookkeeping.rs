@@ -105,18 +105,25 @@ pub fn factors(program: &Program, meter: &Meter) -> Vec<Factor> {
     out
 }
 
-fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
-    let factors = factors(program, meter);
-    let var = &program.variables[meter.variable];
-    let product: f64 = factors.iter().map(|f| f.value).product();
-    let unit = &var.unit;
-    let result_unit = if unit.is_empty() {
+/// The unit of a meter's `∫ y² dt`: the variable's unit squared times
+/// the problem-time unit (`g²·airsec`, `(rad/s)²·s`).
+pub fn result_unit(program: &Program, meter: &Meter) -> String {
+    let unit = &program.variables[meter.variable].unit;
+    if unit.is_empty() {
         program.time.problem_unit.clone()
     } else if unit.contains('/') {
         format!("({unit})²·{}", program.time.problem_unit)
     } else {
         format!("{unit}²·{}", program.time.problem_unit)
-    };
+    }
+}
+
+fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
+    let factors = factors(program, meter);
+    let var = &program.variables[meter.variable];
+    let product: f64 = factors.iter().map(|f| f.value).product();
+    let unit = &var.unit;
+    let result_unit = result_unit(program, meter);
     // The operator reads the voltmeter to its resolution.
     let volts = program.profile.read_meter(volts);
     Reading {

@@ -163,6 +163,10 @@ struct SweepArgs {
     /// File stem for the outputs, a plain file name (default: sweep_NAME).
     #[arg(long)]
     name: Option<String>,
+    /// Print the sweep as one JSON object (schema in README) instead of the
+    /// table; the CSV and PNG are still written, silently.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -198,6 +202,10 @@ struct OptimizeArgs {
     /// `objective`, else its first criterion, else the first meter).
     #[arg(long, value_name = "NAME")]
     objective: Option<String>,
+    /// Print the optimisation as one JSON object (schema in README) instead
+    /// of the text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -216,6 +224,10 @@ struct CheckArgs {
     /// Do not draw the PNGs.
     #[arg(long)]
     no_plot: bool,
+    /// Print the check as one JSON object (schema in README) instead of the
+    /// text; the PNGs are still written (unless --no-plot), silently.
+    #[arg(long)]
+    json: bool,
 }
 
 /// The pot sheet and the parameter values: what every command that
@@ -1036,12 +1048,21 @@ fn split_assignment<'s>(s: &'s str, flag: &str, example: &str) -> Result<(&'s st
 }
 
 /// Writes a chart as PNG into `dir/stem.png` and says so.
-fn write_png(dir: &Path, stem: &str, chart: &anacomp::render::Chart) -> Result<PathBuf> {
+/// Renders `chart` to `DIR/STEM.png` and says so, unless `quiet` (the
+/// `--json` of a command prints nothing else).
+fn write_png(
+    dir: &Path,
+    stem: &str,
+    chart: &anacomp::render::Chart,
+    quiet: bool,
+) -> Result<PathBuf> {
     output::ensure_dir(dir)?;
     let png = render::render_png(chart).map_err(anyhow::Error::msg)?;
     let path = dir.join(format!("{stem}.png"));
     output::write_atomic(&path, &png)?;
-    out!("wrote     {}", path.display());
+    if !quiet {
+        out!("wrote     {}", path.display());
+    }
     Ok(path)
 }
 
@@ -1096,10 +1117,30 @@ fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
     let evals = st.sweep(name, &values, &base, &|| bar.inc(1));
     bar.finish_and_clear();
     let (table, csv) = sweep_table(&p, name, &values, &evals);
-    out_raw!("{table}");
+    if args.json {
+        out!(
+            "{}",
+            cli::json::sweep(
+                &args.board,
+                args.setting.pots.as_deref(),
+                &p,
+                name,
+                &unit_of(&p, name),
+                &base,
+                &values,
+                &evals,
+                &st.objective,
+                default_source(&p)
+            )
+        );
+    } else {
+        out_raw!("{table}");
+    }
     let csv_path = args.out.join(format!("{stem}.csv"));
     output::write_atomic(&csv_path, csv.as_bytes())?;
-    out!("wrote     {}", csv_path.display());
+    if !args.json {
+        out!("wrote     {}", csv_path.display());
+    }
     let subtitle = format!(
         "{}; fixed: {}",
         p.sheet.clone().unwrap_or_default(),
@@ -1114,6 +1155,7 @@ fn cmd_sweep(args: &SweepArgs) -> Result<ExitCode> {
         &args.out,
         &stem,
         &plots::sweep_chart(&p, name, &unit_of(&p, name), &lines, subtitle),
+        args.json,
     )?;
     Ok(ExitCode::SUCCESS)
 }
@@ -1281,8 +1323,21 @@ fn cmd_transient(args: &TransientArgs) -> Result<ExitCode> {
         &args.out,
         &stem,
         &plots::transient_chart(p, &runs, subtitle),
+        false,
     )?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Where a program's default objective comes from (see
+/// [`Objective::default_for`]).
+fn default_source(p: &Program) -> &'static str {
+    if p.objective.is_some() {
+        "the sheet's `objective`"
+    } else if p.criteria.is_empty() {
+        "the board's first meter (the sheet names no objective and has no criteria)"
+    } else {
+        "the sheet's first criterion (the sheet names no objective)"
+    }
 }
 
 fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
@@ -1298,13 +1353,7 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         None => (
             Objective::default_for(&p)
                 .map_err(|why| anyhow::anyhow!("{}: {why}", args.pots.display()))?,
-            if p.objective.is_some() {
-                "the sheet's `objective`"
-            } else if p.criteria.is_empty() {
-                "the board's first meter (the sheet names no objective and has no criteria)"
-            } else {
-                "the sheet's first criterion (the sheet names no objective)"
-            },
+            default_source(&p),
         ),
     };
     let st = Study {
@@ -1318,16 +1367,23 @@ fn cmd_optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     ));
     let opt = st.optimize(&ranges);
     bar.finish_and_clear();
-    let names = anacomp::compiler::objective_names(&p.criteria, &p.meters);
-    out!("objective: {}", opt.objective.definition());
-    out!(
-        "  chosen by {from}; --objective NAME for another of: {}",
-        names.join(", ")
-    );
-    out!("search ranges: {}\n", optimize::ranges_text(&ranges));
-    out_raw!("{}", optimize::procedure_text(&opt));
-    out!();
-    out_raw!("{}", optimize::result_text(&opt));
+    if args.json {
+        out!(
+            "{}",
+            cli::json::optimize(&args.board, &args.pots, &p, &opt, from)
+        );
+    } else {
+        let names = anacomp::compiler::objective_names(&p.criteria, &p.meters);
+        out!("objective: {}", opt.objective.definition());
+        out!(
+            "  chosen by {from}; --objective NAME for another of: {}",
+            names.join(", ")
+        );
+        out!("search ranges: {}\n", optimize::ranges_text(&ranges));
+        out_raw!("{}", optimize::procedure_text(&opt));
+        out!();
+        out_raw!("{}", optimize::result_text(&opt));
+    }
     if opt.procedure_best.is_none() {
         eprintln!(
             "error: {}: no setting in the search ranges settled without overload\n    hint: widen or move the sheet's `search` ranges, or check that the board is stable at K = 0",
@@ -1355,14 +1411,21 @@ fn cmd_check(args: &CheckArgs) -> Result<ExitCode> {
     let result = check::check(&p).map_err(anyhow::Error::new);
     bar.finish_and_clear();
     let result = result?;
-    out_raw!("{}", check::text(&p, &result, args.tolerance));
+    if args.json {
+        out!(
+            "{}",
+            cli::json::check(&args.board, &p, &result, args.tolerance)
+        );
+    } else {
+        out_raw!("{}", check::text(&p, &result, args.tolerance));
+    }
     if !args.no_plot {
         let stem = args
             .board
             .file_stem()
             .map_or("board".into(), |s| s.to_string_lossy().into_owned());
         for (suffix, chart) in check::charts(&p, &result) {
-            write_png(&args.out, &format!("{stem}_{suffix}"), &chart)?;
+            write_png(&args.out, &format!("{stem}_{suffix}"), &chart, args.json)?;
         }
     }
     match result.worst_difference() {
@@ -1530,7 +1593,7 @@ fn cmd_turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
             anacomp::turbulence::plots::convergence_chart(&t),
         ),
     ] {
-        write_png(&args.out, &format!("{stem}_{suffix}"), &chart)?;
+        write_png(&args.out, &format!("{stem}_{suffix}"), &chart, false)?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -1542,7 +1605,7 @@ fn cmd_gusts(args: &GustsArgs) -> Result<ExitCode> {
         .map_err(anyhow::Error::msg)?;
     bar.finish_and_clear();
     out_raw!("{}", anacomp::gusts::table(&study));
-    write_png(&args.out, "gusts", &anacomp::gusts::chart(&study))?;
+    write_png(&args.out, "gusts", &anacomp::gusts::chart(&study), false)?;
     Ok(ExitCode::SUCCESS)
 }
 

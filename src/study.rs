@@ -42,6 +42,19 @@ impl Status {
             Status::Refused(_) => "refused".into(),
         }
     }
+
+    /// A fixed word for machine-readable output: `ok`, `unstable`,
+    /// `diverged`, `overloaded`, `not_settled` or `refused`.
+    pub fn key(&self) -> &'static str {
+        match self {
+            Status::Valid => "ok",
+            Status::Unstable(_) => "unstable",
+            Status::Diverged => "diverged",
+            Status::Overloaded(_) => "overloaded",
+            Status::NotSettled => "not_settled",
+            Status::Refused(_) => "refused",
+        }
+    }
 }
 
 pub use crate::bookkeeping::CriterionValue;

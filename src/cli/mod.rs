@@ -1,7 +1,8 @@
 //! Commands of the binary kept in files of their own: the operator's
-//! console, `run --watch`, and
-//! `run`'s output names and `--compare`.
+//! console, `run --watch`, `run`'s output names and `--compare`, and the
+//! JSON of `sweep`, `optimize` and `check`.
 
 pub mod compare;
 pub mod console;
+pub mod json;
 pub mod watch;

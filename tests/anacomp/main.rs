@@ -12,6 +12,7 @@ mod fig3;
 mod gusts;
 mod helpers;
 mod imperfections;
+mod json;
 mod linear;
 mod multiplier;
 mod numeric_inputs;
