@@ -763,6 +763,9 @@ impl Session {
             self.program.parameters.iter().map(|q| q.name.as_str()),
         )?;
         let values = study::parse_range(range).map_err(|why| format!("sweep {name}: {why}"))?;
+        if self.program.meters.is_empty() {
+            return Err("the board has no meters, so a sweep has nothing to read".into());
+        }
         let sheet = self.current_sheet()?;
         let st = Study::new(&self.board, Some(&sheet), None)?;
         let evals = st.sweep(&name, &values, &[], &|| {});
@@ -798,10 +801,11 @@ impl Session {
             .min_by(|a, b| a.1.total_cmp(&b.1));
         if let Some((v, f)) = best {
             out += &format!(
-                "least {}: {} at {name} = {}\n",
+                "least {}: {} at {name} = {} ({})\n",
                 st.objective.name(),
                 present::sig(f, 7),
-                exact(v)
+                exact(v),
+                st.objective.definition()
             );
         }
         let unit = p
