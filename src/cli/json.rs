@@ -124,7 +124,8 @@ pub fn sweep(
     json!({
         "schema": "anacomp-sweep-1",
         "board": path(board),
-        "sheet": sheet.map(path),
+        "sheet": p.sheet,
+        "sheet_file": sheet.map(path),
         "title": p.title,
         "parameter": {"name": name, "unit": unit},
         "fixed": fixed.iter().filter(|(n, _)| n != name).map(|(n, v)| json!({"name": n, "value": v})).collect::<Vec<_>>(),
@@ -208,7 +209,8 @@ pub fn optimize(board: &Path, sheet: &Path, p: &Program, opt: &Optimization, fro
     json!({
         "schema": "anacomp-optimize-1",
         "board": path(board),
-        "sheet": path(sheet),
+        "sheet": p.sheet,
+        "sheet_file": path(sheet),
         "title": p.title,
         "objective": objective(&opt.objective, from),
         "search": (0..4).map(|g| json!({"name": GAINS[g], "low": opt.ranges.0[g].0, "high": opt.ranges.0[g].1})).collect::<Vec<_>>(),

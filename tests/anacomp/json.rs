@@ -36,6 +36,8 @@ fn optimize_json_names_its_objective_and_its_optimum_is_an_evaluation() {
     let b = crate::helpers::load(&root().join("patchboards/airplane.ron"));
     let s = board::load_sheet(&root().join("patchboards/cruise.ron")).unwrap();
     let st = Study::new(&b, Some(&s), None).unwrap();
+    assert_eq!(v["sheet"], s.sheet.title.as_str());
+    assert_eq!(v["sheet_file"], "patchboards/cruise.ron");
     // (serde_json reads a float to within a unit in the last place.)
     let at_zero = v["at_zero"].as_f64().unwrap();
     assert!(rel(at_zero, st.objective(&[0.0; 4]).unwrap()) < 1e-14);
