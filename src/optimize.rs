@@ -315,7 +315,7 @@ impl<'s, 'a> Evaluator<'s, 'a> {
 
 /// Brent's minimisation (golden section with parabolic steps; Brent 1973,
 /// as in Numerical Recipes' `brent`) of `f` on `(a, b)` from `seeds`: the
-/// best point so far, then the second and third best. Stops when the
+/// best point so far, then two others near it. Stops when the
 /// bracket is within `4 tol` around the best point; returns it and its
 /// value. Non-finite values (invalid settings) only allow golden steps.
 fn brent(
