@@ -26,6 +26,7 @@ pub mod gusts;
 pub mod imperfections;
 pub mod linear;
 pub mod minimize;
+pub mod optimize;
 pub mod output;
 pub mod paper;
 pub mod plots;

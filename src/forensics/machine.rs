@@ -12,7 +12,7 @@ use crate::linear::Stability;
 use crate::paper::{Evaluator, Point};
 use crate::program::Program;
 use crate::scale;
-use crate::study::{Evaluation, GAINS, Status, Study, sets_of};
+use crate::study::{Evaluation, GAINS, Objective, Status, Study, sets_of};
 
 use super::hypothesis::{self, Changes};
 
@@ -27,6 +27,8 @@ pub struct Machine<'a> {
     base: Program,
     /// Which of K1–K4 the board has (a board without one runs with it at 0).
     gains: [bool; 4],
+    /// The sheet's objective (studies need one; the queries name theirs).
+    objective: Objective,
     cache: Mutex<HashMap<[u64; 4], Point>>,
 }
 
@@ -46,6 +48,7 @@ impl<'a> Machine<'a> {
         )
         .map_err(|e| e.to_string())?;
         let gains = GAINS.map(|g| base.parameters.iter().any(|p| p.name == g));
+        let objective = Objective::default_for(&base)?;
         let (sheet, meter_factors) = hypothesis::apply(board, sheet, changes);
         Ok(Machine {
             board,
@@ -53,6 +56,7 @@ impl<'a> Machine<'a> {
             meter_factors,
             base,
             gains,
+            objective,
             cache: Mutex::new(HashMap::new()),
         })
     }
@@ -114,7 +118,7 @@ impl<'a> Machine<'a> {
         let study = Study {
             board,
             sheet: Some(&self.sheet),
-            objective: Default::default(),
+            objective: self.objective.clone(),
         };
         let ev = study.evaluate(sets);
         let Status::Overloaded(c) = &ev.status else {

@@ -292,12 +292,7 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> 
 /// The elements a hypothesis may change in `case`, with the factors each
 /// admits (a pot stays at or below 1).
 fn case_elements(case: &Case) -> Result<Vec<Candidate>, String> {
-    let base = crate::study::Study {
-        board: case.board,
-        sheet: Some(case.sheet),
-        objective: Default::default(),
-    }
-    .program(&[])?;
+    let base = crate::study::Study::new(case.board, Some(case.sheet), None)?.program(&[])?;
     let mut meter_pots = Vec::new();
     for m in &base.meters {
         for link in m.before_squarer.iter().chain(&m.after_squarer) {

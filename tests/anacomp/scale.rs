@@ -36,22 +36,16 @@ fn gains(k: [f64; 4]) -> Vec<(String, f64)> {
 }
 
 fn evaluate(b: &LoadedBoard, s: &LoadedSheet, sets: &[(String, f64)]) -> Evaluation {
-    Study {
-        board: b,
-        sheet: Some(s),
-        objective: Default::default(),
-    }
-    .evaluate(sets)
+    Study::new(b, Some(s), None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .evaluate(sets)
 }
 
 fn program(b: &LoadedBoard, s: &LoadedSheet, sets: &[(String, f64)]) -> Program {
-    Study {
-        board: b,
-        sheet: Some(s),
-        objective: Default::default(),
-    }
-    .program(sets)
-    .unwrap_or_else(|e| panic!("{e}"))
+    Study::new(b, Some(s), None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .program(sets)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// `a` equals `b` to `rel` (both zero: a meter of a loop that carries
