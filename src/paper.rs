@@ -784,6 +784,18 @@ const LIMIT_BISECTIONS: usize = 30;
 
 /// Computes `query` with `ev`; `quantity` is the condition's quantity.
 pub fn answer(query: &Query, ev: &dyn Evaluator, quantity: &str) -> Answer {
+    answer_near(query, ev, quantity, None)
+}
+
+/// The width of the window around a hint that an optimum is first sought
+/// in, as a fraction of the range.
+const HINT_WINDOW: f64 = 0.02;
+
+/// [`answer`], with the location `near` that another evaluator found for an
+/// optimum: it is sought first within ±2 % of the range around it, and over
+/// the whole range only if it lies on that window's edge inside the range.
+/// A hint only saves evaluations; the value is this evaluator's.
+pub fn answer_near(query: &Query, ev: &dyn Evaluator, quantity: &str, near: Option<f64>) -> Answer {
     let mut notes = Vec::new();
     let value_at = |k: &[f64; 4], name: &str, notes: &mut Vec<String>| -> Option<f64> {
         let p = ev.point(k);
@@ -802,7 +814,35 @@ pub fn answer(query: &Query, ev: &dyn Evaluator, quantity: &str) -> Answer {
                 ev.point(&k).quantity(quantity)
             };
             let tol = OPTIMUM_TOLERANCE * (range.1 - range.0);
-            match minimize::minimize(&f, range.0, range.1, OPTIMUM_SCAN, tol) {
+            let whole = || minimize::minimize(&f, range.0, range.1, OPTIMUM_SCAN, tol);
+            let found = match near.filter(|x| (range.0..=range.1).contains(x)) {
+                Some(x) => {
+                    let w = HINT_WINDOW * (range.1 - range.0);
+                    let (lo, hi) = ((x - w).max(range.0), (x + w).min(range.1));
+                    match minimize::minimize(&f, lo, hi, 5, tol) {
+                        // On the window's edge but not the range's: look again.
+                        Some(m)
+                            if (m.x - lo <= tol && lo > range.0)
+                                || (hi - m.x <= tol && hi < range.1) =>
+                        {
+                            whole()
+                        }
+                        Some(m) => Some(minimize::Minimum {
+                            at_bound: if m.x - range.0 <= tol {
+                                Some(minimize::Bound::Lower)
+                            } else if range.1 - m.x <= tol {
+                                Some(minimize::Bound::Upper)
+                            } else {
+                                None
+                            },
+                            ..m
+                        }),
+                        None => whole(),
+                    }
+                }
+                None => whole(),
+            };
+            match found {
                 None => {
                     notes.push("no valid setting in the range".into());
                     None

@@ -638,23 +638,28 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         md,
         "| board | gains | meter | RK4 | Lyapunov | ∫\\|G\\|²Φ dω | RK4 − Lyapunov | FD − Lyapunov |\n|---|---|---|---|---|---|---|---|"
     );
-    let mut checks: Vec<(String, CheckResult)> = vec![("Fig. 3".into(), c3.clone())];
-    for (key, k) in [
+    let settings = [
         ("cruise", [0.0; 4]),
         ("cruise", best_gains[0].1),
         ("landing", [0.0; 4]),
         ("landing", best_gains[1].1),
-    ] {
-        let cond = if key == "cruise" { &cruise } else { &landing };
-        let p = cond
-            .study
-            .program(&sets_of(&k))
-            .map_err(|e| e.to_string())?;
-        checks.push((
-            format!("{key} K = ({}, {}, {}, {})", k[0], k[1], k[2], k[3]),
-            check::check(&p).map_err(|e| e.to_string())?,
-        ));
-    }
+    ];
+    let checked: Vec<(String, CheckResult)> = settings
+        .par_iter()
+        .map(|(key, k)| {
+            let cond = if *key == "cruise" { &cruise } else { &landing };
+            let p = cond
+                .study
+                .program(&sets_of(k))
+                .map_err(|e| e.to_string())?;
+            Ok((
+                format!("{key} K = ({}, {}, {}, {})", k[0], k[1], k[2], k[3]),
+                check::check(&p).map_err(|e| e.to_string())?,
+            ))
+        })
+        .collect::<Result<_, String>>()?;
+    let mut checks: Vec<(String, CheckResult)> = vec![("Fig. 3".into(), c3.clone())];
+    checks.extend(checked);
     for (label, c) in &checks {
         for m in &c.meters {
             let _ = writeln!(

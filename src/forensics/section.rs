@@ -39,13 +39,33 @@ pub fn answer_all(
     numbers: &[PaperNumber],
 ) -> Result<Vec<Compared>, String> {
     let machine = Machine::new(board, sheet, changes)?;
+    // The exact analysis says where each optimum is, so that the machine
+    // runs look there first (a board it cannot analyse gives no hints).
+    let elements: Vec<Element> = changes.iter().map(|c| c.0.clone()).collect();
+    let factors: Vec<f64> = changes.iter().map(|c| c.1).collect();
+    let model = super::exact::Model::new(board, sheet, elements).ok();
+    let exact = model.as_ref().map(|m| m.at(&factors));
     Ok(numbers
         .par_iter()
-        .map(|n| Compared {
-            number: *n,
-            answer: paper::answer(&n.query, &machine, n.condition.quantity()),
+        .map(|n| {
+            let hint = exact.as_ref().and_then(|ev| optimum_of(&n.query, ev, n.condition.quantity()));
+            Compared {
+                number: *n,
+                answer: paper::answer_near(&n.query, &machine, n.condition.quantity(), hint),
+            }
         })
         .collect())
+}
+
+/// Where `ev` puts the optimum an optimum query asks about, if it is one.
+fn optimum_of(query: &paper::Query, ev: &dyn paper::Evaluator, quantity: &str) -> Option<f64> {
+    match *query {
+        paper::Query::Optimum { gain, fixed, range }
+        | paper::Query::OptimumReduction { gain, fixed, range } => {
+            paper::answer(&paper::Query::Optimum { gain, fixed, range }, ev, quantity).value
+        }
+        _ => None,
+    }
 }
 
 /// Whether a row is more than 10 % (or 10 points) from the paper, or has
