@@ -648,10 +648,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         .par_iter()
         .map(|(key, k)| {
             let cond = if *key == "cruise" { &cruise } else { &landing };
-            let p = cond
-                .study
-                .program(&sets_of(k))
-                .map_err(|e| e.to_string())?;
+            let p = cond.study.program(&sets_of(k)).map_err(|e| e.to_string())?;
             Ok((
                 format!("{key} K = ({}, {}, {}, {})", k[0], k[1], k[2], k[3]),
                 check::check(&p).map_err(|e| e.to_string())?,

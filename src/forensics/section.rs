@@ -48,7 +48,9 @@ pub fn answer_all(
     Ok(numbers
         .par_iter()
         .map(|n| {
-            let hint = exact.as_ref().and_then(|ev| optimum_of(&n.query, ev, n.condition.quantity()));
+            let hint = exact
+                .as_ref()
+                .and_then(|ev| optimum_of(&n.query, ev, n.condition.quantity()));
             Compared {
                 number: *n,
                 answer: paper::answer_near(&n.query, &machine, n.condition.quantity(), hint),
