@@ -84,3 +84,47 @@ fn the_search_recovers_a_named_parameter_off_by_a_factor() {
     // The elevator lag T set to 2.5 times its value.
     recovers(Element::Parameter("T".into()), 2.5);
 }
+
+#[test]
+fn the_search_over_both_conditions_recovers_a_gain_scaling_slipped_in_the_shared_patch() {
+    // K2's pot per unit three times too large on both sheets: the numbers
+    // of both conditions come from the slipped machine.
+    let dir = root().join("patchboards");
+    let b = board::load_board(&dir.join("airplane.ron")).expect("board");
+    let cruise = board::load_sheet(&dir.join("cruise.ron")).expect("cruise");
+    let landing = board::load_sheet(&dir.join("landing.ron")).expect("landing");
+    let element = Element::Gain("K2".into());
+    let mut numbers = Vec::new();
+    for (c, s) in [(Condition::Cruise, &cruise), (Condition::Landing, &landing)] {
+        let model = Model::new(&b, s, vec![element.clone()]).expect("model");
+        let ev = model.at(&[3.0]);
+        numbers.extend(paper::of(c).filter(|n| n.scored()).filter_map(|n| {
+            let v = paper::answer(&n.query, &ev, c.quantity()).value?;
+            Some(PaperNumber {
+                value: Some(v),
+                ..*n
+            })
+        }));
+    }
+    let cases = [
+        Case {
+            condition: Condition::Cruise,
+            board: &b,
+            sheet: &cruise,
+        },
+        Case {
+            condition: Condition::Landing,
+            board: &b,
+            sheet: &landing,
+        },
+    ];
+    let scope = forensics::search(&cases, &numbers).expect("search");
+    let best = scope.best().expect("a hypothesis");
+    assert_eq!(best.elements, vec![element], "winner: {}", best.label());
+    assert!(
+        (best.factors[0] / 3.0 - 1.0).abs() < 0.01,
+        "{}",
+        best.label()
+    );
+    assert_eq!(best.conditions, vec![Condition::Cruise, Condition::Landing]);
+}

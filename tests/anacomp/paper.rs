@@ -392,3 +392,28 @@ fn every_paper_number_of_a_flight_condition_has_a_counterpart() {
     );
     assert!((x2 - 479.35).abs() < 0.01, "{x2}");
 }
+
+#[test]
+fn the_report_tables_every_number_of_the_paper_from_the_data() {
+    let dir = root().join("patchboards");
+    let r = anacomp::report::reproduce(&dir).expect("reproduces");
+    let md = &r.markdown;
+    let start = md
+        .find("Every number the paper reports")
+        .expect("the section");
+    let table: Vec<&str> = md[start..]
+        .lines()
+        .skip_while(|l| !l.starts_with("| where |"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert_eq!(table.len(), paper::NUMBERS.len());
+    for (line, n) in table.iter().zip(paper::NUMBERS) {
+        assert!(
+            line.contains(&n.what.replace('|', "\\|")),
+            "{line} should be {}",
+            n.what
+        );
+    }
+    assert!(md.contains("What the 1960 machine computed"));
+}
