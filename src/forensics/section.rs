@@ -337,9 +337,11 @@ pub fn conclusion(scopes: &[Scope]) -> String {
     let share = best.misfit / both.stated_misfit;
     let runner = both.runner_up();
     let robust = both.robust() as f64 / both.rows.len().max(1) as f64;
-    let agree = singles.iter().all(|s| {
-        s.best()
-            .is_some_and(|b| b.elements.iter().any(|e| best.elements.contains(e)))
+    // Whether one element is in the winner and in every condition's own.
+    let agree = best.elements.iter().any(|e| {
+        singles
+            .iter()
+            .all(|s| s.best().is_some_and(|b| b.elements.contains(e)))
     });
     let _ = writeln!(
         md,
@@ -367,9 +369,9 @@ pub fn conclusion(scopes: &[Scope]) -> String {
         both.robust(),
         both.rows.len(),
         if agree {
-            "Each condition's own winner changes the same element."
+            "Each condition's own winner changes an element of it too."
         } else {
-            "The conditions' own winners change different elements."
+            "No element is in both conditions' own winners and in it."
         }
     );
     let clear_of_runner = runner.is_none_or(|r| r.misfit >= 1.25 * best.misfit);
@@ -515,6 +517,78 @@ pub fn forensics(
         let _ = writeln!(md, "{}", side_by_side(best, &stated_rows, &hypothesis_rows));
     }
     let _ = writeln!(md, "{}", slip_sentences(&scopes, &sheet_of));
+    let _ = writeln!(
+        md,
+        "{}",
+        imperfection_hypotheses(board, cruise, landing, stated)?
+    );
     let _ = writeln!(md, "{}", conclusion(&scopes));
+    Ok(md)
+}
+
+/// The imperfections of the 1960 machine that change its equations
+/// (`--machine 1960`'s knobs that keep the meters settling), each taken
+/// whole as a hypothesis at its typical size, with no factor fitted: the
+/// misfit of every number by machine runs.
+fn imperfection_hypotheses(
+    board: &LoadedBoard,
+    cruise: &LoadedSheet,
+    landing: &LoadedSheet,
+    stated: &[Compared],
+) -> Result<String, String> {
+    const KNOBS: [&str; 2] = ["pot loading", "squarer segments"];
+    let rms = |rows: &[&Compared]| {
+        let d: Vec<f64> = rows.iter().filter_map(|c| c.misfit()).collect();
+        (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt()
+    };
+    let scored = |c: Condition| -> Vec<PaperNumber> {
+        paper::of(c).filter(|n| n.scored()).copied().collect()
+    };
+    let knobs: Vec<(&str, crate::profile::Profile)> = crate::imperfections::knobs(1)
+        .into_iter()
+        .filter(|(k, _)| KNOBS.contains(k))
+        .collect();
+    let rows: Vec<(String, Vec<Compared>)> = knobs
+        .par_iter()
+        .map(|(knob, profile)| {
+            let mut out = Vec::new();
+            for (c, sheet) in [(Condition::Cruise, cruise), (Condition::Landing, landing)] {
+                let mut s = sheet.clone();
+                s.sheet.machine_profile = Some(profile.clone());
+                out.extend(answer_all(board, &s, &[], &scored(c))?);
+            }
+            Ok((knob.to_string(), out))
+        })
+        .collect::<Result<_, String>>()?;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "The 1960 machine's own imperfections (section \"The 1960 machine's imperfections\" below) that change its equations, each taken as a hypothesis at its typical size with nothing fitted, by machine runs:\n"
+    );
+    let _ = writeln!(
+        md,
+        "| imperfection | cruise misfit | landing misfit | both |\n|---|---|---|---|"
+    );
+    fn of(rows: &[Compared], c: Option<Condition>) -> Vec<&Compared> {
+        rows.iter()
+            .filter(|x| x.number.scored() && c.is_none_or(|c| x.number.condition == c))
+            .collect()
+    }
+    let _ = writeln!(
+        md,
+        "| none (as stated) | {} | {} | {} |",
+        sig(rms(&of(stated, Some(Condition::Cruise))), 3),
+        sig(rms(&of(stated, Some(Condition::Landing))), 3),
+        sig(rms(&of(stated, None)), 3)
+    );
+    for (knob, r) in &rows {
+        let _ = writeln!(
+            md,
+            "| {knob} | {} | {} | {} |",
+            sig(rms(&of(r, Some(Condition::Cruise))), 3),
+            sig(rms(&of(r, Some(Condition::Landing))), 3),
+            sig(rms(&of(r, None)), 3)
+        );
+    }
     Ok(md)
 }
