@@ -9,7 +9,8 @@
 //! the hand-written yardsticks; [`turbulence`] runs noise-driven boards
 //! many times over (Etkin's theorem by experiment); [`session`] is the
 //! operator's console and [`record`] keeps runs so they can be compared;
-//! [`scale`] rescales a sheet as an operator did after an overload.
+//! [`scale`] rescales a sheet as an operator did after an overload;
+//! [`readout`] is a run, and a sweep, as the operator reads them, as text.
 //! See ARCHITECTURE.md for the data flow and
 //! invariants.
 
@@ -34,6 +35,7 @@ pub mod present;
 pub mod profile;
 pub mod program;
 pub mod quadrature;
+pub mod readout;
 pub mod record;
 pub mod reference;
 pub mod render;

@@ -4,7 +4,8 @@
 //! small readings CSV and read back from both, the differences between two
 //! records, the other run's traces overlaid on a strip chart, and output
 //! names that carry the setting ([`stem`]), so reruns with other settings do
-//! not overwrite each other.
+//! not overwrite each other. A sweep's CSV ([`sweep_csv`]) is written here
+//! too, beside the run's.
 //!
 //! The readings CSV (`STEM.readings.csv` beside `STEM.csv`, see
 //! [`readings_path`]) has the header `kind,name,value,unit` and one row per
@@ -23,6 +24,7 @@ use crate::engine::{Run, Stop};
 use crate::present::{self, exact, finite};
 use crate::program::Program;
 use crate::render::{Chart, Series};
+use crate::study::{Evaluation, Status};
 
 /// What the companion file of a trace CSV is called: `STEM.csv` →
 /// `STEM.readings.csv`.
@@ -648,6 +650,52 @@ pub fn stem(board: &Path, sheet: Option<&Path>, tags: &[String]) -> String {
     parts.extend(sheet.map(file_stem));
     parts.extend(tags.iter().cloned());
     parts.join("-")
+}
+
+/// The CSV of a sweep of parameter `name` over `values`: a header
+/// `NAME,status`, then for each meter its variable's physical mean square
+/// (`VAR_mean_square_UNIT²`) and its machine reading
+/// (`METER_machine_V2macsec`), then each criterion's machine and physical
+/// value; one row per point, numbers written exactly and only for a valid
+/// point (an empty cell otherwise).
+pub fn sweep_csv(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
+    let mut head = vec![name.to_string(), "status".into()];
+    for m in &p.meters {
+        let v = &p.variables[m.variable];
+        head.push(format!(
+            "{}_mean_square_{}",
+            v.name,
+            present::unit(&[(&v.unit, 2)])
+        ));
+        head.push(format!("{}_machine_V2macsec", m.name));
+    }
+    for c in &p.criteria {
+        head.push(c.name.clone());
+        head.push(format!("{}_physical", c.name));
+    }
+    let mut csv = head.join(",") + "\n";
+    for (v, e) in values.iter().zip(evals) {
+        // Numbers only for a valid point, and only finite ones.
+        let ok = e.status == Status::Valid;
+        let cell = |x: Option<&f64>| {
+            x.copied()
+                .filter(|_| ok)
+                .and_then(finite)
+                .map_or(String::new(), exact)
+        };
+        let mut row = vec![exact(*v), e.status.word()];
+        for i in 0..p.meters.len() {
+            row.push(cell(e.mean_squares.get(i)));
+            row.push(cell(e.machine.get(i)));
+        }
+        for j in 0..p.criteria.len() {
+            let c = e.criteria.get(j);
+            row.push(cell(c.map(|c| &c.machine)));
+            row.push(cell(c.map(|c| &c.physical)));
+        }
+        csv += &(row.join(",") + "\n");
+    }
+    csv
 }
 
 /// `DIVERGED at τ = … macsecs: X reached … V`, for the status of a run that
