@@ -12,25 +12,29 @@ use anyhow::Result;
 use anacomp::output;
 use anacomp::record::{self, Record, differences_text};
 
+use super::args::MachineArg;
+use super::run::RunArgs;
+
 /// The output stem of a run: `--name`, or one built from the setting;
-/// checked before any work (a [`crate::UsageError`] if it cannot be used).
-pub fn stem(args: &crate::RunArgs) -> Result<String> {
+/// checked before any work (a [`super::common::UsageError`] if it cannot
+/// be used).
+pub fn stem(args: &RunArgs) -> Result<String> {
     let Some(given) = &args.name else {
         let stem = default_stem(args);
         return output::check_name(&stem).map(|()| stem).map_err(|e| {
-            crate::UsageError(format!(
+            super::common::UsageError(format!(
                 "the output name built from the settings cannot be used: {}\n    hint: give one with --name",
                 e.reason
             ))
             .into()
         });
     };
-    crate::check_stem(given)?;
+    super::common::check_stem(given)?;
     Ok(given.clone())
 }
 
 /// `BOARD[-SHEET][-K3=250…]`: each parameter once, with its last value.
-fn default_stem(args: &crate::RunArgs) -> String {
+fn default_stem(args: &RunArgs) -> String {
     let panel = &args.panel;
     let mut sets: Vec<(String, f64)> = Vec::new();
     for (n, v) in &panel.setting.set {
@@ -48,8 +52,8 @@ fn default_stem(args: &crate::RunArgs) -> String {
         tags.push(format!(
             "machine={}",
             match m {
-                crate::MachineArg::Ideal => "ideal",
-                crate::MachineArg::M1960 => "1960",
+                MachineArg::Ideal => "ideal",
+                MachineArg::M1960 => "1960",
             }
         ));
         if panel.seed != 0 {
@@ -66,7 +70,7 @@ fn default_stem(args: &crate::RunArgs) -> String {
 }
 
 /// The run `--compare` names, read before any work.
-pub fn other(args: &crate::RunArgs) -> Result<Option<Record>> {
+pub fn other(args: &RunArgs) -> Result<Option<Record>> {
     args.compare
         .as_deref()
         .map(|p| Record::load(p).map_err(anyhow::Error::msg))

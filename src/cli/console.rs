@@ -41,7 +41,7 @@ pub struct ConsoleArgs {
 
 /// Runs the console until `quit` or the end of the input.
 pub fn console(args: &ConsoleArgs) -> Result<ExitCode> {
-    crate::check_out(&args.out)?;
+    super::common::check_out(&args.out)?;
     let mut session =
         Session::open(&args.board, args.pots.as_deref(), &args.out).map_err(anyhow::Error::msg)?;
     say(&session.banner())?;

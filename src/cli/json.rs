@@ -1,14 +1,16 @@
-//! `--json` of `sweep`, `optimize` and `check`: one JSON object each, in
-//! the schema family README documents beside `run`'s (`anacomp-sweep-1`,
-//! `anacomp-optimize-1`, `anacomp-check-1`). A value that cannot be
-//! computed is `null`, never NaN; every status is a fixed word.
+//! `--json` of `run`, `sweep`, `optimize` and `check`: one JSON object
+//! each, in the schema family README documents (`anacomp-run-1`,
+//! `anacomp-sweep-1`, `anacomp-optimize-1`, `anacomp-check-1`). A value
+//! that cannot be computed is `null`, never NaN; every status is a fixed
+//! word.
 
 use std::path::Path;
 
 use serde_json::{Value, json};
 
-use anacomp::bookkeeping;
+use anacomp::bookkeeping::{self, Reading};
 use anacomp::check::CheckResult;
+use anacomp::engine::{Run, Stop};
 use anacomp::linear::ModeInfo;
 use anacomp::optimize::{Bound, Optimization, Optimum, Step};
 use anacomp::program::Program;
@@ -278,6 +280,79 @@ pub fn check(board: &Path, p: &Program, r: &CheckResult, tolerance: f64) -> Stri
         "worst_difference": worst,
         "agreement": agreement,
         "why": why,
+    })
+    .to_string()
+}
+
+/// A run as one JSON object (the schema README documents): the board, the
+/// stop, the overloads, each meter's reading and physical value, the
+/// criteria. A value that cannot be computed is `null`, never NaN.
+pub fn run(p: &Program, path: &Path, run: &Run, readings: &[Reading], valid: bool) -> String {
+    let stop = match run.stop {
+        Stop::Settled { at } => json!({"kind": "settled", "at_macsecs": at}),
+        Stop::TimeLimit { at } => json!({"kind": "time_limit", "at_macsecs": at}),
+        Stop::Diverged {
+            at,
+            component,
+            value,
+        } => json!({
+            "kind": "diverged",
+            "at_macsecs": at,
+            "component": p.components[component].name,
+            "volts": num(value),
+        }),
+    };
+    let overloads: Vec<Value> = run
+        .overloads
+        .iter()
+        .map(|o| {
+            json!({
+                "component": p.components[o.component].name,
+                "first_at_macsecs": o.first_at,
+                "peak_volts": num(o.peak),
+                "peak_at_macsecs": o.peak_at,
+            })
+        })
+        .collect();
+    let meters: Vec<Value> = readings
+        .iter()
+        .map(|r| {
+            json!({
+                "name": r.meter,
+                "volts": num(r.volts),
+                "variable": r.variable,
+                "unit": r.unit,
+                "integral_square": if valid { r.integral_square.map_or(Value::Null, num) } else { Value::Null },
+                "integral_square_unit": r.result_unit,
+            })
+        })
+        .collect();
+    let squares: Vec<f64> = readings
+        .iter()
+        .map(|r| r.integral_square.unwrap_or(f64::NAN))
+        .collect();
+    let machine = bookkeeping::machine_readings(p, &squares);
+    let criteria: Vec<Value> = bookkeeping::criteria(p, &machine, &squares)
+        .into_iter()
+        .map(|c| {
+            json!({
+                "name": c.name,
+                "machine": if valid { num(c.machine) } else { Value::Null },
+                "physical": if valid { num(c.physical) } else { Value::Null },
+            })
+        })
+        .collect();
+    json!({
+        "schema": "anacomp-run-1",
+        "board": path.display().to_string(),
+        "title": p.title,
+        "sheet": p.sheet,
+        "valid": valid,
+        "stop": stop,
+        "steps": run.stats.steps,
+        "overloads": overloads,
+        "meters": meters,
+        "criteria": criteria,
     })
     .to_string()
 }

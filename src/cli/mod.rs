@@ -1,9 +1,29 @@
-//! Commands of the binary kept in files of their own: the operator's
-//! console, `run --watch`, `run`'s output names and `--compare`, `scale`,
-//! and the JSON of `sweep`, `optimize` and `check`.
+//! The commands of the binary, one file each: the argument struct and the
+//! body of `run`, `show`, `sweep`, `transient`, `optimize`, `check`,
+//! `reproduce`, `turbulence`, `gusts`, `console` and `scale`; `run
+//! --watch` in `watch`, `run`'s output names and `--compare` in `compare`,
+//! the `--json` objects in `json`. Shared: `args` (argument groups and
+//! value parsers), `common` (exit codes, `UsageError`, the `out!` macros,
+//! loading, compiling, output checks, `write_png`) and `progress` (the
+//! spinner and bar). Results are formatted by the library
+//! ([`anacomp::readout`], [`anacomp::record`], the study modules); these
+//! files only parse, call and print.
 
+pub mod args;
+pub mod common;
+pub mod progress;
+
+pub mod check;
 pub mod compare;
 pub mod console;
+pub mod gusts;
 pub mod json;
+pub mod optimize;
+pub mod reproduce;
+pub mod run;
 pub mod scale;
+pub mod show;
+pub mod sweep;
+pub mod transient;
+pub mod turbulence;
 pub mod watch;

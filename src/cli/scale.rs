@@ -29,7 +29,7 @@ pub struct ScaleArgs {
     pots: PathBuf,
     /// Rescale at this parameter value, e.g. --set K4=99855 (repeatable);
     /// the value is written into the new sheet.
-    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::parse_assignment)]
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = super::args::parse_assignment)]
     set: Vec<(String, f64)>,
     /// The new sheet (default: beside SHEET, named after it with the
     /// setting, e.g. cruise-K4=99855-scaled.ron).
@@ -46,13 +46,13 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
     let s = board::load_sheet(&args.pots)?;
     // The setting compiles (a refused --set exits 2, a bad file 1) before
     // anything runs.
-    let p = crate::compile(&b, Some(&s), &[], &args.set, None)?;
+    let p = super::common::compile(&b, Some(&s), &[], &args.set, None)?;
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| scale::default_path(&args.pots, &scale::setting_tags(&p)));
     if !args.force && std::fs::symlink_metadata(&out).is_ok() {
-        return Err(crate::UsageError(format!(
+        return Err(super::common::UsageError(format!(
             "{} exists: give --force to replace it, or another --out",
             out.display()
         ))
@@ -62,7 +62,7 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
         Ok(r) => r,
         Err(e @ ScaleError::Diverged(_)) => {
             eprintln!("error: {e}");
-            return Ok(ExitCode::from(crate::EXIT_RUN));
+            return Ok(ExitCode::from(super::common::EXIT_RUN));
         }
         Err(e) => return Err(anyhow::Error::new(e)),
     };
@@ -76,7 +76,7 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
             "error: the rescaled sheet's run did not end as its board means to: {}",
             rescaled.after
         );
-        Ok(ExitCode::from(crate::EXIT_RUN))
+        Ok(ExitCode::from(super::common::EXIT_RUN))
     }
 }
 

@@ -20,13 +20,15 @@ use notify::{Event, EventKind, RecursiveMode, Watcher};
 
 use anacomp::board;
 
+use super::run::RunArgs;
+
 /// After a change, further events are gathered until none comes for this
 /// long (an editor's save is often several events), so one save is one
 /// rerun.
 const QUIET: Duration = Duration::from_millis(200);
 
 /// Runs `args` now and after every change of its files.
-pub fn watch(args: &crate::RunArgs) -> Result<ExitCode> {
+pub fn watch(args: &RunArgs) -> Result<ExitCode> {
     let (tx, rx) = mpsc::channel();
     let mut reruns: u64 = 0;
     loop {
@@ -41,9 +43,9 @@ pub fn watch(args: &crate::RunArgs) -> Result<ExitCode> {
         {
             watcher.watch(dir, RecursiveMode::NonRecursive)?;
         }
-        let code = match crate::cmd_run(args) {
+        let code = match super::run::run(args) {
             Ok(code) => code,
-            Err(e) if crate::is_broken_pipe(&e) => return Err(e),
+            Err(e) if super::common::is_broken_pipe(&e) => return Err(e),
             Err(e) => {
                 eprintln!("error: {e:#}");
                 ExitCode::FAILURE
@@ -83,7 +85,7 @@ fn say(text: &str) -> std::io::Result<()> {
 /// The files a run reads, each in the forms an event may name it by: the
 /// board, its parts (if it loads) and the sheet, as given under their
 /// directory made absolute, and with links resolved.
-fn watched_files(args: &crate::RunArgs) -> Vec<PathBuf> {
+fn watched_files(args: &RunArgs) -> Vec<PathBuf> {
     let mut given = vec![args.board.clone()];
     given.extend(args.panel.setting.pots.clone());
     if let Ok(b) = board::load_board(&args.board) {

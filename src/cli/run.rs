@@ -1,0 +1,237 @@
+//! `anacomp run BOARD`: run a board until its meters settle (or its full
+//! length), print the readout ([`anacomp::readout::run_text`], or the JSON
+//! with `--json`), compare with an earlier run (`--compare`), and write the
+//! strip chart and, with `--csv`, the trace and readings CSVs. Exit 3 when
+//! the run did not end as its board means to. `--watch` is
+//! [`super::watch`].
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+use anacomp::bookkeeping;
+use anacomp::engine::{self, RunRequest, Stop};
+use anacomp::output;
+use anacomp::present::{self, exact};
+use anacomp::profile::Profile;
+use anacomp::program::Program;
+use anacomp::readout;
+use anacomp::record::{self, Record, complete};
+use anacomp::render;
+
+use super::args::{PanelArgs, TimeAxisArg, parse_macsecs};
+use super::common::{EXIT_RUN, check_out, compile, compile_panel, load, out, out_raw, usage};
+
+/// The arguments of `anacomp run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Patchboard file (RON).
+    pub board: PathBuf,
+    #[command(flatten)]
+    pub panel: PanelArgs,
+    /// Directory for the PNG (and CSV) files.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Also write the recorder trace as CSV.
+    #[arg(long)]
+    pub csv: bool,
+    /// Do not draw the PNG trace.
+    #[arg(long)]
+    pub no_plot: bool,
+    /// Show the chain of factors from each meter's volts to physical units.
+    #[arg(long)]
+    pub explain: bool,
+    /// Override the board's RK4 step (macsecs; at least 1e-6).
+    #[arg(long, value_name = "MACSECS", value_parser = parse_macsecs, allow_negative_numbers = true)]
+    pub step: Option<f64>,
+    /// Override the board's longest run (macsecs; at least one step).
+    #[arg(long, value_name = "MACSECS", value_parser = parse_macsecs, allow_negative_numbers = true)]
+    pub max_time: Option<f64>,
+    /// File stem of the PNG and CSVs, a plain file name (default: the
+    /// board's and sheet's stems and the settings given, e.g.
+    /// airplane-cruise-K3=250).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// A run written with --csv to compare with: its traces are overlaid on
+    /// the chart and the differences of the readings printed (reads
+    /// OTHER.csv and OTHER.readings.csv).
+    #[arg(long, value_name = "OTHER.csv")]
+    pub compare: Option<PathBuf>,
+    /// Print the run as one JSON object (schema in README) instead of the
+    /// text; files are still written, silently.
+    #[arg(long, conflicts_with_all = ["watch", "compare", "explain"])]
+    pub json: bool,
+    /// Rerun whenever the board, its parts or the sheet change on disk,
+    /// until interrupted.
+    #[arg(long)]
+    pub watch: bool,
+    /// For testing: with --watch, stop after this many reruns.
+    #[arg(long, value_name = "N", requires = "watch")]
+    pub watch_max: Option<u64>,
+    #[command(flatten)]
+    pub time_axis: TimeAxisArg,
+}
+
+/// Runs the board once: prints, writes, and exits 3 if the run is invalid.
+pub fn run(args: &RunArgs) -> Result<ExitCode> {
+    let set = &args.panel.setting;
+    let (b, s) = load(&args.board, set.pots.as_deref())?;
+    let program = compile_panel(&b, s.as_ref(), &args.panel)?;
+    let axis = args.time_axis.scale(&program.time)?;
+    let mut request = RunRequest::new(&program);
+    // The meters are on the chart too: their settling is the point of a run.
+    for m in &program.meters {
+        if !request.channels.contains(&m.component) {
+            request.channels.push(m.component);
+        }
+    }
+    let mut given = Vec::new();
+    if let Some(h) = args.step {
+        request.options.step = h;
+        given.push(format!("--step {}", exact(h)));
+    }
+    if let Some(t) = args.max_time {
+        request.options.max_time = t;
+        given.push(format!("--max-time {}", exact(t)));
+    }
+    // The board's own options were checked when it compiled.
+    if !given.is_empty()
+        && let Err(why) = request.options.check()
+    {
+        usage!("{}: {why}", given.join(" "));
+    }
+    // A drifting machine never settles by the settle rule: the operator
+    // reads it when the ideal machine's meters settle.
+    let read_at = match (&program.profile, args.max_time) {
+        (profile, None) if drifts(profile) && !record::runs_full_length(&program) => {
+            let ideal = compile(&b, s.as_ref(), &args.panel.pot, &set.set, None)?;
+            let mut plain = RunRequest::unrecorded(&ideal);
+            plain.options.step = request.options.step;
+            match engine::run_with(&ideal, &plain).stop {
+                Stop::Settled { at } => Some(at),
+                _ => None,
+            }
+        }
+        _ => None,
+    };
+    if let Some(t) = read_at {
+        request.options.max_time = t;
+        request.options.settle_window = 2.0 * t;
+    }
+    if let Some(t) = read_at.filter(|_| !args.json) {
+        out!(
+            "reading   at τ = {} macsecs, when the ideal machine's meters settle (this machine's offsets, drift and leak keep its meters moving)",
+            present::sig(t, 6)
+        );
+    }
+    let writes = !args.no_plot || args.csv;
+    // The output name only matters, and is only checked, if files are written.
+    let stem = if writes {
+        let stem = super::compare::stem(args)?;
+        check_out(&args.out)?;
+        stem
+    } else {
+        String::new()
+    };
+    let other = super::compare::other(args)?;
+    let options = &request.options;
+    let run = engine::run_with(&program, &request);
+    let readings = bookkeeping::readings(&program, &run.meters);
+    let read_as_planned =
+        read_at.is_some() && matches!(run.stop, Stop::TimeLimit { .. }) && run.overloads.is_empty();
+    let valid = complete(&program, &run) || read_as_planned;
+    if args.json {
+        out!(
+            "{}",
+            super::json::run(&program, &args.board, &run, &readings, valid)
+        );
+    } else {
+        out_raw!(
+            "{}",
+            readout::run_text(
+                &program,
+                options,
+                &args.board,
+                &run,
+                &readings,
+                args.explain,
+                read_at.is_some(),
+            )
+        );
+    }
+    let record = Record::of_run("this run", &program, &run);
+    if let (Some(o), Some(path)) = (&other, &args.compare) {
+        out_raw!("{}", super::compare::text(&record, o, path));
+    }
+    let mut written = Vec::new();
+    if !args.no_plot {
+        let mut chart = anacomp::plots::run_chart(
+            &program,
+            &run,
+            &readings,
+            run_title(&program, args),
+            readout::chart_settings_line(&program, options),
+        );
+        if let Some(o) = &other {
+            record::overlay(&mut chart, &record.traces.names, &o.traces, &o.label);
+        }
+        let png = render::render_png(&axis.applied(chart)).map_err(anyhow::Error::msg)?;
+        let path = args.out.join(format!("{stem}.png"));
+        output::write_atomic(&path, &png)?;
+        written.push(path);
+    }
+    if args.csv {
+        let path = args.out.join(format!("{stem}.csv"));
+        output::write_atomic(&path, render::trace_csv(&program, &run.trace).as_bytes())?;
+        let readings = record::readings_path(&path);
+        output::write_atomic(&readings, record.readings_csv().as_bytes())?;
+        written.push(path);
+        written.push(readings);
+    }
+    for w in written.iter().filter(|_| !args.json) {
+        out!("wrote     {}", w.display());
+    }
+    if valid {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "error: {}",
+            readout::invalid_reason(&program, options, &args.board, &run)
+        );
+        Ok(ExitCode::from(EXIT_RUN))
+    }
+}
+
+/// Whether a machine profile keeps the meters from settling: offsets,
+/// drifts or leaks.
+fn drifts(profile: &Profile) -> bool {
+    profile.amplifier_offset.is_some()
+        || profile.integrator_drift.is_some()
+        || profile.integrator_leak.is_some()
+}
+
+/// A run chart's title: the board and sheet files, and the parameter and
+/// pot values the command line gives on top of the sheet.
+fn run_title(p: &Program, args: &RunArgs) -> String {
+    let file = |path: &Path| {
+        path.file_name()
+            .map_or(String::new(), |f| f.to_string_lossy().into_owned())
+    };
+    let mut parts = vec![file(&args.board)];
+    if let Some(s) = &args.panel.setting.pots {
+        parts.push(file(s));
+    }
+    for (k, v) in args.panel.setting.set.iter().chain(&args.panel.pot) {
+        parts.push(format!("{k} = {}", exact(*v)));
+    }
+    if let Some(m) = args.panel.machine {
+        parts.push(
+            format!("machine {m:?}")
+                .replace("M1960", "1960")
+                .to_lowercase(),
+        );
+    }
+    format!("{} — {}", p.title, parts.join(" · "))
+}

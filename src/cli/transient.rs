@@ -1,0 +1,120 @@
+//! `anacomp transient BOARD --vary NAME=V1,V2,…`: one run per value, each
+//! run's status printed, the traces overlaid on one chart
+//! ([`anacomp::plots::transient_chart`]). Every setting is compiled and
+//! checked before anything runs; exit 3 if a run diverged or overloaded.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+use anacomp::engine;
+use anacomp::plots;
+use anacomp::present::exact;
+use anacomp::readout::fixed_text;
+use anacomp::study;
+
+use super::args::{SettingArgs, TimeAxisArg, parse_macsecs};
+use super::common::{
+    EXIT_RUN, UsageError, check_out, check_parameter, check_stem, compile, load, out, parse_list,
+    split_assignment, unit_of, usage, write_png,
+};
+
+/// The arguments of `anacomp transient`.
+#[derive(Args, Debug)]
+pub struct TransientArgs {
+    /// Patchboard file (RON).
+    board: PathBuf,
+    #[command(flatten)]
+    setting: SettingArgs,
+    /// The parameter and its values, e.g. --vary K3=0,3000.
+    #[arg(long, value_name = "NAME=V1,V2,…")]
+    vary: String,
+    /// Directory for the PNG.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// File stem for the PNG, a plain file name (default: transient_NAME).
+    #[arg(long)]
+    name: Option<String>,
+    /// Machine time to show, macsecs (positive).
+    #[arg(long, default_value_t = 30.0, value_parser = parse_macsecs, allow_negative_numbers = true)]
+    time: f64,
+    #[command(flatten)]
+    time_axis: TimeAxisArg,
+}
+
+/// Runs every value, prints each status and writes the chart.
+pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
+    let (name, list) = split_assignment(&args.vary, "--vary", "K3=0,3000")?;
+    let values = parse_list(list)?;
+    let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
+    // Every setting compiled and the time checked before anything runs.
+    let mut settings = Vec::new();
+    for v in &values {
+        let mut sets = args.setting.set.clone();
+        sets.retain(|(n, _)| n != name);
+        sets.push((name.to_string(), *v));
+        let p = compile(&b, s.as_ref(), &[], &sets, None)?;
+        check_parameter(&p, name)?;
+        let request = study::transient_request(&p, args.time)
+            .map_err(|why| UsageError(format!("--time {}: {why}", exact(args.time))))?;
+        args.time_axis.scale(&p.time)?;
+        settings.push((*v, p, request));
+    }
+    let stem = args
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("transient_{name}"));
+    check_stem(&stem)?;
+    check_out(&args.out)?;
+    let mut runs = Vec::new();
+    let mut failed = 0;
+    for (v, p, request) in &settings {
+        let run = engine::run_with(p, request);
+        // A transient is meant to run its whole time without settling: it
+        // fails only by diverging or overloading.
+        let (text, severity) = plots::banner(p, &run);
+        let status = if severity == anacomp::render::Severity::Failure {
+            failed += 1;
+            text.trim_end_matches("; readings invalid").to_string()
+        } else {
+            format!(
+                "ran to τ = {} macsecs, every amplifier inside ±{} V",
+                study::sig(args.time),
+                exact(p.reference)
+            )
+        };
+        out!("{name} = {}: {status}", exact(*v));
+        runs.push((
+            format!("{name} = {} {}", exact(*v), unit_of(p, name)),
+            run.trace,
+        ));
+    }
+    let Some((_, p, _)) = settings.last() else {
+        usage!("--vary {name}: give at least one value")
+    };
+    let subtitle = format!(
+        "{}; {}",
+        p.sheet.clone().unwrap_or_default(),
+        fixed_text(&args.setting.set, name)
+    );
+    write_png(
+        &args.out,
+        &stem,
+        &args
+            .time_axis
+            .scale(&p.time)?
+            .applied(plots::transient_chart(p, &runs, subtitle)),
+        false,
+    )?;
+    if failed > 0 {
+        eprintln!(
+            "{failed} of {} runs failed (diverged or overloaded): their traces beyond ±{} V are clipped on the chart",
+            settings.len(),
+            exact(p.reference)
+        );
+        return Ok(ExitCode::from(EXIT_RUN));
+    }
+    Ok(ExitCode::SUCCESS)
+}
