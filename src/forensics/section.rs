@@ -526,17 +526,18 @@ pub fn forensics(
     Ok(md)
 }
 
-/// The imperfections of the 1960 machine that change its equations
-/// (`--machine 1960`'s knobs that keep the meters settling), each taken
-/// whole as a hypothesis at its typical size, with no factor fitted: the
-/// misfit of every number by machine runs.
+/// The imperfection of the 1960 machine that changes its linear equations
+/// (pot loading), taken whole as a hypothesis at its typical size with no
+/// factor fitted: the misfit of every number by machine runs. (A segmented
+/// squarer makes every run stage-wise and about seven times as long; its
+/// effect on the headline numbers is in the imperfection study.)
 fn imperfection_hypotheses(
     board: &LoadedBoard,
     cruise: &LoadedSheet,
     landing: &LoadedSheet,
     stated: &[Compared],
 ) -> Result<String, String> {
-    const KNOBS: [&str; 2] = ["pot loading", "squarer segments"];
+    const KNOBS: [&str; 1] = ["pot loading"];
     let rms = |rows: &[&Compared]| {
         let d: Vec<f64> = rows.iter().filter_map(|c| c.misfit()).collect();
         (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt()
@@ -563,7 +564,7 @@ fn imperfection_hypotheses(
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "The 1960 machine's own imperfections (section \"The 1960 machine's imperfections\" below) that change its equations, each taken as a hypothesis at its typical size with nothing fitted, by machine runs:\n"
+        "The 1960 machine's pot loading (section \"The 1960 machine's imperfections\" below), which changes every coefficient of its equations, taken as a hypothesis at its typical size with nothing fitted, by machine runs:\n"
     );
     let _ = writeln!(
         md,
