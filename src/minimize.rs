@@ -1,13 +1,18 @@
 //! One-dimensional minimisation of a function that may have no value at
 //! some points (an unstable or refused setting): a scan of the interval for
 //! the best valid point, then Brent's method (golden sections with
-//! parabolic steps) in the bracket around it.
+//! parabolic steps) in the bracket around it. Used by the optimisers'
+//! line searches ([`crate::optimize`]) and the paper's queries.
+
+use rayon::prelude::*;
 
 /// The least value of `f` found on `[lo, hi]`: `(x, f(x))`, or `None` if no
 /// scanned point has a value. `scan` points (at least 3) are tried evenly,
-/// then Brent's method refines the bracket around the best of them until
-/// the bracket is narrower than `tol` (absolute, in `x`). A point where `f`
-/// is `None` counts as +∞.
+/// in parallel; then Brent's method refines the bracket around the best of
+/// them, seeded with its neighbours, until it is a few times `tol`
+/// (absolute, in `x`) wide. A best point on an end is settled by one probe
+/// just inside: if the function does not fall there, the end is the
+/// minimum. A point where `f` is `None` counts as +∞.
 pub fn minimize(
     f: &(dyn Fn(f64) -> Option<f64> + Sync),
     lo: f64,
@@ -19,20 +24,43 @@ pub fn minimize(
     let xs: Vec<f64> = (0..=n)
         .map(|i| lo + (hi - lo) * i as f64 / n as f64)
         .collect();
-    let fs: Vec<Option<f64>> = xs.iter().map(|&x| f(x)).collect();
+    let g = |x: f64| f(x).filter(|v| v.is_finite()).unwrap_or(f64::INFINITY);
+    let fs: Vec<f64> = xs.par_iter().map(|&x| g(x)).collect();
     let (i, fi) = fs
         .iter()
+        .copied()
         .enumerate()
-        .filter_map(|(i, v)| v.filter(|v| v.is_finite()).map(|v| (i, v)))
+        .filter(|(_, v)| v.is_finite())
         .min_by(|a, b| a.1.total_cmp(&b.1))?;
-    let (a, b) = (xs[i.saturating_sub(1)], xs[(i + 1).min(n)]);
-    let g = |x: f64| f(x).filter(|v| v.is_finite()).unwrap_or(f64::INFINITY);
-    let (x, fx, evals) = brent(&g, a, b, xs[i], fi, tol);
+    let (l, h) = (i.saturating_sub(1), (i + 1).min(n));
+    let mut evaluations = xs.len();
+    let seeds = if i == 0 || i == n {
+        let inward = if i == 0 {
+            xs[0] + 2.0 * tol
+        } else {
+            xs[n] - 2.0 * tol
+        };
+        let f_in = g(inward);
+        evaluations += 1;
+        if f_in >= fi {
+            return Some(Minimum {
+                x: xs[i],
+                value: fi,
+                at_bound: Some(if i == 0 { Bound::Lower } else { Bound::Upper }),
+                evaluations,
+            });
+        }
+        let other = if i == 0 { h } else { l };
+        [(inward, f_in), (xs[i], fi), (xs[other], fs[other])]
+    } else {
+        [(xs[i], fi), (xs[l], fs[l]), (xs[h], fs[h])]
+    };
+    let (x, value, evals) = brent(&g, (xs[l], xs[h]), seeds, tol);
     Some(Minimum {
         x,
-        value: fx,
+        value,
         at_bound: at_bound(x, lo, hi, tol),
-        evaluations: xs.len() + evals,
+        evaluations: evaluations + evals,
     })
 }
 
@@ -80,69 +108,74 @@ fn at_bound(x: f64, lo: f64, hi: f64, tol: f64) -> Option<Bound> {
     }
 }
 
-/// Brent's minimisation on `[a, b]` starting from `x` (with `f(x) = fx`)
-/// until the bracket is narrower than `2·tol`: `(x, f(x), evaluations)`.
-/// Golden-section steps where a parabola through the last three points is
-/// not trusted (Brent 1973, ch. 5).
+/// Most iterations of one Brent search (it stops at the tolerance long
+/// before).
+const BRENT_ITERATIONS: usize = 100;
+
+/// Brent's minimisation (golden section with parabolic steps; Brent 1973,
+/// as in Numerical Recipes' `brent`) of `f` on `(a, b)` from `seeds`: the
+/// best point so far, then two others near it. Stops when the bracket is
+/// within `4 tol` around the best point: `(x, f(x), evaluations)`.
+/// Non-finite values (invalid settings) only allow golden steps.
 fn brent(
     f: &dyn Fn(f64) -> f64,
-    mut a: f64,
-    mut b: f64,
-    x0: f64,
-    f0: f64,
+    (mut a, mut b): (f64, f64),
+    seeds: [(f64, f64); 3],
     tol: f64,
 ) -> (f64, f64, usize) {
-    const GOLD: f64 = 0.381_966_011_250_105_1;
-    let (mut x, mut w, mut v) = (x0, x0, x0);
-    let (mut fx, mut fw, mut fv) = (f0, f0, f0);
-    let (mut d, mut e) = (0.0f64, 0.0f64);
+    const CGOLD: f64 = 0.381_966_011_250_105_1;
+    let [(mut x, mut fx), (mut w, mut fw), (mut v, mut fv)] = seeds;
+    // A parabolic step may be tried at once: the seeds are near points.
+    let mut e: f64 = b - a;
+    let mut d: f64 = 0.0;
     let mut evals = 0;
-    for _ in 0..100 {
-        let m = 0.5 * (a + b);
-        let tol1 = tol.max(1e-12 * x.abs());
-        let tol2 = 2.0 * tol1;
-        if (x - m).abs() <= tol2 - 0.5 * (b - a) {
+    for _ in 0..BRENT_ITERATIONS {
+        let xm = 0.5 * (a + b);
+        let tol2 = 2.0 * tol;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
             break;
         }
         let mut golden = true;
-        if e.abs() > tol1 && fx.is_finite() && fw.is_finite() && fv.is_finite() {
-            // Parabola through (v, fv), (w, fw), (x, fx).
+        if e.abs() > tol && fx.is_finite() && fw.is_finite() && fv.is_finite() {
             let r = (x - w) * (fx - fv);
-            let mut q = (x - v) * (fx - fw);
+            let q = (x - v) * (fx - fw);
             let mut p = (x - v) * q - (x - w) * r;
-            q = 2.0 * (q - r);
+            let mut q = 2.0 * (q - r);
             if q > 0.0 {
                 p = -p;
             }
             q = q.abs();
-            if p.abs() < (0.5 * q * e).abs() && p > q * (a - x) && p < q * (b - x) {
-                e = d;
+            let e_before = e;
+            e = d;
+            if p.abs() < (0.5 * q * e_before).abs() && p > q * (a - x) && p < q * (b - x) {
                 d = p / q;
                 let u = x + d;
                 if u - a < tol2 || b - u < tol2 {
-                    d = if x < m { tol1 } else { -tol1 };
+                    d = tol.copysign(xm - x);
                 }
                 golden = false;
             }
         }
         if golden {
-            e = if x < m { b - x } else { a - x };
-            d = GOLD * e;
+            e = if x >= xm { a - x } else { b - x };
+            d = CGOLD * e;
         }
-        let u = if d.abs() >= tol1 {
+        let u = if d.abs() >= tol {
             x + d
         } else {
-            x + tol1.copysign(d)
+            x + tol.copysign(d)
         };
         let fu = f(u);
         evals += 1;
         if fu <= fx {
-            if u < x {
-                b = x;
-            } else {
+            if u >= x {
                 a = x;
+            } else {
+                b = x;
             }
-            (v, fv, w, fw, x, fx) = (w, fw, x, fx, u, fu);
+            (v, fv) = (w, fw);
+            (w, fw) = (x, fx);
+            (x, fx) = (u, fu);
         } else {
             if u < x {
                 a = u;
@@ -150,7 +183,8 @@ fn brent(
                 b = u;
             }
             if fu <= fw || w == x {
-                (v, fv, w, fw) = (w, fw, u, fu);
+                (v, fv) = (w, fw);
+                (w, fw) = (u, fu);
             } else if fu <= fv || v == x || v == w {
                 (v, fv) = (u, fu);
             }

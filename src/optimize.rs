@@ -21,6 +21,7 @@ use std::sync::{Mutex, PoisonError};
 
 use rayon::prelude::*;
 
+use crate::minimize;
 use crate::study::{GAINS, Objective, Ranges, Study, sig};
 
 /// Intervals of the coarse grid each gain's search starts from.
@@ -38,28 +39,7 @@ pub const BOUND_TOLERANCE: f64 = 1e-4;
 /// Most objective evaluations Nelder–Mead spends after the procedure.
 pub const NELDER_MEAD_EVALS: usize = 400;
 
-/// Most iterations of one gain's Brent search (it stops at the tolerance
-/// long before).
-const BRENT_ITERATIONS: usize = 100;
-
-/// Which bound of its search range a gain sits on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Bound {
-    /// The range's low end.
-    Lower,
-    /// The range's high end.
-    Upper,
-}
-
-impl Bound {
-    /// `lower` or `upper`.
-    pub fn word(self) -> &'static str {
-        match self {
-            Bound::Lower => "lower",
-            Bound::Upper => "upper",
-        }
-    }
-}
+pub use crate::minimize::Bound;
 
 impl Ranges {
     /// The bound of gain `g`'s range that `x` sits on (within
@@ -277,119 +257,10 @@ impl<'s, 'a> Evaluator<'s, 'a> {
     /// the objective there: the grid in parallel, then Brent's method from
     /// the best valid grid point, bracketed by its neighbours.
     fn line_search(&self, k: &[f64; 4], g: usize, range: (f64, f64)) -> Option<(f64, f64)> {
-        let n = GRID_INTERVALS;
-        let xs: Vec<f64> = (0..=n)
-            .map(|i| range.0 + (range.1 - range.0) * i as f64 / n as f64)
-            .collect();
-        let fs: Vec<f64> = xs.par_iter().map(|&x| self.along(k, g, x)).collect();
-        let (i, f) = fs
-            .iter()
-            .copied()
-            .enumerate()
-            .filter(|(_, f)| f.is_finite())
-            .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        let (lo, hi) = (i.saturating_sub(1), (i + 1).min(n));
         let tol = GAIN_TOLERANCE * (range.1 - range.0);
-        let seeds = if i == 0 || i == n {
-            // Best at a bound: one probe just inside says whether the
-            // objective still falls towards the bound (then the optimum is
-            // there, to the tolerance) or turns within the first interval.
-            let inward = if i == 0 {
-                xs[0] + 2.0 * tol
-            } else {
-                xs[n] - 2.0 * tol
-            };
-            let f_in = self.along(k, g, inward);
-            if f_in >= f {
-                return Some((xs[i], f));
-            }
-            let other = if i == 0 { hi } else { lo };
-            [(inward, f_in), (xs[i], f), (xs[other], fs[other])]
-        } else {
-            // The neighbours seed the first parabolic step.
-            [(xs[i], f), (xs[lo], fs[lo]), (xs[hi], fs[hi])]
-        };
-        Some(brent(|x| self.along(k, g, x), (xs[lo], xs[hi]), seeds, tol))
+        let f = |x: f64| Some(self.along(k, g, x));
+        minimize::minimize(&f, range.0, range.1, GRID_INTERVALS + 1, tol).map(|m| (m.x, m.value))
     }
-}
-
-/// Brent's minimisation (golden section with parabolic steps; Brent 1973,
-/// as in Numerical Recipes' `brent`) of `f` on `(a, b)` from `seeds`: the
-/// best point so far, then two others near it. Stops when the
-/// bracket is within `4 tol` around the best point; returns it and its
-/// value. Non-finite values (invalid settings) only allow golden steps.
-fn brent(
-    f: impl Fn(f64) -> f64,
-    (mut a, mut b): (f64, f64),
-    seeds: [(f64, f64); 3],
-    tol: f64,
-) -> (f64, f64) {
-    const CGOLD: f64 = 0.381_966_011_250_105_1;
-    let [(mut x, mut fx), (mut w, mut fw), (mut v, mut fv)] = seeds;
-    // A parabolic step may be tried at once: the seeds are grid points.
-    let mut e: f64 = b - a;
-    let mut d: f64 = 0.0;
-    for _ in 0..BRENT_ITERATIONS {
-        let xm = 0.5 * (a + b);
-        let tol2 = 2.0 * tol;
-        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
-            break;
-        }
-        let mut golden = true;
-        if e.abs() > tol && fx.is_finite() && fw.is_finite() && fv.is_finite() {
-            let r = (x - w) * (fx - fv);
-            let q = (x - v) * (fx - fw);
-            let mut p = (x - v) * q - (x - w) * r;
-            let mut q = 2.0 * (q - r);
-            if q > 0.0 {
-                p = -p;
-            }
-            q = q.abs();
-            let e_before = e;
-            e = d;
-            if p.abs() < (0.5 * q * e_before).abs() && p > q * (a - x) && p < q * (b - x) {
-                d = p / q;
-                let u = x + d;
-                if u - a < tol2 || b - u < tol2 {
-                    d = tol.copysign(xm - x);
-                }
-                golden = false;
-            }
-        }
-        if golden {
-            e = if x >= xm { a - x } else { b - x };
-            d = CGOLD * e;
-        }
-        let u = if d.abs() >= tol {
-            x + d
-        } else {
-            x + tol.copysign(d)
-        };
-        let fu = f(u);
-        if fu <= fx {
-            if u >= x {
-                a = x;
-            } else {
-                b = x;
-            }
-            (v, fv) = (w, fw);
-            (w, fw) = (x, fx);
-            (x, fx) = (u, fu);
-        } else {
-            if u < x {
-                a = u;
-            } else {
-                b = u;
-            }
-            if fu <= fw || w == x {
-                (v, fv) = (w, fw);
-                (w, fw) = (u, fu);
-            } else if fu <= fv || v == x || v == w {
-                (v, fv) = (u, fu);
-            }
-        }
-    }
-    (x, fx)
 }
 
 /// The paper's seven-step procedure from gain `start`.

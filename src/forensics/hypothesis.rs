@@ -149,13 +149,20 @@ pub fn coordinate(board: &LoadedBoard, e: &Element, f: f64) -> f64 {
 }
 
 /// What a fitted factor would be as a recognisable operator's slip, if it
-/// is within 1 % of one: for a pot set to `nominal`, a decimal point or a
-/// gain-10 input mistaken, two digits of the four-digit setting swapped,
-/// one digit off by one, or another pot's setting (`others`); for a gain, a
-/// unit slip. `None` if nothing recognisable is that close.
-pub fn slip(e: &Element, nominal: f64, factor: f64, others: &[(String, f64)]) -> Option<String> {
+/// is within `tolerance` (relative) of one: for a pot set to `nominal`, a
+/// decimal point or a gain-10 input mistaken, two digits of the four-digit
+/// setting swapped, one digit off by one, or another pot's setting
+/// (`others`); for a gain, a unit slip. `None` if nothing recognisable is
+/// that close.
+pub fn slip(
+    e: &Element,
+    nominal: f64,
+    factor: f64,
+    others: &[(String, f64)],
+    tolerance: f64,
+) -> Option<String> {
     let value = nominal * factor;
-    let close = |c: f64| c > 0.0 && (c / value - 1.0).abs() <= 0.01;
+    let close = |c: f64| c > 0.0 && (c / value - 1.0).abs() <= tolerance;
     let mut candidates: Vec<(f64, String)> = vec![
         (
             10.0,
@@ -240,5 +247,11 @@ pub fn slip(e: &Element, nominal: f64, factor: f64, others: &[(String, f64)]) ->
                 .abs()
                 .total_cmp(&(b.0 / factor - 1.0).abs())
         })
-        .map(|(c, what)| format!("{what} (factor {})", sig(c, 4)))
+        .map(|(c, what)| {
+            format!(
+                "{what} (factor {}, {:.1} % from the fit)",
+                sig(c, 4),
+                100.0 * (c / factor - 1.0).abs()
+            )
+        })
 }

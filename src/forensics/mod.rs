@@ -38,6 +38,10 @@ const FACTOR_TOLERANCE: f64 = 1e-4;
 /// single's: two changes must explain clearly more than one.
 pub const PAIR_GAIN: f64 = 0.9;
 
+/// … and by at least this much (a unit of misfit: a point or a per cent), so
+/// that rounding does not prefer two changes to one that already fits.
+pub const PAIR_MIN_GAIN: f64 = 1.0;
+
 /// How many single hypotheses per scope are paired.
 const PAIRED: usize = 4;
 
@@ -263,8 +267,10 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> 
         })
         .collect();
     for ((a, b), r) in pairs.iter().zip(fitted) {
+        let single = a.misfit.min(b.misfit);
         if let Some(f) = r?
-            && f.misfit < PAIR_GAIN * a.misfit.min(b.misfit)
+            && f.misfit < PAIR_GAIN * single
+            && single - f.misfit > PAIR_MIN_GAIN
         {
             ranked.push(f);
         }

@@ -172,14 +172,21 @@ fn nominal(e: &Element, sheet: &LoadedSheet) -> (f64, Vec<(String, f64)>) {
     }
 }
 
-/// The slips a fit's factors would be, element by element.
-pub fn slips(fit: &Fit, sheet: &LoadedSheet) -> Vec<String> {
+/// How close a fitted factor must be to a slip to be called one.
+pub const SLIP: f64 = 0.01;
+
+/// How close it must be to be named as the nearest slip.
+pub const NEAR_SLIP: f64 = 0.05;
+
+/// The slips a fit's factors would be, element by element, within
+/// `tolerance`.
+pub fn slips(fit: &Fit, sheet: &LoadedSheet, tolerance: f64) -> Vec<String> {
     fit.elements
         .iter()
         .zip(&fit.factors)
         .filter_map(|(e, f)| {
             let (n, others) = nominal(e, sheet);
-            hypothesis::slip(e, n, *f, &others).map(|s| format!("{}: {s}", e.label()))
+            hypothesis::slip(e, n, *f, &others, tolerance).map(|s| format!("{}: {s}", e.label()))
         })
         .collect()
 }
@@ -210,7 +217,7 @@ pub fn ranking(scope: &Scope, sheet: &LoadedSheet, top: usize) -> String {
     );
     for (i, f) in scope.ranked.iter().take(top).enumerate() {
         let (toward, away) = moved(scope, f);
-        let slip = slips(f, sheet);
+        let slip = slips(f, sheet, SLIP);
         let _ = writeln!(
             md,
             "| {} | {}{} | {} | {:.0} % | {} | {} | {} |",
@@ -230,7 +237,7 @@ pub fn ranking(scope: &Scope, sheet: &LoadedSheet, top: usize) -> String {
                 cell(&away.join("; "))
             },
             if slip.is_empty() {
-                "none within 1 %".into()
+                format!("none within {} %", sig(100.0 * SLIP, 2))
             } else {
                 cell(&slip.join("; "))
             }
@@ -382,15 +389,16 @@ pub fn conclusion(scopes: &[Scope]) -> String {
             "moderate: the hypothesis brings the numbers within reading accuracy, but the ranking is not clear-cut"
         }
     } else if share <= 0.6 && robust >= 0.9 {
-        "partial: the hypothesis explains a large part of the difference, but the residual misfit is more than reading curves could account for, so no single change explains the paper"
+        "partial: the hypothesis explains a large part of the difference, but the residual misfit is more than reading curves could account for, so none of the changes tried explains the paper"
     } else {
         "weak: none of the hypotheses explains the paper; the residual misfit stays well above what reading curves could account for"
     };
     let _ = writeln!(
         md,
-        "\nThe evidence is {verdict} (a residual misfit of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption). Pairs of changes are kept only where they lower the misfit of the better of their two changes below {:.0} % of it.\n",
+        "\nThe evidence is {verdict} (a residual misfit of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption). Pairs of changes are kept only where they lower the misfit of the better of their two changes below {:.0} % of it, and by more than {}.\n",
         sig(READING_NOISE, 2),
-        100.0 * PAIR_GAIN
+        100.0 * PAIR_GAIN,
+        sig(super::PAIR_MIN_GAIN, 2)
     );
     md
 }
@@ -401,17 +409,34 @@ pub fn slip_sentences<'a>(
     sheet_of: &dyn Fn(Condition) -> Option<&'a LoadedSheet>,
 ) -> String {
     let mut out = Vec::new();
+    let mut near = Vec::new();
     for s in scopes {
         let Some(best) = s.best() else { continue };
         let Some(sheet) = sheet_of(s.conditions[0]) else {
             continue;
         };
-        for text in slips(best, sheet) {
+        for text in slips(best, sheet, SLIP) {
             out.push(format!("{}: {text}.", scope_name(s)));
         }
+        for text in slips(best, sheet, NEAR_SLIP) {
+            near.push(format!("{}: {text}.", scope_name(s)));
+        }
     }
+    let kinds = "a decimal point, a gain-10 input, two digits swapped or one off by one, another pot's setting, a unit taken for another";
     if out.is_empty() {
-        "No winner's factor is within 1 % of a recognisable slip (a decimal point, a gain-10 input, two digits swapped or one off by one, another pot's setting, a unit taken for another).\n".into()
+        format!(
+            "No winner's factor is within {} % of a recognisable slip ({kinds}).{}\n",
+            sig(100.0 * SLIP, 2),
+            if near.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " Within {} %: {}",
+                    sig(100.0 * NEAR_SLIP, 2),
+                    near.join(" ")
+                )
+            }
+        )
     } else {
         format!("As slips: {}\n", out.join(" "))
     }

@@ -71,7 +71,7 @@ fn the_search_recovers_a_pot_set_with_two_digits_swapped() {
     let nominal = s.sheet.pots["P_QQ"];
     let factor = 0.1025 / nominal;
     let best = recovers(Element::Pot("P_QQ".into()), factor);
-    let slip = hypothesis::slip(&best.elements[0], nominal, best.factors[0], &[]);
+    let slip = hypothesis::slip(&best.elements[0], nominal, best.factors[0], &[], 0.01);
     assert!(
         slip.as_deref()
             .is_some_and(|t| t.contains("digits swapped")),
