@@ -937,6 +937,20 @@ impl Clock {
     }
 }
 
+/// The report with its footer: the computation's `summary` line and the
+/// table of where the time went, each part's wall time to three
+/// significant digits.
+pub fn with_footer(repro: &Reproduction, summary: &str) -> String {
+    let mut report = format!(
+        "{}\n---\n\n*Computation: {summary} (PNG rendering not included).*\n\n| part | wall s | board runs |\n|---|---|---|\n",
+        repro.markdown
+    );
+    for (part, secs, n) in &repro.timing {
+        let _ = writeln!(report, "| {part} | {} | {n} |", present::sig(*secs, 3));
+    }
+    report
+}
+
 /// Tallies what a reproduction cost: runs made and threads used.
 pub fn summary(runs: u64, seconds: f64, threads: usize) -> String {
     format!("{runs} board runs in {seconds:.2} s wall on {threads} thread(s)")

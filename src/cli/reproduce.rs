@@ -1,7 +1,7 @@
 //! `anacomp reproduce` (the default command): re-run McClean (1960)
 //! through [`anacomp::report::reproduce`], render its charts in parallel,
 //! and write `report.md` with the computation's summary and timing table
-//! appended.
+//! appended ([`anacomp::report::with_footer`]).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -73,13 +73,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
     for (stem, png) in &rendered {
         output::write_atomic(&args.out.join(format!("{stem}.png")), png)?;
     }
-    let mut report = format!(
-        "{}\n---\n\n*Computation: {summary} (PNG rendering not included).*\n\n| part | wall s | board runs |\n|---|---|---|\n",
-        repro.markdown
-    );
-    for (part, secs, n) in &repro.timing {
-        report += &format!("| {part} | {secs:.2} | {n} |\n");
-    }
+    let report = anacomp::report::with_footer(&repro, &summary);
     let path = args.out.join("report.md");
     output::write_atomic(&path, report.as_bytes())?;
     out!("{summary}");
