@@ -367,32 +367,60 @@ impl<'a> Model<'a> {
             }
         });
         let sheet = hypothesis::apply(self.board, self.sheet, &self.changes(&f)).0;
-        let (Ok((p, direct)), Some(interpolated)) =
-            (compile_linear(self.board, &sheet, &k), self.parts(&k, &f))
-        else {
+        let (Ok((p, direct)), Some(interpolated)) = (
+            compile_linear(self.board, &sheet, &k),
+            self.parts(&k, &self.resolve(&f)),
+        ) else {
             return false;
         };
         let direct = Parts::of(&p, &direct).normalised();
         interpolated.same_shape(&direct) && interpolated.distance(&direct) <= CHECK
     }
 
-    /// The interpolated parts at gains `k` and element factors `factors`.
-    fn parts(&self, k: &[f64; 4], factors: &[f64]) -> Option<Parts> {
-        let corners = self.corners.as_ref()?;
-        let mut kk = *k;
-        for (e, f) in self.elements.iter().zip(factors) {
-            if let Element::Gain(g) = e
-                && let Some(j) = GAINS.iter().position(|n| n == g)
-            {
-                kk[j] *= f;
+    /// What `factors` (one per element) mean for the interpolation, worked
+    /// out once rather than at every setting: the scale of each gain, the
+    /// coordinate of each cornered element in its box, and the factor of
+    /// each meter's reading.
+    fn resolve(&self, factors: &[f64]) -> Resolved {
+        let mut gain_scale = [1.0; 4];
+        let mut meter_factor = vec![1.0; self.base.meters.len()];
+        for (e, &f) in self.elements.iter().zip(factors) {
+            match e {
+                Element::Gain(g) => {
+                    if let Some(j) = GAINS.iter().position(|n| n == g) {
+                        gain_scale[j] *= f;
+                    }
+                }
+                Element::Meter(name) => {
+                    if let Some(i) = self.base.meters.iter().position(|m| &m.name == name) {
+                        meter_factor[i] *= f;
+                    }
+                }
+                Element::Pot(_) | Element::Parameter(_) => {}
             }
         }
-        let t: Vec<f64> = (0..4)
-            .map(|i| kk[i] / self.unit[i])
-            .chain(self.cornered.iter().map(|&i| {
+        let coordinates = self
+            .cornered
+            .iter()
+            .map(|&i| {
                 let u = |f: f64| hypothesis::coordinate(self.board, &self.elements[i], f);
                 (u(factors[i]) - u(1.0)) / (u(CORNER) - u(1.0))
-            }))
+            })
+            .collect();
+        Resolved {
+            factors: factors.to_vec(),
+            gain_scale,
+            coordinates,
+            meter_factor,
+        }
+    }
+
+    /// The interpolated parts at gains `k` with the factors `r`.
+    fn parts(&self, k: &[f64; 4], r: &Resolved) -> Option<Parts> {
+        let corners = self.corners.as_ref()?;
+        let t: Vec<f64> = (0..4)
+            .map(|i| k[i] * r.gain_scale[i] / self.unit[i])
+            .chain(r.coordinates.iter().copied())
             .collect();
         let mut out = corners[0].zero_like();
         for (bits, corner) in corners.iter().enumerate() {
@@ -412,42 +440,47 @@ impl<'a> Model<'a> {
     pub fn at(&'a self, factors: &[f64]) -> Exact<'a> {
         Exact {
             model: self,
-            factors: factors.to_vec(),
+            resolved: self.resolve(factors),
             initial: std::sync::OnceLock::new(),
         }
     }
 }
 
+/// A model's element factors, resolved for evaluation ([`Model::resolve`]).
+#[derive(Debug, Clone)]
+struct Resolved {
+    /// One per element.
+    factors: Vec<f64>,
+    /// Each gain's scale (a gain element's factor, else 1).
+    gain_scale: [f64; 4],
+    /// Each cornered element's coordinate in its box (0 nominal, 1 at the
+    /// second corner).
+    coordinates: Vec<f64>,
+    /// Each meter's reading factor (a meter element's factor, else 1).
+    meter_factor: Vec<f64>,
+}
+
 /// A [`Model`] at given factors: an [`Evaluator`] by exact analysis.
 pub struct Exact<'a> {
     model: &'a Model<'a>,
-    factors: Vec<f64>,
+    resolved: Resolved,
     initial: std::sync::OnceLock<Option<Vec<(String, String, f64)>>>,
 }
 
 impl Exact<'_> {
     fn settable(&self, k: &[f64; 4]) -> bool {
-        (0..4).all(|i| {
-            let name = GAINS[i];
-            let scale = self
-                .model
-                .elements
-                .iter()
-                .zip(&self.factors)
-                .find(|(e, _)| matches!(e, Element::Gain(g) if g == name))
-                .map_or(1.0, |(_, f)| *f);
-            k[i] == 0.0 || self.model.gains[i].settable(k[i], scale)
-        })
+        (0..4)
+            .all(|i| k[i] == 0.0 || self.model.gains[i].settable(k[i], self.resolved.gain_scale[i]))
     }
 
     /// The parts at `k`: interpolated, or compiled where the model cannot
     /// interpolate.
     fn parts(&self, k: &[f64; 4]) -> Option<Parts> {
         if self.model.corners.is_some() {
-            return self.model.parts(k, &self.factors);
+            return self.model.parts(k, &self.resolved);
         }
         let m = self.model;
-        let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.factors)).0;
+        let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.resolved.factors)).0;
         compile_linear(m.board, &sheet, k)
             .ok()
             .map(|(p, l)| Parts::of(&p, &l).normalised())
@@ -479,12 +512,8 @@ impl Evaluator for Exact<'_> {
                 .collect(),
         };
         let mut machine = bookkeeping::machine_readings(base, &physical);
-        for (e, f) in self.model.elements.iter().zip(&self.factors) {
-            if let Element::Meter(name) = e
-                && let Some(i) = base.meters.iter().position(|m| &m.name == name)
-            {
-                machine[i] *= f;
-            }
+        for (m, f) in machine.iter_mut().zip(&self.resolved.meter_factor) {
+            *m *= f;
         }
         let criteria = bookkeeping::criteria(base, &machine, &physical);
         Point {
@@ -511,7 +540,7 @@ impl Evaluator for Exact<'_> {
     fn initial(&self, variable: &str) -> Option<f64> {
         let values = self.initial.get_or_init(|| {
             let m = self.model;
-            let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.factors)).0;
+            let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.resolved.factors)).0;
             compile_linear(m.board, &sheet, &[0.0; 4])
                 .ok()
                 .map(|(p, _)| bookkeeping::initial_values(&p))

@@ -80,15 +80,21 @@ pub fn misfits(rows: &[PaperNumber], values: &[Option<f64>]) -> Vec<f64> {
         .collect()
 }
 
+/// The root mean square of `misfits` (0 for none).
+pub fn rms(misfits: impl IntoIterator<Item = f64>) -> f64 {
+    let (sum, n) = misfits
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), d| (s + d * d, n + 1));
+    (sum / n.max(1) as f64).sqrt()
+}
+
 /// The RMS misfit of `values` against `rows`, leaving out row `skip`.
 pub fn misfit(rows: &[PaperNumber], values: &[Option<f64>], skip: Option<usize>) -> f64 {
-    let d: Vec<f64> = misfits(rows, values)
+    rms(misfits(rows, values)
         .into_iter()
         .enumerate()
         .filter(|(i, _)| Some(*i) != skip)
-        .map(|(_, d)| d)
-        .collect();
-    (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt()
+        .map(|(_, d)| d))
 }
 
 /// A fitted hypothesis.
@@ -348,11 +354,13 @@ fn fit(
         .map(|c| exact::Model::new(c.board, c.sheet, elements.to_vec()))
         .collect::<Result<_, _>>()?;
     let interpolated = models.iter().all(exact::Model::interpolated);
+    let case_rows: Vec<Vec<PaperNumber>> =
+        cases.iter().map(|c| scored(rows, c.condition)).collect();
     let eval = |factors: &[f64]| -> Vec<Option<f64>> {
-        cases
+        case_rows
             .iter()
             .zip(&models)
-            .flat_map(|(case, m)| values(&scored(rows, case.condition), &m.at(factors)))
+            .flat_map(|(r, m)| values(r, &m.at(factors)))
             .collect()
     };
     let samples = std::sync::Mutex::new(Vec::<(Vec<f64>, Vec<Option<f64>>)>::new());

@@ -309,10 +309,7 @@ pub fn side_by_side(fit: &Fit, stated: &[Compared], hypothesis: &[Compared]) -> 
             misfit_text(h)
         );
     }
-    let rms = |rows: &[Compared]| {
-        let d: Vec<f64> = rows.iter().filter_map(Compared::misfit).collect();
-        (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt()
-    };
+    let rms = |rows: &[Compared]| super::rms(rows.iter().filter_map(Compared::misfit));
     let _ = writeln!(
         md,
         "\nBy machine runs: misfit {} as stated, {} with the hypothesis.\n",
@@ -563,10 +560,7 @@ fn imperfection_hypotheses(
     stated: &[Compared],
 ) -> Result<String, String> {
     const KNOBS: [&str; 1] = ["pot loading"];
-    let rms = |rows: &[&Compared]| {
-        let d: Vec<f64> = rows.iter().filter_map(|c| c.misfit()).collect();
-        (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt()
-    };
+    let rms = |rows: &[&Compared]| super::rms(rows.iter().filter_map(|c| c.misfit()));
     let scored = |c: Condition| -> Vec<PaperNumber> {
         paper::of(c).filter(|n| n.scored()).copied().collect()
     };
