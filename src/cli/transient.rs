@@ -110,7 +110,8 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
     )?;
     if failed > 0 {
         eprintln!(
-            "{failed} of {} runs failed (diverged or overloaded): their traces beyond ±{} V are clipped on the chart",
+            "{failed} of {} runs failed (diverged or overloaded): their traces beyond ±{} V are clipped on the chart; \
+             check a failed value's stability with `anacomp check`, or rescale an overloaded one with `anacomp scale`",
             settings.len(),
             exact(p.reference)
         );
