@@ -13,10 +13,13 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use anacomp::board;
-use anacomp::compiler::{self, Settings};
-use anacomp::engine;
-use anacomp::reference::fig3_hand_written_rk4 as hand_written;
+use anacomp::machine::board;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::engine;
+#[path = "../tests/support/reference.rs"]
+mod reference;
+
+use reference::fig3_hand_written_rk4 as hand_written;
 
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards/fig3_etkin.ron");

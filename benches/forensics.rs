@@ -12,11 +12,11 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use anacomp::board;
-use anacomp::compiler::{self, Settings};
-use anacomp::forensics::exact::Model;
-use anacomp::forensics::hypothesis::{self, Element};
-use anacomp::linear::{self, LinearModel};
+use anacomp::analysis::linear::{self, LinearModel};
+use anacomp::machine::board;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::paper::forensics::exact::Model;
+use anacomp::paper::forensics::hypothesis::{self, Element};
 use anacomp::paper::{self, Condition, Evaluator};
 use anacomp::study::sets_of;
 
@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
         .copied()
         .collect();
     g.bench_function("every_cruise_number_once", |bch| {
-        bch.iter(|| black_box(anacomp::forensics::values(&rows, &ev)))
+        bch.iter(|| black_box(anacomp::paper::forensics::values(&rows, &ev)))
     });
     g.finish();
 }

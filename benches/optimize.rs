@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use anacomp::board;
+use anacomp::machine::board;
 use anacomp::study::{Ranges, Study};
 
 fn bench(c: &mut Criterion) {

@@ -3,9 +3,9 @@
 
 use std::time::Instant;
 
-use anacomp::compiler::{self, Settings};
-use anacomp::linear::LinearModel;
-use anacomp::{board, engine};
+use anacomp::analysis::linear::LinearModel;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::{board, engine};
 
 fn main() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards");

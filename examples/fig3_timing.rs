@@ -6,9 +6,12 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use anacomp::compiler::{self, Settings};
-use anacomp::reference::fig3_hand_written_rk4;
-use anacomp::{board, engine};
+use anacomp::machine::compiler::{self, Settings};
+#[path = "../tests/support/reference.rs"]
+mod reference;
+
+use anacomp::machine::{board, engine};
+use reference::fig3_hand_written_rk4;
 
 fn main() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards/fig3_etkin.ron");

@@ -5,9 +5,9 @@
 
 use std::time::Instant;
 
-use anacomp::board::{load_board, load_sheet};
-use anacomp::forensics::{self, Case};
+use anacomp::machine::board::{load_board, load_sheet};
 use anacomp::paper::Condition;
+use anacomp::paper::forensics::{self, Case};
 
 fn main() -> Result<(), String> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards");

@@ -1,4 +1,4 @@
-//! A fuzz campaign with [`anacomp::fuzz`], in process:
+//! A fuzz campaign with the fuzz driver (`fuzz/driver.rs`), in process:
 //!
 //!     cargo run --release --example fuzz -- --cases 200000 --seed 1 [--start 0] [--timeout 30] [--out /tmp/anacomp-fuzz]
 //!
@@ -18,7 +18,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use anacomp::fuzz::{self, Fuzzer, Outcome, Summary};
+#[path = "../fuzz/driver.rs"]
+mod fuzz;
+
+use fuzz::{Fuzzer, Outcome, Summary};
 
 struct Args {
     cases: u64,

@@ -7,7 +7,9 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anacomp::{gusts, output, render};
+use anacomp::output;
+use anacomp::present::render;
+use anacomp::study::gusts;
 
 fn main() -> Result<(), String> {
     let png = std::env::args_os()
@@ -20,7 +22,7 @@ fn main() -> Result<(), String> {
     print!("{}", gusts::table(&study));
     println!(
         "{} board runs in {seconds:.2} s on {} threads",
-        anacomp::engine::runs_so_far(),
+        anacomp::machine::engine::runs_so_far(),
         rayon::current_num_threads()
     );
     let bytes = render::render_png(&gusts::chart(&study))?;

@@ -7,10 +7,10 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anacomp::board;
-use anacomp::compiler::{self, Settings};
-use anacomp::engine::{self, Method, RunRequest};
-use anacomp::program::Program;
+use anacomp::machine::board;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::engine::{self, Method, RunRequest};
+use anacomp::machine::program::Program;
 
 /// `x' = sat(v)`, `v' = −x − 0.5·(x²/100)·v/100·… ` on the machine: two
 /// multipliers and a limiter in the loop.

@@ -17,11 +17,11 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anacomp::board::{self, LoadedSheet};
-use anacomp::compiler::Settings;
-use anacomp::render;
+use anacomp::machine::board::{self, LoadedSheet};
+use anacomp::machine::compiler::Settings;
+use anacomp::present::render;
 use anacomp::study::sig;
-use anacomp::turbulence::{self, Request, plots};
+use anacomp::study::turbulence::{self, Request, plots};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -1,12 +1,15 @@
 //! libFuzzer target: the input bytes are a patchboard's text, checked with
-//! the in-process oracle of `anacomp::fuzz` (no panic, every error from a
+//! the in-process oracle of `fuzz/driver.rs` (no panic, every error from a
 //! file placed, nothing non-finite in a valid reading, runs within budget).
 #![no_main]
 
 use std::path::Path;
 use std::sync::OnceLock;
 
-use anacomp::fuzz::{Case, Fuzzer};
+#[path = "../driver.rs"]
+mod driver;
+
+use driver::{Case, Fuzzer};
 use libfuzzer_sys::fuzz_target;
 
 fn fuzzer() -> &'static Fuzzer {

@@ -9,8 +9,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::profile::Profile;
-use anacomp::render;
+use anacomp::machine::profile::Profile;
+use anacomp::present::render;
 
 use super::common::UsageError;
 
@@ -86,7 +86,7 @@ pub struct TimeAxisArg {
 impl TimeAxisArg {
     /// The axis for a board of time scale `time`; a refused one is a
     /// command-line error.
-    pub fn scale(&self, time: &anacomp::program::TimeScale) -> Result<render::AxisScale> {
+    pub fn scale(&self, time: &anacomp::machine::program::TimeScale) -> Result<render::AxisScale> {
         Ok(self.time_axis.scale(time).map_err(UsageError)?)
     }
 }

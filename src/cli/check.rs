@@ -1,4 +1,4 @@
-//! `anacomp check BOARD`: every meter three ways ([`anacomp::check`]: RK4,
+//! `anacomp check BOARD`: every meter three ways ([`anacomp::analysis::check`]: RK4,
 //! Lyapunov, the frequency domain), the text or the JSON, and the charts.
 //! Exit 3 if the run itself failed, 4 if the methods disagree by more than
 //! `--tolerance` or the check could not be made.
@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use anacomp::check;
+use anacomp::analysis::check;
 
 use super::args::{PanelArgs, parse_tolerance};
 use super::common::{

@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 
-use anacomp::board::{self, LoadedBoard, LoadedSheet};
-use anacomp::compiler::{self, Settings};
-use anacomp::diagnostics::{Problem, Problems};
+use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::diagnostics::{Problem, Problems};
+use anacomp::machine::profile::Profile;
+use anacomp::machine::program::Program;
 use anacomp::output;
-use anacomp::profile::Profile;
-use anacomp::program::Program;
-use anacomp::render;
+use anacomp::present::render;
 
 use super::args::{PanelArgs, parse_finite};
 

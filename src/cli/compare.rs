@@ -3,14 +3,14 @@
 //! `--machine`, `--seed`, `--step` and `--max-time` given), so reruns with
 //! other settings do not overwrite each other; `--compare OTHER.csv` reads
 //! a run written with `--csv` (its trace and `OTHER.readings.csv`, the
-//! format in [`anacomp::record`]).
+//! format in [`anacomp::present::record`]).
 
 use std::path::Path;
 
 use anyhow::Result;
 
 use anacomp::output;
-use anacomp::record::{self, Record, differences_text};
+use anacomp::present::record::{self, Record, differences_text};
 
 use super::args::MachineArg;
 use super::run::RunArgs;

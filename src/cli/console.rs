@@ -4,7 +4,7 @@
 //! names; otherwise the commands are read from stdin one line at a time,
 //! each echoed after `> ` before its reply, so a script's transcript reads
 //! like a session. The commands and their replies are
-//! [`anacomp::session::Session`]'s; this file only reads lines and prints.
+//! [`anacomp::console::session::Session`]'s; this file only reads lines and prints.
 //! Errors go to stderr as `error: …` (with the line number when scripted)
 //! and the session goes on; a script with any refused line exits 1 at its
 //! end.
@@ -23,7 +23,7 @@ use rustyline::history::DefaultHistory;
 use rustyline::validate::Validator;
 use rustyline::{CompletionType, Config, Context, Editor, Helper};
 
-use anacomp::session::{self, Reply, Session};
+use anacomp::console::session::{self, Reply, Session};
 
 /// The arguments of `anacomp console`.
 #[derive(Args, Debug)]

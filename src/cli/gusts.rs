@@ -1,5 +1,5 @@
 //! `anacomp gusts`: discrete ramp gusts (the RAE paper's Fig. 8) through
-//! [`anacomp::gusts::study`]: the table of peaks and `gusts.png`.
+//! [`anacomp::study::gusts::study`]: the table of peaks and `gusts.png`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::gusts;
+use anacomp::study::gusts;
 
 use super::common::{check_out, out_raw, write_png};
 use super::progress::spinner;

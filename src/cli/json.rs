@@ -8,12 +8,12 @@ use std::path::Path;
 
 use serde_json::{Value, json};
 
-use anacomp::bookkeeping::{self, Reading};
-use anacomp::check::CheckResult;
-use anacomp::engine::{Run, Stop};
-use anacomp::linear::ModeInfo;
-use anacomp::optimize::{Bound, Optimization, Optimum, Step};
-use anacomp::program::Program;
+use anacomp::analysis::check::CheckResult;
+use anacomp::analysis::linear::ModeInfo;
+use anacomp::machine::bookkeeping::{self, Reading};
+use anacomp::machine::engine::{Run, Stop};
+use anacomp::machine::program::Program;
+use anacomp::study::optimize::{Bound, Optimization, Optimum, Step};
 use anacomp::study::{Evaluation, GAINS, Objective, Status, Target};
 
 /// A number, or `null` if it is not finite.

@@ -6,7 +6,7 @@
 //! value parsers), `common` (exit codes, `UsageError`, the `out!` macros,
 //! loading, compiling, output checks, `write_png`) and `progress` (the
 //! spinner and bar). Results are formatted by the library
-//! ([`anacomp::readout`], [`anacomp::record`], the study modules); these
+//! ([`anacomp::present::readout`], [`anacomp::present::record`], the study modules); these
 //! files only parse, call and print.
 
 pub mod args;

@@ -1,5 +1,5 @@
 //! `anacomp optimize BOARD --pots SHEET`: minimise the objective over
-//! K1–K4 in the sheet's `search` ranges ([`anacomp::optimize`]: the
+//! K1–K4 in the sheet's `search` ranges ([`anacomp::study::optimize`]: the
 //! paper's seven-step procedure, then Nelder–Mead) and print the objective,
 //! the ranges, the procedure and the result (or the JSON). Exit 3 if no
 //! setting in the ranges settled without overload.
@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::optimize;
+use anacomp::study::optimize;
 use anacomp::study::{Objective, Ranges, Study};
 
 use super::common::{EXIT_RUN, UsageError, compile, default_source, load, out, out_raw};
@@ -70,7 +70,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
             super::json::optimize(&args.board, &args.pots, &p, &opt, from)
         );
     } else {
-        let names = anacomp::compiler::objective_names(&p.criteria, &p.meters);
+        let names = anacomp::machine::compiler::objective_names(&p.criteria, &p.meters);
         out!("objective: {}", opt.objective.definition());
         out!(
             "  chosen by {from}; --objective NAME for another of: {}",

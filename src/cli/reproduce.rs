@@ -1,7 +1,7 @@
 //! `anacomp reproduce` (the default command): re-run McClean (1960)
-//! through [`anacomp::report::reproduce`], render its charts in parallel,
+//! through [`anacomp::paper::report::reproduce`], render its charts in parallel,
 //! and write `report.md` with the computation's summary and timing table
-//! appended ([`anacomp::report::with_footer`]).
+//! appended ([`anacomp::paper::report::with_footer`]).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -9,9 +9,9 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::engine;
+use anacomp::machine::engine;
 use anacomp::output;
-use anacomp::render;
+use anacomp::present::render;
 
 use super::args::parse_threads;
 use super::common::{check_out, default_boards, out};
@@ -56,11 +56,11 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
     let start = std::time::Instant::now();
     let runs0 = engine::runs_so_far();
     let bar = spinner("re-running the paper (sweeps, optimisations, checks, studies)");
-    let repro = anacomp::report::reproduce(&args.boards).map_err(anyhow::Error::msg)?;
+    let repro = anacomp::paper::report::reproduce(&args.boards).map_err(anyhow::Error::msg)?;
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
     let runs = engine::runs_so_far() - runs0;
-    let summary = anacomp::report::summary(runs, seconds, rayon::current_num_threads());
+    let summary = anacomp::paper::report::summary(runs, seconds, rayon::current_num_threads());
     let rendered: Vec<(String, Vec<u8>)> = {
         use rayon::prelude::*;
         repro
@@ -73,7 +73,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
     for (stem, png) in &rendered {
         output::write_atomic(&args.out.join(format!("{stem}.png")), png)?;
     }
-    let report = anacomp::report::with_footer(&repro, &summary);
+    let report = anacomp::paper::report::with_footer(&repro, &summary);
     let path = args.out.join("report.md");
     output::write_atomic(&path, report.as_bytes())?;
     out!("{summary}");

@@ -1,5 +1,5 @@
 //! `anacomp run BOARD`: run a board until its meters settle (or its full
-//! length), print the readout ([`anacomp::readout::run_text`], or the JSON
+//! length), print the readout ([`anacomp::present::readout::run_text`], or the JSON
 //! with `--json`), compare with an earlier run (`--compare`), and write the
 //! strip chart and, with `--csv`, the trace and readings CSVs. Exit 3 when
 //! the run did not end as its board means to. `--watch` is
@@ -11,15 +11,15 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::bookkeeping;
-use anacomp::engine::{self, RunRequest, Stop};
+use anacomp::machine::bookkeeping;
+use anacomp::machine::engine::{self, RunRequest, Stop};
+use anacomp::machine::profile::Profile;
+use anacomp::machine::program::Program;
 use anacomp::output;
+use anacomp::present::readout;
+use anacomp::present::record::{self, Record, complete};
+use anacomp::present::render;
 use anacomp::present::{self, exact};
-use anacomp::profile::Profile;
-use anacomp::program::Program;
-use anacomp::readout;
-use anacomp::record::{self, Record, complete};
-use anacomp::render;
 
 use super::args::{PanelArgs, TimeAxisArg, parse_macsecs};
 use super::common::{EXIT_RUN, check_out, compile, compile_panel, load, out, out_raw, usage};
@@ -167,7 +167,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     }
     let mut written = Vec::new();
     if !args.no_plot {
-        let mut chart = anacomp::plots::run_chart(
+        let mut chart = anacomp::present::plots::run_chart(
             &program,
             &run,
             &readings,

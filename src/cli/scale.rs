@@ -1,6 +1,6 @@
 //! `anacomp scale BOARD --pots SHEET [--set K=V]… [--out NEW.ron]
 //! [--force]`: rescale a pot sheet as an operator did after an overload
-//! ([`anacomp::scale`]), print the peaks before and after, the groups'
+//! ([`anacomp::study::scale`]), print the peaks before and after, the groups'
 //! factors and every change, and write the new sheet (atomically, never
 //! over an existing file without `--force`). Exit codes as README: 1 for a
 //! bad file or a board that cannot be rescaled as patched, 2 for a bad
@@ -14,10 +14,10 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::board;
+use anacomp::machine::board;
 use anacomp::output;
 use anacomp::present::sig;
-use anacomp::scale::{self, Rescaled, ScaleError};
+use anacomp::study::scale::{self, Rescaled, ScaleError};
 
 /// The arguments of `anacomp scale`.
 #[derive(Args, Debug)]

@@ -1,5 +1,5 @@
 //! `anacomp show BOARD`: the board as an operator's setting sheet
-//! ([`anacomp::sheet`]), with the machine profile and, with `--loaded`,
+//! ([`anacomp::present::sheet`]), with the machine profile and, with `--loaded`,
 //! the dial settings that deliver each pot's ratio under load. The files'
 //! own problems still show; the command line's are refused (exit 2).
 
@@ -9,9 +9,9 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::compiler;
-use anacomp::diagnostics::Problems;
-use anacomp::sheet;
+use anacomp::machine::compiler;
+use anacomp::machine::diagnostics::Problems;
+use anacomp::present::sheet;
 
 use super::args::PanelArgs;
 use super::common::{command_line_share, load, out_raw, settings, usage};

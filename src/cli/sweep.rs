@@ -1,8 +1,8 @@
 //! `anacomp sweep BOARD --vary NAME=FROM:TO:STEP`: one parameter swept in
 //! parallel ([`anacomp::study::Study::sweep`]); the table
-//! ([`anacomp::readout::sweep_table`]) or the JSON, the CSV
-//! ([`anacomp::record::sweep_csv`]) and the chart
-//! ([`anacomp::plots::sweep_chart`]).
+//! ([`anacomp::present::readout::sweep_table`]) or the JSON, the CSV
+//! ([`anacomp::present::record::sweep_csv`]) and the chart
+//! ([`anacomp::present::plots::sweep_chart`]).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -11,9 +11,9 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use anacomp::output;
-use anacomp::plots;
-use anacomp::readout::{self, fixed_text};
-use anacomp::record;
+use anacomp::present::plots;
+use anacomp::present::readout::{self, fixed_text};
+use anacomp::present::record;
 use anacomp::study::{self, Objective, Study};
 
 use super::args::SettingArgs;

@@ -1,6 +1,6 @@
 //! `anacomp transient BOARD --vary NAME=V1,V2,…`: one run per value, each
 //! run's status printed, the traces overlaid on one chart
-//! ([`anacomp::plots::transient_chart`]). Every setting is compiled and
+//! ([`anacomp::present::plots::transient_chart`]). Every setting is compiled and
 //! checked before anything runs; exit 3 if a run diverged or overloaded.
 
 use std::path::PathBuf;
@@ -9,10 +9,10 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::engine;
-use anacomp::plots;
+use anacomp::machine::engine;
 use anacomp::present::exact;
-use anacomp::readout::fixed_text;
+use anacomp::present::plots;
+use anacomp::present::readout::fixed_text;
 use anacomp::study;
 
 use super::args::{SettingArgs, TimeAxisArg, parse_macsecs};
@@ -75,7 +75,7 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
         // A transient is meant to run its whole time without settling: it
         // fails only by diverging or overloading.
         let (text, severity) = plots::banner(p, &run);
-        let status = if severity == anacomp::render::Severity::Failure {
+        let status = if severity == anacomp::present::render::Severity::Failure {
             failed += 1;
             text.trim_end_matches("; readings invalid").to_string()
         } else {

@@ -1,7 +1,7 @@
 //! `anacomp turbulence BOARD`: many long random-turbulence runs of a
-//! noise-driven board ([`anacomp::turbulence::run`]), the table of mean
+//! noise-driven board ([`anacomp::study::turbulence::run`]), the table of mean
 //! squares with their intervals beside the exact and the paired
-//! exponential-gust values ([`anacomp::turbulence::text`]), and the strip
+//! exponential-gust values ([`anacomp::study::turbulence::text`]), and the strip
 //! and convergence charts.
 
 use std::path::PathBuf;
@@ -10,8 +10,8 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::board;
-use anacomp::turbulence::{self, TurbulenceError};
+use anacomp::machine::board;
+use anacomp::study::turbulence::{self, TurbulenceError};
 
 use super::args::{SettingArgs, parse_macsecs, parse_runs};
 use super::common::{UsageError, check_out, check_stem, load, out_raw, settings, write_png};

@@ -18,7 +18,7 @@ use std::time::Duration;
 use anyhow::Result;
 use notify::{Event, EventKind, RecursiveMode, Watcher};
 
-use anacomp::board;
+use anacomp::machine::board;
 
 use super::run::RunArgs;
 

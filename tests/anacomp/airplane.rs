@@ -1,9 +1,9 @@
 //! The airplane board (Figs. 6–9) against an exact solution of the paper's
 //! *physical* equations, computed in `exact.rs` without the board.
 
-use anacomp::board::{self, LoadedSheet};
-use anacomp::bookkeeping;
-use anacomp::engine::{self, Stop};
+use anacomp::machine::board::{self, LoadedSheet};
+use anacomp::machine::bookkeeping;
+use anacomp::machine::engine::{self, Stop};
 
 use crate::exact::{CRUISE, Flight, LANDING, airplane_exact};
 use crate::helpers::{airplane, assert_rel, load, root};

@@ -3,7 +3,7 @@
 //! y labels fitted to their panel, log ticks that do not crowd.
 
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
-use anacomp::render::{self, typeset};
+use anacomp::present::render::{self, typeset};
 use plotters::style::FontStyle;
 
 /// Noto Sans as the font file has it, independently of the renderer.
@@ -173,11 +173,11 @@ fn log_ticks_are_labelled_at_one_two_five_or_at_powers_of_ten() {
 mod time_axis {
     use std::path::Path;
 
-    use anacomp::board;
-    use anacomp::bookkeeping;
-    use anacomp::engine;
-    use anacomp::plots;
-    use anacomp::render::{self, TimeAxis};
+    use anacomp::machine::board;
+    use anacomp::machine::bookkeeping;
+    use anacomp::machine::engine;
+    use anacomp::present::plots;
+    use anacomp::present::render::{self, TimeAxis};
     use anacomp::study;
 
     use crate::helpers::{airplane, compile_text, root};
@@ -269,9 +269,9 @@ mod time_axis {
             Path::new("s.ron"),
         )
         .unwrap();
-        let p = anacomp::compiler::compile(
+        let p = anacomp::machine::compiler::compile(
             &b,
-            &anacomp::compiler::Settings {
+            &anacomp::machine::compiler::Settings {
                 sheet: Some(&s),
                 ..Default::default()
             },

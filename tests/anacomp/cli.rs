@@ -46,7 +46,7 @@ fn run_fig3_prints_the_reading_and_writes_a_png_of_the_stated_size() {
     let img = image::open(&png).expect("PNG decodes");
     assert_eq!(
         (img.width(), img.height()),
-        (1200, anacomp::render::chart_height(4))
+        (1200, anacomp::present::render::chart_height(4))
     );
     // Nothing but the PNG: no temporary files left behind.
     let names: Vec<_> = std::fs::read_dir(dir.path())

@@ -6,8 +6,8 @@
 
 use assert_cmd::Command;
 
-use anacomp::engine;
-use anacomp::record::{self, Kind, Record};
+use anacomp::machine::engine;
+use anacomp::present::record::{self, Kind, Record};
 
 use crate::helpers::{airplane, assert_rel, fig3_path, root};
 
@@ -212,7 +212,7 @@ fn a_record_reads_back_from_its_csvs() {
     let rec = Record::of_run("a", &p, &run);
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("a.csv");
-    std::fs::write(&csv, anacomp::render::trace_csv(&p, &run.trace)).unwrap();
+    std::fs::write(&csv, anacomp::present::render::trace_csv(&p, &run.trace)).unwrap();
     std::fs::write(record::readings_path(&csv), rec.readings_csv()).unwrap();
     assert_eq!(
         record::readings_path(&csv),

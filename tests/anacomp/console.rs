@@ -5,11 +5,11 @@
 
 use assert_cmd::Command;
 
-use anacomp::board;
-use anacomp::bookkeeping;
-use anacomp::compiler::{self, Settings};
-use anacomp::engine;
-use anacomp::session::{Session, nearest};
+use anacomp::console::session::{Session, nearest};
+use anacomp::machine::board;
+use anacomp::machine::bookkeeping;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::engine;
 
 use crate::helpers::{airplane, assert_rel, root};
 
@@ -180,7 +180,7 @@ fn a_script_sets_runs_compares_undoes_saves_and_survives_bad_lines() {
         },
     )
     .unwrap();
-    let pots = |p: &anacomp::program::Program| -> Vec<(String, f64)> {
+    let pots = |p: &anacomp::machine::program::Program| -> Vec<(String, f64)> {
         p.pots.iter().map(|(n, v, _)| (n.clone(), *v)).collect()
     };
     assert_eq!(pots(&from_saved), pots(&in_session));
@@ -250,7 +250,7 @@ fn keep_then_diff_by_name_and_against_a_file_written_by_run() {
     assert!(stdout.contains("channels  S_N\n"), "{stdout}");
     let img = image::open(out.join("airplane-cruise-console.png")).unwrap();
     // One panel charted after `plot S_N`.
-    assert_eq!(img.height(), anacomp::render::chart_height(1));
+    assert_eq!(img.height(), anacomp::present::render::chart_height(1));
 }
 
 #[test]

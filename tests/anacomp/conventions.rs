@@ -1,6 +1,6 @@
 //! Every component's sign and gain convention against hand-computed values.
 
-use anacomp::engine::Stop;
+use anacomp::machine::engine::Stop;
 
 use crate::helpers::{at_end, at_start, compile_text, run_text, small_board};
 
@@ -172,7 +172,7 @@ fn the_documented_example_board_gives_one_half() {
     let end = start + doc[start..].find("```").unwrap();
     let (p, r) = run_text(&doc[start..end]);
     assert!(matches!(r.stop, Stop::Settled { .. }), "{:?}", r.stop);
-    let reading = &anacomp::bookkeeping::readings(&p, &r.meters)[0];
+    let reading = &anacomp::machine::bookkeeping::readings(&p, &r.meters)[0];
     assert!(
         (reading.integral_square.unwrap() - 0.5).abs() < 1e-8,
         "{reading:?}"

@@ -204,18 +204,22 @@ fn exit_3_a_transient_that_overloads_and_its_status_per_run() {
     // the machine's ±100 V; K1 = 0 stays inside.
     let board = root().join("patchboards/airplane.ron");
     let sheet = root().join("patchboards/cruise.ron");
-    let b = anacomp::board::load_board(&board).unwrap();
-    let s = anacomp::board::load_sheet(&sheet).unwrap();
-    let p = anacomp::compiler::compile(
+    let b = anacomp::machine::board::load_board(&board).unwrap();
+    let s = anacomp::machine::board::load_sheet(&sheet).unwrap();
+    let p = anacomp::machine::compiler::compile(
         &b,
-        &anacomp::compiler::Settings {
+        &anacomp::machine::compiler::Settings {
             sheet: Some(&s),
             sets: vec![("K1".into(), 0.5)],
             ..Default::default()
         },
     )
     .unwrap();
-    assert!(anacomp::linear::Stability::of(&p).unstable_mode().is_some());
+    assert!(
+        anacomp::analysis::linear::Stability::of(&p)
+            .unstable_mode()
+            .is_some()
+    );
     let dir = tempfile::tempdir().unwrap();
     anacomp()
         .args([

@@ -1,7 +1,7 @@
 //! The Fig. 3 board against the exact solution of its physical equation.
 
-use anacomp::bookkeeping;
-use anacomp::engine::{self, Method, RunRequest, Stop};
+use anacomp::machine::bookkeeping;
+use anacomp::machine::engine::{self, Method, RunRequest, Stop};
 
 use crate::exact::{second_order_integral_square, second_order_x};
 use crate::helpers::{assert_rel, compile_with, fig3_path, load};
@@ -124,7 +124,7 @@ fn meter_overload_is_reported_with_amplifier_time_and_peak() {
 
 #[test]
 fn machine_modes_go_ic_op_hold_and_reset_restores_the_initial_conditions() {
-    use anacomp::engine::{Machine, Mode};
+    use anacomp::machine::engine::{Machine, Mode};
     let b = load(&fig3_path());
     let p = compile_with(&b, &[]).unwrap();
     let mut m = Machine::new(&p, &RunRequest::new(&p));

@@ -3,10 +3,10 @@
 //! search, run on the sheet as stated, must name the slipped element and
 //! its factor to within 1 %.
 
-use anacomp::board::{self, LoadedBoard, LoadedSheet};
-use anacomp::forensics::exact::Model;
-use anacomp::forensics::hypothesis::{self, Element};
-use anacomp::forensics::{self, Case};
+use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
+use anacomp::paper::forensics::exact::Model;
+use anacomp::paper::forensics::hypothesis::{self, Element};
+use anacomp::paper::forensics::{self, Case};
 use anacomp::paper::{self, Condition, PaperNumber};
 
 use crate::helpers::root;

@@ -1,4 +1,4 @@
-//! Discrete ramp gusts (`anacomp::gusts`, `patchboards/airplane_ramp.ron`)
+//! Discrete ramp gusts (`anacomp::study::gusts`, `patchboards/airplane_ramp.ron`)
 //! against solutions computed another way: the closed-form peak of a first-
 //! order lag in a ramp gust, and the airplane's physical equations
 //! (Eqs. 3.1, 4.1, `exact::airplane_rows`) driven by the ramp and solved by
@@ -6,8 +6,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use anacomp::board;
-use anacomp::gusts::{self, Condition, GustPoint};
+use anacomp::machine::board;
+use anacomp::study::gusts::{self, Condition, GustPoint};
 
 use crate::exact::{CRUISE, Flight, LANDING, airplane_rows};
 use crate::helpers::{assert_rel, compile_with, root};
@@ -289,6 +289,6 @@ fn no_amplifier_overloads_for_ramps_of_0_to_300_ft() {
     // The chart renders: six panels (three quantities, two conditions).
     let chart = gusts::chart(&s);
     assert_eq!(chart.panels.len(), 6);
-    let png = anacomp::render::render_png(&chart).unwrap();
+    let png = anacomp::present::render::render_png(&chart).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }

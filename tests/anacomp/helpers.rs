@@ -3,11 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anacomp::board::{self, LoadedBoard};
-use anacomp::compiler::{self, Settings};
-use anacomp::diagnostics::Problems;
-use anacomp::engine::{self, Run};
-use anacomp::program::Program;
+use anacomp::machine::board::{self, LoadedBoard};
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::diagnostics::Problems;
+use anacomp::machine::engine::{self, Run};
+use anacomp::machine::program::Program;
 
 /// The repository root.
 pub fn root() -> PathBuf {

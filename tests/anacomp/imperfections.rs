@@ -1,9 +1,9 @@
 //! The imperfection study: the ideal row is the exact solution, and each
 //! knob moves the numbers as its closed-form size says it can.
 
-use anacomp::board;
-use anacomp::imperfections::{self, QUANTITIES};
-use anacomp::linear::{LinearModel, exact_physical};
+use anacomp::analysis::linear::{LinearModel, exact_physical};
+use anacomp::machine::board;
+use anacomp::study::imperfections::{self, QUANTITIES};
 
 use crate::helpers::{airplane, assert_rel, root};
 

@@ -3,8 +3,8 @@
 //! exact Lyapunov values, check's three methods against each other and
 //! the closed form, optimize's optimum against a separate evaluation.
 
-use anacomp::board;
-use anacomp::linear::{LinearModel, exact_physical};
+use anacomp::analysis::linear::{LinearModel, exact_physical};
+use anacomp::machine::board;
 use anacomp::study::{Study, sets_of};
 
 use crate::helpers::root;

@@ -1,11 +1,11 @@
 //! Linear analysis checked method by method against closed forms, and
 //! against the RK4 runs of the shipped boards.
 
-use anacomp::bookkeeping;
-use anacomp::engine::{self, Stop};
-use anacomp::linear::{FrequencyModel, LinearModel, exact_physical};
-use anacomp::quadrature;
-use anacomp::spectrum::Spectrum;
+use anacomp::analysis::linear::{FrequencyModel, LinearModel, exact_physical};
+use anacomp::analysis::quadrature;
+use anacomp::analysis::spectrum::Spectrum;
+use anacomp::machine::bookkeeping;
+use anacomp::machine::engine::{self, Stop};
 
 use crate::exact::second_order_integral_square;
 use crate::helpers::{airplane, assert_rel, compile_with, fig3_path, load, run_text, small_board};

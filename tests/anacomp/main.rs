@@ -8,9 +8,14 @@ mod compare;
 mod console;
 mod conventions;
 mod exact;
+// The fuzz driver lives outside the library (it serves `examples/fuzz.rs`
+// and `fuzz/` too); the tests run a seeded slice of it.
 mod exit_codes;
 mod fig3;
 mod forensics;
+#[allow(dead_code)]
+#[path = "../../fuzz/driver.rs"]
+mod fuzz_driver;
 mod gusts;
 mod helpers;
 mod imperfections;

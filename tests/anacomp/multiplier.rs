@@ -3,8 +3,8 @@
 //! dynamics (where the stability test linearises and the exact analysis
 //! refuses).
 
-use anacomp::engine::{self, Folded, Method, RunRequest};
-use anacomp::linear::{LinearModel, Stability};
+use anacomp::analysis::linear::{LinearModel, Stability};
+use anacomp::machine::engine::{self, Folded, Method, RunRequest};
 
 use crate::helpers::{assert_rel, compile_text, root, run_text};
 
@@ -46,7 +46,7 @@ fn multiplier_product_metered_matches_the_closed_form() {
     );
     let (p, run) = run_text(&text);
     assert!(run.is_valid(), "{:?}", run.stop);
-    let r = anacomp::bookkeeping::readings(&p, &run.meters);
+    let r = anacomp::machine::bookkeeping::readings(&p, &run.meters);
     assert_rel(r[0].integral_square.unwrap(), exact, 1e-8, "∫(xy)² dτ");
     assert!(
         LinearModel::extract(&p).is_err(),
@@ -59,7 +59,7 @@ fn the_shipped_multiplier_example_reads_its_documented_value() {
     let b = crate::helpers::load(&root().join("patchboards/examples/multiplier.ron"));
     let p = crate::helpers::compile_with(&b, &[]).unwrap();
     let run = engine::run(&p);
-    let r = anacomp::bookkeeping::readings(&p, &run.meters);
+    let r = anacomp::machine::bookkeeping::readings(&p, &run.meters);
     assert_rel(
         r[0].integral_square.unwrap(),
         0.309405940594,

@@ -5,9 +5,9 @@
 
 use std::path::Path;
 
-use anacomp::board;
-use anacomp::compiler::{self, Settings};
-use anacomp::engine::{self, Stop};
+use anacomp::machine::board;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::engine::{self, Stop};
 
 use crate::helpers::{compile_text, root};
 

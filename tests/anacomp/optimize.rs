@@ -7,8 +7,8 @@
 use std::path::Path;
 use std::process::Command;
 
-use anacomp::board::{self, LoadedBoard, LoadedSheet};
-use anacomp::optimize::{self, Bound};
+use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
+use anacomp::study::optimize::{self, Bound};
 use anacomp::study::{Objective, Ranges, Study, sets_of};
 
 use crate::helpers::root;

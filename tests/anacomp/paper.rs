@@ -4,12 +4,12 @@
 
 use std::path::Path;
 
-use anacomp::board::{self, LoadedBoard, LoadedSheet};
-use anacomp::compiler::{self, Settings};
-use anacomp::forensics::exact::Model;
-use anacomp::forensics::hypothesis::{self, Element};
-use anacomp::forensics::machine::Machine;
-use anacomp::linear::{self, LinearModel, Stability};
+use anacomp::analysis::linear::{self, LinearModel, Stability};
+use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::paper::forensics::exact::Model;
+use anacomp::paper::forensics::hypothesis::{self, Element};
+use anacomp::paper::forensics::machine::Machine;
 use anacomp::paper::{self, Condition, Evaluator, Query};
 use anacomp::study::sets_of;
 
@@ -396,7 +396,7 @@ fn every_paper_number_of_a_flight_condition_has_a_counterpart() {
 #[test]
 fn the_report_tables_every_number_of_the_paper_from_the_data() {
     let dir = root().join("patchboards");
-    let r = anacomp::report::reproduce(&dir).expect("reproduces");
+    let r = anacomp::paper::report::reproduce(&dir).expect("reproduces");
     let md = &r.markdown;
     let start = md
         .find("Every number the paper reports")

@@ -5,11 +5,11 @@
 
 use std::sync::OnceLock;
 
-use anacomp::bookkeeping;
-use anacomp::engine;
-use anacomp::plots::{self, YScale};
-use anacomp::render::{self, Marker, Severity, Style};
-use anacomp::report::{self, Reproduction};
+use anacomp::machine::bookkeeping;
+use anacomp::machine::engine;
+use anacomp::paper::report::{self, Reproduction};
+use anacomp::present::plots::{self, YScale};
+use anacomp::present::render::{self, Marker, Severity, Style};
 use anacomp::study::{Evaluation, Status};
 use pulldown_cmark::{Event, Options, Parser, Tag, TagEnd};
 

@@ -4,11 +4,11 @@
 
 use std::path::Path;
 
-use anacomp::board;
-use anacomp::compiler::{self, Settings};
-use anacomp::engine::{self, RunRequest};
-use anacomp::profile::{PotLoading, Profile};
-use anacomp::program::Program;
+use anacomp::machine::board;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::engine::{self, RunRequest};
+use anacomp::machine::profile::{PotLoading, Profile};
+use anacomp::machine::program::Program;
 
 use crate::helpers::{airplane, assert_rel};
 
@@ -196,7 +196,7 @@ fn the_meter_is_read_to_its_resolution() {
         },
     );
     let run = engine::run(&p);
-    let r = anacomp::bookkeeping::readings(&p, &run.meters);
+    let r = anacomp::machine::bookkeeping::readings(&p, &run.meters);
     // −12.5 V exactly (x2 = 1/2): read as −12.5; the reading is a multiple of 0.1.
     assert!((r[0].volts / 0.1 - (r[0].volts / 0.1).round()).abs() < 1e-9);
     assert!((r[0].volts - run.meters[0]).abs() <= 0.05 + 1e-12);
@@ -270,7 +270,7 @@ fn the_loaded_pot_table_gives_the_dial_that_delivers_the_intended_ratio() {
         .into_iter()
         .map(|(k, (v, o))| (k, (v, o.describe(None))))
         .collect();
-    let text = anacomp::sheet::loaded_dials(&profile, &loads, &pots);
+    let text = anacomp::present::sheet::loaded_dials(&profile, &loads, &pots);
     // d(0.5) = 0.5/(1 + 0.3·0.25) = 0.465116; the dial for 0.5 solves d(k) = 0.5.
     let dial = Profile::dial_for(0.5, 0.3);
     assert!(text.contains("0.465116"), "{text}");

@@ -1,8 +1,8 @@
 //! Property tests: random linear boards run alike on both steppers, and the
 //! portable and AVX2 product kernels agree bit for bit at every width.
 
-use anacomp::engine::kernel::{Avx2, Kernel, UNROLLED, blocked};
-use anacomp::engine::{self, Method, RunRequest, Stop};
+use anacomp::machine::engine::kernel::{Avx2, Kernel, UNROLLED, blocked};
+use anacomp::machine::engine::{self, Method, RunRequest, Stop};
 use proptest::prelude::*;
 
 use crate::helpers::compile_text;

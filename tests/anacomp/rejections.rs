@@ -220,8 +220,8 @@ fn a_meter_chain_through_a_pot_that_feeds_itself_names_the_loop() {
 }
 
 mod names {
-    use anacomp::board;
-    use anacomp::compiler::{self, Settings};
+    use anacomp::machine::board;
+    use anacomp::machine::compiler::{self, Settings};
 
     use crate::helpers::root;
 
@@ -302,9 +302,9 @@ mod names {
 mod part_files {
     use std::path::Path;
 
-    use anacomp::board::{self, LoadedSheet};
-    use anacomp::compiler::{self, Settings};
-    use anacomp::diagnostics::Problems;
+    use anacomp::machine::board::{self, LoadedSheet};
+    use anacomp::machine::compiler::{self, Settings};
+    use anacomp::machine::diagnostics::Problems;
 
     use crate::helpers::root;
 

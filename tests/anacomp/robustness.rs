@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anacomp::board::{self, MAX_FILE_BYTES};
+use anacomp::machine::board::{self, MAX_FILE_BYTES};
 
 /// Line and column (1-based, columns in characters) of byte `offset` of
 /// `text`, counted here independently of the library.
@@ -359,11 +359,11 @@ mod charts {
     //! panels: each renders (no hang, no panic) to an image of the right
     //! size.
 
-    use anacomp::board;
-    use anacomp::compiler::{self, Settings};
-    use anacomp::engine::Trace;
-    use anacomp::plots;
-    use anacomp::render::{
+    use anacomp::machine::board;
+    use anacomp::machine::compiler::{self, Settings};
+    use anacomp::machine::engine::Trace;
+    use anacomp::present::plots;
+    use anacomp::present::render::{
         self, Chart, MAX_PANELS, MAX_TEXT_CHARS, PANEL_HEIGHT, Panel, Series, Style, TITLE_HEIGHT,
         WIDTH,
     };
@@ -760,8 +760,8 @@ mod outputs {
 mod fuzzing {
     //! A seeded slice of the fuzz driver: no panic, and every stage reached.
 
-    use anacomp::board;
-    use anacomp::fuzz::{self, Fuzzer, Outcome, Summary};
+    use crate::fuzz_driver::{self as fuzz, Fuzzer, Outcome, Summary};
+    use anacomp::machine::board;
 
     use crate::helpers::{fig3_path, root};
 
@@ -813,7 +813,7 @@ mod fuzzing {
             meters: [(name: "m", integrator: "M")],
         )"#;
         let b = board::parse_board(text, std::path::Path::new("hang.ron")).unwrap();
-        let e = anacomp::compiler::compile(&b, &Default::default()).unwrap_err();
+        let e = anacomp::machine::compiler::compile(&b, &Default::default()).unwrap_err();
         assert!(e.to_string().contains("runs in a loop: P ← P"), "{e}");
         // The same past the squarer: two inverters feeding each other.
         let text = r#"Board(
@@ -824,19 +824,19 @@ mod fuzzing {
             meters: [(name: "m", integrator: "M")],
         )"#;
         let b = board::parse_board(text, std::path::Path::new("hang.ron")).unwrap();
-        assert!(anacomp::compiler::compile(&b, &Default::default()).is_err());
+        assert!(anacomp::machine::compiler::compile(&b, &Default::default()).is_err());
     }
 
     #[test]
     fn the_budget_caps_steps_and_samples() {
         let b = board::load_board(&fig3_path()).unwrap();
-        let p = anacomp::compiler::compile(&b, &Default::default()).unwrap();
+        let p = anacomp::machine::compiler::compile(&b, &Default::default()).unwrap();
         let mut request = fuzz::budget(&p);
         assert_eq!(request.options.max_steps, fuzz::BUDGET_STEPS);
         request.options.max_steps = 1_000;
         request.options.settle_window = 1e9;
         request.options.record_interval = request.options.step;
-        let run = anacomp::engine::run_with(&p, &request);
+        let run = anacomp::machine::engine::run_with(&p, &request);
         assert_eq!(run.stats.steps, 1_000, "the cap stops the run");
         assert!(run.trace.times.len() <= fuzz::BUDGET_SAMPLES);
     }

@@ -1,4 +1,4 @@
-//! Operator rescaling (`anacomp::scale`, `anacomp scale`): the rescaled
+//! Operator rescaling (`anacomp::study::scale`, `anacomp scale`): the rescaled
 //! sheet gives the same physical results as the original (and as the exact
 //! Lyapunov values), every pot fits 0…1 and every amplifier peaks inside
 //! ±100 V; a small board gets the factors computed by hand; a board that
@@ -9,12 +9,12 @@ use std::path::{Path, PathBuf};
 
 use assert_cmd::Command;
 
-use anacomp::board::{self, LoadedBoard, LoadedSheet};
-use anacomp::bookkeeping;
-use anacomp::engine::{self, RunRequest, Stop};
-use anacomp::linear::{LinearModel, exact_physical};
-use anacomp::program::Program;
-use anacomp::scale::{self, Item, Rescaled, ScaleError};
+use anacomp::analysis::linear::{LinearModel, exact_physical};
+use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
+use anacomp::machine::bookkeeping;
+use anacomp::machine::engine::{self, RunRequest, Stop};
+use anacomp::machine::program::Program;
+use anacomp::study::scale::{self, Item, Rescaled, ScaleError};
 use anacomp::study::{Evaluation, Status, Study};
 
 use crate::helpers::{assert_rel, load, root};

@@ -4,10 +4,10 @@
 
 use std::f64::consts::PI;
 
-use anacomp::bookkeeping;
-use anacomp::engine::{Run, RunRequest, Stop, run_with};
-use anacomp::linear::LinearModel;
-use anacomp::program::Program;
+use anacomp::analysis::linear::LinearModel;
+use anacomp::machine::bookkeeping;
+use anacomp::machine::engine::{Run, RunRequest, Stop, run_with};
+use anacomp::machine::program::Program;
 
 use crate::helpers::{
     assert_rel, channel, compile_text, compile_with, load, root, run_text, small_board,
@@ -260,7 +260,7 @@ fn the_ramp_gust_peak_and_integral_square_on_a_first_order_lag() {
     let a = u / l;
     let b = load(&root().join("patchboards/examples/ramp_gust.ron"));
     let p = compile_with(&b, &[]).unwrap();
-    let r = anacomp::engine::run(&p);
+    let r = anacomp::machine::engine::run(&p);
     assert!(r.is_valid(), "{:?} {:?}", r.stop, r.overloads);
     let e_of = |t: f64| {
         if t <= l {

@@ -7,9 +7,9 @@
 
 use std::f64::consts::PI;
 
-use anacomp::engine::{self, Run, RunRequest};
-use anacomp::linear::LinearModel;
-use anacomp::program::Program;
+use anacomp::analysis::linear::LinearModel;
+use anacomp::machine::engine::{self, Run, RunRequest};
+use anacomp::machine::program::Program;
 
 use crate::helpers::{compile_text, compile_with, load, root, small_board};
 

@@ -1,4 +1,4 @@
-//! Random turbulence on the machine (`anacomp::turbulence`): Etkin's theorem
+//! Random turbulence on the machine (`anacomp::study::turbulence`): Etkin's theorem
 //! by experiment on the Fig. 3 board, against the closed form; the exact
 //! expectations of the noise-driven boards against closed forms and the
 //! paper's physical equations; seeds; the Student-t points; refusals; and
@@ -6,12 +6,12 @@
 
 use std::path::Path;
 
-use anacomp::board::{self, LoadedBoard, LoadedSheet};
-use anacomp::compiler::{self, Settings};
-use anacomp::linear::{FrequencyModel, LinearModel};
-use anacomp::render;
-use anacomp::spectrum::Spectrum;
-use anacomp::turbulence::{self, Request, TurbulenceError, plots, student_t_quantile};
+use anacomp::analysis::linear::{FrequencyModel, LinearModel};
+use anacomp::analysis::spectrum::Spectrum;
+use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::present::render;
+use anacomp::study::turbulence::{self, Request, TurbulenceError, plots, student_t_quantile};
 
 use crate::exact::{CRUISE, Flight, LANDING, airplane_exact, second_order_integral_square};
 use crate::helpers::{assert_rel, load, root};
@@ -249,8 +249,8 @@ fn a_seed_reproduces_its_runs_bit_for_bit() {
     let seeded = turbulence::seeded(&b, 8);
     let p = compiler::compile(&seeded, &Settings::default()).unwrap();
     assert_eq!(
-        anacomp::engine::run_with(&p, &{
-            let mut r = anacomp::engine::RunRequest::new(&p);
+        anacomp::machine::engine::run_with(&p, &{
+            let mut r = anacomp::machine::engine::RunRequest::new(&p);
             r.options.max_time = c.strip.times.last().copied().unwrap();
             r.options.settle_window = 1e6;
             r

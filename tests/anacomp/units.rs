@@ -2,14 +2,14 @@
 //! every combined unit, so a run, its readings CSV, a sweep and the charts
 //! spell a unit alike.
 
-use anacomp::board;
-use anacomp::bookkeeping;
-use anacomp::compiler::{self, Settings};
-use anacomp::engine;
-use anacomp::plots;
+use anacomp::machine::board;
+use anacomp::machine::bookkeeping;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::engine;
+use anacomp::present::plots;
+use anacomp::present::record::{Kind, Record};
+use anacomp::present::render;
 use anacomp::present::{labelled, unit, volts_per};
-use anacomp::record::{Kind, Record};
-use anacomp::render;
 use anacomp::study::{Evaluation, Status};
 
 use crate::helpers::root;

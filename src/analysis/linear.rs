@@ -1,0 +1,576 @@
+//! Linear analysis of a compiled board: the state-space model of its linear
+//! part, its modes, the exact integral squares the RK4 run converges to
+//! (Lyapunov equation), and the frequency-domain method of the RAE paper
+//! (transfer functions, `∫|G|²Φ dω`, zero crossings `N0`, step-gust response
+//! by Fourier integral and Duhamel's integral).
+//!
+//! Everything here works from the [`Program`]: the same rows the engine
+//! integrates, never the file.
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+use crate::analysis::quadrature;
+use crate::analysis::spectrum::Spectrum;
+use crate::machine::bookkeeping;
+use crate::machine::program::{Link, Program, Row, Term};
+
+/// Why a board has no linear model of the kind asked for.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinearError {
+    /// A nonlinear element feeds the dynamics (not only meters): the state
+    /// fed, the element's kind and its name.
+    #[error(
+        "`{0}` feeds the board's dynamics through a {1} (`{2}`): the board is not linear, so it has no exact linear analysis"
+    )]
+    Nonlinear(String, &'static str, String),
+    /// The reference feeds the dynamics directly: integral squares grow without bound.
+    #[error(
+        "`{0}` is driven by the reference: a constant input makes every integral square grow without bound"
+    )]
+    ConstantInput(String),
+    /// A meter integrates more than squares.
+    #[error("meter `{0}` integrates more than a squarer's output")]
+    NotAMeter(String),
+    /// No exponential generator drives the board.
+    #[error(
+        "no input generator found: the frequency-domain method needs one integrator with only its own feedback (the gust generator of Fig. 3) driving the rest"
+    )]
+    NoGenerator,
+    /// The plant does not start from rest.
+    #[error(
+        "`{0}` starts from {1} V: the frequency-domain method needs every state but the generator to start from 0"
+    )]
+    NotAtRest(String, f64),
+}
+
+/// The linear part of a board: `ż = A z` over the active states (machine
+/// time, per macsec), from `z0`, with each meter reading
+/// `Σ wₖ/E_ref ∫ (lₖ·z)² dτ`.
+#[derive(Debug, Clone)]
+pub struct LinearModel {
+    /// Program state index of each entry of `z`.
+    pub states: Vec<usize>,
+    /// Dynamics, per macsec.
+    pub a: DMatrix<f64>,
+    /// Initial state, volts.
+    pub z0: DVector<f64>,
+    /// Per meter (in [`Program::meters`] order): `(weight, l_a, l_b)` of
+    /// each product `weight · (l_a·z)(l_b·z)` it integrates (a squarer:
+    /// `l_a = l_b`, weight over `E_ref`).
+    pub meters: Vec<Vec<MeterTerm>>,
+    /// Problem-time units per macsec (to report modes in problem time).
+    pub problem_per_macsec: f64,
+}
+
+/// One product a meter integrates: `weight · (l_a·z)(l_b·z)`.
+pub type MeterTerm = (f64, DVector<f64>, DVector<f64>);
+
+/// Relative distance from the imaginary axis within which a mode counts as
+/// marginal (neither growing nor decaying, to rounding).
+pub const MARGINAL: f64 = 1e-9;
+
+/// One mode of the board's dynamics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeInfo {
+    /// Eigenvalue per unit of problem time.
+    pub lambda: Complex<f64>,
+    /// Natural frequency `|λ|`, rad per unit problem time.
+    pub omega: f64,
+    /// Damping ratio `−Re λ / |λ|`.
+    pub zeta: f64,
+}
+
+impl ModeInfo {
+    /// Whether the mode decays (faster than rounding: a mode within
+    /// 1e-9 of the imaginary axis, relative to its size, is marginal).
+    pub fn is_stable(&self) -> bool {
+        self.lambda.re < -MARGINAL * (1.0 + self.omega)
+    }
+
+    /// Whether the mode neither grows nor decays, to rounding.
+    pub fn is_marginal(&self) -> bool {
+        self.lambda.re.abs() <= MARGINAL * (1.0 + self.omega)
+    }
+}
+
+impl LinearModel {
+    /// Extracts the linear model; refuses boards with other nonlinearities
+    /// in their dynamics or with constant inputs.
+    pub fn extract(p: &Program) -> Result<Self, LinearError> {
+        let n = p.n_states();
+        let name = |j: usize| p.components[p.state_owner[j]].name.clone();
+        let nonlinear = |fed: String, b: usize| {
+            let c = p.owner_of(b).map(|c| &p.components[c]);
+            LinearError::Nonlinear(
+                fed,
+                c.map_or("nonlinear element", |c| c.kind),
+                c.map_or(String::new(), |c| c.name.clone()),
+            )
+        };
+        let passive = p.passive_states();
+        let states: Vec<usize> = (0..n).filter(|j| !passive.contains(j)).collect();
+        for &j in &states {
+            if let Some(&(b, _)) = p.derivatives[j].0.iter().find(|&&(b, _)| b > n) {
+                return Err(nonlinear(name(j), b));
+            }
+        }
+        for &j in &states {
+            if p.derivatives[j].coef(n) != 0.0 {
+                return Err(LinearError::ConstantInput(name(j)));
+            }
+        }
+        let m = states.len();
+        let pos = |b: usize| states.iter().position(|&j| j == b);
+        let to_vec = |row: &Row| {
+            let mut v = DVector::zeros(m);
+            for &(b, c) in &row.0 {
+                if let Some(i) = pos(b) {
+                    v[i] += c;
+                }
+            }
+            v
+        };
+        let mut a = DMatrix::zeros(m, m);
+        for (r, &j) in states.iter().enumerate() {
+            a.set_row(r, &to_vec(&p.derivatives[j]).transpose());
+        }
+        let z0 = DVector::from_iterator(m, states.iter().map(|&j| p.ic[j]));
+        let mut meters = Vec::new();
+        for meter in &p.meters {
+            let mut terms = Vec::new();
+            for &(b, w) in &p.derivatives[meter.state].0 {
+                // Each entry must be a product of rows over the states alone.
+                let Some(Term::Nonlinear { op, inputs, .. }) = p.basis.get(b) else {
+                    return Err(LinearError::NotAMeter(meter.name.clone()));
+                };
+                let Some(prod) = op.product() else {
+                    return Err(LinearError::NotAMeter(meter.name.clone()));
+                };
+                if let Some(&(e, _)) = inputs.iter().flat_map(|r| &r.0).find(|&&(e, _)| e >= n) {
+                    if e == n {
+                        return Err(LinearError::ConstantInput(meter.name.clone()));
+                    }
+                    return Err(nonlinear(meter.name.clone(), e));
+                }
+                terms.push((
+                    w * prod.scale,
+                    to_vec(&inputs[prod.a]),
+                    to_vec(&inputs[prod.b]),
+                ));
+            }
+            meters.push(terms);
+        }
+        Ok(Self {
+            states,
+            a,
+            z0,
+            meters,
+            problem_per_macsec: p.time.problem_per_macsec,
+        })
+    }
+
+    /// Eigenvalues of `A`, per macsec.
+    pub fn eigenvalues(&self) -> Vec<Complex<f64>> {
+        if self.a.nrows() == 0 {
+            return Vec::new();
+        }
+        self.a.complex_eigenvalues().iter().copied().collect()
+    }
+
+    /// The modes in problem time, least stable first.
+    pub fn modes(&self) -> Vec<ModeInfo> {
+        let mut m: Vec<ModeInfo> = self
+            .eigenvalues()
+            .into_iter()
+            .filter(|l| l.im >= 0.0)
+            .map(|l| {
+                let lambda = l / self.problem_per_macsec;
+                let omega = lambda.norm();
+                ModeInfo {
+                    lambda,
+                    omega,
+                    zeta: if omega > 0.0 { -lambda.re / omega } else { 1.0 },
+                }
+            })
+            .collect();
+        m.sort_by(|a, b| b.lambda.re.total_cmp(&a.lambda.re));
+        m
+    }
+
+    /// The least stable mode if any mode fails to decay.
+    pub fn unstable_mode(&self) -> Option<ModeInfo> {
+        self.modes().into_iter().find(|m| !m.is_stable())
+    }
+
+    /// `∫₀^∞ (l·z)² dτ` by the Lyapunov equation `AᵀP + PA = −lᵀl`, solved
+    /// as a Kronecker-product linear system; `None` if `A` is not stable.
+    pub fn integral_square(&self, l: &DVector<f64>) -> Option<f64> {
+        self.integral_product(l, l)
+    }
+
+    /// `∫₀^∞ (l_a·z)(l_b·z) dτ` by the Lyapunov equation with the
+    /// symmetric weight `(l_a l_bᵀ + l_b l_aᵀ)/2`; `None` if `A` is not
+    /// stable.
+    pub fn integral_product(&self, la: &DVector<f64>, lb: &DVector<f64>) -> Option<f64> {
+        if self.unstable_mode().is_some() {
+            return None;
+        }
+        let n = self.a.nrows();
+        let id = DMatrix::<f64>::identity(n, n);
+        let at = self.a.transpose();
+        let k = id.kronecker(&at) + at.kronecker(&id);
+        let q = if la == lb {
+            la * la.transpose()
+        } else {
+            (la * lb.transpose() + lb * la.transpose()) * 0.5
+        };
+        let rhs = -DVector::from_column_slice(q.as_slice());
+        let p = k.lu().solve(&rhs)?;
+        let p = DMatrix::from_column_slice(n, n, p.as_slice());
+        Some((self.z0.transpose() * p * &self.z0)[(0, 0)])
+    }
+
+    /// The exact meter voltages the RK4 run converges to; `None` if unstable.
+    pub fn exact_meters(&self) -> Option<Vec<f64>> {
+        self.meters
+            .iter()
+            .map(|terms| {
+                terms
+                    .iter()
+                    .map(|(w, la, lb)| Some(w * self.integral_product(la, lb)?))
+                    .sum()
+            })
+            .collect()
+    }
+}
+
+/// The eigenvalue stability test of a board's dynamics: exact where the
+/// dynamics are linear, and otherwise linearised about the initial
+/// operating point (the states at τ = 0), which the test says.
+#[derive(Debug, Clone)]
+pub struct Stability {
+    /// `ż = A z` over the states the dynamics use (no meters).
+    pub model: LinearModel,
+    /// Whether `A` is a linearisation (a nonlinear element whose output
+    /// depends on the states is in the dynamics).
+    pub linearised: bool,
+}
+
+impl Stability {
+    /// The dynamics' Jacobian at the initial conditions. Sources that
+    /// depend only on time (noise, time base) drive the dynamics but do not
+    /// change `A`.
+    pub fn of(p: &Program) -> Self {
+        let passive = p.passive_states();
+        let states: Vec<usize> = (0..p.n_states()).filter(|j| !passive.contains(j)).collect();
+        let jac = p.basis_jacobian(&p.ic);
+        let m = states.len();
+        let a = DMatrix::from_fn(m, m, |r, c| {
+            p.derivatives[states[r]]
+                .0
+                .iter()
+                .map(|&(b, w)| w * jac[b][states[c]])
+                .sum()
+        });
+        // Terms that depend on the states, directly or through earlier ones
+        // (sources, and what only shapes them such as a limited ramp, do not).
+        let n = p.n_states();
+        let mut on_states = vec![false; p.basis_len()];
+        on_states[..n].iter_mut().for_each(|d| *d = true);
+        for (b, _, inputs) in p.nonlinear() {
+            on_states[b] = inputs.iter().flat_map(|r| &r.0).any(|&(e, _)| on_states[e]);
+        }
+        let linearised = p.nonlinear_in_dynamics().iter().any(|&b| on_states[b]);
+        Self {
+            model: LinearModel {
+                z0: DVector::from_iterator(m, states.iter().map(|&j| p.ic[j])),
+                states,
+                a,
+                meters: Vec::new(),
+                problem_per_macsec: p.time.problem_per_macsec,
+            },
+            linearised,
+        }
+    }
+
+    /// The least stable mode if any mode fails to decay.
+    pub fn unstable_mode(&self) -> Option<ModeInfo> {
+        self.model.unstable_mode()
+    }
+
+    /// `""`, or a note that the modes are those of the linearisation.
+    pub fn qualifier(&self) -> &'static str {
+        if self.linearised {
+            " (linearised about the initial operating point, τ = 0)"
+        } else {
+            ""
+        }
+    }
+}
+
+/// The board as a plant driven by its exponential generator: the
+/// frequency-domain view of the second source.
+#[derive(Debug, Clone)]
+pub struct FrequencyModel {
+    /// Plant dynamics (generator removed), per macsec.
+    a: DMatrix<f64>,
+    /// Generator → plant column.
+    b: DVector<f64>,
+    /// Per meter: squarer input row over the plant, feedthrough from the
+    /// generator, and volts-to-physical factor of the metered variable.
+    outputs: Vec<(DVector<f64>, f64, f64)>,
+    /// Generator decay rate, per macsec.
+    pub rate: f64,
+    /// Generator initial voltage.
+    pub amplitude_volts: f64,
+    /// Generator volts per physical unit of the input (gust angle).
+    pub input_scale: f64,
+    /// Name of the input variable.
+    pub input_name: String,
+    /// Problem-time units per macsec.
+    pub k: f64,
+}
+
+impl FrequencyModel {
+    /// Splits the board into generator and plant.
+    pub fn new(p: &Program, lin: &LinearModel) -> Result<Self, LinearError> {
+        let m = lin.states.len();
+        let g = (0..m)
+            .find(|&i| {
+                let row = lin.a.row(i);
+                row[i] < 0.0
+                    && (0..m).all(|j| j == i || row[j] == 0.0)
+                    && (0..m).any(|r| r != i && lin.a[(r, i)] != 0.0)
+            })
+            .ok_or(LinearError::NoGenerator)?;
+        for i in (0..m).filter(|&i| i != g) {
+            if lin.z0[i] != 0.0 {
+                let name = p.components[p.state_owner[lin.states[i]]].name.clone();
+                return Err(LinearError::NotAtRest(name, lin.z0[i]));
+            }
+        }
+        let plant: Vec<usize> = (0..m).filter(|&i| i != g).collect();
+        let a = DMatrix::from_fn(plant.len(), plant.len(), |r, c| lin.a[(plant[r], plant[c])]);
+        let b = DVector::from_iterator(plant.len(), plant.iter().map(|&r| lin.a[(r, g)]));
+        let gen_component = p.state_owner[lin.states[g]];
+        let (input_scale, input_name) = p
+            .variable_at(gen_component)
+            .map_or((1.0, p.components[gen_component].name.clone()), |v| {
+                (v.volts_per_unit, v.name.clone())
+            });
+        let mut outputs = Vec::new();
+        for meter in &p.meters {
+            let Some(b) = p.components[meter.squarer_component].term else {
+                return Err(LinearError::NotAMeter(meter.name.clone()));
+            };
+            let row = lin_row(p, lin, b);
+            let l = DVector::from_iterator(plant.len(), plant.iter().map(|&i| row[i]));
+            let var = &p.variables[meter.variable];
+            let mut gain = var.volts_per_unit;
+            for link in &meter.before_squarer {
+                match link {
+                    Link::Pot { setting, .. } => gain *= setting,
+                    Link::Inverter(_) => gain = -gain,
+                    _ => {}
+                }
+            }
+            outputs.push((l, row[g], 1.0 / gain));
+        }
+        Ok(Self {
+            a,
+            b,
+            outputs,
+            rate: -lin.a[(g, g)],
+            amplitude_volts: lin.z0[g],
+            input_scale,
+            input_name,
+            k: p.time.problem_per_macsec,
+        })
+    }
+
+    /// Transfer function from the input variable to meter `i`'s variable,
+    /// both physical, at `ω` rad per unit problem time.
+    pub fn transfer(&self, i: usize, omega: f64) -> Complex<f64> {
+        let (l, d, to_phys) = &self.outputs[i];
+        let s = Complex::new(0.0, omega * self.k);
+        let n = self.a.nrows();
+        let m = DMatrix::from_fn(n, n, |r, c| {
+            let diag = if r == c { s } else { Complex::new(0.0, 0.0) };
+            diag - Complex::new(self.a[(r, c)], 0.0)
+        });
+        let b = self.b.map(|v| Complex::new(v, 0.0));
+        let x = m
+            .lu()
+            .solve(&b)
+            .unwrap_or_else(|| DVector::from_element(n, Complex::new(f64::NAN, 0.0)));
+        let g: Complex<f64> = l
+            .iter()
+            .zip(x.iter())
+            .map(|(li, xi)| xi * *li)
+            .sum::<Complex<f64>>()
+            + d;
+        g * self.input_scale * to_phys
+    }
+
+    /// The high-frequency limit of [`FrequencyModel::transfer`] (feedthrough).
+    pub fn feedthrough(&self, i: usize) -> f64 {
+        let (_, d, to_phys) = &self.outputs[i];
+        d * self.input_scale * to_phys
+    }
+
+    /// The one-sided spectrum equivalent (Etkin, `|F|² = 2πΦ`) to the board's
+    /// own exponential input.
+    pub fn exponential_spectrum(&self) -> Spectrum {
+        Spectrum::Exponential {
+            amplitude: self.amplitude_volts / self.input_scale,
+            rate: self.rate / self.k,
+        }
+    }
+
+    /// Mean square of meter `i`'s variable in turbulence of spectrum `phi`:
+    /// `∫₀^∞ |G|² Φ dω` (second source Eq. 8, one-sided).
+    pub fn mean_square(&self, i: usize, phi: &Spectrum) -> f64 {
+        let (lo, hi) = self.scales();
+        quadrature::integrate_0_inf(&|w| self.transfer(i, w).norm_sqr() * phi.density(w), lo, hi)
+    }
+
+    /// Zero crossings with positive slope per unit problem time (second
+    /// source Eq. 9); `None` when `∫ω²Φ_rr dω` diverges (the response
+    /// spectrum falls off no faster than `ω⁻³`).
+    pub fn zero_crossings(&self, i: usize, phi: &Spectrum) -> Option<f64> {
+        let rr = |w: f64| self.transfer(i, w).norm_sqr() * phi.density(w);
+        let (lo, hi) = self.scales();
+        let big = 1e4 * hi;
+        let slope = (rr(2.0 * big) / rr(big)).log2();
+        if slope.is_nan() || slope >= -3.4 {
+            return None;
+        }
+        let m2 = quadrature::integrate_0_inf(&|w| w * w * rr(w), lo, hi);
+        let s2 = self.mean_square(i, phi);
+        Some(m2.sqrt() / (2.0 * std::f64::consts::PI * s2.sqrt()))
+    }
+
+    /// The smallest and largest characteristic frequencies (rad per unit
+    /// problem time): the generator's rate and the plant's modes.
+    fn scales(&self) -> (f64, f64) {
+        let b = self.rate / self.k;
+        let (mut lo, mut hi) = (b, b);
+        if self.a.nrows() > 0 {
+            for l in self.a.complex_eigenvalues().iter() {
+                let w = l.norm() / self.k;
+                if w > 0.0 {
+                    lo = lo.min(w);
+                    hi = hi.max(w);
+                }
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Response of meter `i`'s variable to a unit step of the input, by the
+    /// Fourier sine integral (second source Eq. A8):
+    /// `r₁(t) = (2/π) ∫₀^∞ Re T(ω) sin(ωt)/ω dω`.
+    ///
+    /// To make the integral converge fast, the part of `Re T` that decays
+    /// slowly is taken out in closed form: with `D = T(∞)`, `c = T(0) − D`
+    /// and a corner `ω_c`, `Re T − D − c/(1 + (ω/ω_c)²)` vanishes at 0 and
+    /// falls as `ω⁻²`, and the part taken out integrates to
+    /// `D + c (1 − e^(−ω_c t))`. The rest is integrated by Filon's method
+    /// (piecewise-linear in `ω`, exact in `sin ωt`) on a logarithmic grid of
+    /// 200 points per decade, so the accuracy does not depend on `t`.
+    pub fn step_response(&self, i: usize, times: &[f64]) -> Vec<f64> {
+        let d = self.feedthrough(i);
+        let c = self.transfer(i, 0.0).re - d;
+        let (lo, hi) = self.scales();
+        let wc = hi;
+        let (w_min, w_max) = (lo / 1000.0, hi * 1000.0);
+        let decades = (w_max / w_min).log10();
+        let n = (200.0 * decades).ceil() as usize;
+        let mut grid = vec![0.0];
+        grid.extend((0..=n).map(|k| w_min * 10f64.powf(decades * k as f64 / n as f64)));
+        let g: Vec<f64> = grid
+            .iter()
+            .map(|&w| {
+                if w == 0.0 {
+                    0.0
+                } else {
+                    (self.transfer(i, w).re - d - c / (1.0 + (w / wc).powi(2))) / w
+                }
+            })
+            .collect();
+        times
+            .iter()
+            .map(|&t| {
+                if t <= 0.0 {
+                    return d;
+                }
+                let mut s = 0.0;
+                for k in 0..grid.len() - 1 {
+                    let (a, b) = (grid[k], grid[k + 1]);
+                    let (ga, gb) = (g[k], g[k + 1]);
+                    let slope = (gb - ga) / (b - a);
+                    let (sa, ca) = (a * t).sin_cos();
+                    let (sb, cb) = (b * t).sin_cos();
+                    s += -(gb * cb - ga * ca) / t + slope * (sb - sa) / (t * t);
+                }
+                d + c * (1.0 - (-wc * t).exp()) + 2.0 / std::f64::consts::PI * s
+            })
+            .collect()
+    }
+
+    /// Response to the board's own exponential input by Duhamel's integral
+    /// (second source Eq. 10), `r(t) = r₁(t) w(0) + ∫₀^t r₁(t − τ) w'(τ) dτ`,
+    /// by the trapezoid rule on the uniform grid `times` (problem time, from
+    /// 0) refined twice.
+    pub fn exponential_response(&self, i: usize, times: &[f64]) -> Vec<f64> {
+        const REFINE: usize = 2;
+        let dt = if times.len() > 1 {
+            (times[1] - times[0]) / REFINE as f64
+        } else {
+            0.0
+        };
+        let fine: Vec<f64> = (0..(times.len().max(1) - 1) * REFINE + 1)
+            .map(|k| k as f64 * dt)
+            .collect();
+        let r1 = self.step_response(i, &fine);
+        let w0 = self.amplitude_volts / self.input_scale;
+        let b = self.rate / self.k;
+        let dw: Vec<f64> = fine.iter().map(|&t| -b * w0 * (-b * t).exp()).collect();
+        (0..times.len())
+            .map(|j| {
+                let jf = j * REFINE;
+                let mut s = 0.0;
+                for m in 0..=jf {
+                    let c = if m == 0 || m == jf { 0.5 } else { 1.0 };
+                    s += c * r1[jf - m] * dw[m];
+                }
+                r1[jf] * w0 + s * dt
+            })
+            .collect()
+    }
+}
+
+/// The (first) input row of the nonlinear term at basis entry `b` over the
+/// model's states.
+fn lin_row(p: &Program, lin: &LinearModel, b: usize) -> DVector<f64> {
+    let mut v = DVector::zeros(lin.states.len());
+    if let Some(Term::Nonlinear { inputs, .. }) = p.basis.get(b) {
+        for &(e, c) in &inputs[0].0 {
+            if let Some(i) = lin.states.iter().position(|&j| j == e) {
+                v[i] += c;
+            }
+        }
+    }
+    v
+}
+
+/// Physical integral squares (bookkeeping applied) from exact meter volts.
+pub fn exact_physical(p: &Program, lin: &LinearModel) -> Option<Vec<f64>> {
+    let volts = lin.exact_meters()?;
+    Some(
+        bookkeeping::readings(p, &volts)
+            .iter()
+            .map(|r| r.integral_square.unwrap_or(f64::NAN))
+            .collect(),
+    )
+}

@@ -1,0 +1,12 @@
+//! Exact and numerical analysis of a compiled program: the [`linear`]
+//! analysis (eigenvalues, Lyapunov, transfer functions), gust [`spectrum`]s,
+//! [`quadrature`] on `[0, ∞)`, one-dimensional [`minimize`]ation, and the
+//! three-way [`check`] of every meter.
+//!
+//! **May use:** `machine/`.
+
+pub mod check;
+pub mod linear;
+pub mod minimize;
+pub mod quadrature;
+pub mod spectrum;

@@ -1,0 +1,8 @@
+//! The operator at the machine: the [`session`] (board, settings in force,
+//! history, kept runs, undo) that takes a command line and returns text.
+//! No terminal code: the front ends in `src/cli/` read keys and lines.
+//!
+//! **May use:** `machine/`, `analysis/`, `study/`, `present/`, `paper/`,
+//! and `output`.
+
+pub mod session;

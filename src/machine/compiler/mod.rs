@@ -1,0 +1,129 @@
+//! The compiler: a patchboard plus pot settings → a flat
+//! [`Program`](crate::machine::program::Program).
+//!
+//! Every component output becomes a sparse row over the basis
+//! `[states…, 1, nonlinear terms…]`. The linear algebraic network (summers,
+//! inverters, pots, with loops: the airplane's K2 loop) is solved once with
+//! nalgebra; nonlinear elements (squarers, multipliers, limiters, …) become
+//! basis terms in dependency order, and a loop through one with no
+//! integrator in it has no such order and is rejected.
+//!
+//! The compiler reports every problem of a board at once, each with its
+//! file, line:column and component. Its parts, by concept:
+//! [`settings`] (pot table and parameters), `places` (validation and source
+//! positions), `topology` (jacks, wires, loops, order), `network` (solving
+//! the algebraic network into rows and terms), `meters` (scale factors,
+//! recorder, meter chains).
+
+mod meters;
+mod network;
+mod parts;
+mod places;
+pub mod settings;
+mod topology;
+
+use std::collections::HashMap;
+
+pub use meters::objective_names;
+pub use settings::{Settings, parameter_table, pot_table};
+
+use crate::machine::board::{BoardFile, LoadedBoard, LoadedSheet};
+use crate::machine::diagnostics::{Problems, SourceText};
+use crate::machine::profile::Profile;
+use crate::machine::program::Program;
+
+/// Each pot's load under the profile in force: its resistance over that of
+/// the inputs it feeds ([`Profile::load_of`]; 0 without pot loading), for
+/// the operator's "pot setting under load" ([`Profile::dial_for`]). Works
+/// on a partial board too (open jacks load nothing); the board's problems
+/// are the compiler's to report.
+pub fn pot_loads<'a>(
+    board: &'a LoadedBoard,
+    settings: &Settings<'a>,
+) -> (Profile, Vec<(String, f64)>) {
+    let mut c = Compiler::new(board, settings);
+    c.check_names();
+    let pots = c.pot_settings(settings);
+    let feeds = c.wire();
+    let loads = (0..board.file.components.len())
+        .filter(|&i| {
+            matches!(
+                board.file.components[i],
+                crate::machine::components::ComponentSpec::Pot(_)
+            )
+        })
+        .map(|i| {
+            let name = board.file.components[i].name().to_string();
+            (name, c.machine(i, &pots, &feeds).load)
+        })
+        .collect();
+    (c.profile.clone(), loads)
+}
+
+/// Compiles a board with its pot settings.
+pub fn compile<'a>(board: &'a LoadedBoard, settings: &Settings<'a>) -> Result<Program, Problems> {
+    Compiler::new(board, settings).run(settings)
+}
+
+/// One compilation: the board, its texts (for positions) and the problems
+/// found so far.
+struct Compiler<'a> {
+    file: &'a BoardFile,
+    sheet: Option<&'a LoadedSheet>,
+    srcs: Vec<&'a SourceText>,
+    problems: Problems,
+    /// Component index by name (first of each name).
+    index: HashMap<&'a str, usize>,
+    /// The imperfections in force: `--machine`, else the sheet's, else the
+    /// board's, else the ideal machine.
+    profile: Profile,
+    /// The problems (by index) that a part file has when run alone, and why.
+    incomplete: Vec<(usize, parts::Missing)>,
+}
+
+impl<'a> Compiler<'a> {
+    fn new(board: &'a LoadedBoard, settings: &Settings<'a>) -> Self {
+        Self {
+            file: &board.file,
+            sheet: settings.sheet,
+            srcs: board.sources(),
+            problems: Problems::default(),
+            index: HashMap::new(),
+            incomplete: Vec::new(),
+            profile: settings
+                .profile
+                .clone()
+                .or_else(|| settings.sheet.and_then(|s| s.sheet.machine_profile.clone()))
+                .or_else(|| board.file.machine_profile.clone())
+                .unwrap_or_default(),
+        }
+    }
+
+    fn run(mut self, settings: &Settings<'a>) -> Result<Program, Problems> {
+        if let Some(q) = self.foreign_sheet(settings) {
+            // One problem, not one per pot, for a sheet made for another board.
+            self.problems.push(q);
+            self.missing(parts::Missing::Sheet);
+            return Err(self.failed(settings));
+        }
+        self.check_names();
+        self.check_profile(settings);
+        self.check_components();
+        let pot_settings = self.pot_settings(settings);
+        let feeds = self.wire();
+        self.check_machine();
+        if !self.problems.0.is_empty() {
+            return Err(self.failed(settings));
+        }
+        let behaviours = self.behaviours(&pot_settings, &feeds);
+        self.check_algebraic_loops(&feeds, &behaviours);
+        if !self.problems.0.is_empty() {
+            return Err(self.failed(settings));
+        }
+        let params = parameter_table(self.file, settings);
+        match self.build(&feeds, &behaviours, pot_settings, params) {
+            Some(p) if self.problems.0.is_empty() => Ok(p),
+            _ => Err(self.failed(settings)),
+        }
+    }
+}

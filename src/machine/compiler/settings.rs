@@ -1,0 +1,439 @@
+//! Resolving settings: the board's own pots, the pot sheet, the physical
+//! parameters (`K1`–`K4`, `T`) and the `--pot` / `--set` overrides, merged
+//! into one pot table, each setting with where it came from. Settings past
+//! 1.0000 are refused with the repatch that would serve.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::Compiler;
+use super::places::Loc;
+use crate::machine::board::{BoardFile, Law, LoadedSheet};
+use crate::machine::components::ComponentSpec;
+use crate::machine::diagnostics::{Problem, SourceText, locate_in, number};
+use crate::machine::program::{Origin, ParamValue};
+
+/// Pot settings and where they come from, applied over the board's own sheet.
+#[derive(Debug, Clone, Default)]
+pub struct Settings<'a> {
+    /// A pot sheet file, overriding the board's `pots`, scales and parameters.
+    pub sheet: Option<&'a LoadedSheet>,
+    /// Single pot overrides (`--pot P1=0.25`), applied last.
+    pub overrides: Vec<(String, f64)>,
+    /// Parameter values (`--set K3=250`), applied over the sheet's.
+    pub sets: Vec<(String, f64)>,
+    /// The machine's imperfections (`--machine 1960`), replacing the
+    /// sheet's and the board's profile.
+    pub profile: Option<crate::machine::profile::Profile>,
+}
+
+impl Settings<'_> {
+    /// The pot sheet's path, if one is in use.
+    pub fn sheet_path(&self) -> Option<&Path> {
+        self.sheet.map(|s| s.source.path.as_path())
+    }
+}
+
+/// The name among `names` that `given` most likely means: the same but for
+/// case, or the closest by Jaro–Winkler similarity (at least 0.8).
+pub fn did_you_mean<'n>(given: &str, names: impl IntoIterator<Item = &'n str>) -> Option<&'n str> {
+    let mut best: Option<(&str, f64)> = None;
+    for n in names {
+        if n.eq_ignore_ascii_case(given) {
+            return Some(n);
+        }
+        let score = strsim::jaro_winkler(&n.to_ascii_lowercase(), &given.to_ascii_lowercase());
+        if score >= 0.8 && best.is_none_or(|(_, b)| score > b) {
+            best = Some((n, score));
+        }
+    }
+    best.map(|(n, _)| n)
+}
+
+/// The name among `names` that `given` is: itself, or else the first name
+/// that matches it but for case (`names` in order of precedence). `Err`
+/// carries the name it most likely means, as [`did_you_mean`] finds it.
+pub fn resolve_name<'n>(given: &str, names: &[&'n str]) -> Result<&'n str, Option<&'n str>> {
+    if let Some(n) = names.iter().find(|n| **n == given) {
+        return Ok(n);
+    }
+    if let Some(n) = names.iter().find(|n| n.eq_ignore_ascii_case(given)) {
+        return Ok(n);
+    }
+    Err(did_you_mean(given, names.iter().copied()))
+}
+
+/// `given`, or the name of `names` it matches but for case.
+fn canonical<'n>(given: &'n str, names: &[&'n str]) -> &'n str {
+    if names.contains(&given) {
+        return given;
+    }
+    names
+        .iter()
+        .find(|n| n.eq_ignore_ascii_case(given))
+        .copied()
+        .unwrap_or(given)
+}
+
+/// The parameter values in force: board defaults, then the sheet, then
+/// `--set` (names matched regardless of case). Not validated.
+pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue> {
+    board
+        .parameters
+        .iter()
+        .map(|p| {
+            let mut v = ParamValue {
+                name: p.name.clone(),
+                unit: p.unit.clone(),
+                doc: p.doc.clone(),
+                value: p.value,
+                pot_per_unit: p.pot_per_unit,
+                law: p.law,
+                pot: p.pot.clone(),
+                negative_pot: p.negative_pot.clone(),
+                origin: Origin::Board,
+            };
+            if let Some(s) = settings.sheet.and_then(|s| s.sheet.parameters.get(&p.name)) {
+                v.value = s.value;
+                v.pot_per_unit = s.pot_per_unit;
+                v.origin = Origin::Sheet;
+            }
+            if let Some((_, x)) = settings
+                .sets
+                .iter()
+                .rev()
+                .find(|(n, _)| n.eq_ignore_ascii_case(&p.name))
+            {
+                v.value = *x;
+                v.origin = Origin::Set;
+            }
+            v
+        })
+        .collect()
+}
+
+/// The pot settings in force: the board's own, then the sheet's, then those
+/// set by parameters, then the `--pot` overrides (names matched regardless
+/// of case), each later one replacing an earlier. Not validated.
+pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f64, Origin)> {
+    let mut merged: BTreeMap<String, (f64, Origin)> = BTreeMap::new();
+    for (k, v) in &board.pots {
+        merged.insert(k.clone(), (*v, Origin::Board));
+    }
+    if let Some(s) = settings.sheet {
+        for (k, v) in &s.sheet.pots {
+            merged.insert(k.clone(), (*v, Origin::Sheet));
+        }
+    }
+    for p in parameter_table(board, settings) {
+        for (pot, v) in p.pot_settings() {
+            merged.insert(pot, (v, Origin::Parameter(p.name.clone())));
+        }
+    }
+    let pots: Vec<&str> = board
+        .components
+        .iter()
+        .filter(|c| matches!(c, ComponentSpec::Pot(_)))
+        .map(|c| c.name())
+        .collect();
+    for (k, v) in &settings.overrides {
+        merged.insert(canonical(k, &pots).to_string(), (*v, Origin::Override));
+    }
+    merged
+}
+
+impl<'a> Compiler<'a> {
+    /// The checked pot table: name → (setting, where it came from).
+    pub(super) fn pot_settings(&mut self, settings: &Settings) -> BTreeMap<String, (f64, String)> {
+        self.check_parameters(settings);
+        let sheet_srcs: Vec<&SourceText> = settings.sheet.map(|s| &s.source).into_iter().collect();
+        let table = pot_table(self.file, settings);
+        for (name, (v, origin)) in &table {
+            // Parameter-set pots are checked, with a repatch hint, as parameters.
+            if matches!(origin, Origin::Parameter(_) | Origin::Set) {
+                continue;
+            }
+            // Positions are looked up only for a problem: no text search on
+            // the good path (sweeps compile a board thousands of times).
+            if let Some(q) = self.pot_problem(name, *v) {
+                let at = match origin {
+                    Origin::Board => Some(self.resolve(&self.locate("pots", name, 0))),
+                    Origin::Sheet => Some(locate_in(&sheet_srcs, "pots", name, 0)),
+                    _ => None,
+                };
+                let q = match at {
+                    Some((src, (l, c))) => q.at(src, l, c),
+                    None => q,
+                };
+                self.problems.push(q);
+                if matches!(origin, Origin::Sheet) && !self.is_pot(name) {
+                    // A sheet made for the whole board names its other pots.
+                    self.missing(super::parts::Missing::Sheet);
+                }
+            }
+        }
+        let merged: BTreeMap<String, (f64, String)> = table
+            .into_iter()
+            .map(|(k, (v, o))| (k, (v, o.describe(settings.sheet_path()))))
+            .collect();
+        for c in &self.file.components {
+            if let ComponentSpec::Pot(pot) = c
+                && !merged.contains_key(&pot.name)
+            {
+                let name = &pot.name;
+                let pos = self.at_component(name, 0);
+                self.problem_at(
+                    pos,
+                    name,
+                    format!("pot `{name}` has no setting"),
+                    "give it one in the board's `pots`, a pot sheet, or --pot NAME=VALUE",
+                );
+                self.missing(super::parts::Missing::Setting);
+            }
+        }
+        merged
+    }
+
+    /// Every parameter's pots exist and get settings within 0…1; otherwise
+    /// the problem says which repatch would serve.
+    fn check_parameters(&mut self, settings: &Settings) {
+        let names: Vec<&str> = self
+            .file
+            .parameters
+            .iter()
+            .map(|p| p.name.as_str())
+            .collect();
+        let list = if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        };
+        for (n, _) in &settings.sets {
+            if !names.iter().any(|p| p.eq_ignore_ascii_case(n)) {
+                let hint = match did_you_mean(n, names.iter().copied()) {
+                    Some(m) => format!("did you mean {m}? The parameters are: {list}"),
+                    None => format!("the parameters are: {list}"),
+                };
+                self.problems.push(
+                    Problem::new(format!("`{n}` is not a parameter of this board"))
+                        .component(n)
+                        .with_hint(hint),
+                );
+            }
+        }
+        // A `--pot` on a pot that a parameter drives would leave the
+        // parameter's value saying one thing and the pot another.
+        for p in parameter_table(self.file, settings) {
+            for (pot, _) in p.pot_settings() {
+                if let Some((given, v)) = settings
+                    .overrides
+                    .iter()
+                    .find(|(o, _)| o.eq_ignore_ascii_case(&pot))
+                {
+                    let message = if p.origin == Origin::Set {
+                        format!(
+                            "--pot {given}={} and --set {}={} both set pot {pot}",
+                            number(*v),
+                            p.name,
+                            number(p.value)
+                        )
+                    } else {
+                        format!(
+                            "--pot {given}={} sets pot {pot}, which the parameter {} drives",
+                            number(*v),
+                            p.name
+                        )
+                    };
+                    self.problems.push(Problem::new(message).component(&pot).with_hint(format!(
+                        "{} drives {pot} through its scale factor: give --set {}=VALUE instead (the pot follows)",
+                        p.name, p.name
+                    )));
+                }
+            }
+        }
+        if let Some(s) = settings.sheet {
+            for n in s.sheet.parameters.keys() {
+                if !names.contains(&n.as_str()) {
+                    let (src, (l, c)) = locate_in(&[&s.source], "parameters", n, 0);
+                    self.problems.push(
+                        Problem::new(format!("`{n}` is not a parameter of this board"))
+                            .at(src, l, c)
+                            .component(n)
+                            .with_hint(format!("the parameters are: {list}")),
+                    );
+                }
+            }
+        }
+        for p in parameter_table(self.file, settings) {
+            for pot in std::iter::once(&p.pot).chain(p.negative_pot.as_ref()) {
+                if !self.is_pot(pot) {
+                    let loc = self.locate("parameters", &p.name, 0);
+                    self.problem_at(
+                        loc,
+                        &p.name,
+                        format!(
+                            "parameter {} sets `{pot}`, which is not a pot on this board",
+                            p.name
+                        ),
+                        "name a pot in `pot` / `negative_pot`",
+                    );
+                }
+            }
+            let value = format!("{} = {} {}", p.name, number(p.value), p.unit);
+            // Where the value was written: the sheet, the board, or the
+            // command line (`--set`, no place); the scaling likewise.
+            let in_sheet = settings
+                .sheet
+                .filter(|s| s.sheet.parameters.contains_key(&p.name));
+            let place = |origin: &Origin| -> Option<Loc> {
+                match (origin, in_sheet) {
+                    (Origin::Set, _) => None,
+                    (_, Some(s)) => Some(locate_in(&[&s.source], "parameters", &p.name, 0)),
+                    (_, None) => Some(self.resolve(&self.locate("parameters", &p.name, 0))),
+                }
+            };
+            let placed = |q: Problem, at: Option<Loc>| match at {
+                Some((src, (l, c))) => q.at(src, l, c),
+                None => q,
+            };
+            let mut found = Vec::new();
+            if !(p.pot_per_unit.is_finite() && p.pot_per_unit > 0.0) {
+                let q = Problem::new(format!(
+                    "{}: pot_per_unit = {} is not usable",
+                    p.name,
+                    number(p.pot_per_unit)
+                ))
+                .component(&p.name)
+                .with_hint("give the pot setting per unit as a positive, finite number");
+                found.push(placed(q, place(&Origin::Sheet)));
+            } else if !p.value.is_finite() || (p.law == Law::Reciprocal && p.value <= 0.0) {
+                let q = Problem::new(format!("{value} is not a usable value"))
+                    .component(&p.name)
+                    .with_hint("give a positive, finite value");
+                found.push(placed(q, place(&p.origin)));
+            } else if p.value < 0.0 && p.law == Law::Proportional && p.negative_pot.is_none() {
+                let q = Problem::new(format!("{value} is negative, and this patch has no inverted feed for {}", p.name))
+                        .component(&p.name)
+                        .with_hint(format!(
+                            "patch a second pot from the inverted signal and name it as `negative_pot` of {}",
+                            p.name
+                        ));
+                found.push(placed(q, place(&p.origin)));
+            } else {
+                for (pot, k) in p.pot_settings() {
+                    if k > 1.0 || k.is_nan() {
+                        let q = Problem::new(format!(
+                            "{value} needs pot {pot} at {k:.4}, above 1.0000"
+                        ))
+                        .component(&p.name)
+                        .with_hint(self.repatch_hint(&pot, k));
+                        found.push(placed(q, place(&p.origin)));
+                    }
+                }
+            }
+            self.problems.0.extend(found);
+        }
+    }
+
+    /// What repatch would let pot `pot` serve a coefficient of `k` > 1.
+    fn repatch_hint(&self, pot: &str, k: f64) -> String {
+        let fed: Vec<(String, u32)> = self
+            .file
+            .wires
+            .iter()
+            .filter(|(from, _)| from == pot)
+            .filter_map(|(_, to)| {
+                let (comp, jack) = to.split_once('.')?;
+                let c = &self.file.components[*self.index.get(comp)?];
+                let j: usize = jack.strip_prefix("in")?.parse().ok()?;
+                Some((to.clone(), *c.kind().gains().get(j.checked_sub(1)?)?))
+            })
+            .collect();
+        match fed.first() {
+            Some((jack, 1)) => format!(
+                "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input (the pot would then read {:.4})",
+                k / 10.0
+            ),
+            Some((jack, _)) => format!(
+                "{pot} already feeds {jack} at gain 10: put a gain-10 summer between the pot and {jack} (pot {:.4}), or lower that variable's scale factor",
+                k / 10.0
+            ),
+            None => {
+                "feed the pot's output into a gain-10 input or through another amplifier".into()
+            }
+        }
+    }
+
+    /// A problem if the pot sheet plainly belongs to another board: most of
+    /// its pots (and at least three) are not on this one.
+    pub(super) fn foreign_sheet(&self, settings: &Settings) -> Option<Problem> {
+        let sheet = settings.sheet?;
+        let pots: Vec<&String> = sheet.sheet.pots.keys().collect();
+        let foreign: Vec<&str> = pots
+            .iter()
+            .filter(|p| !self.is_pot(p))
+            .map(|p| p.as_str())
+            .collect();
+        if foreign.len() < 3 || 2 * foreign.len() <= pots.len() {
+            return None;
+        }
+        let src = &sheet.source;
+        let (l, c) = src.position(src.text.find("pots").unwrap_or(0));
+        let shown: Vec<&str> = foreign.iter().take(4).copied().collect();
+        Some(
+            Problem::new(format!(
+                "this sheet belongs to another board: {} of its {} pots ({}{}) are not on `{}`",
+                foreign.len(),
+                pots.len(),
+                shown.join(", "),
+                if foreign.len() > shown.len() {
+                    ", …"
+                } else {
+                    ""
+                },
+                self.file.title
+            ))
+            .at(src, l, c)
+            .component("pots")
+            .with_hint(
+                "give the pot sheet made for this board, or the board this sheet was made for",
+            ),
+        )
+    }
+
+    /// Whether `name` is a pot on this board.
+    fn is_pot(&self, name: &str) -> bool {
+        self.file
+            .components
+            .iter()
+            .any(|c| matches!(c, ComponentSpec::Pot(p) if p.name == name))
+    }
+
+    /// What is wrong with setting `name` to `v`, if anything.
+    fn pot_problem(&self, name: &str, v: f64) -> Option<Problem> {
+        let p = if !self.is_pot(name) {
+            let pots = self.pot_names();
+            let hint = match did_you_mean(name, pots.iter().copied()) {
+                Some(m) => format!("did you mean {m}? The pots are: {}", pots.join(", ")),
+                None => format!("the pots are: {}", pots.join(", ")),
+            };
+            Problem::new(format!("`{name}` is not a pot on this board")).with_hint(hint)
+        } else if !(0.0..=1.0).contains(&v) {
+            Problem::new(format!("pot setting {} is outside 0.0000…1.0000", number(v))).with_hint(
+                "a coefficient above 1 takes a gain-10 input or another amplifier; a negative one takes an inverter",
+            )
+        } else {
+            return None;
+        };
+        Some(p.component(name))
+    }
+
+    fn pot_names(&self) -> Vec<&str> {
+        self.file
+            .components
+            .iter()
+            .filter(|c| matches!(c, ComponentSpec::Pot(_)))
+            .map(|c| c.name())
+            .collect()
+    }
+}

@@ -1,0 +1,182 @@
+//! The diode function generator (DFG): a piecewise-linear `y = f(x)` from a
+//! table of breakpoints, as the 1960 machines set it up. Each breakpoint
+//! was a biased diode (its bias pot set the x at which it starts to
+//! conduct) and each segment's slope a pot in that diode's path; the unit's
+//! output amplifier summed the segments. The table in the board is what the
+//! operator set, volts in and volts out, the output amplifier's sign
+//! included.
+//!
+//! **Between breakpoints** the output is the chord, and **at a breakpoint**
+//! it is the table's `y` exactly. **Beyond the end breakpoints** the end
+//! segments continue with their slopes (linear extrapolation): on the real
+//! unit the last diode on each side stays conducting, so nothing holds the
+//! output. Its output amplifier overloads past `±reference` like any other.
+
+use std::sync::Arc;
+
+use serde::Deserialize;
+
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use crate::machine::program::{Clock, Op, Scaling};
+
+/// The doc line of the kind.
+pub const DOC: &str = "diode function generator: piecewise-linear y = f(x) through (x, y) breakpoints in volts, end segments extrapolated; jack in";
+
+/// `FunctionGenerator(name: "DFG", breakpoints: [(-100.0, 100.0), (0.0, 0.0), (100.0, 100.0)])`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FunctionGenerator {
+    /// Panel name.
+    pub name: String,
+    /// The `(x, y)` breakpoints in volts: at least two, `x` strictly
+    /// increasing, every value finite and within ±reference.
+    pub breakpoints: Vec<(f64, f64)>,
+}
+
+/// The piecewise-linear table, with each segment's slope worked out once
+/// (the inner loop does no division).
+#[derive(Debug, Clone)]
+struct Table {
+    /// Breakpoint inputs, strictly increasing.
+    xs: Vec<f64>,
+    /// Breakpoint outputs.
+    ys: Vec<f64>,
+    /// Slope of segment `k`, between breakpoints `k` and `k + 1`.
+    slopes: Vec<f64>,
+}
+
+impl Table {
+    /// The breakpoint the value at `x` is measured from, and the segment
+    /// whose slope applies: the segment starting at the last breakpoint at
+    /// or below `x`; at or beyond the last breakpoint, the last segment
+    /// measured from that breakpoint. So the output at every breakpoint is
+    /// its `y` exactly.
+    #[inline]
+    fn segment(&self, x: f64) -> (usize, usize) {
+        let last = self.xs.len() - 1;
+        let k = self.xs[1..].partition_point(|&b| b <= x);
+        if k == last { (last, last - 1) } else { (k, k) }
+    }
+}
+
+impl Op for Table {
+    fn name(&self) -> &'static str {
+        "function"
+    }
+
+    #[inline]
+    fn eval(&self, inputs: &[f64], _clock: Clock) -> f64 {
+        let x = inputs[0];
+        let (at, seg) = self.segment(x);
+        self.ys[at] + (x - self.xs[at]) * self.slopes[seg]
+    }
+
+    /// The local segment's slope; at a breakpoint, the segment to its right
+    /// (at or beyond the last breakpoint, the last segment's).
+    fn slopes(&self, inputs: &[f64], slopes: &mut [f64]) {
+        slopes[0] = self.slopes[self.segment(inputs[0]).1];
+    }
+}
+
+impl Kind for FunctionGenerator {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn label(&self) -> &'static str {
+        "function generator"
+    }
+
+    fn jacks(&self) -> Vec<String> {
+        vec!["in".into()]
+    }
+
+    fn is_algebraic(&self) -> bool {
+        true
+    }
+
+    fn is_amplifier(&self) -> bool {
+        true
+    }
+
+    fn check(&self, reference: f64) -> Vec<Complaint> {
+        let points = &self.breakpoints;
+        let table_hint = "list (x, y) breakpoints in volts, x increasing, e.g. breakpoints: [(-100.0, -50.0), (0.0, 0.0), (100.0, 50.0)]";
+        let mut out = Vec::new();
+        if points.len() < 2 {
+            out.push(Complaint::new(
+                format!(
+                    "function generator `{}` has {} breakpoint{}; a table needs at least 2",
+                    self.name,
+                    points.len(),
+                    if points.len() == 1 { "" } else { "s" }
+                ),
+                table_hint,
+            ));
+        }
+        for (k, &(x, y)) in points.iter().enumerate() {
+            if !(x.is_finite() && y.is_finite()) {
+                out.push(Complaint::new(
+                    format!("breakpoint {} ({x}, {y}) is not finite", k + 1),
+                    table_hint,
+                ));
+            } else if x.abs() > reference || y.abs() > reference {
+                out.push(Complaint::new(
+                    format!(
+                        "breakpoint {} ({x}, {y}) is beyond the ±{reference} V reference",
+                        k + 1
+                    ),
+                    "rescale the table (or the variables) so every breakpoint fits the machine",
+                ));
+            }
+        }
+        for (k, pair) in points.windows(2).enumerate() {
+            let (a, b) = (pair[0].0, pair[1].0);
+            if a.is_finite() && b.is_finite() && b <= a {
+                out.push(Complaint::new(
+                    format!(
+                        "breakpoints are not in increasing x: point {} (x = {b}) does not exceed point {} (x = {a})",
+                        k + 2,
+                        k + 1
+                    ),
+                    "list the breakpoints from the most negative x to the most positive, each x once",
+                ));
+            }
+        }
+        out
+    }
+
+    fn compile(&self, _machine: &Machine) -> Behaviour {
+        let xs: Vec<f64> = self.breakpoints.iter().map(|p| p.0).collect();
+        let ys: Vec<f64> = self.breakpoints.iter().map(|p| p.1).collect();
+        let slopes = self
+            .breakpoints
+            .windows(2)
+            .map(|w| (w[1].1 - w[0].1) / (w[1].0 - w[0].0))
+            .collect();
+        Behaviour::Nonlinear {
+            op: Arc::new(Table { xs, ys, slopes }),
+            inputs: vec![vec![(0, 1.0)]],
+        }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // The breakpoints are volts on the board, out of a sheet's reach.
+        Scaling::Fixed
+    }
+
+    fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {
+        let points = format!("{} breakpoints", self.breakpoints.len());
+        let table: Vec<String> = self
+            .breakpoints
+            .iter()
+            .map(|(x, y)| format!("({x}, {y})"))
+            .collect();
+        SheetLine::Amplifier(format!(
+            "  {:<8} function    {points:<17} in ← {}  (y = f(x) through {})",
+            self.name,
+            (sheet.source)(&format!("{}.in", self.name)),
+            table.join(" ")
+        ))
+    }
+}

@@ -1,0 +1,151 @@
+//! The limiter: an inverting summer `−(g₁e₁ + g₂e₂ + …)` whose output is
+//! bound by diodes at set voltages, as the 1960 machines did it (two biased
+//! diodes in the amplifier's feedback path, the bias voltages taken from the
+//! reference through pots). Between the bounds it is an ordinary summer; at
+//! a bound a diode conducts and the output stays there however far the
+//! inputs go. The bounds are ideal: sharp corners, no diode drop, no
+//! rounding.
+//!
+//! Being bound inside `±reference`, a limiter's output cannot overload; its
+//! inputs can (they are other amplifiers, watched as usual).
+
+use std::sync::Arc;
+
+use serde::Deserialize;
+
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use crate::machine::program::{Clock, Op, Scaling};
+
+/// The doc line of the kind.
+pub const DOC: &str =
+    "limiter: inverting summer −(g₁e₁ + g₂e₂ + …) clamped to [lower, upper] volts; jacks in1…";
+
+/// `Limiter(name: "L", inputs: [1], lower: -50.0, upper: 50.0)`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limiter {
+    /// Panel name.
+    pub name: String,
+    /// Gain of each input jack, 1 or 10.
+    pub inputs: Vec<u32>,
+    /// Lower bound of the output, volts (below `upper`, within ±reference).
+    pub lower: f64,
+    /// Upper bound of the output, volts (above `lower`, within ±reference).
+    pub upper: f64,
+}
+
+/// `u` clamped to `[lower, upper]`.
+#[derive(Debug, Clone, Copy)]
+struct Clamp {
+    lower: f64,
+    upper: f64,
+}
+
+impl Op for Clamp {
+    fn name(&self) -> &'static str {
+        "limit"
+    }
+
+    #[inline]
+    fn eval(&self, inputs: &[f64], _clock: Clock) -> f64 {
+        // `clamp` passes a NaN on (the divergence watch must see it); the
+        // checks guarantee lower < upper, both finite.
+        inputs[0].clamp(self.lower, self.upper)
+    }
+
+    /// 1 between the bounds (the bounds included: a diode conducts only
+    /// past them), 0 beyond.
+    fn slopes(&self, inputs: &[f64], slopes: &mut [f64]) {
+        let u = inputs[0];
+        slopes[0] = if (self.lower..=self.upper).contains(&u) {
+            1.0
+        } else {
+            0.0
+        };
+    }
+}
+
+impl Kind for Limiter {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn label(&self) -> &'static str {
+        "limiter"
+    }
+
+    fn jacks(&self) -> Vec<String> {
+        super::numbered_jacks(self.inputs.len())
+    }
+
+    fn is_algebraic(&self) -> bool {
+        true
+    }
+
+    fn is_amplifier(&self) -> bool {
+        true
+    }
+
+    fn gains(&self) -> &[u32] {
+        &self.inputs
+    }
+
+    fn check(&self, reference: f64) -> Vec<Complaint> {
+        let mut out = super::check_gains(self.label(), &self.name, &self.inputs);
+        let (lower, upper) = (self.lower, self.upper);
+        if !(lower.is_finite() && upper.is_finite()) {
+            out.push(Complaint::new(
+                format!("limits {lower} V and {upper} V must be finite numbers of volts"),
+                "give both bounds in volts, e.g. lower: -50.0, upper: 50.0",
+            ));
+            return out;
+        }
+        if lower >= upper {
+            out.push(Complaint::new(
+                format!("lower limit {lower} V is not below upper limit {upper} V"),
+                "set lower < upper, e.g. lower: -50.0, upper: 50.0",
+            ));
+        }
+        for (which, v) in [("lower", lower), ("upper", upper)] {
+            if v.abs() > reference {
+                out.push(Complaint::new(
+                    format!("{which} limit {v} V is beyond the ±{reference} V reference"),
+                    "a diode bound is set from the reference through a pot: keep it within ±reference",
+                ));
+            }
+        }
+        out
+    }
+
+    fn compile(&self, machine: &Machine) -> Behaviour {
+        let gains: Vec<f64> = self.inputs.iter().map(|&g| f64::from(g)).collect();
+        let factor = machine.profile.summer_factor(&gains);
+        Behaviour::Nonlinear {
+            op: Arc::new(Clamp {
+                lower: self.lower,
+                upper: self.upper,
+            }),
+            inputs: vec![
+                gains
+                    .iter()
+                    .enumerate()
+                    .map(|(j, g)| (j, -g * factor))
+                    .collect(),
+            ],
+        }
+    }
+
+    fn scaling(&self) -> Scaling {
+        // The bounds are volts on the board, out of a sheet's reach.
+        Scaling::Fixed
+    }
+
+    fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {
+        let bounds = format!("bound {}…{} V", self.lower, self.upper);
+        SheetLine::Amplifier(format!(
+            "  {:<8} limiter     {bounds:<17} {}",
+            self.name,
+            super::gain_list(&self.name, &self.inputs, sheet)
+        ))
+    }
+}

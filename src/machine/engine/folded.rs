@@ -1,0 +1,339 @@
+//! RK4 folded for linear dynamics whose nonlinear terms are products
+//! (squarers, multipliers) that feed only meters.
+//!
+//! For `ż = A z` one RK4 step is exactly `z ← (I + hA + (hA)²/2 + (hA)³/6 +
+//! (hA)⁴/24) z`, and a meter's increment `h/6 Σ ωᵢ f(zᵢ)` is a sum of
+//! products of precomputed rows times `z` at the stage states `zᵢ = Sᵢ z`.
+//! So all the work of a step is one product of a precomputed matrix with
+//! the augmented active state `z = [active states…, 1]`: its rows are the
+//! step matrix `Φ` (next `z`, without the constant's own row), each
+//! product factor's row now (for the overload check), the summer and
+//! inverter outputs, the factor rows at stages 2–4, and each passive
+//! state's linear increment. Same arithmetic as the stage-wise stepper,
+//! folded at compile time; the tests check the two agree to rounding.
+
+use nalgebra::{DMatrix, RowDVector};
+
+use super::Stepper;
+use super::kernel::{Kernel, blocked};
+use crate::machine::program::{Program, Row};
+
+/// Weights of the four RK4 stages.
+const RK4_WEIGHTS: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
+
+/// The folded RK4 stepper for one program and step.
+pub struct Folded {
+    /// States that the dynamics use (augmented with the constant last).
+    active: Vec<usize>,
+    /// States nothing reads (meters and other end-of-chain integrators).
+    passive: Vec<usize>,
+    /// The matrix in [`blocked`] layout, rows of length `na = active.len() + 1`.
+    matrix: Vec<f64>,
+    /// `out = matrix · z` for this `na`.
+    kernel: Kernel,
+    /// `out[.. checked_end]`: the next active state, then the factor rows
+    /// and summer and inverter outputs now.
+    checked_end: usize,
+    /// Whether the quick range check covers every amplifier (false if some
+    /// summer reads a passive state or a nonlinear term).
+    quick: bool,
+    /// Number of distinct factor rows.
+    factors: usize,
+    /// `(passive position, factor a, factor b, h/6 · weight · scale)`.
+    terms: Vec<(usize, usize, usize, f64)>,
+    /// `(basis index, factor a, factor b, scale)` of each product term.
+    products: Vec<(usize, usize, usize, f64)>,
+    /// `(passive position, row of out)` of non-zero linear increments.
+    linear: Vec<(usize, usize)>,
+    /// Augmented active state.
+    z: Vec<f64>,
+    /// Passive states.
+    p: Vec<f64>,
+    /// `matrix · z`.
+    out: Vec<f64>,
+    /// Blocks of 4 rows of `out` the product checks: those holding rows
+    /// below `checked_end`.
+    checked_blocks: usize,
+    /// Whether those rows were all within range at the last product.
+    within: bool,
+    /// `(component, row of out)` of each summer and inverter.
+    summer_rows: Vec<(usize, usize)>,
+}
+
+/// Where the folded stepper holds a recorder channel's value at the start
+/// of a step.
+#[derive(Debug, Clone, Copy)]
+pub enum Source {
+    /// Active state `i`.
+    Active(usize),
+    /// Passive state `i`.
+    Passive(usize),
+    /// Row `i` of the product (a summer or inverter).
+    Row(usize),
+    /// Product term `k` (its factors now, multiplied).
+    Product(usize),
+    /// A constant voltage (a reference supply).
+    Constant(f64),
+}
+
+impl Folded {
+    /// Builds the folded stepper for step `h`, or `None` if the board's
+    /// dynamics are not linear with product terms feeding only meters.
+    pub fn new(p: &Program, h: f64) -> Option<Self> {
+        let n = p.n_states();
+        let passive = p.passive_states();
+        let active: Vec<usize> = (0..n).filter(|j| !passive.contains(j)).collect();
+        let linear_row = |r: &Row| r.reads_only_below(n + 1);
+        if active.iter().any(|&j| !linear_row(&p.derivatives[j])) {
+            return None;
+        }
+        // Every nonlinear term must be a product of linear rows.
+        let mut factor_rows: Vec<&Row> = Vec::new();
+        let mut products = Vec::new();
+        for (b, op, inputs) in p.nonlinear() {
+            let prod = op.product()?;
+            if op.depends_on_time() || !inputs.iter().all(linear_row) {
+                return None;
+            }
+            let fa = factor_index(&mut factor_rows, &inputs[prod.a]);
+            let fb = factor_index(&mut factor_rows, &inputs[prod.b]);
+            products.push((b, fa, fb, prod.scale));
+        }
+        let na = active.len() + 1;
+        let to_aug = |row: &Row| -> RowDVector<f64> {
+            let mut v = RowDVector::zeros(na);
+            for &(b, c) in &row.0 {
+                if b == n {
+                    v[na - 1] += c;
+                } else if let Some(i) = active.iter().position(|&j| j == b) {
+                    v[i] += c;
+                }
+            }
+            v
+        };
+        let mut a = DMatrix::<f64>::zeros(na, na);
+        for (r, &j) in active.iter().enumerate() {
+            a.set_row(r, &to_aug(&p.derivatives[j]));
+        }
+        let id = DMatrix::<f64>::identity(na, na);
+        let ha = &a * h;
+        let ha2 = &ha * &ha;
+        let ha3 = &ha2 * &ha;
+        let ha4 = &ha3 * &ha;
+        let phi = &id + &ha + &ha2 / 2.0 + &ha3 / 6.0 + &ha4 / 24.0;
+        let s2 = &id + &a * (h / 2.0);
+        let s3 = &id + &a * (h / 2.0) * &s2;
+        let s4 = &id + &a * h * &s3;
+        let stages = [id.clone(), s2, s3, s4];
+        // Row blocks: Φ without the constant's row; what the overload check
+        // reads (each factor row now, each summer's output); the factor rows
+        // at stages 2–4; the non-zero passive increments.
+        let mut matrix: Vec<f64> = Vec::new();
+        for r in 0..na - 1 {
+            matrix.extend(phi.row(r).iter());
+        }
+        let factor_aug: Vec<RowDVector<f64>> = factor_rows.iter().map(|r| to_aug(r)).collect();
+        for l in &factor_aug {
+            matrix.extend(l.iter());
+        }
+        let mut quick = true;
+        let mut summer_rows = Vec::new();
+        for (ci, c) in p.components.iter().enumerate() {
+            if c.amplifier && c.state.is_none() && c.term.is_none() {
+                quick &= c
+                    .output
+                    .0
+                    .iter()
+                    .all(|&(b, _)| b == n || active.contains(&b));
+                summer_rows.push((ci, matrix.len() / na));
+                matrix.extend(to_aug(&c.output).iter());
+            }
+        }
+        let checked_end = matrix.len() / na;
+        for l in &factor_aug {
+            for s in &stages[1..] {
+                matrix.extend((l * s).iter());
+            }
+        }
+        let mut terms = Vec::new();
+        let mut linear = Vec::new();
+        for (k, &j) in passive.iter().enumerate() {
+            let row = &p.derivatives[j];
+            let c = to_aug(row);
+            if c.iter().any(|v| *v != 0.0) {
+                let mut acc = RowDVector::<f64>::zeros(na);
+                for (s, w) in stages.iter().zip(RK4_WEIGHTS) {
+                    acc += &c * s * (w * h / 6.0);
+                }
+                linear.push((k, matrix.len() / na));
+                matrix.extend(acc.iter());
+            }
+            for &(b, w) in &row.0 {
+                if b > n {
+                    let &(_, fa, fb, scale) = products.iter().find(|t| t.0 == b)?;
+                    terms.push((k, fa, fb, w * h / 6.0 * scale));
+                }
+            }
+        }
+        let rows = (matrix.len() / na).div_ceil(4) * 4;
+        let matrix = blocked(&matrix, na);
+        Some(Self {
+            kernel: Kernel::best(na),
+            checked_end,
+            quick,
+            factors: factor_rows.len(),
+            terms,
+            products,
+            linear,
+            z: vec![0.0; na],
+            p: vec![0.0; passive.len()],
+            out: vec![0.0; rows],
+            checked_blocks: checked_end.div_ceil(4),
+            within: false,
+            summer_rows,
+            active,
+            passive,
+            matrix,
+        })
+    }
+
+    /// Factor `k`'s value at the start of the step (after a product).
+    #[inline]
+    fn factor(&self, k: usize) -> f64 {
+        self.out[self.z.len() - 1 + k]
+    }
+}
+
+/// The index of `row` among the distinct factor rows, adding it if new.
+fn factor_index<'a>(rows: &mut Vec<&'a Row>, row: &'a Row) -> usize {
+    match rows.iter().position(|r| *r == row) {
+        Some(k) => k,
+        None => {
+            rows.push(row);
+            rows.len() - 1
+        }
+    }
+}
+
+impl Stepper for Folded {
+    fn load(&mut self, x: &[f64]) {
+        let na = self.z.len();
+        for (zi, &j) in self.z.iter_mut().zip(&self.active) {
+            *zi = x[j];
+        }
+        self.z[na - 1] = 1.0;
+        for (pi, &j) in self.p.iter_mut().zip(&self.passive) {
+            *pi = x[j];
+        }
+    }
+
+    fn store(&self, x: &mut [f64]) {
+        for (zi, &j) in self.z.iter().zip(&self.active) {
+            x[j] = *zi;
+        }
+        for (pi, &j) in self.p.iter().zip(&self.passive) {
+            x[j] = *pi;
+        }
+    }
+
+    /// Forms `matrix · z` for the coming step, checking the amplifier rows
+    /// on the way. The product checked its first blocks of rows: the next
+    /// active state (the current one was checked as "next" a step ago), the
+    /// factor rows and summer outputs now, and, sharing their blocks, some
+    /// stage rows (a false alarm there only sends the step to the exact
+    /// check).
+    #[inline]
+    fn begin(&mut self, reference: f64, _time: f64) -> bool {
+        self.within = self.kernel.product(
+            &self.matrix,
+            &self.z,
+            &mut self.out,
+            self.checked_blocks,
+            reference,
+        );
+        let mut ok = self.quick & self.within;
+        for v in &self.p {
+            ok &= v.abs() <= reference;
+        }
+        ok
+    }
+
+    fn basis(&mut self, _p: &Program, x: &[f64], _time: f64, basis: &mut [f64]) {
+        let n = x.len();
+        basis[..n].copy_from_slice(x);
+        basis[n] = 1.0;
+        for &(b, fa, fb, scale) in &self.products {
+            basis[b] = scale * self.factor(fa) * self.factor(fb);
+        }
+    }
+
+    /// One folded RK4 step (after [`Stepper::begin`]).
+    #[inline]
+    fn advance(&mut self, _p: &Program, _time: f64, _h: f64) {
+        let na = self.z.len();
+        let now = &self.out[na - 1..na - 1 + self.factors];
+        let later = &self.out[self.checked_end..];
+        for &(j, row) in &self.linear {
+            self.p[j] += self.out[row];
+        }
+        for &(j, a, b, w) in &self.terms {
+            let (ua, ub) = (&later[3 * a..3 * a + 3], &later[3 * b..3 * b + 3]);
+            self.p[j] +=
+                w * (now[a] * now[b] + 2.0 * (ua[0] * ub[0] + ua[1] * ub[1]) + ua[2] * ub[2]);
+        }
+        for (z, o) in self.z.iter_mut().zip(&self.out[..na - 1]) {
+            *z = *o;
+        }
+    }
+
+    fn sources(&self, p: &Program, channels: &[usize]) -> Option<Vec<Source>> {
+        channels
+            .iter()
+            .map(|&c| {
+                let comp = &p.components[c];
+                if let Some(state) = comp.state {
+                    return self
+                        .active
+                        .iter()
+                        .position(|&j| j == state)
+                        .map(Source::Active)
+                        .or_else(|| {
+                            self.passive
+                                .iter()
+                                .position(|&j| j == state)
+                                .map(Source::Passive)
+                        });
+                }
+                if let Some(b) = comp.term {
+                    return self
+                        .products
+                        .iter()
+                        .position(|t| t.0 == b)
+                        .map(Source::Product);
+                }
+                if let Some(&(_, r)) = self.summer_rows.iter().find(|(ci, _)| *ci == c) {
+                    return Some(Source::Row(r));
+                }
+                // A constant (reference supply); pots are not held.
+                match (comp.amplifier, comp.output.0.as_slice()) {
+                    (false, [(b, v)]) if *b == p.constant() => Some(Source::Constant(*v)),
+                    _ => None,
+                }
+            })
+            .collect()
+    }
+
+    #[inline]
+    fn value(&self, source: Source) -> f64 {
+        match source {
+            Source::Active(i) => self.z[i],
+            Source::Passive(i) => self.p[i],
+            Source::Row(r) => self.out[r],
+            Source::Product(k) => {
+                let (_, fa, fb, scale) = self.products[k];
+                scale * self.factor(fa) * self.factor(fb)
+            }
+            Source::Constant(v) => v,
+        }
+    }
+}

@@ -1,0 +1,605 @@
+//! The compiled program: the one representation that the engine, the linear
+//! analysis, the bookkeeping and the rendering share.
+//!
+//! Every component output is a sparse [`Row`] over the *basis*: a list of
+//! [`Term`]s that is `[State…, Const, Nonlinear…]`. States are the
+//! integrator outputs, `Const` is the number 1, and each nonlinear term is an
+//! operation ([`Op`]: a squarer, a multiplier, a limiter, …) applied to rows
+//! over the entries before it. So one basis vector, filled in order, gives
+//! every voltage on the panel. The compiler ([`crate::machine::compiler`]) builds a
+//! [`Program`]; nothing here knows the file format.
+
+use std::fmt;
+use std::sync::Arc;
+
+use crate::machine::board::{CriterionSpec, Law};
+
+/// A sparse linear combination over the basis: `Σ coef · basis[index]`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Row(pub Vec<(usize, f64)>);
+
+impl Row {
+    /// Evaluates the row on a basis vector.
+    #[inline]
+    pub fn eval(&self, basis: &[f64]) -> f64 {
+        self.0.iter().map(|&(i, c)| c * basis[i]).sum()
+    }
+
+    /// The coefficient of one basis entry (0 if absent).
+    pub fn coef(&self, index: usize) -> f64 {
+        self.0
+            .iter()
+            .find(|(i, _)| *i == index)
+            .map_or(0.0, |(_, c)| *c)
+    }
+
+    /// The row with the zero entries of a dense vector left out.
+    pub fn from_dense(dense: &[f64]) -> Self {
+        Row(dense
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c != 0.0)
+            .map(|(i, c)| (i, *c))
+            .collect())
+    }
+
+    /// Whether the row reads only basis entries below `end`.
+    pub fn reads_only_below(&self, end: usize) -> bool {
+        self.0.iter().all(|&(b, _)| b < end)
+    }
+}
+
+/// The time at which a nonlinear term is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Clock {
+    /// Machine time of this evaluation (an RK4 stage), macsecs.
+    pub time: f64,
+    /// Machine time at the start of the step it belongs to, macsecs.
+    pub step_start: f64,
+}
+
+/// If an operation is `scale · in_a · in_b`, that form. The folded stepper
+/// and the Lyapunov analysis use it for terms that feed only meters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Product {
+    /// Index of the first factor among the op's inputs.
+    pub a: usize,
+    /// Index of the second factor (the same as `a` for a square).
+    pub b: usize,
+    /// The constant factor (`1/reference` for the machine's squarer).
+    pub scale: f64,
+}
+
+/// A nonlinear operation of the machine, defined by its component kind in
+/// [`crate::machine::components`]. It is evaluated on its input voltages in order.
+pub trait Op: fmt::Debug + Send + Sync {
+    /// The operation's name in messages ("square", "limit").
+    fn name(&self) -> &'static str;
+    /// The output voltage for these input voltages.
+    fn eval(&self, inputs: &[f64], clock: Clock) -> f64;
+    /// `∂ output / ∂ input_j` at these inputs, into `slopes` (for
+    /// linearising about an operating point).
+    fn slopes(&self, inputs: &[f64], slopes: &mut [f64]);
+    /// The product form, if the op is `scale · in_a · in_b`.
+    fn product(&self) -> Option<Product> {
+        None
+    }
+    /// Whether the output depends on the machine time (a source).
+    fn depends_on_time(&self) -> bool {
+        false
+    }
+    /// Whether the output is random (a noise source): a board driven by one
+    /// runs its full length rather than settling.
+    fn is_random(&self) -> bool {
+        false
+    }
+    /// If the output jumps when an input changes sign, that input's index:
+    /// the engine then locates the switching instant inside a step.
+    fn switches_on(&self) -> Option<usize> {
+        None
+    }
+}
+
+/// One entry of the basis.
+#[derive(Debug, Clone)]
+pub enum Term {
+    /// Integrator state `j`.
+    State(usize),
+    /// The number 1 (the reference supplies are multiples of it).
+    Const,
+    /// An operation on rows over earlier basis entries.
+    Nonlinear {
+        /// The operation.
+        op: Arc<dyn Op>,
+        /// One row per operation input.
+        inputs: Vec<Row>,
+        /// The component whose output it is.
+        component: usize,
+    },
+}
+
+/// One link of a meter's chain, upstream from the meter integrator.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Link {
+    /// The meter integrator's input gain.
+    IntegratorGain(f64),
+    /// A pot between squarer and meter, or between variable and squarer.
+    Pot {
+        /// Pot name.
+        name: String,
+        /// Its setting.
+        setting: f64,
+    },
+    /// An inverter in the chain (factor −1).
+    Inverter(String),
+    /// The squarer: `e² / reference`.
+    Squarer {
+        /// Squarer name.
+        name: String,
+        /// Machine reference voltage.
+        reference: f64,
+    },
+}
+
+/// How a component's output scales when the operator rescales amplitudes
+/// ([`crate::study::scale`]): every output's volts become `s ×` its old volts,
+/// each output with its own factor `s`, and the physical results must not
+/// change. Jacks are numbered in the kind's jack order
+/// ([`crate::machine::components::Kind::jacks`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Scaling {
+    /// The output and these input jacks carry one factor: a fixed-gain
+    /// linear element (summer, inverter, integrator with its IC jack), or
+    /// a switch's signal jacks. Jacks not listed matter only by their sign
+    /// (a switch's control) and take any factor.
+    Shared(Vec<usize>),
+    /// The output takes any factor: its setting absorbs the ratio of the
+    /// output's factor to that of its one input (a coefficient pot, set
+    /// from the sheet).
+    Adjustable,
+    /// The output's factor is the product of these jacks' factors (a jack
+    /// twice for a square): `e²/reference` scales as `s²`, `e₁e₂/reference`
+    /// as `s₁s₂`.
+    Product(Vec<usize>),
+    /// The output and every input at factor 1: something set on the board
+    /// that a sheet cannot change (the reference, a limiter's bounds, a
+    /// function table, a ramp rate, a noise level, an IC in volts).
+    Fixed,
+}
+
+/// One component after compilation.
+#[derive(Debug, Clone)]
+pub struct Component {
+    /// Panel name.
+    pub name: String,
+    /// Operator's name for its kind ("integrator", "squarer").
+    pub kind: &'static str,
+    /// The state it holds, if it is an integrator.
+    pub state: Option<usize>,
+    /// The basis entry of its nonlinear term, if it has one.
+    pub term: Option<usize>,
+    /// Whether its output can overload (pots and switches pass voltages on
+    /// and cannot).
+    pub amplifier: bool,
+    /// Its output voltage as a row over the basis.
+    pub output: Row,
+    /// For each input jack in order: source component index and gain (pots:
+    /// their setting; unit-gain jacks: 1).
+    pub inputs: Vec<(usize, f64)>,
+    /// The source component of every jack, in the kind's jack order
+    /// ([`crate::machine::components::Kind::jacks`], an integrator's IC jack
+    /// included).
+    pub feeds: Vec<usize>,
+    /// How its output scales when amplitudes are rescaled.
+    pub scaling: Scaling,
+    /// What it contributes to a meter chain that passes through it.
+    pub link: Option<Link>,
+}
+
+/// A declared scale factor: `voltage(at) = volts_per_unit × variable`.
+#[derive(Debug, Clone)]
+pub struct Variable {
+    /// Physical variable name.
+    pub name: String,
+    /// Its unit ("" for a pure number).
+    pub unit: String,
+    /// Component index whose output carries it.
+    pub at: usize,
+    /// Volts per unit.
+    pub volts_per_unit: f64,
+}
+
+/// An integral-square meter: its state and the chain of factors between the
+/// metered variable and the reading.
+#[derive(Debug, Clone)]
+pub struct Meter {
+    /// Meter label.
+    pub name: String,
+    /// Component index of the meter integrator.
+    pub component: usize,
+    /// State index of the meter integrator.
+    pub state: usize,
+    /// Index into [`Program::variables`] of the metered variable.
+    pub variable: usize,
+    /// Factors from the integrator input back to the squarer, in order.
+    pub after_squarer: Vec<Link>,
+    /// The squarer.
+    pub squarer: Link,
+    /// Component index of the squarer.
+    pub squarer_component: usize,
+    /// Factors between the variable's amplifier and the squarer input.
+    pub before_squarer: Vec<Link>,
+}
+
+/// Time scale of the board.
+#[derive(Debug, Clone)]
+pub struct TimeScale {
+    /// Problem-time units per macsec.
+    pub problem_per_macsec: f64,
+    /// Problem-time unit name.
+    pub problem_unit: String,
+    /// Real seconds per macsec.
+    pub real_seconds_per_macsec: f64,
+    /// Whether the board or its sheet declares the time scale; if not, one
+    /// macsec is taken as one second of problem time and the real time is
+    /// not known.
+    pub declared: bool,
+}
+
+/// Machine settings that govern a run; every field documents its default.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOptions {
+    /// RK4 step, macsecs (board `machine.step`, default 0.01).
+    pub step: f64,
+    /// Longest run, macsecs (board `machine.max_time`, default 1000).
+    pub max_time: f64,
+    /// Relative change of every meter over one window below which the run
+    /// has settled (default 1e-10).
+    pub settle_tolerance: f64,
+    /// Settle window, macsecs (default 10).
+    pub settle_window: f64,
+    /// Recorder sample interval, macsecs (default 0.1).
+    pub record_interval: f64,
+    /// Any voltage beyond this many volts ends the run as diverged
+    /// (default 10⁴ × reference).
+    pub divergence_limit: f64,
+    /// Most RK4 steps one run may take (board `machine.max_steps`, default
+    /// 10 000 000).
+    pub max_steps: u64,
+}
+
+/// Shortest RK4 step the machine accepts, macsecs: below it rounding in
+/// `τ + h` loses the step.
+pub const MIN_STEP: f64 = 1e-6;
+
+impl RunOptions {
+    /// The number of steps a run of `max_time` takes, if the options are
+    /// usable; otherwise what is wrong and what to do.
+    pub fn check(&self) -> Result<u64, String> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !(positive(self.step) && self.step >= MIN_STEP) {
+            return Err(format!(
+                "step {} macsec is not usable: it must be a finite number of at least {MIN_STEP:e} macsec",
+                crate::machine::diagnostics::number(self.step)
+            ));
+        }
+        if !positive(self.max_time) || self.max_time < self.step {
+            return Err(format!(
+                "max_time {} macsecs must be finite and at least one step ({} macsec)",
+                crate::machine::diagnostics::number(self.max_time),
+                crate::machine::diagnostics::number(self.step)
+            ));
+        }
+        for (what, v) in [
+            ("settle_window", self.settle_window),
+            ("record_interval", self.record_interval),
+            ("settle_tolerance", self.settle_tolerance),
+        ] {
+            if !positive(v) {
+                return Err(format!(
+                    "{what} = {} must be a positive, finite number",
+                    crate::machine::diagnostics::number(v)
+                ));
+            }
+        }
+        let steps = (self.max_time / self.step).ceil();
+        if steps > self.max_steps as f64 {
+            return Err(format!(
+                "a run of {} macsecs in steps of {} macsec takes {} steps, more than max_steps = {}: lengthen the step, shorten the run, or raise machine.max_steps",
+                crate::machine::diagnostics::number(self.max_time),
+                crate::machine::diagnostics::number(self.step),
+                crate::machine::diagnostics::number(steps),
+                self.max_steps
+            ));
+        }
+        Ok(steps as u64)
+    }
+}
+
+/// Where a pot setting or parameter value came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Origin {
+    /// The board file's own `pots` or parameter defaults.
+    Board,
+    /// The pot sheet file.
+    Sheet,
+    /// A `--pot NAME=VALUE` override.
+    Override,
+    /// Set by this parameter.
+    Parameter(String),
+    /// A `--set NAME=VALUE`.
+    Set,
+}
+
+impl Origin {
+    /// Short description for sheets and reports; `sheet` is the pot sheet's
+    /// path, if one is in use.
+    pub fn describe(&self, sheet: Option<&std::path::Path>) -> String {
+        match self {
+            Origin::Board => "board".into(),
+            Origin::Sheet => sheet.map_or("sheet".into(), |s| format!("sheet {}", s.display())),
+            Origin::Override => "--pot".into(),
+            Origin::Parameter(name) => format!("from {name}"),
+            Origin::Set => "--set".into(),
+        }
+    }
+}
+
+/// A physical parameter's value in force, and the pots it sets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamValue {
+    /// Name (`K1`).
+    pub name: String,
+    /// Unit (`rad/g`).
+    pub unit: String,
+    /// What it is.
+    pub doc: String,
+    /// Value.
+    pub value: f64,
+    /// Pot setting per unit (or setting × value for a reciprocal law).
+    pub pot_per_unit: f64,
+    /// The mapping law.
+    pub law: Law,
+    /// Pot for values ≥ 0.
+    pub pot: String,
+    /// Pot for values < 0, if patched.
+    pub negative_pot: Option<String>,
+    /// Where the value came from.
+    pub origin: Origin,
+}
+
+impl ParamValue {
+    /// The pot settings this value asks for (possibly outside 0…1; the
+    /// compiler refuses those with a repatch hint).
+    pub fn pot_settings(&self) -> Vec<(String, f64)> {
+        match self.law {
+            Law::Reciprocal => vec![(self.pot.clone(), self.pot_per_unit / self.value)],
+            Law::Proportional => {
+                let k = self.pot_per_unit * self.value.abs();
+                match (&self.negative_pot, self.value < 0.0) {
+                    (Some(neg), true) => vec![(self.pot.clone(), 0.0), (neg.clone(), k)],
+                    (Some(neg), false) => vec![(self.pot.clone(), k), (neg.clone(), 0.0)],
+                    (None, _) => vec![(self.pot.clone(), self.pot_per_unit * self.value)],
+                }
+            }
+        }
+    }
+}
+
+/// A compiled board: flat arrays and indices, no names in the hot path.
+#[derive(Debug, Clone)]
+pub struct Program {
+    /// Board title.
+    pub title: String,
+    /// Reference voltage.
+    pub reference: f64,
+    /// The board's own run settings (a run request starts from them).
+    pub defaults: RunOptions,
+    /// Time scale.
+    pub time: TimeScale,
+    /// Every component, in file order.
+    pub components: Vec<Component>,
+    /// Component index of each state (integrator).
+    pub state_owner: Vec<usize>,
+    /// Initial condition of each state, volts.
+    pub ic: Vec<f64>,
+    /// `d state / dτ` as rows over the basis.
+    pub derivatives: Vec<Row>,
+    /// The basis: `[State(0)…, Const, Nonlinear…]`, each nonlinear term
+    /// reading only entries before it.
+    pub basis: Vec<Term>,
+    /// Declared scale factors.
+    pub variables: Vec<Variable>,
+    /// Integral-square meters.
+    pub meters: Vec<Meter>,
+    /// The board's recorder channels (component indices).
+    pub recorder: Vec<usize>,
+    /// Pot settings in force: (name, setting, where it came from).
+    pub pots: Vec<(String, f64, String)>,
+    /// Physical parameters in force.
+    pub parameters: Vec<ParamValue>,
+    /// The sheet's weighted criteria.
+    pub criteria: Vec<CriterionSpec>,
+    /// The sheet's `objective` as the sheet or board spells it (checked to
+    /// name a criterion or a meter), if the sheet gives one; see
+    /// [`crate::study::Objective::default_for`].
+    pub objective: Option<String>,
+    /// Title of the pot sheet in use, if any.
+    pub sheet: Option<String>,
+    /// The machine's imperfections compiled in (the meter's reading
+    /// resolution is applied by the bookkeeping).
+    pub profile: crate::machine::profile::Profile,
+    /// `det(I − M)` of the linear algebraic network solved at compile time
+    /// (1 with no linear elements). Every row of the program times it is a
+    /// polynomial of degree at most one in each pot's setting, which lets
+    /// studies interpolate a board exactly in its pots
+    /// (`forensics::exact`).
+    pub network_determinant: f64,
+}
+
+impl Program {
+    /// Number of integrator states.
+    pub fn n_states(&self) -> usize {
+        self.state_owner.len()
+    }
+
+    /// Length of the basis vector.
+    pub fn basis_len(&self) -> usize {
+        self.basis.len()
+    }
+
+    /// Basis index of the constant 1.
+    pub fn constant(&self) -> usize {
+        self.n_states()
+    }
+
+    /// Component index by name.
+    pub fn find(&self, name: &str) -> Option<usize> {
+        self.components.iter().position(|c| c.name == name)
+    }
+
+    /// The variable carried by a component, if one is declared.
+    pub fn variable_at(&self, component: usize) -> Option<&Variable> {
+        self.variables.iter().find(|v| v.at == component)
+    }
+
+    /// The nonlinear terms with their basis indices.
+    pub fn nonlinear(&self) -> impl Iterator<Item = (usize, &Arc<dyn Op>, &[Row])> {
+        self.basis.iter().enumerate().filter_map(|(b, t)| match t {
+            Term::Nonlinear { op, inputs, .. } => Some((b, op, inputs.as_slice())),
+            _ => None,
+        })
+    }
+
+    /// The largest number of inputs of any nonlinear term.
+    pub fn max_op_inputs(&self) -> usize {
+        self.nonlinear().map(|(_, _, i)| i.len()).max().unwrap_or(0)
+    }
+
+    /// Fills `basis` from states `x` at `clock`, nonlinear terms in order;
+    /// `scratch` holds at least [`Program::max_op_inputs`] values. `frozen`
+    /// is empty, or holds per basis entry the sign (±1) a switching term's
+    /// control input is held at during a step (NaN: not held).
+    #[inline]
+    pub fn fill_basis(
+        &self,
+        x: &[f64],
+        clock: Clock,
+        basis: &mut [f64],
+        scratch: &mut [f64],
+        frozen: &[f64],
+    ) {
+        let n = x.len();
+        basis[..n].copy_from_slice(x);
+        basis[n] = 1.0;
+        for b in n + 1..self.basis.len() {
+            if let Term::Nonlinear { op, inputs, .. } = &self.basis[b] {
+                let args = &mut scratch[..inputs.len()];
+                for (a, row) in args.iter_mut().zip(inputs) {
+                    *a = row.eval(basis);
+                }
+                if let Some(&held) = frozen.get(b)
+                    && !held.is_nan()
+                    && let Some(j) = op.switches_on()
+                {
+                    args[j] = held;
+                }
+                basis[b] = op.eval(args, clock);
+            }
+        }
+    }
+
+    /// Every component's output voltage at states `x` and time 0 (e.g. the
+    /// initial conditions: the values at τ = 0+).
+    pub fn outputs_at(&self, x: &[f64]) -> Vec<f64> {
+        let mut basis = vec![0.0; self.basis_len()];
+        let mut scratch = vec![0.0; self.max_op_inputs()];
+        self.fill_basis(x, Clock::default(), &mut basis, &mut scratch, &[]);
+        self.components
+            .iter()
+            .map(|c| c.output.eval(&basis))
+            .collect()
+    }
+
+    /// `∂ basis / ∂ x` at states `x` and time 0: one row per basis entry,
+    /// one column per state (the chain rule through the nonlinear terms in
+    /// order). Linear boards give the same matrix everywhere.
+    pub fn basis_jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
+        let n = x.len();
+        let mut basis = vec![0.0; self.basis_len()];
+        let mut scratch = vec![0.0; self.max_op_inputs()];
+        self.fill_basis(x, Clock::default(), &mut basis, &mut scratch, &[]);
+        let mut jac = vec![vec![0.0; n]; self.basis_len()];
+        for (j, row) in jac.iter_mut().enumerate().take(n) {
+            row[j] = 1.0;
+        }
+        for b in n + 1..self.basis.len() {
+            if let Term::Nonlinear { op, inputs, .. } = &self.basis[b] {
+                let args: Vec<f64> = inputs.iter().map(|r| r.eval(&basis)).collect();
+                let mut slopes = vec![0.0; inputs.len()];
+                op.slopes(&args, &mut slopes);
+                let mut d = vec![0.0; n];
+                for (row, s) in inputs.iter().zip(&slopes) {
+                    for &(e, c) in &row.0 {
+                        for (dj, je) in d.iter_mut().zip(&jac[e]) {
+                            *dj += s * c * je;
+                        }
+                    }
+                }
+                jac[b] = d;
+            }
+        }
+        jac
+    }
+
+    /// The nonlinear terms that the dynamics read (directly or through
+    /// other terms), with their components: empty for a linear board whose
+    /// nonlinear elements feed only meters.
+    pub fn nonlinear_in_dynamics(&self) -> Vec<usize> {
+        let n = self.n_states();
+        let mut needed = vec![false; self.basis_len()];
+        let passive = self.passive_states();
+        for (j, row) in self.derivatives.iter().enumerate() {
+            if passive.contains(&j) {
+                continue;
+            }
+            for &(b, _) in &row.0 {
+                needed[b] = true;
+            }
+        }
+        for b in (n + 1..self.basis_len()).rev() {
+            if needed[b]
+                && let Term::Nonlinear { inputs, .. } = &self.basis[b]
+            {
+                for r in inputs {
+                    for &(e, _) in &r.0 {
+                        needed[e] = true;
+                    }
+                }
+            }
+        }
+        (n + 1..self.basis_len()).filter(|&b| needed[b]).collect()
+    }
+
+    /// States that nothing reads: no derivative and no nonlinear term uses
+    /// them (meters and other end-of-chain integrators).
+    pub fn passive_states(&self) -> Vec<usize> {
+        (0..self.n_states())
+            .filter(|&j| {
+                !self.derivatives.iter().any(|r| r.coef(j) != 0.0)
+                    && !self
+                        .nonlinear()
+                        .any(|(_, _, ins)| ins.iter().any(|r| r.coef(j) != 0.0))
+            })
+            .collect()
+    }
+
+    /// The component whose output a basis entry is.
+    pub fn owner_of(&self, basis_index: usize) -> Option<usize> {
+        match self.basis.get(basis_index)? {
+            Term::State(j) => Some(self.state_owner[*j]),
+            Term::Const => None,
+            Term::Nonlinear { component, .. } => Some(*component),
+        }
+    }
+}

@@ -1,0 +1,554 @@
+//! The exact linear analysis as a fast [`Evaluator`] of hypotheses.
+//!
+//! By Cramer's rule every entry of the dynamics `A`, the initial state `z0`
+//! and each meter's weights and rows, times the determinant of the board's
+//! algebraic network ([`Program::network_determinant`]), is of degree at
+//! most one in each pot's setting; each gain sets one pot in proportion,
+//! and a reciprocal parameter (`1/T`) one pot in proportion to its inverse.
+//! So a [`Model`] compiles the board once at each corner of the box of the
+//! gains K1–K4 and the hypothesis' pots, checks the interpolation against a
+//! direct compilation at an off-corner point, and then evaluates any gains
+//! and factors by multilinear interpolation and one Lyapunov solve, with no
+//! compilation. Where the check fails it compiles every setting instead
+//! ([`Model::interpolated`] says which).
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::analysis::linear::{LinearModel, MeterTerm};
+use crate::machine::board::Law;
+use crate::machine::board::{LoadedBoard, LoadedSheet};
+use crate::machine::bookkeeping;
+use crate::machine::compiler::{Settings, compile};
+use crate::machine::program::Program;
+use crate::paper::{Evaluator, Point};
+use crate::study::{GAINS, sets_of};
+
+use super::hypothesis::{self, Element};
+
+/// The parts of a linear model, each times the network determinant `det`:
+/// `A`, `z0`, and per meter the `(w, l_a, l_b)` of the products it
+/// integrates.
+#[derive(Debug, Clone)]
+struct Parts {
+    det: f64,
+    a: DMatrix<f64>,
+    z0: DVector<f64>,
+    meters: Vec<Vec<MeterTerm>>,
+}
+
+impl Parts {
+    fn of(p: &Program, lin: &LinearModel) -> Self {
+        let d = p.network_determinant;
+        Parts {
+            det: d,
+            a: &lin.a * d,
+            z0: &lin.z0 * d,
+            meters: lin
+                .meters
+                .iter()
+                .map(|terms| {
+                    terms
+                        .iter()
+                        .map(|(w, la, lb)| (w * d, la * d, lb * d))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    /// The parts themselves: each divided by the determinant.
+    fn normalised(mut self) -> Self {
+        let s = 1.0 / self.det;
+        self.a *= s;
+        self.z0 *= s;
+        for terms in &mut self.meters {
+            for (w, la, lb) in terms {
+                *w *= s;
+                *la *= s;
+                *lb *= s;
+            }
+        }
+        self.det = 1.0;
+        self
+    }
+
+    fn zero_like(&self) -> Self {
+        Parts {
+            det: 0.0,
+            a: self.a.map(|_| 0.0),
+            z0: self.z0.map(|_| 0.0),
+            meters: self
+                .meters
+                .iter()
+                .map(|t| {
+                    t.iter()
+                        .map(|(_, a, b)| (0.0, a.map(|_| 0.0), b.map(|_| 0.0)))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    fn same_shape(&self, o: &Parts) -> bool {
+        self.a.shape() == o.a.shape()
+            && self.meters.len() == o.meters.len()
+            && self
+                .meters
+                .iter()
+                .zip(&o.meters)
+                .all(|(a, b)| a.len() == b.len())
+    }
+
+    /// `self += s · o`.
+    fn add(&mut self, s: f64, o: &Parts) {
+        self.det += o.det * s;
+        self.a.zip_apply(&o.a, |x, y| *x += s * y);
+        self.z0.axpy(s, &o.z0, 1.0);
+        for (m, n) in self.meters.iter_mut().zip(&o.meters) {
+            for ((w, a, b), (v, c, d)) in m.iter_mut().zip(n) {
+                *w += v * s;
+                a.axpy(s, c, 1.0);
+                b.axpy(s, d, 1.0);
+            }
+        }
+    }
+
+    /// The largest entry difference from `o`, relative to the largest entry.
+    fn distance(&self, o: &Parts) -> f64 {
+        let mut diff: f64 = (&self.a - &o.a).amax().max((&self.z0 - &o.z0).amax());
+        let mut size: f64 = self.a.amax().max(self.z0.amax());
+        for (m, n) in self.meters.iter().zip(&o.meters) {
+            for ((w, a, b), (v, c, d)) in m.iter().zip(n) {
+                diff = diff
+                    .max((w - v).abs())
+                    .max((a - c).amax())
+                    .max((b - d).amax());
+                size = size.max(w.abs()).max(a.amax()).max(b.amax());
+            }
+        }
+        diff / size.max(f64::MIN_POSITIVE)
+    }
+
+    /// The Gramians `X_z` and `X_I` solving `A X + X Aᵀ + Q = 0` for
+    /// `Q = z0 z0ᵀ` and `Q = I`, both with one factorisation of the
+    /// Kronecker sum; `None` if `A` is not stable. By Lyapunov's theorem
+    /// `A` is stable exactly when `X_I` is positive definite, which a
+    /// Cholesky factorisation decides.
+    fn gramian(&self) -> Option<DMatrix<f64>> {
+        let n = self.a.nrows();
+        let id = DMatrix::<f64>::identity(n, n);
+        let k = id.kronecker(&self.a) + self.a.kronecker(&id);
+        let q = &self.z0 * self.z0.transpose();
+        let mut rhs = DMatrix::<f64>::zeros(n * n, 2);
+        rhs.column_mut(0).copy_from_slice(q.as_slice());
+        rhs.column_mut(1).copy_from_slice(id.as_slice());
+        let x = k.lu().solve(&-rhs)?;
+        let xi = DMatrix::from_column_slice(n, n, x.column(1).as_slice());
+        let xi = (&xi + xi.transpose()) * 0.5;
+        let stable = xi.iter().all(|v| v.is_finite()) && xi.cholesky().is_some();
+        stable.then(|| DMatrix::from_column_slice(n, n, x.column(0).as_slice()))
+    }
+
+    /// Exact meter volts from the Gramian `X_z`: `Σ w l_aᵀ X l_b`.
+    fn meter_volts(&self, x: &DMatrix<f64>) -> Vec<f64> {
+        self.meters
+            .iter()
+            .map(|terms| {
+                terms
+                    .iter()
+                    .map(|(w, a, b)| w * (a.transpose() * x * b)[(0, 0)])
+                    .sum()
+            })
+            .collect()
+    }
+}
+
+/// A gain's patch: how a value becomes a pot setting, to refuse what the
+/// machine cannot set.
+#[derive(Debug, Clone)]
+struct GainPatch {
+    pot_per_unit: f64,
+    law: Law,
+    negative: bool,
+}
+
+impl GainPatch {
+    fn settable(&self, v: f64, scale: f64) -> bool {
+        let setting = match self.law {
+            Law::Proportional => v.abs() * self.pot_per_unit * scale,
+            Law::Reciprocal => self.pot_per_unit * scale / v,
+        };
+        setting.is_finite() && setting <= 1.0 && (v >= 0.0 || self.negative)
+    }
+}
+
+/// A board on a sheet with the elements a hypothesis changes, ready to
+/// evaluate at any factors and gains.
+pub struct Model<'a> {
+    board: &'a LoadedBoard,
+    sheet: &'a LoadedSheet,
+    elements: Vec<Element>,
+    /// Elements that need corners (pots and parameter values), by index.
+    cornered: Vec<usize>,
+    /// The nominal program at K = 0: the operator's bookkeeping.
+    base: Program,
+    gains: [GainPatch; 4],
+    /// The parts at each corner of the box (bit `i` < 4: gain `i` at
+    /// [`Model::unit`], bit 4 + j: cornered element `j` at [`CORNER`]),
+    /// or `None` to compile every setting.
+    corners: Option<Vec<Parts>>,
+    /// The value of each gain at its corner (its pot at half travel).
+    unit: [f64; 4],
+    /// Each meter's `∫ y² dt` per volt, where the bookkeeping is linear in
+    /// the volts (no reading resolution).
+    meter_scale: Option<Vec<f64>>,
+}
+
+/// The factor of the second corner of each cornered element.
+const CORNER: f64 = 0.5;
+
+/// How closely interpolation must reproduce a direct compilation.
+const CHECK: f64 = 1e-9;
+
+fn compile_linear(
+    board: &LoadedBoard,
+    sheet: &LoadedSheet,
+    k: &[f64; 4],
+) -> Result<(Program, LinearModel), String> {
+    let settings = Settings {
+        sheet: Some(sheet),
+        overrides: Vec::new(),
+        sets: sets_of(k),
+        profile: None,
+    };
+    let p = compile(board, &settings).map_err(|e| e.to_string())?;
+    let lin = LinearModel::extract(&p).map_err(|e| e.to_string())?;
+    Ok((p, lin))
+}
+
+impl<'a> Model<'a> {
+    /// Prepares `elements` of `board` on `sheet` (the gains are the
+    /// parameters K1–K4). Fails if the nominal board cannot be analysed.
+    pub fn new(
+        board: &'a LoadedBoard,
+        sheet: &'a LoadedSheet,
+        elements: Vec<Element>,
+    ) -> Result<Self, String> {
+        let (base, _) = compile_linear(board, sheet, &[0.0; 4])?;
+        let patch = |name: &str| -> Result<GainPatch, String> {
+            let p = base
+                .parameters
+                .iter()
+                .find(|p| p.name == name)
+                .ok_or_else(|| format!("the board has no parameter {name}"))?;
+            Ok(GainPatch {
+                pot_per_unit: p.pot_per_unit,
+                law: p.law,
+                negative: p.negative_pot.is_some(),
+            })
+        };
+        let gains = [
+            patch(GAINS[0])?,
+            patch(GAINS[1])?,
+            patch(GAINS[2])?,
+            patch(GAINS[3])?,
+        ];
+        let cornered: Vec<usize> = elements
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| matches!(e, Element::Pot(_) | Element::Parameter(_)))
+            .map(|(i, _)| i)
+            .collect();
+        let unit = std::array::from_fn(|i| 0.5 / gains[i].pot_per_unit);
+        let per_volt = |v: f64| -> Vec<f64> {
+            let volts = vec![v; base.meters.len()];
+            bookkeeping::readings(&base, &volts)
+                .iter()
+                .map(|r| r.integral_square.unwrap_or(f64::NAN) / v)
+                .collect()
+        };
+        let (one, other) = (per_volt(1.0), per_volt(-37.0));
+        let linear = one
+            .iter()
+            .zip(&other)
+            .all(|(a, b)| (a - b).abs() <= 1e-12 * a.abs());
+        let meter_scale = linear.then_some(one);
+        let mut model = Model {
+            board,
+            sheet,
+            elements,
+            cornered,
+            base,
+            gains,
+            corners: None,
+            unit,
+            meter_scale,
+        };
+        model.corners = model.build_corners();
+        if model.corners.is_some() && !model.interpolation_holds() {
+            model.corners = None;
+        }
+        Ok(model)
+    }
+
+    /// Whether settings are evaluated by interpolation (else each is compiled).
+    pub fn interpolated(&self) -> bool {
+        self.corners.is_some()
+    }
+
+    /// The changes at `factors` (one per element) that go on the sheet.
+    fn changes(&self, factors: &[f64]) -> Vec<(Element, f64)> {
+        self.elements
+            .iter()
+            .cloned()
+            .zip(factors.iter().copied())
+            .collect()
+    }
+
+    /// The sheet with the cornered elements at the given factors, the
+    /// others nominal.
+    fn corner_sheet(&self, corner_factors: &[f64]) -> LoadedSheet {
+        let changes: Vec<(Element, f64)> = self
+            .cornered
+            .iter()
+            .zip(corner_factors)
+            .map(|(&i, &f)| (self.elements[i].clone(), f))
+            .collect();
+        hypothesis::apply(self.board, self.sheet, &changes).0
+    }
+
+    fn build_corners(&self) -> Option<Vec<Parts>> {
+        if self.gains.iter().any(|g| g.law != Law::Proportional) {
+            return None;
+        }
+        let d = self.cornered.len();
+        let mut corners = Vec::with_capacity(1 << (4 + d));
+        for bits in 0..(1usize << (4 + d)) {
+            let k: [f64; 4] = std::array::from_fn(|i| {
+                if bits >> i & 1 == 1 {
+                    self.unit[i]
+                } else {
+                    0.0
+                }
+            });
+            let f: Vec<f64> = (0..d)
+                .map(|j| {
+                    if bits >> (4 + j) & 1 == 1 {
+                        CORNER
+                    } else {
+                        1.0
+                    }
+                })
+                .collect();
+            let (p, lin) = compile_linear(self.board, &self.corner_sheet(&f), &k).ok()?;
+            let parts = Parts::of(&p, &lin);
+            if corners
+                .first()
+                .is_some_and(|c: &Parts| !c.same_shape(&parts))
+            {
+                return None;
+            }
+            corners.push(parts);
+        }
+        Some(corners)
+    }
+
+    /// Whether interpolation reproduces a direct compilation at an
+    /// off-corner point (factors 0.7, a negative K1 where the patch has an
+    /// inverted feed).
+    fn interpolation_holds(&self) -> bool {
+        let f: Vec<f64> = vec![0.7; self.elements.len()];
+        let k: [f64; 4] = std::array::from_fn(|i| {
+            let v = 0.3 / self.gains[i].pot_per_unit;
+            if i == 0 && self.gains[i].negative {
+                -0.2 * v
+            } else {
+                v
+            }
+        });
+        let sheet = hypothesis::apply(self.board, self.sheet, &self.changes(&f)).0;
+        let (Ok((p, direct)), Some(interpolated)) = (
+            compile_linear(self.board, &sheet, &k),
+            self.parts(&k, &self.resolve(&f)),
+        ) else {
+            return false;
+        };
+        let direct = Parts::of(&p, &direct).normalised();
+        interpolated.same_shape(&direct) && interpolated.distance(&direct) <= CHECK
+    }
+
+    /// What `factors` (one per element) mean for the interpolation, worked
+    /// out once rather than at every setting: the scale of each gain, the
+    /// coordinate of each cornered element in its box, and the factor of
+    /// each meter's reading.
+    fn resolve(&self, factors: &[f64]) -> Resolved {
+        let mut gain_scale = [1.0; 4];
+        let mut meter_factor = vec![1.0; self.base.meters.len()];
+        for (e, &f) in self.elements.iter().zip(factors) {
+            match e {
+                Element::Gain(g) => {
+                    if let Some(j) = GAINS.iter().position(|n| n == g) {
+                        gain_scale[j] *= f;
+                    }
+                }
+                Element::Meter(name) => {
+                    if let Some(i) = self.base.meters.iter().position(|m| &m.name == name) {
+                        meter_factor[i] *= f;
+                    }
+                }
+                Element::Pot(_) | Element::Parameter(_) => {}
+            }
+        }
+        let coordinates = self
+            .cornered
+            .iter()
+            .map(|&i| {
+                let u = |f: f64| hypothesis::coordinate(self.board, &self.elements[i], f);
+                (u(factors[i]) - u(1.0)) / (u(CORNER) - u(1.0))
+            })
+            .collect();
+        Resolved {
+            factors: factors.to_vec(),
+            gain_scale,
+            coordinates,
+            meter_factor,
+        }
+    }
+
+    /// The interpolated parts at gains `k` with the factors `r`.
+    fn parts(&self, k: &[f64; 4], r: &Resolved) -> Option<Parts> {
+        let corners = self.corners.as_ref()?;
+        let t: Vec<f64> = (0..4)
+            .map(|i| k[i] * r.gain_scale[i] / self.unit[i])
+            .chain(r.coordinates.iter().copied())
+            .collect();
+        let mut out = corners[0].zero_like();
+        for (bits, corner) in corners.iter().enumerate() {
+            let w: f64 = t
+                .iter()
+                .enumerate()
+                .map(|(j, tj)| if bits >> j & 1 == 1 { *tj } else { 1.0 - tj })
+                .product();
+            if w != 0.0 {
+                out.add(w, corner);
+            }
+        }
+        (out.det != 0.0).then(|| out.normalised())
+    }
+
+    /// The evaluator of this model at `factors` (one per element).
+    pub fn at(&'a self, factors: &[f64]) -> Exact<'a> {
+        Exact {
+            model: self,
+            resolved: self.resolve(factors),
+            initial: std::sync::OnceLock::new(),
+        }
+    }
+}
+
+/// A model's element factors, resolved for evaluation ([`Model::resolve`]).
+#[derive(Debug, Clone)]
+struct Resolved {
+    /// One per element.
+    factors: Vec<f64>,
+    /// Each gain's scale (a gain element's factor, else 1).
+    gain_scale: [f64; 4],
+    /// Each cornered element's coordinate in its box (0 nominal, 1 at the
+    /// second corner).
+    coordinates: Vec<f64>,
+    /// Each meter's reading factor (a meter element's factor, else 1).
+    meter_factor: Vec<f64>,
+}
+
+/// A [`Model`] at given factors: an [`Evaluator`] by exact analysis.
+pub struct Exact<'a> {
+    model: &'a Model<'a>,
+    resolved: Resolved,
+    initial: std::sync::OnceLock<Option<Vec<(String, String, f64)>>>,
+}
+
+impl Exact<'_> {
+    fn settable(&self, k: &[f64; 4]) -> bool {
+        (0..4)
+            .all(|i| k[i] == 0.0 || self.model.gains[i].settable(k[i], self.resolved.gain_scale[i]))
+    }
+
+    /// The parts at `k`: interpolated, or compiled where the model cannot
+    /// interpolate.
+    fn parts(&self, k: &[f64; 4]) -> Option<Parts> {
+        if self.model.corners.is_some() {
+            return self.model.parts(k, &self.resolved);
+        }
+        let m = self.model;
+        let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.resolved.factors)).0;
+        compile_linear(m.board, &sheet, k)
+            .ok()
+            .map(|(p, l)| Parts::of(&p, &l).normalised())
+    }
+}
+
+impl Evaluator for Exact<'_> {
+    fn point(&self, k: &[f64; 4]) -> Point {
+        let invalid = |why: &str| Point {
+            note: Some(why.into()),
+            ..Point::default()
+        };
+        if !self.settable(k) {
+            return invalid("a gain's pot would be set above 1");
+        }
+        let Some(parts) = self.parts(k) else {
+            return invalid("cannot be patched");
+        };
+        let Some(x) = parts.gramian() else {
+            return invalid("unstable");
+        };
+        let volts = parts.meter_volts(&x);
+        let base = &self.model.base;
+        let physical: Vec<f64> = match &self.model.meter_scale {
+            Some(scale) => volts.iter().zip(scale).map(|(v, s)| v * s).collect(),
+            None => bookkeeping::readings(base, &volts)
+                .iter()
+                .map(|r| r.integral_square.unwrap_or(f64::NAN))
+                .collect(),
+        };
+        let mut machine = bookkeeping::machine_readings(base, &physical);
+        for (m, f) in machine.iter_mut().zip(&self.resolved.meter_factor) {
+            *m *= f;
+        }
+        let criteria = bookkeeping::criteria(base, &machine, &physical);
+        Point {
+            valid: true,
+            meters: base
+                .meters
+                .iter()
+                .zip(machine.iter().zip(&physical))
+                .map(|(m, (a, b))| (m.name.clone(), *a, *b))
+                .collect(),
+            criteria: criteria.into_iter().map(|c| (c.name, c.machine)).collect(),
+            note: None,
+        }
+    }
+
+    fn unstable(&self, k: &[f64; 4]) -> Option<bool> {
+        if !self.settable(k) {
+            return None;
+        }
+        let parts = self.parts(k)?;
+        Some(parts.gramian().is_none())
+    }
+
+    fn initial(&self, variable: &str) -> Option<f64> {
+        let values = self.initial.get_or_init(|| {
+            let m = self.model;
+            let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.resolved.factors)).0;
+            compile_linear(m.board, &sheet, &[0.0; 4])
+                .ok()
+                .map(|(p, _)| bookkeeping::initial_values(&p))
+        });
+        values
+            .as_ref()?
+            .iter()
+            .find(|v| v.0 == variable)
+            .map(|v| v.2)
+    }
+}

@@ -1,0 +1,402 @@
+//! What the studies draw: sweep curves (Figs. 11, 13, 15, 17, 19–22),
+//! overlaid transients (Figs. 12, 14, 16), spectra (Figs. 4, 5) and
+//! response comparisons. Each builds a [`Chart`] for [`crate::present::render`].
+
+use crate::machine::bookkeeping::Reading;
+use crate::machine::engine::{Run, Stop, Trace};
+use crate::machine::program::Program;
+use crate::present;
+use crate::present::render::{self, Chart, Marker, Panel, Series, Severity, Style};
+use crate::study::{Evaluation, Status};
+
+/// `unit²` as [`present::unit`] composes it: `g²`, `(rad/s)²`, `1` for a
+/// pure number.
+pub fn squared(unit: &str) -> String {
+    present::unit(&[(unit, 2)])
+}
+
+/// One sweep to draw: legend, values of the parameter, evaluations.
+pub type SweepLine<'a> = (String, &'a [f64], &'a [Evaluation]);
+
+/// How a sweep chart's y axes are scaled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum YScale {
+    /// The whole range of the valid values.
+    Full,
+    /// At most this multiple of the least valid value (when that is
+    /// positive), so a blow-up near a stability edge does not squash the
+    /// region around the optimum; the axis label says so.
+    Clip(f64),
+    /// A logarithmic axis.
+    Log,
+}
+
+/// The sweep charts' default: clipped at 4× the least value.
+pub const DEFAULT_Y_SCALE: YScale = YScale::Clip(4.0);
+
+/// The mark and legend word of an invalid point's cause.
+pub fn cause_mark(status: &Status) -> Option<(Marker, &'static str)> {
+    match status {
+        Status::Valid => None,
+        Status::Unstable(_) => Some((Marker::Cross, "unstable")),
+        Status::Diverged => Some((Marker::Triangle, "diverged")),
+        Status::Overloaded(_) => Some((Marker::Square, "overload")),
+        Status::NotSettled => Some((Marker::Circle, "not settled")),
+        Status::Refused(_) => Some((Marker::Diamond, "refused")),
+    }
+}
+
+/// The y range of a panel whose curves have the valid values `curves`
+/// under `scale`: `Some((just below 0, cap))`, the cap the largest of
+/// `factor ×` each curve's least value (so every curve's optimum stays in
+/// view), when clipping cuts something off; else `None` (the data's range).
+pub fn clipped_range(curves: &[Vec<f64>], scale: YScale) -> Option<(f64, f64)> {
+    let YScale::Clip(factor) = scale else {
+        return None;
+    };
+    let finite = |c: &Vec<f64>| {
+        c.iter()
+            .copied()
+            .filter(|y| y.is_finite())
+            .collect::<Vec<_>>()
+    };
+    let curves: Vec<Vec<f64>> = curves
+        .iter()
+        .map(finite)
+        .filter(|c| !c.is_empty())
+        .collect();
+    let least = |c: &Vec<f64>| c.iter().copied().fold(f64::INFINITY, f64::min);
+    if factor <= 1.0 || curves.is_empty() || curves.iter().any(|c| least(c) <= 0.0) {
+        return None;
+    }
+    let cap = curves.iter().map(|c| factor * least(c)).fold(0.0, f64::max);
+    let hi = curves
+        .iter()
+        .flatten()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    (hi > cap).then_some((-0.04 * cap, cap))
+}
+
+/// Mean squares of every meter, and the first criterion, against one
+/// parameter, for one or more sweeps overlaid: invalid points marked per
+/// cause in their sweep's colour, each curve's least value starred, the y
+/// axes clipped by [`DEFAULT_Y_SCALE`].
+pub fn sweep_chart(
+    p: &Program,
+    name: &str,
+    unit: &str,
+    sweeps: &[SweepLine],
+    subtitle: String,
+) -> Chart {
+    sweep_chart_with(p, name, unit, sweeps, subtitle, DEFAULT_Y_SCALE, &[])
+}
+
+/// [`sweep_chart`] with a y scale and reference values of the parameter
+/// (e.g. the paper's optimum: `(sweep index, label, value)`), each marked
+/// by a black diamond on that sweep's curve.
+pub fn sweep_chart_with(
+    p: &Program,
+    name: &str,
+    unit: &str,
+    sweeps: &[SweepLine],
+    subtitle: String,
+    scale: YScale,
+    references: &[(usize, String, f64)],
+) -> Chart {
+    let panel = |y_label: String, value: &dyn Fn(&Evaluation) -> f64| {
+        let mut series = Vec::new();
+        let mut marks = Vec::new();
+        let mut all = Vec::new();
+        for (k, (label, xs, evals)) in sweeps.iter().enumerate() {
+            let ys: Vec<f64> = evals
+                .iter()
+                .map(|e| {
+                    if e.status == Status::Valid {
+                        value(e)
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect();
+            all.push(ys.clone());
+            let mut causes: Vec<(Marker, &str, Vec<f64>)> = Vec::new();
+            for (x, e) in xs.iter().zip(evals.iter()) {
+                if let Some((m, word)) = cause_mark(&e.status) {
+                    match causes.iter_mut().find(|c| c.0 == m) {
+                        Some(c) => c.2.push(*x),
+                        None => causes.push((m, word, vec![*x])),
+                    }
+                }
+            }
+            for (m, word, cx) in causes {
+                marks.push(Series {
+                    label: format!("{label}: {word}"),
+                    ys: vec![0.0; cx.len()],
+                    xs: cx,
+                    style: Style::Flagged(m, Some(k)),
+                });
+            }
+            if let Some((i, &y)) = ys
+                .iter()
+                .enumerate()
+                .filter(|(_, y)| y.is_finite())
+                .min_by(|a, b| a.1.total_cmp(b.1))
+            {
+                marks.push(Series {
+                    label: format!(
+                        "{label}: least {} at {name} = {}",
+                        present::sig(y, 4),
+                        present::sig(xs[i], 4)
+                    ),
+                    xs: vec![xs[i]],
+                    ys: vec![y],
+                    style: Style::Points(Marker::Star, Some(k)),
+                });
+            }
+            for (_, what, x) in references.iter().filter(|r| r.0 == k) {
+                let y = interpolate(xs, &ys, *x);
+                marks.push(Series {
+                    label: format!("{what}: {name} = {}", present::sig(*x, 4)),
+                    xs: vec![*x],
+                    ys: vec![y],
+                    style: Style::Points(Marker::Diamond, None),
+                });
+            }
+            series.push(Series {
+                label: label.clone(),
+                xs: xs.to_vec(),
+                ys,
+                style: Style::LineDots,
+            });
+        }
+        series.extend(marks);
+        let y_range = clipped_range(&all, scale);
+        let y_label = match (scale, y_range) {
+            (YScale::Clip(f), Some(_)) => {
+                format!("{y_label}, clipped at {}× least", present::exact(f))
+            }
+            (YScale::Log, _) => format!("{y_label}, log scale"),
+            _ => y_label,
+        };
+        Panel {
+            y_label,
+            series,
+            limits: vec![],
+            log_y: scale == YScale::Log,
+            y_range,
+        }
+    };
+    let mut panels = Vec::new();
+    for (i, m) in p.meters.iter().enumerate() {
+        let var = &p.variables[m.variable];
+        panels.push(panel(
+            present::labelled(&format!("mean square of {}", var.name), &squared(&var.unit)),
+            &|e| e.mean_squares[i],
+        ));
+    }
+    if let Some(c) = p.criteria.first() {
+        panels.push(panel(present::labelled(&c.name, "V²·macsec"), &|e| {
+            e.criteria[0].machine
+        }));
+    }
+    Chart {
+        title: format!("{}: {name} varied", p.title),
+        subtitle,
+        x_label: present::labelled(name, unit),
+        panels,
+        ..Chart::default()
+    }
+}
+
+/// `ys` at `x` by linear interpolation between the neighbouring finite
+/// points (NaN where there are none).
+fn interpolate(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let pts: Vec<(f64, f64)> = xs
+        .iter()
+        .zip(ys)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(&a, &b)| (a, b))
+        .collect();
+    pts.windows(2)
+        .find(|w| (w[0].0 <= x && x <= w[1].0) || (w[1].0 <= x && x <= w[0].0))
+        .map_or(f64::NAN, |w| {
+            let t = if w[1].0 == w[0].0 {
+                0.0
+            } else {
+                (x - w[0].0) / (w[1].0 - w[0].0)
+            };
+            w[0].1 + t * (w[1].1 - w[0].1)
+        })
+}
+
+/// The status banner of a run: DIVERGED (amplifier, time, value),
+/// OVERLOAD (first amplifier, time, peak, and how many others), NOT
+/// SETTLED (by when), or settled at τ.
+pub fn banner(p: &Program, run: &Run) -> (String, Severity) {
+    let name = |c: usize| {
+        p.components
+            .get(c)
+            .map_or_else(|| format!("#{c}"), |x| x.name.clone())
+    };
+    let t = |v: f64| present::sig(v, 4);
+    if let Stop::Diverged {
+        at,
+        component,
+        value,
+    } = run.stop
+    {
+        return (
+            format!(
+                "DIVERGED: {} reached {} V at τ = {} macsecs; readings invalid",
+                name(component),
+                t(value),
+                t(at)
+            ),
+            Severity::Failure,
+        );
+    }
+    if let Some(o) = run.overloads.first() {
+        let others = match run.overloads.len() - 1 {
+            0 => String::new(),
+            1 => " (and 1 other amplifier)".into(),
+            n => format!(" (and {n} other amplifiers)"),
+        };
+        return (
+            format!(
+                "OVERLOAD: {} beyond ±{} V from τ = {}, peak {} V at τ = {} macsecs{others}; readings invalid",
+                name(o.component),
+                present::exact(p.reference),
+                t(o.first_at),
+                t(o.peak),
+                t(o.peak_at)
+            ),
+            Severity::Failure,
+        );
+    }
+    match run.stop {
+        Stop::Settled { at } => (format!("settled at τ = {} macsecs", t(at)), Severity::Ok),
+        Stop::TimeLimit { at } | Stop::Diverged { at, .. } => (
+            format!(
+                "NOT SETTLED by τ = {} macsecs (the longest run); readings provisional",
+                t(at)
+            ),
+            Severity::Warning,
+        ),
+    }
+}
+
+/// A run's strip chart as the operator reads it: `title` (board, sheet,
+/// parameters), the settings line, the status [`banner`], and each meter
+/// channel on the recorder labelled by its final reading, e.g.
+/// `M = 59.92 V (∫x² dt = 479.35 s)`.
+pub fn run_chart(
+    p: &Program,
+    run: &Run,
+    readings: &[Reading],
+    title: String,
+    subtitle: String,
+) -> Chart {
+    let mut chart = render::trace_chart(p, &run.trace, subtitle);
+    chart.title = title;
+    chart.banner = Some(banner(p, run));
+    for (panel, &c) in chart.panels.iter_mut().zip(&run.trace.channels) {
+        let Some(i) = p.meters.iter().position(|m| m.component == c) else {
+            continue;
+        };
+        let (Some(series), Some(r)) = (panel.series.first_mut(), readings.get(i)) else {
+            continue;
+        };
+        series.label = format!(
+            "{} = {} V (∫{}² dt = {} {})",
+            p.components[c].name,
+            present::sig(r.volts, 5),
+            r.variable,
+            r.integral_square
+                .map_or_else(|| present::NO_READING.to_string(), |v| present::sig(v, 5)),
+            r.result_unit
+        );
+    }
+    chart
+}
+
+/// Recorder traces of several runs overlaid, one panel per channel, each
+/// clipped by [`render::machine_range`] where a run leaves the machine's
+/// range.
+pub fn transient_chart(p: &Program, runs: &[(String, Trace)], subtitle: String) -> Chart {
+    let channels = runs.first().map_or(vec![], |(_, t)| t.channels.clone());
+    let panels = channels
+        .iter()
+        .enumerate()
+        .map(|(c, &comp)| {
+            let name = &p.components[comp].name;
+            let y_label = match p.variable_at(comp) {
+                Some(v) => format!(
+                    "{name}: {} × {} {} (V)",
+                    v.name,
+                    v.volts_per_unit,
+                    present::volts_per(&v.unit)
+                ),
+                None => format!("{name} (V)"),
+            };
+            let all: Vec<f64> = runs
+                .iter()
+                .flat_map(|(_, t)| t.values[c].iter().copied())
+                .collect();
+            let y_range = render::machine_range(&all, p.reference);
+            Panel {
+                y_label: if y_range.is_some() {
+                    format!("{y_label}{}", render::CLIPPED)
+                } else {
+                    y_label
+                },
+                series: runs
+                    .iter()
+                    .map(|(label, t)| {
+                        Series::line(label.clone(), t.times.clone(), t.values[c].clone())
+                    })
+                    .collect(),
+                limits: vec![p.reference, -p.reference],
+                y_range,
+                ..Panel::default()
+            }
+        })
+        .collect();
+    Chart {
+        title: format!("{}: transient response", p.title),
+        subtitle,
+        x_label: render::MACHINE_TIME.into(),
+        panels,
+        ..Chart::default()
+    }
+}
+
+/// One curve: legend, abscissae, ordinates.
+pub type Curve = (String, Vec<f64>, Vec<f64>);
+
+/// Curves `y(x)` on one panel each: `(y label, curves)`.
+pub fn curves(
+    title: String,
+    subtitle: String,
+    x_label: String,
+    panels: Vec<(String, Vec<Curve>)>,
+) -> Chart {
+    Chart {
+        title,
+        subtitle,
+        x_label,
+        panels: panels
+            .into_iter()
+            .map(|(y_label, series)| Panel {
+                y_label,
+                series: series
+                    .into_iter()
+                    .map(|(l, x, y)| Series::line(l, x, y))
+                    .collect(),
+                limits: vec![],
+                ..Panel::default()
+            })
+            .collect(),
+        ..Chart::default()
+    }
+}

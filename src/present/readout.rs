@@ -1,0 +1,366 @@
+//! A run as the operator reads it, as text: the block `anacomp run` prints
+//! (board, sheet, settings, parameters, stability from the eigenvalues, how
+//! the run stopped, overloads, the meter table, criteria, the values at
+//! `0+` and, asked for, each reading's chain of factors), why a run's
+//! readings are invalid, the settings line of a chart's subtitle, a mode's
+//! eigenvalue, and the terminal table of a sweep (its CSV is
+//! [`crate::present::record::sweep_csv`]). Only text: the CLI prints it.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::analysis::linear::{ModeInfo, Stability};
+use crate::machine::bookkeeping::{self, Reading};
+use crate::machine::engine::{Run, RunOptions, Stop};
+use crate::machine::program::Program;
+use crate::present::record::{self, complete, runs_full_length};
+use crate::present::{self, NO_READING, exact, finite, reading, reading_because};
+use crate::study::{self, Evaluation, Status};
+
+/// One line naming the board's pot settings and the step, for a run's
+/// `settings` line and plot subtitles.
+pub fn settings_line(p: &Program, options: &RunOptions) -> String {
+    let pots: Vec<String> = p
+        .pots
+        .iter()
+        // `+ 0.0`: a pot at −0 (from a sheet) reads 0.0000.
+        .map(|(n, v, _)| format!("{n}={:.4}", v + 0.0))
+        .collect();
+    format!(
+        "pots: {}   step {} macsec",
+        pots.join(" "),
+        exact(options.step)
+    )
+}
+
+/// [`settings_line`] for a chart: a long pot list (which would run off the
+/// chart) becomes its count.
+pub fn chart_settings_line(p: &Program, options: &RunOptions) -> String {
+    if p.pots.len() > 8 {
+        format!(
+            "{} pots as set (anacomp show lists them)   step {} macsec",
+            p.pots.len(),
+            exact(options.step)
+        )
+    } else {
+        settings_line(p, options)
+    }
+}
+
+/// A mode's eigenvalue as `λ = re ± im i per UNIT`.
+pub fn eigenvalue(m: &ModeInfo, unit: &str) -> String {
+    format!(
+        "λ = {} ± {}i per {unit}",
+        present::sig(m.lambda.re, 6),
+        present::sig(m.lambda.im.abs(), 6)
+    )
+}
+
+/// Why a criterion has no value: a weighted meter that is not on the board
+/// or has no reading.
+fn criterion_gap(c: &crate::machine::board::CriterionSpec, readings: &[Reading]) -> String {
+    for meter in c.machine_weights.keys().chain(c.physical_weights.keys()) {
+        match readings.iter().find(|r| &r.meter == meter) {
+            None => return format!("it weighs meter {meter}, which is not on this board"),
+            Some(r) if r.integral_square.is_none() => {
+                return format!("meter {meter} has no reading");
+            }
+            Some(_) => {}
+        }
+    }
+    "its weighted sum is not a finite number".into()
+}
+
+/// What a run of `p` from the board file `path` printed as a block of
+/// lines, each ending in a newline: the board and its settings, stability,
+/// the stop, overloads, the readings (their physical values only if the run
+/// is valid), criteria, the values at `0+`, and with `explain` every
+/// reading's factor chain. `planned_end`: the run was read at a planned
+/// time (a drifting machine), so reaching it is not a failure.
+pub fn run_text(
+    p: &Program,
+    options: &RunOptions,
+    path: &Path,
+    run: &Run,
+    readings: &[Reading],
+    explain: bool,
+    planned_end: bool,
+) -> String {
+    let mut text = String::new();
+    // Writing to a `String` cannot fail.
+    macro_rules! line {
+        ($($arg:tt)*) => {{
+            let _ = writeln!(text, $($arg)*);
+        }};
+    }
+    let sig = present::sig;
+    line!("board     {} ({})", p.title, path.display());
+    if let Some(sheet) = &p.sheet {
+        line!("sheet     {sheet}");
+    }
+    line!("settings  {}", settings_line(p, options));
+    if !p.parameters.is_empty() {
+        let params: Vec<String> = p
+            .parameters
+            .iter()
+            .map(|q| format!("{} = {} {}", q.name, exact(q.value), q.unit))
+            .collect();
+        line!("params    {}", params.join(", "));
+    }
+    // Stability from the eigenvalues, before trusting the run.
+    let unit = &p.time.problem_unit;
+    let st = Stability::of(p);
+    match st.unstable_mode() {
+        Some(m) if m.is_marginal() => line!(
+            "stability marginal (eigenvalues{}): mode {} neither grows nor decays, so the meters may not settle",
+            st.qualifier(),
+            eigenvalue(&m, unit)
+        ),
+        Some(m) => line!(
+            "stability UNSTABLE (eigenvalues{}): mode {}, ω = {} rad/{unit}, ζ = {}",
+            st.qualifier(),
+            eigenvalue(&m, unit),
+            sig(m.omega, 6),
+            sig(m.zeta, 4)
+        ),
+        None => line!(
+            "stability stable{}: every mode decays (least damped: {})",
+            st.qualifier(),
+            st.model
+                .modes()
+                .first()
+                .map_or("none".into(), |m| eigenvalue(m, unit))
+        ),
+    }
+    let stop = match run.stop {
+        Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
+        Stop::TimeLimit { at } if runs_full_length(p) => {
+            format!("ran its full length to τ = {at:.2} macsecs (HOLD)")
+        }
+        Stop::TimeLimit { at } if planned_end => {
+            format!("read at τ = {at:.2} macsecs (HOLD), as planned")
+        }
+        Stop::TimeLimit { at } => {
+            format!("NOT settled: longest run reached at τ = {at:.2} macsecs")
+        }
+        Stop::Diverged {
+            at,
+            component,
+            value,
+        } => record::diverged_text(p, at, component, value),
+    };
+    line!(
+        "run       {stop}; {} steps of {} macsec, {} evaluations",
+        run.stats.steps,
+        exact(options.step),
+        run.stats.evaluations
+    );
+    if run.overloads.is_empty() {
+        line!(
+            "overload  none (all amplifiers within ±{} V)",
+            exact(p.reference)
+        );
+    } else {
+        const SHOWN: usize = 5;
+        for o in run.overloads.iter().take(SHOWN) {
+            line!(
+                "OVERLOAD  {} first at τ = {:.3} macsecs, peak {} V at τ = {:.3}",
+                p.components[o.component].name,
+                o.first_at,
+                sig(o.peak, 5),
+                o.peak_at
+            );
+        }
+        if run.overloads.len() > SHOWN {
+            let rest: Vec<&str> = run.overloads[SHOWN..]
+                .iter()
+                .map(|o| p.components[o.component].name.as_str())
+                .collect();
+            line!(
+                "OVERLOAD  and {} more, in this order: {}",
+                rest.len(),
+                rest.join(", ")
+            );
+        }
+    }
+    line!(
+        "{:<10} {:>14}  {:<10} {:>16}  unit",
+        "meter",
+        "reading (V)",
+        "variable",
+        "∫ y² dt"
+    );
+    let valid = complete(p, run)
+        || (planned_end && matches!(run.stop, Stop::TimeLimit { .. }) && run.overloads.is_empty());
+    for r in readings {
+        // An invalid run's volts are shown (the voltmeter reads something);
+        // its physical values are not.
+        let value = if valid {
+            reading_because(r.integral_square, "a pot in its chain is at 0")
+        } else {
+            "invalid".to_string()
+        };
+        line!(
+            "{:<10} {:>14}  {:<10} {:>16}  {}",
+            r.meter,
+            reading(Some(r.volts)),
+            r.variable,
+            value,
+            r.result_unit
+        );
+    }
+    if !readings.is_empty() {
+        if runs_full_length(p) {
+            line!(
+                "          (∫ y² dt over the run's {} {unit} of problem time; divided by it, the mean square of y)",
+                sig(run.time * p.time.problem_per_macsec, 6),
+            );
+        } else {
+            line!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
+        }
+    }
+    if valid {
+        let squares: Vec<f64> = readings
+            .iter()
+            .map(|r| r.integral_square.unwrap_or(f64::NAN))
+            .collect();
+        let machine = bookkeeping::machine_readings(p, &squares);
+        for (c, v) in p
+            .criteria
+            .iter()
+            .zip(bookkeeping::criteria(p, &machine, &squares))
+        {
+            match (finite(v.machine), finite(v.physical)) {
+                (Some(m), Some(r)) => line!(
+                    "criterion {} ({}) = {} from the readings ∫e²dτ; physical r = {}",
+                    c.name,
+                    c.source,
+                    reading(Some(m)),
+                    reading(Some(r))
+                ),
+                _ => line!(
+                    "criterion {} ({}) = {}",
+                    c.name,
+                    c.source,
+                    reading_because(None, &criterion_gap(c, readings))
+                ),
+            }
+        }
+    }
+    let init = bookkeeping::initial_values(p);
+    if !init.is_empty() {
+        let v: Vec<String> = init
+            .iter()
+            .map(|(n, u, v)| format!("{n} = {} {u}", sig(*v, 5)))
+            .collect();
+        line!("at 0+     {}", v.join(", "));
+    }
+    if explain {
+        for r in readings {
+            line!("explain   {} = {} V", r.meter, reading(Some(r.volts)));
+            for f in &r.factors {
+                line!(
+                    "            × {:<14} {}",
+                    reading_because(finite(f.value), "divides by a pot at 0"),
+                    f.what
+                );
+            }
+            if let Some(v) = r.integral_square {
+                line!("            = {} {}", reading(Some(v)), r.result_unit);
+            }
+        }
+    }
+    text
+}
+
+/// Why a run of `p` from the board file `path` that did not end as its
+/// board means to has no valid readings, with a hint (the text after
+/// `error: `): it diverged (naming the growing mode if the eigenvalues show
+/// one), did not settle within `options.max_time`, or overloaded.
+pub fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, run: &Run) -> String {
+    let file = path.display();
+    let unit = &p.time.problem_unit;
+    match run.stop {
+        Stop::Diverged { component, .. } => {
+            let mode = Stability::of(p).unstable_mode();
+            match mode {
+                Some(m) => format!(
+                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: the setting is unstable: mode {} grows; change the gains",
+                    p.components[component].name,
+                    eigenvalue(&m, unit)
+                ),
+                None => format!(
+                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: check the gains, or rescale so the amplifier stays within ±{} V",
+                    p.components[component].name,
+                    exact(p.reference)
+                ),
+            }
+        }
+        Stop::TimeLimit { .. } if !runs_full_length(p) => format!(
+            "{file}: the meters did not settle within {} macsecs.\n    hint: lengthen machine.max_time or --max-time, or check that the board is stable",
+            exact(options.max_time)
+        ),
+        // Settled, or ran its full length as it means to: overloaded.
+        Stop::Settled { .. } | Stop::TimeLimit { .. } => {
+            let first = run
+                .overloads
+                .first()
+                .map_or("?".to_string(), |o| p.components[o.component].name.clone());
+            format!(
+                "{file}: `{first}`: overloaded; a real machine's readings would be wrong.\n    hint: lower that amplifier's scale factor (or the gain feeding it) so it stays within ±{} V",
+                exact(p.reference)
+            )
+        }
+    }
+}
+
+/// The parameter values `sets` other than `except`, as `K1 = 0.5, K2 = 3`
+/// (or "other gains as on the sheet"), for a study's subtitle.
+pub fn fixed_text(sets: &[(String, f64)], except: &str) -> String {
+    let v: Vec<String> = sets
+        .iter()
+        .filter(|(n, _)| n != except)
+        .map(|(n, v)| format!("{n} = {}", exact(*v)))
+        .collect();
+    if v.is_empty() {
+        "other gains as on the sheet".into()
+    } else {
+        v.join(", ")
+    }
+}
+
+/// The terminal table of a sweep of parameter `name` over `values`: a
+/// header with each meter's machine reading `∫e²dτ` and each criterion,
+/// then one row per point (numbers only for a valid point; an unstable one
+/// names its growing mode).
+pub fn sweep_table(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
+    let mut table = format!("{:>12} {:<14}", name, "status");
+    for m in &p.meters {
+        table += &format!(" {:>14}", format!("∫e_{}²dτ", m.name.trim_end_matches('2')));
+    }
+    for c in &p.criteria {
+        table += &format!(" {:>12}", c.name);
+    }
+    table += "\n          (the paper's machine readings ∫e² dτ, V²·macsec; criteria on them)\n";
+    for (v, e) in values.iter().zip(evals) {
+        // Numbers only for a valid point, and only finite ones.
+        let ok = e.status == Status::Valid;
+        let cell = |x: Option<&f64>| match x.copied().filter(|_| ok).and_then(finite) {
+            Some(x) => study::sig(x),
+            None if ok => NO_READING.into(),
+            None => "—".into(),
+        };
+        table += &format!("{:>12} {:<14}", study::sig(*v), e.status.word());
+        for i in 0..p.meters.len() {
+            table += &format!(" {:>14}", cell(e.machine.get(i)));
+        }
+        for j in 0..p.criteria.len() {
+            table += &format!(" {:>12}", cell(e.criteria.get(j).map(|c| &c.machine)));
+        }
+        if let Status::Unstable(m) = &e.status {
+            table += &format!("  {}", eigenvalue(m, &p.time.problem_unit));
+        }
+        table += "\n";
+    }
+    table
+}

@@ -1,0 +1,712 @@
+//! Runs that can be compared: a run kept as a [`Record`] (its status, the
+//! meter readings, the physical integral squares, the criteria and the
+//! recorder traces by channel name), written beside the trace CSV as a
+//! small readings CSV and read back from both, the differences between two
+//! records, the other run's traces overlaid on a strip chart, and output
+//! names that carry the setting ([`stem`]), so reruns with other settings do
+//! not overwrite each other. A sweep's CSV ([`sweep_csv`]) is written here
+//! too, beside the run's.
+//!
+//! The readings CSV (`STEM.readings.csv` beside `STEM.csv`, see
+//! [`readings_path`]) has the header `kind,name,value,unit` and one row per
+//! number; `kind` is one of the [`Kind`] words. The first row is
+//! `status,WORD,τ,macsec` with the run's [`Outcome`] word and the machine
+//! time it stopped at. An empty `value` is "no reading" (a pot at 0 in the
+//! meter's chain, or a run whose physical values are invalid). Numbers are
+//! written exactly (the shortest text that reads back as the same number).
+//! A name or unit with a comma or a double quote is quoted as in RFC 4180.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use crate::machine::bookkeeping;
+use crate::machine::engine::{Run, Stop};
+use crate::machine::program::Program;
+use crate::present::render::{Chart, Series};
+use crate::present::{self, exact, finite};
+use crate::study::{Evaluation, Status};
+
+/// What the companion file of a trace CSV is called: `STEM.csv` →
+/// `STEM.readings.csv`.
+pub const READINGS_SUFFIX: &str = ".readings.csv";
+
+/// Largest trace or readings CSV read back, in bytes (a run's recorder keeps
+/// at most 20 000 samples per channel, a few MiB of text).
+pub const MAX_CSV_BYTES: u64 = 64 * 1024 * 1024;
+
+/// Whether a board runs for its whole `max_time` rather than until its
+/// meters settle: one with no meters has nothing to settle, and the meters
+/// of one driven by a random source (a noise generator) grow with the run,
+/// so their readings are over its length. (A time base's ramp settles.)
+pub fn runs_full_length(p: &Program) -> bool {
+    p.meters.is_empty() || p.nonlinear().any(|(_, op, _)| op.is_random())
+}
+
+/// Whether a run ended as its board means to end, with nothing overloaded:
+/// settled, or at the longest run for a board that runs its full length.
+pub fn complete(p: &Program, run: &Run) -> bool {
+    run.is_valid()
+        || (matches!(run.stop, Stop::TimeLimit { .. })
+            && run.overloads.is_empty()
+            && runs_full_length(p))
+}
+
+/// How a run ended, as the readings CSV names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Every meter settled, nothing overloaded.
+    Settled,
+    /// Ran its full length as its board means to, nothing overloaded.
+    FullLength,
+    /// Reached the longest run without settling.
+    NotSettled,
+    /// Diverged.
+    Diverged,
+    /// Ended (settled or at its full length) with an amplifier overloaded.
+    Overloaded,
+}
+
+impl Outcome {
+    /// Every outcome, for parsing.
+    const ALL: [Outcome; 5] = [
+        Outcome::Settled,
+        Outcome::FullLength,
+        Outcome::NotSettled,
+        Outcome::Diverged,
+        Outcome::Overloaded,
+    ];
+
+    /// Of a run of `p`.
+    pub fn of(p: &Program, run: &Run) -> Self {
+        match run.stop {
+            Stop::Diverged { .. } => Outcome::Diverged,
+            _ if !run.overloads.is_empty() => Outcome::Overloaded,
+            Stop::Settled { .. } => Outcome::Settled,
+            Stop::TimeLimit { .. } if runs_full_length(p) => Outcome::FullLength,
+            Stop::TimeLimit { .. } => Outcome::NotSettled,
+        }
+    }
+
+    /// The word in the readings CSV.
+    pub fn word(self) -> &'static str {
+        match self {
+            Outcome::Settled => "settled",
+            Outcome::FullLength => "full_length",
+            Outcome::NotSettled => "not_settled",
+            Outcome::Diverged => "diverged",
+            Outcome::Overloaded => "overloaded",
+        }
+    }
+
+    /// Whether the physical values of such a run mean something.
+    pub fn valid(self) -> bool {
+        matches!(self, Outcome::Settled | Outcome::FullLength)
+    }
+}
+
+/// The status of a run in one line: how it ended, at what machine time, and
+/// the first overload (`settled at τ = 61.40 macsecs`, `DIVERGED at τ =
+/// 3.250 macsecs: I_Q reached 1.000e6 V`, `… ; OVERLOAD I_N first at τ =
+/// 0.500, peak 130.2 V`).
+pub fn status_line(p: &Program, run: &Run) -> String {
+    let mut line = match run.stop {
+        Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs"),
+        Stop::TimeLimit { at } if runs_full_length(p) => {
+            format!("ran its full length to τ = {at:.2} macsecs")
+        }
+        Stop::TimeLimit { at } => format!("NOT SETTLED by the longest run, τ = {at:.2} macsecs"),
+        Stop::Diverged {
+            at,
+            component,
+            value,
+        } => diverged_text(p, at, component, value),
+    };
+    if let Some(o) = run.overloads.first() {
+        line += &format!(
+            "; OVERLOAD {} first at τ = {:.3}, peak {} V",
+            p.components[o.component].name,
+            o.first_at,
+            present::sig(o.peak, 4)
+        );
+        if run.overloads.len() > 1 {
+            line += &format!(" (and {} more)", run.overloads.len() - 1);
+        }
+    }
+    line
+}
+
+/// What a number of a run is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// A meter's voltmeter reading, volts.
+    Reading,
+    /// A meter's physical `∫ y² dt`.
+    IntegralSquare,
+    /// A criterion from the machine readings `∫ e² dτ` (the paper's R).
+    Criterion,
+    /// The same criterion from the physical values (the paper's r).
+    CriterionPhysical,
+}
+
+impl Kind {
+    /// Every kind, for parsing.
+    const ALL: [Kind; 4] = [
+        Kind::Reading,
+        Kind::IntegralSquare,
+        Kind::Criterion,
+        Kind::CriterionPhysical,
+    ];
+
+    /// The word in the readings CSV.
+    pub fn word(self) -> &'static str {
+        match self {
+            Kind::Reading => "reading",
+            Kind::IntegralSquare => "integral_square",
+            Kind::Criterion => "criterion",
+            Kind::CriterionPhysical => "criterion_physical",
+        }
+    }
+
+    /// How a quantity of this kind named `name` is labelled in tables.
+    pub fn label(self, name: &str) -> String {
+        match self {
+            Kind::Reading => format!("{name} reading"),
+            Kind::IntegralSquare => format!("{name} ∫y²dt"),
+            Kind::Criterion => name.to_string(),
+            Kind::CriterionPhysical => format!("{name} physical"),
+        }
+    }
+}
+
+/// One number of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Quantity {
+    /// What it is.
+    pub kind: Kind,
+    /// The meter's or criterion's name.
+    pub name: String,
+    /// Its value; `None` is "no reading".
+    pub value: Option<f64>,
+    /// Its unit (empty for a criterion's physical value, a mix of units).
+    pub unit: String,
+}
+
+/// Recorder traces by channel name.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Traces {
+    /// Channel (component) names.
+    pub names: Vec<String>,
+    /// Sample times, macsecs.
+    pub times: Vec<f64>,
+    /// One column of volts per channel.
+    pub values: Vec<Vec<f64>>,
+}
+
+/// A run as kept for comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    /// What the run is called in tables and legends.
+    pub label: String,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// The machine time it stopped at, macsecs.
+    pub stopped_at: f64,
+    /// Its numbers: each meter's reading and `∫ y² dt`, then each criterion.
+    pub quantities: Vec<Quantity>,
+    /// Its recorder traces.
+    pub traces: Traces,
+}
+
+impl Record {
+    /// The record of `run` of `p`. As `anacomp run` prints them, the
+    /// voltmeter readings are kept whatever the outcome, the physical values
+    /// and criteria only for a run that ended as its board means to.
+    pub fn of_run(label: impl Into<String>, p: &Program, run: &Run) -> Self {
+        let outcome = Outcome::of(p, run);
+        let readings = bookkeeping::readings(p, &run.meters);
+        let valid = outcome.valid();
+        let mut quantities = Vec::new();
+        for r in &readings {
+            quantities.push(Quantity {
+                kind: Kind::Reading,
+                name: r.meter.clone(),
+                value: finite(r.volts),
+                unit: "V".into(),
+            });
+            quantities.push(Quantity {
+                kind: Kind::IntegralSquare,
+                name: r.meter.clone(),
+                value: r.integral_square.filter(|_| valid).and_then(finite),
+                unit: r.result_unit.clone(),
+            });
+        }
+        let squares: Vec<f64> = readings
+            .iter()
+            .map(|r| r.integral_square.unwrap_or(f64::NAN))
+            .collect();
+        let machine = bookkeeping::machine_readings(p, &squares);
+        for c in bookkeeping::criteria(p, &machine, &squares) {
+            let keep = |v: f64| finite(v).filter(|_| valid);
+            quantities.push(Quantity {
+                kind: Kind::Criterion,
+                name: c.name.clone(),
+                value: keep(c.machine),
+                unit: "V²·macsec".into(),
+            });
+            quantities.push(Quantity {
+                kind: Kind::CriterionPhysical,
+                name: c.name,
+                value: keep(c.physical),
+                unit: String::new(),
+            });
+        }
+        Record {
+            label: label.into(),
+            outcome,
+            stopped_at: run.time,
+            quantities,
+            traces: Traces {
+                names: run
+                    .trace
+                    .channels
+                    .iter()
+                    .map(|&c| p.components[c].name.clone())
+                    .collect(),
+                times: run.trace.times.clone(),
+                values: run.trace.values.clone(),
+            },
+        }
+    }
+
+    /// The value of the quantity `kind` of `name`, if the record has one.
+    pub fn value(&self, kind: Kind, name: &str) -> Option<f64> {
+        self.quantities
+            .iter()
+            .find(|q| q.kind == kind && q.name == name)
+            .and_then(|q| q.value)
+    }
+
+    /// The readings CSV (format in the module doc).
+    pub fn readings_csv(&self) -> String {
+        let mut out = String::from("kind,name,value,unit\n");
+        out += &format!(
+            "status,{},{},macsec\n",
+            self.outcome.word(),
+            exact(self.stopped_at)
+        );
+        for q in &self.quantities {
+            out += &format!(
+                "{},{},{},{}\n",
+                q.kind.word(),
+                quote(&q.name),
+                q.value.map_or(String::new(), exact),
+                quote(&q.unit)
+            );
+        }
+        out
+    }
+
+    /// Reads a run written by `anacomp run --csv`: the trace CSV at `csv`
+    /// and its readings CSV beside it ([`readings_path`]). The record is
+    /// labelled with the file's stem. Errors name the file and say what is
+    /// wrong.
+    pub fn load(csv: &Path) -> Result<Self, String> {
+        let traces =
+            parse_trace_csv(&read_text(csv)?).map_err(|why| format!("{}: {why}", csv.display()))?;
+        let companion = readings_path(csv);
+        let text = read_text(&companion).map_err(|why| {
+            format!(
+                "{why}\n    hint: `anacomp run … --csv` writes the readings beside the trace CSV"
+            )
+        })?;
+        let (outcome, stopped_at, quantities) =
+            parse_readings_csv(&text).map_err(|why| format!("{}: {why}", companion.display()))?;
+        Ok(Record {
+            label: csv
+                .file_stem()
+                .map_or("other".into(), |s| s.to_string_lossy().into_owned()),
+            outcome,
+            stopped_at,
+            quantities,
+            traces,
+        })
+    }
+}
+
+/// The readings CSV beside the trace CSV `csv`: `out/a.csv` →
+/// `out/a.readings.csv` (a path not ending in `.csv` gets the suffix
+/// added).
+pub fn readings_path(csv: &Path) -> PathBuf {
+    let text = csv.as_os_str().to_string_lossy();
+    let stem = text.strip_suffix(".csv").unwrap_or(&text);
+    PathBuf::from(format!("{stem}{READINGS_SUFFIX}"))
+}
+
+/// Reads a CSV file of at most [`MAX_CSV_BYTES`] as UTF-8 text.
+fn read_text(path: &Path) -> Result<String, String> {
+    let refuse = |why: String| format!("cannot read {}: {why}", path.display());
+    let file = std::fs::File::open(path).map_err(|e| refuse(e.to_string()))?;
+    if file.metadata().is_ok_and(|m| m.is_dir()) {
+        return Err(refuse("it is a directory".into()));
+    }
+    let mut bytes = Vec::new();
+    file.take(MAX_CSV_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| refuse(e.to_string()))?;
+    if bytes.len() as u64 > MAX_CSV_BYTES {
+        return Err(refuse(format!(
+            "it is larger than {} MiB",
+            MAX_CSV_BYTES >> 20
+        )));
+    }
+    String::from_utf8(bytes).map_err(|_| refuse("it is not UTF-8 text".into()))
+}
+
+/// Parses a trace CSV as [`crate::present::render::trace_csv`] writes it: a header
+/// `time_macsec,NAME_V,…`, then one row of numbers per sample (an empty or
+/// non-finite cell is a gap in the trace).
+pub fn parse_trace_csv(text: &str) -> Result<Traces, String> {
+    let mut lines = text.lines().enumerate();
+    let header = lines.next().map_or("", |(_, l)| l);
+    let mut columns = header.split(',');
+    if columns.next() != Some("time_macsec") {
+        return Err("not a trace CSV: its header does not start with `time_macsec`".into());
+    }
+    let names = columns
+        .map(|c| {
+            c.strip_suffix("_V")
+                .map(str::to_string)
+                .ok_or_else(|| format!("not a trace CSV: column `{c}` is not NAME_V"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut traces = Traces {
+        values: vec![Vec::new(); names.len()],
+        names,
+        times: Vec::new(),
+    };
+    for (i, line) in lines {
+        if line.is_empty() {
+            continue;
+        }
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != traces.names.len() + 1 {
+            return Err(format!(
+                "line {}: {} cells, the header has {}",
+                i + 1,
+                cells.len(),
+                traces.names.len() + 1
+            ));
+        }
+        let number = |c: &str| -> Result<f64, String> {
+            if c.is_empty() {
+                return Ok(f64::NAN);
+            }
+            c.parse::<f64>()
+                .map_err(|_| format!("line {}: `{c}` is not a number", i + 1))
+        };
+        let t = number(cells[0])?;
+        if !t.is_finite() {
+            return Err(format!("line {}: the time is not a finite number", i + 1));
+        }
+        traces.times.push(t);
+        for (column, cell) in traces.values.iter_mut().zip(&cells[1..]) {
+            column.push(number(cell)?);
+        }
+    }
+    Ok(traces)
+}
+
+/// Parses a readings CSV (format in the module doc): the outcome, the time
+/// the run stopped at, and the quantities.
+pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), String> {
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.is_empty());
+    if lines.next().map(|(_, l)| l) != Some("kind,name,value,unit") {
+        return Err("not a readings CSV: its header is not `kind,name,value,unit`".into());
+    }
+    let mut status = None;
+    let mut quantities = Vec::new();
+    for (i, line) in lines {
+        let at = |why: String| format!("line {}: {why}", i + 1);
+        let cells = split_cells(line);
+        let [kind, name, value, unit] = cells.iter().map(String::as_str).collect::<Vec<_>>()[..]
+        else {
+            return Err(at(format!("{} cells, not 4", cells.len())));
+        };
+        let value = match value {
+            "" => None,
+            v => Some(
+                v.parse::<f64>()
+                    .ok()
+                    .and_then(finite)
+                    .ok_or_else(|| at(format!("`{v}` is not a finite number")))?,
+            ),
+        };
+        if kind == "status" {
+            let outcome = Outcome::ALL
+                .into_iter()
+                .find(|o| o.word() == name)
+                .ok_or_else(|| at(format!("`{name}` is not a run status")))?;
+            let when = value.ok_or_else(|| at("the status has no time".into()))?;
+            status = Some((outcome, when));
+            continue;
+        }
+        let kind = Kind::ALL
+            .into_iter()
+            .find(|k| k.word() == kind)
+            .ok_or_else(|| at(format!("`{kind}` is not a kind of reading")))?;
+        quantities.push(Quantity {
+            kind,
+            name: name.to_string(),
+            value,
+            unit: unit.to_string(),
+        });
+    }
+    let (outcome, stopped_at) = status.ok_or("it has no status row")?;
+    Ok((outcome, stopped_at, quantities))
+}
+
+/// A CSV cell: as it is, or in double quotes (inner quotes doubled) if it
+/// holds a comma or a quote.
+fn quote(cell: &str) -> String {
+    if cell.contains([',', '"']) {
+        format!("\"{}\"", cell.replace('"', "\"\""))
+    } else {
+        cell.to_string()
+    }
+}
+
+/// The cells of one CSV line, undoing [`quote`].
+fn split_cells(line: &str) -> Vec<String> {
+    let mut cells = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        let cell = cells.last_mut().expect("one cell at least");
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                cell.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => cells.push(String::new()),
+            c => cell.push(c),
+        }
+    }
+    cells
+}
+
+/// One row of a comparison: a quantity in this run and in the other.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Difference {
+    /// What it is.
+    pub kind: Kind,
+    /// The meter's or criterion's name.
+    pub name: String,
+    /// Its unit.
+    pub unit: String,
+    /// In this run (`None`: no reading, or not on this board).
+    pub this: Option<f64>,
+    /// In the other run.
+    pub other: Option<f64>,
+}
+
+impl Difference {
+    /// This minus the other, when both have a value.
+    pub fn change(&self) -> Option<f64> {
+        Some(self.this? - self.other?).and_then(finite)
+    }
+
+    /// The change relative to the other's magnitude, when that is not 0.
+    pub fn relative(&self) -> Option<f64> {
+        let other = self.other?;
+        (other != 0.0)
+            .then(|| self.change().map(|d| d / other.abs()))
+            .flatten()
+            .and_then(finite)
+    }
+}
+
+/// The rows comparing `this` with `other`: every quantity of `this` in its
+/// order, then those only `other` has.
+pub fn differences(this: &Record, other: &Record) -> Vec<Difference> {
+    let mut rows: Vec<Difference> = this
+        .quantities
+        .iter()
+        .map(|q| Difference {
+            kind: q.kind,
+            name: q.name.clone(),
+            unit: q.unit.clone(),
+            this: q.value,
+            other: other.value(q.kind, &q.name),
+        })
+        .collect();
+    for q in &other.quantities {
+        if !rows.iter().any(|r| r.kind == q.kind && r.name == q.name) {
+            rows.push(Difference {
+                kind: q.kind,
+                name: q.name.clone(),
+                unit: q.unit.clone(),
+                this: None,
+                other: q.value,
+            });
+        }
+    }
+    rows
+}
+
+/// Significant digits of a printed change.
+pub const CHANGE_DIGITS: usize = 6;
+
+/// A relative change as a percentage with a sign, `+1.234 %`, `-0.5000 %`.
+pub fn percent(relative: f64) -> String {
+    let p = 100.0 * relative;
+    let sign = if p > 0.0 { "+" } else { "" };
+    format!("{sign}{} %", present::sig(p, 4))
+}
+
+/// A change with a sign: `+0.6698765`, `-12.5`, `0`.
+pub fn signed(change: f64) -> String {
+    let sign = if change > 0.0 { "+" } else { "" };
+    format!("{sign}{}", present::sig(change, CHANGE_DIGITS))
+}
+
+/// The comparison of `this` with `other` as a table: one row per quantity
+/// with both values, the change (this − other) and the relative change.
+pub fn differences_text(this: &Record, other: &Record) -> String {
+    let mut out = format!(
+        "{:<20} {:>18} {:>18} {:>16} {:>11}  unit\n",
+        "quantity",
+        clip_label(&this.label),
+        clip_label(&other.label),
+        "change",
+        "relative"
+    );
+    for d in differences(this, other) {
+        out += &format!(
+            "{:<20} {:>18} {:>18} {:>16} {:>11}  {}\n",
+            d.kind.label(&d.name),
+            present::reading(d.this),
+            present::reading(d.other),
+            d.change().map_or("—".into(), signed),
+            d.relative().map_or("—".into(), percent),
+            d.unit
+        );
+    }
+    for (record, whose) in [(this, "this run"), (other, "the other run")] {
+        if !record.outcome.valid() {
+            out += &format!(
+                "({whose}, {}, {}: its physical values are not valid)\n",
+                record.label,
+                record.outcome.word().replace('_', " ")
+            );
+        }
+    }
+    out
+}
+
+/// A label cut to fit an 18-character column.
+fn clip_label(label: &str) -> String {
+    if label.chars().count() <= 18 {
+        label.to_string()
+    } else {
+        let cut: String = label.chars().take(17).collect();
+        format!("{cut}…")
+    }
+}
+
+/// Overlays `other`'s traces on a strip chart whose panels show the
+/// channels `names` (one panel per name, in order): each channel `other`
+/// also recorded gets its trace, labelled `compared: LABEL`. Returns how
+/// many channels were overlaid.
+pub fn overlay(chart: &mut Chart, names: &[String], other: &Traces, label: &str) -> usize {
+    let mut overlaid = 0;
+    for (panel, name) in chart.panels.iter_mut().zip(names) {
+        if let Some(k) = other.names.iter().position(|n| n == name) {
+            panel.series.push(Series::line(
+                format!("compared: {label}"),
+                other.times.clone(),
+                other.values[k].clone(),
+            ));
+            overlaid += 1;
+        }
+    }
+    overlaid
+}
+
+/// `NAME=VALUE` with the value exactly, for an output name: `K3=250`.
+pub fn tag(name: &str, value: f64) -> String {
+    format!("{name}={}", exact(value))
+}
+
+/// An output file stem that carries the setting: the board's file stem,
+/// the sheet's, then the tags, joined by `-`: `airplane-cruise-K3=250`.
+/// The caller checks it with [`crate::output::check_name`].
+pub fn stem(board: &Path, sheet: Option<&Path>, tags: &[String]) -> String {
+    let file_stem = |p: &Path| {
+        p.file_stem()
+            .map_or("board".into(), |s| s.to_string_lossy().into_owned())
+    };
+    let mut parts = vec![file_stem(board)];
+    parts.extend(sheet.map(file_stem));
+    parts.extend(tags.iter().cloned());
+    parts.join("-")
+}
+
+/// The CSV of a sweep of parameter `name` over `values`: a header
+/// `NAME,status`, then for each meter its variable's physical mean square
+/// (`VAR_mean_square_UNIT²`) and its machine reading
+/// (`METER_machine_V2macsec`), then each criterion's machine and physical
+/// value; one row per point, numbers written exactly and only for a valid
+/// point (an empty cell otherwise).
+pub fn sweep_csv(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
+    let mut head = vec![name.to_string(), "status".into()];
+    for m in &p.meters {
+        let v = &p.variables[m.variable];
+        head.push(format!(
+            "{}_mean_square_{}",
+            v.name,
+            present::unit(&[(&v.unit, 2)])
+        ));
+        head.push(format!("{}_machine_V2macsec", m.name));
+    }
+    for c in &p.criteria {
+        head.push(c.name.clone());
+        head.push(format!("{}_physical", c.name));
+    }
+    let mut csv = head.join(",") + "\n";
+    for (v, e) in values.iter().zip(evals) {
+        // Numbers only for a valid point, and only finite ones.
+        let ok = e.status == Status::Valid;
+        let cell = |x: Option<&f64>| {
+            x.copied()
+                .filter(|_| ok)
+                .and_then(finite)
+                .map_or(String::new(), exact)
+        };
+        let mut row = vec![exact(*v), e.status.word()];
+        for i in 0..p.meters.len() {
+            row.push(cell(e.mean_squares.get(i)));
+            row.push(cell(e.machine.get(i)));
+        }
+        for j in 0..p.criteria.len() {
+            let c = e.criteria.get(j);
+            row.push(cell(c.map(|c| &c.machine)));
+            row.push(cell(c.map(|c| &c.physical)));
+        }
+        csv += &(row.join(",") + "\n");
+    }
+    csv
+}
+
+/// `DIVERGED at τ = … macsecs: X reached … V`, for the status of a run that
+/// diverged.
+pub fn diverged_text(p: &Program, at: f64, component: usize, value: f64) -> String {
+    format!(
+        "DIVERGED at τ = {at:.3} macsecs: {} reached {}",
+        p.components[component].name,
+        finite(value).map_or("a value that is not a finite number".into(), |v| format!(
+            "{} V",
+            present::sig(v, 4)
+        ))
+    )
+}

@@ -1,0 +1,269 @@
+//! The imperfection study: how much each of the 1960 machine's
+//! imperfections ([`crate::machine::profile`]), switched on alone at its typical
+//! size, moves the paper's headline numbers — the mean square of the load
+//! factor and the criterion at K = 0, and the criterion and its reduction
+//! at the paper's best gains.
+//!
+//! Every reading is taken when the ideal machine's meters settle (the
+//! operator reads the meters then; a drifting machine never settles by the
+//! settle rule).
+
+use crate::machine::board::{LoadedBoard, LoadedSheet};
+use crate::machine::bookkeeping;
+use crate::machine::compiler::{self, Settings};
+use crate::machine::engine::{self, RunRequest, Stop};
+use crate::machine::profile::Profile;
+use crate::study::GAINS;
+
+/// The numbers the study follows, in order.
+pub const QUANTITIES: [&str; 4] = [
+    "∫n² dt at K = 0",
+    "R at K = 0",
+    "R at the best gains",
+    "reduction at the best gains, %",
+];
+
+/// One row: a knob alone, and the four quantities it gives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KnobRow {
+    /// The knob's name.
+    pub knob: &'static str,
+    /// Its setting, as the sheet shows it.
+    pub setting: String,
+    /// The quantities of [`QUANTITIES`] (`None`: no reading).
+    pub values: [Option<f64>; 4],
+}
+
+/// The study for one flight condition.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Study {
+    /// The flight condition (the sheet's title).
+    pub condition: String,
+    /// The best gains K1–K4 it is evaluated at.
+    pub best: [f64; 4],
+    /// The ideal machine's quantities.
+    pub ideal: [Option<f64>; 4],
+    /// One row per knob.
+    pub rows: Vec<KnobRow>,
+}
+
+/// Each knob of [`Profile::machine_1960`] alone, with its name.
+pub fn knobs(seed: u64) -> Vec<(&'static str, Profile)> {
+    let f = Profile::machine_1960(seed);
+    let alone = |p: Profile| Profile { seed, ..p };
+    vec![
+        (
+            "pot digits",
+            alone(Profile {
+                pot_digits: f.pot_digits,
+                ..Profile::default()
+            }),
+        ),
+        (
+            "pot loading",
+            alone(Profile {
+                pot_loading: f.pot_loading,
+                ..Profile::default()
+            }),
+        ),
+        (
+            "squarer segments",
+            alone(Profile {
+                squarer_segments: f.squarer_segments,
+                ..Profile::default()
+            }),
+        ),
+        (
+            "amplifier gain",
+            alone(Profile {
+                amplifier_gain: f.amplifier_gain,
+                ..Profile::default()
+            }),
+        ),
+        (
+            "amplifier offset",
+            alone(Profile {
+                amplifier_offset: f.amplifier_offset,
+                ..Profile::default()
+            }),
+        ),
+        (
+            "integrator drift",
+            alone(Profile {
+                integrator_drift: f.integrator_drift,
+                ..Profile::default()
+            }),
+        ),
+        (
+            "integrator leak",
+            alone(Profile {
+                integrator_leak: f.integrator_leak,
+                ..Profile::default()
+            }),
+        ),
+        (
+            "meter resolution",
+            alone(Profile {
+                meter_resolution: f.meter_resolution,
+                ..Profile::default()
+            }),
+        ),
+        ("all of them", f),
+    ]
+}
+
+/// The first meter's physical mean square and the first criterion (machine
+/// readings) at `gains`, read at `read_at` macsecs, or when the run settles
+/// if `read_at` is `None`; also the time it settled.
+fn read(
+    board: &LoadedBoard,
+    sheet: &LoadedSheet,
+    profile: &Profile,
+    gains: [f64; 4],
+    read_at: Option<f64>,
+) -> Result<(Option<f64>, Option<f64>, f64), String> {
+    let settings = Settings {
+        sheet: Some(sheet),
+        sets: GAINS
+            .iter()
+            .zip(gains)
+            .map(|(n, v)| (n.to_string(), v))
+            .collect(),
+        profile: Some(profile.clone()),
+        ..Settings::default()
+    };
+    let p = compiler::compile(board, &settings).map_err(|e| e.to_string())?;
+    let mut request = RunRequest::unrecorded(&p);
+    if let Some(t) = read_at {
+        request.options.max_time = t;
+        request.options.settle_window = 2.0 * t;
+    }
+    let run = engine::run_with(&p, &request);
+    let end = match run.stop {
+        Stop::Settled { at } | Stop::TimeLimit { at } => at,
+        Stop::Diverged { .. } => return Ok((None, None, run.time)),
+    };
+    let readings = bookkeeping::readings(&p, &run.meters);
+    let squares: Vec<f64> = readings
+        .iter()
+        .map(|r| r.integral_square.unwrap_or(f64::NAN))
+        .collect();
+    let machine = bookkeeping::machine_readings(&p, &squares);
+    let criteria = bookkeeping::criteria(&p, &machine, &squares);
+    let finite = |v: f64| v.is_finite().then_some(v);
+    Ok((
+        squares.first().copied().and_then(finite),
+        criteria.first().map(|c| c.machine).and_then(finite),
+        end,
+    ))
+}
+
+/// The values of [`QUANTITIES`] (`None`: no reading).
+type Quantities = [Option<f64>; 4];
+
+/// The four quantities for one profile, read at the ideal settle times.
+fn quantities(
+    board: &LoadedBoard,
+    sheet: &LoadedSheet,
+    profile: &Profile,
+    best: [f64; 4],
+    times: Option<(f64, f64)>,
+) -> Result<(Quantities, (f64, f64)), String> {
+    let (n0, r0, t0) = read(board, sheet, profile, [0.0; 4], times.map(|t| t.0))?;
+    let (_, rb, tb) = read(board, sheet, profile, best, times.map(|t| t.1))?;
+    let reduction = match (r0, rb) {
+        (Some(a), Some(b)) if a > 0.0 => Some(100.0 * (1.0 - b / a)),
+        _ => None,
+    };
+    Ok(([n0, r0, rb, reduction], (t0, tb)))
+}
+
+/// The study of one flight condition at its best gains.
+pub fn study(
+    board: &LoadedBoard,
+    sheet: &LoadedSheet,
+    best: [f64; 4],
+    seed: u64,
+) -> Result<Study, String> {
+    let (ideal, times) = quantities(board, sheet, &Profile::default(), best, None)?;
+    let rows = knobs(seed)
+        .into_iter()
+        .map(|(knob, profile)| {
+            let (values, _) = quantities(board, sheet, &profile, best, Some(times))?;
+            Ok(KnobRow {
+                knob,
+                setting: profile.describe().join("; "),
+                values,
+            })
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    Ok(Study {
+        condition: sheet.sheet.title.clone(),
+        best,
+        ideal,
+        rows,
+    })
+}
+
+impl Study {
+    /// The single knob (not "all of them") that moves the reduction most,
+    /// with the move in percentage points.
+    pub fn largest_on_reduction(&self) -> Option<(&'static str, f64)> {
+        let ideal = self.ideal[3]?;
+        self.rows
+            .iter()
+            .filter(|r| r.knob != "all of them")
+            .filter_map(|r| Some((r.knob, r.values[3]? - ideal)))
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    }
+}
+
+/// The report section: one table per flight condition, each row a knob
+/// alone (and all together), and the conclusion drawn from the numbers.
+pub fn section(studies: &[Study]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Each imperfection of `--machine 1960` switched on alone at its typical size \
+         (`src/profile.rs` gives the sizes and their sources), read when the ideal \
+         machine's meters settle. R is the sheet's first criterion on the machine \
+         readings; the reduction is 1 − R(best)/R(K = 0).\n"
+    );
+    let cell = |v: Option<f64>| v.map_or("no reading".to_string(), crate::study::sig);
+    for st in studies {
+        let gains: Vec<String> = st.best.iter().map(|g| crate::study::sig(*g)).collect();
+        let _ = writeln!(
+            s,
+            "**{}**, best gains K = ({})\n",
+            st.condition,
+            gains.join(", ")
+        );
+        let _ = writeln!(s, "| imperfection | {} |", QUANTITIES.join(" | "));
+        let _ = writeln!(s, "|---|{}", "---|".repeat(QUANTITIES.len()));
+        let _ = writeln!(s, "| none (ideal) | {} |", st.ideal.map(cell).join(" | "));
+        for r in &st.rows {
+            let _ = writeln!(s, "| {} | {} |", r.knob, r.values.map(cell).join(" | "));
+        }
+        if let (Some((knob, moved)), Some(ideal)) = (st.largest_on_reduction(), st.ideal[3]) {
+            let all = st
+                .rows
+                .iter()
+                .find(|r| r.knob == "all of them")
+                .and_then(|r| r.values[3]);
+            let _ = writeln!(
+                s,
+                "\nThe largest single effect on the reduction is the {knob}: {} percentage points \
+                 (from {} % to {} %){}.\n",
+                crate::study::sig(moved),
+                crate::study::sig(ideal),
+                crate::study::sig(ideal + moved),
+                all.map_or(String::new(), |a| format!(
+                    "; all the imperfections together give {} %",
+                    crate::study::sig(a)
+                ))
+            );
+        }
+    }
+    s
+}

@@ -1,0 +1,506 @@
+//! Studies built on "set the parameters, run, read the meters": single
+//! evaluations with their status, parallel sweeps of one parameter, the
+//! named objective the optimiser ([`crate::study::optimize`]) minimises, and the
+//! search ranges of K1–K4.
+
+pub mod gusts;
+pub mod imperfections;
+pub mod optimize;
+pub mod scale;
+pub mod turbulence;
+
+use rayon::prelude::*;
+
+use crate::analysis::linear::{ModeInfo, Stability};
+use crate::machine::board::{LoadedBoard, LoadedSheet};
+use crate::machine::bookkeeping;
+use crate::machine::compiler::{self, Settings};
+use crate::machine::diagnostics::{Problem, locate_in};
+use crate::machine::engine::{self, Stop};
+use crate::machine::program::Program;
+
+/// Why an evaluation has no numbers, or that it has.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Status {
+    /// Settled, nothing overloaded.
+    Valid,
+    /// The eigenvalues say it cannot settle (checked before running).
+    Unstable(ModeInfo),
+    /// The run diverged.
+    Diverged,
+    /// An amplifier overloaded (its name).
+    Overloaded(String),
+    /// The meters did not settle within the longest run.
+    NotSettled,
+    /// The settings cannot be patched (the compiler's message).
+    Refused(String),
+}
+
+impl Status {
+    /// Short word for tables.
+    pub fn word(&self) -> String {
+        match self {
+            Status::Valid => "ok".into(),
+            Status::Unstable(_) => "unstable".into(),
+            Status::Diverged => "diverged".into(),
+            Status::Overloaded(c) => format!("overload {c}"),
+            Status::NotSettled => "not settled".into(),
+            Status::Refused(_) => "refused".into(),
+        }
+    }
+
+    /// A fixed word for machine-readable output: `ok`, `unstable`,
+    /// `diverged`, `overloaded`, `not_settled` or `refused`.
+    pub fn key(&self) -> &'static str {
+        match self {
+            Status::Valid => "ok",
+            Status::Unstable(_) => "unstable",
+            Status::Diverged => "diverged",
+            Status::Overloaded(_) => "overloaded",
+            Status::NotSettled => "not_settled",
+            Status::Refused(_) => "refused",
+        }
+    }
+}
+
+pub use crate::machine::bookkeeping::CriterionValue;
+
+/// The outcome of one setting of the parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// The parameter values set (on top of the sheet).
+    pub sets: Vec<(String, f64)>,
+    /// Whether the numbers below mean anything.
+    pub status: Status,
+    /// Physical mean square of each meter's variable (`∫ y² dt`).
+    pub mean_squares: Vec<f64>,
+    /// The paper's machine reading `∫ e² dτ` of each meter (V²·macsec).
+    pub machine: Vec<f64>,
+    /// The sheet's criteria.
+    pub criteria: Vec<CriterionValue>,
+}
+
+/// What an objective is, by index into the program's criteria or meters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// A criterion of the sheet, from the machine readings (the paper's R).
+    Criterion(usize),
+    /// One meter's machine reading `∫ e² dτ`.
+    Meter(usize),
+}
+
+/// What the optimisers minimise, chosen by name: a criterion of the sheet
+/// (`R`, `R'`) or a meter of the board (`n2`, `q2`, `eta2`), always from the
+/// machine readings in V²·macsec. It knows its name and says what it is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Objective {
+    name: String,
+    target: Target,
+    definition: String,
+}
+
+impl Objective {
+    /// The objective `name` names in `p`: a criterion of its sheet, or else
+    /// one of its meters, matched regardless of case. Refused, with the
+    /// name it most likely means, if it is neither.
+    pub fn resolve(p: &Program, name: &str) -> Result<Self, String> {
+        let names = compiler::objective_names(&p.criteria, &p.meters);
+        let found = compiler::settings::resolve_name(name, &names).map_err(|guess| {
+            let list = if names.is_empty() {
+                "none: the sheet has no criteria and the board no meters".to_string()
+            } else {
+                names.join(", ")
+            };
+            match guess {
+                Some(m) => format!(
+                    "`{name}` is neither a criterion of the sheet nor a meter of the board; did you mean {m}? The objectives are: {list}"
+                ),
+                None => format!(
+                    "`{name}` is neither a criterion of the sheet nor a meter of the board; the objectives are: {list}"
+                ),
+            }
+        })?;
+        let target = match p.criteria.iter().position(|c| c.name == found) {
+            Some(i) => Target::Criterion(i),
+            None => Target::Meter(
+                p.meters
+                    .iter()
+                    .position(|m| m.name == found)
+                    .expect("a name resolve_name returned"),
+            ),
+        };
+        Ok(Self {
+            name: found.to_string(),
+            target,
+            definition: definition(p, target),
+        })
+    }
+
+    /// The sheet's objective: the one its `objective` names, else its first
+    /// criterion, else the board's first meter; `Err` if there is none.
+    pub fn default_for(p: &Program) -> Result<Self, String> {
+        let name = p
+            .objective
+            .as_deref()
+            .or_else(|| p.criteria.first().map(|c| c.name.as_str()))
+            .or_else(|| p.meters.first().map(|m| m.name.as_str()))
+            .ok_or("nothing to minimise: the sheet has no criteria and the board no meters")?;
+        Self::resolve(p, name)
+    }
+
+    /// Its name as the sheet or board spells it (`R`, `n2`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// What it picks out of an evaluation.
+    pub fn target(&self) -> Target {
+        self.target
+    }
+
+    /// What it is: `R (Eq. 3.9), from machine readings: …` or
+    /// `n2: machine reading ∫e_n² dτ, V²·macsec`.
+    pub fn definition(&self) -> &str {
+        &self.definition
+    }
+}
+
+/// The text of [`Objective::definition`].
+fn definition(p: &Program, target: Target) -> String {
+    match target {
+        Target::Criterion(i) => {
+            let c = &p.criteria[i];
+            // In the board's order of the meters (the compiler checked
+            // that every weight names one).
+            let terms: Vec<String> = p
+                .meters
+                .iter()
+                .filter_map(|m| {
+                    let w = c.machine_weights.get(&m.name)?;
+                    Some(format!("{}·{}", crate::present::exact(*w), m.name))
+                })
+                .collect();
+            format!(
+                "{} ({}), from machine readings: {} (V²·macsec)",
+                c.name,
+                c.source,
+                terms.join(" + ")
+            )
+        }
+        Target::Meter(i) => {
+            let m = &p.meters[i];
+            format!(
+                "{}: machine reading ∫e_{}² dτ, V²·macsec",
+                m.name, p.variables[m.variable].name
+            )
+        }
+    }
+}
+
+impl Evaluation {
+    /// The objective's value, or `None` if the evaluation is not valid or
+    /// the value is not a finite number (a criterion weighing a meter that
+    /// has no reading).
+    pub fn value(&self, objective: &Objective) -> Option<f64> {
+        if self.status != Status::Valid {
+            return None;
+        }
+        match objective.target {
+            Target::Criterion(i) => self.criteria.get(i).map(|c| c.machine),
+            Target::Meter(i) => self.machine.get(i).copied(),
+        }
+        .filter(|v| v.is_finite())
+    }
+}
+
+/// A board with its sheet, ready to evaluate.
+#[derive(Clone)]
+pub struct Study<'a> {
+    /// The board.
+    pub board: &'a LoadedBoard,
+    /// Its pot sheet.
+    pub sheet: Option<&'a LoadedSheet>,
+    /// What the optimisers minimise.
+    pub objective: Objective,
+}
+
+impl<'a> Study<'a> {
+    /// The board and sheet with the sheet's objective
+    /// ([`Objective::default_for`]), or the one `objective` names; `Err`
+    /// (the compiler's problems, or the refusal of the name) if the board
+    /// does not compile with the sheet or the name is not an objective.
+    pub fn new(
+        board: &'a LoadedBoard,
+        sheet: Option<&'a LoadedSheet>,
+        objective: Option<&str>,
+    ) -> Result<Self, String> {
+        let p = Study::program_of(board, sheet, &[])?;
+        let objective = match objective {
+            Some(name) => Objective::resolve(&p, name)?,
+            None => Objective::default_for(&p)?,
+        };
+        Ok(Study {
+            board,
+            sheet,
+            objective,
+        })
+    }
+
+    fn program_of(
+        board: &LoadedBoard,
+        sheet: Option<&LoadedSheet>,
+        sets: &[(String, f64)],
+    ) -> Result<Program, String> {
+        let settings = Settings {
+            sheet,
+            overrides: Vec::new(),
+            sets: sets.to_vec(),
+            profile: None,
+        };
+        compiler::compile(board, &settings).map_err(|e| e.to_string())
+    }
+
+    /// Compiles with parameter values `sets` (on top of the sheet).
+    pub fn program(&self, sets: &[(String, f64)]) -> Result<Program, String> {
+        Study::program_of(self.board, self.sheet, sets)
+    }
+
+    /// Evaluates one setting: refuse, or check stability, or run and read.
+    pub fn evaluate(&self, sets: &[(String, f64)]) -> Evaluation {
+        let mut ev = Evaluation {
+            sets: sets.to_vec(),
+            status: Status::Valid,
+            mean_squares: Vec::new(),
+            machine: Vec::new(),
+            criteria: Vec::new(),
+        };
+        let p = match self.program(sets) {
+            Ok(p) => p,
+            Err(e) => {
+                ev.status = Status::Refused(e);
+                return ev;
+            }
+        };
+        // Only the exact test refuses a setting before running: a
+        // linearisation about τ = 0 says nothing certain about a nonlinear
+        // board's fate.
+        let st = Stability::of(&p);
+        if let Some(mode) = st.unstable_mode().filter(|_| !st.linearised) {
+            ev.status = Status::Unstable(mode);
+            return ev;
+        }
+        // A study reads meters, not traces.
+        let run = engine::run_with(&p, &engine::RunRequest::unrecorded(&p));
+        ev.status = match run.stop {
+            Stop::Diverged { .. } => Status::Diverged,
+            Stop::TimeLimit { .. } => Status::NotSettled,
+            Stop::Settled { .. } => match run.overloads.first() {
+                Some(o) => Status::Overloaded(p.components[o.component].name.clone()),
+                None => Status::Valid,
+            },
+        };
+        let readings = bookkeeping::readings(&p, &run.meters);
+        ev.mean_squares = readings
+            .iter()
+            .map(|r| r.integral_square.unwrap_or(f64::NAN))
+            .collect();
+        ev.machine = bookkeeping::machine_readings(&p, &ev.mean_squares);
+        ev.criteria = bookkeeping::criteria(&p, &ev.machine, &ev.mean_squares);
+        ev
+    }
+
+    /// Runs one setting for `time` macsecs with the recorder on every metered
+    /// variable (the transients of Figs. 12, 14, 16), never stopping to settle.
+    pub fn transient(
+        &self,
+        sets: &[(String, f64)],
+        time: f64,
+    ) -> Result<(Program, engine::Run), String> {
+        let p = self.program(sets)?;
+        let request = transient_request(&p, time)?;
+        let run = engine::run_with(&p, &request);
+        Ok((p, run))
+    }
+
+    /// Evaluates `name = v` for each `v` (with `fixed` set too), in parallel;
+    /// `tick` is called once per point done.
+    pub fn sweep(
+        &self,
+        name: &str,
+        values: &[f64],
+        fixed: &[(String, f64)],
+        tick: &(dyn Fn() + Sync),
+    ) -> Vec<Evaluation> {
+        values
+            .par_iter()
+            .map(|&v| {
+                let mut sets = fixed.to_vec();
+                sets.retain(|(n, _)| n != name);
+                sets.push((name.to_string(), v));
+                let ev = self.evaluate(&sets);
+                tick();
+                ev
+            })
+            .collect()
+    }
+}
+
+/// The request of a transient of `p` over `time` macsecs: the board's
+/// options run for `time` without settling, the recorder on every metered
+/// variable; refused (with how to fix it) if `time` is not a usable length
+/// for the board's step, as [`RunOptions::check`](crate::machine::program::RunOptions::check) says.
+pub fn transient_request(p: &Program, time: f64) -> Result<engine::RunRequest, String> {
+    let mut request = engine::RunRequest::new(p);
+    request.options.max_time = time;
+    request.options.settle_window = (2.0 * time).min(f64::MAX);
+    request.channels = p
+        .meters
+        .iter()
+        .map(|m| p.variables[m.variable].at)
+        .collect();
+    request.options.check()?;
+    Ok(request)
+}
+
+/// Most points a sweep range may have.
+pub const MAX_SWEEP_POINTS: usize = 10_001;
+
+/// Parses `FROM:TO:STEP` into the values `FROM, FROM+STEP, …, TO`, checked
+/// up front, each refusal with its reason: finite bounds, a positive,
+/// finite and normal (not subnormal) step, `TO ≥ FROM`, at most
+/// [`MAX_SWEEP_POINTS`] points, a whole number of steps, and points that
+/// stay apart when rounded to 12 significant digits.
+pub fn parse_range(text: &str) -> Result<Vec<f64>, String> {
+    let parts: Vec<&str> = text.split(':').collect();
+    let [from, to, step] = parts.as_slice() else {
+        return Err(format!("`{text}` is not FROM:TO:STEP (e.g. 0:1:0.05)"));
+    };
+    let num = |s: &str| match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!("`{s}` in `{text}` is not a finite number")),
+        Err(_) => Err(format!("`{s}` in `{text}` is not a number")),
+    };
+    let (from, to, step) = (num(from)?, num(to)?, num(step)?);
+    if step <= 0.0 {
+        return Err(format!("the step {step} in `{text}` must be positive"));
+    }
+    if !step.is_normal() {
+        return Err(format!(
+            "the step {step:e} in `{text}` is subnormal (below {:e}): too small to step by",
+            f64::MIN_POSITIVE
+        ));
+    }
+    if to < from {
+        return Err(format!("`{text}` runs backwards: TO must be at least FROM"));
+    }
+    let n = ((to - from) / step).round();
+    if n >= MAX_SWEEP_POINTS as f64 {
+        let count = crate::present::finite(n + 1.0)
+            .map_or("more than 10³⁰⁸".into(), |c| crate::present::sig(c, 4));
+        return Err(format!(
+            "`{text}` has {count} points; at most {MAX_SWEEP_POINTS}"
+        ));
+    }
+    if ((from + n * step) - to).abs() > 1e-9 * step.max(to.abs()) {
+        return Err(format!(
+            "`{text}`: TO − FROM is not a whole number of steps"
+        ));
+    }
+    // Exact decimals: each value from its index, rounded to 12 digits; a
+    // point within rounding of zero is zero.
+    let values: Vec<f64> = (0..=n as usize)
+        .map(|i| from + i as f64 * step)
+        .map(|v| {
+            if v.abs() < 1e-9 * step {
+                0.0
+            } else {
+                round12(v)
+            }
+        })
+        .collect();
+    if values.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(format!(
+            "the step in `{text}` is too small for its bounds: points 12 significant digits apart at least are needed"
+        ));
+    }
+    Ok(values)
+}
+
+/// `v` rounded to 12 significant digits (through its decimal text, so no
+/// power of ten overflows for tiny or huge values).
+fn round12(v: f64) -> f64 {
+    format!("{v:.11e}").parse().unwrap_or(v)
+}
+
+/// The gains the optimisers vary, in order.
+pub const GAINS: [&str; 4] = ["K1", "K2", "K3", "K4"];
+
+/// Search ranges of K1–K4 for the optimisers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ranges(pub [(f64, f64); 4]);
+
+impl Ranges {
+    /// The ranges a pot sheet's `search` gives for K1–K4, each finite with
+    /// `LOW < HIGH`; a range that is not is refused at its place in the
+    /// sheet (file, line:column, key).
+    pub fn from_sheet(sheet: Option<&LoadedSheet>) -> Result<Self, String> {
+        let Some(sheet) = sheet else {
+            return Err(
+                "no pot sheet: the optimisers search the ranges of a sheet's `search`; give one with --pots SHEET"
+                    .into(),
+            );
+        };
+        let search = &sheet.sheet.search;
+        let mut r = [(0.0, 0.0); 4];
+        for (i, g) in GAINS.iter().enumerate() {
+            let Some(&(low, high)) = search.get(*g) else {
+                return Err(format!(
+                    "{}: the pot sheet gives no search range for {g}; add `search: {{ \"{g}\": (LOW, HIGH), … }}`",
+                    sheet.source.path.display()
+                ));
+            };
+            if !(low.is_finite() && high.is_finite() && low < high) {
+                let why = if !(low.is_finite() && high.is_finite()) {
+                    "its bounds must be finite numbers"
+                } else if low > high {
+                    "it runs backwards: LOW must be below HIGH"
+                } else {
+                    "it is empty: LOW must be below HIGH"
+                };
+                let (src, (l, c)) = locate_in(&[&sheet.source], "search", g, 0);
+                return Err(Problem::new(format!("search range ({low}, {high}): {why}"))
+                    .at(src, l, c)
+                    .component(*g)
+                    .with_hint(format!(
+                        "give {g} as (LOW, HIGH) with LOW < HIGH, e.g. (0.0, 1.0)"
+                    ))
+                    .to_string());
+            }
+            r[i] = (low, high);
+        }
+        Ok(Ranges(r))
+    }
+}
+
+/// `[(K1, k[0]), …, (K4, k[3])]`.
+pub fn sets_of(k: &[f64; 4]) -> Vec<(String, f64)> {
+    GAINS
+        .iter()
+        .zip(k)
+        .map(|(n, v)| (n.to_string(), *v))
+        .collect()
+}
+
+impl Study<'_> {
+    /// The study's objective at gains `k`; `None` where the setting is not
+    /// valid.
+    pub fn objective(&self, k: &[f64; 4]) -> Option<f64> {
+        self.evaluate(&sets_of(k)).value(&self.objective)
+    }
+}
+
+/// A number to four significant figures, for logs and reports (see
+/// [`present::sig`](crate::present::sig)).
+pub fn sig(v: f64) -> String {
+    crate::present::sig(v, 4)
+}

@@ -1,0 +1,636 @@
+//! Random turbulence on the machine: Etkin's theorem by experiment.
+//!
+//! Etkin's theorem (McClean 1960, Sec. 2.3) says that the integral square of
+//! a linear system's response to the transient gust `A e^(−at)` equals its
+//! mean square in random turbulence of the one-sided spectrum
+//! `A²/(π(a² + ω²))` ([`Spectrum::Exponential`]). A board that drives the
+//! system from a noise generator through a shaping filter with that output
+//! spectrum measures the second number directly: the long-run time average
+//! of the metered square.
+//!
+//! [`run`] makes `runs` independent runs of such a board in parallel
+//! (rayon), run `k` with every noise generator's seed rewritten to
+//! `seed + k` (the `j`-th generator of the board to `seed + k + j·2³²`), so
+//! a run is reproduced bit for bit by its seed alone. Each run is
+//! `duration` macsecs long; its meters are recorded on a grid of
+//! [`Request::points`] samples, and the mean square of each metered
+//! variable is the increase of its integral square after the warm-up,
+//! divided by the problem time it took. Over the runs: the mean, its
+//! standard error `s/√runs` and a **95 % Student-t** confidence interval
+//! `mean ± t₀.₉₇₅(runs − 1) · s/√runs` (the per-run mean squares are close to
+//! normal for runs much longer than the correlation time). Beside them,
+//! [`exact`] gives what the board must converge to (discrete Lyapunov of
+//! the held samples, and the white-noise value), and [`gust_reference`]
+//! what the exponential-gust board gives (its RK4 integral square, the
+//! Lyapunov integral square, and the frequency-domain mean square in the
+//! Dryden spectrum of the same variance and scale). [`plots`] draws a strip chart of one run
+//! and the running mean square converging.
+
+pub mod exact;
+pub mod plots;
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use crate::analysis::linear::{FrequencyModel, LinearModel, exact_physical};
+use crate::analysis::spectrum::Spectrum;
+use crate::machine::board::{ComponentSpec, LoadedBoard};
+use crate::machine::bookkeeping;
+use crate::machine::compiler::{self, Settings};
+use crate::machine::engine::{self, RunRequest, Stop, Trace};
+use crate::machine::program::Program;
+
+pub use exact::{Exact, ExactError, exact};
+
+/// What to run: how long, how often, from which seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Request {
+    /// Length of each run, macsecs.
+    pub duration: f64,
+    /// Number of independent runs (seeds `seed`, `seed + 1`, …).
+    pub runs: usize,
+    /// Seed of the first run.
+    pub seed: u64,
+    /// Start of the averaging, macsecs; `None`: five time constants of the
+    /// slowest mode (the variance is then within `e⁻¹⁰` of stationary).
+    pub warm_up: Option<f64>,
+    /// Length of the strip chart of the first run, macsecs; `None`: twenty
+    /// time constants of the slowest mode (at most the run).
+    pub strip: Option<f64>,
+    /// Samples of each meter per run (the running mean square's grid).
+    pub points: usize,
+    /// Worker threads; `None`: rayon's global pool.
+    pub threads: Option<usize>,
+}
+
+impl Request {
+    /// `runs` runs of `duration` macsecs from `seed`, the rest by default.
+    pub fn new(duration: f64, runs: usize, seed: u64) -> Self {
+        Self {
+            duration,
+            runs,
+            seed,
+            warm_up: None,
+            strip: None,
+            points: 1000,
+            threads: None,
+        }
+    }
+}
+
+/// Why a turbulence study has no numbers.
+#[derive(Debug, thiserror::Error)]
+pub enum TurbulenceError {
+    /// The board or its settings do not compile.
+    #[error("{0}")]
+    Compile(#[from] crate::machine::diagnostics::Problems),
+    /// The request cannot be run (the message says why and what to do).
+    #[error("{0}")]
+    Request(String),
+    /// A run's readings are not valid: the run's seed and what happened.
+    #[error("run with seed {seed}: {what}")]
+    Run {
+        /// The seed of the run.
+        seed: u64,
+        /// What went wrong, and what to do.
+        what: String,
+    },
+}
+
+/// One meter over all runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeterResult {
+    /// Meter label.
+    pub name: String,
+    /// Metered variable.
+    pub variable: String,
+    /// Its unit.
+    pub unit: String,
+    /// Each run's mean square, physical units.
+    pub per_run: Vec<f64>,
+    /// Their mean.
+    pub mean: f64,
+    /// `s/√runs`; `None` for a single run.
+    pub standard_error: Option<f64>,
+    /// The 95 % Student-t confidence interval of the mean; `None` for a
+    /// single run.
+    pub ci95: Option<(f64, f64)>,
+}
+
+/// The running mean square against time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Running {
+    /// Machine time of each point, macsecs (after the warm-up).
+    pub times: Vec<f64>,
+    /// Per meter: the first run's running mean square at `times`.
+    pub first: Vec<Vec<f64>>,
+    /// Per meter: the running mean square averaged over the runs.
+    pub mean: Vec<Vec<f64>>,
+}
+
+/// Everything a turbulence study measured.
+#[derive(Debug, Clone)]
+pub struct Turbulence {
+    /// The compiled board with the first run's seeds.
+    pub program: Program,
+    /// Each run's length, macsecs.
+    pub duration: f64,
+    /// Start of the averaging, macsecs (on the recording grid).
+    pub warm_up: f64,
+    /// Number of runs.
+    pub runs: usize,
+    /// Seed of the first run.
+    pub seed: u64,
+    /// Per meter, in [`Program::meters`] order.
+    pub meters: Vec<MeterResult>,
+    /// The running mean squares.
+    pub running: Running,
+    /// The first run's recorder channels over its first [`Request::strip`]
+    /// macsecs.
+    pub strip: Trace,
+    /// What the board converges to, or why that is not known.
+    pub exact: Result<Exact, ExactError>,
+    /// RK4 steps taken by all runs (the strip chart's excepted).
+    pub steps: u64,
+}
+
+impl Turbulence {
+    /// The averaging length of each run in problem time.
+    pub fn averaged_problem_time(&self) -> f64 {
+        (self.duration - self.warm_up) * self.program.time.problem_per_macsec
+    }
+}
+
+/// A study's results as the CLI prints them: the board, the runs, the
+/// paired exponential-gust board (if any), then per meter the mean square,
+/// its 95 % interval, the exact held value, the gust board's RK4 and exact
+/// integral squares and whether the exact value is inside the interval,
+/// and a note on the seeds.
+pub fn text(t: &Turbulence, gust: Option<&GustReference>) -> String {
+    use crate::present::{finite, reading, sig};
+    use std::fmt::Write as _;
+    let mut text = String::new();
+    // Writing to a `String` cannot fail.
+    macro_rules! line {
+        ($($arg:tt)*) => {{
+            let _ = writeln!(text, $($arg)*);
+        }};
+    }
+    line!("board     {}", t.program.title);
+    line!(
+        "runs      {} × {} macsecs from seed {}, averaged after {} macsecs ({} {} each)",
+        t.runs,
+        crate::present::exact(t.duration),
+        t.seed,
+        sig(t.warm_up, 4),
+        sig(t.averaged_problem_time(), 4),
+        t.program.time.problem_unit
+    );
+    match gust {
+        Some(g) => line!(
+            "gust      {} (exponential gust, by Etkin's theorem)",
+            g.title
+        ),
+        None => line!("gust      no exponential-gust board pairs with this one"),
+    }
+    line!(
+        "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}  exact held value",
+        "meter",
+        "mean square",
+        "95 % interval (Student t)",
+        "exact held",
+        "gust RK4",
+        "gust exact"
+    );
+    for (i, m) in t.meters.iter().enumerate() {
+        let interval = m.ci95.map_or("one run: none".to_string(), |(lo, hi)| {
+            format!("[{}, {}]", sig(lo, 5), sig(hi, 5))
+        });
+        let held = t.exact.as_ref().ok().map(|e| e.held[i]);
+        let g = gust.and_then(|g| g.meters.iter().find(|x| x.name == m.name));
+        let inside = match (m.ci95, held) {
+            (Some((lo, hi)), Some(x)) if (lo..=hi).contains(&x) => "inside the interval",
+            (Some(_), Some(_)) => "OUTSIDE the interval",
+            _ => "",
+        };
+        line!(
+            "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}  {inside}",
+            m.name,
+            sig(m.mean, 5),
+            interval,
+            reading(held),
+            reading(g.map(|g| g.rk4).and_then(finite)),
+            reading(g.map(|g| g.lyapunov))
+        );
+    }
+    if let Err(e) = &t.exact {
+        line!("exact     not available: {e}");
+    }
+    line!(
+        "          (seeds {}…{}; a 95 % interval misses the true value one time in twenty, and a rerun whose seeds overlap these repeats those runs)",
+        t.seed,
+        t.seed + t.runs as u64 - 1
+    );
+    text
+}
+
+/// The board with its noise generators reseeded: generator `j` (in file
+/// order, parts included) gets `seed + j·2³²` (run `k` of a study is the
+/// board reseeded with `seed + k`).
+pub fn seeded(board: &LoadedBoard, seed: u64) -> LoadedBoard {
+    let mut b = board.clone();
+    let noises = b.file.components.iter_mut().filter_map(|c| match c {
+        ComponentSpec::Noise(n) => Some(n),
+        _ => None,
+    });
+    for (j, n) in noises.enumerate() {
+        n.seed = seed.wrapping_add((j as u64) << 32);
+    }
+    b
+}
+
+/// Runs the turbulence study: `request.runs` runs of the board with its
+/// settings, in parallel, and the statistics of every meter.
+pub fn run(
+    board: &LoadedBoard,
+    settings: &Settings,
+    request: &Request,
+) -> Result<Turbulence, TurbulenceError> {
+    let bad = |m: String| Err(TurbulenceError::Request(m));
+    if request.runs == 0 {
+        return bad("runs must be at least 1".into());
+    }
+    if request.points < 2 {
+        return bad("points must be at least 2".into());
+    }
+    let first = seeded(board, request.seed);
+    let program = compiler::compile(&first, settings)?;
+    if exact::noise_sources(&first.file, &program).is_empty() {
+        return bad(format!(
+            "`{}` has no noise generator: there is no turbulence to average",
+            program.title
+        ));
+    }
+    if program.meters.is_empty() {
+        return bad(format!(
+            "`{}` has no meters: nothing to average",
+            program.title
+        ));
+    }
+    let ex = exact(&first.file, &program);
+    let h = program.defaults.step;
+    let d = request.duration;
+    if !(d.is_finite() && d > 0.0) {
+        return bad(format!("duration {d} macsecs must be positive and finite"));
+    }
+    let record_every = ((d / (request.points as f64 * h)).round() as u64).max(1);
+    let grid = record_every as f64 * h;
+    // Room for every sample, so the recorder never halves its rate.
+    let samples = (d / grid).floor() as usize + 4;
+    // Five (twenty) time constants of the slowest mode by default.
+    let slowest = crate::analysis::linear::Stability::of(&program)
+        .model
+        .modes()
+        .iter()
+        .map(|m| -m.lambda.re * program.time.problem_per_macsec)
+        .filter(|r| *r > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let warm_up = request.warm_up.unwrap_or(if slowest.is_finite() {
+        5.0 / slowest
+    } else {
+        0.0
+    });
+    let warm_steps = (warm_up.max(0.0) / grid).ceil() as usize;
+    let warm_up = warm_steps as f64 * grid;
+    if warm_up >= d - grid {
+        return bad(format!(
+            "the warm-up of {warm_up:.4} macsecs leaves nothing of a {d} macsec run to average: lengthen the run"
+        ));
+    }
+    // A meter that would outgrow the reference is refused before running.
+    if let Ok(e) = &ex {
+        for (m, rate) in program.meters.iter().zip(&e.meter_rate) {
+            let end = rate * d;
+            if end.abs() > 0.9 * program.reference {
+                let fits = 0.9 * program.reference / rate.abs();
+                return bad(format!(
+                    "meter `{}` would read about {end:.1} V after {d} macsecs, beyond the ±{} V reference (it integrates the square over the whole run): run at most {fits:.0} macsecs, or lower the pot feeding the meter integrator",
+                    m.name, program.reference
+                ));
+            }
+        }
+    }
+    let mut options = program.defaults.clone();
+    options.max_time = d;
+    options.settle_window = 2.0 * d;
+    options.record_interval = grid;
+    options.max_steps = options.max_steps.max((d / h).ceil() as u64 + 1);
+    if let Err(e) = options.check() {
+        return bad(e);
+    }
+    let per_volt: Vec<f64> = bookkeeping::readings(&program, &vec![1.0; program.meters.len()])
+        .iter()
+        .map(|r| r.integral_square.unwrap_or(f64::NAN))
+        .collect();
+    if let Some(i) = per_volt.iter().position(|v| !v.is_finite()) {
+        return bad(format!(
+            "meter `{}` carries no reading (a pot in its chain is at 0)",
+            program.meters[i].name
+        ));
+    }
+    let k_time = program.time.problem_per_macsec;
+    // One run: its mean squares, running mean squares, steps, and the
+    // running mean squares' times.
+    type Outcome = (Vec<f64>, Vec<Vec<f64>>, u64, Vec<f64>);
+    let one = |k: usize| -> Result<Outcome, TurbulenceError> {
+        let seed = request.seed.wrapping_add(k as u64);
+        let p = if k == 0 {
+            program.clone()
+        } else {
+            compiler::compile(&seeded(board, seed), settings)?
+        };
+        let req = RunRequest {
+            options: options.clone(),
+            method: engine::Method::Auto,
+            channels: p.meters.iter().map(|m| m.component).collect(),
+            max_samples: samples,
+        };
+        let r = engine::run_with(&p, &req);
+        if let Some(why) = invalid(&p, &r) {
+            return Err(TurbulenceError::Run { seed, what: why });
+        }
+        let t_w = r.trace.times[warm_steps];
+        let mut finals = Vec::new();
+        let mut running = Vec::new();
+        for (i, f) in per_volt.iter().enumerate() {
+            let trace = &r.trace.values[i];
+            let at_w = trace[warm_steps] * f;
+            finals.push((r.meters[i] * f - at_w) / ((r.time - t_w) * k_time));
+            running.push(
+                r.trace.times[warm_steps + 1..]
+                    .iter()
+                    .zip(&trace[warm_steps + 1..])
+                    .map(|(t, v)| (v * f - at_w) / ((t - t_w) * k_time))
+                    .collect(),
+            );
+        }
+        let times = r.trace.times[warm_steps + 1..].to_vec();
+        Ok((finals, running, r.stats.steps, times))
+    };
+    let work = || {
+        (0..request.runs)
+            .into_par_iter()
+            .map(one)
+            .collect::<Result<Vec<_>, _>>()
+    };
+    let results = match request.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| TurbulenceError::Request(format!("cannot start {n} threads: {e}")))?
+            .install(work)?,
+        None => work()?,
+    };
+    // The first run's recorder channels, over the strip's length (the same
+    // trajectory: the run is a function of its seed).
+    let strip_len = request
+        .strip
+        .unwrap_or(if slowest.is_finite() {
+            20.0 / slowest
+        } else {
+            d
+        })
+        .clamp(h, d);
+    let mut strip_req = RunRequest::new(&program);
+    strip_req.options = options.clone();
+    strip_req.options.max_time = strip_len;
+    strip_req.options.record_interval = program.defaults.record_interval;
+    let strip = engine::run_with(&program, &strip_req).trace;
+    let runs = request.runs;
+    let meters = program
+        .meters
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let var = &program.variables[m.variable];
+            let per_run: Vec<f64> = results.iter().map(|r| r.0[i]).collect();
+            let (mean, se) = mean_and_error(&per_run);
+            MeterResult {
+                name: m.name.clone(),
+                variable: var.name.clone(),
+                unit: var.unit.clone(),
+                ci95: se.map(|s| {
+                    let t = student_t_quantile(0.95, runs as f64 - 1.0) * s;
+                    (mean - t, mean + t)
+                }),
+                per_run,
+                mean,
+                standard_error: se,
+            }
+        })
+        .collect();
+    let n_points = results[0].3.len();
+    let running = Running {
+        times: results[0].3.clone(),
+        first: results[0].1.clone(),
+        mean: (0..program.meters.len())
+            .map(|i| {
+                (0..n_points)
+                    .map(|j| results.iter().map(|r| r.1[i][j]).sum::<f64>() / runs as f64)
+                    .collect()
+            })
+            .collect(),
+    };
+    Ok(Turbulence {
+        steps: results.iter().map(|r| r.2).sum(),
+        program,
+        duration: d,
+        warm_up,
+        runs,
+        seed: request.seed,
+        meters,
+        running,
+        strip,
+        exact: ex,
+    })
+}
+
+/// Why a run's readings cannot be used, if they cannot.
+fn invalid(p: &Program, r: &engine::Run) -> Option<String> {
+    if let Stop::Diverged { at, component, .. } = r.stop {
+        return Some(format!(
+            "`{}` diverged at τ = {at:.2} macsecs",
+            p.components[component].name
+        ));
+    }
+    let o = r.overloads.first()?;
+    let c = &p.components[o.component];
+    let hint = if p.meters.iter().any(|m| m.component == o.component) {
+        "the meter integrates the square over the whole run: shorten the run or lower the pot feeding the meter"
+    } else {
+        "random turbulence reaches many standard deviations over a long run: lower the scale factors (a pot sheet's `scales` and the noise level)"
+    };
+    Some(format!(
+        "`{}` overloaded at τ = {:.2} macsecs (peak {:.1} V): {hint}",
+        c.name, o.first_at, o.peak
+    ))
+}
+
+/// The mean and, for two or more values, the standard error of the mean.
+pub fn mean_and_error(values: &[f64]) -> (f64, Option<f64>) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    if values.len() < 2 {
+        return (mean, None);
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, Some((var / n).sqrt()))
+}
+
+/// `P(|T| ≤ t)` for Student's t with `df` (a whole number ≥ 1) degrees of
+/// freedom, by the finite series of Abramowitz & Stegun 26.7.3–4.
+fn t_two_sided(t: f64, df: u64) -> f64 {
+    let theta = (t / (df as f64).sqrt()).atan();
+    let (s, c) = theta.sin_cos();
+    let c2 = c * c;
+    if df % 2 == 1 {
+        let mut sum = 0.0;
+        if df > 1 {
+            let mut term = c;
+            sum = c;
+            for k in (3..df - 1).step_by(2) {
+                term *= c2 * (k - 1) as f64 / k as f64;
+                sum += term;
+            }
+        }
+        2.0 / std::f64::consts::PI * (theta + s * sum)
+    } else {
+        let mut term = 1.0;
+        let mut sum = 1.0;
+        for k in (2..df - 1).step_by(2) {
+            term *= c2 * (k - 1) as f64 / k as f64;
+            sum += term;
+        }
+        s * sum
+    }
+}
+
+/// The two-sided Student-t critical value: `t` with `P(|T| ≤ t) =
+/// confidence` for `df` degrees of freedom (rounded down to a whole number,
+/// at least 1), by bisection on the exact distribution.
+pub fn student_t_quantile(confidence: f64, df: f64) -> f64 {
+    let df = df.max(1.0) as u64;
+    let mut hi = 1.0;
+    while t_two_sided(hi, df) < confidence && hi < 1e300 {
+        hi *= 2.0;
+    }
+    let mut lo = 0.0;
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if t_two_sided(mid, df) < confidence {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo <= 1e-15 * hi {
+            break;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// What the exponential-gust board gives for each of its meters: the values
+/// a turbulence board's mean squares are compared with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GustReference {
+    /// Board title.
+    pub title: String,
+    /// Per meter.
+    pub meters: Vec<GustMeter>,
+}
+
+/// One meter of the exponential-gust board.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GustMeter {
+    /// Meter label.
+    pub name: String,
+    /// `∫ y² dt` read from the board's RK4 run (NaN if the run is not valid).
+    pub rk4: f64,
+    /// `∫ y² dt` by the Lyapunov equation: by Etkin's theorem, the mean
+    /// square in turbulence of the exponential spectrum.
+    pub lyapunov: f64,
+    /// `∫|G|²Φ dω` in the Dryden spectrum of the same variance and scale
+    /// ([`Spectrum::dryden_of`]).
+    pub dryden: f64,
+}
+
+/// The exponential-gust board's integral squares (run and exact) and its
+/// frequency-domain mean squares in the Dryden spectrum.
+pub fn gust_reference(
+    board: &LoadedBoard,
+    settings: &Settings,
+) -> Result<GustReference, TurbulenceError> {
+    let p = compiler::compile(board, settings)?;
+    let lin = LinearModel::extract(&p).map_err(|e| TurbulenceError::Request(e.to_string()))?;
+    let fm = FrequencyModel::new(&p, &lin).map_err(|e| TurbulenceError::Request(e.to_string()))?;
+    let exact = exact_physical(&p, &lin).ok_or_else(|| {
+        TurbulenceError::Request(format!("`{}` is unstable: no mean square exists", p.title))
+    })?;
+    let r = engine::run_with(&p, &RunRequest::unrecorded(&p));
+    let readings = bookkeeping::readings(&p, &r.meters);
+    let exp = fm.exponential_spectrum();
+    let dryden = Spectrum::dryden_of(&exp).expect("an exponential spectrum");
+    let meters = p
+        .meters
+        .iter()
+        .enumerate()
+        .map(|(i, m)| GustMeter {
+            name: m.name.clone(),
+            rk4: if r.is_valid() {
+                readings[i].integral_square.unwrap_or(f64::NAN)
+            } else {
+                f64::NAN
+            },
+            // A mean square is never negative: −1e-18 is rounding of 0.
+            lyapunov: exact[i].max(0.0),
+            dryden: fm.mean_square(i, &dryden),
+        })
+        .collect();
+    Ok(GustReference {
+        title: p.title,
+        meters,
+    })
+}
+
+/// The shipped exponential-gust board and sheet that a shipped turbulence
+/// board and sheet pair with (same directory): `fig3_turbulence.ron` with
+/// `fig3_etkin.ron`; `airplane_turbulence.ron` and `airplane_dryden.ron`
+/// with `airplane.ron`; the sheets `cruise_turbulence.ron` and
+/// `landing_turbulence.ron` with `cruise.ron` and `landing.ron`.
+pub fn paired_gust(board: &Path, sheet: Option<&Path>) -> Option<(PathBuf, Option<PathBuf>)> {
+    let swap = |path: &Path, pairs: &[(&str, &str)]| {
+        let name = path.file_name()?.to_str()?;
+        let (_, to) = pairs.iter().find(|(from, _)| *from == name)?;
+        Some(path.with_file_name(to))
+    };
+    let gust = swap(
+        board,
+        &[
+            ("fig3_turbulence.ron", "fig3_etkin.ron"),
+            ("airplane_turbulence.ron", "airplane.ron"),
+            ("airplane_dryden.ron", "airplane.ron"),
+        ],
+    )?;
+    let sheet = match sheet {
+        None => None,
+        Some(s) => Some(swap(
+            s,
+            &[
+                ("cruise_turbulence.ron", "cruise.ron"),
+                ("landing_turbulence.ron", "landing.ron"),
+            ],
+        )?),
+    };
+    Some((gust, sheet))
+}
