@@ -55,7 +55,7 @@ pub struct PanelArgs {
 pub enum MachineArg {
     /// Every element ideal.
     Ideal,
-    /// The typical 1960 machine (`src/profile.rs`).
+    /// The typical 1960 machine (`src/machine/profile.rs`).
     #[value(name = "1960")]
     M1960,
 }

@@ -226,7 +226,7 @@ pub fn section(studies: &[Study]) -> String {
     let _ = writeln!(
         s,
         "Each imperfection of `--machine 1960` switched on alone at its typical size \
-         (`src/profile.rs` gives the sizes and their sources), read when the ideal \
+         (`src/machine/profile.rs` gives the sizes and their sources), read when the ideal \
          machine's meters settle. R is the sheet's first criterion on the machine \
          readings; the reduction is 1 − R(best)/R(K = 0).\n"
     );
