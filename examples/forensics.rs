@@ -25,7 +25,7 @@ fn main() -> Result<(), String> {
     ];
     for scope in [&cases[..1], &cases[1..], &cases[..]] {
         let t = Instant::now();
-        let s = forensics::search(scope, anacomp::paper::NUMBERS)?;
+        let s = forensics::search(scope, anacomp::paper::NUMBERS).map_err(|e| e.to_string())?;
         let names: Vec<&str> = s.conditions.iter().map(|c| c.key()).collect();
         println!(
             "{}: {} rows, misfit as stated {:.2}; {} hypotheses in {:.2} s wall",

@@ -17,7 +17,7 @@ fn main() -> Result<(), String> {
         .ok_or("usage: gusts PNG (the chart's path)")?;
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards");
     let t = Instant::now();
-    let study = gusts::study(&dir, &gusts::rae_lengths())?;
+    let study = gusts::study(&dir, &gusts::rae_lengths()).map_err(|e| e.to_string())?;
     let seconds = t.elapsed().as_secs_f64();
     print!("{}", gusts::table(&study));
     println!(
@@ -25,7 +25,7 @@ fn main() -> Result<(), String> {
         anacomp::machine::engine::runs_so_far(),
         rayon::current_num_threads()
     );
-    let bytes = render::render_png(&gusts::chart(&study))?;
+    let bytes = render::render_png(&gusts::chart(&study)).map_err(|e| e.to_string())?;
     output::write_atomic(Path::new(&png), &bytes).map_err(|e| e.to_string())?;
     println!("wrote {}", Path::new(&png).display());
     Ok(())

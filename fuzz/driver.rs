@@ -621,7 +621,7 @@ fn read(case: &Case, p: &Program, run: &Run, findings: &mut Vec<Finding>) -> Out
     if case.render {
         let chart = render::trace_chart(p, &run.trace, format!("case {}", case.index));
         if let Err(e) = render::render_png(&chart) {
-            findings.push(Finding::new("render failed", e));
+            findings.push(Finding::new("render failed", e.to_string()));
         }
         let _ = render::trace_csv(p, &run.trace);
     }

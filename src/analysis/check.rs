@@ -92,49 +92,63 @@ pub struct CheckResult {
     frequency: Option<FrequencyModel>,
 }
 
+/// Why a check's methods cannot be compared: what is missing, and for a
+/// meter which one.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NotJudged {
+    /// The board has no meters.
+    #[error("the board has no meters, so there is nothing to check")]
+    NoMeters,
+    /// The RK4 run gave no valid readings.
+    #[error(
+        "the RK4 run is not valid (unstable, diverged, overloaded or not settled), so it has no readings to compare"
+    )]
+    RunInvalid,
+    /// This meter has no RK4 reading.
+    #[error("meter {0} has no RK4 reading (a pot in its chain is at 0)")]
+    NoRk4(String),
+    /// This meter has no Lyapunov value.
+    #[error(
+        "meter {0} has no Lyapunov value (the board is unstable, or a pot in its chain is at 0)"
+    )]
+    NoLyapunov(String),
+    /// This meter's frequency-domain mean square is not finite.
+    #[error("meter {0}: the frequency-domain mean square is not a finite number")]
+    FrequencyNotFinite(String),
+    /// The relative difference of this meter's methods is not finite.
+    #[error("meter {0}: the difference of the methods is not a finite number")]
+    DifferenceNotFinite(String),
+}
+
 impl CheckResult {
     /// The largest relative difference between the methods (RK4 vs
     /// Lyapunov, frequency domain vs Lyapunov), or why there is nothing to
     /// compare: no meters, a run that is not valid, or a meter without an
     /// RK4 or Lyapunov value.
-    pub fn worst_difference(&self) -> Result<f64, String> {
+    pub fn worst_difference(&self) -> Result<f64, NotJudged> {
         if self.meters.is_empty() {
-            return Err("the board has no meters, so there is nothing to check".into());
+            return Err(NotJudged::NoMeters);
         }
         if !self.run_valid {
-            return Err(
-                "the RK4 run is not valid (unstable, diverged, overloaded or not settled), so it has no readings to compare"
-                    .into(),
-            );
+            return Err(NotJudged::RunInvalid);
         }
         let mut worst = 0.0f64;
         for m in &self.meters {
+            let meter = || m.name.clone();
             if !m.rk4.is_finite() {
-                return Err(format!(
-                    "meter {} has no RK4 reading (a pot in its chain is at 0)",
-                    m.name
-                ));
+                return Err(NotJudged::NoRk4(meter()));
             }
             if !m.lyapunov.is_finite() {
-                return Err(format!(
-                    "meter {} has no Lyapunov value (the board is unstable, or a pot in its chain is at 0)",
-                    m.name
-                ));
+                return Err(NotJudged::NoLyapunov(meter()));
             }
             if m.frequency.is_some_and(|f| !f.is_finite()) {
-                return Err(format!(
-                    "meter {}: the frequency-domain mean square is not a finite number",
-                    m.name
-                ));
+                return Err(NotJudged::FrequencyNotFinite(meter()));
             }
             for d in std::iter::once(m.relative(m.rk4, m.lyapunov))
                 .chain(m.frequency.map(|f| m.relative(f, m.lyapunov)))
             {
                 if !d.is_finite() {
-                    return Err(format!(
-                        "meter {}: the difference of the methods is not a finite number",
-                        m.name
-                    ));
+                    return Err(NotJudged::DifferenceNotFinite(meter()));
                 }
                 worst = worst.max(d);
             }

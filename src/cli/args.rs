@@ -87,7 +87,10 @@ impl TimeAxisArg {
     /// The axis for a board of time scale `time`; a refused one is a
     /// command-line error.
     pub fn scale(&self, time: &anacomp::machine::program::TimeScale) -> Result<render::AxisScale> {
-        Ok(self.time_axis.scale(time).map_err(UsageError)?)
+        Ok(self
+            .time_axis
+            .scale(time)
+            .map_err(|e| UsageError(e.to_string()))?)
     }
 }
 

@@ -73,7 +73,7 @@ fn default_stem(args: &RunArgs) -> String {
 pub fn other(args: &RunArgs) -> Result<Option<Record>> {
     args.compare
         .as_deref()
-        .map(|p| Record::load(p).map_err(anyhow::Error::msg))
+        .map(|p| Record::load(p).map_err(anyhow::Error::new))
         .transpose()
 }
 

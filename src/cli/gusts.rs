@@ -27,7 +27,7 @@ pub struct GustsArgs {
 pub fn gusts(args: &GustsArgs) -> Result<ExitCode> {
     check_out(&args.out)?;
     let bar = spinner("ramp-gust runs");
-    let study = gusts::study(&args.boards, &gusts::rae_lengths()).map_err(anyhow::Error::msg)?;
+    let study = gusts::study(&args.boards, &gusts::rae_lengths())?;
     bar.finish_and_clear();
     out_raw!("{}", gusts::table(&study));
     write_png(&args.out, "gusts", &gusts::chart(&study), false)?;

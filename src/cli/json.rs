@@ -264,7 +264,7 @@ pub fn check(board: &Path, p: &Program, r: &CheckResult, tolerance: f64) -> Stri
     let (worst, agreement, why) = match r.worst_difference() {
         Ok(w) if w <= tolerance => (num(w), "ok", Value::Null),
         Ok(w) => (num(w), "failed", Value::Null),
-        Err(why) => (Value::Null, "not_judged", json!(why)),
+        Err(why) => (Value::Null, "not_judged", json!(why.to_string())),
     };
     json!({
         "schema": "anacomp-check-1",

@@ -40,7 +40,7 @@ pub struct OptimizeArgs {
 pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, Some(&args.pots))?;
     let p = compile(&b, s.as_ref(), &[], &[], None)?;
-    let ranges = Ranges::from_sheet(s.as_ref()).map_err(anyhow::Error::msg)?;
+    let ranges = Ranges::from_sheet(s.as_ref())?;
     let (objective, from) = match &args.objective {
         Some(name) => (
             Objective::resolve(&p, name)

@@ -65,7 +65,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
-        objective: Objective::default_for(&p).map_err(anyhow::Error::msg)?,
+        objective: Objective::default_for(&p)?,
     };
     let bar = progress(values.len() as u64);
     let evals = st.sweep(name, &values, &base, &|| bar.inc(1));

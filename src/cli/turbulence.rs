@@ -60,7 +60,9 @@ pub fn turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
     let t = turbulence::run(&b, &with, &request).map_err(|e| {
         let e = anyhow::Error::new(e);
         match e.downcast_ref::<TurbulenceError>() {
-            Some(TurbulenceError::Request(_)) => anyhow::Error::new(UsageError(format!("{e:#}"))),
+            Some(TurbulenceError::Request(_) | TurbulenceError::Options(_)) => {
+                anyhow::Error::new(UsageError(format!("{e:#}")))
+            }
             _ => e,
         }
     })?;

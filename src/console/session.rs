@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 use crate::analysis::linear::Stability;
 use crate::machine::board::{self, LoadedBoard, LoadedSheet, ParameterSetting, PotSheet};
 use crate::machine::compiler::{self, Settings};
+use crate::machine::diagnostics::{Problem, Problems};
 use crate::machine::engine::{self, Run, RunRequest};
 use crate::machine::program::Program;
 use crate::output;
@@ -26,7 +27,7 @@ use crate::present::plots;
 use crate::present::record::{self, Kind, Record, differences_text, percent, signed};
 use crate::present::render;
 use crate::present::{self, NO_READING, exact, finite};
-use crate::study::{self, Status, Study};
+use crate::study::{self, RangeError, Status, Study, StudyError};
 
 /// Every command: name, usage, what it does. `help` prints them; the
 /// command names complete.
@@ -171,21 +172,60 @@ pub struct Session {
     kept: BTreeMap<String, Kept>,
 }
 
+/// Why a console command, or opening the session, is refused; the session
+/// is as it was. Its text is the message the console shows.
+#[derive(Debug, thiserror::Error)]
+pub enum ConsoleError {
+    /// The command line is not one the console takes, or not now (the
+    /// message says what to type instead).
+    #[error("{0}")]
+    Command(String),
+    /// A board or sheet file cannot be read or parsed.
+    #[error(transparent)]
+    Load(#[from] Problem),
+    /// The board does not compile with the setting asked for.
+    #[error(transparent)]
+    Compile(#[from] Problems),
+    /// A recorded run to compare with cannot be loaded.
+    #[error(transparent)]
+    Record(#[from] record::RecordError),
+    /// A sweep's range is refused.
+    #[error("sweep {name}: {error}")]
+    Range {
+        /// The parameter swept.
+        name: String,
+        /// What is wrong with the range.
+        error: RangeError,
+    },
+    /// The study behind a sweep cannot be set up.
+    #[error(transparent)]
+    Study(#[from] StudyError),
+    /// The settings cannot be written as a pot sheet.
+    #[error(transparent)]
+    Sheet(#[from] ron::Error),
+    /// A chart cannot be rendered.
+    #[error(transparent)]
+    Render(#[from] render::RenderError),
+    /// An output name is refused.
+    #[error(transparent)]
+    Name(#[from] output::NameError),
+    /// A file cannot be written.
+    #[error(transparent)]
+    Write(#[from] output::WriteError),
+}
+
 impl Session {
     /// Opens a session on the board at `board` with the pot sheet at
     /// `sheet`, writing into `out` (which the caller has checked with
     /// [`output::check_out_dir`]). The board must compile with the sheet.
-    pub fn open(board: &Path, sheet: Option<&Path>, out: &Path) -> Result<Self, String> {
-        let loaded = board::load_board(board).map_err(|e| e.to_string())?;
-        let sheet = sheet
-            .map(board::load_sheet)
-            .transpose()
-            .map_err(|e| e.to_string())?;
+    pub fn open(board: &Path, sheet: Option<&Path>, out: &Path) -> Result<Self, ConsoleError> {
+        let loaded = board::load_board(board)?;
+        let sheet = sheet.map(board::load_sheet).transpose()?;
         let settings = Settings {
             sheet: sheet.as_ref(),
             ..Settings::default()
         };
-        let program = compiler::compile(&loaded, &settings).map_err(|e| e.to_string())?;
+        let program = compiler::compile(&loaded, &settings)?;
         let driven = program
             .parameters
             .iter()
@@ -237,7 +277,7 @@ impl Session {
 
     /// Runs one command line. Blank lines and lines starting with `#` do
     /// nothing. An error is the message to show; the session is as before.
-    pub fn execute(&mut self, line: &str) -> Result<Reply, String> {
+    pub fn execute(&mut self, line: &str) -> Result<Reply, ConsoleError> {
         let line = line.trim();
         if line.is_empty() || line.starts_with('#') {
             return Ok(Reply::Text(String::new()));
@@ -262,7 +302,10 @@ impl Session {
             }
             "readings" => {
                 no_arguments("readings", args)?;
-                let last = self.last.as_ref().ok_or("no run yet: `run` first")?;
+                let last = self
+                    .last
+                    .as_ref()
+                    .ok_or_else(|| ConsoleError::Command("no run yet: `run` first".into()))?;
                 self.block(last, self.previous.as_ref())
             }
             "diff" => self.diff(args)?,
@@ -316,14 +359,14 @@ impl Session {
 
     /// Compiles `next`; if it compiles, makes it the setting in force (the
     /// one before goes on the undo list) and says what changed.
-    fn apply(&mut self, next: Setting) -> Result<String, String> {
+    fn apply(&mut self, next: Setting) -> Result<String, ConsoleError> {
         let settings = Settings {
             sheet: self.sheet.as_ref(),
             overrides: next.pots.clone(),
             sets: next.sets.clone(),
             profile: None,
         };
-        let program = compiler::compile(&self.board, &settings).map_err(|e| e.to_string())?;
+        let program = compiler::compile(&self.board, &settings)?;
         let changed = changes(&self.program, &program, &self.driven);
         self.undo.push(std::mem::replace(&mut self.setting, next));
         self.program = program;
@@ -333,10 +376,12 @@ impl Session {
         ))
     }
 
-    fn set(&mut self, args: &[&str]) -> Result<String, String> {
+    fn set(&mut self, args: &[&str]) -> Result<String, ConsoleError> {
         let (name, value) = assignment(args, "set", "K3 250")?;
         if self.program.parameters.is_empty() {
-            return Err("this board has no parameters; set its pots with `pot`".into());
+            return Err(ConsoleError::Command(
+                "this board has no parameters; set its pots with `pot`".into(),
+            ));
         }
         let name = resolve(
             "parameter",
@@ -352,7 +397,7 @@ impl Session {
         self.apply(next)
     }
 
-    fn pot(&mut self, args: &[&str]) -> Result<String, String> {
+    fn pot(&mut self, args: &[&str]) -> Result<String, ConsoleError> {
         let (name, value) = assignment(args, "pot", "P_QQ 0.12")?;
         let name = resolve(
             "pot",
@@ -366,9 +411,9 @@ impl Session {
                 .iter()
                 .find(|p| &p.name == q)
                 .map_or(String::new(), |p| p.unit.clone());
-            return Err(format!(
+            return Err(ConsoleError::Command(format!(
                 "{name} is set by the parameter {q}: change it with `set {q} VALUE` ({unit}), so the sheet and the value agree"
-            ));
+            )));
         }
         if self
             .program
@@ -383,8 +428,11 @@ impl Session {
         self.apply(next)
     }
 
-    fn undo(&mut self) -> Result<String, String> {
-        let earlier = self.undo.pop().ok_or("nothing to undo")?;
+    fn undo(&mut self) -> Result<String, ConsoleError> {
+        let earlier = self
+            .undo
+            .pop()
+            .ok_or_else(|| ConsoleError::Command("nothing to undo".into()))?;
         let settings = Settings {
             sheet: self.sheet.as_ref(),
             overrides: earlier.pots.clone(),
@@ -392,7 +440,7 @@ impl Session {
             profile: None,
         };
         // It compiled when it was in force.
-        let program = compiler::compile(&self.board, &settings).map_err(|e| e.to_string())?;
+        let program = compiler::compile(&self.board, &settings)?;
         let text = changes(&self.program, &program, &self.driven);
         self.program = program;
         self.setting = earlier;
@@ -652,13 +700,19 @@ impl Session {
         out
     }
 
-    fn diff(&self, args: &[&str]) -> Result<String, String> {
-        let last = self.last.as_ref().ok_or("no run yet: `run` first")?;
+    fn diff(&self, args: &[&str]) -> Result<String, ConsoleError> {
+        let last = self
+            .last
+            .as_ref()
+            .ok_or_else(|| ConsoleError::Command("no run yet: `run` first".into()))?;
         let (other, setting) = match args {
             [] => {
-                let b = self.previous.as_ref().ok_or(
-                    "only one run so far: `run` again after a change, or `diff NAME` against a kept run",
-                )?;
+                let b = self.previous.as_ref().ok_or_else(|| {
+                    ConsoleError::Command(
+                        "only one run so far: `run` again after a change, or `diff NAME` against a kept run"
+                            .into(),
+                    )
+                })?;
                 (
                     b.record.clone(),
                     changes(&b.program, &last.program, &self.driven),
@@ -676,9 +730,9 @@ impl Session {
             }
             [name] => {
                 if self.kept.is_empty() {
-                    return Err(format!(
+                    return Err(ConsoleError::Command(format!(
                         "no kept run `{name}`: keep one with `keep NAME`, or give a FILE.csv written by `anacomp run --csv`"
-                    ));
+                    )));
                 }
                 let found = resolve("kept run", name, self.kept.keys().map(String::as_str))?;
                 let k = &self.kept[&found];
@@ -687,7 +741,7 @@ impl Session {
                     changes(&k.program, &last.program, &self.driven),
                 )
             }
-            _ => return Err(usage("diff")),
+            _ => return Err(ConsoleError::Command(usage("diff"))),
         };
         let mut out = format!("{} against {}\n", last.record.label, other.label);
         if let Some(s) = setting {
@@ -701,12 +755,15 @@ impl Session {
         Ok(out)
     }
 
-    fn keep(&mut self, args: &[&str]) -> Result<String, String> {
+    fn keep(&mut self, args: &[&str]) -> Result<String, ConsoleError> {
         let [name] = args else {
-            return Err(usage("keep"));
+            return Err(ConsoleError::Command(usage("keep")));
         };
-        output::check_name(name).map_err(|e| e.to_string())?;
-        let last = self.last.as_ref().ok_or("no run yet: `run` first")?;
+        output::check_name(name)?;
+        let last = self
+            .last
+            .as_ref()
+            .ok_or_else(|| ConsoleError::Command("no run yet: `run` first".into()))?;
         let mut kept = last.clone();
         kept.record.label = name.to_string();
         let csv = self.out.join(format!("{name}.csv"));
@@ -714,10 +771,8 @@ impl Session {
         output::write_atomic(
             &csv,
             render::trace_csv(&kept.program, &kept.run.trace).as_bytes(),
-        )
-        .map_err(|e| e.to_string())?;
-        output::write_atomic(&readings, kept.record.readings_csv().as_bytes())
-            .map_err(|e| e.to_string())?;
+        )?;
+        output::write_atomic(&readings, kept.record.readings_csv().as_bytes())?;
         let replaced = self.kept.insert(name.to_string(), kept).is_some();
         Ok(format!(
             "kept run {} as {name}{}; wrote {} and {}\n",
@@ -732,7 +787,7 @@ impl Session {
         ))
     }
 
-    fn plot(&mut self, args: &[&str]) -> Result<String, String> {
+    fn plot(&mut self, args: &[&str]) -> Result<String, ConsoleError> {
         let names = self.channel_names();
         if args.is_empty() || args == ["all"] {
             self.channels = None;
@@ -753,18 +808,23 @@ impl Session {
         })
     }
 
-    fn sweep(&self, args: &[&str]) -> Result<String, String> {
+    fn sweep(&self, args: &[&str]) -> Result<String, ConsoleError> {
         let [name, range] = args else {
-            return Err(usage("sweep"));
+            return Err(ConsoleError::Command(usage("sweep")));
         };
         let name = resolve(
             "parameter",
             name,
             self.program.parameters.iter().map(|q| q.name.as_str()),
         )?;
-        let values = study::parse_range(range).map_err(|why| format!("sweep {name}: {why}"))?;
+        let values = study::parse_range(range).map_err(|error| ConsoleError::Range {
+            name: name.clone(),
+            error,
+        })?;
         if self.program.meters.is_empty() {
-            return Err("the board has no meters, so a sweep has nothing to read".into());
+            return Err(ConsoleError::Command(
+                "the board has no meters, so a sweep has nothing to read".into(),
+            ));
         }
         let sheet = self.current_sheet()?;
         let st = Study::new(&self.board, Some(&sheet), None)?;
@@ -834,14 +894,14 @@ impl Session {
     /// one) with the session's pots in its `pots` and its parameter values
     /// in its `parameters`, read back from its own RON text so it is exactly
     /// what `save` writes.
-    fn current_sheet(&self) -> Result<LoadedSheet, String> {
+    fn current_sheet(&self) -> Result<LoadedSheet, ConsoleError> {
         let text = self.sheet_text()?;
-        board::parse_sheet(&text, Path::new("(console settings)")).map_err(|e| e.to_string())
+        Ok(board::parse_sheet(&text, Path::new("(console settings)"))?)
     }
 
     /// The RON text of [`Session::current_sheet`], with a comment saying
     /// where it came from.
-    fn sheet_text(&self) -> Result<String, String> {
+    fn sheet_text(&self) -> Result<String, ConsoleError> {
         let mut sheet = match &self.sheet {
             Some(s) => s.sheet.clone(),
             None => PotSheet {
@@ -893,7 +953,7 @@ impl Session {
             ),
             None => self.board.source.path.display().to_string(),
         };
-        board::sheet_text(
+        Ok(board::sheet_text(
             &sheet,
             &[
                 format!("Pot sheet saved by `anacomp console` from {from}."),
@@ -902,29 +962,29 @@ impl Session {
                     changed.unwrap_or_else(|| "nothing".into())
                 ),
             ],
-        )
+        )?)
     }
 
-    fn save(&self, args: &[&str]) -> Result<String, String> {
+    fn save(&self, args: &[&str]) -> Result<String, ConsoleError> {
         let (file, force) = match args {
             [file] => (*file, false),
             [file, "--force"] | ["--force", file] => (*file, true),
-            _ => return Err(usage("save")),
+            _ => return Err(ConsoleError::Command(usage("save"))),
         };
         let mut path = PathBuf::from(file);
         if path.extension().is_none() {
             path.set_extension("ron");
         }
         if !force && std::fs::symlink_metadata(&path).is_ok() {
-            return Err(format!(
+            return Err(ConsoleError::Command(format!(
                 "{} exists: `save {file} --force` replaces it, or give another name",
                 path.display()
-            ));
+            )));
         }
         let text = self.sheet_text()?;
         // What is written must read back as a sheet.
-        board::parse_sheet(&text, &path).map_err(|e| e.to_string())?;
-        output::write_atomic(&path, text.as_bytes()).map_err(|e| e.to_string())?;
+        board::parse_sheet(&text, &path)?;
+        output::write_atomic(&path, text.as_bytes())?;
         Ok(format!(
             "wrote     {} (pot sheet; changed here: {})\n",
             path.display(),
@@ -934,9 +994,9 @@ impl Session {
 }
 
 /// Renders `chart` and writes it to `path`.
-fn write_png(path: &Path, chart: &render::Chart) -> Result<(), String> {
+fn write_png(path: &Path, chart: &render::Chart) -> Result<(), ConsoleError> {
     let png = render::render_png(chart)?;
-    output::write_atomic(path, &png).map_err(|e| e.to_string())
+    Ok(output::write_atomic(path, &png)?)
 }
 
 /// The changes from `before` to `after`, `K3 0 → 250, P_QQ 0.1205 → 0.12`:
@@ -968,14 +1028,14 @@ fn changes(before: &Program, after: &Program, driven: &BTreeMap<String, String>)
 }
 
 /// Refuses arguments to a command that takes none.
-fn no_arguments(command: &str, args: &[&str]) -> Result<(), String> {
+fn no_arguments(command: &str, args: &[&str]) -> Result<(), ConsoleError> {
     if args.is_empty() {
         Ok(())
     } else {
-        Err(format!(
+        Err(ConsoleError::Command(format!(
             "`{command}` takes no arguments: {}",
             usage(command)
-        ))
+        )))
     }
 }
 
@@ -993,18 +1053,23 @@ fn assignment<'a>(
     args: &[&'a str],
     command: &str,
     example: &str,
-) -> Result<(&'a str, f64), String> {
+) -> Result<(&'a str, f64), ConsoleError> {
     let (name, value) = match args {
         [name, value] => (*name, *value),
         [both] if both.contains('=') => both.split_once('=').unwrap_or((both, "")),
-        _ => return Err(format!("{}, e.g. `{command} {example}`", usage(command))),
+        _ => {
+            return Err(ConsoleError::Command(format!(
+                "{}, e.g. `{command} {example}`",
+                usage(command)
+            )));
+        }
     };
     match value.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok((name, v + 0.0)),
-        Ok(v) => Err(format!("{v} is not a finite number")),
-        Err(_) => Err(format!(
+        Ok(v) => Err(ConsoleError::Command(format!("{v} is not a finite number"))),
+        Err(_) => Err(ConsoleError::Command(format!(
             "`{value}` is not a number, e.g. `{command} {example}`"
-        )),
+        ))),
     }
 }
 
@@ -1019,7 +1084,7 @@ fn resolve<'a>(
     what: &str,
     given: &str,
     names: impl Iterator<Item = &'a str> + Clone,
-) -> Result<String, String> {
+) -> Result<String, ConsoleError> {
     if let Some(n) = names.clone().find(|n| *n == given) {
         return Ok(n.to_string());
     }
@@ -1047,7 +1112,7 @@ fn resolve<'a>(
             all.join(", ")
         );
     }
-    Err(message)
+    Err(ConsoleError::Command(message))
 }
 
 /// The known name nearest to a misspelt `given`, without regard to case:
@@ -1069,7 +1134,7 @@ pub fn nearest<'a>(given: &str, names: impl Iterator<Item = &'a str>) -> Option<
         .map(|(_, _, n)| n)
 }
 
-fn help(args: &[&str]) -> Result<String, String> {
+fn help(args: &[&str]) -> Result<String, ConsoleError> {
     match args {
         [] => {
             let mut out = String::new();
@@ -1087,7 +1152,7 @@ fn help(args: &[&str]) -> Result<String, String> {
                 .expect("resolved to a command");
             Ok(format!("{u}\n    {doc}\n"))
         }
-        _ => Err(usage("help")),
+        _ => Err(ConsoleError::Command(usage("help"))),
     }
 }
 

@@ -481,11 +481,11 @@ fn parse_sheet_source(source: SourceText) -> Result<LoadedSheet, Problem> {
 /// implicit `Some`), after the lines of `header` as `//` comments: what the
 /// console's `save` and `anacomp scale` write. Numbers are written in their
 /// shortest form that reads back to the same value.
-pub fn sheet_text(sheet: &PotSheet, header: &[String]) -> Result<String, String> {
+pub fn sheet_text(sheet: &PotSheet, header: &[String]) -> Result<String, ron::Error> {
     let config = ron::ser::PrettyConfig::new()
         .struct_names(true)
         .extensions(ron::extensions::Extensions::IMPLICIT_SOME);
-    let body = ron::ser::to_string_pretty(sheet, config).map_err(|e| e.to_string())?;
+    let body = ron::ser::to_string_pretty(sheet, config)?;
     let comments: String = header.iter().map(|l| format!("// {l}\n")).collect();
     Ok(format!("{comments}{body}\n"))
 }

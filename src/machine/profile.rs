@@ -25,6 +25,19 @@
 
 use serde::{Deserialize, Serialize};
 
+/// A knob of the machine profile set outside the range the machine can
+/// have: the compiler places it where the profile was given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("machine_profile {knob} = {value} is outside {} … {}", range.0, range.1)]
+pub struct ProfileError {
+    /// The knob, as the profile spells it (`pot_digits`, `pot_ohms`, …).
+    pub knob: &'static str,
+    /// The value given.
+    pub value: f64,
+    /// The least and greatest values accepted.
+    pub range: (f64, f64),
+}
+
 /// The imperfections in force; `Profile::default()` is the ideal machine.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -124,35 +137,25 @@ impl Profile {
         out
     }
 
-    /// What is wrong with the profile's numbers, if anything.
-    pub fn check(&self) -> Result<(), String> {
-        let bad = |what: &str, v: f64, range: (f64, f64)| -> Result<(), String> {
-            if (range.0..=range.1).contains(&v) {
+    /// What is wrong with the profile's numbers, if anything: the first
+    /// knob outside its range.
+    pub fn check(&self) -> Result<(), ProfileError> {
+        let bad = |knob: &'static str, value: f64, range: (f64, f64)| {
+            if (range.0..=range.1).contains(&value) {
                 Ok(())
             } else {
-                Err(format!(
-                    "machine_profile {what} = {v} is outside {} … {}",
-                    range.0, range.1
-                ))
+                Err(ProfileError { knob, value, range })
             }
         };
-        if let Some(d) = self.pot_digits
-            && !(1..=10).contains(&d)
-        {
-            return Err(format!(
-                "machine_profile pot_digits = {d} is outside 1 … 10"
-            ));
+        if let Some(d) = self.pot_digits {
+            bad("pot_digits", f64::from(d), (1.0, 10.0))?;
         }
         if let Some(l) = self.pot_loading {
             bad("pot_ohms", l.pot_ohms, (1.0, 1e8))?;
             bad("feedback_ohms", l.feedback_ohms, (1.0, 1e9))?;
         }
-        if let Some(n) = self.squarer_segments
-            && !(1..=10_000).contains(&n)
-        {
-            return Err(format!(
-                "machine_profile squarer_segments = {n} is outside 1 … 10000"
-            ));
+        if let Some(n) = self.squarer_segments {
+            bad("squarer_segments", f64::from(n), (1.0, 10_000.0))?;
         }
         if let Some(a) = self.amplifier_gain {
             bad("amplifier_gain", a, (10.0, 1e12))?;

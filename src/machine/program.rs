@@ -13,6 +13,7 @@ use std::fmt;
 use std::sync::Arc;
 
 use crate::machine::board::{CriterionSpec, Law};
+use crate::machine::diagnostics::number;
 
 /// A sparse linear combination over the basis: `Σ coef · basis[index]`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -272,45 +273,89 @@ pub struct RunOptions {
 /// `τ + h` loses the step.
 pub const MIN_STEP: f64 = 1e-6;
 
+/// Why a set of [`RunOptions`] cannot be run, with the values at fault and
+/// what to do.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OptionsError {
+    /// The step is not finite or below [`MIN_STEP`].
+    #[error(
+        "step {} macsec is not usable: it must be a finite number of at least {MIN_STEP:e} macsec",
+        number(*.step)
+    )]
+    Step {
+        /// The step given, macsecs.
+        step: f64,
+    },
+    /// The run is not finite or shorter than one step.
+    #[error(
+        "max_time {} macsecs must be finite and at least one step ({} macsec)",
+        number(*.max_time),
+        number(*.step)
+    )]
+    MaxTime {
+        /// The length given, macsecs.
+        max_time: f64,
+        /// The step, macsecs.
+        step: f64,
+    },
+    /// A window, interval or tolerance that is not a positive, finite number.
+    #[error("{option} = {} must be a positive, finite number", number(*.value))]
+    NotPositive {
+        /// The option (`settle_window`, `record_interval`, `settle_tolerance`).
+        option: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The run takes more steps than `max_steps` allows.
+    #[error(
+        "a run of {} macsecs in steps of {} macsec takes {} steps, more than max_steps = {max_steps}: lengthen the step, shorten the run, or raise machine.max_steps",
+        number(*.max_time),
+        number(*.step),
+        number(*.steps)
+    )]
+    TooManySteps {
+        /// The length, macsecs.
+        max_time: f64,
+        /// The step, macsecs.
+        step: f64,
+        /// The steps the run would take.
+        steps: f64,
+        /// The most steps allowed.
+        max_steps: u64,
+    },
+}
+
 impl RunOptions {
     /// The number of steps a run of `max_time` takes, if the options are
     /// usable; otherwise what is wrong and what to do.
-    pub fn check(&self) -> Result<u64, String> {
+    pub fn check(&self) -> Result<u64, OptionsError> {
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if !(positive(self.step) && self.step >= MIN_STEP) {
-            return Err(format!(
-                "step {} macsec is not usable: it must be a finite number of at least {MIN_STEP:e} macsec",
-                crate::machine::diagnostics::number(self.step)
-            ));
+            return Err(OptionsError::Step { step: self.step });
         }
         if !positive(self.max_time) || self.max_time < self.step {
-            return Err(format!(
-                "max_time {} macsecs must be finite and at least one step ({} macsec)",
-                crate::machine::diagnostics::number(self.max_time),
-                crate::machine::diagnostics::number(self.step)
-            ));
+            return Err(OptionsError::MaxTime {
+                max_time: self.max_time,
+                step: self.step,
+            });
         }
-        for (what, v) in [
+        for (option, value) in [
             ("settle_window", self.settle_window),
             ("record_interval", self.record_interval),
             ("settle_tolerance", self.settle_tolerance),
         ] {
-            if !positive(v) {
-                return Err(format!(
-                    "{what} = {} must be a positive, finite number",
-                    crate::machine::diagnostics::number(v)
-                ));
+            if !positive(value) {
+                return Err(OptionsError::NotPositive { option, value });
             }
         }
         let steps = (self.max_time / self.step).ceil();
         if steps > self.max_steps as f64 {
-            return Err(format!(
-                "a run of {} macsecs in steps of {} macsec takes {} steps, more than max_steps = {}: lengthen the step, shorten the run, or raise machine.max_steps",
-                crate::machine::diagnostics::number(self.max_time),
-                crate::machine::diagnostics::number(self.step),
-                crate::machine::diagnostics::number(steps),
-                self.max_steps
-            ));
+            return Err(OptionsError::TooManySteps {
+                max_time: self.max_time,
+                step: self.step,
+                steps,
+                max_steps: self.max_steps,
+            });
         }
         Ok(steps as u64)
     }

@@ -10,22 +10,26 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use crate::analysis::check::{self, CheckResult};
-use crate::analysis::linear::{FrequencyModel, LinearModel};
+use crate::analysis::check::{self, CheckResult, NotJudged};
+use crate::analysis::linear::{FrequencyModel, LinearError, LinearModel};
 use crate::analysis::spectrum::Spectrum;
 use crate::machine::board;
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{Settings, compile};
+use crate::machine::diagnostics::{Problem, Problems};
 use crate::machine::engine;
 use crate::paper;
-use crate::paper::forensics::section;
+use crate::paper::forensics::{ForensicsError, section};
 use crate::present;
 use crate::present::plots;
 use crate::present::render::Chart;
+use crate::study::gusts::GustError;
 use crate::study::imperfections;
 use crate::study::optimize;
-use crate::study::turbulence;
-use crate::study::{Evaluation, GAINS, Objective, Ranges, Status, Study, sets_of, sig};
+use crate::study::turbulence::{self, TurbulenceError};
+use crate::study::{
+    Evaluation, GAINS, Objective, Ranges, SearchError, Status, Study, StudyError, sets_of, sig,
+};
 
 /// The report and its charts.
 pub struct Reproduction {
@@ -270,10 +274,52 @@ fn fmt_opt(v: Option<f64>) -> String {
     v.map_or("—".into(), sig)
 }
 
+/// Why the reproduction stopped: the board, sheet, study or check that
+/// failed, as that layer says it.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A shipped board or sheet cannot be read or parsed.
+    #[error(transparent)]
+    Load(#[from] Problem),
+    /// A board does not compile with its sheet and setting.
+    #[error(transparent)]
+    Compile(#[from] Problems),
+    /// A study of a flight condition cannot be set up.
+    #[error(transparent)]
+    Study(#[from] StudyError),
+    /// A sheet gives no search ranges.
+    #[error(transparent)]
+    Search(#[from] SearchError),
+    /// The linear analysis refuses a board.
+    #[error(transparent)]
+    Linear(#[from] LinearError),
+    /// The forensic search fails.
+    #[error(transparent)]
+    Forensics(#[from] ForensicsError),
+    /// The turbulence runs fail.
+    #[error(transparent)]
+    Turbulence(#[from] TurbulenceError),
+    /// The ramp-gust study fails.
+    #[error(transparent)]
+    Gusts(#[from] GustError),
+    /// The three methods of a check cannot be compared (the setting's
+    /// label).
+    #[error("{label}: {error}")]
+    NotJudged {
+        /// The board and gains checked.
+        label: String,
+        /// Why not.
+        error: NotJudged,
+    },
+    /// A flight condition without a sheet (its title).
+    #[error("{0}: no sheet")]
+    NoSheet(String),
+}
+
 /// Runs the whole reproduction from the boards in `patchboards`.
-pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
-    let load_b = |n: &str| board::load_board(&patchboards.join(n)).map_err(|e| e.to_string());
-    let load_s = |n: &str| board::load_sheet(&patchboards.join(n)).map_err(|e| e.to_string());
+pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
+    let load_b = |n: &str| board::load_board(&patchboards.join(n));
+    let load_s = |n: &str| board::load_sheet(&patchboards.join(n));
     let fig3 = load_b("fig3_etkin.ron")?;
     let airplane = load_b("airplane.ron")?;
     let cruise_sheet = load_s("cruise.ron")?;
@@ -295,10 +341,10 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     );
 
     // --- Fig. 3 -----------------------------------------------------------
-    let p3 = compile(&fig3, &Settings::default()).map_err(|e| e.to_string())?;
+    let p3 = compile(&fig3, &Settings::default())?;
     let run3 = engine::run(&p3);
     let r3 = bookkeeping::readings(&p3, &run3.meters);
-    let c3 = check::check(&p3).map_err(|e| e.to_string())?;
+    let c3 = check::check(&p3)?;
     let m3 = &c3.meters[0];
     let _ = writeln!(
         md,
@@ -381,7 +427,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     let mut sec = 2;
     for (cond, sweeps) in [(&cruise, CRUISE_SWEEPS), (&landing, LANDING_SWEEPS)] {
         let st = &cond.study;
-        let p0 = st.program(&[]).map_err(|e| e.to_string())?;
+        let p0 = st.program(&[])?;
         let base = st.evaluate(&sets_of(&[0.0; 4]));
         let quantity = st.objective.definition();
         let _ = writeln!(md, "## {sec}. {}\n", cond.title);
@@ -605,8 +651,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     let as_shipped = board::parse_sheet(
         "PotSheet(title: \"as shipped\")",
         &patchboards.join("fig3_etkin.ron"),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let numbers_of =
         |c: paper::Condition| -> Vec<paper::PaperNumber> { paper::of(c).copied().collect() };
     let mut stated =
@@ -648,13 +693,13 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         .par_iter()
         .map(|(key, k)| {
             let cond = if *key == "cruise" { &cruise } else { &landing };
-            let p = cond.study.program(&sets_of(k)).map_err(|e| e.to_string())?;
+            let p = cond.study.program(&sets_of(k))?;
             Ok((
                 format!("{key} K = ({}, {}, {}, {})", k[0], k[1], k[2], k[3]),
-                check::check(&p).map_err(|e| e.to_string())?,
+                check::check(&p)?,
             ))
         })
-        .collect::<Result<_, String>>()?;
+        .collect::<Result<_, ReportError>>()?;
     let mut checks: Vec<(String, CheckResult)> = vec![("Fig. 3".into(), c3.clone())];
     checks.extend(checked);
     for (label, c) in &checks {
@@ -676,8 +721,14 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
     }
     let worst = checks
         .iter()
-        .map(|(label, c)| c.worst_difference().map_err(|e| format!("{label}: {e}")))
-        .collect::<Result<Vec<f64>, String>>()?
+        .map(|(label, c)| {
+            c.worst_difference()
+                .map_err(|error| ReportError::NotJudged {
+                    label: label.clone(),
+                    error,
+                })
+        })
+        .collect::<Result<Vec<f64>, _>>()?
         .into_iter()
         .fold(0.0, f64::max);
     let _ = writeln!(
@@ -717,7 +768,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         }
     }
     if let Some((_, c)) = checks.get(1) {
-        let p = cruise.study.program(&[]).map_err(|e| e.to_string())?;
+        let p = cruise.study.program(&[])?;
         for (suffix, chart) in check::charts(&p, c) {
             charts.push((format!("cruise_{suffix}"), chart));
         }
@@ -745,9 +796,9 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         .any(|m| m.n0_dryden.is_some());
     // The densities compared where they matter: at ω = 0 and at the cruise
     // short-period frequency (K = 0).
-    let p = cruise.study.program(&[]).map_err(|e| e.to_string())?;
-    let lin = LinearModel::extract(&p).map_err(|e| e.to_string())?;
-    let fm = FrequencyModel::new(&p, &lin).map_err(|e| e.to_string())?;
+    let p = cruise.study.program(&[])?;
+    let lin = LinearModel::extract(&p)?;
+    let fm = FrequencyModel::new(&p, &lin)?;
     let exponential = fm.exponential_spectrum();
     let densities = Spectrum::dryden_of(&exponential).and_then(|d| {
         let vk = Spectrum::von_karman_of(&d)?;
@@ -788,7 +839,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         let sheet = cond
             .study
             .sheet
-            .ok_or_else(|| format!("{}: no sheet", cond.title))?;
+            .ok_or_else(|| ReportError::NoSheet(cond.title.to_string()))?;
         studies.push(imperfections::study(cond.study.board, sheet, best, 1)?);
     }
     let _ = writeln!(md, "{}", imperfections::section(&studies));
@@ -829,8 +880,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
             sheet: s.as_ref(),
             ..Settings::default()
         };
-        let t = turbulence::run(&b, &settings, &turbulence::Request::new(duration, runs, 1))
-            .map_err(|e| e.to_string())?;
+        let t = turbulence::run(&b, &settings, &turbulence::Request::new(duration, runs, 1))?;
         let gb = load_b(gust_board)?;
         let gs = gust_sheet.map(load_s).transpose()?;
         let g = turbulence::gust_reference(
@@ -839,8 +889,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 sheet: gs.as_ref(),
                 ..Settings::default()
             },
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         for (i, m) in t.meters.iter().enumerate() {
             let exact = g
                 .meters

@@ -310,17 +310,19 @@ impl Record {
     /// and its readings CSV beside it ([`readings_path`]). The record is
     /// labelled with the file's stem. Errors name the file and say what is
     /// wrong.
-    pub fn load(csv: &Path) -> Result<Self, String> {
-        let traces =
-            parse_trace_csv(&read_text(csv)?).map_err(|why| format!("{}: {why}", csv.display()))?;
+    pub fn load(csv: &Path) -> Result<Self, RecordError> {
+        let parsed = |path: &Path| {
+            let path = path.to_path_buf();
+            move |error| RecordError::Parse { path, error }
+        };
+        let traces = parse_trace_csv(&read_text(csv)?).map_err(parsed(csv))?;
         let companion = readings_path(csv);
-        let text = read_text(&companion).map_err(|why| {
-            format!(
-                "{why}\n    hint: `anacomp run … --csv` writes the readings beside the trace CSV"
-            )
+        let text = read_text(&companion).map_err(|e| match e {
+            RecordError::Read { path, why } => RecordError::NoReadings { path, why },
+            other => other,
         })?;
         let (outcome, stopped_at, quantities) =
-            parse_readings_csv(&text).map_err(|why| format!("{}: {why}", companion.display()))?;
+            parse_readings_csv(&text).map_err(parsed(&companion))?;
         Ok(Record {
             label: csv
                 .file_stem()
@@ -333,6 +335,104 @@ impl Record {
     }
 }
 
+/// Why a recorded run cannot be loaded: the file, and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RecordError {
+    /// The file cannot be read (missing, a directory, too large, not UTF-8).
+    #[error("cannot read {}: {why}", .path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why not.
+        why: String,
+    },
+    /// The readings CSV beside a trace CSV cannot be read.
+    #[error(
+        "cannot read {}: {why}\n    hint: `anacomp run … --csv` writes the readings beside the trace CSV",
+        .path.display()
+    )]
+    NoReadings {
+        /// The readings CSV looked for.
+        path: PathBuf,
+        /// Why it cannot be read.
+        why: String,
+    },
+    /// The file is read but its text is not what `anacomp run --csv` writes.
+    #[error("{}: {error}", .path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong in it.
+        error: CsvError,
+    },
+}
+
+/// What is wrong in the text of a trace or readings CSV, with the line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CsvError {
+    /// A trace CSV's header does not start with `time_macsec`.
+    #[error("not a trace CSV: its header does not start with `time_macsec`")]
+    TraceHeader,
+    /// A trace CSV's column that is not `NAME_V`.
+    #[error("not a trace CSV: column `{0}` is not NAME_V")]
+    Column(String),
+    /// A trace row with another number of cells than the header.
+    #[error("line {line}: {cells} cells, the header has {header}")]
+    Cells {
+        /// The line, 1-based.
+        line: usize,
+        /// Its cells.
+        cells: usize,
+        /// The header's cells.
+        header: usize,
+    },
+    /// A trace cell that is not a number.
+    #[error("line {line}: `{cell}` is not a number")]
+    NotNumber {
+        /// The line, 1-based.
+        line: usize,
+        /// The cell.
+        cell: String,
+    },
+    /// A trace row whose time is not finite (its line, 1-based).
+    #[error("line {0}: the time is not a finite number")]
+    Time(usize),
+    /// A readings CSV's header is not `kind,name,value,unit`.
+    #[error("not a readings CSV: its header is not `kind,name,value,unit`")]
+    ReadingsHeader,
+    /// A readings row that cannot be read.
+    #[error("line {line}: {fault}")]
+    Reading {
+        /// The line, 1-based.
+        line: usize,
+        /// What is wrong with it.
+        fault: RowFault,
+    },
+    /// A readings CSV without its status row.
+    #[error("it has no status row")]
+    NoStatus,
+}
+
+/// What is wrong with one row of a readings CSV.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RowFault {
+    /// Not 4 cells (how many).
+    #[error("{0} cells, not 4")]
+    Cells(usize),
+    /// A value that is not a finite number.
+    #[error("`{0}` is not a finite number")]
+    NotFinite(String),
+    /// A status word that is no run status.
+    #[error("`{0}` is not a run status")]
+    Status(String),
+    /// The status row has no time.
+    #[error("the status has no time")]
+    NoTime,
+    /// A kind that is no kind of reading.
+    #[error("`{0}` is not a kind of reading")]
+    Kind(String),
+}
+
 /// The readings CSV beside the trace CSV `csv`: `out/a.csv` →
 /// `out/a.readings.csv` (a path not ending in `.csv` gets the suffix
 /// added).
@@ -343,8 +443,11 @@ pub fn readings_path(csv: &Path) -> PathBuf {
 }
 
 /// Reads a CSV file of at most [`MAX_CSV_BYTES`] as UTF-8 text.
-fn read_text(path: &Path) -> Result<String, String> {
-    let refuse = |why: String| format!("cannot read {}: {why}", path.display());
+fn read_text(path: &Path) -> Result<String, RecordError> {
+    let refuse = |why: String| RecordError::Read {
+        path: path.to_path_buf(),
+        why,
+    };
     let file = std::fs::File::open(path).map_err(|e| refuse(e.to_string()))?;
     if file.metadata().is_ok_and(|m| m.is_dir()) {
         return Err(refuse("it is a directory".into()));
@@ -365,18 +468,18 @@ fn read_text(path: &Path) -> Result<String, String> {
 /// Parses a trace CSV as [`crate::present::render::trace_csv`] writes it: a header
 /// `time_macsec,NAME_V,…`, then one row of numbers per sample (an empty or
 /// non-finite cell is a gap in the trace).
-pub fn parse_trace_csv(text: &str) -> Result<Traces, String> {
+pub fn parse_trace_csv(text: &str) -> Result<Traces, CsvError> {
     let mut lines = text.lines().enumerate();
     let header = lines.next().map_or("", |(_, l)| l);
     let mut columns = header.split(',');
     if columns.next() != Some("time_macsec") {
-        return Err("not a trace CSV: its header does not start with `time_macsec`".into());
+        return Err(CsvError::TraceHeader);
     }
     let names = columns
         .map(|c| {
             c.strip_suffix("_V")
                 .map(str::to_string)
-                .ok_or_else(|| format!("not a trace CSV: column `{c}` is not NAME_V"))
+                .ok_or_else(|| CsvError::Column(c.to_string()))
         })
         .collect::<Result<Vec<_>, _>>()?;
     let mut traces = Traces {
@@ -390,23 +493,24 @@ pub fn parse_trace_csv(text: &str) -> Result<Traces, String> {
         }
         let cells: Vec<&str> = line.split(',').collect();
         if cells.len() != traces.names.len() + 1 {
-            return Err(format!(
-                "line {}: {} cells, the header has {}",
-                i + 1,
-                cells.len(),
-                traces.names.len() + 1
-            ));
+            return Err(CsvError::Cells {
+                line: i + 1,
+                cells: cells.len(),
+                header: traces.names.len() + 1,
+            });
         }
-        let number = |c: &str| -> Result<f64, String> {
+        let number = |c: &str| {
             if c.is_empty() {
                 return Ok(f64::NAN);
             }
-            c.parse::<f64>()
-                .map_err(|_| format!("line {}: `{c}` is not a number", i + 1))
+            c.parse::<f64>().map_err(|_| CsvError::NotNumber {
+                line: i + 1,
+                cell: c.to_string(),
+            })
         };
         let t = number(cells[0])?;
         if !t.is_finite() {
-            return Err(format!("line {}: the time is not a finite number", i + 1));
+            return Err(CsvError::Time(i + 1));
         }
         traces.times.push(t);
         for (column, cell) in traces.values.iter_mut().zip(&cells[1..]) {
@@ -418,19 +522,19 @@ pub fn parse_trace_csv(text: &str) -> Result<Traces, String> {
 
 /// Parses a readings CSV (format in the module doc): the outcome, the time
 /// the run stopped at, and the quantities.
-pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), String> {
+pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), CsvError> {
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.is_empty());
     if lines.next().map(|(_, l)| l) != Some("kind,name,value,unit") {
-        return Err("not a readings CSV: its header is not `kind,name,value,unit`".into());
+        return Err(CsvError::ReadingsHeader);
     }
     let mut status = None;
     let mut quantities = Vec::new();
     for (i, line) in lines {
-        let at = |why: String| format!("line {}: {why}", i + 1);
+        let at = |fault| CsvError::Reading { line: i + 1, fault };
         let cells = split_cells(line);
         let [kind, name, value, unit] = cells.iter().map(String::as_str).collect::<Vec<_>>()[..]
         else {
-            return Err(at(format!("{} cells, not 4", cells.len())));
+            return Err(at(RowFault::Cells(cells.len())));
         };
         let value = match value {
             "" => None,
@@ -438,22 +542,22 @@ pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), S
                 v.parse::<f64>()
                     .ok()
                     .and_then(finite)
-                    .ok_or_else(|| at(format!("`{v}` is not a finite number")))?,
+                    .ok_or_else(|| at(RowFault::NotFinite(v.to_string())))?,
             ),
         };
         if kind == "status" {
             let outcome = Outcome::ALL
                 .into_iter()
                 .find(|o| o.word() == name)
-                .ok_or_else(|| at(format!("`{name}` is not a run status")))?;
-            let when = value.ok_or_else(|| at("the status has no time".into()))?;
+                .ok_or_else(|| at(RowFault::Status(name.to_string())))?;
+            let when = value.ok_or_else(|| at(RowFault::NoTime))?;
             status = Some((outcome, when));
             continue;
         }
         let kind = Kind::ALL
             .into_iter()
             .find(|k| k.word() == kind)
-            .ok_or_else(|| at(format!("`{kind}` is not a kind of reading")))?;
+            .ok_or_else(|| at(RowFault::Kind(kind.to_string())))?;
         quantities.push(Quantity {
             kind,
             name: name.to_string(),
@@ -461,7 +565,7 @@ pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), S
             unit: unit.to_string(),
         });
     }
-    let (outcome, stopped_at) = status.ok_or("it has no status row")?;
+    let (outcome, stopped_at) = status.ok_or(CsvError::NoStatus)?;
     Ok((outcome, stopped_at, quantities))
 }
 

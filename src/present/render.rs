@@ -274,16 +274,27 @@ fn ink(k: Option<usize>) -> RGBColor {
     k.map_or(BLACK, palette)
 }
 
+/// Why a chart could not be made into PNG bytes.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// plotters refused to draw it (its message).
+    #[error("drawing failed: {0}")]
+    Draw(String),
+    /// The PNG encoder refused the bitmap.
+    #[error("PNG encoding failed: {0}")]
+    Encode(image::ImageError),
+}
+
 /// Renders a chart to PNG bytes.
-pub fn render_png(chart: &Chart) -> Result<Vec<u8>, String> {
+pub fn render_png(chart: &Chart) -> Result<Vec<u8>, RenderError> {
     register_font();
     let (w, h) = (WIDTH, chart_height(chart.panels.len()));
     let mut buf = vec![255u8; (w * h * 3) as usize];
-    draw(chart, &mut buf, (w, h)).map_err(|e| format!("drawing failed: {e}"))?;
+    draw(chart, &mut buf, (w, h)).map_err(|e| RenderError::Draw(e.to_string()))?;
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(&buf, w, h, image::ColorType::Rgb8)
-        .map_err(|e| format!("PNG encoding failed: {e}"))?;
+        .map_err(RenderError::Encode)?;
     Ok(png)
 }
 
@@ -1103,7 +1114,7 @@ impl TimeAxis {
     /// This axis for a board of time scale `time`: units per macsec and the
     /// label. Real time is refused for a board (and sheet) that declares
     /// no time scale, whose real seconds per macsec are not known.
-    pub fn scale(self, time: &TimeScale) -> Result<AxisScale, String> {
+    pub fn scale(self, time: &TimeScale) -> Result<AxisScale, AxisError> {
         match self {
             Self::Machine => Ok(AxisScale {
                 per_macsec: 1.0,
@@ -1113,16 +1124,23 @@ impl TimeAxis {
                 per_macsec: time.problem_per_macsec,
                 label: crate::present::labelled("problem time", &time.problem_unit),
             }),
-            Self::Real if !time.declared => Err(
-                "--time-axis real: the board declares no time scale, so its real seconds per macsec are not known; give it (or its sheet) time: (problem_per_macsec: …, problem_unit: …, real_seconds_per_macsec: …)"
-                    .into(),
-            ),
+            Self::Real if !time.declared => Err(AxisError::NoTimeScale),
             Self::Real => Ok(AxisScale {
                 per_macsec: time.real_seconds_per_macsec,
                 label: "real time (s)".into(),
             }),
         }
     }
+}
+
+/// Why a time axis cannot be drawn for a board.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AxisError {
+    /// Real time asked for on a board (and sheet) without a time scale.
+    #[error(
+        "--time-axis real: the board declares no time scale, so its real seconds per macsec are not known; give it (or its sheet) time: (problem_per_macsec: …, problem_unit: …, real_seconds_per_macsec: …)"
+    )]
+    NoTimeScale,
 }
 
 /// A time axis for one board: how many of its units a macsec is, and its

@@ -39,8 +39,9 @@ use rayon::prelude::*;
 
 use crate::machine::board::{self, Law, LoadedBoard, LoadedSheet};
 use crate::machine::compiler::{self, Settings};
+use crate::machine::diagnostics::{Problem, Problems};
 use crate::machine::engine::{self, RunRequest, Stop};
-use crate::machine::program::Program;
+use crate::machine::program::{OptionsError, Program};
 use crate::present::render::{Chart, Panel, Series, Style};
 use crate::study::{sets_of, sig};
 
@@ -78,6 +79,90 @@ pub struct Peak {
     pub at: f64,
 }
 
+/// Why a ramp-gust run or study has no peaks: the input at fault and, for a
+/// run, the time and values.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GustError {
+    /// A board or sheet file cannot be read or parsed.
+    #[error(transparent)]
+    Load(#[from] Problem),
+    /// The board does not compile with the sheet and the gains.
+    #[error(transparent)]
+    Compile(#[from] Problems),
+    /// A variable index past the board's variables.
+    #[error("variable {index} asked for; {board} declares {declared}")]
+    NoSuchVariable {
+        /// The index asked for.
+        index: usize,
+        /// The board's title.
+        board: String,
+        /// How many variables it declares.
+        declared: usize,
+    },
+    /// The ramp does not end in the first half of the run.
+    #[error(
+        "a ramp ending at τ = {ramp_end} macsecs does not fit in the first half of the board's {max_time}-macsec run"
+    )]
+    RampEnd {
+        /// The ramp's end, macsecs.
+        ramp_end: f64,
+        /// The board's run length, macsecs.
+        max_time: f64,
+    },
+    /// The run's options cannot be run.
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+    /// The run diverged.
+    #[error("the run diverged at τ = {at} macsecs ({component})")]
+    Diverged {
+        /// When, macsecs.
+        at: f64,
+        /// The amplifier that went beyond the divergence limit.
+        component: String,
+    },
+    /// A variable peaks too late for its peak to be trusted.
+    #[error(
+        "{variable} peaks at τ = {at:.2} macsecs, in the last half of the {max_time}-macsec run: lengthen the board's max_time"
+    )]
+    LatePeak {
+        /// The variable.
+        variable: String,
+        /// When it peaks, macsecs.
+        at: f64,
+        /// The board's run length, macsecs.
+        max_time: f64,
+    },
+    /// The board has no ramp-length parameter with a reciprocal law (its
+    /// title).
+    #[error("{0} has no ramp-length parameter `{LENGTH}` with a reciprocal law")]
+    NoLength(String),
+    /// The board does not declare a variable the study reads.
+    #[error("{board} declares no variable `{name}`")]
+    MissingVariable {
+        /// The board's title.
+        board: String,
+        /// The variable.
+        name: String,
+    },
+    /// A ramp length that is negative or not finite, ft.
+    #[error("a ramp length of {0} ft is not usable")]
+    Length(f64),
+    /// The gust pot gives no gust.
+    #[error(
+        "{condition}: the gust velocity is {gust_velocity} ft/s (α_g = {alpha_g} rad at {speed} ft/s); set the peak gust pot"
+    )]
+    NoGust {
+        /// The flight condition.
+        condition: String,
+        /// The gust velocity, ft/s.
+        gust_velocity: f64,
+        /// The gust's peak angle, rad.
+        alpha_g: f64,
+        /// The flight speed, ft/s.
+        speed: f64,
+    },
+}
+
 /// One run of a ramp-gust board: the peaks of the variables asked for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RampRun {
@@ -93,20 +178,18 @@ pub struct RampRun {
 /// macsecs) for its `max_time` with the recorder on `variables` (indices
 /// into [`Program::variables`]) at every step, and returns their peaks
 /// (see the module's doc for how).
-pub fn peaks(program: &Program, ramp_end: f64, variables: &[usize]) -> Result<RampRun, String> {
-    if let Some(v) = variables.iter().find(|&&v| v >= program.variables.len()) {
-        return Err(format!(
-            "variable {v} asked for; {} declares {}",
-            program.title,
-            program.variables.len()
-        ));
+pub fn peaks(program: &Program, ramp_end: f64, variables: &[usize]) -> Result<RampRun, GustError> {
+    if let Some(&v) = variables.iter().find(|&&v| v >= program.variables.len()) {
+        return Err(GustError::NoSuchVariable {
+            index: v,
+            board: program.title.clone(),
+            declared: program.variables.len(),
+        });
     }
     let base = program.defaults.step;
     let max_time = program.defaults.max_time;
     if !(ramp_end.is_finite() && ramp_end > 0.0 && ramp_end < 0.5 * max_time) {
-        return Err(format!(
-            "a ramp ending at τ = {ramp_end} macsecs does not fit in the first half of the board's {max_time}-macsec run"
-        ));
+        return Err(GustError::RampEnd { ramp_end, max_time });
     }
     let pieces = (ramp_end / base - 1e-9).ceil().max(1.0);
     let step = ramp_end / pieces;
@@ -119,10 +202,10 @@ pub fn peaks(program: &Program, ramp_end: f64, variables: &[usize]) -> Result<Ra
     request.channels = variables.iter().map(|&v| program.variables[v].at).collect();
     let run = engine::run_with(program, &request);
     if let Stop::Diverged { at, component, .. } = run.stop {
-        return Err(format!(
-            "the run diverged at τ = {at} macsecs ({})",
-            program.components[component].name
-        ));
+        return Err(GustError::Diverged {
+            at,
+            component: program.components[component].name.clone(),
+        });
     }
     let corner = ramp_end / step;
     let per_macsec = program.time.problem_per_macsec;
@@ -131,10 +214,11 @@ pub fn peaks(program: &Program, ramp_end: f64, variables: &[usize]) -> Result<Ra
         let var = &program.variables[v];
         let (k, t) = peak_sample(samples, step, corner);
         if t > 0.5 * max_time {
-            return Err(format!(
-                "{} peaks at τ = {t:.2} macsecs, in the last half of the {max_time}-macsec run: lengthen the board's max_time",
-                var.name
-            ));
+            return Err(GustError::LatePeak {
+                variable: var.name.clone(),
+                at: t,
+                max_time,
+            });
         }
         found.push(Peak {
             value: k / var.volts_per_unit.abs(),
@@ -237,7 +321,7 @@ struct Ramps {
 impl Condition<'_> {
     /// Compiles the board with gains `k` and ramp length `length`
     /// (problem time; `None`: the board's or sheet's).
-    fn program(&self, k: [f64; 4], length: Option<f64>) -> Result<Program, String> {
+    fn program(&self, k: [f64; 4], length: Option<f64>) -> Result<Program, GustError> {
         let mut sets = sets_of(&k);
         sets.extend(length.map(|l| (LENGTH.to_string(), l)));
         let settings = Settings {
@@ -246,26 +330,26 @@ impl Condition<'_> {
             sets,
             profile: None,
         };
-        compiler::compile(self.board, &settings).map_err(|e| e.to_string())
+        Ok(compiler::compile(self.board, &settings)?)
     }
 
     /// The ramp scaling and variables of the board on this sheet.
-    fn ramps(&self) -> Result<Ramps, String> {
+    fn ramps(&self) -> Result<Ramps, GustError> {
         let p = self.program([0.0; 4], None)?;
         let shortest = match p.parameters.iter().find(|q| q.name == LENGTH) {
             Some(q) if q.law == Law::Reciprocal => q.pot_per_unit,
             _ => {
-                return Err(format!(
-                    "{} has no ramp-length parameter `{LENGTH}` with a reciprocal law",
-                    p.title
-                ));
+                return Err(GustError::NoLength(p.title.clone()));
             }
         };
         let find = |name: &str| {
             p.variables
                 .iter()
                 .position(|v| v.name == name)
-                .ok_or_else(|| format!("{} declares no variable `{name}`", p.title))
+                .ok_or_else(|| GustError::MissingVariable {
+                    board: p.title.clone(),
+                    name: name.to_string(),
+                })
         };
         let mut variables = vec![find(GUST)?];
         for q in QUANTITIES {
@@ -283,7 +367,7 @@ impl Condition<'_> {
     }
 
     /// The peaks for each ramp length (ft) with gains K1–K4 `k`, in parallel.
-    pub fn ramp_peaks(&self, k: [f64; 4], lengths_ft: &[f64]) -> Result<Vec<GustPoint>, String> {
+    pub fn ramp_peaks(&self, k: [f64; 4], lengths_ft: &[f64]) -> Result<Vec<GustPoint>, GustError> {
         let r = self.ramps()?;
         lengths_ft
             .par_iter()
@@ -292,9 +376,9 @@ impl Condition<'_> {
     }
 
     /// One ramp length's run.
-    fn point(&self, r: &Ramps, k: [f64; 4], length_ft: f64) -> Result<GustPoint, String> {
+    fn point(&self, r: &Ramps, k: [f64; 4], length_ft: f64) -> Result<GustPoint, GustError> {
         if !(length_ft.is_finite() && length_ft >= 0.0) {
-            return Err(format!("a ramp length of {length_ft} ft is not usable"));
+            return Err(GustError::Length(length_ft));
         }
         let ramp = (length_ft / r.ft_per_unit).max(r.shortest);
         let p = self.program(k, Some(ramp))?;
@@ -302,10 +386,12 @@ impl Condition<'_> {
         let alpha_g = run.peaks[0].value;
         let gust_velocity = self.speed * alpha_g;
         if !(gust_velocity > 0.0 && gust_velocity.is_finite()) {
-            return Err(format!(
-                "{}: the gust velocity is {gust_velocity} ft/s (α_g = {alpha_g} rad at {} ft/s); set the peak gust pot",
-                self.name, self.speed
-            ));
+            return Err(GustError::NoGust {
+                condition: self.name.to_string(),
+                gust_velocity,
+                alpha_g,
+                speed: self.speed,
+            });
         }
         let peaks = [run.peaks[1], run.peaks[2], run.peaks[3]];
         Ok(GustPoint {
@@ -351,7 +437,7 @@ pub struct ConditionGusts {
 
 impl ConditionGusts {
     /// Runs a condition at K = 0 and at `best` for each ramp length (ft).
-    pub fn run(c: &Condition, best: [f64; 4], lengths_ft: &[f64]) -> Result<Self, String> {
+    pub fn run(c: &Condition, best: [f64; 4], lengths_ft: &[f64]) -> Result<Self, GustError> {
         let r = c.ramps()?;
         let (unalleviated, best_points) = rayon::join(
             || c.ramp_peaks([0.0; 4], lengths_ft),
@@ -399,10 +485,9 @@ pub struct GustStudy {
 
 /// The study from the boards in `patchboards` (`airplane_ramp.ron` with
 /// `cruise.ron` and `landing.ron`), at the ramp lengths (ft) given.
-pub fn study(patchboards: &Path, lengths_ft: &[f64]) -> Result<GustStudy, String> {
-    let board =
-        board::load_board(&patchboards.join("airplane_ramp.ron")).map_err(|e| e.to_string())?;
-    let load = |n: &str| board::load_sheet(&patchboards.join(n)).map_err(|e| e.to_string());
+pub fn study(patchboards: &Path, lengths_ft: &[f64]) -> Result<GustStudy, GustError> {
+    let board = board::load_board(&patchboards.join("airplane_ramp.ron"))?;
+    let load = |n: &str| board::load_sheet(&patchboards.join(n));
     let (cruise, landing) = (load("cruise.ron")?, load("landing.ron")?);
     let condition = |name, sheet, speed| Condition {
         name,

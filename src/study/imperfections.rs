@@ -11,6 +11,7 @@
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{self, Settings};
+use crate::machine::diagnostics::Problems;
 use crate::machine::engine::{self, RunRequest, Stop};
 use crate::machine::profile::Profile;
 use crate::study::GAINS;
@@ -121,7 +122,7 @@ fn read(
     profile: &Profile,
     gains: [f64; 4],
     read_at: Option<f64>,
-) -> Result<(Option<f64>, Option<f64>, f64), String> {
+) -> Result<(Option<f64>, Option<f64>, f64), Problems> {
     let settings = Settings {
         sheet: Some(sheet),
         sets: GAINS
@@ -132,7 +133,7 @@ fn read(
         profile: Some(profile.clone()),
         ..Settings::default()
     };
-    let p = compiler::compile(board, &settings).map_err(|e| e.to_string())?;
+    let p = compiler::compile(board, &settings)?;
     let mut request = RunRequest::unrecorded(&p);
     if let Some(t) = read_at {
         request.options.max_time = t;
@@ -168,7 +169,7 @@ fn quantities(
     profile: &Profile,
     best: [f64; 4],
     times: Option<(f64, f64)>,
-) -> Result<(Quantities, (f64, f64)), String> {
+) -> Result<(Quantities, (f64, f64)), Problems> {
     let (n0, r0, t0) = read(board, sheet, profile, [0.0; 4], times.map(|t| t.0))?;
     let (_, rb, tb) = read(board, sheet, profile, best, times.map(|t| t.1))?;
     let reduction = match (r0, rb) {
@@ -178,13 +179,14 @@ fn quantities(
     Ok(([n0, r0, rb, reduction], (t0, tb)))
 }
 
-/// The study of one flight condition at its best gains.
+/// The study of one flight condition at its best gains; `Err` (the
+/// compiler's problems) if the board does not compile with a profile.
 pub fn study(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
     best: [f64; 4],
     seed: u64,
-) -> Result<Study, String> {
+) -> Result<Study, Problems> {
     let (ideal, times) = quantities(board, sheet, &Profile::default(), best, None)?;
     let rows = knobs(seed)
         .into_iter()
@@ -196,7 +198,7 @@ pub fn study(
                 values,
             })
         })
-        .collect::<Result<Vec<_>, String>>()?;
+        .collect::<Result<Vec<_>, Problems>>()?;
     Ok(Study {
         condition: sheet.sheet.title.clone(),
         best,

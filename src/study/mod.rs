@@ -15,9 +15,9 @@ use crate::analysis::linear::{ModeInfo, Stability};
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{self, Settings};
-use crate::machine::diagnostics::{Problem, locate_in};
+use crate::machine::diagnostics::{Problem, Problems, locate_in};
 use crate::machine::engine::{self, Stop};
-use crate::machine::program::Program;
+use crate::machine::program::{OptionsError, Program};
 
 /// Why an evaluation has no numbers, or that it has.
 #[derive(Debug, Clone, PartialEq)]
@@ -103,21 +103,13 @@ impl Objective {
     /// The objective `name` names in `p`: a criterion of its sheet, or else
     /// one of its meters, matched regardless of case. Refused, with the
     /// name it most likely means, if it is neither.
-    pub fn resolve(p: &Program, name: &str) -> Result<Self, String> {
+    pub fn resolve(p: &Program, name: &str) -> Result<Self, ObjectiveError> {
         let names = compiler::objective_names(&p.criteria, &p.meters);
         let found = compiler::settings::resolve_name(name, &names).map_err(|guess| {
-            let list = if names.is_empty() {
-                "none: the sheet has no criteria and the board no meters".to_string()
-            } else {
-                names.join(", ")
-            };
-            match guess {
-                Some(m) => format!(
-                    "`{name}` is neither a criterion of the sheet nor a meter of the board; did you mean {m}? The objectives are: {list}"
-                ),
-                None => format!(
-                    "`{name}` is neither a criterion of the sheet nor a meter of the board; the objectives are: {list}"
-                ),
+            ObjectiveError::Unknown {
+                name: name.to_string(),
+                guess: guess.map(str::to_string),
+                objectives: names.iter().map(|n| n.to_string()).collect(),
             }
         })?;
         let target = match p.criteria.iter().position(|c| c.name == found) {
@@ -138,13 +130,13 @@ impl Objective {
 
     /// The sheet's objective: the one its `objective` names, else its first
     /// criterion, else the board's first meter; `Err` if there is none.
-    pub fn default_for(p: &Program) -> Result<Self, String> {
+    pub fn default_for(p: &Program) -> Result<Self, ObjectiveError> {
         let name = p
             .objective
             .as_deref()
             .or_else(|| p.criteria.first().map(|c| c.name.as_str()))
             .or_else(|| p.meters.first().map(|m| m.name.as_str()))
-            .ok_or("nothing to minimise: the sheet has no criteria and the board no meters")?;
+            .ok_or(ObjectiveError::Nothing)?;
         Self::resolve(p, name)
     }
 
@@ -163,6 +155,57 @@ impl Objective {
     pub fn definition(&self) -> &str {
         &self.definition
     }
+}
+
+/// Why no objective can be chosen.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ObjectiveError {
+    /// The name is neither a criterion of the sheet nor a meter of the
+    /// board: the name it most likely means, and every objective there is.
+    #[error("{}", unknown_text(.name, .guess.as_deref(), .objectives))]
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The objective it most likely means, if any is close.
+        guess: Option<String>,
+        /// The objectives there are, criteria first.
+        objectives: Vec<String>,
+    },
+    /// The sheet has no criteria and the board no meters.
+    #[error("nothing to minimise: the sheet has no criteria and the board no meters")]
+    Nothing,
+}
+
+/// The message of [`ObjectiveError::Unknown`].
+fn unknown_text(name: &str, guess: Option<&str>, objectives: &[String]) -> String {
+    let list = if objectives.is_empty() {
+        "none: the sheet has no criteria and the board no meters".to_string()
+    } else {
+        objectives.join(", ")
+    };
+    match guess {
+        Some(m) => format!(
+            "`{name}` is neither a criterion of the sheet nor a meter of the board; did you mean {m}? The objectives are: {list}"
+        ),
+        None => format!(
+            "`{name}` is neither a criterion of the sheet nor a meter of the board; the objectives are: {list}"
+        ),
+    }
+}
+
+/// Why a study cannot be set up, or one of its settings compiled or run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StudyError {
+    /// The board does not compile with the sheet and the setting (the
+    /// compiler's problems, each at its place).
+    #[error(transparent)]
+    Compile(#[from] Problems),
+    /// The objective named, or the sheet's, is not there.
+    #[error(transparent)]
+    Objective(#[from] ObjectiveError),
+    /// The run asked for cannot be run with the board's step.
+    #[error(transparent)]
+    Options(#[from] OptionsError),
 }
 
 /// The text of [`Objective::definition`].
@@ -233,7 +276,7 @@ impl<'a> Study<'a> {
         board: &'a LoadedBoard,
         sheet: Option<&'a LoadedSheet>,
         objective: Option<&str>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, StudyError> {
         let p = Study::program_of(board, sheet, &[])?;
         let objective = match objective {
             Some(name) => Objective::resolve(&p, name)?,
@@ -250,18 +293,18 @@ impl<'a> Study<'a> {
         board: &LoadedBoard,
         sheet: Option<&LoadedSheet>,
         sets: &[(String, f64)],
-    ) -> Result<Program, String> {
+    ) -> Result<Program, Problems> {
         let settings = Settings {
             sheet,
             overrides: Vec::new(),
             sets: sets.to_vec(),
             profile: None,
         };
-        compiler::compile(board, &settings).map_err(|e| e.to_string())
+        compiler::compile(board, &settings)
     }
 
     /// Compiles with parameter values `sets` (on top of the sheet).
-    pub fn program(&self, sets: &[(String, f64)]) -> Result<Program, String> {
+    pub fn program(&self, sets: &[(String, f64)]) -> Result<Program, Problems> {
         Study::program_of(self.board, self.sheet, sets)
     }
 
@@ -277,7 +320,7 @@ impl<'a> Study<'a> {
         let p = match self.program(sets) {
             Ok(p) => p,
             Err(e) => {
-                ev.status = Status::Refused(e);
+                ev.status = Status::Refused(e.to_string());
                 return ev;
             }
         };
@@ -315,7 +358,7 @@ impl<'a> Study<'a> {
         &self,
         sets: &[(String, f64)],
         time: f64,
-    ) -> Result<(Program, engine::Run), String> {
+    ) -> Result<(Program, engine::Run), StudyError> {
         let p = self.program(sets)?;
         let request = transient_request(&p, time)?;
         let run = engine::run_with(&p, &request);
@@ -349,7 +392,7 @@ impl<'a> Study<'a> {
 /// options run for `time` without settling, the recorder on every metered
 /// variable; refused (with how to fix it) if `time` is not a usable length
 /// for the board's step, as [`RunOptions::check`](crate::machine::program::RunOptions::check) says.
-pub fn transient_request(p: &Program, time: f64) -> Result<engine::RunRequest, String> {
+pub fn transient_request(p: &Program, time: f64) -> Result<engine::RunRequest, OptionsError> {
     let mut request = engine::RunRequest::new(p);
     request.options.max_time = time;
     request.options.settle_window = (2.0 * time).min(f64::MAX);
@@ -370,41 +413,48 @@ pub const MAX_SWEEP_POINTS: usize = 10_001;
 /// finite and normal (not subnormal) step, `TO ≥ FROM`, at most
 /// [`MAX_SWEEP_POINTS`] points, a whole number of steps, and points that
 /// stay apart when rounded to 12 significant digits.
-pub fn parse_range(text: &str) -> Result<Vec<f64>, String> {
+pub fn parse_range(text: &str) -> Result<Vec<f64>, RangeError> {
+    let range = || text.to_string();
     let parts: Vec<&str> = text.split(':').collect();
     let [from, to, step] = parts.as_slice() else {
-        return Err(format!("`{text}` is not FROM:TO:STEP (e.g. 0:1:0.05)"));
+        return Err(RangeError::Form(range()));
     };
     let num = |s: &str| match s.trim().parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Err(format!("`{s}` in `{text}` is not a finite number")),
-        Err(_) => Err(format!("`{s}` in `{text}` is not a number")),
+        Ok(_) => Err(RangeError::NotFinite {
+            part: s.to_string(),
+            range: range(),
+        }),
+        Err(_) => Err(RangeError::NotNumber {
+            part: s.to_string(),
+            range: range(),
+        }),
     };
     let (from, to, step) = (num(from)?, num(to)?, num(step)?);
     if step <= 0.0 {
-        return Err(format!("the step {step} in `{text}` must be positive"));
+        return Err(RangeError::StepNotPositive {
+            step,
+            range: range(),
+        });
     }
     if !step.is_normal() {
-        return Err(format!(
-            "the step {step:e} in `{text}` is subnormal (below {:e}): too small to step by",
-            f64::MIN_POSITIVE
-        ));
+        return Err(RangeError::StepSubnormal {
+            step,
+            range: range(),
+        });
     }
     if to < from {
-        return Err(format!("`{text}` runs backwards: TO must be at least FROM"));
+        return Err(RangeError::Backwards(range()));
     }
     let n = ((to - from) / step).round();
     if n >= MAX_SWEEP_POINTS as f64 {
-        let count = crate::present::finite(n + 1.0)
-            .map_or("more than 10³⁰⁸".into(), |c| crate::present::sig(c, 4));
-        return Err(format!(
-            "`{text}` has {count} points; at most {MAX_SWEEP_POINTS}"
-        ));
+        return Err(RangeError::TooMany {
+            points: n + 1.0,
+            range: range(),
+        });
     }
     if ((from + n * step) - to).abs() > 1e-9 * step.max(to.abs()) {
-        return Err(format!(
-            "`{text}`: TO − FROM is not a whole number of steps"
-        ));
+        return Err(RangeError::NotWhole(range()));
     }
     // Exact decimals: each value from its index, rounded to 12 digits; a
     // point within rounding of zero is zero.
@@ -419,11 +469,75 @@ pub fn parse_range(text: &str) -> Result<Vec<f64>, String> {
         })
         .collect();
     if values.windows(2).any(|w| w[1] <= w[0]) {
-        return Err(format!(
-            "the step in `{text}` is too small for its bounds: points 12 significant digits apart at least are needed"
-        ));
+        return Err(RangeError::TooFine(range()));
     }
     Ok(values)
+}
+
+/// Why a sweep range `FROM:TO:STEP` is refused; each carries the range as
+/// given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RangeError {
+    /// Not three numbers separated by colons.
+    #[error("`{0}` is not FROM:TO:STEP (e.g. 0:1:0.05)")]
+    Form(String),
+    /// A part that is a number but not finite.
+    #[error("`{part}` in `{range}` is not a finite number")]
+    NotFinite {
+        /// The part at fault.
+        part: String,
+        /// The whole range.
+        range: String,
+    },
+    /// A part that is not a number.
+    #[error("`{part}` in `{range}` is not a number")]
+    NotNumber {
+        /// The part at fault.
+        part: String,
+        /// The whole range.
+        range: String,
+    },
+    /// A step of zero or below.
+    #[error("the step {step} in `{range}` must be positive")]
+    StepNotPositive {
+        /// The step given.
+        step: f64,
+        /// The whole range.
+        range: String,
+    },
+    /// A step too small to step by.
+    #[error(
+        "the step {step:e} in `{range}` is subnormal (below {:e}): too small to step by",
+        f64::MIN_POSITIVE
+    )]
+    StepSubnormal {
+        /// The step given.
+        step: f64,
+        /// The whole range.
+        range: String,
+    },
+    /// `TO` below `FROM`.
+    #[error("`{0}` runs backwards: TO must be at least FROM")]
+    Backwards(String),
+    /// More than [`MAX_SWEEP_POINTS`] points.
+    #[error(
+        "`{range}` has {} points; at most {MAX_SWEEP_POINTS}",
+        crate::present::finite(*.points).map_or("more than 10³⁰⁸".into(), |c| crate::present::sig(c, 4))
+    )]
+    TooMany {
+        /// The number of points the range has (possibly not finite).
+        points: f64,
+        /// The whole range.
+        range: String,
+    },
+    /// `TO − FROM` is not a whole number of steps.
+    #[error("`{0}`: TO − FROM is not a whole number of steps")]
+    NotWhole(String),
+    /// Points that round to the same 12 significant digits.
+    #[error(
+        "the step in `{0}` is too small for its bounds: points 12 significant digits apart at least are needed"
+    )]
+    TooFine(String),
 }
 
 /// `v` rounded to 12 significant digits (through its decimal text, so no
@@ -443,21 +557,18 @@ impl Ranges {
     /// The ranges a pot sheet's `search` gives for K1–K4, each finite with
     /// `LOW < HIGH`; a range that is not is refused at its place in the
     /// sheet (file, line:column, key).
-    pub fn from_sheet(sheet: Option<&LoadedSheet>) -> Result<Self, String> {
+    pub fn from_sheet(sheet: Option<&LoadedSheet>) -> Result<Self, SearchError> {
         let Some(sheet) = sheet else {
-            return Err(
-                "no pot sheet: the optimisers search the ranges of a sheet's `search`; give one with --pots SHEET"
-                    .into(),
-            );
+            return Err(SearchError::NoSheet);
         };
         let search = &sheet.sheet.search;
         let mut r = [(0.0, 0.0); 4];
         for (i, g) in GAINS.iter().enumerate() {
             let Some(&(low, high)) = search.get(*g) else {
-                return Err(format!(
-                    "{}: the pot sheet gives no search range for {g}; add `search: {{ \"{g}\": (LOW, HIGH), … }}`",
-                    sheet.source.path.display()
-                ));
+                return Err(SearchError::Missing {
+                    sheet: sheet.source.path.clone(),
+                    gain: g,
+                });
             };
             if !(low.is_finite() && high.is_finite() && low < high) {
                 let why = if !(low.is_finite() && high.is_finite()) {
@@ -468,18 +579,44 @@ impl Ranges {
                     "it is empty: LOW must be below HIGH"
                 };
                 let (src, (l, c)) = locate_in(&[&sheet.source], "search", g, 0);
-                return Err(Problem::new(format!("search range ({low}, {high}): {why}"))
-                    .at(src, l, c)
-                    .component(*g)
-                    .with_hint(format!(
-                        "give {g} as (LOW, HIGH) with LOW < HIGH, e.g. (0.0, 1.0)"
-                    ))
-                    .to_string());
+                return Err(SearchError::Range(
+                    Problem::new(format!("search range ({low}, {high}): {why}"))
+                        .at(src, l, c)
+                        .component(*g)
+                        .with_hint(format!(
+                            "give {g} as (LOW, HIGH) with LOW < HIGH, e.g. (0.0, 1.0)"
+                        )),
+                ));
             }
             r[i] = (low, high);
         }
         Ok(Ranges(r))
     }
+}
+
+/// Why a sheet gives no search ranges for the optimisers.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SearchError {
+    /// No pot sheet was given.
+    #[error(
+        "no pot sheet: the optimisers search the ranges of a sheet's `search`; give one with --pots SHEET"
+    )]
+    NoSheet,
+    /// The sheet gives no range for this gain.
+    #[error(
+        "{}: the pot sheet gives no search range for {gain}; add `search: {{ \"{gain}\": (LOW, HIGH), … }}`",
+        .sheet.display()
+    )]
+    Missing {
+        /// The sheet's path.
+        sheet: std::path::PathBuf,
+        /// The gain without a range.
+        gain: &'static str,
+    },
+    /// A range that is not finite with `LOW < HIGH`, at its place in the
+    /// sheet.
+    #[error(transparent)]
+    Range(Problem),
 }
 
 /// `[(K1, k[0]), …, (K4, k[3])]`.

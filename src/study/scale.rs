@@ -220,7 +220,7 @@ pub fn rescale(
     let p = compile(sheet).map_err(|e| ScaleError::Setting(e.to_string()))?;
     let (run, before) = peak_run(&p)?;
     let mut model = Model::new(&p, &before);
-    model.choose().map_err(ScaleError::Board)?;
+    model.choose()?;
     let setting = setting_text(&p);
     let (new, changes) = model.sheet(board, sheet, &setting);
     let header = model.header(board, sheet, &setting);
@@ -228,6 +228,7 @@ pub fn rescale(
     // checked as any sheet's are.
     let path = default_path(&sheet.source.path, &setting_tags(&p));
     let loaded = board::sheet_text(&new, &header)
+        .map_err(|e| e.to_string())
         .and_then(|text| board::parse_sheet(&text, &path).map_err(|e| e.to_string()))
         .map_err(ScaleError::Board)?;
     let q = compile(&loaded)
@@ -524,14 +525,14 @@ impl<'p> Model<'p> {
     }
 
     /// Chooses every factor, or says why the board does not allow it.
-    fn choose(&mut self) -> Result<(), String> {
+    fn choose(&mut self) -> Result<(), ScaleError> {
         let reference = self.p.reference;
         for g in 0..self.members.len() {
             let (peak, name) = (self.peak[g], self.name(g).to_string());
             self.desire[g] = match self.role[g] {
                 Role::Fixed(by) => {
                     if peak > reference {
-                        return Err(self.held_overload(g, by));
+                        return Err(ScaleError::Board(self.held_overload(g, by)));
                     }
                     format!("held at its scale by {}", self.holder(by))
                 }
@@ -562,13 +563,13 @@ impl<'p> Model<'p> {
                 return Ok(());
             }
         }
-        Err(format!(
+        Err(ScaleError::Board(format!(
             "the scale factors did not settle in {MAX_PASSES} passes over the pots"
-        ))
+        )))
     }
 
     /// One pass over the constraints; whether it lowered anything.
-    fn pass(&mut self) -> Result<bool, String> {
+    fn pass(&mut self) -> Result<bool, ScaleError> {
         let mut lowered = false;
         for k in 0..self.pots.len() {
             let PotLink {
@@ -590,7 +591,7 @@ impl<'p> Model<'p> {
                 factor_text(self.factor[into])
             );
             self.lower(into, self.factor[from] / setting, &reason)
-                .map_err(|b| self.blocked_pot(b, component, need))?;
+                .map_err(|b| ScaleError::Board(self.blocked_pot(b, component, need)))?;
             lowered = true;
         }
         let reference = self.p.reference;
@@ -605,13 +606,13 @@ impl<'p> Model<'p> {
             match self.lower(g, HIGH * reference / self.peak[g], &reason) {
                 Ok(()) => lowered = true,
                 Err(b) if predicted > reference => {
-                    return Err(format!(
+                    return Err(ScaleError::Board(format!(
                         "{reason}, beyond ±{} V, and its input {} cannot be scaled down: {} holds it at the board's scale; repatch: lower the gain or the board's own setting ahead of {}",
                         exact(reference),
                         self.name(b.group),
                         self.holder(b.by),
                         self.name(g)
-                    ));
+                    )));
                 }
                 Err(_) => {}
             }

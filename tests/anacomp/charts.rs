@@ -256,8 +256,10 @@ mod time_axis {
         let p = compile_text(NO_TIME).unwrap();
         assert!(!p.time.declared);
         let why = TimeAxis::Real.scale(&p.time).unwrap_err();
+        assert_eq!(why, render::AxisError::NoTimeScale);
         assert!(
-            why.contains("--time-axis real: the board declares no time scale"),
+            why.to_string()
+                .contains("--time-axis real: the board declares no time scale"),
             "{why}"
         );
         // Machine and problem time (one second per macsec, by default) serve.

@@ -254,6 +254,21 @@ fn names_with_commas_and_quotes_survive_the_readings_csv() {
     let (outcome, at, quantities) = record::parse_readings_csv(&rec.readings_csv()).unwrap();
     assert_eq!((outcome, at), (rec.outcome, rec.stopped_at));
     assert_eq!(quantities, rec.quantities);
-    assert!(record::parse_readings_csv("kind,name,value,unit\nreading,a,1,V\n").is_err());
-    assert!(record::parse_readings_csv("kind,name\n").is_err());
+    assert_eq!(
+        record::parse_readings_csv("kind,name,value,unit\nreading,a,1,V\n").unwrap_err(),
+        record::CsvError::NoStatus
+    );
+    assert_eq!(
+        record::parse_readings_csv("kind,name\n").unwrap_err(),
+        record::CsvError::ReadingsHeader
+    );
+    let bad = record::parse_readings_csv("kind,name,value,unit\nreading,a,x,V\n").unwrap_err();
+    assert_eq!(
+        bad,
+        record::CsvError::Reading {
+            line: 2,
+            fault: record::RowFault::NotFinite("x".into())
+        }
+    );
+    assert_eq!(bad.to_string(), "line 2: `x` is not a finite number");
 }

@@ -5,7 +5,7 @@
 
 use assert_cmd::Command;
 
-use anacomp::console::session::{Session, nearest};
+use anacomp::console::session::{ConsoleError, Session, nearest};
 use anacomp::machine::board;
 use anacomp::machine::bookkeeping;
 use anacomp::machine::compiler::{self, Settings};
@@ -292,7 +292,15 @@ fn a_board_without_a_sheet_saves_a_sheet_that_sets_its_pot() {
     let board_path = crate::helpers::fig3_path();
     let mut s = Session::open(&board_path, None, dir.path()).unwrap();
     let saved = dir.path().join("damp");
-    assert!(s.execute("set K3 1").is_err(), "fig3 has no parameters");
+    assert!(
+        matches!(s.execute("set K3 1"), Err(ConsoleError::Command(_))),
+        "fig3 has no parameters"
+    );
+    // A setting the compiler refuses leaves the session as it was.
+    assert!(matches!(
+        s.execute("pot p_damp 1.5"),
+        Err(ConsoleError::Compile(_))
+    ));
     s.execute("pot p_damp 0.16").unwrap();
     s.execute(&format!("save {}", saved.display())).unwrap();
     let loaded = board::load_sheet(&saved.with_extension("ron")).unwrap();
@@ -300,6 +308,8 @@ fn a_board_without_a_sheet_saves_a_sheet_that_sets_its_pot() {
     assert_eq!(loaded.sheet.pots.len(), 1);
     // Written again only with --force.
     let again = format!("save {}", saved.display());
-    assert!(s.execute(&again).unwrap_err().contains("--force"));
+    let refused = s.execute(&again).unwrap_err();
+    assert!(matches!(refused, ConsoleError::Command(_)));
+    assert!(refused.to_string().contains("--force"), "{refused}");
     s.execute(&format!("{again} --force")).unwrap();
 }

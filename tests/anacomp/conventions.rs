@@ -189,5 +189,63 @@ fn sweep_ranges_are_exact_decimals() {
         anacomp::study::parse_range("-0.1:0.3:0.01").unwrap()[17],
         0.07
     );
-    assert!(anacomp::study::parse_range("0:1:0.3").is_err());
+    use anacomp::study::RangeError;
+    let refused = anacomp::study::parse_range("0:1:0.3").unwrap_err();
+    assert_eq!(refused, RangeError::NotWhole("0:1:0.3".into()));
+    assert_eq!(
+        refused.to_string(),
+        "`0:1:0.3`: TO − FROM is not a whole number of steps"
+    );
+    // Each refusal carries the input at fault.
+    assert_eq!(
+        anacomp::study::parse_range("0:x:0.1"),
+        Err(RangeError::NotNumber {
+            part: "x".into(),
+            range: "0:x:0.1".into()
+        })
+    );
+    assert_eq!(
+        anacomp::study::parse_range("1:0:0.1"),
+        Err(RangeError::Backwards("1:0:0.1".into()))
+    );
+    let many = anacomp::study::parse_range("0:1:1e-9").unwrap_err();
+    assert!(
+        matches!(&many, RangeError::TooMany { points, range } if *points > 1e9 && range == "0:1:1e-9"),
+        "{many:?}"
+    );
+    assert_eq!(
+        many.to_string(),
+        "`0:1:1e-9` has 1.000e9 points; at most 10001"
+    );
+}
+
+#[test]
+fn a_transient_too_long_for_the_step_is_refused_with_the_values_at_fault() {
+    use anacomp::machine::program::OptionsError;
+    let p = crate::helpers::airplane("cruise", [0.0; 4]);
+    let refused = anacomp::study::transient_request(&p, 0.001).unwrap_err();
+    assert_eq!(
+        refused,
+        OptionsError::MaxTime {
+            max_time: 0.001,
+            step: p.defaults.step
+        }
+    );
+    // The command line's share: exit 2 with the option named.
+    assert_cmd::Command::cargo_bin("anacomp")
+        .unwrap()
+        .current_dir(crate::helpers::root())
+        .args(["transient", "patchboards/airplane.ron", "--pots"])
+        .args([
+            "patchboards/cruise.ron",
+            "--vary",
+            "K3=0",
+            "--time",
+            "0.001",
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains(format!(
+            "--time 0.001: {refused}"
+        )));
 }

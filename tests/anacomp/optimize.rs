@@ -9,7 +9,7 @@ use std::process::Command;
 
 use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::study::optimize::{self, Bound};
-use anacomp::study::{Objective, Ranges, Study, sets_of};
+use anacomp::study::{Objective, ObjectiveError, Ranges, Study, sets_of};
 
 use crate::helpers::root;
 
@@ -296,6 +296,11 @@ fn objectives_are_named_and_say_what_they_are() {
     // A misspelt name: what it most likely means.
     let p = st.program(&[]).unwrap();
     let e = Objective::resolve(&p, "eta3").unwrap_err();
+    let ObjectiveError::Unknown { name, guess, .. } = &e else {
+        panic!("{e}")
+    };
+    assert_eq!((name.as_str(), guess.as_deref()), ("eta3", Some("eta2")));
+    let e = e.to_string();
     assert!(e.contains("did you mean eta2?"), "{e}");
     assert!(e.contains("R, n2, q2, eta2"), "{e}");
     // No objective field: the first criterion.

@@ -164,16 +164,38 @@ impl<'a> Compiler<'a> {
                         before_squarer: chain.before,
                     });
                 }
-                Err(msg) => self.problem_at(
+                Err(why) => self.problem_at(
                     pos,
                     &m.name,
-                    msg,
+                    why.to_string(),
                     "a meter is: variable → (pots) → squarer → (pots) → integrator with one input",
                 ),
             }
         }
         out
     }
+}
+
+/// Why a meter's chain cannot be traced: the component where the trace
+/// stopped.
+#[derive(Debug, thiserror::Error)]
+enum ChainError {
+    /// The meter reads a component that does not integrate.
+    #[error("`{name}` is a {kind}, not an integrator")]
+    NotIntegrator { name: String, kind: &'static str },
+    /// The meter integrator has other than one input.
+    #[error("meter integrator `{name}` has {inputs} inputs; it needs exactly one")]
+    Inputs { name: String, inputs: usize },
+    /// The chain comes back to a component already on it (the names, last
+    /// first).
+    #[error("the meter's chain runs in a loop: {0}")]
+    Loop(String),
+    /// The meter's input reaches another kind before a squarer.
+    #[error("meter input reaches {kind} `{name}` before any squarer")]
+    NoSquarer { name: String, kind: &'static str },
+    /// The squarer's input reaches a component that is no declared variable.
+    #[error("the squarer's input `{0}` carries no declared variable")]
+    NoVariable(String),
 }
 
 /// A meter's traced chain.
@@ -192,28 +214,27 @@ fn trace_meter(
     vars: &[Variable],
     meter: usize,
     wanted: Option<&str>,
-) -> Result<Chain, String> {
+) -> Result<Chain, ChainError> {
     let c = &comps[meter];
     if c.state.is_none() {
-        return Err(format!("`{}` is a {}, not an integrator", c.name, c.kind));
+        return Err(ChainError::NotIntegrator {
+            name: c.name.clone(),
+            kind: c.kind,
+        });
     }
     if c.inputs.len() != 1 {
-        return Err(format!(
-            "meter integrator `{}` has {} inputs; it needs exactly one",
-            c.name,
-            c.inputs.len()
-        ));
+        return Err(ChainError::Inputs {
+            name: c.name.clone(),
+            inputs: c.inputs.len(),
+        });
     }
     let mut visited = vec![false; comps.len()];
     let mut path: Vec<usize> = Vec::new();
-    let mut step = |cur: usize, path: &mut Vec<usize>| -> Result<(), String> {
+    let mut step = |cur: usize, path: &mut Vec<usize>| {
         path.push(cur);
         if std::mem::replace(&mut visited[cur], true) {
             let names: Vec<&str> = path.iter().map(|&i| comps[i].name.as_str()).collect();
-            return Err(format!(
-                "the meter's chain runs in a loop: {}",
-                names.join(" ← ")
-            ));
+            return Err(ChainError::Loop(names.join(" ← ")));
         }
         Ok(())
     };
@@ -226,10 +247,10 @@ fn trace_meter(
             Some(l @ Link::Squarer { .. }) => break (l.clone(), cur),
             Some(l @ (Link::Pot { .. } | Link::Inverter(_))) => after.push(l.clone()),
             _ => {
-                return Err(format!(
-                    "meter input reaches {} `{}` before any squarer",
-                    k.kind, k.name
-                ));
+                return Err(ChainError::NoSquarer {
+                    name: k.name.clone(),
+                    kind: k.kind,
+                });
             }
         }
         cur = k.inputs[0].0;
@@ -253,12 +274,7 @@ fn trace_meter(
         let k = &comps[cur];
         match &k.link {
             Some(l @ (Link::Pot { .. } | Link::Inverter(_))) => before.push(l.clone()),
-            _ => {
-                return Err(format!(
-                    "the squarer's input `{}` carries no declared variable",
-                    k.name
-                ));
-            }
+            _ => return Err(ChainError::NoVariable(k.name.clone())),
         }
         cur = k.inputs[0].0;
     }

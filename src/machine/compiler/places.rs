@@ -137,6 +137,7 @@ impl<'a> Compiler<'a> {
         let Err(why) = self.profile.check() else {
             return;
         };
+        let why = why.to_string();
         let hint = "see the machine profile in docs/patchboard.md";
         if settings.profile.is_some() {
             self.problems.push(
@@ -221,7 +222,7 @@ impl<'a> Compiler<'a> {
             self.problem_at(
                 pos,
                 "machine",
-                why,
+                why.to_string(),
                 "see the machine section in docs/patchboard.md",
             );
         }

@@ -23,6 +23,7 @@ use crate::machine::program::Program;
 use crate::paper::{Evaluator, Point};
 use crate::study::{GAINS, sets_of};
 
+use super::ForensicsError;
 use super::hypothesis::{self, Element};
 
 /// The parts of a linear model, each times the network determinant `det`:
@@ -214,15 +215,15 @@ fn compile_linear(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
     k: &[f64; 4],
-) -> Result<(Program, LinearModel), String> {
+) -> Result<(Program, LinearModel), ForensicsError> {
     let settings = Settings {
         sheet: Some(sheet),
         overrides: Vec::new(),
         sets: sets_of(k),
         profile: None,
     };
-    let p = compile(board, &settings).map_err(|e| e.to_string())?;
-    let lin = LinearModel::extract(&p).map_err(|e| e.to_string())?;
+    let p = compile(board, &settings)?;
+    let lin = LinearModel::extract(&p)?;
     Ok((p, lin))
 }
 
@@ -233,14 +234,14 @@ impl<'a> Model<'a> {
         board: &'a LoadedBoard,
         sheet: &'a LoadedSheet,
         elements: Vec<Element>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, ForensicsError> {
         let (base, _) = compile_linear(board, sheet, &[0.0; 4])?;
-        let patch = |name: &str| -> Result<GainPatch, String> {
+        let patch = |name: &'static str| -> Result<GainPatch, ForensicsError> {
             let p = base
                 .parameters
                 .iter()
                 .find(|p| p.name == name)
-                .ok_or_else(|| format!("the board has no parameter {name}"))?;
+                .ok_or(ForensicsError::NoParameter(name))?;
             Ok(GainPatch {
                 pot_per_unit: p.pot_per_unit,
                 law: p.law,

@@ -9,11 +9,13 @@ use crate::analysis::linear::Stability;
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{Settings, compile};
+use crate::machine::diagnostics::Problems;
 use crate::machine::program::Program;
 use crate::paper::{Evaluator, Point};
 use crate::study::scale;
 use crate::study::{Evaluation, GAINS, Objective, Status, Study, sets_of};
 
+use super::ForensicsError;
 use super::hypothesis::{self, Changes};
 
 /// A board on a sheet (with a hypothesis' changes, if any), evaluated by
@@ -38,15 +40,14 @@ impl<'a> Machine<'a> {
         board: &'a LoadedBoard,
         sheet: &LoadedSheet,
         changes: &Changes,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, ForensicsError> {
         let base = compile(
             board,
             &Settings {
                 sheet: Some(sheet),
                 ..Settings::default()
             },
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         let gains = GAINS.map(|g| base.parameters.iter().any(|p| p.name == g));
         let objective = Objective::default_for(&base)?;
         let (sheet, meter_factors) = hypothesis::apply(board, sheet, changes);
@@ -149,14 +150,14 @@ fn compile_sets(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
     sets: Vec<(String, f64)>,
-) -> Result<Program, String> {
+) -> Result<Program, Problems> {
     let settings = Settings {
         sheet: Some(sheet),
         overrides: Vec::new(),
         sets,
         profile: None,
     };
-    compile(board, &settings).map_err(|e| e.to_string())
+    compile(board, &settings)
 }
 
 impl Evaluator for Machine<'_> {

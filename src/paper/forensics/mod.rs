@@ -28,6 +28,27 @@ use crate::study::GAINS;
 
 use hypothesis::{Candidate, Element};
 
+/// Why a forensic model or search cannot be made of a case: the board
+/// refuses a setting, it cannot be analysed, or it lacks a gain.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ForensicsError {
+    /// The board does not compile with the sheet and the setting.
+    #[error(transparent)]
+    Compile(#[from] crate::machine::diagnostics::Problems),
+    /// The study of the case cannot be set up.
+    #[error(transparent)]
+    Study(#[from] crate::study::StudyError),
+    /// The sheet has no objective.
+    #[error(transparent)]
+    Objective(#[from] crate::study::ObjectiveError),
+    /// The exact analysis refuses the board.
+    #[error(transparent)]
+    Linear(#[from] crate::analysis::linear::LinearError),
+    /// The board has no parameter for this gain.
+    #[error("the board has no parameter {0}")]
+    NoParameter(&'static str),
+}
+
 /// The factors a hypothesis may take: 0.05…20.
 pub const FACTOR_RANGE: (f64, f64) = (0.05, 20.0);
 
@@ -196,7 +217,7 @@ pub fn element_label(f: &Fit) -> String {
 /// The search over one condition's case, or both (the same elements in
 /// each, with one factor), against `numbers` (the paper's:
 /// [`paper::NUMBERS`]).
-pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> {
+pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, ForensicsError> {
     let conditions: Vec<Condition> = cases.iter().map(|c| c.condition).collect();
     let rows: Vec<PaperNumber> = conditions
         .iter()
@@ -226,7 +247,7 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> 
         .collect();
     let stated = evaluate(cases, &rows, &[], &[])?;
     let stated_misfit = misfit(&rows, &stated, None);
-    let singles: Vec<Result<Option<Fit>, String>> = candidates
+    let singles: Vec<Result<Option<Fit>, ForensicsError>> = candidates
         .par_iter()
         .map(|(e, range)| {
             fit(
@@ -261,7 +282,7 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> 
             .find(|c| c.0 == *e)
             .map_or(FACTOR_RANGE, |c| c.1)
     };
-    let fitted: Vec<Result<Option<Fit>, String>> = pairs
+    let fitted: Vec<Result<Option<Fit>, ForensicsError>> = pairs
         .par_iter()
         .map(|(a, b)| {
             let els = [a.elements[0].clone(), b.elements[0].clone()];
@@ -303,7 +324,7 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, String> 
 
 /// The elements a hypothesis may change in `case`, with the factors each
 /// admits (a pot stays at or below 1).
-fn case_elements(case: &Case) -> Result<Vec<Candidate>, String> {
+fn case_elements(case: &Case) -> Result<Vec<Candidate>, ForensicsError> {
     let base = crate::study::Study::new(case.board, Some(case.sheet), None)?.program(&[])?;
     let mut meter_pots = Vec::new();
     for m in &base.meters {
@@ -330,7 +351,7 @@ fn evaluate(
     rows: &[PaperNumber],
     elements: &[Element],
     factors: &[f64],
-) -> Result<Vec<Option<f64>>, String> {
+) -> Result<Vec<Option<f64>>, ForensicsError> {
     let mut out = Vec::new();
     for case in cases {
         let model = exact::Model::new(case.board, case.sheet, elements.to_vec())?;
@@ -348,7 +369,7 @@ fn fit(
     elements: &[Element],
     starts: &[(f64, (f64, f64))],
     stated: &[Option<f64>],
-) -> Result<Option<Fit>, String> {
+) -> Result<Option<Fit>, ForensicsError> {
     let models: Vec<exact::Model> = cases
         .iter()
         .map(|c| exact::Model::new(c.board, c.sheet, elements.to_vec()))

@@ -12,7 +12,7 @@ use crate::present::sig;
 
 use super::hypothesis::{self, Element};
 use super::machine::Machine;
-use super::{Case, Fit, PAIR_GAIN, Scope};
+use super::{Case, Fit, ForensicsError, PAIR_GAIN, Scope};
 
 /// A row's answer with its misfit against the paper.
 #[derive(Debug, Clone)]
@@ -37,7 +37,7 @@ pub fn answer_all(
     sheet: &LoadedSheet,
     changes: &hypothesis::Changes,
     numbers: &[PaperNumber],
-) -> Result<Vec<Compared>, String> {
+) -> Result<Vec<Compared>, ForensicsError> {
     let machine = Machine::new(board, sheet, changes)?;
     // The exact analysis says where each optimum is, so that the machine
     // runs look there first (a board it cannot analyse gives no hints).
@@ -477,7 +477,7 @@ pub fn forensics(
     cruise: &LoadedSheet,
     landing: &LoadedSheet,
     stated: &[Compared],
-) -> Result<String, String> {
+) -> Result<String, ForensicsError> {
     let cases = cases(board, cruise, landing);
     let scopes: Vec<Scope> = [&cases[..1], &cases[1..], &cases[..]]
         .par_iter()
@@ -558,7 +558,7 @@ fn imperfection_hypotheses(
     cruise: &LoadedSheet,
     landing: &LoadedSheet,
     stated: &[Compared],
-) -> Result<String, String> {
+) -> Result<String, ForensicsError> {
     const KNOBS: [&str; 1] = ["pot loading"];
     let rms = |rows: &[&Compared]| super::rms(rows.iter().filter_map(|c| c.misfit()));
     let scored = |c: Condition| -> Vec<PaperNumber> {
@@ -580,7 +580,7 @@ fn imperfection_hypotheses(
             }
             Ok((knob.to_string(), out))
         })
-        .collect::<Result<_, String>>()?;
+        .collect::<Result<_, ForensicsError>>()?;
     let mut md = String::new();
     let _ = writeln!(
         md,

@@ -88,6 +88,10 @@ pub enum TurbulenceError {
     /// The request cannot be run (the message says why and what to do).
     #[error("{0}")]
     Request(String),
+    /// The run options the request makes cannot be run (the duration
+    /// against the board's step and `max_steps`).
+    #[error(transparent)]
+    Options(#[from] crate::machine::program::OptionsError),
     /// A run's readings are not valid: the run's seed and what happened.
     #[error("run with seed {seed}: {what}")]
     Run {
@@ -326,9 +330,7 @@ pub fn run(
     options.settle_window = 2.0 * d;
     options.record_interval = grid;
     options.max_steps = options.max_steps.max((d / h).ceil() as u64 + 1);
-    if let Err(e) = options.check() {
-        return bad(e);
-    }
+    options.check()?;
     let per_volt: Vec<f64> = bookkeeping::readings(&program, &vec![1.0; program.meters.len()])
         .iter()
         .map(|r| r.integral_square.unwrap_or(f64::NAN))
