@@ -51,7 +51,7 @@ fn main() {
         .unwrap_or_else(|e| panic!("{e}"));
     let wall = t0.elapsed().as_secs_f64();
     let threads = rayon::current_num_threads();
-    println!("board     {}", t.program.title);
+    println!("board     {}", t.program.setup.title);
     println!(
         "runs      {runs} × {duration} macsecs from seed 1, averaged after {:.1} macsecs ({} {} each)",
         t.warm_up,

@@ -31,6 +31,7 @@ use anacomp::machine::compiler::{self, Settings};
 use anacomp::machine::diagnostics::{Problem, Problems};
 use anacomp::machine::engine::{self, Run, RunRequest, Stop};
 use anacomp::machine::program::Program;
+use anacomp::machine::setup::Compiled;
 use anacomp::present::render;
 
 /// Most RK4 steps one case may take (its request's `max_steps`).
@@ -502,7 +503,7 @@ impl Drop for ReplacedPart {
 
 /// The only calls into the compiler and the engine: compile, then run
 /// within the case's budget.
-fn compile_and_run(board: &LoadedBoard, settings: &Settings) -> Result<(Program, Run), Problems> {
+fn compile_and_run(board: &LoadedBoard, settings: &Settings) -> Result<(Compiled, Run), Problems> {
     let program = compiler::compile(board, settings)?;
     let run = engine::run_with(&program, &budget(&program));
     Ok((program, run))
@@ -558,7 +559,7 @@ fn compile_error(case: &Case, problems: &Problems, findings: &mut Vec<Finding>) 
 }
 
 /// Reads a run as the CLI and the studies do, checking every number.
-fn read(case: &Case, p: &Program, run: &Run, findings: &mut Vec<Finding>) -> Outcome {
+fn read(case: &Case, p: &Compiled, run: &Run, findings: &mut Vec<Finding>) -> Outcome {
     let mut bad = |what: &str, v: f64| {
         findings.push(Finding::new("non-finite number", format!("{what} = {v}")));
     };

@@ -2,7 +2,7 @@
 //! some points (an unstable or refused setting): a scan of the interval for
 //! the best valid point, then Brent's method (golden sections with
 //! parabolic steps) in the bracket around it. Used by the optimisers'
-//! line searches ([`crate::study::optimize`]) and the paper's queries.
+//! line searches (the study layer's optimiser) and the paper's queries.
 
 use rayon::prelude::*;
 

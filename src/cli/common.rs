@@ -13,7 +13,7 @@ use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::machine::compiler::{self, Settings};
 use anacomp::machine::diagnostics::{Problem, Problems};
 use anacomp::machine::profile::Profile;
-use anacomp::machine::program::Program;
+use anacomp::machine::setup::Compiled;
 use anacomp::output;
 use anacomp::present::render;
 
@@ -138,7 +138,7 @@ pub fn compile(
     pots: &[(String, f64)],
     sets: &[(String, f64)],
     profile: Option<Profile>,
-) -> Result<Program> {
+) -> Result<Compiled> {
     compiler::compile(b, &settings(s, pots, sets, profile)).map_err(|problems| {
         let given = !(pots.is_empty() && sets.is_empty());
         if command_line_share(b, s, &problems, given).1 {
@@ -155,7 +155,7 @@ pub fn compile_panel(
     b: &LoadedBoard,
     s: Option<&LoadedSheet>,
     panel: &PanelArgs,
-) -> Result<Program> {
+) -> Result<Compiled> {
     compile(b, s, &panel.pot, &panel.setting.set, panel.profile())
 }
 
@@ -201,22 +201,24 @@ pub fn parse_list(text: &str) -> Result<Vec<f64>> {
 }
 
 /// The unit of the board's parameter `name` (empty if it has none).
-pub fn unit_of(p: &Program, name: &str) -> String {
-    p.parameters
+pub fn unit_of(p: &Compiled, name: &str) -> String {
+    p.setup
+        .parameters
         .iter()
         .find(|q| q.name == name)
         .map_or(String::new(), |q| q.unit.clone())
 }
 
 /// Refuses `--vary NAME` if `NAME` is not a parameter of the board.
-pub fn check_parameter(p: &Program, name: &str) -> Result<()> {
-    if !p.parameters.iter().any(|q| q.name == name) {
+pub fn check_parameter(p: &Compiled, name: &str) -> Result<()> {
+    if !p.setup.parameters.iter().any(|q| q.name == name) {
         usage!(
             "--vary {name}: not a parameter of this board (the parameters are: {})",
-            if p.parameters.is_empty() {
+            if p.setup.parameters.is_empty() {
                 "none".to_string()
             } else {
-                p.parameters
+                p.setup
+                    .parameters
                     .iter()
                     .map(|q| q.name.as_str())
                     .collect::<Vec<_>>()
@@ -229,10 +231,10 @@ pub fn check_parameter(p: &Program, name: &str) -> Result<()> {
 
 /// Where a program's default objective comes from (see
 /// [`anacomp::study::Objective::default_for`]).
-pub fn default_source(p: &Program) -> &'static str {
-    if p.objective.is_some() {
+pub fn default_source(p: &Compiled) -> &'static str {
+    if p.setup.objective.is_some() {
         "the sheet's `objective`"
-    } else if p.criteria.is_empty() {
+    } else if p.setup.criteria.is_empty() {
         "the board's first meter (the sheet names no objective and has no criteria)"
     } else {
         "the sheet's first criterion (the sheet names no objective)"

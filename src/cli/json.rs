@@ -13,6 +13,7 @@ use anacomp::analysis::linear::ModeInfo;
 use anacomp::machine::bookkeeping::{self, Reading};
 use anacomp::machine::engine::{Run, Stop};
 use anacomp::machine::program::Program;
+use anacomp::machine::setup::Compiled;
 use anacomp::study::optimize::{Bound, Optimization, Optimum, Step};
 use anacomp::study::{Evaluation, GAINS, Objective, Status, Target};
 
@@ -83,7 +84,7 @@ fn status(s: &Status) -> (Value, Value) {
 pub fn sweep(
     board: &Path,
     sheet: Option<&Path>,
-    p: &Program,
+    p: &Compiled,
     name: &str,
     unit: &str,
     fixed: &[(String, f64)],
@@ -126,14 +127,14 @@ pub fn sweep(
     json!({
         "schema": "anacomp-sweep-1",
         "board": path(board),
-        "sheet": p.sheet,
+        "sheet": p.setup.sheet,
         "sheet_file": sheet.map(path),
-        "title": p.title,
+        "title": p.setup.title,
         "parameter": {"name": name, "unit": unit},
         "fixed": fixed.iter().filter(|(n, _)| n != name).map(|(n, v)| json!({"name": n, "value": v})).collect::<Vec<_>>(),
         "objective": objective(goal, from),
         "meters": meters(p),
-        "criteria": p.criteria.iter().map(|c| json!({"name": c.name, "source": c.source})).collect::<Vec<_>>(),
+        "criteria": p.setup.criteria.iter().map(|c| json!({"name": c.name, "source": c.source})).collect::<Vec<_>>(),
         "points": points,
         "least": least,
     })
@@ -207,13 +208,19 @@ fn step(s: &Step, opt: &Optimization) -> Value {
 
 /// `anacomp optimize --json` (schema `anacomp-optimize-1`); `from` says
 /// where the objective came from.
-pub fn optimize(board: &Path, sheet: &Path, p: &Program, opt: &Optimization, from: &str) -> String {
+pub fn optimize(
+    board: &Path,
+    sheet: &Path,
+    p: &Compiled,
+    opt: &Optimization,
+    from: &str,
+) -> String {
     json!({
         "schema": "anacomp-optimize-1",
         "board": path(board),
-        "sheet": p.sheet,
+        "sheet": p.setup.sheet,
         "sheet_file": path(sheet),
-        "title": p.title,
+        "title": p.setup.title,
         "objective": objective(&opt.objective, from),
         "search": (0..4).map(|g| json!({"name": GAINS[g], "low": opt.ranges.0[g].0, "high": opt.ranges.0[g].1})).collect::<Vec<_>>(),
         "at_zero": maybe(opt.at_zero),
@@ -234,7 +241,7 @@ pub fn optimize(board: &Path, sheet: &Path, p: &Program, opt: &Optimization, fro
 }
 
 /// `anacomp check --json` (schema `anacomp-check-1`).
-pub fn check(board: &Path, p: &Program, r: &CheckResult, tolerance: f64) -> String {
+pub fn check(board: &Path, p: &Compiled, r: &CheckResult, tolerance: f64) -> String {
     let meters: Vec<Value> = r
         .meters
         .iter()
@@ -269,8 +276,8 @@ pub fn check(board: &Path, p: &Program, r: &CheckResult, tolerance: f64) -> Stri
     json!({
         "schema": "anacomp-check-1",
         "board": path(board),
-        "title": p.title,
-        "sheet": p.sheet,
+        "title": p.setup.title,
+        "sheet": p.setup.sheet,
         "tolerance": tolerance,
         "run_valid": r.run_valid,
         "modes": r.modes.iter().map(mode).collect::<Vec<_>>(),
@@ -287,7 +294,7 @@ pub fn check(board: &Path, p: &Program, r: &CheckResult, tolerance: f64) -> Stri
 /// A run as one JSON object (the schema README documents): the board, the
 /// stop, the overloads, each meter's reading and physical value, the
 /// criteria. A value that cannot be computed is `null`, never NaN.
-pub fn run(p: &Program, path: &Path, run: &Run, readings: &[Reading], valid: bool) -> String {
+pub fn run(p: &Compiled, path: &Path, run: &Run, readings: &[Reading], valid: bool) -> String {
     let stop = match run.stop {
         Stop::Settled { at } => json!({"kind": "settled", "at_macsecs": at}),
         Stop::TimeLimit { at } => json!({"kind": "time_limit", "at_macsecs": at}),
@@ -345,8 +352,8 @@ pub fn run(p: &Program, path: &Path, run: &Run, readings: &[Reading], valid: boo
     json!({
         "schema": "anacomp-run-1",
         "board": path.display().to_string(),
-        "title": p.title,
-        "sheet": p.sheet,
+        "title": p.setup.title,
+        "sheet": p.setup.sheet,
         "valid": valid,
         "stop": stop,
         "steps": run.stats.steps,

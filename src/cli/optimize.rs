@@ -70,7 +70,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
             super::json::optimize(&args.board, &args.pots, &p, &opt, from)
         );
     } else {
-        let names = anacomp::machine::compiler::objective_names(&p.criteria, &p.meters);
+        let names = p.setup.objective_names(&p.meters);
         out!("objective: {}", opt.objective.definition());
         out!(
             "  chosen by {from}; --objective NAME for another of: {}",

@@ -14,7 +14,7 @@ use clap::Args;
 use anacomp::machine::bookkeeping;
 use anacomp::machine::engine::{self, RunRequest, Stop};
 use anacomp::machine::profile::Profile;
-use anacomp::machine::program::Program;
+use anacomp::machine::setup::Compiled;
 use anacomp::output;
 use anacomp::present::readout;
 use anacomp::present::record::{self, Record, complete};
@@ -214,7 +214,7 @@ fn drifts(profile: &Profile) -> bool {
 
 /// A run chart's title: the board and sheet files, and the parameter and
 /// pot values the command line gives on top of the sheet.
-fn run_title(p: &Program, args: &RunArgs) -> String {
+fn run_title(p: &Compiled, args: &RunArgs) -> String {
     let file = |path: &Path| {
         path.file_name()
             .map_or(String::new(), |f| f.to_string_lossy().into_owned())
@@ -233,5 +233,5 @@ fn run_title(p: &Program, args: &RunArgs) -> String {
                 .to_lowercase(),
         );
     }
-    format!("{} — {}", p.title, parts.join(" · "))
+    format!("{} — {}", p.setup.title, parts.join(" · "))
 }

@@ -97,7 +97,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     }
     let subtitle = format!(
         "{}; fixed: {}",
-        p.sheet.clone().unwrap_or_default(),
+        p.setup.sheet.clone().unwrap_or_default(),
         fixed_text(&base, name)
     );
     let lines = [(

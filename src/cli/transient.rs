@@ -96,7 +96,7 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
     };
     let subtitle = format!(
         "{}; {}",
-        p.sheet.clone().unwrap_or_default(),
+        p.setup.sheet.clone().unwrap_or_default(),
         fixed_text(&args.setting.set, name)
     );
     write_png(

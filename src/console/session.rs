@@ -21,7 +21,7 @@ use crate::machine::board::{self, LoadedBoard, LoadedSheet, ParameterSetting, Po
 use crate::machine::compiler::{self, Settings};
 use crate::machine::diagnostics::{Problem, Problems};
 use crate::machine::engine::{self, Run, RunRequest};
-use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 use crate::output;
 use crate::present::plots;
 use crate::present::record::{self, Kind, Record, differences_text, percent, signed};
@@ -133,7 +133,7 @@ struct Kept {
     /// Its number in the session (1, 2, …).
     number: usize,
     /// The program it ran.
-    program: Program,
+    program: Compiled,
     /// The run.
     run: Run,
     /// Its record, for comparisons.
@@ -157,7 +157,7 @@ pub struct Session {
     /// Earlier settings, for `undo`.
     undo: Vec<Setting>,
     /// The board compiled with the settings in force.
-    program: Program,
+    program: Compiled,
     /// Pot → the parameter that sets it.
     driven: BTreeMap<String, String>,
     /// The recorder channels charted (`None`: all).
@@ -227,6 +227,7 @@ impl Session {
         };
         let program = compiler::compile(&loaded, &settings)?;
         let driven = program
+            .setup
             .parameters
             .iter()
             .flat_map(|q| {
@@ -264,7 +265,7 @@ impl Session {
     pub fn banner(&self) -> String {
         let p = &self.program;
         let mut out = self.board_lines();
-        if !p.parameters.is_empty() {
+        if !p.setup.parameters.is_empty() {
             out += &format!("params    {}\n", self.parameters_text(p));
         }
         out += &format!(
@@ -332,12 +333,14 @@ impl Session {
         Completer {
             parameters: self
                 .program
+                .setup
                 .parameters
                 .iter()
                 .map(|q| q.name.clone())
                 .collect(),
             pots: self
                 .program
+                .setup
                 .pots
                 .iter()
                 .map(|(n, _, _)| n.clone())
@@ -378,7 +381,7 @@ impl Session {
 
     fn set(&mut self, args: &[&str]) -> Result<String, ConsoleError> {
         let (name, value) = assignment(args, "set", "K3 250")?;
-        if self.program.parameters.is_empty() {
+        if self.program.setup.parameters.is_empty() {
             return Err(ConsoleError::Command(
                 "this board has no parameters; set its pots with `pot`".into(),
             ));
@@ -386,9 +389,18 @@ impl Session {
         let name = resolve(
             "parameter",
             name,
-            self.program.parameters.iter().map(|q| q.name.as_str()),
+            self.program
+                .setup
+                .parameters
+                .iter()
+                .map(|q| q.name.as_str()),
         )?;
-        let now = self.program.parameters.iter().find(|q| q.name == name);
+        let now = self
+            .program
+            .setup
+            .parameters
+            .iter()
+            .find(|q| q.name == name);
         if now.is_some_and(|q| q.value == value) {
             return Ok(format!("{name} is already {}\n", exact(value)));
         }
@@ -402,11 +414,12 @@ impl Session {
         let name = resolve(
             "pot",
             name,
-            self.program.pots.iter().map(|(n, _, _)| n.as_str()),
+            self.program.setup.pots.iter().map(|(n, _, _)| n.as_str()),
         )?;
         if let Some(q) = self.driven.get(&name) {
             let unit = self
                 .program
+                .setup
                 .parameters
                 .iter()
                 .find(|p| &p.name == q)
@@ -417,6 +430,7 @@ impl Session {
         }
         if self
             .program
+            .setup
             .pots
             .iter()
             .any(|(n, v, _)| *n == name && *v == value)
@@ -556,7 +570,7 @@ impl Session {
                 delta
             );
         }
-        for c in &p.criteria {
+        for c in &p.setup.criteria {
             for (kind, label, unit) in [
                 (Kind::Criterion, c.name.clone(), "V²·macsec"),
                 (Kind::CriterionPhysical, format!("{} physical", c.name), ""),
@@ -612,10 +626,10 @@ impl Session {
     }
 
     /// The session's changes for `p`, or where its settings come from.
-    fn setting_text(&self, p: &Program) -> String {
+    fn setting_text(&self, p: &Compiled) -> String {
         match self.setting.text() {
             Some(t) => t,
-            None => match &p.sheet {
+            None => match &p.setup.sheet {
                 Some(s) => format!("as on the sheet ({s})"),
                 None => "as on the board".into(),
             },
@@ -627,7 +641,7 @@ impl Session {
     fn board_lines(&self) -> String {
         let mut out = format!(
             "board     {} ({})\n",
-            self.program.title,
+            self.program.setup.title,
             self.board.source.path.display()
         );
         if let Some(s) = &self.sheet {
@@ -640,8 +654,9 @@ impl Session {
         out
     }
 
-    fn parameters_text(&self, p: &Program) -> String {
-        p.parameters
+    fn parameters_text(&self, p: &Compiled) -> String {
+        p.setup
+            .parameters
             .iter()
             .map(|q| {
                 format!("{} = {} {}", q.name, exact(q.value), q.unit)
@@ -663,12 +678,12 @@ impl Session {
         };
         let mark = |n: &str| if changed(n) { "*" } else { " " };
         let mut out = self.board_lines();
-        if !p.parameters.is_empty() {
+        if !p.setup.parameters.is_empty() {
             out += &format!(
                 "{:<12} {:>16} {:<12} pots it sets\n",
                 "parameter", "value", "unit"
             );
-            for q in &p.parameters {
+            for q in &p.setup.parameters {
                 let pots: Vec<String> = q
                     .pot_settings()
                     .iter()
@@ -685,7 +700,7 @@ impl Session {
             }
         }
         out += &format!("{:<12} {:>16} from\n", "pot", "setting");
-        for (n, v, origin) in &p.pots {
+        for (n, v, origin) in &p.setup.pots {
             let from = if changed(n) {
                 "console".to_string()
             } else {
@@ -815,7 +830,11 @@ impl Session {
         let name = resolve(
             "parameter",
             name,
-            self.program.parameters.iter().map(|q| q.name.as_str()),
+            self.program
+                .setup
+                .parameters
+                .iter()
+                .map(|q| q.name.as_str()),
         )?;
         let values = study::parse_range(range).map_err(|error| ConsoleError::Range {
             name: name.clone(),
@@ -834,7 +853,7 @@ impl Session {
         for m in &p.meters {
             out += &format!(" {:>16}", format!("∫y²dt {}", m.name));
         }
-        for c in &p.criteria {
+        for c in &p.setup.criteria {
             out += &format!(" {:>16}", c.name);
         }
         out += "\n";
@@ -849,7 +868,7 @@ impl Session {
             for i in 0..p.meters.len() {
                 out += &format!(" {:>16}", cell(e.mean_squares.get(i)));
             }
-            for j in 0..p.criteria.len() {
+            for j in 0..p.setup.criteria.len() {
                 out += &format!(" {:>16}", cell(e.criteria.get(j).map(|c| &c.machine)));
             }
             out += "\n";
@@ -869,6 +888,7 @@ impl Session {
             );
         }
         let unit = p
+            .setup
             .parameters
             .iter()
             .find(|q| q.name == name)
@@ -923,6 +943,7 @@ impl Session {
         for (n, v) in &self.setting.sets {
             let pot_per_unit = self
                 .program
+                .setup
                 .parameters
                 .iter()
                 .find(|q| &q.name == n)
@@ -939,7 +960,7 @@ impl Session {
         let changed = self.setting.text();
         let base = match &self.sheet {
             Some(s) => s.sheet.title.clone(),
-            None => self.program.title.clone(),
+            None => self.program.setup.title.clone(),
         };
         sheet.title = match &changed {
             Some(c) => format!("{base}, with {c}"),
@@ -1002,10 +1023,14 @@ fn write_png(path: &Path, chart: &render::Chart) -> Result<(), ConsoleError> {
 /// The changes from `before` to `after`, `K3 0 → 250, P_QQ 0.1205 → 0.12`:
 /// parameters whose value changed, then pots that no parameter sets whose
 /// setting changed; `None` if nothing did.
-fn changes(before: &Program, after: &Program, driven: &BTreeMap<String, String>) -> Option<String> {
+fn changes(
+    before: &Compiled,
+    after: &Compiled,
+    driven: &BTreeMap<String, String>,
+) -> Option<String> {
     let mut out = Vec::new();
-    for q in &after.parameters {
-        let old = before.parameters.iter().find(|b| b.name == q.name);
+    for q in &after.setup.parameters {
+        let old = before.setup.parameters.iter().find(|b| b.name == q.name);
         if let Some(b) = old.filter(|b| b.value != q.value) {
             out.push(format!(
                 "{} {} → {}",
@@ -1015,11 +1040,11 @@ fn changes(before: &Program, after: &Program, driven: &BTreeMap<String, String>)
             ));
         }
     }
-    for (n, v, _) in &after.pots {
+    for (n, v, _) in &after.setup.pots {
         if driven.contains_key(n) {
             continue;
         }
-        let old = before.pots.iter().find(|b| &b.0 == n);
+        let old = before.setup.pots.iter().find(|b| &b.0 == n);
         if let Some(b) = old.filter(|b| b.1 != *v) {
             out.push(format!("{n} {} → {}", exact(b.1), exact(*v)));
         }

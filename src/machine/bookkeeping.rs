@@ -10,7 +10,8 @@
 //! [`Reading::factors`] lists each factor so a user can check it by hand.
 
 use crate::machine::program::{Link, Meter, Program};
-use crate::present;
+use crate::machine::setup::Compiled;
+use crate::machine::units;
 
 /// One factor of the chain from volts to physical units.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,7 +91,7 @@ pub fn factors(program: &Program, meter: &Meter) -> Vec<Factor> {
         what: format!(
             "scale factor {} {} on {} (squared)",
             var.volts_per_unit,
-            present::volts_per(&var.unit),
+            units::volts_per(&var.unit),
             var.name
         ),
         value: 1.0 / (var.volts_per_unit * var.volts_per_unit),
@@ -110,7 +111,7 @@ pub fn factors(program: &Program, meter: &Meter) -> Vec<Factor> {
 /// the problem-time unit (`g²·airsec`, `(rad/s)²·s`).
 pub fn result_unit(program: &Program, meter: &Meter) -> String {
     let unit = &program.variables[meter.variable].unit;
-    present::unit(&[(unit, 2), (&program.time.problem_unit, 1)])
+    units::unit(&[(unit, 2), (&program.time.problem_unit, 1)])
 }
 
 fn reading(program: &Program, meter: &Meter, volts: f64) -> Reading {
@@ -162,7 +163,7 @@ pub struct CriterionValue {
 /// The sheet's criteria (McClean Eqs. 3.9, 4.6) from the machine readings
 /// and the physical integral squares of the meters.
 pub fn criteria(
-    program: &Program,
+    program: &Compiled,
     machine: &[f64],
     integral_squares: &[f64],
 ) -> Vec<CriterionValue> {
@@ -181,6 +182,7 @@ pub fn criteria(
     // NaN, never ±inf, stands for "no reading" (a weighted meter without one).
     let no_inf = |v: f64| if v.is_finite() { v } else { f64::NAN };
     program
+        .setup
         .criteria
         .iter()
         .map(|c| CriterionValue {

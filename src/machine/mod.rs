@@ -1,7 +1,7 @@
 //! The machine itself, the lower half of the house: the patchboard and pot
 //! sheet formats ([`board`]) with their [`diagnostics`], the 1960 machine's
 //! [`profile`], one file per component kind ([`components`]), the
-//! [`compiler`] (board + settings → [`program`]), the RK4 [`engine`] and the
+//! [`compiler`] (board + settings → [`program`] and [`setup`]), the RK4 [`engine`] and the
 //! meter [`bookkeeping`].
 //!
 //! **May use:** nothing of the crate outside `machine/`. Nothing here
@@ -15,3 +15,5 @@ pub mod diagnostics;
 pub mod engine;
 pub mod profile;
 pub mod program;
+pub mod setup;
+pub mod units;

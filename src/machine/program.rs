@@ -12,7 +12,6 @@
 use std::fmt;
 use std::sync::Arc;
 
-use crate::machine::board::{CriterionSpec, Law};
 use crate::machine::diagnostics::number;
 
 /// A sparse linear combination over the basis: `Σ coef · basis[index]`.
@@ -94,11 +93,26 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn is_random(&self) -> bool {
         false
     }
+    /// If the output is a held random sequence (a noise generator), its
+    /// sample rms and hold interval, for the exact turbulence expectations.
+    fn held_noise(&self) -> Option<HeldNoise> {
+        None
+    }
     /// If the output jumps when an input changes sign, that input's index:
     /// the engine then locates the switching instant inside a step.
     fn switches_on(&self) -> Option<usize> {
         None
     }
+}
+
+/// A noise generator's held sequence: Gaussian samples of standard
+/// deviation `rms` volts, each held for `interval` macsecs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldNoise {
+    /// Sample standard deviation σ, volts.
+    pub rms: f64,
+    /// Hold interval Δ, macsecs.
+    pub interval: f64,
 }
 
 /// One entry of the basis.
@@ -143,7 +157,7 @@ pub enum Link {
 }
 
 /// How a component's output scales when the operator rescales amplitudes
-/// ([`crate::study::scale`]): every output's volts become `s ×` its old volts,
+/// (the rescaling study): every output's volts become `s ×` its old volts,
 /// each output with its own factor `s`, and the physical results must not
 /// change. Jacks are numbered in the kind's jack order
 /// ([`crate::machine::components::Kind::jacks`]).
@@ -361,81 +375,11 @@ impl RunOptions {
     }
 }
 
-/// Where a pot setting or parameter value came from.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Origin {
-    /// The board file's own `pots` or parameter defaults.
-    Board,
-    /// The pot sheet file.
-    Sheet,
-    /// A `--pot NAME=VALUE` override.
-    Override,
-    /// Set by this parameter.
-    Parameter(String),
-    /// A `--set NAME=VALUE`.
-    Set,
-}
-
-impl Origin {
-    /// Short description for sheets and reports; `sheet` is the pot sheet's
-    /// path, if one is in use.
-    pub fn describe(&self, sheet: Option<&std::path::Path>) -> String {
-        match self {
-            Origin::Board => "board".into(),
-            Origin::Sheet => sheet.map_or("sheet".into(), |s| format!("sheet {}", s.display())),
-            Origin::Override => "--pot".into(),
-            Origin::Parameter(name) => format!("from {name}"),
-            Origin::Set => "--set".into(),
-        }
-    }
-}
-
-/// A physical parameter's value in force, and the pots it sets.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ParamValue {
-    /// Name (`K1`).
-    pub name: String,
-    /// Unit (`rad/g`).
-    pub unit: String,
-    /// What it is.
-    pub doc: String,
-    /// Value.
-    pub value: f64,
-    /// Pot setting per unit (or setting × value for a reciprocal law).
-    pub pot_per_unit: f64,
-    /// The mapping law.
-    pub law: Law,
-    /// Pot for values ≥ 0.
-    pub pot: String,
-    /// Pot for values < 0, if patched.
-    pub negative_pot: Option<String>,
-    /// Where the value came from.
-    pub origin: Origin,
-}
-
-impl ParamValue {
-    /// The pot settings this value asks for (possibly outside 0…1; the
-    /// compiler refuses those with a repatch hint).
-    pub fn pot_settings(&self) -> Vec<(String, f64)> {
-        match self.law {
-            Law::Reciprocal => vec![(self.pot.clone(), self.pot_per_unit / self.value)],
-            Law::Proportional => {
-                let k = self.pot_per_unit * self.value.abs();
-                match (&self.negative_pot, self.value < 0.0) {
-                    (Some(neg), true) => vec![(self.pot.clone(), 0.0), (neg.clone(), k)],
-                    (Some(neg), false) => vec![(self.pot.clone(), k), (neg.clone(), 0.0)],
-                    (None, _) => vec![(self.pot.clone(), self.pot_per_unit * self.value)],
-                }
-            }
-        }
-    }
-}
-
-/// A compiled board: flat arrays and indices, no names in the hot path.
+/// A compiled board's equations: flat arrays and indices, no names in the
+/// hot path. What the operator set up (title, pots, parameters, criteria)
+/// is the compiler's other product, [`crate::machine::setup::Setup`].
 #[derive(Debug, Clone)]
 pub struct Program {
-    /// Board title.
-    pub title: String,
     /// Reference voltage.
     pub reference: f64,
     /// The board's own run settings (a run request starts from them).
@@ -459,18 +403,6 @@ pub struct Program {
     pub meters: Vec<Meter>,
     /// The board's recorder channels (component indices).
     pub recorder: Vec<usize>,
-    /// Pot settings in force: (name, setting, where it came from).
-    pub pots: Vec<(String, f64, String)>,
-    /// Physical parameters in force.
-    pub parameters: Vec<ParamValue>,
-    /// The sheet's weighted criteria.
-    pub criteria: Vec<CriterionSpec>,
-    /// The sheet's `objective` as the sheet or board spells it (checked to
-    /// name a criterion or a meter), if the sheet gives one; see
-    /// [`crate::study::Objective::default_for`].
-    pub objective: Option<String>,
-    /// Title of the pot sheet in use, if any.
-    pub sheet: Option<String>,
     /// The machine's imperfections compiled in (the meter's reading
     /// resolution is applied by the bookkeeping).
     pub profile: crate::machine::profile::Profile,
@@ -635,6 +567,22 @@ impl Program {
                     && !self
                         .nonlinear()
                         .any(|(_, _, ins)| ins.iter().any(|r| r.coef(j) != 0.0))
+            })
+            .collect()
+    }
+
+    /// The noise generators, in file order: component index, basis index
+    /// of its term, and its held sequence.
+    pub fn noise_generators(&self) -> Vec<(usize, usize, HeldNoise)> {
+        self.components
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| {
+                let b = c.term?;
+                match &self.basis[b] {
+                    Term::Nonlinear { op, .. } => Some((i, b, op.held_noise()?)),
+                    _ => None,
+                }
             })
             .collect()
     }

@@ -399,7 +399,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
             &p3,
             &run3,
             &r3,
-            format!("{} (fig3_etkin.ron)", p3.title),
+            format!("{} (fig3_etkin.ron)", p3.setup.title),
             "pots as shipped".into(),
         ),
     ));
@@ -568,6 +568,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
                 .find(|r| r.spec.fig == fig)
                 .map_or("K", |r| r.spec.gain);
             let unit = p0
+                .setup
                 .parameters
                 .iter()
                 .find(|q| q.name == gain)

@@ -5,6 +5,7 @@
 use crate::machine::bookkeeping::Reading;
 use crate::machine::engine::{Run, Stop, Trace};
 use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 use crate::present;
 use crate::present::render::{self, Chart, Marker, Panel, Series, Severity, Style};
 use crate::study::{Evaluation, Status};
@@ -83,7 +84,7 @@ pub fn clipped_range(curves: &[Vec<f64>], scale: YScale) -> Option<(f64, f64)> {
 /// cause in their sweep's colour, each curve's least value starred, the y
 /// axes clipped by [`DEFAULT_Y_SCALE`].
 pub fn sweep_chart(
-    p: &Program,
+    p: &Compiled,
     name: &str,
     unit: &str,
     sweeps: &[SweepLine],
@@ -96,7 +97,7 @@ pub fn sweep_chart(
 /// (e.g. the paper's optimum: `(sweep index, label, value)`), each marked
 /// by a black diamond on that sweep's curve.
 pub fn sweep_chart_with(
-    p: &Program,
+    p: &Compiled,
     name: &str,
     unit: &str,
     sweeps: &[SweepLine],
@@ -195,13 +196,13 @@ pub fn sweep_chart_with(
             &|e| e.mean_squares[i],
         ));
     }
-    if let Some(c) = p.criteria.first() {
+    if let Some(c) = p.setup.criteria.first() {
         panels.push(panel(present::labelled(&c.name, "V²·macsec"), &|e| {
             e.criteria[0].machine
         }));
     }
     Chart {
-        title: format!("{}: {name} varied", p.title),
+        title: format!("{}: {name} varied", p.setup.title),
         subtitle,
         x_label: present::labelled(name, unit),
         panels,
@@ -291,7 +292,7 @@ pub fn banner(p: &Program, run: &Run) -> (String, Severity) {
 /// channel on the recorder labelled by its final reading, e.g.
 /// `M = 59.92 V (∫x² dt = 479.35 s)`.
 pub fn run_chart(
-    p: &Program,
+    p: &Compiled,
     run: &Run,
     readings: &[Reading],
     title: String,
@@ -323,7 +324,7 @@ pub fn run_chart(
 /// Recorder traces of several runs overlaid, one panel per channel, each
 /// clipped by [`render::machine_range`] where a run leaves the machine's
 /// range.
-pub fn transient_chart(p: &Program, runs: &[(String, Trace)], subtitle: String) -> Chart {
+pub fn transient_chart(p: &Compiled, runs: &[(String, Trace)], subtitle: String) -> Chart {
     let channels = runs.first().map_or(vec![], |(_, t)| t.channels.clone());
     let panels = channels
         .iter()
@@ -363,7 +364,7 @@ pub fn transient_chart(p: &Program, runs: &[(String, Trace)], subtitle: String) 
         })
         .collect();
     Chart {
-        title: format!("{}: transient response", p.title),
+        title: format!("{}: transient response", p.setup.title),
         subtitle,
         x_label: render::MACHINE_TIME.into(),
         panels,

@@ -13,14 +13,16 @@ use crate::analysis::linear::{ModeInfo, Stability};
 use crate::machine::bookkeeping::{self, Reading};
 use crate::machine::engine::{Run, RunOptions, Stop};
 use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 use crate::present::record::{self, complete, runs_full_length};
 use crate::present::{self, NO_READING, exact, finite, reading, reading_because};
 use crate::study::{self, Evaluation, Status};
 
 /// One line naming the board's pot settings and the step, for a run's
 /// `settings` line and plot subtitles.
-pub fn settings_line(p: &Program, options: &RunOptions) -> String {
+pub fn settings_line(p: &Compiled, options: &RunOptions) -> String {
     let pots: Vec<String> = p
+        .setup
         .pots
         .iter()
         // `+ 0.0`: a pot at −0 (from a sheet) reads 0.0000.
@@ -35,11 +37,11 @@ pub fn settings_line(p: &Program, options: &RunOptions) -> String {
 
 /// [`settings_line`] for a chart: a long pot list (which would run off the
 /// chart) becomes its count.
-pub fn chart_settings_line(p: &Program, options: &RunOptions) -> String {
-    if p.pots.len() > 8 {
+pub fn chart_settings_line(p: &Compiled, options: &RunOptions) -> String {
+    if p.setup.pots.len() > 8 {
         format!(
             "{} pots as set (anacomp show lists them)   step {} macsec",
-            p.pots.len(),
+            p.setup.pots.len(),
             exact(options.step)
         )
     } else {
@@ -58,7 +60,7 @@ pub fn eigenvalue(m: &ModeInfo, unit: &str) -> String {
 
 /// Why a criterion has no value: a weighted meter that is not on the board
 /// or has no reading.
-fn criterion_gap(c: &crate::machine::board::CriterionSpec, readings: &[Reading]) -> String {
+fn criterion_gap(c: &crate::machine::setup::Criterion, readings: &[Reading]) -> String {
     for meter in c.machine_weights.keys().chain(c.physical_weights.keys()) {
         match readings.iter().find(|r| &r.meter == meter) {
             None => return format!("it weighs meter {meter}, which is not on this board"),
@@ -78,7 +80,7 @@ fn criterion_gap(c: &crate::machine::board::CriterionSpec, readings: &[Reading])
 /// reading's factor chain. `planned_end`: the run was read at a planned
 /// time (a drifting machine), so reaching it is not a failure.
 pub fn run_text(
-    p: &Program,
+    p: &Compiled,
     options: &RunOptions,
     path: &Path,
     run: &Run,
@@ -94,13 +96,14 @@ pub fn run_text(
         }};
     }
     let sig = present::sig;
-    line!("board     {} ({})", p.title, path.display());
-    if let Some(sheet) = &p.sheet {
+    line!("board     {} ({})", p.setup.title, path.display());
+    if let Some(sheet) = &p.setup.sheet {
         line!("sheet     {sheet}");
     }
     line!("settings  {}", settings_line(p, options));
-    if !p.parameters.is_empty() {
+    if !p.setup.parameters.is_empty() {
         let params: Vec<String> = p
+            .setup
             .parameters
             .iter()
             .map(|q| format!("{} = {} {}", q.name, exact(q.value), q.unit))
@@ -226,6 +229,7 @@ pub fn run_text(
             .collect();
         let machine = bookkeeping::machine_readings(p, &squares);
         for (c, v) in p
+            .setup
             .criteria
             .iter()
             .zip(bookkeeping::criteria(p, &machine, &squares))
@@ -333,12 +337,12 @@ pub fn fixed_text(sets: &[(String, f64)], except: &str) -> String {
 /// header with each meter's machine reading `∫e²dτ` and each criterion,
 /// then one row per point (numbers only for a valid point; an unstable one
 /// names its growing mode).
-pub fn sweep_table(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
+pub fn sweep_table(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
     let mut table = format!("{:>12} {:<14}", name, "status");
     for m in &p.meters {
         table += &format!(" {:>14}", format!("∫e_{}²dτ", m.name.trim_end_matches('2')));
     }
-    for c in &p.criteria {
+    for c in &p.setup.criteria {
         table += &format!(" {:>12}", c.name);
     }
     table += "\n          (the paper's machine readings ∫e² dτ, V²·macsec; criteria on them)\n";
@@ -354,7 +358,7 @@ pub fn sweep_table(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]
         for i in 0..p.meters.len() {
             table += &format!(" {:>14}", cell(e.machine.get(i)));
         }
-        for j in 0..p.criteria.len() {
+        for j in 0..p.setup.criteria.len() {
             table += &format!(" {:>12}", cell(e.criteria.get(j).map(|c| &c.machine)));
         }
         if let Status::Unstable(m) = &e.status {

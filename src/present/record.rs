@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 use crate::machine::bookkeeping;
 use crate::machine::engine::{Run, Stop};
 use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 use crate::present::render::{Chart, Series};
 use crate::present::{self, exact, finite};
 use crate::study::{Evaluation, Status};
@@ -221,7 +222,7 @@ impl Record {
     /// The record of `run` of `p`. As `anacomp run` prints them, the
     /// voltmeter readings are kept whatever the outcome, the physical values
     /// and criteria only for a run that ended as its board means to.
-    pub fn of_run(label: impl Into<String>, p: &Program, run: &Run) -> Self {
+    pub fn of_run(label: impl Into<String>, p: &Compiled, run: &Run) -> Self {
         let outcome = Outcome::of(p, run);
         let readings = bookkeeping::readings(p, &run.meters);
         let valid = outcome.valid();
@@ -762,7 +763,7 @@ pub fn stem(board: &Path, sheet: Option<&Path>, tags: &[String]) -> String {
 /// (`METER_machine_V2macsec`), then each criterion's machine and physical
 /// value; one row per point, numbers written exactly and only for a valid
 /// point (an empty cell otherwise).
-pub fn sweep_csv(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
+pub fn sweep_csv(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
     let mut head = vec![name.to_string(), "status".into()];
     for m in &p.meters {
         let v = &p.variables[m.variable];
@@ -773,7 +774,7 @@ pub fn sweep_csv(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) 
         ));
         head.push(format!("{}_machine_V2macsec", m.name));
     }
-    for c in &p.criteria {
+    for c in &p.setup.criteria {
         head.push(c.name.clone());
         head.push(format!("{}_physical", c.name));
     }
@@ -792,7 +793,7 @@ pub fn sweep_csv(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) 
             row.push(cell(e.mean_squares.get(i)));
             row.push(cell(e.machine.get(i)));
         }
-        for j in 0..p.criteria.len() {
+        for j in 0..p.setup.criteria.len() {
             let c = e.criteria.get(j);
             row.push(cell(c.map(|c| &c.machine)));
             row.push(cell(c.map(|c| &c.physical)));

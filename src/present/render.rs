@@ -19,6 +19,7 @@ use typeset::Typeset;
 
 use crate::machine::engine::Trace;
 use crate::machine::program::{Program, TimeScale};
+use crate::machine::setup::Compiled;
 
 /// One line (or set of marks) on a panel.
 #[derive(Debug, Clone)]
@@ -1177,7 +1178,7 @@ pub fn x_axis(chart: &Chart) -> (f64, f64) {
 /// A strip chart of a run's recorder trace: one panel per channel, machine
 /// volts against macsecs, ±reference drawn where the trace comes near it,
 /// a trace far beyond the machine's range clipped by [`machine_range`].
-pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart {
+pub fn trace_chart(program: &Compiled, trace: &Trace, subtitle: String) -> Chart {
     let panels = trace
         .channels
         .iter()
@@ -1210,7 +1211,7 @@ pub fn trace_chart(program: &Program, trace: &Trace, subtitle: String) -> Chart 
         })
         .collect();
     Chart {
-        title: program.title.clone(),
+        title: program.setup.title.clone(),
         subtitle,
         x_label: MACHINE_TIME.into(),
         panels,

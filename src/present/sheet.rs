@@ -8,10 +8,10 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::machine::board::{Law, LoadedBoard, TimeSpec};
+use crate::machine::board::{LoadedBoard, TimeSpec};
 use crate::machine::components::{SheetContext, SheetLine};
 use crate::machine::profile::Profile;
-use crate::machine::program::ParamValue;
+use crate::machine::setup::{Law, ParamValue};
 
 /// Renders the setting sheet of a board with the given pot settings (name →
 /// (setting, origin)), parameter values, and a pot sheet's scale factors

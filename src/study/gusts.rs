@@ -37,11 +37,12 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use crate::machine::board::{self, Law, LoadedBoard, LoadedSheet};
+use crate::machine::board::{self, LoadedBoard, LoadedSheet};
 use crate::machine::compiler::{self, Settings};
 use crate::machine::diagnostics::{Problem, Problems};
 use crate::machine::engine::{self, RunRequest, Stop};
-use crate::machine::program::{OptionsError, Program};
+use crate::machine::program::OptionsError;
+use crate::machine::setup::{Compiled, Law};
 use crate::present::render::{Chart, Panel, Series, Style};
 use crate::study::{sets_of, sig};
 
@@ -178,11 +179,11 @@ pub struct RampRun {
 /// macsecs) for its `max_time` with the recorder on `variables` (indices
 /// into [`Program::variables`]) at every step, and returns their peaks
 /// (see the module's doc for how).
-pub fn peaks(program: &Program, ramp_end: f64, variables: &[usize]) -> Result<RampRun, GustError> {
+pub fn peaks(program: &Compiled, ramp_end: f64, variables: &[usize]) -> Result<RampRun, GustError> {
     if let Some(&v) = variables.iter().find(|&&v| v >= program.variables.len()) {
         return Err(GustError::NoSuchVariable {
             index: v,
-            board: program.title.clone(),
+            board: program.setup.title.clone(),
             declared: program.variables.len(),
         });
     }
@@ -321,7 +322,7 @@ struct Ramps {
 impl Condition<'_> {
     /// Compiles the board with gains `k` and ramp length `length`
     /// (problem time; `None`: the board's or sheet's).
-    fn program(&self, k: [f64; 4], length: Option<f64>) -> Result<Program, GustError> {
+    fn program(&self, k: [f64; 4], length: Option<f64>) -> Result<Compiled, GustError> {
         let mut sets = sets_of(&k);
         sets.extend(length.map(|l| (LENGTH.to_string(), l)));
         let settings = Settings {
@@ -336,10 +337,10 @@ impl Condition<'_> {
     /// The ramp scaling and variables of the board on this sheet.
     fn ramps(&self) -> Result<Ramps, GustError> {
         let p = self.program([0.0; 4], None)?;
-        let shortest = match p.parameters.iter().find(|q| q.name == LENGTH) {
+        let shortest = match p.setup.parameters.iter().find(|q| q.name == LENGTH) {
             Some(q) if q.law == Law::Reciprocal => q.pot_per_unit,
             _ => {
-                return Err(GustError::NoLength(p.title.clone()));
+                return Err(GustError::NoLength(p.setup.title.clone()));
             }
         };
         let find = |name: &str| {
@@ -347,7 +348,7 @@ impl Condition<'_> {
                 .iter()
                 .position(|v| v.name == name)
                 .ok_or_else(|| GustError::MissingVariable {
-                    board: p.title.clone(),
+                    board: p.setup.title.clone(),
                     name: name.to_string(),
                 })
         };

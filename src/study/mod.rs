@@ -18,6 +18,7 @@ use crate::machine::compiler::{self, Settings};
 use crate::machine::diagnostics::{Problem, Problems, locate_in};
 use crate::machine::engine::{self, Stop};
 use crate::machine::program::{OptionsError, Program};
+use crate::machine::setup::Compiled;
 
 /// Why an evaluation has no numbers, or that it has.
 #[derive(Debug, Clone, PartialEq)]
@@ -103,8 +104,8 @@ impl Objective {
     /// The objective `name` names in `p`: a criterion of its sheet, or else
     /// one of its meters, matched regardless of case. Refused, with the
     /// name it most likely means, if it is neither.
-    pub fn resolve(p: &Program, name: &str) -> Result<Self, ObjectiveError> {
-        let names = compiler::objective_names(&p.criteria, &p.meters);
+    pub fn resolve(p: &Compiled, name: &str) -> Result<Self, ObjectiveError> {
+        let names = p.setup.objective_names(&p.meters);
         let found = compiler::settings::resolve_name(name, &names).map_err(|guess| {
             ObjectiveError::Unknown {
                 name: name.to_string(),
@@ -112,7 +113,7 @@ impl Objective {
                 objectives: names.iter().map(|n| n.to_string()).collect(),
             }
         })?;
-        let target = match p.criteria.iter().position(|c| c.name == found) {
+        let target = match p.setup.criteria.iter().position(|c| c.name == found) {
             Some(i) => Target::Criterion(i),
             None => Target::Meter(
                 p.meters
@@ -130,11 +131,12 @@ impl Objective {
 
     /// The sheet's objective: the one its `objective` names, else its first
     /// criterion, else the board's first meter; `Err` if there is none.
-    pub fn default_for(p: &Program) -> Result<Self, ObjectiveError> {
+    pub fn default_for(p: &Compiled) -> Result<Self, ObjectiveError> {
         let name = p
+            .setup
             .objective
             .as_deref()
-            .or_else(|| p.criteria.first().map(|c| c.name.as_str()))
+            .or_else(|| p.setup.criteria.first().map(|c| c.name.as_str()))
             .or_else(|| p.meters.first().map(|m| m.name.as_str()))
             .ok_or(ObjectiveError::Nothing)?;
         Self::resolve(p, name)
@@ -209,10 +211,10 @@ pub enum StudyError {
 }
 
 /// The text of [`Objective::definition`].
-fn definition(p: &Program, target: Target) -> String {
+fn definition(p: &Compiled, target: Target) -> String {
     match target {
         Target::Criterion(i) => {
-            let c = &p.criteria[i];
+            let c = &p.setup.criteria[i];
             // In the board's order of the meters (the compiler checked
             // that every weight names one).
             let terms: Vec<String> = p
@@ -293,7 +295,7 @@ impl<'a> Study<'a> {
         board: &LoadedBoard,
         sheet: Option<&LoadedSheet>,
         sets: &[(String, f64)],
-    ) -> Result<Program, Problems> {
+    ) -> Result<Compiled, Problems> {
         let settings = Settings {
             sheet,
             overrides: Vec::new(),
@@ -304,7 +306,7 @@ impl<'a> Study<'a> {
     }
 
     /// Compiles with parameter values `sets` (on top of the sheet).
-    pub fn program(&self, sets: &[(String, f64)]) -> Result<Program, Problems> {
+    pub fn program(&self, sets: &[(String, f64)]) -> Result<Compiled, Problems> {
         Study::program_of(self.board, self.sheet, sets)
     }
 
@@ -358,7 +360,7 @@ impl<'a> Study<'a> {
         &self,
         sets: &[(String, f64)],
         time: f64,
-    ) -> Result<(Program, engine::Run), StudyError> {
+    ) -> Result<(Compiled, engine::Run), StudyError> {
         let p = self.program(sets)?;
         let request = transient_request(&p, time)?;
         let run = engine::run_with(&p, &request);

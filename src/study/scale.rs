@@ -43,7 +43,9 @@ use std::path::{Path, PathBuf};
 use crate::machine::board::{self, LoadedBoard, LoadedSheet, ParameterSetting};
 use crate::machine::compiler::{self, Settings};
 use crate::machine::engine::{self, Run, RunRequest, Stop};
-use crate::machine::program::{Origin, ParamValue, Program, Scaling};
+use crate::machine::program::{Program, Scaling};
+use crate::machine::setup::Compiled;
+use crate::machine::setup::{Origin, ParamValue};
 use crate::present::record;
 use crate::present::{exact, sig};
 
@@ -278,19 +280,22 @@ pub fn default_path(sheet: &Path, tags: &[String]) -> PathBuf {
 
 /// The tags of the parameters set on top of the sheet (`K4=99855`), in
 /// the board's order.
-pub fn setting_tags(p: &Program) -> Vec<String> {
+pub fn setting_tags(p: &Compiled) -> Vec<String> {
     set_parameters(p)
         .map(|q| record::tag(&q.name, q.value))
         .collect()
 }
 
 /// The parameters set on top of the sheet.
-fn set_parameters(p: &Program) -> impl Iterator<Item = &ParamValue> {
-    p.parameters.iter().filter(|q| q.origin == Origin::Set)
+fn set_parameters(p: &Compiled) -> impl Iterator<Item = &ParamValue> {
+    p.setup
+        .parameters
+        .iter()
+        .filter(|q| q.origin == Origin::Set)
 }
 
 /// `K4 = 99855`, or the sheet's own setting.
-fn setting_text(p: &Program) -> String {
+fn setting_text(p: &Compiled) -> String {
     let sets: Vec<String> = set_parameters(p)
         .map(|q| format!("{} = {}", q.name, exact(q.value)))
         .collect();
@@ -392,7 +397,7 @@ struct Blocked {
 
 /// The groups, their relations and pots, and the factors being chosen.
 struct Model<'p> {
-    p: &'p Program,
+    p: &'p Compiled,
     group_of: Vec<usize>,
     members: Vec<Vec<usize>>,
     role: Vec<Role>,
@@ -411,7 +416,7 @@ struct Model<'p> {
 }
 
 impl<'p> Model<'p> {
-    fn new(p: &'p Program, peaks: &[f64]) -> Self {
+    fn new(p: &'p Compiled, peaks: &[f64]) -> Self {
         let n = p.components.len();
         let mut uf = UnionFind((0..n).collect());
         for (i, c) in p.components.iter().enumerate() {
@@ -422,7 +427,7 @@ impl<'p> Model<'p> {
             }
         }
         // A parameter's two pots share one pot_per_unit, so one ratio.
-        for q in &p.parameters {
+        for q in &p.setup.parameters {
             let pots: Vec<usize> = std::iter::once(&q.pot)
                 .chain(&q.negative_pot)
                 .filter_map(|name| p.find(name))
@@ -468,6 +473,7 @@ impl<'p> Model<'p> {
                     from: group_of[c.feeds[0]],
                     into: group_of[i],
                     setting: p
+                        .setup
                         .pots
                         .iter()
                         .find(|(name, _, _)| *name == c.name)
@@ -786,7 +792,8 @@ impl<'p> Model<'p> {
             })
             .collect();
         let driven = |name: &str| {
-            p.parameters
+            p.setup
+                .parameters
                 .iter()
                 .position(|q| q.pot == name || q.negative_pot.as_deref() == Some(name))
         };
@@ -808,7 +815,7 @@ impl<'p> Model<'p> {
                 why: self.pot_why(pot),
             });
         }
-        for q in &p.parameters {
+        for q in &p.setup.parameters {
             let Some(pot) = self
                 .pots
                 .iter()

@@ -180,12 +180,16 @@ fn a_script_sets_runs_compares_undoes_saves_and_survives_bad_lines() {
         },
     )
     .unwrap();
-    let pots = |p: &anacomp::machine::program::Program| -> Vec<(String, f64)> {
-        p.pots.iter().map(|(n, v, _)| (n.clone(), *v)).collect()
+    let pots = |p: &anacomp::machine::setup::Compiled| -> Vec<(String, f64)> {
+        p.setup
+            .pots
+            .iter()
+            .map(|(n, v, _)| (n.clone(), *v))
+            .collect()
     };
     assert_eq!(pots(&from_saved), pots(&in_session));
     // And keeps the rest of the flight condition.
-    assert_eq!(from_saved.criteria, in_session.criteria);
+    assert_eq!(from_saved.setup.criteria, in_session.setup.criteria);
     assert_eq!(
         loaded.sheet.search.len(),
         cruise.sheet.search.len(),

@@ -8,6 +8,7 @@ use anacomp::machine::compiler::{self, Settings};
 use anacomp::machine::diagnostics::Problems;
 use anacomp::machine::engine::{self, Run};
 use anacomp::machine::program::Program;
+use anacomp::machine::setup::Compiled;
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -25,7 +26,7 @@ pub fn load(path: &Path) -> LoadedBoard {
 }
 
 /// Compiles a board with pot overrides.
-pub fn compile_with(b: &LoadedBoard, overrides: &[(&str, f64)]) -> Result<Program, Problems> {
+pub fn compile_with(b: &LoadedBoard, overrides: &[(&str, f64)]) -> Result<Compiled, Problems> {
     let settings = Settings {
         sheet: None,
         overrides: overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
@@ -36,13 +37,13 @@ pub fn compile_with(b: &LoadedBoard, overrides: &[(&str, f64)]) -> Result<Progra
 }
 
 /// Parses and compiles a board written in a test.
-pub fn compile_text(text: &str) -> Result<Program, Problems> {
+pub fn compile_text(text: &str) -> Result<Compiled, Problems> {
     let b = board::parse_board(text, Path::new("test.ron")).map_err(Problems::from)?;
     compile_with(&b, &[])
 }
 
 /// Parses, compiles and runs a board written in a test.
-pub fn run_text(text: &str) -> (Program, Run) {
+pub fn run_text(text: &str) -> (Compiled, Run) {
     let p = compile_text(text).unwrap_or_else(|e| panic!("{e}"));
     let r = engine::run(&p);
     (p, r)
@@ -71,7 +72,7 @@ pub fn at_end(p: &Program, r: &Run, name: &str) -> f64 {
 }
 
 /// The airplane board with a flight-condition sheet and gains K1–K4.
-pub fn airplane(sheet: &str, k: [f64; 4]) -> Program {
+pub fn airplane(sheet: &str, k: [f64; 4]) -> Compiled {
     let b = load(&root().join("patchboards/airplane.ron"));
     let s = board::load_sheet(&root().join(format!("patchboards/{sheet}.ron"))).unwrap();
     let sets = ["K1", "K2", "K3", "K4"]

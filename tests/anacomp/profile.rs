@@ -9,10 +9,11 @@ use anacomp::machine::compiler::{self, Settings};
 use anacomp::machine::engine::{self, RunRequest};
 use anacomp::machine::profile::{PotLoading, Profile};
 use anacomp::machine::program::Program;
+use anacomp::machine::setup::Compiled;
 
 use crate::helpers::{airplane, assert_rel};
 
-fn compile(text: &str, profile: Profile) -> Program {
+fn compile(text: &str, profile: Profile) -> Compiled {
     let b = board::parse_board(text, Path::new("profile.ron")).unwrap();
     compiler::compile(
         &b,

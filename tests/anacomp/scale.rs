@@ -13,7 +13,7 @@ use anacomp::analysis::linear::{LinearModel, exact_physical};
 use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::machine::bookkeeping;
 use anacomp::machine::engine::{self, RunRequest, Stop};
-use anacomp::machine::program::Program;
+use anacomp::machine::setup::Compiled;
 use anacomp::study::scale::{self, Item, Rescaled, ScaleError};
 use anacomp::study::{Evaluation, Status, Study};
 
@@ -41,7 +41,7 @@ fn evaluate(b: &LoadedBoard, s: &LoadedSheet, sets: &[(String, f64)]) -> Evaluat
         .evaluate(sets)
 }
 
-fn program(b: &LoadedBoard, s: &LoadedSheet, sets: &[(String, f64)]) -> Program {
+fn program(b: &LoadedBoard, s: &LoadedSheet, sets: &[(String, f64)]) -> Compiled {
     Study::new(b, Some(s), None)
         .unwrap_or_else(|e| panic!("{e}"))
         .program(sets)
@@ -60,7 +60,7 @@ fn assert_same(a: f64, b: f64, rel: f64, what: &str) {
 /// in the rescaled run inside ±reference.
 fn assert_fits(b: &LoadedBoard, r: &Rescaled, sets: &[(String, f64)], what: &str) {
     let p = program(b, &r.sheet, sets);
-    for (name, v, _) in &p.pots {
+    for (name, v, _) in &p.setup.pots {
         assert!((0.0..=1.0).contains(v), "{what}: pot {name} at {v}");
     }
     assert!(!r.peaks.is_empty());

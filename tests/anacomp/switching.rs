@@ -10,6 +10,7 @@ use std::f64::consts::PI;
 use anacomp::analysis::linear::LinearModel;
 use anacomp::machine::engine::{self, Run, RunRequest};
 use anacomp::machine::program::Program;
+use anacomp::machine::setup::Compiled;
 
 use crate::helpers::{compile_text, compile_with, load, root, small_board};
 
@@ -37,7 +38,7 @@ fn state(p: &Program, name: &str) -> usize {
 
 /// The shipped relay oscillator: `x'' = −A·sign(x)` with X = x volts,
 /// V = −x'; A = 0.3 × 100 V per macsec², X0 = 0.5 × 100 V.
-fn relay_oscillator() -> Program {
+fn relay_oscillator() -> Compiled {
     compile_with(
         &load(&root().join("patchboards/examples/relay_oscillator.ron")),
         &[],
@@ -128,7 +129,7 @@ fn bang_bang_oscillator_follows_its_parabolas_to_rounding() {
 
 /// `x'' = −ω₁² x` while `x ≥ 0`, `−ω₂² x` while `x < 0`: the switch picks
 /// one of two pot-scaled feedbacks. X = x volts, V = −x'.
-fn piecewise_harmonic() -> Program {
+fn piecewise_harmonic() -> Compiled {
     let text = small_board(
         r#"Integrator(name: "X", inputs: [1], ic: Volts(50.0)),
            Integrator(name: "V", inputs: [1]),
@@ -235,7 +236,7 @@ fn linear_analysis_refuses_a_switch_in_the_dynamics() {
 // ---------------------------------------------------------------- noise
 
 /// The shipped noise filter board with another seed.
-fn noise_filter(seed: u64) -> Program {
+fn noise_filter(seed: u64) -> Compiled {
     let path = root().join("patchboards/examples/noise_filter.ron");
     let text = std::fs::read_to_string(path).unwrap();
     compile_text(&text.replace("seed: 1)", &format!("seed: {seed})"))).unwrap()
@@ -260,7 +261,7 @@ fn a_seed_reproduces_its_run_bit_for_bit() {
 }
 
 /// A board with only a noise generator.
-fn noise_alone(rms: f64, interval: f64, seed: u64) -> Program {
+fn noise_alone(rms: f64, interval: f64, seed: u64) -> Compiled {
     compile_text(&small_board(
         &format!(r#"Noise(name: "N", rms: {rms:?}, interval: {interval:?}, seed: {seed})"#),
         "",

@@ -91,7 +91,7 @@ fn fig3_turbulence_board_realises_etkins_spectrum_exactly() {
     // none of its variance.
     let b = shipped("fig3_turbulence.ron");
     let p = compiler::compile(&b, &Settings::default()).unwrap();
-    let e = turbulence::exact(&b.file, &p).unwrap();
+    let e = turbulence::exact(&p).unwrap();
     assert_rel(e.white[0].unwrap(), etkin_fig3(), 1e-9, "white noise");
     assert_rel(e.held[0], etkin_fig3(), 2e-5, "held samples");
     assert!(e.held[0] < e.white[0].unwrap(), "holding loses variance");
@@ -126,7 +126,7 @@ fn held_noise_expectation_matches_the_closed_form_of_a_first_order_filter() {
     // y at −20 V per unit.
     let b = load(&root().join("patchboards/examples/noise_filter.ron"));
     let p = compiler::compile(&b, &Settings::default()).unwrap();
-    let e = turbulence::exact(&b.file, &p).unwrap();
+    let e = turbulence::exact(&p).unwrap();
     let held = held_first_order(400.0, 0.05, 1.0) / 400.0;
     assert_rel(e.held[0], held, 1e-11, "held");
     assert_rel(
@@ -166,7 +166,7 @@ fn airplane_turbulence_boards_pair_with_the_exponential_gust() {
     for (name, flight, k) in cases {
         let s = sheet(name);
         let p = compiler::compile(&b, &settings(Some(&s), k)).unwrap();
-        let e = turbulence::exact(&b.file, &p).unwrap();
+        let e = turbulence::exact(&p).unwrap();
         let x = airplane_exact(flight, k);
         let what = format!("{name} K = {k:?}");
         for (i, want) in [x.n2, x.q2, x.eta2].into_iter().enumerate() {
@@ -201,7 +201,7 @@ fn airplane_dryden_board_realises_the_dryden_spectrum_of_the_gust() {
         let s = sheet(name);
         let gs = sheet(gust_sheet);
         let p = compiler::compile(&b, &settings(Some(&s), k)).unwrap();
-        let e = turbulence::exact(&b.file, &p).unwrap();
+        let e = turbulence::exact(&p).unwrap();
         let gp = compiler::compile(&gust, &settings(Some(&gs), k)).unwrap();
         let fm = FrequencyModel::new(&gp, &LinearModel::extract(&gp).unwrap()).unwrap();
         let dryden = Spectrum::dryden_of(&fm.exponential_spectrum()).unwrap();

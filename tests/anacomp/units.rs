@@ -115,7 +115,7 @@ fn run_readings_csv_sweep_and_charts_spell_the_airplanes_units_alike() {
             .map(|x| &x.series[0].label)
             .collect::<Vec<_>>()
     );
-    let k3 = p.parameters.iter().find(|x| x.name == "K3").unwrap();
+    let k3 = p.setup.parameters.iter().find(|x| x.name == "K3").unwrap();
     assert_eq!(k3.unit, "rad/(rad/airsec)");
     let evals: Vec<Evaluation> = (0..3)
         .map(|_| Evaluation {

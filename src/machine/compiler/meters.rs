@@ -6,8 +6,6 @@
 use super::Compiler;
 use super::places::{SCALE_RANGE, usable_scale};
 use super::settings::resolve_name;
-use crate::machine::board::CriterionSpec;
-use crate::machine::components::ComponentSpec;
 use crate::machine::components::integrator::IcSpec;
 use crate::machine::diagnostics::{Problem, locate_in, number};
 use crate::machine::program::{Component, Link, Meter, Variable};
@@ -143,7 +141,7 @@ impl<'a> Compiler<'a> {
             };
             match trace_meter(comps, vars, i, m.variable.as_deref()) {
                 Ok(chain) => {
-                    if let ComponentSpec::Integrator(integrator) = &self.file.components[i]
+                    if let Some(integrator) = self.file.components[i].as_integrator()
                         && integrator.ic != IcSpec::Zero
                     {
                         self.problem_at(
@@ -329,7 +327,9 @@ impl Compiler<'_> {
     pub(super) fn check_objective(&mut self, meters: &[Meter]) -> Option<String> {
         let sheet = self.sheet?;
         let given = sheet.sheet.objective.as_deref()?;
-        let names = objective_names(&sheet.sheet.criteria, meters);
+        let names: Vec<&str> = (sheet.sheet.criteria.iter().map(|c| c.name.as_str()))
+            .chain(meters.iter().map(|m| m.name.as_str()))
+            .collect();
         match resolve_name(given, &names) {
             Ok(name) => Some(name.to_string()),
             Err(guess) => {
@@ -357,14 +357,4 @@ impl Compiler<'_> {
             }
         }
     }
-}
-
-/// The names an objective may take, in order of precedence: the sheet's
-/// criteria, then the board's meters.
-pub fn objective_names<'n>(criteria: &'n [CriterionSpec], meters: &'n [Meter]) -> Vec<&'n str> {
-    criteria
-        .iter()
-        .map(|c| c.name.as_str())
-        .chain(meters.iter().map(|m| m.name.as_str()))
-        .collect()
 }

@@ -1,5 +1,7 @@
 //! The compiler: a patchboard plus pot settings → a flat
-//! [`Program`](crate::machine::program::Program).
+//! [`Program`](crate::machine::program::Program) and, beside it, its
+//! [`Setup`](crate::machine::setup::Setup) (titles, pots, parameters,
+//! criteria), the two together a [`Compiled`].
 //!
 //! Every component output becomes a sparse row over the basis
 //! `[states…, 1, nonlinear terms…]`. The linear algebraic network (summers,
@@ -24,13 +26,12 @@ mod topology;
 
 use std::collections::HashMap;
 
-pub use meters::objective_names;
 pub use settings::{Settings, parameter_table, pot_table};
 
 use crate::machine::board::{BoardFile, LoadedBoard, LoadedSheet};
 use crate::machine::diagnostics::{Problems, SourceText};
 use crate::machine::profile::Profile;
-use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 
 /// Each pot's load under the profile in force: its resistance over that of
 /// the inputs it feeds ([`Profile::load_of`]; 0 without pot loading), for
@@ -46,12 +47,7 @@ pub fn pot_loads<'a>(
     let pots = c.pot_settings(settings);
     let feeds = c.wire();
     let loads = (0..board.file.components.len())
-        .filter(|&i| {
-            matches!(
-                board.file.components[i],
-                crate::machine::components::ComponentSpec::Pot(_)
-            )
-        })
+        .filter(|&i| board.file.components[i].as_pot().is_some())
         .map(|i| {
             let name = board.file.components[i].name().to_string();
             (name, c.machine(i, &pots, &feeds).load)
@@ -60,8 +56,8 @@ pub fn pot_loads<'a>(
     (c.profile.clone(), loads)
 }
 
-/// Compiles a board with its pot settings.
-pub fn compile<'a>(board: &'a LoadedBoard, settings: &Settings<'a>) -> Result<Program, Problems> {
+/// Compiles a board with its pot settings: its equations and its set-up.
+pub fn compile<'a>(board: &'a LoadedBoard, settings: &Settings<'a>) -> Result<Compiled, Problems> {
     Compiler::new(board, settings).run(settings)
 }
 
@@ -99,7 +95,7 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn run(mut self, settings: &Settings<'a>) -> Result<Program, Problems> {
+    fn run(mut self, settings: &Settings<'a>) -> Result<Compiled, Problems> {
         if let Some(q) = self.foreign_sheet(settings) {
             // One problem, not one per pot, for a sheet made for another board.
             self.problems.push(q);

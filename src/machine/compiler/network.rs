@@ -12,10 +12,11 @@ use super::places::{SCALE_RANGE, run_options, usable_scale};
 use super::topology::{Feeds, nonlinear_order};
 use crate::machine::components::{Behaviour, InitialCondition};
 use crate::machine::diagnostics::{Problem, number};
-use crate::machine::program::{Component, ParamValue, Program, Row, Term, TimeScale};
+use crate::machine::program::{Component, Program, Row, Term, TimeScale};
+use crate::machine::setup::{Compiled, Criterion, ParamValue, Setup};
 
 impl<'a> Compiler<'a> {
-    /// Builds the program, or `None` if the linear network has no unique
+    /// Builds the program and its set-up, or `None` if the linear network has no unique
     /// solution.
     pub(super) fn build(
         &mut self,
@@ -23,7 +24,7 @@ impl<'a> Compiler<'a> {
         behaviours: &[Behaviour],
         pots: BTreeMap<String, (f64, String)>,
         parameters: Vec<ParamValue>,
-    ) -> Option<Program> {
+    ) -> Option<Compiled> {
         let comps = &self.file.components;
         let reference = self.file.machine.reference;
         // Numbering: states, the constant, nonlinear terms in dependency order.
@@ -253,8 +254,7 @@ impl<'a> Compiler<'a> {
         }
         self.check_criteria(&meters);
         let objective = self.check_objective(&meters);
-        Some(Program {
-            title: self.file.title.clone(),
+        let program = Program {
             reference,
             defaults: run_options(m),
             time: TimeScale {
@@ -271,16 +271,40 @@ impl<'a> Compiler<'a> {
             variables,
             meters,
             recorder,
-            pots: pots.into_iter().map(|(k, (v, o))| (k, v, o)).collect(),
-            parameters,
-            criteria: self
-                .sheet
-                .map(|s| s.sheet.criteria.clone())
-                .unwrap_or_default(),
-            objective,
-            sheet: self.sheet.map(|s| s.sheet.title.clone()),
             profile: self.profile.clone(),
             network_determinant,
-        })
+        };
+        let setup = self.setup(pots, parameters, objective);
+        Some(Compiled { program, setup })
+    }
+
+    /// The set-up beside the program: titles, the pots and parameters in
+    /// force, the sheet's criteria and its checked objective.
+    fn setup(
+        &self,
+        pots: BTreeMap<String, (f64, String)>,
+        parameters: Vec<ParamValue>,
+        objective: Option<String>,
+    ) -> Setup {
+        let criteria = self.sheet.map_or_else(Vec::new, |s| {
+            s.sheet
+                .criteria
+                .iter()
+                .map(|c| Criterion {
+                    name: c.name.clone(),
+                    source: c.source.clone(),
+                    machine_weights: c.machine_weights.clone(),
+                    physical_weights: c.physical_weights.clone(),
+                })
+                .collect()
+        });
+        Setup {
+            title: self.file.title.clone(),
+            sheet: self.sheet.map(|s| s.sheet.title.clone()),
+            pots: pots.into_iter().map(|(k, (v, o))| (k, v, o)).collect(),
+            parameters,
+            criteria,
+            objective,
+        }
     }
 }

@@ -9,7 +9,6 @@ use std::path::Path;
 
 use super::{Compiler, Settings};
 use crate::machine::board::{self, LoadedBoard};
-use crate::machine::components::ComponentSpec;
 use crate::machine::diagnostics::{Problem, Problems};
 
 /// What the rest of a board would supply to a part run alone: the kinds
@@ -103,7 +102,7 @@ fn suggest<'p>(boards: &'p [std::path::PathBuf], settings: &Settings) -> &'p Pat
                     .file
                     .components
                     .iter()
-                    .any(|c| matches!(c, ComponentSpec::Pot(p) if &p.name == name))
+                    .any(|c| c.as_pot().is_some_and(|p| &p.name == name))
             })
         })
     };

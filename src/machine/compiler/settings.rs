@@ -8,10 +8,9 @@ use std::path::Path;
 
 use super::Compiler;
 use super::places::Loc;
-use crate::machine::board::{BoardFile, Law, LoadedSheet};
-use crate::machine::components::ComponentSpec;
+use crate::machine::board::{self, BoardFile, LoadedSheet};
 use crate::machine::diagnostics::{Problem, SourceText, locate_in, number};
-use crate::machine::program::{Origin, ParamValue};
+use crate::machine::setup::{Law, Origin, ParamValue};
 
 /// Pot settings and where they come from, applied over the board's own sheet.
 #[derive(Debug, Clone, Default)]
@@ -88,7 +87,10 @@ pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue
                 doc: p.doc.clone(),
                 value: p.value,
                 pot_per_unit: p.pot_per_unit,
-                law: p.law,
+                law: match p.law {
+                    board::Law::Proportional => Law::Proportional,
+                    board::Law::Reciprocal => Law::Reciprocal,
+                },
                 pot: p.pot.clone(),
                 negative_pot: p.negative_pot.clone(),
                 origin: Origin::Board,
@@ -133,7 +135,7 @@ pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f6
     let pots: Vec<&str> = board
         .components
         .iter()
-        .filter(|c| matches!(c, ComponentSpec::Pot(_)))
+        .filter(|c| c.as_pot().is_some())
         .map(|c| c.name())
         .collect();
     for (k, v) in &settings.overrides {
@@ -177,7 +179,7 @@ impl<'a> Compiler<'a> {
             .map(|(k, (v, o))| (k, (v, o.describe(settings.sheet_path()))))
             .collect();
         for c in &self.file.components {
-            if let ComponentSpec::Pot(pot) = c
+            if let Some(pot) = c.as_pot()
                 && !merged.contains_key(&pot.name)
             {
                 let name = &pot.name;
@@ -406,7 +408,7 @@ impl<'a> Compiler<'a> {
         self.file
             .components
             .iter()
-            .any(|c| matches!(c, ComponentSpec::Pot(p) if p.name == name))
+            .any(|c| c.as_pot().is_some_and(|p| p.name == name))
     }
 
     /// What is wrong with setting `name` to `v`, if anything.
@@ -432,7 +434,7 @@ impl<'a> Compiler<'a> {
         self.file
             .components
             .iter()
-            .filter(|c| matches!(c, ComponentSpec::Pot(_)))
+            .filter(|c| c.as_pot().is_some())
             .map(|c| c.name())
             .collect()
     }

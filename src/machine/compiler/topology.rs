@@ -126,7 +126,7 @@ impl<'a> Compiler<'a> {
     ) -> Machine<'_> {
         let comps = &self.file.components;
         let setting = pots.get(comps[i].name()).map(|p| p.0);
-        let is_pot = matches!(comps[i], crate::machine::components::ComponentSpec::Pot(_));
+        let is_pot = comps[i].as_pot().is_some();
         let load = if is_pot && self.profile.pot_loading.is_some() {
             // The gains of every jack this pot feeds (1 for jacks without one).
             let gains: Vec<f64> = feeds

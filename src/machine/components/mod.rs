@@ -48,8 +48,8 @@ pub trait Kind {
     }
     /// Its line on the operator's setting sheet.
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine;
-    /// How its output scales when the operator rescales amplitudes
-    /// ([`crate::study::scale`]): which jacks share its factor, whether a setting
+    /// How its output scales when the operator rescales amplitudes (the
+    /// rescaling study): which jacks share its factor, whether a setting
     /// takes up the ratio, or whether the board fixes it.
     fn scaling(&self) -> Scaling;
 }
@@ -271,5 +271,30 @@ impl ComponentSpec {
     /// What an operator calls this kind of component.
     pub fn label(&self) -> &'static str {
         self.kind().label()
+    }
+
+    /// The component as a pot, if it is one.
+    pub fn as_pot(&self) -> Option<&pot::Pot> {
+        match self {
+            Self::Pot(p) => Some(p),
+            _ => None,
+        }
+    }
+
+    /// The component as an integrator, if it is one.
+    pub fn as_integrator(&self) -> Option<&integrator::Integrator> {
+        match self {
+            Self::Integrator(i) => Some(i),
+            _ => None,
+        }
+    }
+
+    /// The seed of a noise generator's sample sequence, to reseed it; `None`
+    /// for any other kind.
+    pub fn noise_seed(&mut self) -> Option<&mut u64> {
+        match self {
+            Self::Noise(n) => Some(&mut n.seed),
+            _ => None,
+        }
     }
 }

@@ -8,8 +8,8 @@
 //! over the phase of the sampling grid, its autocorrelation is the triangle
 //! `σ² (1 − |τ|/Δ)` for `|τ| < Δ`, and its spectrum is `σ²Δ sinc²`,
 //! band-limited to about `1/(2Δ)` cycles per macsec. One-sided, in rad per
-//! macsec (integrating to σ² over `0 … ∞`, the convention of
-//! [`crate::analysis::spectrum`]):
+//! macsec (integrating to σ² over `0 … ∞`, the convention of the
+//! analysis layer's spectra):
 //!
 //! `Φ(ω) = (σ²Δ/π) · (sin(ωΔ/2) / (ωΔ/2))²`, so `Φ(0) = σ²Δ/π`,
 //!
@@ -54,7 +54,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::machine::program::{Clock, Op, Scaling};
+use crate::machine::program::{Clock, HeldNoise, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str =
@@ -86,6 +86,7 @@ const EPSILON: f64 = 1e-9;
 #[derive(Debug, Clone, Copy)]
 struct HeldGaussian {
     rms: f64,
+    interval: f64,
     per_interval: f64,
     seed: u64,
     reference: f64,
@@ -111,6 +112,13 @@ impl Op for HeldGaussian {
 
     fn is_random(&self) -> bool {
         true
+    }
+
+    fn held_noise(&self) -> Option<HeldNoise> {
+        Some(HeldNoise {
+            rms: self.rms,
+            interval: self.interval,
+        })
     }
 }
 
@@ -195,6 +203,7 @@ impl Kind for Noise {
         Behaviour::Nonlinear {
             op: Arc::new(HeldGaussian {
                 rms: self.rms,
+                interval: self.interval,
                 per_interval: 1.0 / self.interval,
                 seed: self.seed,
                 reference: machine.reference,

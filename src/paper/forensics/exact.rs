@@ -15,11 +15,12 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::analysis::linear::{LinearModel, MeterTerm};
-use crate::machine::board::Law;
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{Settings, compile};
 use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
+use crate::machine::setup::Law;
 use crate::paper::{Evaluator, Point};
 use crate::study::{GAINS, sets_of};
 
@@ -192,7 +193,7 @@ pub struct Model<'a> {
     /// Elements that need corners (pots and parameter values), by index.
     cornered: Vec<usize>,
     /// The nominal program at K = 0: the operator's bookkeeping.
-    base: Program,
+    base: Compiled,
     gains: [GainPatch; 4],
     /// The parts at each corner of the box (bit `i` < 4: gain `i` at
     /// [`Model::unit`], bit 4 + j: cornered element `j` at [`CORNER`]),
@@ -215,7 +216,7 @@ fn compile_linear(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
     k: &[f64; 4],
-) -> Result<(Program, LinearModel), ForensicsError> {
+) -> Result<(Compiled, LinearModel), ForensicsError> {
     let settings = Settings {
         sheet: Some(sheet),
         overrides: Vec::new(),
@@ -238,6 +239,7 @@ impl<'a> Model<'a> {
         let (base, _) = compile_linear(board, sheet, &[0.0; 4])?;
         let patch = |name: &'static str| -> Result<GainPatch, ForensicsError> {
             let p = base
+                .setup
                 .parameters
                 .iter()
                 .find(|p| p.name == name)

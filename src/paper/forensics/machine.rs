@@ -10,7 +10,7 @@ use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{Settings, compile};
 use crate::machine::diagnostics::Problems;
-use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 use crate::paper::{Evaluator, Point};
 use crate::study::scale;
 use crate::study::{Evaluation, GAINS, Objective, Status, Study, sets_of};
@@ -26,7 +26,7 @@ pub struct Machine<'a> {
     /// Meter readings multiplied by a hypothesis, by meter name.
     meter_factors: Vec<(String, f64)>,
     /// The nominal program at K = 0: the operator's bookkeeping.
-    base: Program,
+    base: Compiled,
     /// Which of K1–K4 the board has (a board without one runs with it at 0).
     gains: [bool; 4],
     /// The sheet's objective (studies need one; the queries name theirs).
@@ -48,7 +48,7 @@ impl<'a> Machine<'a> {
                 ..Settings::default()
             },
         )?;
-        let gains = GAINS.map(|g| base.parameters.iter().any(|p| p.name == g));
+        let gains = GAINS.map(|g| base.setup.parameters.iter().any(|p| p.name == g));
         let objective = Objective::default_for(&base)?;
         let (sheet, meter_factors) = hypothesis::apply(board, sheet, changes);
         Ok(Machine {
@@ -150,7 +150,7 @@ fn compile_sets(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
     sets: Vec<(String, f64)>,
-) -> Result<Program, Problems> {
+) -> Result<Compiled, Problems> {
     let settings = Settings {
         sheet: Some(sheet),
         overrides: Vec::new(),

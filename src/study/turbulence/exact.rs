@@ -37,7 +37,6 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::machine::board::{BoardFile, ComponentSpec};
 use crate::machine::bookkeeping;
 use crate::machine::program::{Program, Term};
 
@@ -54,22 +53,15 @@ pub struct NoiseSource {
     pub interval: f64,
 }
 
-/// The noise generators of a compiled board, found by name in its file.
-pub fn noise_sources(board: &BoardFile, p: &Program) -> Vec<NoiseSource> {
-    board
-        .components
-        .iter()
-        .filter_map(|c| match c {
-            ComponentSpec::Noise(n) => {
-                let component = p.find(&n.name)?;
-                Some(NoiseSource {
-                    component,
-                    term: p.components[component].term?,
-                    rms: n.rms,
-                    interval: n.interval,
-                })
-            }
-            _ => None,
+/// The noise generators of a compiled board, in file order.
+pub fn noise_sources(p: &Program) -> Vec<NoiseSource> {
+    p.noise_generators()
+        .into_iter()
+        .map(|(component, term, noise)| NoiseSource {
+            component,
+            term,
+            rms: noise.rms,
+            interval: noise.interval,
         })
         .collect()
 }
@@ -124,10 +116,9 @@ pub struct Exact {
 }
 
 /// Exact turbulence expectations of a compiled board whose dynamics are
-/// linear and driven only by its noise generators (`board` is its file,
-/// for the generators' rms and interval).
-pub fn exact(board: &BoardFile, p: &Program) -> Result<Exact, ExactError> {
-    let model = NoiseModel::of(board, p)?;
+/// linear and driven only by its noise generators.
+pub fn exact(p: &Program) -> Result<Exact, ExactError> {
+    let model = NoiseModel::of(p)?;
     let aug = model.held_second_moment();
     let white_p = model.white_covariance();
     let per_volt: Vec<f64> = bookkeeping::readings(p, &vec![1.0; p.meters.len()])
@@ -214,8 +205,8 @@ struct NoiseModel {
 }
 
 impl NoiseModel {
-    fn of(board: &BoardFile, p: &Program) -> Result<Self, ExactError> {
-        let sources = noise_sources(board, p);
+    fn of(p: &Program) -> Result<Self, ExactError> {
+        let sources = noise_sources(p);
         let first = sources.first().ok_or(ExactError::NoNoise)?;
         let interval = first.interval;
         if let Some(other) = sources.iter().find(|s| s.interval != interval) {

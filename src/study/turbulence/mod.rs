@@ -40,6 +40,7 @@ use crate::machine::bookkeeping;
 use crate::machine::compiler::{self, Settings};
 use crate::machine::engine::{self, RunRequest, Stop, Trace};
 use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 
 pub use exact::{Exact, ExactError, exact};
 
@@ -137,7 +138,7 @@ pub struct Running {
 #[derive(Debug, Clone)]
 pub struct Turbulence {
     /// The compiled board with the first run's seeds.
-    pub program: Program,
+    pub program: Compiled,
     /// Each run's length, macsecs.
     pub duration: f64,
     /// Start of the averaging, macsecs (on the recording grid).
@@ -181,7 +182,7 @@ pub fn text(t: &Turbulence, gust: Option<&GustReference>) -> String {
             let _ = writeln!(text, $($arg)*);
         }};
     }
-    line!("board     {}", t.program.title);
+    line!("board     {}", t.program.setup.title);
     line!(
         "runs      {} × {} macsecs from seed {}, averaged after {} macsecs ({} {} each)",
         t.runs,
@@ -244,12 +245,13 @@ pub fn text(t: &Turbulence, gust: Option<&GustReference>) -> String {
 /// board reseeded with `seed + k`).
 pub fn seeded(board: &LoadedBoard, seed: u64) -> LoadedBoard {
     let mut b = board.clone();
-    let noises = b.file.components.iter_mut().filter_map(|c| match c {
-        ComponentSpec::Noise(n) => Some(n),
-        _ => None,
-    });
-    for (j, n) in noises.enumerate() {
-        n.seed = seed.wrapping_add((j as u64) << 32);
+    let seeds = b
+        .file
+        .components
+        .iter_mut()
+        .filter_map(ComponentSpec::noise_seed);
+    for (j, s) in seeds.enumerate() {
+        *s = seed.wrapping_add((j as u64) << 32);
     }
     b
 }
@@ -270,19 +272,19 @@ pub fn run(
     }
     let first = seeded(board, request.seed);
     let program = compiler::compile(&first, settings)?;
-    if exact::noise_sources(&first.file, &program).is_empty() {
+    if exact::noise_sources(&program).is_empty() {
         return bad(format!(
             "`{}` has no noise generator: there is no turbulence to average",
-            program.title
+            program.setup.title
         ));
     }
     if program.meters.is_empty() {
         return bad(format!(
             "`{}` has no meters: nothing to average",
-            program.title
+            program.setup.title
         ));
     }
-    let ex = exact(&first.file, &program);
+    let ex = exact(&program);
     let h = program.defaults.step;
     let d = request.duration;
     if !(d.is_finite() && d > 0.0) {
@@ -577,7 +579,10 @@ pub fn gust_reference(
     let lin = LinearModel::extract(&p).map_err(|e| TurbulenceError::Request(e.to_string()))?;
     let fm = FrequencyModel::new(&p, &lin).map_err(|e| TurbulenceError::Request(e.to_string()))?;
     let exact = exact_physical(&p, &lin).ok_or_else(|| {
-        TurbulenceError::Request(format!("`{}` is unstable: no mean square exists", p.title))
+        TurbulenceError::Request(format!(
+            "`{}` is unstable: no mean square exists",
+            p.setup.title
+        ))
     })?;
     let r = engine::run_with(&p, &RunRequest::unrecorded(&p));
     let readings = bookkeeping::readings(&p, &r.meters);
@@ -600,7 +605,7 @@ pub fn gust_reference(
         })
         .collect();
     Ok(GustReference {
-        title: p.title,
+        title: p.setup.title,
         meters,
     })
 }

@@ -21,7 +21,7 @@ pub fn strip_chart(t: &Turbulence) -> Chart {
             t.duration
         ),
     );
-    chart.title = format!("{}: strip chart", t.program.title);
+    chart.title = format!("{}: strip chart", t.program.setup.title);
     chart
 }
 
@@ -126,7 +126,7 @@ pub fn convergence_chart(t: &Turbulence) -> Chart {
         })
         .collect();
     Chart {
-        title: format!("{}: running mean square", t.program.title),
+        title: format!("{}: running mean square", t.program.setup.title),
         subtitle: format!(
             "{} runs of {:.0} macsecs from seed {}, averaged after a warm-up of {:.1} macsecs",
             t.runs, t.duration, t.seed, t.warm_up
