@@ -15,6 +15,13 @@
 //! - [`console`]: the operator's session behind the console.
 //!
 //! [`output`] writes files atomically; it uses nothing of the crate.
+//!
+//! No `unsafe` outside `machine/engine/kernel.rs` (the compiler refuses
+//! it); the layer order, a library that prints nothing and component kinds
+//! told apart only in `machine/components/` are checked by the test
+//! `tests/anacomp/layers.rs`.
+
+#![deny(unsafe_code)]
 
 pub mod analysis;
 pub mod console;

@@ -20,6 +20,7 @@ mod gusts;
 mod helpers;
 mod imperfections;
 mod json;
+mod layers;
 mod linear;
 mod multiplier;
 mod numeric_inputs;

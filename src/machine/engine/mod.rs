@@ -26,6 +26,8 @@
 //! fewer points rather than more memory.
 
 pub mod folded;
+// Every `unsafe` of the crate (the AVX2 build of the hot loop).
+#[allow(unsafe_code)]
 pub mod kernel;
 pub mod stage_wise;
 
