@@ -19,13 +19,14 @@ fn main() -> Result<(), String> {
     let t = Instant::now();
     let study = gusts::study(&dir, &gusts::rae_lengths()).map_err(|e| e.to_string())?;
     let seconds = t.elapsed().as_secs_f64();
-    print!("{}", gusts::table(&study));
+    print!("{}", anacomp::present::gusts::table(&study));
     println!(
         "{} board runs in {seconds:.2} s on {} threads",
         anacomp::machine::engine::runs_so_far(),
         rayon::current_num_threads()
     );
-    let bytes = render::render_png(&gusts::chart(&study)).map_err(|e| e.to_string())?;
+    let bytes =
+        render::render_png(&anacomp::present::gusts::chart(&study)).map_err(|e| e.to_string())?;
     output::write_atomic(Path::new(&png), &bytes).map_err(|e| e.to_string())?;
     println!("wrote {}", Path::new(&png).display());
     Ok(())

@@ -20,8 +20,9 @@ use std::time::Instant;
 use anacomp::machine::board::{self, LoadedSheet};
 use anacomp::machine::compiler::Settings;
 use anacomp::present::render;
+use anacomp::present::turbulence as plots;
 use anacomp::study::sig;
-use anacomp::study::turbulence::{self, Request, plots};
+use anacomp::study::turbulence::{self, Request};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

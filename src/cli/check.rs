@@ -10,6 +10,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use anacomp::analysis::check;
+use anacomp::present::check as check_view;
 
 use super::args::{PanelArgs, parse_tolerance};
 use super::common::{
@@ -64,14 +65,14 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
             super::json::check(&args.board, &p, &result, args.tolerance)
         );
     } else {
-        out_raw!("{}", check::text(&p, &result, args.tolerance));
+        out_raw!("{}", check_view::text(&p, &result, args.tolerance));
     }
     if !args.no_plot {
         let stem = args
             .board
             .file_stem()
             .map_or("board".into(), |s| s.to_string_lossy().into_owned());
-        for (suffix, chart) in check::charts(&p, &result) {
+        for (suffix, chart) in check_view::charts(&p, &result) {
             write_png(&args.out, &format!("{stem}_{suffix}"), &chart, args.json)?;
         }
     }

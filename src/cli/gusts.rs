@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
+use anacomp::present::gusts as view;
 use anacomp::study::gusts;
 
 use super::common::{check_out, out_raw, write_png};
@@ -29,7 +30,7 @@ pub fn gusts(args: &GustsArgs) -> Result<ExitCode> {
     let bar = spinner("ramp-gust runs");
     let study = gusts::study(&args.boards, &gusts::rae_lengths())?;
     bar.finish_and_clear();
-    out_raw!("{}", gusts::table(&study));
-    write_png(&args.out, "gusts", &gusts::chart(&study), false)?;
+    out_raw!("{}", view::table(&study));
+    write_png(&args.out, "gusts", &view::chart(&study), false)?;
     Ok(ExitCode::SUCCESS)
 }

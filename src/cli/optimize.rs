@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::study::optimize;
+use anacomp::present::optimize as view;
 use anacomp::study::{Objective, Ranges, Study};
 
 use super::common::{EXIT_RUN, UsageError, compile, default_source, load, out, out_raw};
@@ -76,10 +76,10 @@ pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
             "  chosen by {from}; --objective NAME for another of: {}",
             names.join(", ")
         );
-        out!("search ranges: {}\n", optimize::ranges_text(&ranges));
-        out_raw!("{}", optimize::procedure_text(&opt));
+        out!("search ranges: {}\n", view::ranges_text(&ranges));
+        out_raw!("{}", view::procedure_text(&opt));
         out!();
-        out_raw!("{}", optimize::result_text(&opt));
+        out_raw!("{}", view::result_text(&opt));
     }
     if opt.procedure_best.is_none() {
         eprintln!(

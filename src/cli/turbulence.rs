@@ -1,7 +1,7 @@
 //! `anacomp turbulence BOARD`: many long random-turbulence runs of a
 //! noise-driven board ([`anacomp::study::turbulence::run`]), the table of mean
 //! squares with their intervals beside the exact and the paired
-//! exponential-gust values ([`anacomp::study::turbulence::text`]), and the strip
+//! exponential-gust values ([`anacomp::present::turbulence::text`]), and the strip
 //! and convergence charts.
 
 use std::path::PathBuf;
@@ -11,6 +11,7 @@ use anyhow::Result;
 use clap::Args;
 
 use anacomp::machine::board;
+use anacomp::present::turbulence as view;
 use anacomp::study::turbulence::{self, TurbulenceError};
 
 use super::args::{SettingArgs, parse_macsecs, parse_runs};
@@ -75,10 +76,10 @@ pub fn turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
         };
         turbulence::gust_reference(&gb, &settings(gs.as_ref(), &[], &set.set, None)).ok()
     });
-    out_raw!("{}", turbulence::text(&t, gust.as_ref()));
+    out_raw!("{}", view::text(&t, gust.as_ref()));
     for (suffix, chart) in [
-        ("strip", turbulence::plots::strip_chart(&t)),
-        ("convergence", turbulence::plots::convergence_chart(&t)),
+        ("strip", view::strip_chart(&t)),
+        ("convergence", view::convergence_chart(&t)),
     ] {
         write_png(&args.out, &format!("{stem}_{suffix}"), &chart, false)?;
     }

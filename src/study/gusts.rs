@@ -32,7 +32,6 @@
 //! Per unit gust velocity: each peak over `V · α_g`, with `α_g` the held
 //! gust angle as the board's recorder saw it.
 
-use std::fmt::Write;
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -42,8 +41,7 @@ use crate::machine::compiler::{self, Settings};
 use crate::machine::diagnostics::{Problem, Problems};
 use crate::machine::engine::{self, RunRequest, Stop};
 use crate::machine::program::{OptionsError, Program};
-use crate::present::render::{Chart, Panel, Series, Style};
-use crate::study::{sets_of, sig};
+use crate::study::sets_of;
 
 /// Feet per second in one mile per hour.
 pub const MPH: f64 = 5280.0 / 3600.0;
@@ -514,122 +512,4 @@ pub fn study(patchboards: &Path, lengths_ft: &[f64]) -> Result<GustStudy, GustEr
     Ok(GustStudy {
         conditions: vec![c?, l?],
     })
-}
-
-/// `unit per ft/s`.
-fn per_gust_unit(unit: &str) -> String {
-    format!("{unit} per ft/s")
-}
-
-/// `K = (k1, k2, k3, k4)` for a legend.
-fn gains_label(k: &[f64; 4]) -> String {
-    if k.iter().all(|&g| g == 0.0) {
-        return "K = 0".into();
-    }
-    let parts: Vec<String> = k.iter().map(|g| format!("{g}")).collect();
-    format!("K = ({})", parts.join(", "))
-}
-
-/// The chart of the RAE paper's Fig. 8 kind: peak |n|, |q|, |η| per unit
-/// gust velocity against ramp length, one panel per quantity and flight
-/// condition, the K = 0 and best-gain curves on each.
-pub fn chart(s: &GustStudy) -> Chart {
-    let names = ["|n|", "|q|", "|η|"];
-    let mut panels = Vec::new();
-    for (i, name) in names.iter().enumerate() {
-        for c in &s.conditions {
-            panels.push(Panel {
-                y_label: format!("{}: peak {name} ({})", c.name, per_gust_unit(&c.units[i])),
-                series: [("", &c.unalleviated), ("best, ", &c.best)]
-                    .map(|(what, curve)| Series {
-                        label: format!("{what}{}", gains_label(&curve.gains)),
-                        xs: curve.points.iter().map(|p| p.length_ft).collect(),
-                        ys: curve.points.iter().map(|p| p.per_gust[i]).collect(),
-                        style: Style::LineDots,
-                    })
-                    .into(),
-                limits: vec![],
-                ..Panel::default()
-            });
-        }
-    }
-    let shortest: Vec<String> = s
-        .conditions
-        .iter()
-        .map(|c| format!("{} {:.2} ft", c.name, c.shortest_ft))
-        .collect();
-    Chart {
-        title: "Response to discrete ramp gusts (cf. RAE Fig. 8): peak per unit gust velocity"
-            .into(),
-        subtitle: format!(
-            "airplane_ramp.ron, cruise and landing sheets; the 0-ft ramp (a step) is made as the shortest ramp ({})",
-            shortest.join(", ")
-        ),
-        x_label: "ramp length (ft)".into(),
-        panels,
-        ..Chart::default()
-    }
-}
-
-/// The study as Markdown tables, one per condition: each ramp length's
-/// peaks per unit gust velocity at K = 0 and the best gains, and the
-/// reduction of the peak load factor by the best gains.
-pub fn table(s: &GustStudy) -> String {
-    let mut out = String::new();
-    for c in &s.conditions {
-        let u = &c.units;
-        let _ = writeln!(
-            out,
-            "{}: {:.2} ft/s, 1 airsec = {:.4} ft; peaks per ft/s of gust velocity; best {}; the 0-ft ramp is made as {:.2} ft; a negative reduction is a rise\n",
-            c.name,
-            c.speed,
-            c.ft_per_airsec,
-            gains_label(&c.best.gains),
-            c.shortest_ft
-        );
-        let _ = writeln!(
-            out,
-            "| ramp (ft) | ramp (airsec) | n, K = 0 ({0}) | n, best ({0}) | n reduced by, % | q, K = 0 ({1}) | q, best ({1}) | η, K = 0 ({2}) | η, best ({2}) |",
-            per_gust_unit(&u[0]),
-            per_gust_unit(&u[1]),
-            per_gust_unit(&u[2]),
-        );
-        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|");
-        for ((z, b), a) in c
-            .unalleviated
-            .points
-            .iter()
-            .zip(&c.best.points)
-            .zip(c.alleviation())
-        {
-            let _ = writeln!(
-                out,
-                "| {} | {:.2} | {} | {} | {} | {} | {} | {} | {} |",
-                z.length_ft,
-                z.ramp,
-                sig(z.per_gust[0]),
-                sig(b.per_gust[0]),
-                a[0].map_or("—".into(), |v| format!("{v:.1}")),
-                sig(z.per_gust[1]),
-                sig(b.per_gust[1]),
-                sig(z.per_gust[2]),
-                sig(b.per_gust[2]),
-            );
-        }
-        let overloads: Vec<&str> = [&c.unalleviated, &c.best]
-            .iter()
-            .flat_map(|curve| curve.points.iter())
-            .flat_map(|p| p.overloads.iter().map(String::as_str))
-            .collect();
-        let _ = writeln!(
-            out,
-            "\n{}\n",
-            if overloads.is_empty() {
-                "Nothing overloaded.".to_string()
-            } else {
-                format!("Overloaded: {}.", overloads.join(", "))
-            }
-        );
-    }
-    out
 }

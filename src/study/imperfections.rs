@@ -6,7 +6,8 @@
 //!
 //! Every reading is taken when the ideal machine's meters settle (the
 //! operator reads the meters then; a drifting machine never settles by the
-//! settle rule).
+//! settle rule). The report's section on it is built in
+//! paper/report/imperfections.rs.
 
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::bookkeeping;
@@ -218,54 +219,4 @@ impl Study {
             .filter_map(|r| Some((r.knob, r.values[3]? - ideal)))
             .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
     }
-}
-
-/// The report section: one table per flight condition, each row a knob
-/// alone (and all together), and the conclusion drawn from the numbers.
-pub fn section(studies: &[Study]) -> String {
-    use std::fmt::Write;
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "Each imperfection of `--machine 1960` switched on alone at its typical size \
-         (`src/machine/profile.rs` gives the sizes and their sources), read when the ideal \
-         machine's meters settle. R is the sheet's first criterion on the machine \
-         readings; the reduction is 1 − R(best)/R(K = 0).\n"
-    );
-    let cell = |v: Option<f64>| v.map_or("no reading".to_string(), crate::study::sig);
-    for st in studies {
-        let gains: Vec<String> = st.best.iter().map(|g| crate::study::sig(*g)).collect();
-        let _ = writeln!(
-            s,
-            "**{}**, best gains K = ({})\n",
-            st.condition,
-            gains.join(", ")
-        );
-        let _ = writeln!(s, "| imperfection | {} |", QUANTITIES.join(" | "));
-        let _ = writeln!(s, "|---|{}", "---|".repeat(QUANTITIES.len()));
-        let _ = writeln!(s, "| none (ideal) | {} |", st.ideal.map(cell).join(" | "));
-        for r in &st.rows {
-            let _ = writeln!(s, "| {} | {} |", r.knob, r.values.map(cell).join(" | "));
-        }
-        if let (Some((knob, moved)), Some(ideal)) = (st.largest_on_reduction(), st.ideal[3]) {
-            let all = st
-                .rows
-                .iter()
-                .find(|r| r.knob == "all of them")
-                .and_then(|r| r.values[3]);
-            let _ = writeln!(
-                s,
-                "\nThe largest single effect on the reduction is the {knob}: {} percentage points \
-                 (from {} % to {} %){}.\n",
-                crate::study::sig(moved),
-                crate::study::sig(ideal),
-                crate::study::sig(ideal + moved),
-                all.map_or(String::new(), |a| format!(
-                    "; all the imperfections together give {} %",
-                    crate::study::sig(a)
-                ))
-            );
-        }
-    }
-    s
 }

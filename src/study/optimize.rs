@@ -2,8 +2,8 @@
 //! the paper's seven-step procedure (McClean Sec. 3.3) from each gain in
 //! turn, then Nelder–Mead from the procedure's best, minimising a named
 //! [`Objective`] among valid settings; its typed result ([`Optimization`]),
-//! with every optimum that sits on a search bound flagged; and the texts
-//! both print.
+//! with every optimum that sits on a search bound flagged. The texts both
+//! print are made by the presentation layer (present/optimize.rs).
 //!
 //! Cost: every evaluation is a board run. One gain's search is a grid of
 //! [`GRID_INTERVALS`]` + 1` points run in parallel, then Brent's method
@@ -15,14 +15,13 @@
 //! answers a setting it has run before from a cache.
 
 use std::collections::HashMap;
-use std::fmt::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 use rayon::prelude::*;
 
 use crate::analysis::minimize;
-use crate::study::{GAINS, Objective, Ranges, Study, sig};
+use crate::study::{Objective, Ranges, Study};
 
 /// Intervals of the coarse grid each gain's search starts from.
 pub const GRID_INTERVALS: usize = 8;
@@ -81,38 +80,6 @@ impl Optimum {
     /// Whether any gain sits on a bound.
     pub fn on_a_bound(&self) -> bool {
         self.bounds.iter().any(Option::is_some)
-    }
-
-    /// `K1 = 0.7585, K2 = 1.200 (at the upper bound of the search range), …`.
-    pub fn gains_text(&self) -> String {
-        (0..4)
-            .map(|g| gain_text(g, self.k[g], self.bounds[g], true))
-            .collect::<Vec<_>>()
-            .join(", ")
-    }
-
-    /// One note per gain on a bound: `K4 = 0 (at the lower bound of the
-    /// search range)`.
-    pub fn bound_notes(&self) -> Vec<String> {
-        (0..4)
-            .filter(|&g| self.bounds[g].is_some())
-            .map(|g| gain_text(g, self.k[g], self.bounds[g], true))
-            .collect()
-    }
-}
-
-/// `K2 = 1.200`, with its bound: in full (`(at the upper bound of the
-/// search range)`) or short (`(upper bound)`).
-fn gain_text(g: usize, x: f64, bound: Option<Bound>, full: bool) -> String {
-    match bound {
-        None => format!("{} = {}", GAINS[g], sig(x)),
-        Some(b) if full => format!(
-            "{} = {} (at the {} bound of the search range)",
-            GAINS[g],
-            sig(x),
-            b.word()
-        ),
-        Some(b) => format!("{} = {} ({} bound)", GAINS[g], sig(x), b.word()),
     }
 }
 
@@ -196,7 +163,8 @@ pub struct Optimization {
 impl Optimization {
     /// How far `value` is below the objective at K = 0, in per cent.
     pub fn reduction(&self, value: f64) -> Option<f64> {
-        crate::present::finite(100.0 * (1.0 - value / self.at_zero?))
+        let r = 100.0 * (1.0 - value / self.at_zero?);
+        r.is_finite().then_some(r)
     }
 }
 
@@ -439,252 +407,4 @@ impl Study<'_> {
             repeats: ev.repeats.load(Ordering::Relaxed),
         }
     }
-}
-
-/// `K1 ∈ [-0.06000, 1.000], K2 ∈ […], …`.
-pub fn ranges_text(ranges: &Ranges) -> String {
-    GAINS
-        .iter()
-        .zip(ranges.0)
-        .map(|(g, (a, b))| format!("{g} ∈ [{}, {}]", sig(a), sig(b)))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// The seven-step procedure from each gain as text, one block per start
-/// and one line per step, naming the objective in every value and marking
-/// a gain on a bound of its search range: what `anacomp optimize` and the
-/// report both print.
-pub fn procedure_text(opt: &Optimization) -> String {
-    let name = opt.objective.name();
-    let ranges = &opt.ranges;
-    let short = |g: usize, x: f64| gain_text(g, x, ranges.bound(g, x), false);
-    let list = |gains: &[(usize, f64)]| -> String {
-        if gains.is_empty() {
-            "the others zero".into()
-        } else {
-            gains
-                .iter()
-                .map(|&(g, x)| short(g, x))
-                .collect::<Vec<_>>()
-                .join(", ")
-        }
-    };
-    let mut s = String::new();
-    for p in &opt.procedures {
-        let _ = writeln!(
-            s,
-            "the paper's procedure (Sec. 3.3), minimising {name}, starting from {}:",
-            GAINS[p.start]
-        );
-        for step in &p.steps {
-            let _ = match step {
-                Step::Alone {
-                    gain,
-                    found: Some((x, f)),
-                } => writeln!(
-                    s,
-                    "  step 1: {} alone: optimum {}, {name} = {}",
-                    GAINS[*gain],
-                    short(*gain, *x),
-                    sig(*f)
-                ),
-                Step::Alone { gain, found: None } => {
-                    writeln!(s, "  step 1: no valid setting of {} alone", GAINS[*gain])
-                }
-                Step::Add {
-                    number,
-                    fixed,
-                    trials,
-                    chosen,
-                } => {
-                    let tried: Vec<String> = trials
-                        .iter()
-                        .map(|&(g, t)| match t {
-                            Some((x, f)) => match ranges.bound(g, x) {
-                                Some(b) => format!(
-                                    "{} = {} ({} bound; {name} = {})",
-                                    GAINS[g],
-                                    sig(x),
-                                    b.word(),
-                                    sig(f)
-                                ),
-                                None => format!("{} = {} ({name} = {})", GAINS[g], sig(x), sig(f)),
-                            },
-                            None => format!("{}: no valid setting", GAINS[g]),
-                        })
-                        .collect();
-                    match chosen {
-                        Some(g) => writeln!(
-                            s,
-                            "  step {number}: with {}: {}; set {}",
-                            list(fixed),
-                            tried.join(", "),
-                            GAINS[*g]
-                        ),
-                        None => writeln!(
-                            s,
-                            "  step {number}: with {}: {}; no valid setting of the remaining gains",
-                            list(fixed),
-                            tried.join(", ")
-                        ),
-                    }
-                }
-                Step::Readjust {
-                    number,
-                    gains,
-                    value,
-                } => writeln!(
-                    s,
-                    "  step {number}: readjusted: {}, {name} = {}",
-                    list(gains),
-                    sig(*value)
-                ),
-            };
-        }
-        let _ = match &p.result {
-            Some(o) => writeln!(s, "  result: {}; {name} = {}", o.gains_text(), sig(o.value)),
-            None => writeln!(s, "  result: none"),
-        };
-    }
-    s
-}
-
-/// The optimisation's result as text: the objective and its definition,
-/// the value at K = 0, the procedure's best and Nelder–Mead's optimum with
-/// their reductions from K = 0, every gain on a bound flagged, and the
-/// settings evaluated.
-pub fn result_text(opt: &Optimization) -> String {
-    let name = opt.objective.name();
-    let mut s = String::new();
-    let at_zero = opt.at_zero.map_or_else(
-        || {
-            format!(
-                "{} (K = 0 is unstable, overloaded or does not settle)",
-                crate::present::NO_READING
-            )
-        },
-        sig,
-    );
-    let _ = writeln!(s, "at K = 0: {name} = {at_zero}");
-    let line = |label: &str, o: &Optimum| {
-        let reduction = opt
-            .reduction(o.value)
-            .map_or(String::new(), |r| format!(", {r:.1} % below K = 0"));
-        format!(
-            "{label}: {}; {name} = {}{reduction}",
-            o.gains_text(),
-            sig(o.value)
-        )
-    };
-    match &opt.procedure_best {
-        Some(o) => {
-            let _ = writeln!(s, "{}", line("the procedure's best", o));
-        }
-        None => {
-            let _ = writeln!(
-                s,
-                "the procedure found no valid setting in the search ranges"
-            );
-        }
-    }
-    if let Some(n) = &opt.nelder_mead {
-        let _ = writeln!(
-            s,
-            "{}",
-            line(
-                &format!(
-                    "Nelder–Mead ({} evaluations from the procedure's best)",
-                    n.evals
-                ),
-                &n.optimum
-            )
-        );
-    }
-    let _ = writeln!(
-        s,
-        "(unstable, overloaded or unpatchable settings count as +∞; {} settings evaluated, {} repeated ones answered from the cache)",
-        opt.evaluated, opt.repeats
-    );
-    s
-}
-
-/// The report's optimisation section (Markdown): what is minimised, the
-/// search ranges, the procedure text, a table of `others` (label, gains,
-/// objective there), the procedure's best and Nelder–Mead with their
-/// reductions from K = 0, and the gains on a bound.
-pub fn report_section(opt: &Optimization, others: &[(&str, [f64; 4], Option<f64>)]) -> String {
-    let name = opt.objective.name();
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "### Optimisation\n\nMinimised: {}. The paper's seven-step procedure (Sec. 3.3), started from each gain in turn, then Nelder–Mead over K1–K4 from the procedure's best (unstable, overloaded or unpatchable settings count as +∞). Search ranges: {}.\n",
-        opt.objective.definition(),
-        ranges_text(&opt.ranges)
-    );
-    let _ = writeln!(md, "```\n{}```\n", procedure_text(opt));
-    let _ = writeln!(
-        md,
-        "| | K1 | K2 | K3 | K4 | {name} | reduction from K = 0 |\n|---|---|---|---|---|---|---|"
-    );
-    let mut rows: Vec<(String, [f64; 4], Option<f64>)> = others
-        .iter()
-        .map(|(label, k, f)| (label.to_string(), *k, *f))
-        .collect();
-    let mut notes = Vec::new();
-    if let Some(o) = &opt.procedure_best {
-        rows.push(("the procedure, on the emulator".into(), o.k, Some(o.value)));
-        if o.on_a_bound() {
-            notes.push(format!(
-                "the procedure's best: {}",
-                o.bound_notes().join(", ")
-            ));
-        }
-    }
-    if let Some(n) = &opt.nelder_mead {
-        rows.push((
-            format!("Nelder–Mead ({} evaluations)", n.evals),
-            n.optimum.k,
-            Some(n.optimum.value),
-        ));
-        if n.optimum.on_a_bound() {
-            notes.push(format!(
-                "Nelder–Mead: {}",
-                n.optimum.bound_notes().join(", ")
-            ));
-        }
-    }
-    for (label, k, f) in &rows {
-        let cells: Vec<String> = (0..4)
-            .map(|g| match opt.ranges.bound(g, k[g]) {
-                Some(b) => format!("{} ({} bound)", sig(k[g]), b.word()),
-                None => sig(k[g]),
-            })
-            .collect();
-        let _ = writeln!(
-            md,
-            "| {label} | {} | {} | {} | {} | {} | {} |",
-            cells[0],
-            cells[1],
-            cells[2],
-            cells[3],
-            f.map_or("—".into(), sig),
-            f.and_then(|f| opt.reduction(f))
-                .map_or("—".into(), |r| format!("{r:.1} %"))
-        );
-    }
-    let _ = writeln!(md);
-    if !notes.is_empty() {
-        let _ = writeln!(
-            md,
-            "On a bound of the search range: {}.\n",
-            notes.join("; ")
-        );
-    }
-    let _ = writeln!(
-        md,
-        "({} settings evaluated; {} repeated ones answered from a cache.)\n",
-        opt.evaluated, opt.repeats
-    );
-    md
 }

@@ -287,7 +287,7 @@ fn no_amplifier_overloads_for_ramps_of_0_to_300_ft() {
         }
     }
     // The chart renders: six panels (three quantities, two conditions).
-    let chart = gusts::chart(&s);
+    let chart = anacomp::present::gusts::chart(&s);
     assert_eq!(chart.panels.len(), 6);
     let png = anacomp::present::render::render_png(&chart).unwrap();
     assert_eq!(&png[1..4], b"PNG");

@@ -8,7 +8,9 @@ use std::path::Path;
 use std::process::Command;
 
 use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
-use anacomp::study::optimize::{self, Bound};
+use anacomp::paper::report::optimisation;
+use anacomp::present::optimize;
+use anacomp::study::optimize::Bound;
 use anacomp::study::{Objective, ObjectiveError, Ranges, Study, sets_of};
 
 use crate::helpers::root;
@@ -246,7 +248,7 @@ fn an_optimum_beyond_its_search_range_is_flagged_at_the_bound() {
         text.contains("K4 = 0.6000 (at the lower bound of the search range)"),
         "{text}"
     );
-    let section = optimize::report_section(&opt, &[]);
+    let section = optimisation::section(&opt, &[]);
     assert!(section.contains("0.6000 (lower bound)"), "{section}");
     assert!(
         section.contains("K4 = 0.6000 (at the lower bound of the search range)"),

@@ -11,7 +11,8 @@ use anacomp::analysis::spectrum::Spectrum;
 use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::machine::compiler::{self, Settings};
 use anacomp::present::render;
-use anacomp::study::turbulence::{self, Request, TurbulenceError, plots, student_t_quantile};
+use anacomp::present::turbulence as plots;
+use anacomp::study::turbulence::{self, Request, TurbulenceError, student_t_quantile};
 
 use crate::exact::{CRUISE, Flight, LANDING, airplane_exact, second_order_integral_square};
 use crate::helpers::{assert_rel, load, root};

@@ -1,10 +1,84 @@
-//! What a turbulence study draws: a strip chart of one run, and the running
-//! mean square converging on the exact value inside its predicted 95 %
-//! band.
+//! A turbulence study ([`crate::study::turbulence`]) as the user reads it:
+//! the text `anacomp turbulence` prints, a strip chart of one run, and the
+//! running mean square converging on the exact value inside its predicted
+//! 95 % band.
 
-use super::Turbulence;
 use crate::present::plots::squared;
 use crate::present::render::{self, Chart, Panel, Series};
+use crate::study::turbulence::{GustReference, Turbulence};
+
+/// A study's results as the CLI prints them: the board, the runs, the
+/// paired exponential-gust board (if any), then per meter the mean square,
+/// its 95 % interval, the exact held value, the gust board's RK4 and exact
+/// integral squares and whether the exact value is inside the interval,
+/// and a note on the seeds.
+pub fn text(t: &Turbulence, gust: Option<&GustReference>) -> String {
+    use crate::present::{finite, reading, sig};
+    use std::fmt::Write as _;
+    let mut text = String::new();
+    // Writing to a `String` cannot fail.
+    macro_rules! line {
+        ($($arg:tt)*) => {{
+            let _ = writeln!(text, $($arg)*);
+        }};
+    }
+    line!("board     {}", t.program.title);
+    line!(
+        "runs      {} × {} macsecs from seed {}, averaged after {} macsecs ({} {} each)",
+        t.runs,
+        crate::present::exact(t.duration),
+        t.seed,
+        sig(t.warm_up, 4),
+        sig(t.averaged_problem_time(), 4),
+        t.program.time.problem_unit
+    );
+    match gust {
+        Some(g) => line!(
+            "gust      {} (exponential gust, by Etkin's theorem)",
+            g.title
+        ),
+        None => line!("gust      no exponential-gust board pairs with this one"),
+    }
+    line!(
+        "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}  exact held value",
+        "meter",
+        "mean square",
+        "95 % interval (Student t)",
+        "exact held",
+        "gust RK4",
+        "gust exact"
+    );
+    for (i, m) in t.meters.iter().enumerate() {
+        let interval = m.ci95.map_or("one run: none".to_string(), |(lo, hi)| {
+            format!("[{}, {}]", sig(lo, 5), sig(hi, 5))
+        });
+        let held = t.exact.as_ref().ok().map(|e| e.held[i]);
+        let g = gust.and_then(|g| g.meters.iter().find(|x| x.name == m.name));
+        let inside = match (m.ci95, held) {
+            (Some((lo, hi)), Some(x)) if (lo..=hi).contains(&x) => "inside the interval",
+            (Some(_), Some(_)) => "OUTSIDE the interval",
+            _ => "",
+        };
+        line!(
+            "{:<8} {:>12} {:>27} {:>12} {:>12} {:>12}  {inside}",
+            m.name,
+            sig(m.mean, 5),
+            interval,
+            reading(held),
+            reading(g.map(|g| g.rk4).and_then(finite)),
+            reading(g.map(|g| g.lyapunov))
+        );
+    }
+    if let Err(e) = &t.exact {
+        line!("exact     not available: {e}");
+    }
+    line!(
+        "          (seeds {}…{}; a 95 % interval misses the true value one time in twenty, and a rerun whose seeds overlap these repeats those runs)",
+        t.seed,
+        t.seed + t.runs as u64 - 1
+    );
+    text
+}
 
 /// The two-sided 95 % point of the normal distribution.
 const Z95: f64 = 1.959_963_984_540_054;

@@ -5,6 +5,9 @@
 //! search for the single machine setting that best explains the paper's
 //! numbers. Produces Markdown and charts; the CLI writes them.
 
+pub mod imperfections;
+pub mod optimisation;
+
 use std::fmt::Write;
 use std::path::Path;
 
@@ -21,11 +24,10 @@ use crate::machine::engine;
 use crate::paper;
 use crate::paper::forensics::{ForensicsError, section};
 use crate::present;
+use crate::present::check as check_view;
 use crate::present::plots;
 use crate::present::render::Chart;
 use crate::study::gusts::GustError;
-use crate::study::imperfections;
-use crate::study::optimize;
 use crate::study::turbulence::{self, TurbulenceError};
 use crate::study::{
     Evaluation, GAINS, Objective, Ranges, SearchError, Status, Study, StudyError, sets_of, sig,
@@ -403,7 +405,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
             "pots as shipped".into(),
         ),
     ));
-    for (suffix, chart) in check::charts(&p3, &c3) {
+    for (suffix, chart) in check_view::charts(&p3, &c3) {
         charts.push((format!("fig3_{suffix}"), chart));
     }
     let _ = writeln!(
@@ -635,7 +637,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
         let ranges = Ranges::from_sheet(cond.study.sheet)?;
         let opt = st.optimize(&ranges);
         let paper_best = *best_gains.last().map(|(_, k)| k).expect("pushed above");
-        md += &optimize::report_section(
+        md += &optimisation::section(
             &opt,
             &[("paper's best gains", paper_best, st.objective(&paper_best))],
         );
@@ -769,7 +771,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
     }
     if let Some((_, c)) = checks.get(1) {
         let p = cruise.study.program(&[])?;
-        for (suffix, chart) in check::charts(&p, c) {
+        for (suffix, chart) in check_view::charts(&p, c) {
             charts.push((format!("cruise_{suffix}"), chart));
         }
         let _ = writeln!(
@@ -840,7 +842,12 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
             .study
             .sheet
             .ok_or_else(|| ReportError::NoSheet(cond.title.to_string()))?;
-        studies.push(imperfections::study(cond.study.board, sheet, best, 1)?);
+        studies.push(crate::study::imperfections::study(
+            cond.study.board,
+            sheet,
+            best,
+            1,
+        )?);
     }
     let _ = writeln!(md, "{}", imperfections::section(&studies));
     clock.lap("imperfection study");
@@ -926,7 +933,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
         if board_file == "fig3_turbulence.ron" {
             charts.push((
                 "turbulence_fig3_convergence".into(),
-                turbulence::plots::convergence_chart(&t),
+                crate::present::turbulence::convergence_chart(&t),
             ));
         }
     }
@@ -944,8 +951,8 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
         "The RAE paper computes the peak responses to ramp gusts of 0–300 ft, the gust velocity rising linearly to a held maximum. `airplane_ramp.ron` patches that gust from a time base and a limiter in place of the exponential generator; each ramp length is one run, peaks per unit gust velocity.\n"
     );
     let gusts = crate::study::gusts::study(patchboards, &crate::study::gusts::rae_lengths())?;
-    let _ = writeln!(md, "{}", crate::study::gusts::table(&gusts));
-    charts.push(("gusts".into(), crate::study::gusts::chart(&gusts)));
+    let _ = writeln!(md, "{}", crate::present::gusts::table(&gusts));
+    charts.push(("gusts".into(), crate::present::gusts::chart(&gusts)));
     let _ = writeln!(
         md,
         "![Response to discrete ramp gusts: peak per unit gust velocity against ramp length](gusts.png)\n"
