@@ -9,7 +9,6 @@ use crate::analysis::spectrum::Spectrum;
 use crate::machine::bookkeeping;
 use crate::machine::engine::{self, Run};
 use crate::machine::program::Program;
-use crate::machine::setup::Compiled;
 
 /// One meter checked three ways, plus what the spectra beyond the paper give.
 #[derive(Debug, Clone)]

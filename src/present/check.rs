@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use crate::analysis::check::{CheckResult, MeterCheck};
 use crate::analysis::spectrum::Spectrum;
-use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 use crate::present::plots::curves;
 use crate::present::render::Chart;
 use crate::present::{self, NO_READING, finite, labelled, sig};
@@ -35,11 +35,11 @@ fn signed(v: f64) -> String {
 }
 
 /// The check as text for the terminal.
-pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
+pub fn text(p: &Compiled, r: &CheckResult, tolerance: f64) -> String {
     let mut s = String::new();
     let time = p.time.problem_unit.as_str();
     let unit = &p.time.problem_unit;
-    let _ = writeln!(s, "board     {}", p.title);
+    let _ = writeln!(s, "board     {}", p.setup.title);
     let _ = writeln!(s, "modes     (per {unit}; least stable first)");
     for m in &r.modes {
         let _ = writeln!(
@@ -151,7 +151,7 @@ pub fn text(p: &Program, r: &CheckResult, tolerance: f64) -> String {
 }
 
 /// The plots: input spectra and `|G|²Φ` (Figs. 4, 5), and the responses.
-pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
+pub fn charts(p: &Compiled, r: &CheckResult) -> Vec<(String, Chart)> {
     let Some(f) = &r.frequency else { return vec![] };
     let unit = p.time.problem_unit.as_str();
     // Angular frequency in rad per problem-time unit; densities per it.
@@ -218,7 +218,7 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
         ));
     }
     let mut spectrum = curves(
-        format!("{}: spectra (one-sided)", p.title),
+        format!("{}: spectra (one-sided)", p.setup.title),
         "input spectra and response spectra |G(iω)|²Φ(ω); area = mean square; log-log axes".into(),
         format!("{}, log scale", labelled("ω", &omega)),
         panels,
@@ -253,7 +253,7 @@ pub fn charts(p: &Program, r: &CheckResult) -> Vec<(String, Chart)> {
         ));
     }
     let response = curves(
-        format!("{}: response to the board's input", p.title),
+        format!("{}: response to the board's input", p.setup.title),
         "RK4 trace against Duhamel's integral; unit-step response from the transfer function"
             .into(),
         labelled("problem time", unit),

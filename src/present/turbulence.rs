@@ -22,7 +22,7 @@ pub fn text(t: &Turbulence, gust: Option<&GustReference>) -> String {
             let _ = writeln!(text, $($arg)*);
         }};
     }
-    line!("board     {}", t.program.title);
+    line!("board     {}", t.program.setup.title);
     line!(
         "runs      {} × {} macsecs from seed {}, averaged after {} macsecs ({} {} each)",
         t.runs,
