@@ -10,6 +10,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use anacomp::analysis::check;
+use anacomp::present::json;
 
 use super::args::{PanelArgs, parse_tolerance};
 use super::common::{
@@ -61,7 +62,7 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            super::json::check(&args.board, &p, &result, args.tolerance)
+            serde_json::to_string(&json::check(&args.board, &p, &result, args.tolerance))?
         );
     } else {
         out_raw!("{}", check::text(&p, &result, args.tolerance));

@@ -1,12 +1,13 @@
 //! The commands of the binary, one file each: the argument struct and the
 //! body of `run`, `show`, `sweep`, `transient`, `optimize`, `check`,
 //! `reproduce`, `turbulence`, `gusts`, `console` and `scale`; `run
-//! --watch` in `watch`, `run`'s output names and `--compare` in `compare`,
-//! the `--json` objects in `json`. Shared: `args` (argument groups and
+//! --watch` in `watch`, `run`'s output names and `--compare` in `compare`.
+//! Shared: `args` (argument groups and
 //! value parsers), `common` (exit codes, `UsageError`, the `out!` macros,
 //! loading, compiling, output checks, `write_png`) and `progress` (the
 //! spinner and bar). Results are formatted by the library
-//! ([`anacomp::present::readout`], [`anacomp::present::record`], the study modules); these
+//! ([`anacomp::present::readout`], [`anacomp::present::record`], the study modules), the
+//! `--json` views by [`anacomp::present::json`] (the commands serialise them); these
 //! files only parse, call and print.
 
 pub mod args;
@@ -17,7 +18,6 @@ pub mod check;
 pub mod compare;
 pub mod console;
 pub mod gusts;
-pub mod json;
 pub mod optimize;
 pub mod reproduce;
 pub mod run;

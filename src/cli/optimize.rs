@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
+use anacomp::present::json;
 use anacomp::study::optimize;
 use anacomp::study::{Objective, Ranges, Study};
 
@@ -67,7 +68,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            super::json::optimize(&args.board, &args.pots, &p, &opt, from)
+            serde_json::to_string(&json::optimize(&args.board, &args.pots, &p, &opt, from))?
         );
     } else {
         let names = p.setup.objective_names(&p.meters);

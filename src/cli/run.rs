@@ -16,10 +16,10 @@ use anacomp::machine::engine::{self, RunRequest, Stop};
 use anacomp::machine::profile::Profile;
 use anacomp::machine::setup::Compiled;
 use anacomp::output;
-use anacomp::present::readout;
 use anacomp::present::record::{self, Record, complete};
 use anacomp::present::render;
 use anacomp::present::{self, exact};
+use anacomp::present::{json, readout};
 
 use super::args::{PanelArgs, TimeAxisArg, parse_macsecs};
 use super::common::{EXIT_RUN, check_out, compile, compile_panel, load, out, out_raw, usage};
@@ -145,7 +145,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            super::json::run(&program, &args.board, &run, &readings, valid)
+            serde_json::to_string(&json::run(&program, &args.board, &run, &readings, valid))?
         );
     } else {
         out_raw!(

@@ -11,9 +11,9 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use anacomp::output;
-use anacomp::present::plots;
 use anacomp::present::readout::{self, fixed_text};
 use anacomp::present::record;
+use anacomp::present::{json, plots};
 use anacomp::study::{self, Objective, Study};
 
 use super::args::SettingArgs;
@@ -73,18 +73,20 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            super::json::sweep(
-                &args.board,
-                args.setting.pots.as_deref(),
-                &p,
-                name,
-                &unit_of(&p, name),
-                &base,
+            serde_json::to_string(&json::sweep(
+                &json::SweepSource {
+                    board: &args.board,
+                    sheet: args.setting.pots.as_deref(),
+                    program: &p,
+                    name,
+                    unit: &unit_of(&p, name),
+                    fixed: &base,
+                },
                 &values,
                 &evals,
                 &st.objective,
                 default_source(&p)
-            )
+            ))?
         );
     } else {
         out_raw!("{}", readout::sweep_table(&p, name, &values, &evals));
