@@ -14,7 +14,9 @@
 //! time it stopped at. An empty `value` is "no reading" (a pot at 0 in the
 //! meter's chain, or a run whose physical values are invalid). Numbers are
 //! written exactly (the shortest text that reads back as the same number).
-//! A name or unit with a comma or a double quote is quoted as in RFC 4180.
+//! Every CSV here is written and read by [`crate::present::table`] (the
+//! `csv` crate): a name or unit with a comma or a double quote is quoted as
+//! in RFC 4180.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -24,7 +26,7 @@ use crate::machine::engine::{Run, Stop};
 use crate::machine::program::Program;
 use crate::machine::setup::Compiled;
 use crate::present::render::{Chart, Series};
-use crate::present::{self, exact, finite};
+use crate::present::{self, exact, finite, table};
 use crate::study::{Evaluation, Status};
 
 /// What the companion file of a trace CSV is called: `STEM.csv` →
@@ -289,22 +291,24 @@ impl Record {
 
     /// The readings CSV (format in the module doc).
     pub fn readings_csv(&self) -> String {
-        let mut out = String::from("kind,name,value,unit\n");
-        out += &format!(
-            "status,{},{},macsec\n",
-            self.outcome.word(),
-            exact(self.stopped_at)
-        );
-        for q in &self.quantities {
-            out += &format!(
-                "{},{},{},{}\n",
-                q.kind.word(),
-                quote(&q.name),
+        let head = [
+            ["kind", "name", "value", "unit"].map(String::from),
+            [
+                "status".into(),
+                self.outcome.word().into(),
+                exact(self.stopped_at),
+                "macsec".into(),
+            ],
+        ];
+        let rows = self.quantities.iter().map(|q| {
+            [
+                q.kind.word().to_string(),
+                q.name.clone(),
                 q.value.map_or(String::new(), exact),
-                quote(&q.unit)
-            );
-        }
-        out
+                q.unit.clone(),
+            ]
+        });
+        table::write(head.into_iter().chain(rows))
     }
 
     /// Reads a run written by `anacomp run --csv`: the trace CSV at `csv`
@@ -470,9 +474,9 @@ fn read_text(path: &Path) -> Result<String, RecordError> {
 /// `time_macsec,NAME_V,…`, then one row of numbers per sample (an empty or
 /// non-finite cell is a gap in the trace).
 pub fn parse_trace_csv(text: &str) -> Result<Traces, CsvError> {
-    let mut lines = text.lines().enumerate();
-    let header = lines.next().map_or("", |(_, l)| l);
-    let mut columns = header.split(',');
+    let mut lines = table::read(text).into_iter();
+    let header = lines.next().map_or(Vec::new(), |(_, cells)| cells);
+    let mut columns = header.iter().map(String::as_str);
     if columns.next() != Some("time_macsec") {
         return Err(CsvError::TraceHeader);
     }
@@ -488,14 +492,10 @@ pub fn parse_trace_csv(text: &str) -> Result<Traces, CsvError> {
         names,
         times: Vec::new(),
     };
-    for (i, line) in lines {
-        if line.is_empty() {
-            continue;
-        }
-        let cells: Vec<&str> = line.split(',').collect();
+    for (line, cells) in lines {
         if cells.len() != traces.names.len() + 1 {
             return Err(CsvError::Cells {
-                line: i + 1,
+                line,
                 cells: cells.len(),
                 header: traces.names.len() + 1,
             });
@@ -505,13 +505,13 @@ pub fn parse_trace_csv(text: &str) -> Result<Traces, CsvError> {
                 return Ok(f64::NAN);
             }
             c.parse::<f64>().map_err(|_| CsvError::NotNumber {
-                line: i + 1,
+                line,
                 cell: c.to_string(),
             })
         };
-        let t = number(cells[0])?;
+        let t = number(&cells[0])?;
         if !t.is_finite() {
-            return Err(CsvError::Time(i + 1));
+            return Err(CsvError::Time(line));
         }
         traces.times.push(t);
         for (column, cell) in traces.values.iter_mut().zip(&cells[1..]) {
@@ -524,15 +524,16 @@ pub fn parse_trace_csv(text: &str) -> Result<Traces, CsvError> {
 /// Parses a readings CSV (format in the module doc): the outcome, the time
 /// the run stopped at, and the quantities.
 pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), CsvError> {
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.is_empty());
-    if lines.next().map(|(_, l)| l) != Some("kind,name,value,unit") {
+    let mut lines = table::read(text).into_iter();
+    if lines.next().map(|(_, cells)| cells)
+        != Some(["kind", "name", "value", "unit"].map(String::from).to_vec())
+    {
         return Err(CsvError::ReadingsHeader);
     }
     let mut status = None;
     let mut quantities = Vec::new();
-    for (i, line) in lines {
-        let at = |fault| CsvError::Reading { line: i + 1, fault };
-        let cells = split_cells(line);
+    for (line, cells) in lines {
+        let at = |fault| CsvError::Reading { line, fault };
         let [kind, name, value, unit] = cells.iter().map(String::as_str).collect::<Vec<_>>()[..]
         else {
             return Err(at(RowFault::Cells(cells.len())));
@@ -568,36 +569,6 @@ pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), C
     }
     let (outcome, stopped_at) = status.ok_or(CsvError::NoStatus)?;
     Ok((outcome, stopped_at, quantities))
-}
-
-/// A CSV cell: as it is, or in double quotes (inner quotes doubled) if it
-/// holds a comma or a quote.
-fn quote(cell: &str) -> String {
-    if cell.contains([',', '"']) {
-        format!("\"{}\"", cell.replace('"', "\"\""))
-    } else {
-        cell.to_string()
-    }
-}
-
-/// The cells of one CSV line, undoing [`quote`].
-fn split_cells(line: &str) -> Vec<String> {
-    let mut cells = vec![String::new()];
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        let cell = cells.last_mut().expect("one cell at least");
-        match c {
-            '"' if quoted && chars.peek() == Some(&'"') => {
-                cell.push('"');
-                chars.next();
-            }
-            '"' => quoted = !quoted,
-            ',' if !quoted => cells.push(String::new()),
-            c => cell.push(c),
-        }
-    }
-    cells
 }
 
 /// One row of a comparison: a quantity in this run and in the other.
@@ -778,8 +749,7 @@ pub fn sweep_csv(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation])
         head.push(c.name.clone());
         head.push(format!("{}_physical", c.name));
     }
-    let mut csv = head.join(",") + "\n";
-    for (v, e) in values.iter().zip(evals) {
+    let rows = values.iter().zip(evals).map(|(v, e)| {
         // Numbers only for a valid point, and only finite ones.
         let ok = e.status == Status::Valid;
         let cell = |x: Option<&f64>| {
@@ -798,9 +768,9 @@ pub fn sweep_csv(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation])
             row.push(cell(c.map(|c| &c.machine)));
             row.push(cell(c.map(|c| &c.physical)));
         }
-        csv += &(row.join(",") + "\n");
-    }
-    csv
+        row
+    });
+    table::write(std::iter::once(head).chain(rows))
 }
 
 /// `DIVERGED at τ = … macsecs: X reached … V`, for the status of a run that

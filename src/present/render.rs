@@ -1219,20 +1219,17 @@ pub fn trace_chart(program: &Compiled, trace: &Trace, subtitle: String) -> Chart
     }
 }
 
-/// A CSV table: header row then one row per sample.
+/// A CSV table ([`crate::present::table`]): header row then one row per
+/// sample, a column shorter than the others left empty below its end.
 pub fn csv(header: &[String], columns: &[&[f64]]) -> String {
-    let mut out = header.join(",");
-    out.push('\n');
     let rows = columns.iter().map(|c| c.len()).max().unwrap_or(0);
-    for r in 0..rows {
-        let line: Vec<String> = columns
+    let samples = (0..rows).map(|r| {
+        columns
             .iter()
             .map(|c| c.get(r).map_or(String::new(), |v| format!("{v}")))
-            .collect();
-        out.push_str(&line.join(","));
-        out.push('\n');
-    }
-    out
+            .collect::<Vec<_>>()
+    });
+    crate::present::table::write(std::iter::once(header.to_vec()).chain(samples))
 }
 
 /// The recorder trace as CSV: `time_macsec` then one volts column per channel.

@@ -272,3 +272,58 @@ fn names_with_commas_and_quotes_survive_the_readings_csv() {
     );
     assert_eq!(bad.to_string(), "line 2: `x` is not a finite number");
 }
+
+#[test]
+fn a_component_named_with_a_comma_and_a_quote_gives_a_trace_csv_of_even_rows() {
+    // K = 0.1 · 100 V = 10 V into an integrator of gain 1: its output is
+    // −10 V per macsec of machine time, so −10·τ V at every sample.
+    let name = r#"N,"X""#;
+    let board = crate::helpers::small_board(
+        r#"Reference(name: "P100", polarity: Plus), Pot(name: "K"),
+           Integrator(name: "N,\"X\"", inputs: [1])"#,
+        r#"("P100", "K.in"), ("K", "N,\"X\".in1")"#,
+        r#""K": 0.1"#,
+        r#""N,\"X\"", "K""#,
+        0.5,
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("quoted.ron");
+    std::fs::write(&path, board).unwrap();
+    anacomp()
+        .args(["run", path.to_str().unwrap(), "--csv", "--no-plot", "--out"])
+        .arg(dir.path())
+        .assert()
+        .success();
+    let trace = dir.path().join("quoted.csv");
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_path(&trace)
+        .unwrap();
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    assert_eq!(
+        rows[0].iter().collect::<Vec<_>>(),
+        ["time_macsec", &format!("{name}_V"), "K_V"]
+    );
+    assert!(rows.len() > 10, "{} rows", rows.len());
+    for row in &rows {
+        assert_eq!(row.len(), 3, "{row:?}");
+    }
+    for row in &rows[1..] {
+        let t: f64 = row[0].parse().unwrap();
+        let x: f64 = row[1].parse().unwrap();
+        let k: f64 = row[2].parse().unwrap();
+        assert!((x + 10.0 * t).abs() < 1e-9, "τ = {t}: {x} V");
+        assert!((k - 10.0).abs() < 1e-12, "K = {k} V");
+    }
+    // `--compare` reads it back through the same reader.
+    let back = Record::load(&trace).unwrap();
+    let column = back.traces.names.iter().position(|n| n == name).unwrap();
+    let last = back.traces.times.len() - 1;
+    assert_rel(
+        back.traces.values[column][last],
+        -10.0 * back.traces.times[last],
+        1e-9,
+        "the last sample read back",
+    );
+}
