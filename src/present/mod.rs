@@ -6,11 +6,13 @@
 //! Units combined from others (a mean square's, a scale factor's, an axis's)
 //! are composed by [`unit`] alone.
 
+pub mod json;
 pub mod plots;
 pub mod readout;
 pub mod record;
 pub mod render;
 pub mod sheet;
+pub mod table;
 
 /// What is printed where a value cannot be computed.
 pub const NO_READING: &str = "no reading";
