@@ -11,6 +11,7 @@ use clap::Args;
 
 use anacomp::analysis::check;
 use anacomp::present::check as check_view;
+use anacomp::present::json;
 
 use super::args::{PanelArgs, parse_tolerance};
 use super::common::{
@@ -62,7 +63,7 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            super::json::check(&args.board, &p, &result, args.tolerance)
+            serde_json::to_string(&json::check(&args.board, &p, &result, args.tolerance))?
         );
     } else {
         out_raw!("{}", check_view::text(&p, &result, args.tolerance));

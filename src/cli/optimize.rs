@@ -11,6 +11,7 @@ use anyhow::Result;
 use clap::Args;
 
 use anacomp::present::optimize as view;
+use anacomp::present::json;
 use anacomp::study::{Objective, Ranges, Study};
 
 use super::common::{EXIT_RUN, UsageError, compile, default_source, load, out, out_raw};
@@ -67,7 +68,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            super::json::optimize(&args.board, &args.pots, &p, &opt, from)
+            serde_json::to_string(&json::optimize(&args.board, &args.pots, &p, &opt, from))?
         );
     } else {
         let names = p.setup.objective_names(&p.meters);
