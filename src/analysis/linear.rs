@@ -12,7 +12,7 @@ use nalgebra::{Complex, DMatrix, DVector};
 use crate::analysis::quadrature;
 use crate::analysis::spectrum::Spectrum;
 use crate::machine::bookkeeping;
-use crate::machine::program::{Link, Program, Row, Term};
+use crate::machine::program::{Clock, Link, Program, Row, Term};
 
 /// Why a board has no linear model of the kind asked for.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -90,6 +90,96 @@ impl ModeInfo {
     /// Whether the mode neither grows nor decays, to rounding.
     pub fn is_marginal(&self) -> bool {
         self.lambda.re.abs() <= MARGINAL * (1.0 + self.omega)
+    }
+}
+
+/// The modes of `ż = a z` (per macsec) in problem time, least stable first.
+fn modes_of(a: &DMatrix<f64>, problem_per_macsec: f64) -> Vec<ModeInfo> {
+    if a.nrows() == 0 {
+        return Vec::new();
+    }
+    let mut m: Vec<ModeInfo> = a
+        .complex_eigenvalues()
+        .iter()
+        .filter(|l| l.im >= 0.0)
+        .map(|l| {
+            let lambda = l / problem_per_macsec;
+            let omega = lambda.norm();
+            ModeInfo {
+                lambda,
+                omega,
+                zeta: if omega > 0.0 { -lambda.re / omega } else { 1.0 },
+            }
+        })
+        .collect();
+    m.sort_by(|a, b| b.lambda.re.total_cmp(&a.lambda.re));
+    m
+}
+
+/// `a` restricted to the rows and columns `keep`.
+fn submatrix(a: &DMatrix<f64>, keep: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(keep.len(), keep.len(), |r, c| a[(keep[r], keep[c])])
+}
+
+/// RK4's amplification of a mode per step, `|R(z)|` at `z = λh`, with
+/// `R(z) = 1 + z + z²/2 + z³/6 + z⁴/24`: the mode decays on the machine
+/// while it is below 1.
+pub fn rk4_amplification(z: Complex<f64>) -> f64 {
+    let one = Complex::new(1.0, 0.0);
+    (one + z * (one + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))).norm()
+}
+
+/// How far along the direction of `lambda` (left half-plane) RK4 decays:
+/// the `|z|` at which `|R(z)|` first reaches 1 (2.785 on the negative real
+/// axis, 2.828 on the imaginary one).
+fn rk4_reach(lambda: Complex<f64>) -> f64 {
+    let u = lambda / lambda.norm();
+    let decays = |r: f64| rk4_amplification(u * r) <= 1.0;
+    // The boundary lies between 2.5 and 3 for every direction of the left
+    // half-plane; scan from below it, then bisect.
+    let mut lo = 0.0;
+    let mut hi = 0.01;
+    while decays(hi) && hi < 4.0 {
+        lo = hi;
+        hi += 0.01;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if decays(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// A decaying mode that RK4 at some step makes grow: the mode, `|λh|` per
+/// step (machine time) and the longest step that decays every decaying
+/// mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepTooLong {
+    /// The mode RK4 amplifies, per unit problem time.
+    pub mode: ModeInfo,
+    /// `|λh|`, with `λ` per macsec and `h` the step.
+    pub lambda_h: f64,
+    /// RK4's reach along that mode's direction (2.785 for a real mode).
+    pub reach: f64,
+    /// The longest step, macsecs, at which RK4 decays every decaying mode.
+    pub longest: f64,
+}
+
+impl StepTooLong {
+    /// A round step (1, 2 or 5 times a power of ten) at most half of
+    /// [`StepTooLong::longest`], which decays every mode with room to spare.
+    pub fn step_that_serves(&self) -> f64 {
+        let half = 0.5 * self.longest;
+        let decade = 10f64.powf(half.log10().floor());
+        [5.0, 2.0, 1.0]
+            .into_iter()
+            .map(|m| m * decade)
+            .find(|&s| s <= half)
+            .unwrap_or(decade)
     }
 }
 
@@ -179,22 +269,7 @@ impl LinearModel {
 
     /// The modes in problem time, least stable first.
     pub fn modes(&self) -> Vec<ModeInfo> {
-        let mut m: Vec<ModeInfo> = self
-            .eigenvalues()
-            .into_iter()
-            .filter(|l| l.im >= 0.0)
-            .map(|l| {
-                let lambda = l / self.problem_per_macsec;
-                let omega = lambda.norm();
-                ModeInfo {
-                    lambda,
-                    omega,
-                    zeta: if omega > 0.0 { -lambda.re / omega } else { 1.0 },
-                }
-            })
-            .collect();
-        m.sort_by(|a, b| b.lambda.re.total_cmp(&a.lambda.re));
-        m
+        modes_of(&self.a, self.problem_per_macsec)
     }
 
     /// The least stable mode if any mode fails to decay.
@@ -254,6 +329,48 @@ pub struct Stability {
     /// Whether `A` is a linearisation (a nonlinear element whose output
     /// depends on the states is in the dynamics).
     pub linearised: bool,
+    /// Indices into `model.states` of the input generator: the states that
+    /// feed the loop (the largest cycle of dependence) and that nothing of
+    /// the loop feeds back, like the gust generator of Fig. 3, so their
+    /// modes are the input's own and no gain changes them.
+    pub inputs: Vec<usize>,
+    /// A linearised board whose initial point is not an equilibrium: the
+    /// program state moving at τ = 0 (the linearisation there says nothing
+    /// of whether the motion settles).
+    pub moving: Option<usize>,
+}
+
+/// Indices into the states of `a` of the input generator (see
+/// [`Stability::inputs`]): the strict ancestors of the largest cycle of
+/// dependence, the loop (of two as large, the one downstream).
+fn input_states(a: &DMatrix<f64>) -> Vec<usize> {
+    let m = a.nrows();
+    // `reach[i][j]`: state i's rate depends on state j, however indirectly
+    // (or i = j).
+    let reach: Vec<Vec<bool>> = (0..m)
+        .map(|start| {
+            let mut seen = vec![false; m];
+            let mut todo = vec![start];
+            seen[start] = true;
+            while let Some(i) = todo.pop() {
+                for j in 0..m {
+                    if a[(i, j)] != 0.0 && !seen[j] {
+                        seen[j] = true;
+                        todo.push(j);
+                    }
+                }
+            }
+            seen
+        })
+        .collect();
+    let cycle = |i: usize| (0..m).filter(|&j| reach[i][j] && reach[j][i]).count();
+    let upstream = |i: usize| reach[i].iter().filter(|&&r| r).count();
+    let Some(root) = (0..m).max_by_key(|&i| (cycle(i), upstream(i))) else {
+        return Vec::new();
+    };
+    (0..m)
+        .filter(|&j| reach[root][j] && !reach[j][root])
+        .collect()
 }
 
 impl Stability {
@@ -281,6 +398,21 @@ impl Stability {
             on_states[b] = inputs.iter().flat_map(|r| &r.0).any(|&(e, _)| on_states[e]);
         }
         let linearised = p.nonlinear_in_dynamics().iter().any(|&b| on_states[b]);
+        let inputs = input_states(&a);
+        let moving = if linearised {
+            let mut basis = vec![0.0; p.basis_len()];
+            let mut scratch = vec![0.0; p.max_op_inputs()];
+            p.fill_basis(&p.ic, Clock::default(), &mut basis, &mut scratch, &[]);
+            // Moving: a rate of more than a nanovolt per macsec per volt of
+            // reference.
+            let tolerance = 1e-9 * p.reference;
+            states
+                .iter()
+                .copied()
+                .find(|&j| p.derivatives[j].eval(&basis).abs() > tolerance)
+        } else {
+            None
+        };
         Self {
             model: LinearModel {
                 z0: DVector::from_iterator(m, states.iter().map(|&j| p.ic[j])),
@@ -290,7 +422,60 @@ impl Stability {
                 problem_per_macsec: p.time.problem_per_macsec,
             },
             linearised,
+            inputs,
+            moving,
         }
+    }
+
+    /// The modes of the dynamics the gains change (all but the input
+    /// generator's), least stable first.
+    pub fn loop_modes(&self) -> Vec<ModeInfo> {
+        let rest: Vec<usize> = (0..self.model.states.len())
+            .filter(|i| !self.inputs.contains(i))
+            .collect();
+        modes_of(
+            &submatrix(&self.model.a, &rest),
+            self.model.problem_per_macsec,
+        )
+    }
+
+    /// The input generator's own modes (see [`Stability::inputs`]), least
+    /// stable first.
+    pub fn input_modes(&self) -> Vec<ModeInfo> {
+        modes_of(
+            &submatrix(&self.model.a, &self.inputs),
+            self.model.problem_per_macsec,
+        )
+    }
+
+    /// The decaying mode that RK4 at `step` (macsecs) amplifies most, if it
+    /// amplifies one: the dynamics are stable but the step is too long.
+    pub fn step_too_long(&self, step: f64) -> Option<StepTooLong> {
+        let k = self.model.problem_per_macsec;
+        let decaying: Vec<(ModeInfo, f64, f64)> = self
+            .model
+            .modes()
+            .into_iter()
+            .filter(ModeInfo::is_stable)
+            .map(|m| {
+                let per_macsec = m.lambda * k;
+                (m, per_macsec.norm(), rk4_reach(per_macsec))
+            })
+            .collect();
+        let longest = decaying
+            .iter()
+            .map(|&(_, size, reach)| reach / size)
+            .fold(f64::INFINITY, f64::min);
+        decaying
+            .into_iter()
+            .filter(|&(m, _, _)| rk4_amplification(m.lambda * k * step) > 1.0)
+            .max_by(|a, b| (a.1 / a.2).total_cmp(&(b.1 / b.2)))
+            .map(|(mode, size, reach)| StepTooLong {
+                mode,
+                lambda_h: size * step,
+                reach,
+                longest,
+            })
     }
 
     /// The least stable mode if any mode fails to decay.

@@ -9,7 +9,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::analysis::linear::{ModeInfo, Stability};
+use crate::analysis::linear::{FrequencyModel, LinearModel, ModeInfo, Stability};
 use crate::machine::bookkeeping::{self, Reading};
 use crate::machine::engine::{Run, RunOptions, Stop};
 use crate::machine::program::Program;
@@ -73,6 +73,92 @@ fn criterion_gap(c: &crate::machine::setup::Criterion, readings: &[Reading]) -> 
     "its weighted sum is not a finite number".into()
 }
 
+/// The stability line's text (after `stability `): the verdict of the
+/// eigenvalues naming the least-damped mode of the dynamics the gains
+/// change (the input generator's own mode beside it), or, for a nonlinear
+/// board that does not start at an equilibrium, no verdict and what its
+/// linearisation does say.
+pub fn stability_text(p: &Program, st: &Stability) -> String {
+    let unit = &p.time.problem_unit;
+    let sig = present::sig;
+    if let Some(j) = st.moving {
+        return format!(
+            "not judged: `{}` moves at τ = 0, so the start is not an equilibrium of this nonlinear board; the linearisation about τ = 0 (least damped: {}) tells how nearby starts part at first, not whether the motion settles",
+            p.components[p.state_owner[j]].name,
+            st.model
+                .modes()
+                .first()
+                .map_or("no modes".into(), |m| eigenvalue(m, unit))
+        );
+    }
+    match st.unstable_mode() {
+        Some(m) if m.is_marginal() => format!(
+            "marginal (eigenvalues{}): mode {} neither grows nor decays, so the meters may not settle",
+            st.qualifier(),
+            eigenvalue(&m, unit)
+        ),
+        Some(m) => format!(
+            "UNSTABLE (eigenvalues{}): mode {}, ω = {} rad/{unit}, ζ = {}",
+            st.qualifier(),
+            eigenvalue(&m, unit),
+            sig(m.omega, 6),
+            sig(m.zeta, 4)
+        ),
+        None => {
+            let input = match st.input_modes().first() {
+                Some(m) => format!(
+                    "; the input generator's own mode {}, which no gain changes",
+                    eigenvalue(m, unit)
+                ),
+                None => String::new(),
+            };
+            format!(
+                "stable{}: every mode decays (least damped: {}{input})",
+                st.qualifier(),
+                st.loop_modes()
+                    .first()
+                    .map_or("none".into(), |m| eigenvalue(m, unit))
+            )
+        }
+    }
+}
+
+/// Whether an exponential gust drives the board (the generator of Fig. 3,
+/// an integrator with only its own feedback): only then is `∫ y² dt` a
+/// mean square in turbulence, by Etkin's theorem.
+pub fn exponential_gust(p: &Program) -> bool {
+    LinearModel::extract(p)
+        .and_then(|lin| FrequencyModel::new(p, &lin))
+        .is_ok()
+}
+
+/// Each metered variable's peak as the recorder saw it, `e = 3.973 ft/s
+/// at t = 10 s`, for the variables whose amplifier is recorded.
+fn peaks(p: &Program, run: &Run) -> Vec<String> {
+    let mut out = Vec::new();
+    for m in &p.meters {
+        let var = &p.variables[m.variable];
+        let Some(c) = run.trace.channels.iter().position(|&c| c == var.at) else {
+            continue;
+        };
+        let values = &run.trace.values[c];
+        let Some(k) =
+            (0..values.len()).max_by(|&a, &b| values[a].abs().total_cmp(&values[b].abs()))
+        else {
+            continue;
+        };
+        out.push(format!(
+            "{} = {} {} at t = {} {}",
+            var.name,
+            present::sig(values[k] / var.volts_per_unit, 4),
+            var.unit,
+            present::sig(run.trace.times[k] * p.time.problem_per_macsec, 4),
+            p.time.problem_unit
+        ));
+    }
+    out
+}
+
 /// What a run of `p` from the board file `path` printed as a block of
 /// lines, each ending in a newline: the board and its settings, stability,
 /// the stop, overloads, the readings (their physical values only if the run
@@ -112,29 +198,7 @@ pub fn run_text(
     }
     // Stability from the eigenvalues, before trusting the run.
     let unit = &p.time.problem_unit;
-    let st = Stability::of(p);
-    match st.unstable_mode() {
-        Some(m) if m.is_marginal() => line!(
-            "stability marginal (eigenvalues{}): mode {} neither grows nor decays, so the meters may not settle",
-            st.qualifier(),
-            eigenvalue(&m, unit)
-        ),
-        Some(m) => line!(
-            "stability UNSTABLE (eigenvalues{}): mode {}, ω = {} rad/{unit}, ζ = {}",
-            st.qualifier(),
-            eigenvalue(&m, unit),
-            sig(m.omega, 6),
-            sig(m.zeta, 4)
-        ),
-        None => line!(
-            "stability stable{}: every mode decays (least damped: {})",
-            st.qualifier(),
-            st.model
-                .modes()
-                .first()
-                .map_or("none".into(), |m| eigenvalue(m, unit))
-        ),
-    }
+    line!("stability {}", stability_text(p, &Stability::of(p)));
     let stop = match run.stop {
         Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
         Stop::TimeLimit { at } if runs_full_length(p) => {
@@ -218,8 +282,15 @@ pub fn run_text(
                 "          (∫ y² dt over the run's {} {unit} of problem time; divided by it, the mean square of y)",
                 sig(run.time * p.time.problem_per_macsec, 6),
             );
-        } else {
+        } else if exponential_gust(p) {
             line!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
+        } else {
+            line!("          (∫ y² dt over problem time)");
+            let peaks = peaks(p, run);
+            // An invalid run's peaks are no physical values either.
+            if valid && !peaks.is_empty() {
+                line!("peak      {} (as recorded)", peaks.join(", "));
+            }
         }
     }
     if valid {
@@ -293,11 +364,27 @@ pub fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, run: &Run)
                     p.components[component].name,
                     eigenvalue(&m, unit)
                 ),
-                None => format!(
-                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: check the gains, or rescale so the amplifier stays within ±{} V",
-                    p.components[component].name,
-                    exact(p.reference)
-                ),
+                None => match Stability::of(p).step_too_long(options.step) {
+                    Some(t) => format!(
+                        "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: the dynamics are stable, but the step is too long for RK4: mode {} has |λh| = {} at a step of {} macsec, past RK4's limit of {} {}; --step {} would serve",
+                        p.components[component].name,
+                        eigenvalue(&t.mode, unit),
+                        present::sig(t.lambda_h, 4),
+                        exact(options.step),
+                        present::sig(t.reach, 4),
+                        if t.mode.lambda.im == 0.0 {
+                            "on the real axis"
+                        } else {
+                            "in that direction (2.785 on the real axis)"
+                        },
+                        exact(t.step_that_serves())
+                    ),
+                    None => format!(
+                        "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: check the gains, or rescale so the amplifier stays within ±{} V",
+                        p.components[component].name,
+                        exact(p.reference)
+                    ),
+                },
             }
         }
         Stop::TimeLimit { .. } if !runs_full_length(p) => format!(

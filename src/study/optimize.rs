@@ -17,7 +17,7 @@
 use std::collections::HashMap;
 use std::fmt::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, PoisonError};
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 use rayon::prelude::*;
 
@@ -201,10 +201,12 @@ impl Optimization {
 }
 
 /// The objective of one study at gains K1–K4, each setting run once per
-/// optimisation: a repeated setting is answered from the cache.
+/// optimisation: a repeated setting is answered from the cache. A setting
+/// asked for by two trials at once is run once (the second waits for the
+/// first), so the count of repeats does not depend on thread timing.
 struct Evaluator<'s, 'a> {
     study: &'s Study<'a>,
-    cache: Mutex<HashMap<[u64; 4], Option<f64>>>,
+    cache: Mutex<HashMap<[u64; 4], Arc<OnceLock<Option<f64>>>>>,
     repeats: AtomicUsize,
 }
 
@@ -221,22 +223,19 @@ impl<'s, 'a> Evaluator<'s, 'a> {
     fn value(&self, k: &[f64; 4]) -> Option<f64> {
         // -0 and 0 are the same setting.
         let key = k.map(|v| (v + 0.0).to_bits());
-        let cached = self
-            .cache
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .get(&key)
-            .copied();
-        if let Some(v) = cached {
-            self.repeats.fetch_add(1, Ordering::Relaxed);
-            return v;
-        }
-        let v = self.study.objective(k);
-        self.cache
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .insert(key, v);
-        v
+        // The entry is made under the lock, so of two asking at once
+        // exactly one is first; the run is outside it.
+        let entry = {
+            let mut cache = self.cache.lock().unwrap_or_else(PoisonError::into_inner);
+            match cache.get(&key) {
+                Some(e) => {
+                    self.repeats.fetch_add(1, Ordering::Relaxed);
+                    Arc::clone(e)
+                }
+                None => Arc::clone(cache.entry(key).or_default()),
+            }
+        };
+        *entry.get_or_init(|| self.study.objective(k))
     }
 
     /// The objective at `k` with gain `g` at `x`, +∞ where not valid.

@@ -18,6 +18,7 @@ mod forensics;
 mod fuzz_driver;
 mod gusts;
 mod helpers;
+mod hints;
 mod imperfections;
 mod json;
 mod layers;

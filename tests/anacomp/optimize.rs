@@ -413,3 +413,27 @@ fn optimize_and_the_report_print_the_same_procedure_text() {
         }
     }
 }
+
+#[test]
+fn the_count_of_repeated_settings_does_not_depend_on_thread_timing() {
+    // Eight threads on however many cores: trials of the procedures that
+    // ask for one setting at once raced to run it, and the count of
+    // repeats changed from run to run (369 or 370 on the airplane).
+    let (b, s) = bowl([(0.0, 1.0); 4]);
+    let st = Study::new(&b, Some(&s), None).unwrap();
+    let ranges = Ranges::from_sheet(Some(&s)).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(8)
+        .build()
+        .unwrap();
+    let counts: Vec<(usize, usize)> = (0..4)
+        .map(|_| {
+            let opt = pool.install(|| st.optimize(&ranges));
+            (opt.evaluated, opt.repeats)
+        })
+        .collect();
+    assert!(counts.iter().all(|c| *c == counts[0]), "{counts:?}");
+    // The four procedures all start from K = 0, so the procedures' first
+    // grids share it with the objective at K = 0: at least four repeats.
+    assert!(counts[0].1 >= 4, "{counts:?}");
+}

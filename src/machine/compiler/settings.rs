@@ -12,6 +12,10 @@ use crate::machine::board::{self, BoardFile, LoadedSheet};
 use crate::machine::diagnostics::{Problem, SourceText, locate_in, number};
 use crate::machine::setup::{Law, Origin, ParamValue};
 
+/// The most gain-10 summers a repatch hint proposes in series; a coefficient
+/// past that is a scale factor to change, not a patch.
+const MAX_SUMMERS: i32 = 3;
+
 /// Pot settings and where they come from, applied over the board's own sheet.
 #[derive(Debug, Clone, Default)]
 pub struct Settings<'a> {
@@ -337,7 +341,11 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    /// What repatch would let pot `pot` serve a coefficient of `k` > 1.
+    /// What repatch would let pot `pot` serve a setting of `k` > 1: the
+    /// cord moved to a gain-10 input and as many gain-10 summers between
+    /// the pot and the jack as bring the pot to 1 or below, with the
+    /// product that gives the coefficient back and, when an odd number of
+    /// summers inverts the signal, what restores its sign.
     fn repatch_hint(&self, pot: &str, k: f64) -> String {
         let fed: Vec<(String, u32)> = self
             .file
@@ -351,18 +359,46 @@ impl<'a> Compiler<'a> {
                 Some((to.clone(), *c.kind().gains().get(j.checked_sub(1)?)?))
             })
             .collect();
-        match fed.first() {
-            Some((jack, 1)) => format!(
-                "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input (the pot would then read {:.4})",
-                k / 10.0
+        let Some((jack, gain)) = fed.first() else {
+            return "feed the pot's output into a gain-10 input or through another amplifier"
+                .into();
+        };
+        let (jack, gain) = (jack.as_str(), f64::from(*gain));
+        // The coefficient from the pot's input to the jack, and the
+        // gain-10 summers it takes with the cord on a gain-10 input.
+        let coefficient = k * gain;
+        let Some(summers) = (0..=MAX_SUMMERS).find(|&n| coefficient <= 10f64.powi(n + 1)) else {
+            return format!(
+                "{pot} feeds {jack} at gain {gain}: a coefficient of {} is past what {MAX_SUMMERS} gain-10 summers serve; lower that variable's scale factor",
+                number(coefficient)
+            );
+        };
+        let setting = coefficient / 10f64.powi(summers + 1);
+        let product = format!(
+            "pot {setting:.4}{} × 10 (input) = {}",
+            " × 10 (summer)".repeat(summers as usize),
+            number(coefficient)
+        );
+        let sign = match summers {
+            0 => String::new(),
+            1 => "; the summer inverts the signal, so feed the pot from the inverted signal or follow the summer with an inverter".into(),
+            n if n % 2 == 1 => format!("; {n} summers invert the signal, so feed the pot from the inverted signal or add an inverter"),
+            n => format!("; the {n} summers' inversions cancel"),
+        };
+        let summers_text = match summers {
+            1 => format!("a gain-10 summer between the pot and {jack}"),
+            n => format!("{n} gain-10 summers in series between the pot and {jack}"),
+        };
+        match (gain == 1.0, summers) {
+            (true, 0) => format!(
+                "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input (the pot would then read {setting:.4})"
             ),
-            Some((jack, _)) => format!(
-                "{pot} already feeds {jack} at gain 10: put a gain-10 summer between the pot and {jack} (pot {:.4}), or lower that variable's scale factor",
-                k / 10.0
+            (true, _) => format!(
+                "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input and put {summers_text}: {product}{sign}"
             ),
-            None => {
-                "feed the pot's output into a gain-10 input or through another amplifier".into()
-            }
+            (false, _) => format!(
+                "{pot} already feeds {jack} at gain 10: put {summers_text}: {product}{sign}; or lower that variable's scale factor"
+            ),
         }
     }
 
