@@ -200,13 +200,16 @@ impl Optimization {
     }
 }
 
+/// One setting's objective, set once by the first trial that asks for it.
+type Answer = OnceLock<Option<f64>>;
+
 /// The objective of one study at gains K1–K4, each setting run once per
 /// optimisation: a repeated setting is answered from the cache. A setting
 /// asked for by two trials at once is run once (the second waits for the
 /// first), so the count of repeats does not depend on thread timing.
 struct Evaluator<'s, 'a> {
     study: &'s Study<'a>,
-    cache: Mutex<HashMap<[u64; 4], Arc<OnceLock<Option<f64>>>>>,
+    cache: Mutex<HashMap<[u64; 4], Arc<Answer>>>,
     repeats: AtomicUsize,
 }
 
