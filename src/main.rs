@@ -69,8 +69,9 @@ enum Command {
         /// The shell.
         shell: clap_complete::Shell,
     },
-    /// Print the manual page (roff) to stdout.
-    Man,
+    /// Print the manual page (roff) of anacomp, or of one command, to
+    /// stdout; or write every command's page into a directory (--out).
+    Man(cli::man::ManArgs),
 }
 
 fn main() -> ExitCode {
@@ -93,10 +94,7 @@ fn main() -> ExitCode {
             clap_complete::generate(shell, &mut cmd, "anacomp", &mut std::io::stdout());
             Ok(ExitCode::SUCCESS)
         }
-        Some(Command::Man) => clap_mangen::Man::new(Cli::command())
-            .render(&mut std::io::stdout())
-            .map(|()| ExitCode::SUCCESS)
-            .map_err(anyhow::Error::new),
+        Some(Command::Man(args)) => cli::man::man(&args, Cli::command()),
         None => cli::reproduce::reproduce(&cli::reproduce::ReproduceArgs::default_command()),
     };
     match result {
