@@ -1,5 +1,5 @@
-//! `anacomp sweep BOARD --vary NAME=FROM:TO:STEP`: one parameter swept in
-//! parallel ([`anacomp::study::Study::sweep`]); the table
+//! `anacomp sweep BOARD --vary NAME=FROM:TO:STEP`: one parameter or pot
+//! swept in parallel ([`anacomp::study::Study::sweep`]); the table
 //! ([`anacomp::present::readout::sweep_table`]) or the JSON, the CSV
 //! ([`anacomp::present::record::sweep_csv`]) and the chart
 //! ([`anacomp::present::plots::sweep_chart`]).
@@ -16,11 +16,16 @@ use anacomp::present::readout::{self, fixed_text};
 use anacomp::present::record;
 use anacomp::study::{self, Objective, Study};
 
-use super::args::SettingArgs;
+use anacomp::machine::compiler::settings::{did_you_mean, resolve_name};
+use anacomp::machine::program::Program;
+use anacomp::present::exact;
+
+use super::args::{SettingArgs, parse_finite};
 use super::common::{
-    UsageError, check_out, check_parameter, check_stem, compile, default_source, load, out,
-    out_raw, split_assignment, unit_of, write_png,
+    UsageError, check_out, check_stem, compile, default_source, load, out, out_raw,
+    split_assignment, unit_of, usage, write_png,
 };
+use super::names::{self, canonical};
 use super::progress::progress;
 
 /// The arguments of `anacomp sweep`.
@@ -30,13 +35,16 @@ pub struct SweepArgs {
     board: PathBuf,
     #[command(flatten)]
     setting: SettingArgs,
-    /// The parameter and its range, e.g. --vary K1=-0.1:1:0.02.
+    /// The parameter or pot and its range, e.g. --vary K1=-0.1:1:0.02 or
+    /// --vary P_DAMP=0.1:0.2:0.05 (a pot's range within 0…1).
     #[arg(long, value_name = "NAME=FROM:TO:STEP")]
     vary: String,
     /// Directory for the CSV and PNG.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// File stem for the outputs, a plain file name (default: sweep_NAME).
+    /// File stem for the outputs, a plain file name (default: the board's
+    /// and sheet's stems, `sweep`, the range and the settings given, e.g.
+    /// airplane-cruise-sweep-K3=0..3000..100).
     #[arg(long)]
     name: Option<String>,
     /// Print the sweep as one JSON object (schema in README) instead of the
@@ -45,15 +53,89 @@ pub struct SweepArgs {
     json: bool,
 }
 
+/// What `--vary` names: a parameter of the board, or one of its pots.
+enum Knob {
+    /// A parameter (its pots follow through the scale factors).
+    Parameter,
+    /// A pot, set as `--pot` sets it.
+    Pot,
+}
+
+/// The parameter or pot `given` names (matched regardless of case, as the
+/// board spells it), or a [`UsageError`] listing both.
+fn knob(p: &Program, given: &str) -> Result<(Knob, String)> {
+    let parameters: Vec<&str> = p.parameters.iter().map(|q| q.name.as_str()).collect();
+    let pots: Vec<&str> = p.pots.iter().map(|(n, _, _)| n.as_str()).collect();
+    if let Ok(n) = resolve_name(given, &parameters) {
+        return Ok((Knob::Parameter, n.to_string()));
+    }
+    if let Ok(n) = resolve_name(given, &pots) {
+        return Ok((Knob::Pot, n.to_string()));
+    }
+    let list = |names: &[&str]| {
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        }
+    };
+    let guess = did_you_mean(given, parameters.iter().chain(&pots).copied())
+        .map_or(String::new(), |m| format!("did you mean {m}? "));
+    usage!(
+        "--vary {given}: neither a parameter nor a pot of this board\n    hint: {guess}the parameters are: {}; the pots are: {}",
+        list(&parameters),
+        list(&pots)
+    )
+}
+
+/// `FROM..TO..STEP` of a range `parse_range` accepted, each number exactly.
+fn range_tag(range: &str) -> String {
+    range
+        .split(':')
+        .map(|v| parse_finite(v).map_or_else(|_| v.trim().to_string(), exact))
+        .collect::<Vec<_>>()
+        .join("..")
+}
+
 /// Sweeps, prints and writes the CSV and the chart.
 pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
-    let (name, range) = split_assignment(&args.vary, "--vary", "K1=-0.1:1:0.02")?;
+    let (given, range) = split_assignment(&args.vary, "--vary", "K1=-0.1:1:0.02")?;
     let values = study::parse_range(range).map_err(|why| UsageError(format!("--vary: {why}")))?;
     let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
     let base = args.setting.set.clone();
     let p = compile(&b, s.as_ref(), &[], &base, None)?;
-    check_parameter(&p, name)?;
-    let stem = args.name.clone().unwrap_or_else(|| format!("sweep_{name}"));
+    let (knob, name) = knob(&p, given)?;
+    let name = name.as_str();
+    if let Knob::Pot = knob {
+        let (low, high) = (values[0], values[values.len() - 1]);
+        if low < 0.0 || high > 1.0 {
+            usage!(
+                "--vary {given}={range}: pot {name} is set within 0…1, and this range runs {}\n    hint: sweep the pot from 0 to 1 at most; a larger coefficient takes a gain-10 input, a negative one an inverter",
+                if low < 0.0 {
+                    format!("down to {} (below 0)", exact(low))
+                } else {
+                    format!("up to {} (above 1)", exact(high))
+                }
+            );
+        }
+        // A pot that a parameter drives is refused here, not point by point.
+        compile(&b, s.as_ref(), &[(name.to_string(), low)], &base, None)?;
+    }
+    let mut tags = vec![format!("{name}={}", range_tag(range))];
+    let fixed: Vec<(String, f64)> = base
+        .iter()
+        .filter(|(n, _)| canonical(&p, n) != name)
+        .cloned()
+        .collect();
+    tags.extend(names::tags(&p, &fixed));
+    let stem = args.name.clone().unwrap_or_else(|| {
+        names::stem(
+            &args.board,
+            args.setting.pots.as_deref(),
+            Some("sweep"),
+            &tags,
+        )
+    });
     check_stem(&stem)?;
     check_out(&args.out)?;
     if p.meters.is_empty() {
@@ -68,7 +150,10 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
         objective: Objective::default_for(&p)?,
     };
     let bar = progress(values.len() as u64);
-    let evals = st.sweep(name, &values, &base, &|| bar.inc(1));
+    let evals = match knob {
+        Knob::Parameter => st.sweep(name, &values, &base, &|| bar.inc(1)),
+        Knob::Pot => st.sweep_pot(name, &values, &base, &|| bar.inc(1)),
+    };
     bar.finish_and_clear();
     if args.json {
         out!(

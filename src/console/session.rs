@@ -71,8 +71,8 @@ pub const COMMANDS: [(&str, &str, &str); 13] = [
     ),
     (
         "sweep",
-        "sweep PARAM FROM:TO:STEP",
-        "run each value of a parameter, the rest as set now: a table and a chart",
+        "sweep NAME FROM:TO:STEP",
+        "run each value of a parameter or pot (a pot within 0…1), the rest as set now: a table and a chart",
     ),
     (
         "save",
@@ -813,9 +813,13 @@ impl Session {
             return Err(ConsoleError::Command(usage("sweep")));
         };
         let name = resolve(
-            "parameter",
+            "parameter or pot",
             name,
-            self.program.parameters.iter().map(|q| q.name.as_str()),
+            self.program
+                .parameters
+                .iter()
+                .map(|q| q.name.as_str())
+                .chain(self.program.pots.iter().map(|(n, _, _)| n.as_str())),
         )?;
         let values = study::parse_range(range).map_err(|error| ConsoleError::Range {
             name: name.clone(),
@@ -826,9 +830,32 @@ impl Session {
                 "the board has no meters, so a sweep has nothing to read".into(),
             ));
         }
+        let is_pot = !self.program.parameters.iter().any(|q| q.name == name);
+        if is_pot {
+            if let Some(q) = self.driven.get(&name) {
+                return Err(ConsoleError::Command(format!(
+                    "{name} is set by the parameter {q}: sweep {q} instead, so the sheet and the value agree"
+                )));
+            }
+            let (low, high) = (values[0], values[values.len() - 1]);
+            if low < 0.0 || high > 1.0 {
+                return Err(ConsoleError::Command(format!(
+                    "sweep {name} {range}: pot {name} is set within 0…1, and this range runs {}",
+                    if low < 0.0 {
+                        format!("down to {} (below 0)", exact(low))
+                    } else {
+                        format!("up to {} (above 1)", exact(high))
+                    }
+                )));
+            }
+        }
         let sheet = self.current_sheet()?;
         let st = Study::new(&self.board, Some(&sheet), None)?;
-        let evals = st.sweep(&name, &values, &[], &|| {});
+        let evals = if is_pot {
+            st.sweep_pot(&name, &values, &[], &|| {})
+        } else {
+            st.sweep(&name, &values, &[], &|| {})
+        };
         let p = &self.program;
         let mut out = format!("{:>12} {:<14}", name, "status");
         for m in &p.meters {
@@ -1162,7 +1189,7 @@ fn help(args: &[&str]) -> Result<String, ConsoleError> {
 pub struct Completer {
     /// Parameter names (after `set` and `sweep`).
     pub parameters: Vec<String>,
-    /// Pots that no parameter sets (after `pot`).
+    /// Pots that no parameter sets (after `pot` and `sweep`).
     pub pots: Vec<String>,
     /// Recorder channels (after `plot`).
     pub channels: Vec<String>,
@@ -1180,9 +1207,11 @@ impl Completer {
         let word = &upto[start..];
         let before: Vec<&str> = upto[..start].split_whitespace().collect();
         let commands: Vec<String> = COMMANDS.iter().map(|c| c.0.to_string()).collect();
+        let knobs: Vec<String> = self.parameters.iter().chain(&self.pots).cloned().collect();
         let pool: &[String] = match before.as_slice() {
             [] => &commands,
-            ["set" | "sweep"] => &self.parameters,
+            ["set"] => &self.parameters,
+            ["sweep"] => &knobs,
             ["pot"] => &self.pots,
             ["plot", ..] => &self.channels,
             ["diff"] => &self.kept,

@@ -277,7 +277,7 @@ impl<'a> Study<'a> {
         sheet: Option<&'a LoadedSheet>,
         objective: Option<&str>,
     ) -> Result<Self, StudyError> {
-        let p = Study::program_of(board, sheet, &[])?;
+        let p = Study::program_of(board, sheet, &[], &[])?;
         let objective = match objective {
             Some(name) => Objective::resolve(&p, name)?,
             None => Objective::default_for(&p)?,
@@ -293,10 +293,11 @@ impl<'a> Study<'a> {
         board: &LoadedBoard,
         sheet: Option<&LoadedSheet>,
         sets: &[(String, f64)],
+        pots: &[(String, f64)],
     ) -> Result<Program, Problems> {
         let settings = Settings {
             sheet,
-            overrides: Vec::new(),
+            overrides: pots.to_vec(),
             sets: sets.to_vec(),
             profile: None,
         };
@@ -305,11 +306,17 @@ impl<'a> Study<'a> {
 
     /// Compiles with parameter values `sets` (on top of the sheet).
     pub fn program(&self, sets: &[(String, f64)]) -> Result<Program, Problems> {
-        Study::program_of(self.board, self.sheet, sets)
+        Study::program_of(self.board, self.sheet, sets, &[])
     }
 
     /// Evaluates one setting: refuse, or check stability, or run and read.
     pub fn evaluate(&self, sets: &[(String, f64)]) -> Evaluation {
+        self.evaluate_with(sets, &[])
+    }
+
+    /// Evaluates parameter values `sets` with single pots `pots` set on top
+    /// (as `--pot` sets them, applied last), as [`Study::evaluate`] does.
+    pub fn evaluate_with(&self, sets: &[(String, f64)], pots: &[(String, f64)]) -> Evaluation {
         let mut ev = Evaluation {
             sets: sets.to_vec(),
             status: Status::Valid,
@@ -317,7 +324,7 @@ impl<'a> Study<'a> {
             machine: Vec::new(),
             criteria: Vec::new(),
         };
-        let p = match self.program(sets) {
+        let p = match Study::program_of(self.board, self.sheet, sets, pots) {
             Ok(p) => p,
             Err(e) => {
                 ev.status = Status::Refused(e.to_string());
@@ -381,6 +388,27 @@ impl<'a> Study<'a> {
                 sets.retain(|(n, _)| n != name);
                 sets.push((name.to_string(), v));
                 let ev = self.evaluate(&sets);
+                tick();
+                ev
+            })
+            .collect()
+    }
+
+    /// Evaluates pot `pot` set to each `v` (with the parameter values
+    /// `fixed`), in parallel, as `--pot POT=v` sets it; `tick` is called
+    /// once per point done. A setting outside 0…1, or of a pot a parameter
+    /// drives, is refused by the compiler point by point.
+    pub fn sweep_pot(
+        &self,
+        pot: &str,
+        values: &[f64],
+        fixed: &[(String, f64)],
+        tick: &(dyn Fn() + Sync),
+    ) -> Vec<Evaluation> {
+        values
+            .par_iter()
+            .map(|&v| {
+                let ev = self.evaluate_with(fixed, &[(pot.to_string(), v)]);
                 tick();
                 ev
             })
