@@ -13,8 +13,9 @@ use anacomp::analysis::check;
 
 use super::args::{PanelArgs, parse_tolerance};
 use super::common::{
-    EXIT_CHECK, EXIT_RUN, check_out, compile_panel, load, out, out_raw, write_png,
+    EXIT_CHECK, EXIT_RUN, check_out, check_stem, compile_panel, load, out, out_raw, write_png,
 };
+use super::names;
 use super::progress::spinner;
 
 /// The arguments of `anacomp check`.
@@ -51,7 +52,15 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
             "{file}: the board has no meters, so there is nothing to check\n    hint: meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md), or look at its traces with `anacomp run`"
         );
     }
+    // The charts are `STEM_bode.png`, … (see [`check::charts`]).
+    let stem = names::stem(
+        &args.board,
+        set.pots.as_deref(),
+        Some("check"),
+        &names::panel_tags(&p, &args.panel),
+    );
     if !args.no_plot {
+        check_stem(&stem)?;
         check_out(&args.out)?;
     }
     let bar = spinner("checking every meter three ways");
@@ -67,10 +76,6 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
         out_raw!("{}", check::text(&p, &result, args.tolerance));
     }
     if !args.no_plot {
-        let stem = args
-            .board
-            .file_stem()
-            .map_or("board".into(), |s| s.to_string_lossy().into_owned());
         for (suffix, chart) in check::charts(&p, &result) {
             write_png(&args.out, &format!("{stem}_{suffix}"), &chart, args.json)?;
         }

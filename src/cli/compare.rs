@@ -1,7 +1,8 @@
 //! `anacomp run`'s output names and `--compare`: the default stem carries
 //! the setting (board and sheet stems, then every `--set`, `--pot`,
-//! `--machine`, `--seed`, `--step` and `--max-time` given), so reruns with
-//! other settings do not overwrite each other; `--compare OTHER.csv` reads
+//! `--machine`, `--seed`, `--step`, `--max-time` and `--time-axis` given,
+//! see [`super::names`]), so reruns with other settings do not overwrite
+//! each other; `--compare OTHER.csv` reads
 //! a run written with `--csv` (its trace and `OTHER.readings.csv`, the
 //! format in [`anacomp::present::record`]).
 
@@ -12,15 +13,17 @@ use anyhow::Result;
 use anacomp::output;
 use anacomp::present::record::{self, Record, differences_text};
 
-use super::args::MachineArg;
+use anacomp::machine::program::Program;
+
+use super::names;
 use super::run::RunArgs;
 
-/// The output stem of a run: `--name`, or one built from the setting;
-/// checked before any work (a [`super::common::UsageError`] if it cannot
-/// be used).
-pub fn stem(args: &RunArgs) -> Result<String> {
+/// The output stem of a run of `p`: `--name`, or one built from the
+/// setting; checked before any work (a [`super::common::UsageError`] if it
+/// cannot be used).
+pub fn stem(args: &RunArgs, p: &Program) -> Result<String> {
     let Some(given) = &args.name else {
-        let stem = default_stem(args);
+        let stem = default_stem(args, p);
         return output::check_name(&stem).map(|()| stem).map_err(|e| {
             super::common::UsageError(format!(
                 "the output name built from the settings cannot be used: {}\n    hint: give one with --name",
@@ -33,40 +36,18 @@ pub fn stem(args: &RunArgs) -> Result<String> {
     Ok(given.clone())
 }
 
-/// `BOARD[-SHEET][-K3=250…]`: each parameter once, with its last value.
-fn default_stem(args: &RunArgs) -> String {
-    let panel = &args.panel;
-    let mut sets: Vec<(String, f64)> = Vec::new();
-    for (n, v) in &panel.setting.set {
-        match sets.iter_mut().find(|(m, _)| m == n) {
-            Some(entry) => entry.1 = *v,
-            None => sets.push((n.clone(), *v)),
-        }
-    }
-    let mut tags: Vec<String> = sets
-        .iter()
-        .chain(&panel.pot)
-        .map(|(n, v)| record::tag(n, *v))
-        .collect();
-    if let Some(m) = panel.machine {
-        tags.push(format!(
-            "machine={}",
-            match m {
-                MachineArg::Ideal => "ideal",
-                MachineArg::M1960 => "1960",
-            }
-        ));
-        if panel.seed != 0 {
-            tags.push(format!("seed={}", panel.seed));
-        }
-    }
+/// `BOARD[-SHEET][-K3=250…]` ([`super::names`]), then `--step`,
+/// `--max-time` and a `--time-axis` other than machine time.
+fn default_stem(args: &RunArgs, p: &Program) -> String {
+    let mut tags = names::panel_tags(p, &args.panel);
     if let Some(h) = args.step {
         tags.push(record::tag("step", h));
     }
     if let Some(t) = args.max_time {
         tags.push(record::tag("max_time", t));
     }
-    record::stem(&args.board, panel.setting.pots.as_deref(), &tags)
+    tags.extend(names::axis_tag(args.time_axis.time_axis));
+    names::stem(&args.board, args.panel.setting.pots.as_deref(), None, &tags)
 }
 
 /// The run `--compare` names, read before any work.

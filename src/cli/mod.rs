@@ -2,7 +2,8 @@
 //! body of `run`, `show`, `sweep`, `transient`, `optimize`, `check`,
 //! `reproduce`, `turbulence`, `gusts`, `console` and `scale`; `run
 //! --watch` in `watch`, `run`'s output names and `--compare` in `compare`,
-//! the `--json` objects in `json`. Shared: `args` (argument groups and
+//! the `--json` objects in `json`, the manual pages in `man`, the default
+//! output names of every command in `names`. Shared: `args` (argument groups and
 //! value parsers), `common` (exit codes, `UsageError`, the `out!` macros,
 //! loading, compiling, output checks, `write_png`) and `progress` (the
 //! spinner and bar). Results are formatted by the library
@@ -18,6 +19,8 @@ pub mod compare;
 pub mod console;
 pub mod gusts;
 pub mod json;
+pub mod man;
+pub mod names;
 pub mod optimize;
 pub mod reproduce;
 pub mod run;

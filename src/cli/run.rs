@@ -129,7 +129,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let writes = !args.no_plot || args.csv;
     // The output name only matters, and is only checked, if files are written.
     let stem = if writes {
-        let stem = super::compare::stem(args)?;
+        let stem = super::compare::stem(args, &program)?;
         check_out(&args.out)?;
         stem
     } else {

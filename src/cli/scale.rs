@@ -1,5 +1,5 @@
-//! `anacomp scale BOARD --pots SHEET [--set K=V]… [--out NEW.ron]
-//! [--force]`: rescale a pot sheet as an operator did after an overload
+//! `anacomp scale BOARD --pots SHEET [--set K=V]… [--out DIR] [--name
+//! STEM] [--force]`: rescale a pot sheet as an operator did after an overload
 //! ([`anacomp::study::scale`]), print the peaks before and after, the groups'
 //! factors and every change, and write the new sheet (atomically, never
 //! over an existing file without `--force`). Exit codes as README: 1 for a
@@ -16,7 +16,7 @@ use clap::Args;
 
 use anacomp::machine::board;
 use anacomp::output;
-use anacomp::present::sig;
+use anacomp::present::{record, sig};
 use anacomp::study::scale::{self, Rescaled, ScaleError};
 
 /// The arguments of `anacomp scale`.
@@ -31,10 +31,14 @@ pub struct ScaleArgs {
     /// the value is written into the new sheet.
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = super::args::parse_assignment)]
     set: Vec<(String, f64)>,
-    /// The new sheet (default: beside SHEET, named after it with the
-    /// setting, e.g. cruise-K4=99855-scaled.ron).
-    #[arg(long, value_name = "NEW.ron")]
-    out: Option<PathBuf>,
+    /// Directory for the new sheet.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// File stem of the new sheet, a plain file name (default: the board's
+    /// and sheet's stems and the setting, e.g.
+    /// airplane-cruise-K4=99855-scaled).
+    #[arg(long)]
+    name: Option<String>,
     /// Replace the new sheet's file if it exists.
     #[arg(long)]
     force: bool,
@@ -47,13 +51,17 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
     // The setting compiles (a refused --set exits 2, a bad file 1) before
     // anything runs.
     let p = super::common::compile(&b, Some(&s), &[], &args.set, None)?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| scale::default_path(&args.pots, &scale::setting_tags(&p)));
+    let stem = args.name.clone().unwrap_or_else(|| {
+        let mut tags = scale::setting_tags(&p);
+        tags.push("scaled".into());
+        record::stem(&args.board, Some(&args.pots), &tags)
+    });
+    super::common::check_stem(&stem)?;
+    super::common::check_out(&args.out)?;
+    let out = args.out.join(format!("{stem}.ron"));
     if !args.force && std::fs::symlink_metadata(&out).is_ok() {
         return Err(super::common::UsageError(format!(
-            "{} exists: give --force to replace it, or another --out",
+            "{} exists: give --force to replace it, or another --name or --out",
             out.display()
         ))
         .into());

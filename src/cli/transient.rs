@@ -13,6 +13,7 @@ use anacomp::machine::engine;
 use anacomp::present::exact;
 use anacomp::present::plots;
 use anacomp::present::readout::fixed_text;
+use anacomp::present::record;
 use anacomp::study;
 
 use super::args::{SettingArgs, TimeAxisArg, parse_macsecs};
@@ -20,6 +21,10 @@ use super::common::{
     EXIT_RUN, UsageError, check_out, check_parameter, check_stem, compile, load, out, parse_list,
     split_assignment, unit_of, usage, write_png,
 };
+use super::names::{self, canonical};
+
+/// Machine time a transient shows unless `--time` says otherwise, macsecs.
+const DEFAULT_TIME: f64 = 30.0;
 
 /// The arguments of `anacomp transient`.
 #[derive(Args, Debug)]
@@ -34,11 +39,13 @@ pub struct TransientArgs {
     /// Directory for the PNG.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// File stem for the PNG, a plain file name (default: transient_NAME).
+    /// File stem for the PNG, a plain file name (default: the board's and
+    /// sheet's stems, `transient`, the values and the settings given, e.g.
+    /// airplane-cruise-transient-K3=0,3000).
     #[arg(long)]
     name: Option<String>,
     /// Machine time to show, macsecs (positive).
-    #[arg(long, default_value_t = 30.0, value_parser = parse_macsecs, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = DEFAULT_TIME, value_parser = parse_macsecs, allow_negative_numbers = true)]
     time: f64,
     #[command(flatten)]
     time_axis: TimeAxisArg,
@@ -62,10 +69,32 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
         args.time_axis.scale(&p.time)?;
         settings.push((*v, p, request));
     }
-    let stem = args
-        .name
-        .clone()
-        .unwrap_or_else(|| format!("transient_{name}"));
+    let stem = match (&args.name, settings.first()) {
+        (Some(given), _) => given.clone(),
+        (None, Some((_, p, _))) => {
+            let list: Vec<String> = values.iter().map(|v| exact(*v)).collect();
+            let mut tags = vec![format!("{}={}", canonical(p, name), list.join(","))];
+            let fixed: Vec<(String, f64)> = args
+                .setting
+                .set
+                .iter()
+                .filter(|(n, _)| canonical(p, n) != canonical(p, name))
+                .cloned()
+                .collect();
+            tags.extend(names::tags(p, &fixed));
+            if args.time != DEFAULT_TIME {
+                tags.push(record::tag("time", args.time));
+            }
+            tags.extend(names::axis_tag(args.time_axis.time_axis));
+            names::stem(
+                &args.board,
+                args.setting.pots.as_deref(),
+                Some("transient"),
+                &tags,
+            )
+        }
+        (None, None) => usage!("--vary {name}: give at least one value"),
+    };
     check_stem(&stem)?;
     check_out(&args.out)?;
     let mut runs = Vec::new();

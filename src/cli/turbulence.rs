@@ -14,8 +14,21 @@ use anacomp::machine::board;
 use anacomp::study::turbulence::{self, TurbulenceError};
 
 use super::args::{SettingArgs, parse_macsecs, parse_runs};
-use super::common::{UsageError, check_out, check_stem, load, out_raw, settings, write_png};
+use anacomp::machine::program::Program;
+use anacomp::present::record;
+
+use super::common::{
+    UsageError, check_out, check_stem, compile, load, out_raw, settings, write_png,
+};
+use super::names;
 use super::progress::spinner;
+
+/// The length of each run unless `--duration` says otherwise, macsecs.
+const DEFAULT_DURATION: f64 = 5000.0;
+/// The number of runs unless `--runs` says otherwise.
+const DEFAULT_RUNS: usize = 16;
+/// The first seed unless `--seed` says otherwise.
+const DEFAULT_SEED: u64 = 1;
 
 /// The arguments of `anacomp turbulence`.
 #[derive(Args, Debug)]
@@ -26,34 +39,55 @@ pub struct TurbulenceArgs {
     #[command(flatten)]
     setting: SettingArgs,
     /// Length of each run, macsecs.
-    #[arg(long, default_value_t = 5000.0, value_parser = parse_macsecs, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = DEFAULT_DURATION, value_parser = parse_macsecs, allow_negative_numbers = true)]
     duration: f64,
     /// Number of independent runs (seeds SEED, SEED+1, …).
-    #[arg(long, default_value_t = 16, value_parser = parse_runs)]
+    #[arg(long, default_value_t = DEFAULT_RUNS, value_parser = parse_runs)]
     runs: usize,
     /// The first seed.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = DEFAULT_SEED)]
     seed: u64,
     /// Directory for the strip chart and the convergence chart.
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Stem of the PNG names (`STEM_strip.png`, `STEM_convergence.png`;
-    /// default: the board's file stem).
+    /// default: the board's and sheet's stems, `turbulence` and the
+    /// settings given, e.g. fig3_turbulence-turbulence-runs=4).
     #[arg(long)]
     name: Option<String>,
+}
+
+/// `BOARD[-SHEET]-turbulence[-K3=250…][-duration=…][-runs=…][-seed=…]`:
+/// the settings given, and the study's lengths other than the defaults.
+fn default_stem(args: &TurbulenceArgs, p: &Program) -> String {
+    let mut tags = names::tags(p, &args.setting.set);
+    if args.duration != DEFAULT_DURATION {
+        tags.push(record::tag("duration", args.duration));
+    }
+    if args.runs != DEFAULT_RUNS {
+        tags.push(format!("runs={}", args.runs));
+    }
+    if args.seed != DEFAULT_SEED {
+        tags.push(format!("seed={}", args.seed));
+    }
+    names::stem(
+        &args.board,
+        args.setting.pots.as_deref(),
+        Some("turbulence"),
+        &tags,
+    )
 }
 
 /// Runs the study, prints the table and writes the charts.
 pub fn turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
     check_out(&args.out)?;
-    let stem = args.name.clone().unwrap_or_else(|| {
-        args.board
-            .file_stem()
-            .map_or("turbulence".into(), |s| s.to_string_lossy().into_owned())
-    });
-    check_stem(&stem)?;
     let set = &args.setting;
     let (b, s) = load(&args.board, set.pots.as_deref())?;
+    let stem = match &args.name {
+        Some(given) => given.clone(),
+        None => default_stem(args, &compile(&b, s.as_ref(), &[], &set.set, None)?),
+    };
+    check_stem(&stem)?;
     let with = settings(s.as_ref(), &[], &set.set, None);
     let request = turbulence::Request::new(args.duration, args.runs, args.seed);
     let bar = spinner("random-turbulence runs");

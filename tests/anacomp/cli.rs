@@ -307,7 +307,11 @@ fn sweep_writes_csv_and_png_and_marks_unstable_points() {
         .assert()
         .success()
         .stdout(contains("unstable"));
-    let csv = std::fs::read_to_string(dir.path().join("sweep_K1.csv")).unwrap();
+    let csv = std::fs::read_to_string(
+        dir.path()
+            .join("airplane-cruise-sweep-K1=-0.2..0.1..0.1.csv"),
+    )
+    .unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 1 + 4, "{csv}");
     assert!(
@@ -317,7 +321,11 @@ fn sweep_writes_csv_and_png_and_marks_unstable_points() {
     );
     assert!(lines[1].starts_with("-0.2,unstable,"), "{}", lines[1]);
     assert!(lines[3].starts_with("0,ok,0.0558"), "{}", lines[3]);
-    image::open(dir.path().join("sweep_K1.png")).unwrap();
+    image::open(
+        dir.path()
+            .join("airplane-cruise-sweep-K1=-0.2..0.1..0.1.png"),
+    )
+    .unwrap();
 }
 
 #[test]
@@ -616,7 +624,11 @@ fn a_sweep_of_tiny_values_prints_them_in_exponent_form_and_no_nan() {
     assert_all_finite(&stdout);
     assert!(stdout.contains("5.000e-301 ok"), "{stdout}");
     assert!(stdout.contains("1.000e-300 ok"), "{stdout}");
-    let csv = std::fs::read_to_string(dir.path().join("sweep_K3.csv")).unwrap();
+    let csv = std::fs::read_to_string(
+        dir.path()
+            .join("airplane-cruise-sweep-K3=0..1e-300..1e-301.csv"),
+    )
+    .unwrap();
     assert_all_finite(&csv);
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     assert_eq!(rows.len(), 11, "{csv}");

@@ -239,5 +239,9 @@ fn exit_3_a_transient_that_overloads_and_its_status_per_run() {
         ))
         .stdout(contains("K1 = 0.5: OVERLOAD: "))
         .stderr(contains("1 of 2 runs failed"));
-    assert!(dir.path().join("transient_K1.png").exists());
+    assert!(
+        dir.path()
+            .join("airplane-cruise-transient-K1=0,0.5.png")
+            .exists()
+    );
 }

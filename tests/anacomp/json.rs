@@ -93,7 +93,13 @@ fn sweep_json_points_carry_the_exact_lyapunov_values() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
     assert_eq!(v["schema"], "anacomp-sweep-1");
     // The files are still written, silently.
-    assert!(dir.path().join("sweep_K3.csv").exists() && dir.path().join("sweep_K3.png").exists());
+    let stem = "airplane-cruise-sweep-K3=0..600..300-K1=0.2";
+    for ext in ["csv", "png"] {
+        assert!(
+            dir.path().join(format!("{stem}.{ext}")).exists(),
+            "{stem}.{ext}"
+        );
+    }
     assert_eq!(v["parameter"]["name"], "K3");
     assert_eq!(v["objective"]["name"], "n2");
     assert_eq!(v["fixed"][0]["name"], "K1");

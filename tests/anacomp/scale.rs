@@ -368,10 +368,11 @@ fn the_command_writes_a_new_sheet_and_never_overwrites_one_without_force() {
             "--set".into(),
             "K4=99855".into(),
         ];
+        a.extend(["--out".into(), dir.path().display().to_string()]);
         a.extend(extra.iter().map(|s| s.to_string()));
         a
     };
-    let written: PathBuf = dir.path().join("cruise-K4=99855-scaled.ron");
+    let written: PathBuf = dir.path().join("airplane-cruise-K4=99855-scaled.ron");
     let out = anacomp().args(args(&[])).assert().success();
     let stdout = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
     for part in [
@@ -402,14 +403,11 @@ fn the_command_writes_a_new_sheet_and_never_overwrites_one_without_force() {
         std::fs::read_to_string(&written).unwrap(),
         "// the operator's own\n"
     );
-    // With --force it is replaced; --out names another file.
+    // With --force it is replaced; --name names another file.
     anacomp().args(args(&["--force"])).assert().success();
     assert_eq!(std::fs::read_to_string(&written).unwrap(), text);
     let other = dir.path().join("mine.ron");
-    anacomp()
-        .args(args(&["--out", &other.display().to_string()]))
-        .assert()
-        .success();
+    anacomp().args(args(&["--name", "mine"])).assert().success();
     assert_eq!(std::fs::read_to_string(&other).unwrap(), text);
     // Bad input: a parameter the board lacks (2), a sheet that is not there (1).
     anacomp()
@@ -438,6 +436,8 @@ fn the_command_exits_1_for_a_board_it_cannot_rescale_and_3_for_a_setting_that_di
         let out = anacomp()
             .args(["scale", &path.display().to_string(), "--pots"])
             .arg(&sheet)
+            .arg("--out")
+            .arg(dir.path())
             .output()
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
@@ -463,5 +463,5 @@ fn the_command_exits_1_for_a_board_it_cannot_rescale_and_3_for_a_setting_that_di
     let (code, stderr) = scale(&growing, "growing.ron");
     assert_eq!(code, Some(3), "{stderr}");
     assert!(stderr.contains("diverges"), "{stderr}");
-    assert!(!dir.path().join("s-scaled.ron").exists());
+    assert!(!dir.path().join("growing-s-scaled.ron").exists());
 }
