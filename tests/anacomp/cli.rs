@@ -336,7 +336,7 @@ fn bad_sweep_ranges_are_refused_up_front() {
         ("K1=1:0:0.1", "runs backwards"),
         ("K1=0:1:0", "must be positive"),
         ("K1=0:1:0.3", "whole number of steps"),
-        ("K9=0:1:0.5", "not a parameter"),
+        ("K9=0:1:0.5", "neither a parameter nor a pot"),
     ] {
         anacomp()
             .args(["sweep", board.to_str().unwrap(), "--vary", range])

@@ -46,12 +46,15 @@ fn a_pot_sweep_reads_as_separate_runs_and_as_the_closed_form() {
         assert_eq!(row[0].parse::<f64>().unwrap(), damp);
         assert_eq!(row[1], "ok");
         let swept: f64 = row[col].parse().unwrap();
-        // P_DAMP feeds a gain-10 input: x'' + 10k·x' + x = 10e^(−0.1t).
-        let exact = second_order_integral_square(10.0 * damp, 10.0, 0.1);
-        assert!(
-            (swept / exact - 1.0).abs() < 1e-6,
-            "P_DAMP = {damp}: {swept} against {exact}"
-        );
+        // P_DAMP feeds a gain-10 input: x'' + 10k·x' + x = 10e^(−0.1t)
+        // (the closed form is the underdamped one: k < 0.2).
+        if damp < 0.2 {
+            let exact = second_order_integral_square(10.0 * damp, 10.0, 0.1);
+            assert!(
+                (swept / exact - 1.0).abs() < 1e-6,
+                "P_DAMP = {damp}: {swept} against {exact}"
+            );
+        }
         // A separate run at that pot setting reads the same.
         let out = anacomp()
             .arg("run")
@@ -66,8 +69,8 @@ fn a_pot_sweep_reads_as_separate_runs_and_as_the_closed_form() {
         let run: f64 = readings
             .lines()
             .map(cells)
-            .find(|c| c[0] == "integral_square" && c[1] == "x")
-            .expect("x's integral square")[2]
+            .find(|c| c[0] == "integral_square")
+            .expect("the meter's integral square")[2]
             .parse()
             .unwrap();
         assert!(
@@ -109,13 +112,13 @@ fn the_console_sweeps_a_pot_and_refuses_one_past_1() {
         .arg(fig3_path())
         .arg("--out")
         .arg(dir.path())
-        .write_stdin("sweep p_damp 0.1:0.2:0.1\nsweep P_DAMP 0.5:1.5:0.5\nquit\n")
+        .write_stdin("sweep p_damp 0.1:0.15:0.05\nsweep P_DAMP 0.5:1.5:0.5\nquit\n")
         .output()
         .unwrap();
     let text =
         String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
     // The table's rows: the setting, `ok`, then x's ∫y²dt.
-    for damp in [0.1, 0.2] {
+    for damp in [0.1, 0.15] {
         let exact = second_order_integral_square(10.0 * damp, 10.0, 0.1);
         let row = text
             .lines()
