@@ -15,8 +15,9 @@ use anacomp::present::json;
 
 use super::args::{PanelArgs, parse_tolerance};
 use super::common::{
-    EXIT_CHECK, EXIT_RUN, check_out, compile_panel, load, out, out_raw, write_png,
+    EXIT_CHECK, EXIT_RUN, check_out, check_stem, compile_panel, load, out, out_raw, write_png,
 };
+use super::names;
 use super::progress::spinner;
 
 /// The arguments of `anacomp check`.
@@ -53,7 +54,15 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
             "{file}: the board has no meters, so there is nothing to check\n    hint: meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md), or look at its traces with `anacomp run`"
         );
     }
+    // The charts are `STEM_bode.png`, … (see [`check::charts`]).
+    let stem = names::stem(
+        &args.board,
+        set.pots.as_deref(),
+        Some("check"),
+        &names::panel_tags(&p, &args.panel),
+    );
     if !args.no_plot {
+        check_stem(&stem)?;
         check_out(&args.out)?;
     }
     let bar = spinner("checking every meter three ways");
@@ -69,10 +78,6 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
         out_raw!("{}", check_view::text(&p, &result, args.tolerance));
     }
     if !args.no_plot {
-        let stem = args
-            .board
-            .file_stem()
-            .map_or("board".into(), |s| s.to_string_lossy().into_owned());
         for (suffix, chart) in check_view::charts(&p, &result) {
             write_png(&args.out, &format!("{stem}_{suffix}"), &chart, args.json)?;
         }

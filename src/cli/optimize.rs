@@ -10,8 +10,8 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::present::optimize as view;
 use anacomp::present::json;
+use anacomp::present::optimize as view;
 use anacomp::study::{Objective, Ranges, Study};
 
 use super::common::{EXIT_RUN, UsageError, compile, default_source, load, out, out_raw};

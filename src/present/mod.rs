@@ -8,15 +8,15 @@
 
 pub mod check;
 pub mod gusts;
-pub mod optimize;
 pub mod json;
+pub mod optimize;
 pub mod plots;
 pub mod readout;
 pub mod record;
 pub mod render;
 pub mod sheet;
-pub mod turbulence;
 pub mod table;
+pub mod turbulence;
 
 /// What is printed where a value cannot be computed.
 pub const NO_READING: &str = "no reading";
