@@ -82,8 +82,8 @@ pub fn text(this: &Record, other: &Record, path: &Path) -> String {
     format!(
         "compared  with {} ({}, stopped at τ = {} macsecs)\n{}",
         path.display(),
-        other.outcome.word().replace('_', " "),
-        anacomp::present::exact(other.stopped_at),
+        anacomp::present::outcome::word(&other.outcome),
+        anacomp::present::exact(other.outcome.at),
         differences_text(this, other)
     )
 }

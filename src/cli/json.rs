@@ -13,8 +13,10 @@ use anacomp::analysis::linear::ModeInfo;
 use anacomp::machine::bookkeeping::{self, Reading};
 use anacomp::machine::engine::{Run, Stop};
 use anacomp::machine::program::Program;
+use anacomp::present::outcome::key;
 use anacomp::study::optimize::{Bound, Optimization, Optimum, Step};
-use anacomp::study::{Evaluation, GAINS, Objective, Status, Target};
+use anacomp::study::outcome::{Detail, Outcome};
+use anacomp::study::{Evaluation, GAINS, Objective, Target};
 
 /// A number, or `null` if it is not finite.
 fn num(v: f64) -> Value {
@@ -66,14 +68,14 @@ fn meters(p: &Program) -> Value {
 
 /// A status word with what it concerns: the component that overloaded,
 /// the mode that grows, the compiler's refusal.
-fn status(s: &Status) -> (Value, Value) {
-    let detail = match s {
-        Status::Overloaded(c) => json!({"component": c}),
-        Status::Unstable(m) => json!({"mode": mode(m)}),
-        Status::Refused(why) => json!({"message": why}),
-        Status::Valid | Status::Diverged | Status::NotSettled => Value::Null,
+fn status(o: &Outcome) -> (Value, Value) {
+    let detail = match &o.detail {
+        Detail::Overloaded(f) => json!({"component": f.component}),
+        Detail::Unstable(m) => json!({"mode": mode(m)}),
+        Detail::Refused(why) => json!({"message": why}),
+        Detail::None | Detail::Diverged { .. } => Value::Null,
     };
-    (json!(s.key()), detail)
+    (json!(key(o.status)), detail)
 }
 
 /// `anacomp sweep --json` (schema `anacomp-sweep-1`): each point's status,
@@ -96,9 +98,9 @@ pub fn sweep(
         .iter()
         .zip(evals)
         .map(|(v, e)| {
-            let ok = e.status == Status::Valid;
+            let ok = e.outcome.valid();
             let shown = |x: Option<&f64>| if ok { maybe(x.copied()) } else { Value::Null };
-            let (word, detail) = status(&e.status);
+            let (word, detail) = status(&e.outcome);
             json!({
                 "value": v,
                 "status": word,

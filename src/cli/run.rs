@@ -12,14 +12,14 @@ use anyhow::Result;
 use clap::Args;
 
 use anacomp::machine::bookkeeping;
-use anacomp::machine::engine::{self, RunRequest, Stop};
-use anacomp::machine::profile::Profile;
+use anacomp::machine::engine::{self, RunPlan, RunRequest};
 use anacomp::machine::program::Program;
 use anacomp::output;
 use anacomp::present::readout;
-use anacomp::present::record::{self, Record, complete};
+use anacomp::present::record::{self, Record};
 use anacomp::present::render;
 use anacomp::present::{self, exact};
+use anacomp::study::{self, Outcome};
 
 use super::args::{PanelArgs, TimeAxisArg, parse_macsecs};
 use super::common::{EXIT_RUN, check_out, compile, compile_panel, load, out, out_raw, usage};
@@ -103,24 +103,14 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         usage!("{}: {why}", given.join(" "));
     }
     // A drifting machine never settles by the settle rule: the operator
-    // reads it when the ideal machine's meters settle.
-    let read_at = match (&program.profile, args.max_time) {
-        (profile, None) if drifts(profile) && !record::runs_full_length(&program) => {
-            let ideal = compile(&b, s.as_ref(), &args.panel.pot, &set.set, None)?;
-            let mut plain = RunRequest::unrecorded(&ideal);
-            plain.options.step = request.options.step;
-            match engine::run_with(&ideal, &plain).stop {
-                Stop::Settled { at } => Some(at),
-                _ => None,
-            }
-        }
-        _ => None,
-    };
-    if let Some(t) = read_at {
-        request.options.max_time = t;
-        request.options.settle_window = 2.0 * t;
+    // reads it when the ideal machine's meters settle (unless the length
+    // is given).
+    if args.max_time.is_none() {
+        request.plan = study::plan(&program, request.options.step, || {
+            compile(&b, s.as_ref(), &args.panel.pot, &set.set, None)
+        })?;
     }
-    if let Some(t) = read_at.filter(|_| !args.json) {
+    if let (RunPlan::ReadAt(t), false) = (request.plan, args.json) {
         out!(
             "reading   at τ = {} macsecs, when the ideal machine's meters settle (this machine's offsets, drift and leak keep its meters moving)",
             present::sig(t, 6)
@@ -138,10 +128,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let other = super::compare::other(args)?;
     let options = &request.options;
     let run = engine::run_with(&program, &request);
+    let outcome = Outcome::of(&program, &run);
     let readings = bookkeeping::readings(&program, &run.meters);
-    let read_as_planned =
-        read_at.is_some() && matches!(run.stop, Stop::TimeLimit { .. }) && run.overloads.is_empty();
-    let valid = complete(&program, &run) || read_as_planned;
+    let valid = outcome.valid();
     if args.json {
         out!(
             "{}",
@@ -154,10 +143,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 &program,
                 options,
                 &args.board,
-                &run,
+                (&run, &outcome),
                 &readings,
                 args.explain,
-                read_at.is_some(),
             )
         );
     }
@@ -169,7 +157,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if !args.no_plot {
         let mut chart = anacomp::present::plots::run_chart(
             &program,
-            &run,
+            (&run, &outcome),
             &readings,
             run_title(&program, args),
             readout::chart_settings_line(&program, options),
@@ -198,18 +186,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     } else {
         eprintln!(
             "error: {}",
-            readout::invalid_reason(&program, options, &args.board, &run)
+            readout::invalid_reason(&program, options, &args.board, &outcome)
         );
         Ok(ExitCode::from(EXIT_RUN))
     }
-}
-
-/// Whether a machine profile keeps the meters from settling: offsets,
-/// drifts or leaks.
-fn drifts(profile: &Profile) -> bool {
-    profile.amplifier_offset.is_some()
-        || profile.integrator_drift.is_some()
-        || profile.integrator_leak.is_some()
 }
 
 /// A run chart's title: the board and sheet files, and the parameter and

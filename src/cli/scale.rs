@@ -16,6 +16,7 @@ use clap::Args;
 
 use anacomp::machine::board;
 use anacomp::output;
+use anacomp::present::outcome::phrase;
 use anacomp::present::sig;
 use anacomp::study::scale::{self, Rescaled, ScaleError};
 
@@ -69,12 +70,12 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
     print(&rescaled)?;
     output::write_atomic(&out, rescaled.sheet.source.text.as_bytes())?;
     writeln!(std::io::stdout(), "wrote     {}", out.display())?;
-    if rescaled.complete {
+    if rescaled.after.valid() {
         Ok(ExitCode::SUCCESS)
     } else {
         eprintln!(
             "error: the rescaled sheet's run did not end as its board means to: {}",
-            rescaled.after
+            phrase(&rescaled.after)
         );
         Ok(ExitCode::from(super::common::EXIT_RUN))
     }
@@ -83,8 +84,8 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
 /// The peak table, the groups' factors and the changes.
 fn print(r: &Rescaled) -> std::io::Result<()> {
     let mut o = std::io::stdout().lock();
-    writeln!(o, "before    {}", r.before)?;
-    writeln!(o, "after     {}", r.after)?;
+    writeln!(o, "before    {}", phrase(&r.before))?;
+    writeln!(o, "after     {}", phrase(&r.after))?;
     writeln!(o, "\namplifier    peak before (V)  peak after (V)")?;
     for p in &r.peaks {
         writeln!(

@@ -11,9 +11,11 @@ use clap::Args;
 
 use anacomp::machine::engine;
 use anacomp::present::exact;
+use anacomp::present::outcome::phrase;
 use anacomp::present::plots;
 use anacomp::present::readout::fixed_text;
 use anacomp::study;
+use anacomp::study::outcome::Outcome;
 
 use super::args::{SettingArgs, TimeAxisArg, parse_macsecs};
 use super::common::{
@@ -72,18 +74,18 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
     let mut failed = 0;
     for (v, p, request) in &settings {
         let run = engine::run_with(p, request);
-        // A transient is meant to run its whole time without settling: it
-        // fails only by diverging or overloading.
-        let (text, severity) = plots::banner(p, &run);
-        let status = if severity == anacomp::present::render::Severity::Failure {
-            failed += 1;
-            text.trim_end_matches("; readings invalid").to_string()
-        } else {
+        // A transient is planned to run its whole time without settling
+        // (`transient_request`): it fails only by diverging or overloading.
+        let outcome = Outcome::of(p, &run);
+        let status = if outcome.valid() {
             format!(
                 "ran to τ = {} macsecs, every amplifier inside ±{} V",
                 study::sig(args.time),
                 exact(p.reference)
             )
+        } else {
+            failed += 1;
+            phrase(&outcome)
         };
         out!("{name} = {}: {status}", exact(*v));
         runs.push((

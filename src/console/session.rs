@@ -22,11 +22,12 @@ use crate::machine::compiler::{self, Settings};
 use crate::machine::engine::{self, Run, RunRequest};
 use crate::machine::program::Program;
 use crate::output;
+use crate::present::outcome;
 use crate::present::plots;
 use crate::present::record::{self, Kind, Record, differences_text, percent, signed};
 use crate::present::render;
 use crate::present::{self, NO_READING, exact, finite};
-use crate::study::{self, Status, Study};
+use crate::study::{self, Study};
 
 /// Every command: name, usage, what it does. `help` prints them; the
 /// command names complete.
@@ -436,7 +437,7 @@ impl Session {
             ),
             None => format!("run {:<5} {}\n", this.number, self.setting_text(p)),
         };
-        out += &format!("status    {}\n", record::status_line(p, &this.run));
+        out += &format!("status    {}\n", outcome::phrase(&this.record.outcome));
         let stability = Stability::of(p);
         if let Some(m) = stability.unstable_mode() {
             out += &format!(
@@ -537,7 +538,7 @@ impl Session {
             "{}: {}; {}",
             this.record.label,
             self.setting_text(p),
-            record::status_line(p, &this.run)
+            outcome::phrase(&this.record.outcome)
         );
         let mut chart = render::trace_chart(p, &this.run.trace, String::new());
         let mut names: Vec<String> = this.record.traces.names.clone();
@@ -779,13 +780,13 @@ impl Session {
         }
         out += "\n";
         for (v, e) in values.iter().zip(&evals) {
-            let ok = e.status == Status::Valid;
+            let ok = e.outcome.valid();
             let cell = |x: Option<&f64>| match x.copied().filter(|_| ok).and_then(finite) {
                 Some(x) => present::sig(x, 7),
                 None if ok => NO_READING.into(),
                 None => "—".into(),
             };
-            out += &format!("{:>12} {:<14}", exact(*v), e.status.word());
+            out += &format!("{:>12} {:<14}", exact(*v), outcome::word(&e.outcome));
             for i in 0..p.meters.len() {
                 out += &format!(" {:>16}", cell(e.mean_squares.get(i)));
             }

@@ -61,6 +61,14 @@ pub struct PotLoading {
 }
 
 impl Profile {
+    /// Whether the profile keeps the meters from settling by the settle
+    /// rule: it has offsets, drifts or leaks.
+    pub fn drifts(&self) -> bool {
+        self.amplifier_offset.is_some()
+            || self.integrator_drift.is_some()
+            || self.integrator_leak.is_some()
+    }
+
     /// The typical 1960 machine of the table in the module doc.
     pub fn machine_1960(seed: u64) -> Self {
         Self {

@@ -20,12 +20,13 @@ use crate::machine::engine;
 use crate::paper;
 use crate::paper::forensics::section;
 use crate::present;
+use crate::present::outcome::word;
 use crate::present::plots;
 use crate::present::render::Chart;
 use crate::study::imperfections;
 use crate::study::optimize;
 use crate::study::turbulence;
-use crate::study::{Evaluation, GAINS, Objective, Ranges, Status, Study, sets_of, sig};
+use crate::study::{Evaluation, GAINS, Objective, Ranges, Study, sets_of, sig};
 
 /// The report and its charts.
 pub struct Reproduction {
@@ -351,7 +352,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
         "fig3_trace".into(),
         plots::run_chart(
             &p3,
-            &run3,
+            (&run3, &crate::study::Outcome::of(&p3, &run3)),
             &r3,
             format!("{} (fig3_etkin.ron)", p3.title),
             "pots as shipped".into(),
@@ -440,9 +441,9 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 .values
                 .iter()
                 .zip(&r.evals)
-                .filter(|(_, e)| e.status != Status::Valid)
+                .filter(|(_, e)| !e.outcome.valid())
                 .take(3)
-                .map(|(v, e)| format!("{} ({})", sig(*v), e.status.word()))
+                .map(|(v, e)| format!("{} ({})", sig(*v), word(&e.outcome)))
                 .collect();
             let _ = writeln!(
                 md,
@@ -474,10 +475,10 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, String> {
                 let mut at: Vec<f64> = Vec::new();
                 let mut who: Vec<String> = Vec::new();
                 for (v, e) in r.values.iter().zip(&r.evals) {
-                    if let Status::Overloaded(c) = &e.status {
+                    if let Some(c) = e.outcome.overloaded() {
                         at.push(*v);
-                        if !who.contains(c) {
-                            who.push(c.clone());
+                        if !who.iter().any(|w| w == c) {
+                            who.push(c.to_string());
                         }
                     }
                 }

@@ -6,6 +6,7 @@
 //! Units combined from others (a mean square's, a scale factor's, an axis's)
 //! are composed by [`unit`] alone.
 
+pub mod outcome;
 pub mod plots;
 pub mod readout;
 pub mod record;

@@ -3,11 +3,13 @@
 //! response comparisons. Each builds a [`Chart`] for [`crate::present::render`].
 
 use crate::machine::bookkeeping::Reading;
-use crate::machine::engine::{Run, Stop, Trace};
+use crate::machine::engine::{Run, Trace};
 use crate::machine::program::Program;
 use crate::present;
-use crate::present::render::{self, Chart, Marker, Panel, Series, Severity, Style};
-use crate::study::{Evaluation, Status};
+use crate::present::outcome;
+use crate::present::render::{self, Chart, Marker, Panel, Series, Style};
+use crate::study::Evaluation;
+use crate::study::outcome::{Outcome, Status};
 
 /// `unit²` as [`present::unit`] composes it: `g²`, `(rad/s)²`, `1` for a
 /// pure number.
@@ -34,15 +36,16 @@ pub enum YScale {
 /// The sweep charts' default: clipped at 4× the least value.
 pub const DEFAULT_Y_SCALE: YScale = YScale::Clip(4.0);
 
-/// The mark and legend word of an invalid point's cause.
-pub fn cause_mark(status: &Status) -> Option<(Marker, &'static str)> {
+/// The mark and legend word of an invalid point's cause (`None` for a
+/// valid point).
+pub fn cause_mark(status: Status) -> Option<(Marker, &'static str)> {
     match status {
-        Status::Valid => None,
-        Status::Unstable(_) => Some((Marker::Cross, "unstable")),
+        s if s.valid() => None,
+        Status::Unstable => Some((Marker::Cross, "unstable")),
         Status::Diverged => Some((Marker::Triangle, "diverged")),
-        Status::Overloaded(_) => Some((Marker::Square, "overload")),
+        Status::Overloaded => Some((Marker::Square, "overload")),
         Status::NotSettled => Some((Marker::Circle, "not settled")),
-        Status::Refused(_) => Some((Marker::Diamond, "refused")),
+        _ => Some((Marker::Diamond, "refused")),
     }
 }
 
@@ -112,7 +115,7 @@ pub fn sweep_chart_with(
             let ys: Vec<f64> = evals
                 .iter()
                 .map(|e| {
-                    if e.status == Status::Valid {
+                    if e.outcome.valid() {
                         value(e)
                     } else {
                         f64::NAN
@@ -122,7 +125,7 @@ pub fn sweep_chart_with(
             all.push(ys.clone());
             let mut causes: Vec<(Marker, &str, Vec<f64>)> = Vec::new();
             for (x, e) in xs.iter().zip(evals.iter()) {
-                if let Some((m, word)) = cause_mark(&e.status) {
+                if let Some((m, word)) = cause_mark(e.outcome.status) {
                     match causes.iter_mut().find(|c| c.0 == m) {
                         Some(c) => c.2.push(*x),
                         None => causes.push((m, word, vec![*x])),
@@ -230,76 +233,21 @@ fn interpolate(xs: &[f64], ys: &[f64], x: f64) -> f64 {
         })
 }
 
-/// The status banner of a run: DIVERGED (amplifier, time, value),
-/// OVERLOAD (first amplifier, time, peak, and how many others), NOT
-/// SETTLED (by when), or settled at τ.
-pub fn banner(p: &Program, run: &Run) -> (String, Severity) {
-    let name = |c: usize| {
-        p.components
-            .get(c)
-            .map_or_else(|| format!("#{c}"), |x| x.name.clone())
-    };
-    let t = |v: f64| present::sig(v, 4);
-    if let Stop::Diverged {
-        at,
-        component,
-        value,
-    } = run.stop
-    {
-        return (
-            format!(
-                "DIVERGED: {} reached {} V at τ = {} macsecs; readings invalid",
-                name(component),
-                t(value),
-                t(at)
-            ),
-            Severity::Failure,
-        );
-    }
-    if let Some(o) = run.overloads.first() {
-        let others = match run.overloads.len() - 1 {
-            0 => String::new(),
-            1 => " (and 1 other amplifier)".into(),
-            n => format!(" (and {n} other amplifiers)"),
-        };
-        return (
-            format!(
-                "OVERLOAD: {} beyond ±{} V from τ = {}, peak {} V at τ = {} macsecs{others}; readings invalid",
-                name(o.component),
-                present::exact(p.reference),
-                t(o.first_at),
-                t(o.peak),
-                t(o.peak_at)
-            ),
-            Severity::Failure,
-        );
-    }
-    match run.stop {
-        Stop::Settled { at } => (format!("settled at τ = {} macsecs", t(at)), Severity::Ok),
-        Stop::TimeLimit { at } | Stop::Diverged { at, .. } => (
-            format!(
-                "NOT SETTLED by τ = {} macsecs (the longest run); readings provisional",
-                t(at)
-            ),
-            Severity::Warning,
-        ),
-    }
-}
-
 /// A run's strip chart as the operator reads it: `title` (board, sheet,
-/// parameters), the settings line, the status [`banner`], and each meter
-/// channel on the recorder labelled by its final reading, e.g.
-/// `M = 59.92 V (∫x² dt = 479.35 s)`.
+/// parameters), the settings line, the banner of the run's `outcome`
+/// ([`outcome::banner`]), and each meter channel on the recorder labelled
+/// by its final reading, e.g. `M = 59.92 V (∫x² dt = 479.35 s)`; the
+/// physical value only if the outcome is valid (`∫x² dt invalid`).
 pub fn run_chart(
     p: &Program,
-    run: &Run,
+    (run, outcome): (&Run, &Outcome),
     readings: &[Reading],
     title: String,
     subtitle: String,
 ) -> Chart {
     let mut chart = render::trace_chart(p, &run.trace, subtitle);
     chart.title = title;
-    chart.banner = Some(banner(p, run));
+    chart.banner = Some(outcome::banner(outcome));
     for (panel, &c) in chart.panels.iter_mut().zip(&run.trace.channels) {
         let Some(i) = p.meters.iter().position(|m| m.component == c) else {
             continue;
@@ -307,15 +255,18 @@ pub fn run_chart(
         let (Some(series), Some(r)) = (panel.series.first_mut(), readings.get(i)) else {
             continue;
         };
-        series.label = format!(
-            "{} = {} V (∫{}² dt = {} {})",
-            p.components[c].name,
-            present::sig(r.volts, 5),
-            r.variable,
-            r.integral_square
-                .map_or_else(|| present::NO_READING.to_string(), |v| present::sig(v, 5)),
-            r.result_unit
-        );
+        let volts = format!("{} = {} V", p.components[c].name, present::sig(r.volts, 5));
+        series.label = if outcome.valid() {
+            format!(
+                "{volts} (∫{}² dt = {} {})",
+                r.variable,
+                r.integral_square
+                    .map_or_else(|| present::NO_READING.to_string(), |v| present::sig(v, 5)),
+                r.result_unit
+            )
+        } else {
+            format!("{volts} (∫{}² dt invalid)", r.variable)
+        };
     }
     chart
 }

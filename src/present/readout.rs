@@ -11,11 +11,12 @@ use std::path::Path;
 
 use crate::analysis::linear::{ModeInfo, Stability};
 use crate::machine::bookkeeping::{self, Reading};
-use crate::machine::engine::{Run, RunOptions, Stop};
+use crate::machine::engine::{Run, RunOptions, RunPlan};
 use crate::machine::program::Program;
-use crate::present::record::{self, complete, runs_full_length};
+use crate::present::outcome::{phrase, word};
 use crate::present::{self, NO_READING, exact, finite, reading, reading_because};
-use crate::study::{self, Evaluation, Status};
+use crate::study::outcome::{Outcome, Status};
+use crate::study::{self, Evaluation};
 
 /// One line naming the board's pot settings and the step, for a run's
 /// `settings` line and plot subtitles.
@@ -73,18 +74,16 @@ fn criterion_gap(c: &crate::machine::board::CriterionSpec, readings: &[Reading])
 
 /// What a run of `p` from the board file `path` printed as a block of
 /// lines, each ending in a newline: the board and its settings, stability,
-/// the stop, overloads, the readings (their physical values only if the run
-/// is valid), criteria, the values at `0+`, and with `explain` every
-/// reading's factor chain. `planned_end`: the run was read at a planned
-/// time (a drifting machine), so reaching it is not a failure.
+/// the run's [`Outcome`] (`outcome`, of `run`), overloads, the readings
+/// (their physical values only if the outcome is valid), criteria, the
+/// values at `0+`, and with `explain` every reading's factor chain.
 pub fn run_text(
     p: &Program,
     options: &RunOptions,
     path: &Path,
-    run: &Run,
+    (run, outcome): (&Run, &Outcome),
     readings: &[Reading],
     explain: bool,
-    planned_end: bool,
 ) -> String {
     let mut text = String::new();
     // Writing to a `String` cannot fail.
@@ -132,22 +131,10 @@ pub fn run_text(
                 .map_or("none".into(), |m| eigenvalue(m, unit))
         ),
     }
-    let stop = match run.stop {
-        Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs (HOLD)"),
-        Stop::TimeLimit { at } if runs_full_length(p) => {
-            format!("ran its full length to τ = {at:.2} macsecs (HOLD)")
-        }
-        Stop::TimeLimit { at } if planned_end => {
-            format!("read at τ = {at:.2} macsecs (HOLD), as planned")
-        }
-        Stop::TimeLimit { at } => {
-            format!("NOT settled: longest run reached at τ = {at:.2} macsecs")
-        }
-        Stop::Diverged {
-            at,
-            component,
-            value,
-        } => record::diverged_text(p, at, component, value),
+    // The machine is left in HOLD unless the run diverged.
+    let stop = match outcome.status {
+        Status::Diverged => phrase(outcome),
+        _ => format!("{} (HOLD)", phrase(outcome)),
     };
     line!(
         "run       {stop}; {} steps of {} macsec, {} evaluations",
@@ -190,8 +177,7 @@ pub fn run_text(
         "variable",
         "∫ y² dt"
     );
-    let valid = complete(p, run)
-        || (planned_end && matches!(run.stop, Stop::TimeLimit { .. }) && run.overloads.is_empty());
+    let valid = outcome.valid();
     for r in readings {
         // An invalid run's volts are shown (the voltmeter reads something);
         // its physical values are not.
@@ -210,7 +196,7 @@ pub fn run_text(
         );
     }
     if !readings.is_empty() {
-        if runs_full_length(p) {
+        if run.plan == RunPlan::FullLength {
             line!(
                 "          (∫ y² dt over the run's {} {unit} of problem time; divided by it, the mean square of y)",
                 sig(run.time * p.time.problem_per_macsec, 6),
@@ -273,39 +259,34 @@ pub fn run_text(
     text
 }
 
-/// Why a run of `p` from the board file `path` that did not end as its
-/// board means to has no valid readings, with a hint (the text after
-/// `error: `): it diverged (naming the growing mode if the eigenvalues show
-/// one), did not settle within `options.max_time`, or overloaded.
-pub fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, run: &Run) -> String {
+/// Why a run of `p` from the board file `path` whose `outcome` is not
+/// valid has no valid readings, with a hint (the text after `error: `): it
+/// diverged (naming the growing mode if the eigenvalues show one), did not
+/// settle within `options.max_time`, or overloaded.
+pub fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, outcome: &Outcome) -> String {
     let file = path.display();
     let unit = &p.time.problem_unit;
-    match run.stop {
-        Stop::Diverged { component, .. } => {
+    match &outcome.detail {
+        crate::study::outcome::Detail::Diverged { component, .. } => {
             let mode = Stability::of(p).unstable_mode();
             match mode {
                 Some(m) => format!(
-                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: the setting is unstable: mode {} grows; change the gains",
-                    p.components[component].name,
+                    "{file}: `{component}`: the board diverged; the readings mean nothing.\n    hint: the setting is unstable: mode {} grows; change the gains",
                     eigenvalue(&m, unit)
                 ),
                 None => format!(
-                    "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: check the gains, or rescale so the amplifier stays within ±{} V",
-                    p.components[component].name,
+                    "{file}: `{component}`: the board diverged; the readings mean nothing.\n    hint: check the gains, or rescale so the amplifier stays within ±{} V",
                     exact(p.reference)
                 ),
             }
         }
-        Stop::TimeLimit { .. } if !runs_full_length(p) => format!(
+        _ if outcome.status == Status::NotSettled => format!(
             "{file}: the meters did not settle within {} macsecs.\n    hint: lengthen machine.max_time or --max-time, or check that the board is stable",
             exact(options.max_time)
         ),
-        // Settled, or ran its full length as it means to: overloaded.
-        Stop::Settled { .. } | Stop::TimeLimit { .. } => {
-            let first = run
-                .overloads
-                .first()
-                .map_or("?".to_string(), |o| p.components[o.component].name.clone());
+        // Ended as planned, but overloaded.
+        _ => {
+            let first = outcome.overloaded().unwrap_or("?");
             format!(
                 "{file}: `{first}`: overloaded; a real machine's readings would be wrong.\n    hint: lower that amplifier's scale factor (or the gain feeding it) so it stays within ±{} V",
                 exact(p.reference)
@@ -344,20 +325,20 @@ pub fn sweep_table(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]
     table += "\n          (the paper's machine readings ∫e² dτ, V²·macsec; criteria on them)\n";
     for (v, e) in values.iter().zip(evals) {
         // Numbers only for a valid point, and only finite ones.
-        let ok = e.status == Status::Valid;
+        let ok = e.outcome.valid();
         let cell = |x: Option<&f64>| match x.copied().filter(|_| ok).and_then(finite) {
             Some(x) => study::sig(x),
             None if ok => NO_READING.into(),
             None => "—".into(),
         };
-        table += &format!("{:>12} {:<14}", study::sig(*v), e.status.word());
+        table += &format!("{:>12} {:<14}", study::sig(*v), word(&e.outcome));
         for i in 0..p.meters.len() {
             table += &format!(" {:>14}", cell(e.machine.get(i)));
         }
         for j in 0..p.criteria.len() {
             table += &format!(" {:>12}", cell(e.criteria.get(j).map(|c| &c.machine)));
         }
-        if let Status::Unstable(m) = &e.status {
+        if let Some(m) = e.outcome.unstable_mode() {
             table += &format!("  {}", eigenvalue(m, &p.time.problem_unit));
         }
         table += "\n";

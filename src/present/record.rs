@@ -10,8 +10,8 @@
 //! The readings CSV (`STEM.readings.csv` beside `STEM.csv`, see
 //! [`readings_path`]) has the header `kind,name,value,unit` and one row per
 //! number; `kind` is one of the [`Kind`] words. The first row is
-//! `status,WORD,τ,macsec` with the run's [`Outcome`] word and the machine
-//! time it stopped at. An empty `value` is "no reading" (a pot at 0 in the
+//! `status,KEY,τ,macsec` with the key of the run's [`Outcome`]
+//! ([`crate::present::outcome::key`]) and the machine time it stopped at. An empty `value` is "no reading" (a pot at 0 in the
 //! meter's chain, or a run whose physical values are invalid). Numbers are
 //! written exactly (the shortest text that reads back as the same number).
 //! A name or unit with a comma or a double quote is quoted as in RFC 4180.
@@ -20,11 +20,13 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use crate::machine::bookkeeping;
-use crate::machine::engine::{Run, Stop};
+use crate::machine::engine::Run;
 use crate::machine::program::Program;
+use crate::present::outcome::{self as words, key};
 use crate::present::render::{Chart, Series};
 use crate::present::{self, exact, finite};
-use crate::study::{Evaluation, Status};
+use crate::study::Evaluation;
+use crate::study::outcome::{Detail, Outcome};
 
 /// What the companion file of a trace CSV is called: `STEM.csv` →
 /// `STEM.readings.csv`.
@@ -33,107 +35,6 @@ pub const READINGS_SUFFIX: &str = ".readings.csv";
 /// Largest trace or readings CSV read back, in bytes (a run's recorder keeps
 /// at most 20 000 samples per channel, a few MiB of text).
 pub const MAX_CSV_BYTES: u64 = 64 * 1024 * 1024;
-
-/// Whether a board runs for its whole `max_time` rather than until its
-/// meters settle: one with no meters has nothing to settle, and the meters
-/// of one driven by a random source (a noise generator) grow with the run,
-/// so their readings are over its length. (A time base's ramp settles.)
-pub fn runs_full_length(p: &Program) -> bool {
-    p.meters.is_empty() || p.nonlinear().any(|(_, op, _)| op.is_random())
-}
-
-/// Whether a run ended as its board means to end, with nothing overloaded:
-/// settled, or at the longest run for a board that runs its full length.
-pub fn complete(p: &Program, run: &Run) -> bool {
-    run.is_valid()
-        || (matches!(run.stop, Stop::TimeLimit { .. })
-            && run.overloads.is_empty()
-            && runs_full_length(p))
-}
-
-/// How a run ended, as the readings CSV names it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Outcome {
-    /// Every meter settled, nothing overloaded.
-    Settled,
-    /// Ran its full length as its board means to, nothing overloaded.
-    FullLength,
-    /// Reached the longest run without settling.
-    NotSettled,
-    /// Diverged.
-    Diverged,
-    /// Ended (settled or at its full length) with an amplifier overloaded.
-    Overloaded,
-}
-
-impl Outcome {
-    /// Every outcome, for parsing.
-    const ALL: [Outcome; 5] = [
-        Outcome::Settled,
-        Outcome::FullLength,
-        Outcome::NotSettled,
-        Outcome::Diverged,
-        Outcome::Overloaded,
-    ];
-
-    /// Of a run of `p`.
-    pub fn of(p: &Program, run: &Run) -> Self {
-        match run.stop {
-            Stop::Diverged { .. } => Outcome::Diverged,
-            _ if !run.overloads.is_empty() => Outcome::Overloaded,
-            Stop::Settled { .. } => Outcome::Settled,
-            Stop::TimeLimit { .. } if runs_full_length(p) => Outcome::FullLength,
-            Stop::TimeLimit { .. } => Outcome::NotSettled,
-        }
-    }
-
-    /// The word in the readings CSV.
-    pub fn word(self) -> &'static str {
-        match self {
-            Outcome::Settled => "settled",
-            Outcome::FullLength => "full_length",
-            Outcome::NotSettled => "not_settled",
-            Outcome::Diverged => "diverged",
-            Outcome::Overloaded => "overloaded",
-        }
-    }
-
-    /// Whether the physical values of such a run mean something.
-    pub fn valid(self) -> bool {
-        matches!(self, Outcome::Settled | Outcome::FullLength)
-    }
-}
-
-/// The status of a run in one line: how it ended, at what machine time, and
-/// the first overload (`settled at τ = 61.40 macsecs`, `DIVERGED at τ =
-/// 3.250 macsecs: I_Q reached 1.000e6 V`, `… ; OVERLOAD I_N first at τ =
-/// 0.500, peak 130.2 V`).
-pub fn status_line(p: &Program, run: &Run) -> String {
-    let mut line = match run.stop {
-        Stop::Settled { at } => format!("settled at τ = {at:.2} macsecs"),
-        Stop::TimeLimit { at } if runs_full_length(p) => {
-            format!("ran its full length to τ = {at:.2} macsecs")
-        }
-        Stop::TimeLimit { at } => format!("NOT SETTLED by the longest run, τ = {at:.2} macsecs"),
-        Stop::Diverged {
-            at,
-            component,
-            value,
-        } => diverged_text(p, at, component, value),
-    };
-    if let Some(o) = run.overloads.first() {
-        line += &format!(
-            "; OVERLOAD {} first at τ = {:.3}, peak {} V",
-            p.components[o.component].name,
-            o.first_at,
-            present::sig(o.peak, 4)
-        );
-        if run.overloads.len() > 1 {
-            line += &format!(" (and {} more)", run.overloads.len() - 1);
-        }
-    }
-    line
-}
 
 /// What a number of a run is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -207,10 +108,9 @@ pub struct Traces {
 pub struct Record {
     /// What the run is called in tables and legends.
     pub label: String,
-    /// How it ended.
+    /// How it ended, and when (read back from a readings CSV: the status
+    /// and the time only).
     pub outcome: Outcome,
-    /// The machine time it stopped at, macsecs.
-    pub stopped_at: f64,
     /// Its numbers: each meter's reading and `∫ y² dt`, then each criterion.
     pub quantities: Vec<Quantity>,
     /// Its recorder traces.
@@ -220,7 +120,7 @@ pub struct Record {
 impl Record {
     /// The record of `run` of `p`. As `anacomp run` prints them, the
     /// voltmeter readings are kept whatever the outcome, the physical values
-    /// and criteria only for a run that ended as its board means to.
+    /// and criteria only for a run whose outcome is valid.
     pub fn of_run(label: impl Into<String>, p: &Program, run: &Run) -> Self {
         let outcome = Outcome::of(p, run);
         let readings = bookkeeping::readings(p, &run.meters);
@@ -263,7 +163,6 @@ impl Record {
         Record {
             label: label.into(),
             outcome,
-            stopped_at: run.time,
             quantities,
             traces: Traces {
                 names: run
@@ -291,8 +190,8 @@ impl Record {
         let mut out = String::from("kind,name,value,unit\n");
         out += &format!(
             "status,{},{},macsec\n",
-            self.outcome.word(),
-            exact(self.stopped_at)
+            key(self.outcome.status),
+            exact(self.outcome.at)
         );
         for q in &self.quantities {
             out += &format!(
@@ -319,14 +218,13 @@ impl Record {
                 "{why}\n    hint: `anacomp run … --csv` writes the readings beside the trace CSV"
             )
         })?;
-        let (outcome, stopped_at, quantities) =
+        let (outcome, quantities) =
             parse_readings_csv(&text).map_err(|why| format!("{}: {why}", companion.display()))?;
         Ok(Record {
             label: csv
                 .file_stem()
                 .map_or("other".into(), |s| s.to_string_lossy().into_owned()),
             outcome,
-            stopped_at,
             quantities,
             traces,
         })
@@ -416,9 +314,9 @@ pub fn parse_trace_csv(text: &str) -> Result<Traces, String> {
     Ok(traces)
 }
 
-/// Parses a readings CSV (format in the module doc): the outcome, the time
-/// the run stopped at, and the quantities.
-pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), String> {
+/// Parses a readings CSV (format in the module doc): the outcome (its
+/// status and the time the run stopped at) and the quantities.
+pub fn parse_readings_csv(text: &str) -> Result<(Outcome, Vec<Quantity>), String> {
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.is_empty());
     if lines.next().map(|(_, l)| l) != Some("kind,name,value,unit") {
         return Err("not a readings CSV: its header is not `kind,name,value,unit`".into());
@@ -442,12 +340,14 @@ pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), S
             ),
         };
         if kind == "status" {
-            let outcome = Outcome::ALL
-                .into_iter()
-                .find(|o| o.word() == name)
+            let found = words::parse_key(name)
                 .ok_or_else(|| at(format!("`{name}` is not a run status")))?;
             let when = value.ok_or_else(|| at("the status has no time".into()))?;
-            status = Some((outcome, when));
+            status = Some(Outcome {
+                status: found,
+                at: when,
+                detail: Detail::None,
+            });
             continue;
         }
         let kind = Kind::ALL
@@ -461,8 +361,8 @@ pub fn parse_readings_csv(text: &str) -> Result<(Outcome, f64, Vec<Quantity>), S
             unit: unit.to_string(),
         });
     }
-    let (outcome, stopped_at) = status.ok_or("it has no status row")?;
-    Ok((outcome, stopped_at, quantities))
+    let outcome = status.ok_or("it has no status row")?;
+    Ok((outcome, quantities))
 }
 
 /// A CSV cell: as it is, or in double quotes (inner quotes doubled) if it
@@ -597,7 +497,7 @@ pub fn differences_text(this: &Record, other: &Record) -> String {
             out += &format!(
                 "({whose}, {}, {}: its physical values are not valid)\n",
                 record.label,
-                record.outcome.word().replace('_', " ")
+                words::word(&record.outcome)
             );
         }
     }
@@ -676,14 +576,14 @@ pub fn sweep_csv(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) 
     let mut csv = head.join(",") + "\n";
     for (v, e) in values.iter().zip(evals) {
         // Numbers only for a valid point, and only finite ones.
-        let ok = e.status == Status::Valid;
+        let ok = e.outcome.valid();
         let cell = |x: Option<&f64>| {
             x.copied()
                 .filter(|_| ok)
                 .and_then(finite)
                 .map_or(String::new(), exact)
         };
-        let mut row = vec![exact(*v), e.status.word()];
+        let mut row = vec![exact(*v), key(e.outcome.status).to_string()];
         for i in 0..p.meters.len() {
             row.push(cell(e.mean_squares.get(i)));
             row.push(cell(e.machine.get(i)));
@@ -696,17 +596,4 @@ pub fn sweep_csv(p: &Program, name: &str, values: &[f64], evals: &[Evaluation]) 
         csv += &(row.join(",") + "\n");
     }
     csv
-}
-
-/// `DIVERGED at τ = … macsecs: X reached … V`, for the status of a run that
-/// diverged.
-pub fn diverged_text(p: &Program, at: f64, component: usize, value: f64) -> String {
-    format!(
-        "DIVERGED at τ = {at:.3} macsecs: {} reached {}",
-        p.components[component].name,
-        finite(value).map_or("a value that is not a finite number".into(), |v| format!(
-            "{} V",
-            present::sig(v, 4)
-        ))
-    )
 }

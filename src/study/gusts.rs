@@ -113,7 +113,7 @@ pub fn peaks(program: &Program, ramp_end: f64, variables: &[usize]) -> Result<Ra
     let mut request = RunRequest::new(program);
     request.options.step = step;
     request.options.record_interval = step;
-    request.options.settle_window = 1e9 * max_time;
+    request.plan = engine::RunPlan::FullLength;
     let steps = request.options.check()?;
     request.max_samples = steps as usize + 2;
     request.channels = variables.iter().map(|&v| program.variables[v].at).collect();

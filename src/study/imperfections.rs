@@ -135,8 +135,7 @@ fn read(
     let p = compiler::compile(board, &settings).map_err(|e| e.to_string())?;
     let mut request = RunRequest::unrecorded(&p);
     if let Some(t) = read_at {
-        request.options.max_time = t;
-        request.options.settle_window = 2.0 * t;
+        request.plan = engine::RunPlan::ReadAt(t);
     }
     let run = engine::run_with(&p, &request);
     let end = match run.stop {

@@ -6,62 +6,21 @@
 pub mod gusts;
 pub mod imperfections;
 pub mod optimize;
+pub mod outcome;
 pub mod scale;
 pub mod turbulence;
 
 use rayon::prelude::*;
 
-use crate::analysis::linear::{ModeInfo, Stability};
+use crate::analysis::linear::Stability;
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{self, Settings};
 use crate::machine::diagnostics::{Problem, locate_in};
-use crate::machine::engine::{self, Stop};
+use crate::machine::engine::{self, RunPlan, RunRequest, Stop};
 use crate::machine::program::Program;
 
-/// Why an evaluation has no numbers, or that it has.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Status {
-    /// Settled, nothing overloaded.
-    Valid,
-    /// The eigenvalues say it cannot settle (checked before running).
-    Unstable(ModeInfo),
-    /// The run diverged.
-    Diverged,
-    /// An amplifier overloaded (its name).
-    Overloaded(String),
-    /// The meters did not settle within the longest run.
-    NotSettled,
-    /// The settings cannot be patched (the compiler's message).
-    Refused(String),
-}
-
-impl Status {
-    /// Short word for tables.
-    pub fn word(&self) -> String {
-        match self {
-            Status::Valid => "ok".into(),
-            Status::Unstable(_) => "unstable".into(),
-            Status::Diverged => "diverged".into(),
-            Status::Overloaded(c) => format!("overload {c}"),
-            Status::NotSettled => "not settled".into(),
-            Status::Refused(_) => "refused".into(),
-        }
-    }
-
-    /// A fixed word for machine-readable output: `ok`, `unstable`,
-    /// `diverged`, `overloaded`, `not_settled` or `refused`.
-    pub fn key(&self) -> &'static str {
-        match self {
-            Status::Valid => "ok",
-            Status::Unstable(_) => "unstable",
-            Status::Diverged => "diverged",
-            Status::Overloaded(_) => "overloaded",
-            Status::NotSettled => "not_settled",
-            Status::Refused(_) => "refused",
-        }
-    }
-}
+pub use outcome::{Outcome, Status};
 
 pub use crate::machine::bookkeeping::CriterionValue;
 
@@ -70,8 +29,8 @@ pub use crate::machine::bookkeeping::CriterionValue;
 pub struct Evaluation {
     /// The parameter values set (on top of the sheet).
     pub sets: Vec<(String, f64)>,
-    /// Whether the numbers below mean anything.
-    pub status: Status,
+    /// How it ended: whether the numbers below mean anything.
+    pub outcome: Outcome,
     /// Physical mean square of each meter's variable (`∫ y² dt`).
     pub mean_squares: Vec<f64>,
     /// The paper's machine reading `∫ e² dτ` of each meter (V²·macsec).
@@ -202,7 +161,7 @@ impl Evaluation {
     /// the value is not a finite number (a criterion weighing a meter that
     /// has no reading).
     pub fn value(&self, objective: &Objective) -> Option<f64> {
-        if self.status != Status::Valid {
+        if !self.outcome.valid() {
             return None;
         }
         match objective.target {
@@ -269,7 +228,7 @@ impl<'a> Study<'a> {
     pub fn evaluate(&self, sets: &[(String, f64)]) -> Evaluation {
         let mut ev = Evaluation {
             sets: sets.to_vec(),
-            status: Status::Valid,
+            outcome: Outcome::refused(String::new()),
             mean_squares: Vec::new(),
             machine: Vec::new(),
             criteria: Vec::new(),
@@ -277,7 +236,7 @@ impl<'a> Study<'a> {
         let p = match self.program(sets) {
             Ok(p) => p,
             Err(e) => {
-                ev.status = Status::Refused(e);
+                ev.outcome = Outcome::refused(e);
                 return ev;
             }
         };
@@ -286,19 +245,12 @@ impl<'a> Study<'a> {
         // board's fate.
         let st = Stability::of(&p);
         if let Some(mode) = st.unstable_mode().filter(|_| !st.linearised) {
-            ev.status = Status::Unstable(mode);
+            ev.outcome = Outcome::unstable(mode);
             return ev;
         }
         // A study reads meters, not traces.
-        let run = engine::run_with(&p, &engine::RunRequest::unrecorded(&p));
-        ev.status = match run.stop {
-            Stop::Diverged { .. } => Status::Diverged,
-            Stop::TimeLimit { .. } => Status::NotSettled,
-            Stop::Settled { .. } => match run.overloads.first() {
-                Some(o) => Status::Overloaded(p.components[o.component].name.clone()),
-                None => Status::Valid,
-            },
-        };
+        let run = engine::run_with(&p, &RunRequest::unrecorded(&p));
+        ev.outcome = Outcome::of(&p, &run);
         let readings = bookkeeping::readings(&p, &run.meters);
         ev.mean_squares = readings
             .iter()
@@ -345,6 +297,31 @@ impl<'a> Study<'a> {
     }
 }
 
+/// The plan of a run of `p` in steps of `step` macsecs: the board's own
+/// ([`RunPlan::of`]), except that a drifting machine (offsets, drift or
+/// leak, [`Profile::drifts`](crate::machine::profile::Profile::drifts)),
+/// whose meters never settle by the settle rule, is read when the ideal
+/// machine's meters settle, as the operator reads it; `ideal` compiles the
+/// ideal machine's program. If the ideal machine does not settle either,
+/// the board's own plan.
+pub fn plan<E>(
+    p: &Program,
+    step: f64,
+    ideal: impl FnOnce() -> Result<Program, E>,
+) -> Result<RunPlan, E> {
+    let own = RunPlan::of(p);
+    if own != RunPlan::Settle || !p.profile.drifts() {
+        return Ok(own);
+    }
+    let ideal = ideal()?;
+    let mut plain = RunRequest::unrecorded(&ideal);
+    plain.options.step = step;
+    Ok(match engine::run_with(&ideal, &plain).stop {
+        Stop::Settled { at } => RunPlan::ReadAt(at),
+        _ => own,
+    })
+}
+
 /// The request of a transient of `p` over `time` macsecs: the board's
 /// options run for `time` without settling, the recorder on every metered
 /// variable; refused (with how to fix it) if `time` is not a usable length
@@ -352,7 +329,7 @@ impl<'a> Study<'a> {
 pub fn transient_request(p: &Program, time: f64) -> Result<engine::RunRequest, String> {
     let mut request = engine::RunRequest::new(p);
     request.options.max_time = time;
-    request.options.settle_window = (2.0 * time).min(f64::MAX);
+    request.plan = RunPlan::FullLength;
     request.channels = p
         .meters
         .iter()

@@ -46,6 +46,7 @@ use crate::machine::engine::{self, Run, RunRequest, Stop};
 use crate::machine::program::{Origin, ParamValue, Program, Scaling};
 use crate::present::record;
 use crate::present::{exact, sig};
+use crate::study::outcome::Outcome;
 
 /// A group peaking at or above this fraction of the reference is in range
 /// (30 V on a 100 V machine) …
@@ -173,15 +174,11 @@ pub struct Rescaled {
     pub groups: Vec<Group>,
     /// The changes to the sheet.
     pub changes: Vec<Change>,
-    /// How the run at the original sheet ended, in one line
-    /// ([`record::status_line`]).
-    pub before: String,
-    /// How the run at the rescaled sheet ended, in one line.
-    pub after: String,
-    /// Whether that run ended as its board means to (settled, or its full
-    /// length for a board that runs it), nothing overloaded
-    /// ([`record::complete`]).
-    pub complete: bool,
+    /// How the run at the original sheet ended.
+    pub before: Outcome,
+    /// How the run at the rescaled sheet ended (valid: it ended as its
+    /// board means to, nothing overloaded).
+    pub after: Outcome,
 }
 
 /// Why a sheet cannot be rescaled.
@@ -256,9 +253,8 @@ pub fn rescale(
         peaks,
         groups: model.groups(),
         changes,
-        before: record::status_line(&p, &run),
-        after: record::status_line(&q, &after_run),
-        complete: record::complete(&q, &after_run),
+        before: Outcome::of(&p, &run),
+        after: Outcome::of(&q, &after_run),
     })
 }
 
@@ -309,15 +305,10 @@ fn peak_run(p: &Program) -> Result<(Run, Vec<f64>), ScaleError> {
     request.options.record_interval = request.options.step;
     request.max_samples = PEAK_SAMPLES;
     let run = engine::run_with(p, &request);
-    if let Stop::Diverged {
-        at,
-        component,
-        value,
-    } = run.stop
-    {
+    if let Stop::Diverged { .. } = run.stop {
         return Err(ScaleError::Diverged(format!(
             "the run at this setting diverges ({}): no scaling keeps a diverging machine inside ±{} V",
-            record::diverged_text(p, at, component, value),
+            crate::present::outcome::phrase(&Outcome::of(p, &run)),
             exact(p.reference)
         )));
     }

@@ -203,7 +203,7 @@ mod time_axis {
             assert_eq!(scale.per_macsec, factor);
             let chart = scale.applied(plots::run_chart(
                 &p,
-                &run,
+                (&run, &anacomp::study::Outcome::of(&p, &run)),
                 &readings,
                 "t".into(),
                 "s".into(),

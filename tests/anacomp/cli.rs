@@ -316,7 +316,7 @@ fn sweep_writes_csv_and_png_and_marks_unstable_points() {
         lines[0]
     );
     assert!(lines[1].starts_with("-0.2,unstable,"), "{}", lines[1]);
-    assert!(lines[3].starts_with("0,ok,0.0558"), "{}", lines[3]);
+    assert!(lines[3].starts_with("0,settled,0.0558"), "{}", lines[3]);
     image::open(dir.path().join("sweep_K1.png")).unwrap();
 }
 
@@ -624,7 +624,7 @@ fn a_sweep_of_tiny_values_prints_them_in_exponent_form_and_no_nan() {
         let v: f64 = row.split(',').next().unwrap().parse().unwrap();
         // Exact decimals: i·10⁻³⁰¹ as written.
         assert_eq!(v, format!("{i}e-301").parse::<f64>().unwrap(), "{row}");
-        assert!(row.contains(",ok,"), "{row}");
+        assert!(row.contains(",settled,"), "{row}");
     }
 }
 

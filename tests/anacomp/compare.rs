@@ -8,6 +8,7 @@ use assert_cmd::Command;
 
 use anacomp::machine::engine;
 use anacomp::present::record::{self, Kind, Record};
+use anacomp::study::outcome::{Detail, Outcome, Status};
 
 use crate::helpers::{airplane, assert_rel, fig3_path, root};
 
@@ -233,8 +234,11 @@ fn a_record_reads_back_from_its_csvs() {
 fn names_with_commas_and_quotes_survive_the_readings_csv() {
     let rec = Record {
         label: "x".into(),
-        outcome: record::Outcome::Overloaded,
-        stopped_at: 12.5,
+        outcome: Outcome {
+            status: Status::Overloaded,
+            at: 12.5,
+            detail: Detail::None,
+        },
         quantities: vec![
             record::Quantity {
                 kind: Kind::Reading,
@@ -251,8 +255,8 @@ fn names_with_commas_and_quotes_survive_the_readings_csv() {
         ],
         traces: record::Traces::default(),
     };
-    let (outcome, at, quantities) = record::parse_readings_csv(&rec.readings_csv()).unwrap();
-    assert_eq!((outcome, at), (rec.outcome, rec.stopped_at));
+    let (outcome, quantities) = record::parse_readings_csv(&rec.readings_csv()).unwrap();
+    assert_eq!(outcome, rec.outcome);
     assert_eq!(quantities, rec.quantities);
     assert!(record::parse_readings_csv("kind,name,value,unit\nreading,a,1,V\n").is_err());
     assert!(record::parse_readings_csv("kind,name\n").is_err());

@@ -104,7 +104,7 @@ fn sweep_json_points_carry_the_exact_lyapunov_values() {
     let st = Study::new(&b, Some(&s), None).unwrap();
     let mut least = (f64::NAN, f64::INFINITY);
     for point in points {
-        assert_eq!(point["status"], "ok");
+        assert_eq!(point["status"], "settled");
         let k3 = point["value"].as_f64().unwrap();
         let p = st
             .program(&[("K1".into(), 0.2), ("K3".into(), k3)])
@@ -144,7 +144,7 @@ fn sweep_json_points_carry_the_exact_lyapunov_values() {
     assert_eq!(bad["status"], "unstable");
     assert!(bad["detail"]["mode"]["re"].as_f64().unwrap() > 0.0, "{bad}");
     assert!(bad["objective"].is_null() && bad["meters"][0]["integral_square"].is_null());
-    assert_eq!(v["points"][1]["status"], "ok");
+    assert_eq!(v["points"][1]["status"], "settled");
 }
 
 #[test]

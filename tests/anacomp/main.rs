@@ -24,6 +24,7 @@ mod linear;
 mod multiplier;
 mod numeric_inputs;
 mod optimize;
+mod outcome;
 mod paper;
 mod presentation;
 mod profile;

@@ -8,9 +8,11 @@ use std::sync::OnceLock;
 use anacomp::machine::bookkeeping;
 use anacomp::machine::engine;
 use anacomp::paper::report::{self, Reproduction};
+use anacomp::present::outcome;
 use anacomp::present::plots::{self, YScale};
 use anacomp::present::render::{self, Marker, Severity, Style};
-use anacomp::study::{Evaluation, Status};
+use anacomp::study::Evaluation;
+use anacomp::study::outcome::{Detail, FirstOverload, Outcome, Status};
 use pulldown_cmark::{Event, Options, Parser, Tag, TagEnd};
 
 use crate::helpers::{compile_with, fig3_path, load, root, run_text, small_board};
@@ -149,9 +151,24 @@ fn the_report_shows_no_negative_zero() {
 
 /// A fig3 evaluation with mean square `y` and the given status.
 fn evaluation(y: f64, status: Status) -> Evaluation {
+    let detail = match status {
+        Status::Overloaded => Detail::Overloaded(FirstOverload {
+            component: "A3".into(),
+            first_at: 1.0,
+            peak: 120.0,
+            peak_at: 1.0,
+            reference: 100.0,
+            others: 0,
+        }),
+        _ => Detail::None,
+    };
     Evaluation {
         sets: vec![],
-        status,
+        outcome: Outcome {
+            status,
+            at: 1.0,
+            detail,
+        },
         mean_squares: vec![y],
         machine: vec![y],
         criteria: vec![],
@@ -163,9 +180,9 @@ fn a_blow_up_near_a_stability_edge_does_not_squash_the_sweep() {
     let p = compile_with(&load(&fig3_path()), &[]).unwrap();
     let xs: Vec<f64> = (0..9).map(f64::from).collect();
     let ys = [1e6, 300.0, 50.0, 20.0, 10.0, 12.0, 30.0, 0.0, 0.0];
-    let mut evals: Vec<Evaluation> = ys.iter().map(|&y| evaluation(y, Status::Valid)).collect();
+    let mut evals: Vec<Evaluation> = ys.iter().map(|&y| evaluation(y, Status::Settled)).collect();
     evals[7] = evaluation(0.0, Status::Diverged);
-    evals[8] = evaluation(0.0, Status::Overloaded("A3".into()));
+    evals[8] = evaluation(0.0, Status::Overloaded);
     let chart = plots::sweep_chart(&p, "K", "1", &[("K".into(), &xs, &evals)], "s".into());
     let panel = &chart.panels[0];
     let (lo, hi) = render::y_axis(panel).expect("a range");
@@ -256,7 +273,7 @@ fn tick_labels_never_read_minus_zero() {
 /// The banner of a small board's run.
 fn banner_of(components: &str, wires: &str, pots: &str, time: f64) -> (String, Severity) {
     let (p, r) = run_text(&small_board(components, wires, pots, r#""I""#, time));
-    plots::banner(&p, &r)
+    outcome::banner(&Outcome::of(&p, &r))
 }
 
 #[test]
@@ -269,7 +286,8 @@ fn the_banner_says_how_the_run_ended() {
         "",
         100.0,
     );
-    assert!(text.starts_with("DIVERGED: "), "{text}");
+    assert!(text.starts_with("DIVERGED at τ = "), "{text}");
+    assert!(text.ends_with("; readings invalid"), "{text}");
     assert!(text.contains("at τ = "), "{text}");
     assert_eq!(severity, Severity::Failure);
     // A ramp of −100 V per macsec for 1.5 macsecs: overloads at τ = 1.
@@ -279,29 +297,33 @@ fn the_banner_says_how_the_run_ended() {
         r#""K": 1.0"#,
         1.5,
     );
-    assert!(
-        text.starts_with("OVERLOAD: I beyond ±100 V from τ = 1.0"),
-        "{text}"
-    );
+    assert!(text.starts_with("OVERLOAD I first at τ = 1.0"), "{text}");
     assert!(text.contains("peak -150"), "{text}");
     assert_eq!(severity, Severity::Failure);
-    // No meters and nothing wrong: runs to the end, never settled.
+    // No meters and nothing wrong: runs its full length, as it means to.
     let (text, severity) = banner_of(
         refs,
         r#"("P100", "K.in"), ("K", "I.in1")"#,
         r#""K": 0.1"#,
         0.5,
     );
-    assert!(text.starts_with("NOT SETTLED by τ = 0.5"), "{text}");
-    assert_eq!(severity, Severity::Warning);
+    assert_eq!(text, "ran its full length to τ = 0.50 macsecs");
+    assert_eq!(severity, Severity::Ok);
     // Fig. 3 settles; its chart labels the meter with its reading.
     let p = compile_with(&load(&fig3_path()), &[]).unwrap();
     let run = engine::run(&p);
-    let (text, severity) = plots::banner(&p, &run);
+    let o = Outcome::of(&p, &run);
+    let (text, severity) = outcome::banner(&o);
     assert!(text.starts_with("settled at τ = "), "{text}");
     assert_eq!(severity, Severity::Ok);
     let readings = bookkeeping::readings(&p, &run.meters);
-    let chart = plots::run_chart(&p, &run, &readings, "Fig. 3".into(), "as shipped".into());
+    let chart = plots::run_chart(
+        &p,
+        (&run, &o),
+        &readings,
+        "Fig. 3".into(),
+        "as shipped".into(),
+    );
     assert_eq!(chart.banner, Some((text, severity)));
     let labels: Vec<&str> = chart
         .panels

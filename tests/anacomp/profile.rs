@@ -301,7 +301,7 @@ fn run_on_the_1960_machine_reads_when_the_ideal_machine_settles() {
         "{text}"
     );
     assert!(
-        text.contains("read at τ = 140.00 macsecs (HOLD), as planned"),
+        text.contains("read at τ = 140.00 macsecs, as planned (HOLD)"),
         "{text}"
     );
 }

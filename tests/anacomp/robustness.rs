@@ -367,7 +367,7 @@ mod charts {
         self, Chart, MAX_PANELS, MAX_TEXT_CHARS, PANEL_HEIGHT, Panel, Series, Style, TITLE_HEIGHT,
         WIDTH,
     };
-    use anacomp::study::{Evaluation, Status};
+    use anacomp::study::{Evaluation, Outcome};
     use image::RgbImage;
 
     use crate::helpers::fig3_path;
@@ -503,7 +503,7 @@ mod charts {
             .iter()
             .map(|&x| Evaluation {
                 sets: vec![("K3".into(), x)],
-                status: Status::Refused("pot past 1.0000".into()),
+                outcome: Outcome::refused("pot past 1.0000".into()),
                 mean_squares: vec![],
                 machine: vec![],
                 criteria: vec![],

@@ -14,6 +14,7 @@ use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::machine::bookkeeping;
 use anacomp::machine::engine::{self, RunRequest, Stop};
 use anacomp::machine::program::Program;
+use anacomp::present::outcome::phrase;
 use anacomp::study::scale::{self, Item, Rescaled, ScaleError};
 use anacomp::study::{Evaluation, Status, Study};
 
@@ -89,7 +90,7 @@ fn rescaled_sheets_keep_the_physical_mean_squares_and_criteria() {
             // The new sheet carries the setting: with or without the sets.
             for again in [sets.clone(), Vec::new()] {
                 let after = evaluate(&b, &r.sheet, &again);
-                assert_eq!(after.status, Status::Valid, "{what}");
+                assert_eq!(after.outcome.status, Status::Settled, "{what}");
                 for (m, (x, y)) in after
                     .mean_squares
                     .iter()
@@ -124,16 +125,16 @@ fn at_the_papers_k4_the_shipped_sheet_overloads_and_the_rescaled_one_reads_the_l
     let sets = gains([0.0, 0.0, 0.0, 99_855.0]);
     let before = evaluate(&b, &s, &sets);
     assert!(
-        matches!(before.status, Status::Overloaded(_)),
+        before.outcome.status == Status::Overloaded,
         "{:?}",
-        before.status
+        before.outcome
     );
     let r = scale::rescale(&b, &s, &sets).unwrap();
     assert_fits(&b, &r, &sets, "cruise K4 = 99855");
     let after = evaluate(&b, &r.sheet, &sets);
-    assert_eq!(after.status, Status::Valid);
-    assert!(r.after.starts_with("settled"), "{}", r.after);
-    assert!(r.before.contains("OVERLOAD"), "{}", r.before);
+    assert_eq!(after.outcome.status, Status::Settled);
+    assert_eq!(r.after.status, Status::Settled, "{:?}", r.after);
+    assert!(phrase(&r.before).starts_with("OVERLOAD"), "{:?}", r.before);
     // The exact values of the original sheet: scaling does not enter
     // them, so the rescaled sheet's are the same.
     let p = program(&b, &s, &sets);
@@ -304,7 +305,7 @@ fn a_small_board_gets_the_factors_worked_out_by_hand() {
     // ∫x² dt = 1/(2 × 0.5) = 1, on both sheets.
     for sh in [&s, &r.sheet] {
         let ev = evaluate(&b, sh, &[]);
-        assert_eq!(ev.status, Status::Valid);
+        assert_eq!(ev.outcome.status, Status::Settled);
         assert_rel(ev.mean_squares[0], 1.0, 1e-9, "∫x² dt");
     }
 }
@@ -389,7 +390,7 @@ fn the_command_writes_a_new_sheet_and_never_overwrites_one_without_force() {
     // It loads, compiles and runs with nothing overloaded.
     let b = airplane();
     let new = board::load_sheet(&written).unwrap();
-    assert_eq!(evaluate(&b, &new, &[]).status, Status::Valid);
+    assert_eq!(evaluate(&b, &new, &[]).outcome.status, Status::Settled);
     // Again: refused, the file as it was.
     std::fs::write(&written, "// the operator's own\n").unwrap();
     let out = anacomp().args(args(&[])).assert().code(2);

@@ -10,7 +10,8 @@ use anacomp::present::plots;
 use anacomp::present::record::{Kind, Record};
 use anacomp::present::render;
 use anacomp::present::{labelled, unit, volts_per};
-use anacomp::study::{Evaluation, Status};
+use anacomp::study::Evaluation;
+use anacomp::study::outcome::{Detail, Outcome, Status};
 
 use crate::helpers::root;
 
@@ -120,7 +121,11 @@ fn run_readings_csv_sweep_and_charts_spell_the_airplanes_units_alike() {
     let evals: Vec<Evaluation> = (0..3)
         .map(|_| Evaluation {
             sets: vec![],
-            status: Status::Valid,
+            outcome: Outcome {
+                status: Status::Settled,
+                at: 0.0,
+                detail: Detail::None,
+            },
             mean_squares: vec![1.0, 2.0, 3.0],
             machine: vec![1.0, 2.0, 3.0],
             criteria: vec![bookkeeping::CriterionValue {

@@ -111,6 +111,8 @@ pub struct Trace {
 pub struct Run {
     /// Why it stopped.
     pub stop: Stop,
+    /// The plan it was run to.
+    pub plan: RunPlan,
     /// Mode the machine was left in.
     pub mode: Mode,
     /// Machine time at the end, macsecs.
@@ -129,9 +131,57 @@ pub struct Run {
 }
 
 impl Run {
-    /// Whether the readings can be trusted: settled, nothing overloaded.
+    /// Whether the readings can be trusted: the run ended as its plan
+    /// means (settled under [`RunPlan::Settle`], at the end under the
+    /// others) with nothing overloaded. The one validity rule: the
+    /// study's outcome ([`crate::study::outcome`]) reads it from here.
     pub fn is_valid(&self) -> bool {
-        matches!(self.stop, Stop::Settled { .. }) && self.overloads.is_empty()
+        self.overloads.is_empty()
+            && match self.stop {
+                Stop::Settled { .. } => true,
+                Stop::TimeLimit { .. } => self.plan != RunPlan::Settle,
+                Stop::Diverged { .. } => false,
+            }
+    }
+}
+
+/// When a run stops and is read: the stop rule a caller asks for, kept
+/// apart from the [`RunOptions`] so that no study bends the settle window
+/// to switch settling off.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum RunPlan {
+    /// Until every meter settles by the settle rule; reaching `max_time`
+    /// first means the meters did not settle (a board with meters).
+    #[default]
+    Settle,
+    /// For the whole `max_time`, the settle rule off: a board with no
+    /// meters, or one whose meters are driven by a random source and so
+    /// grow with the run, or a transient.
+    FullLength,
+    /// Until this machine time, macsecs, the settle rule off: a drifting
+    /// machine (offsets, drift, leak) whose meters never settle, read when
+    /// the ideal machine's meters settle, as the operator of 1960 did.
+    ReadAt(f64),
+}
+
+impl RunPlan {
+    /// The plan a board means: [`RunPlan::FullLength`] for a board with no
+    /// meters or one driven by a random source (a noise generator), else
+    /// [`RunPlan::Settle`]. (A time base's ramp settles.)
+    pub fn of(p: &Program) -> Self {
+        if p.meters.is_empty() || p.nonlinear().any(|(_, op, _)| op.is_random()) {
+            RunPlan::FullLength
+        } else {
+            RunPlan::Settle
+        }
+    }
+
+    /// The machine time at which the run ends if nothing stops it first.
+    pub fn end(self, options: &RunOptions) -> f64 {
+        match self {
+            RunPlan::ReadAt(t) => t,
+            RunPlan::Settle | RunPlan::FullLength => options.max_time,
+        }
     }
 }
 
@@ -152,6 +202,8 @@ pub struct RunRequest {
     /// Step, run length, settle rule, record interval, divergence limit
     /// (default: the board's own, [`Program::defaults`]).
     pub options: RunOptions,
+    /// When the run stops (default: the board's own, [`RunPlan::of`]).
+    pub plan: RunPlan,
     /// The stepper (default: [`Method::Auto`]).
     pub method: Method,
     /// Recorder channels, component indices (default: the board's
@@ -167,6 +219,7 @@ impl RunRequest {
     pub fn new(p: &Program) -> Self {
         Self {
             options: p.defaults.clone(),
+            plan: RunPlan::of(p),
             method: Method::Auto,
             channels: p.recorder.clone(),
             max_samples: 20_000,
@@ -397,18 +450,24 @@ impl<'p> Machine<'p> {
         let p = self.program;
         let reference = p.reference;
         let options = self.request.options.clone();
+        let plan = self.request.plan;
+        let max_time = plan.end(&options);
         let h = options.step;
         // The options were checked when the program or request was made;
         // the cap holds whatever the caller passes.
-        let full_steps =
-            (((options.max_time / h) * (1.0 + 1e-12)).floor() as u64).min(options.max_steps);
+        let full_steps = (((max_time / h) * (1.0 + 1e-12)).floor() as u64).min(options.max_steps);
         let remainder = if full_steps == options.max_steps {
             0.0
         } else {
-            options.max_time - full_steps as f64 * h
+            max_time - full_steps as f64 * h
         };
-        let window = ((options.settle_window / h).round() as u64).max(1);
-        let can_settle = !p.meters.is_empty();
+        let can_settle = plan == RunPlan::Settle && !p.meters.is_empty();
+        // A plan that does not settle never ends a window inside the run.
+        let window = if can_settle {
+            ((options.settle_window / h).round() as u64).max(1)
+        } else {
+            u64::MAX / 2
+        };
         let mut previous = vec![0.0; p.meters.len()];
         let mut current = vec![0.0; p.meters.len()];
         let mut windows_seen = 0u32;
@@ -500,7 +559,7 @@ impl<'p> Machine<'p> {
             self.general.advance(p, self.time, remainder);
             self.general.store(&mut self.x);
             self.stats.steps += 1;
-            self.time = options.max_time;
+            self.time = max_time;
         }
         self.general.basis(p, &self.x, self.time, &mut self.basis);
         if self.watch(true, true) {
@@ -645,6 +704,7 @@ impl<'p> Machine<'p> {
             .collect();
         Run {
             stop: self.stop.unwrap_or(Stop::TimeLimit { at: self.time }),
+            plan: self.request.plan,
             mode: self.mode,
             time: self.time,
             meters,

@@ -11,6 +11,7 @@ use crate::machine::bookkeeping;
 use crate::machine::compiler::{Settings, compile};
 use crate::machine::program::Program;
 use crate::paper::{Evaluator, Point};
+use crate::present::outcome::word;
 use crate::study::scale;
 use crate::study::{Evaluation, GAINS, Objective, Status, Study, sets_of};
 
@@ -121,7 +122,7 @@ impl<'a> Machine<'a> {
             objective: self.objective.clone(),
         };
         let ev = study.evaluate(sets);
-        let Status::Overloaded(c) = &ev.status else {
+        let Some(c) = ev.outcome.overloaded().map(str::to_string) else {
             return (ev, Vec::new());
         };
         match scale::rescale(board, &self.sheet, sets) {
@@ -170,20 +171,20 @@ impl Evaluator for Machine<'_> {
         // The emulator's RK4 diverges where a mode is too fast for the
         // board's step although the equations are stable (the 1960
         // machine, being continuous, had no step): run again finer.
-        if ev.status == Status::Diverged
+        if ev.outcome.status == Status::Diverged
             && let Some((board, why)) = self.finer(&sets)
         {
             (ev, notes) = self.evaluate_on(&board, &sets);
             notes.insert(0, why);
         }
-        if ev.status != Status::Valid && notes.is_empty() {
-            notes.push(match &ev.status {
-                Status::Overloaded(c) => format!("`{c}` overloads"),
-                s => s.word(),
+        if !ev.outcome.valid() && notes.is_empty() {
+            notes.push(match ev.outcome.overloaded() {
+                Some(c) => format!("`{c}` overloads"),
+                None => word(&ev.outcome),
             });
         }
         let note = (!notes.is_empty()).then(|| notes.join("; "));
-        let point = if ev.status == Status::Valid {
+        let point = if ev.outcome.valid() {
             // Readings in the volts of the sheet as given, whatever sheet ran.
             let mut machine = bookkeeping::machine_readings(&self.base, &ev.mean_squares);
             for (name, f) in &self.meter_factors {

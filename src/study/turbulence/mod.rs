@@ -323,7 +323,6 @@ pub fn run(
     }
     let mut options = program.defaults.clone();
     options.max_time = d;
-    options.settle_window = 2.0 * d;
     options.record_interval = grid;
     options.max_steps = options.max_steps.max((d / h).ceil() as u64 + 1);
     if let Err(e) = options.check() {
@@ -352,6 +351,7 @@ pub fn run(
         };
         let req = RunRequest {
             options: options.clone(),
+            plan: engine::RunPlan::FullLength,
             method: engine::Method::Auto,
             channels: p.meters.iter().map(|m| m.component).collect(),
             max_samples: samples,
