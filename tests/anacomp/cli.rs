@@ -614,8 +614,8 @@ fn a_sweep_of_tiny_values_prints_them_in_exponent_form_and_no_nan() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     assert_all_finite(&stdout);
-    assert!(stdout.contains("5.000e-301 ok"), "{stdout}");
-    assert!(stdout.contains("1.000e-300 ok"), "{stdout}");
+    assert!(stdout.contains("5.000e-301 settled"), "{stdout}");
+    assert!(stdout.contains("1.000e-300 settled"), "{stdout}");
     let csv = std::fs::read_to_string(dir.path().join("sweep_K3.csv")).unwrap();
     assert_all_finite(&csv);
     let rows: Vec<&str> = csv.lines().skip(1).collect();
