@@ -24,8 +24,10 @@ use crate::machine::bookkeeping::{self, Reading};
 use crate::machine::engine::{Run, Stop};
 use crate::machine::program::Program;
 use crate::machine::setup::Compiled;
+use crate::present::outcome::key;
 use crate::study::optimize::{Optimization, Optimum, Step};
-use crate::study::{Evaluation, GAINS, Objective, Status, Target};
+use crate::study::outcome::{self, Outcome};
+use crate::study::{Evaluation, GAINS, Objective, Target};
 
 /// The unit of every machine reading `∫ e² dτ`.
 const MACHINE_UNIT: &str = "V²·macsec";
@@ -178,27 +180,27 @@ pub struct Detail {
 }
 
 impl Detail {
-    /// What `s` concerns, `None` for a status that concerns nothing.
-    fn of(s: &Status) -> Option<Self> {
+    /// What `o` concerns, `None` for an outcome that concerns nothing.
+    fn of(o: &Outcome) -> Option<Self> {
         let none = Detail {
             component: None,
             message: None,
             mode: None,
         };
-        match s {
-            Status::Overloaded(c) => Some(Detail {
-                component: Some(c.clone()),
+        match &o.detail {
+            outcome::Detail::Overloaded(f) => Some(Detail {
+                component: Some(f.component.clone()),
                 ..none
             }),
-            Status::Unstable(m) => Some(Detail {
+            outcome::Detail::Unstable(m) => Some(Detail {
                 mode: Some(m.into()),
                 ..none
             }),
-            Status::Refused(why) => Some(Detail {
+            outcome::Detail::Refused(why) => Some(Detail {
                 message: Some(why.clone()),
                 ..none
             }),
-            Status::Valid | Status::Diverged | Status::NotSettled => None,
+            outcome::Detail::None | outcome::Detail::Diverged { .. } => None,
         }
     }
 }
@@ -311,7 +313,7 @@ pub fn sweep(
         .iter()
         .zip(evals)
         .map(|(&value, e)| {
-            let ok = e.status == Status::Valid;
+            let ok = e.outcome.valid();
             let shown = |x: Option<&f64>| if ok { maybe(x.copied()) } else { None };
             Point {
                 criteria: e
@@ -323,7 +325,7 @@ pub fn sweep(
                         physical: shown(Some(&c.physical)),
                     })
                     .collect(),
-                detail: Detail::of(&e.status),
+                detail: Detail::of(&e.outcome),
                 meters: p
                     .meters
                     .iter()
@@ -335,7 +337,7 @@ pub fn sweep(
                     })
                     .collect(),
                 objective: maybe(e.value(goal)),
-                status: e.status.key(),
+                status: key(e.outcome.status),
                 value,
             }
         })

@@ -10,6 +10,7 @@ pub mod check;
 pub mod gusts;
 pub mod json;
 pub mod optimize;
+pub mod outcome;
 pub mod plots;
 pub mod readout;
 pub mod record;

@@ -137,8 +137,7 @@ fn read(
     let p = compiler::compile(board, &settings)?;
     let mut request = RunRequest::unrecorded(&p);
     if let Some(t) = read_at {
-        request.options.max_time = t;
-        request.options.settle_window = 2.0 * t;
+        request.plan = engine::RunPlan::ReadAt(t);
     }
     let run = engine::run_with(&p, &request);
     let end = match run.stop {

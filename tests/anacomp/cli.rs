@@ -320,7 +320,7 @@ fn sweep_writes_csv_and_png_and_marks_unstable_points() {
         lines[0]
     );
     assert!(lines[1].starts_with("-0.2,unstable,"), "{}", lines[1]);
-    assert!(lines[3].starts_with("0,ok,0.0558"), "{}", lines[3]);
+    assert!(lines[3].starts_with("0,settled,0.0558"), "{}", lines[3]);
     image::open(
         dir.path()
             .join("airplane-cruise-sweep-K1=-0.2..0.1..0.1.png"),
@@ -622,8 +622,8 @@ fn a_sweep_of_tiny_values_prints_them_in_exponent_form_and_no_nan() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     assert_all_finite(&stdout);
-    assert!(stdout.contains("5.000e-301 ok"), "{stdout}");
-    assert!(stdout.contains("1.000e-300 ok"), "{stdout}");
+    assert!(stdout.contains("5.000e-301 settled"), "{stdout}");
+    assert!(stdout.contains("1.000e-300 settled"), "{stdout}");
     let csv = std::fs::read_to_string(
         dir.path()
             .join("airplane-cruise-sweep-K3=0..1e-300..1e-301.csv"),
@@ -636,7 +636,7 @@ fn a_sweep_of_tiny_values_prints_them_in_exponent_form_and_no_nan() {
         let v: f64 = row.split(',').next().unwrap().parse().unwrap();
         // Exact decimals: i·10⁻³⁰¹ as written.
         assert_eq!(v, format!("{i}e-301").parse::<f64>().unwrap(), "{row}");
-        assert!(row.contains(",ok,"), "{row}");
+        assert!(row.contains(",settled,"), "{row}");
     }
 }
 

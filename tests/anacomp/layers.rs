@@ -18,14 +18,11 @@ const LAYERS: [&str; 7] = [
 /// layer)`. A violation not listed fails the test, and so does an entry
 /// that no longer occurs (delete it then): the list only shrinks.
 const ALLOWED_UPWARD: &[(&str, &str)] = &[
-    // Engineer `report`: the studies' and the check's text moves to present/.
-    ("src/analysis/check.rs", "present"),
-    ("src/study/gusts.rs", "present"),
+    // Still to do (issue 15): the objective's definition and the range
+    // refusals format numbers, and rescaling words its reasons and status
+    // lines, inside the study; they should return data for present/.
     ("src/study/mod.rs", "present"),
-    ("src/study/optimize.rs", "present"),
     ("src/study/scale.rs", "present"),
-    ("src/study/turbulence/mod.rs", "present"),
-    ("src/study/turbulence/plots.rs", "present"),
 ];
 
 /// One source file: its path from the repository root (with `/`) and text.

@@ -27,6 +27,7 @@ mod man_pages;
 mod multiplier;
 mod numeric_inputs;
 mod optimize;
+mod outcome;
 mod output_names;
 mod paper;
 mod pot_sweeps;

@@ -25,12 +25,13 @@ use crate::paper;
 use crate::paper::forensics::{ForensicsError, section};
 use crate::present;
 use crate::present::check as check_view;
+use crate::present::outcome::word;
 use crate::present::plots;
 use crate::present::render::Chart;
 use crate::study::gusts::GustError;
 use crate::study::turbulence::{self, TurbulenceError};
 use crate::study::{
-    Evaluation, GAINS, Objective, Ranges, SearchError, Status, Study, StudyError, sets_of, sig,
+    Evaluation, GAINS, Objective, Ranges, SearchError, Study, StudyError, sets_of, sig,
 };
 
 /// The report and its charts.
@@ -399,7 +400,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
         "fig3_trace".into(),
         plots::run_chart(
             &p3,
-            &run3,
+            (&run3, &crate::study::Outcome::of(&p3, &run3)),
             &r3,
             format!("{} (fig3_etkin.ron)", p3.setup.title),
             "pots as shipped".into(),
@@ -488,9 +489,9 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
                 .values
                 .iter()
                 .zip(&r.evals)
-                .filter(|(_, e)| e.status != Status::Valid)
+                .filter(|(_, e)| !e.outcome.valid())
                 .take(3)
-                .map(|(v, e)| format!("{} ({})", sig(*v), e.status.word()))
+                .map(|(v, e)| format!("{} ({})", sig(*v), word(&e.outcome)))
                 .collect();
             let _ = writeln!(
                 md,
@@ -522,10 +523,10 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
                 let mut at: Vec<f64> = Vec::new();
                 let mut who: Vec<String> = Vec::new();
                 for (v, e) in r.values.iter().zip(&r.evals) {
-                    if let Status::Overloaded(c) = &e.status {
+                    if let Some(c) = e.outcome.overloaded() {
                         at.push(*v);
-                        if !who.contains(c) {
-                            who.push(c.clone());
+                        if !who.iter().any(|w| w == c) {
+                            who.push(c.to_string());
                         }
                     }
                 }
