@@ -44,7 +44,7 @@ fn a_pot_sweep_reads_as_separate_runs_and_as_the_closed_form() {
     assert_eq!(rows.len(), 3);
     for (row, damp) in rows.iter().zip([0.1, 0.15, 0.2]) {
         assert_eq!(row[0].parse::<f64>().unwrap(), damp);
-        assert_eq!(row[1], "ok");
+        assert_eq!(row[1], "settled");
         let swept: f64 = row[col].parse().unwrap();
         // P_DAMP feeds a gain-10 input: x'' + 10k·x' + x = 10e^(−0.1t)
         // (the closed form is the underdamped one: k < 0.2).
@@ -117,7 +117,7 @@ fn the_console_sweeps_a_pot_and_refuses_one_past_1() {
         .unwrap();
     let text =
         String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
-    // The table's rows: the setting, `ok`, then x's ∫y²dt.
+    // The table's rows: the setting, `settled`, then x's ∫y²dt.
     for damp in [0.1, 0.15] {
         let exact = second_order_integral_square(10.0 * damp, 10.0, 0.1);
         let row = text
@@ -125,7 +125,7 @@ fn the_console_sweeps_a_pot_and_refuses_one_past_1() {
             .find(|l| l.split_whitespace().next() == Some(&format!("{damp}")))
             .unwrap_or_else(|| panic!("no row for {damp}:\n{text}"));
         let cells: Vec<&str> = row.split_whitespace().collect();
-        assert_eq!(cells[1], "ok", "{row}");
+        assert_eq!(cells[1], "settled", "{row}");
         let shown: f64 = cells[2].parse().unwrap();
         assert!((shown / exact - 1.0).abs() < 1e-6, "{row}: {exact}");
     }
