@@ -863,8 +863,8 @@ impl<'p> Model<'p> {
                 from: v.volts_per_unit,
                 to,
                 why: format!(
-                    "V/{} on {}: {}",
-                    if v.unit.is_empty() { "unit" } else { &v.unit },
+                    "{} on {}: {}",
+                    crate::machine::units::volts_per(&v.unit),
                     p.components[v.at].name,
                     self.group_why(g)
                 ),

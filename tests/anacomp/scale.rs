@@ -466,3 +466,53 @@ fn the_command_exits_1_for_a_board_it_cannot_rescale_and_3_for_a_setting_that_di
     assert!(stderr.contains("diverges"), "{stderr}");
     assert!(!dir.path().join("growing-s-scaled.ron").exists());
 }
+
+#[test]
+fn scale_and_show_spell_a_scale_factors_unit_alike() {
+    // The airplane declares q in rad/s and q_hat in rad/airsec: volts per a
+    // quotient is written with the divisor in parentheses.
+    let dir = tempfile::tempdir().unwrap();
+    let text = |args: &[&str]| -> String {
+        let out = anacomp()
+            .args(args)
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        String::from_utf8(out).unwrap()
+    };
+    let board = root().join("patchboards/airplane.ron");
+    let cruise = root().join("patchboards/cruise.ron");
+    let scale = text(&[
+        "scale",
+        board.to_str().unwrap(),
+        "--pots",
+        cruise.to_str().unwrap(),
+        "--set",
+        "K4=99855",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    let show = text(&[
+        "show",
+        board.to_str().unwrap(),
+        "--pots",
+        cruise.to_str().unwrap(),
+    ]);
+    for (variable, unit) in [("q", "V/(rad/s)"), ("q_hat", "V/(rad/airsec)")] {
+        let scale_line = scale
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("scale {variable} ")))
+            .unwrap_or_else(|| panic!("no scale line for {variable} in\n{scale}"));
+        assert!(
+            scale_line.contains(&format!(": {unit} on ")),
+            "{scale_line}"
+        );
+        let show_line = show
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(variable) && l.contains(" on "))
+            .unwrap_or_else(|| panic!("no scale factor line for {variable} in\n{show}"));
+        assert!(show_line.contains(&format!(" {unit} ")), "{show_line}");
+    }
+}

@@ -54,9 +54,9 @@ impl<'a> Compiler<'a> {
                     if !usable_scale(volts_per_unit) {
                         let (lo, hi) = SCALE_RANGE;
                         let msg = format!(
-                            "scale factor {} V/{} of `{}` is not usable",
+                            "scale factor {} {} of `{}` is not usable",
                             number(volts_per_unit),
-                            v.unit,
+                            crate::machine::units::volts_per(&v.unit),
                             v.name
                         );
                         let hint = format!("give volts per unit, of magnitude {lo:e} to {hi:e}");
