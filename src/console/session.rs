@@ -25,9 +25,10 @@ use crate::machine::setup::Compiled;
 use crate::output;
 use crate::present::outcome;
 use crate::present::plots;
-use crate::present::record::{self, Kind, Record, differences_text, percent, signed};
+use crate::present::record::{self, Kind, Record, differences_text};
 use crate::present::render;
 use crate::present::{self, NO_READING, exact, finite};
+use crate::present::{percent, signed};
 use crate::study::{self, RangeError, Study, StudyError};
 
 /// Every command: name, usage, what it does. `help` prints them; the
@@ -542,7 +543,7 @@ impl Session {
             };
             match (row.relative(), row.change()) {
                 (Some(r), _) => percent(r),
-                (None, Some(d)) => signed(d),
+                (None, Some(d)) => signed(d, present::Quantity::Change),
                 (None, None) => "—".into(),
             }
         };

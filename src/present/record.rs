@@ -528,22 +528,6 @@ pub fn differences(this: &Record, other: &Record) -> Vec<Difference> {
     rows
 }
 
-/// Significant digits of a printed change.
-pub const CHANGE_DIGITS: usize = 6;
-
-/// A relative change as a percentage with a sign, `+1.234 %`, `-0.5000 %`.
-pub fn percent(relative: f64) -> String {
-    let p = 100.0 * relative;
-    let sign = if p > 0.0 { "+" } else { "" };
-    format!("{sign}{} %", present::sig(p, 4))
-}
-
-/// A change with a sign: `+0.6698765`, `-12.5`, `0`.
-pub fn signed(change: f64) -> String {
-    let sign = if change > 0.0 { "+" } else { "" };
-    format!("{sign}{}", present::sig(change, CHANGE_DIGITS))
-}
-
 /// The comparison of `this` with `other` as a table: one row per quantity
 /// with both values, the change (this − other) and the relative change.
 pub fn differences_text(this: &Record, other: &Record) -> String {
@@ -561,8 +545,11 @@ pub fn differences_text(this: &Record, other: &Record) -> String {
             d.kind.label(&d.name),
             present::reading(d.this),
             present::reading(d.other),
-            d.change().map_or("—".into(), signed),
-            d.relative().map_or("—".into(), percent),
+            d.change().map_or("—".into(), |c| present::signed(
+                c,
+                present::Quantity::Change
+            )),
+            d.relative().map_or("—".into(), present::percent),
             d.unit
         );
     }

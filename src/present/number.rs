@@ -1,0 +1,162 @@
+//! How numbers are printed: one formatter, [`show`], with the digits of
+//! each kind of quantity named in [`Quantity`].
+
+/// What is printed where a value cannot be computed.
+pub const NO_READING: &str = "no reading";
+
+/// Significant digits of a printed result (meter volts, integral squares,
+/// criteria): more than the settle rule or a 1960 voltmeter resolves.
+pub const READING_DIGITS: usize = 10;
+
+/// Decimal exponents printed in fixed notation: `1e-4 ≤ |v| < 1e7`;
+/// outside, exponent notation (`1.235e-7`, `1.000e300`).
+const FIXED_EXPONENTS: std::ops::Range<i32> = -4..7;
+
+/// `v` to `digits` significant digits (at least one), e.g. `sig(0.25, 4)` =
+/// `0.2500`, `sig(479.35103, 6)` = `479.351`, `sig(1e300, 4)` = `1.000e300`.
+/// Between 1e-4 and 1e7 in fixed notation (an integer part longer than
+/// `digits` is printed whole, not cut); outside in exponent notation. Zero,
+/// and negative zero, print `0`. `v` must be finite (debug-asserted); a
+/// release build prints [`NO_READING`] for a non-finite `v`.
+pub fn sig(v: f64, digits: usize) -> String {
+    debug_assert!(v.is_finite(), "non-finite value {v} reached formatting");
+    if !v.is_finite() {
+        return NO_READING.into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let digits = digits.max(1);
+    // The exponent after rounding to `digits` (9.9996 → 1.000e1).
+    let exponential = format!("{:.*e}", digits - 1, v);
+    let exponent: i32 = exponential
+        .rsplit('e')
+        .next()
+        .and_then(|e| e.parse().ok())
+        .unwrap_or(0);
+    if FIXED_EXPONENTS.contains(&exponent) {
+        let decimals = (digits as i32 - 1 - exponent).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        exponential
+    }
+}
+
+/// A result to [`READING_DIGITS`] digits, or [`NO_READING`] for `None`.
+pub fn reading(v: Option<f64>) -> String {
+    v.map_or_else(|| NO_READING.into(), |v| sig(v, READING_DIGITS))
+}
+
+/// Like [`reading`], with the reason after "no reading" for `None`:
+/// `no reading (a pot in its chain is at 0)`.
+pub fn reading_because(v: Option<f64>, why: &str) -> String {
+    v.map_or_else(
+        || format!("{NO_READING} ({why})"),
+        |v| sig(v, READING_DIGITS),
+    )
+}
+
+/// `Some(v)` if `v` is finite: a computed value that can be shown.
+pub fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// `v` exactly, in the shortest text that reads back as the same number
+/// (for values the user gave, and CSV): `250`, `-0.2`, `0.0001`, but
+/// `1e300` and `1e-9` in exponent form outside 1e-4…1e7. Zero prints `0`.
+/// `v` must be finite (debug-asserted), as for [`sig`].
+pub fn exact(v: f64) -> String {
+    debug_assert!(v.is_finite(), "non-finite value {v} reached formatting");
+    if !v.is_finite() {
+        return NO_READING.into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let exponent = v.abs().log10().floor() as i32;
+    if FIXED_EXPONENTS.contains(&exponent) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// The kinds of quantity the program prints, each with its number of
+/// significant digits: one place decides how precisely each is shown.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Quantity {
+    /// A result of the ideal machine (meter volts, integral squares,
+    /// criteria, objectives): [`READING_DIGITS`] digits.
+    Reading,
+    /// A voltmeter read to `resolution` volts (a 1960 machine's meter): as
+    /// many decimals as the resolution has (`-62.85` at 0.01 V), no more.
+    Dial {
+        /// The smallest step the meter is read to, volts.
+        resolution: f64,
+    },
+    /// The change of a result between two runs: 6 digits.
+    Change,
+    /// A mode's decay rate, frequency or eigenvalue part: 6 digits.
+    Mode,
+    /// A time on the machine or problem clock: 6 digits.
+    Time,
+    /// A voltage seen on a trace (a peak, an overload, a sample): 4 digits.
+    Volts,
+    /// A summary figure (a gain found, a factor, a ratio, a damping ratio,
+    /// a percentage): 4 digits.
+    Figure,
+    /// A misfit or a timing, read at a glance: 3 digits.
+    Coarse,
+    /// A tolerance or threshold quoted in prose: 2 digits.
+    Tolerance,
+}
+
+impl Quantity {
+    /// The significant digits this kind is shown to (a [`Quantity::Dial`]
+    /// is shown to its resolution instead).
+    const fn digits(self) -> usize {
+        match self {
+            Quantity::Reading | Quantity::Dial { .. } => READING_DIGITS,
+            Quantity::Change | Quantity::Mode | Quantity::Time => 6,
+            Quantity::Volts | Quantity::Figure => 4,
+            Quantity::Coarse => 3,
+            Quantity::Tolerance => 2,
+        }
+    }
+}
+
+/// `v` shown as its kind of quantity is (see [`Quantity`]); zero and `-0`
+/// print `0`. `v` must be finite (debug-asserted), as for [`sig`].
+pub fn show(v: f64, kind: Quantity) -> String {
+    match kind {
+        Quantity::Dial { resolution } if v.is_finite() && resolution > 0.0 => dial(v, resolution),
+        kind => sig(v, kind.digits()),
+    }
+}
+
+/// `v` to the decimals of `resolution` (`-62.85` at 0.01 V); a value that
+/// rounds to zero prints `0`, never `-0.00`.
+fn dial(v: f64, resolution: f64) -> String {
+    let decimals = (-resolution.log10()).ceil().max(0.0) as usize;
+    let text = format!("{v:.decimals$}");
+    if text
+        .trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        "0".into()
+    } else {
+        text
+    }
+}
+
+/// A change with its sign, as `kind` shows it: `+0.669877`, `-12.5`, `0`.
+pub fn signed(change: f64, kind: Quantity) -> String {
+    let sign = if change > 0.0 { "+" } else { "" };
+    format!("{sign}{}", show(change, kind))
+}
+
+/// A relative change as a signed percentage: `+12.40 %`, `-3.000 %`.
+pub fn percent(relative: f64) -> String {
+    format!("{} %", signed(100.0 * relative, Quantity::Figure))
+}
