@@ -624,7 +624,7 @@ fn read(case: &Case, p: &Compiled, run: &Run, findings: &mut Vec<Finding>) -> Ou
         if let Err(e) = render::render_png(&chart) {
             findings.push(Finding::new("render failed", e.to_string()));
         }
-        let _ = render::trace_csv(p, &run.trace);
+        let _ = render::trace_csv(p, &run.trace, None);
     }
     match run.stop {
         Stop::Diverged { .. } => Outcome::Diverged,

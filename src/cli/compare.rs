@@ -11,7 +11,8 @@ use std::path::Path;
 use anyhow::Result;
 
 use anacomp::output;
-use anacomp::present::record::{self, Record, differences_text};
+use anacomp::present::provenance::{Mismatch, VERSION};
+use anacomp::present::record::{self, Kind, Record, differences_text};
 
 use anacomp::machine::setup::Compiled;
 
@@ -58,13 +59,42 @@ pub fn other(args: &RunArgs) -> Result<Option<Record>> {
         .transpose()
 }
 
-/// The comparison printed after the run block.
+/// The comparison printed after the run block. Runs of other boards are
+/// compared with a warning; criteria that the two runs' sheets weigh
+/// differently are left out (their numbers are not one quantity), with a
+/// warning naming them; a file without provenance is said to be one.
 pub fn text(this: &Record, other: &Record, path: &Path) -> String {
+    let mut warnings = Vec::new();
+    let mut left_out = Vec::new();
+    match (&this.provenance, &other.provenance) {
+        (Some(mine), Some(theirs)) => {
+            for m in mine.mismatches(theirs) {
+                if let Mismatch::Weights { criteria } = &m {
+                    left_out.clone_from(criteria);
+                }
+                warnings.push(format!("warning   {m}\n"));
+            }
+        }
+        (Some(_), None) => warnings.push(format!(
+            "warning   {} does not say which board, sheet and setting it was run with (written before anacomp {VERSION}): check they match this run's\n",
+            record::readings_path(path).display()
+        )),
+        _ => {}
+    }
+    let keep = |r: &Record| {
+        let mut r = r.clone();
+        r.quantities.retain(|q| {
+            !matches!(q.kind, Kind::Criterion | Kind::CriterionPhysical)
+                || !left_out.contains(&q.name)
+        });
+        r
+    };
     format!(
-        "compared  with {} ({}, stopped at τ = {} macsecs)\n{}",
+        "compared  with {} ({}, stopped at τ = {} macsecs)\n{}{}",
         path.display(),
         anacomp::present::outcome::word(&other.outcome),
-        anacomp::present::exact(other.outcome.at),
-        differences_text(this, other)
+        anacomp::present::show(other.outcome.at, anacomp::present::Quantity::Time),
+        warnings.concat(),
+        differences_text(&keep(this), &keep(other))
     )
 }

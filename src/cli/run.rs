@@ -15,6 +15,7 @@ use anacomp::machine::bookkeeping;
 use anacomp::machine::engine::{self, RunPlan, RunRequest};
 use anacomp::machine::setup::Compiled;
 use anacomp::output;
+use anacomp::present::provenance::Provenance;
 use anacomp::present::record::{self, Record};
 use anacomp::present::render;
 use anacomp::present::{self, exact};
@@ -113,7 +114,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if let (RunPlan::ReadAt(t), false) = (request.plan, args.json) {
         out!(
             "reading   at τ = {} macsecs, when the ideal machine's meters settle (this machine's offsets, drift and leak keep its meters moving)",
-            present::sig(t, 6)
+            present::show(t, present::Quantity::Time)
         );
     }
     let writes = !args.no_plot || args.csv;
@@ -131,10 +132,11 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let outcome = Outcome::of(&program, &run);
     let readings = bookkeeping::readings(&program, &run.meters);
     let valid = outcome.valid();
+    let provenance = Provenance::of(&program, &args.board, set.pots.as_deref());
     if args.json {
         out!(
             "{}",
-            serde_json::to_string(&json::run(&program, &args.board, &run, &readings, valid))?
+            serde_json::to_string(&json::run(&program, &provenance, &run, &readings, valid))?
         );
     } else {
         out_raw!(
@@ -149,7 +151,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             )
         );
     }
-    let record = Record::of_run("this run", &program, &run);
+    let record = Record::of_run("this run", &program, &run).with_provenance(provenance.clone());
     if let (Some(o), Some(path)) = (&other, &args.compare) {
         out_raw!("{}", super::compare::text(&record, o, path));
     }
@@ -172,7 +174,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     }
     if args.csv {
         let path = args.out.join(format!("{stem}.csv"));
-        output::write_atomic(&path, render::trace_csv(&program, &run.trace).as_bytes())?;
+        output::write_atomic(
+            &path,
+            render::trace_csv(&program, &run.trace, Some(&provenance)).as_bytes(),
+        )?;
         let readings = record::readings_path(&path);
         output::write_atomic(&readings, record.readings_csv().as_bytes())?;
         written.push(path);

@@ -17,7 +17,7 @@ use clap::Args;
 use anacomp::machine::board;
 use anacomp::output;
 use anacomp::present::outcome::phrase;
-use anacomp::present::{record, sig};
+use anacomp::present::{Quantity, record, show};
 use anacomp::study::scale::{self, Rescaled, ScaleError};
 
 /// The arguments of `anacomp scale`.
@@ -100,8 +100,8 @@ fn print(r: &Rescaled) -> std::io::Result<()> {
             o,
             "{:<12} {:>15}  {:>14}",
             p.component,
-            sig(p.before, 5),
-            sig(p.after, 5)
+            show(p.before, Quantity::Pot),
+            show(p.after, Quantity::Pot)
         )?;
     }
     writeln!(o, "\nfactors   new volts = factor × old volts")?;

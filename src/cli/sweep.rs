@@ -174,7 +174,10 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
             ))?
         );
     } else {
-        out_raw!("{}", readout::sweep_table(&p, name, &values, &evals));
+        out_raw!(
+            "{}",
+            readout::sweep_table(&p, name, &values, &evals, &st.objective)
+        );
     }
     let csv_path = args.out.join(format!("{stem}.csv"));
     let csv = record::sweep_csv(&p, name, &values, &evals);

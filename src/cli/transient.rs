@@ -109,7 +109,7 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
         let status = if outcome.valid() {
             format!(
                 "ran to τ = {} macsecs, every amplifier inside ±{} V",
-                study::sig(args.time),
+                exact(args.time),
                 exact(p.reference)
             )
         } else {

@@ -25,6 +25,7 @@ use crate::machine::setup::Compiled;
 use crate::output;
 use crate::present::outcome;
 use crate::present::plots;
+use crate::present::provenance::Provenance;
 use crate::present::record::{self, Kind, Record, differences_text};
 use crate::present::render;
 use crate::present::{self, NO_READING, exact, finite};
@@ -471,7 +472,12 @@ impl Session {
         let run = engine::run_with(&self.program, &request);
         self.count += 1;
         let label = format!("run {}", self.count);
-        let record = Record::of_run(label, &self.program, &run);
+        let provenance = Provenance::of(
+            &self.program,
+            &self.board.source.path,
+            self.sheet.as_ref().map(|s| s.source.path.as_path()),
+        );
+        let record = Record::of_run(label, &self.program, &run).with_provenance(provenance);
         let kept = Kept {
             number: self.count,
             program: self.program.clone(),
@@ -787,7 +793,12 @@ impl Session {
         let readings = record::readings_path(&csv);
         output::write_atomic(
             &csv,
-            render::trace_csv(&kept.program, &kept.run.trace).as_bytes(),
+            render::trace_csv(
+                &kept.program,
+                &kept.run.trace,
+                kept.record.provenance.as_ref(),
+            )
+            .as_bytes(),
         )?;
         output::write_atomic(&readings, kept.record.readings_csv().as_bytes())?;
         let replaced = self.kept.insert(name.to_string(), kept).is_some();

@@ -9,6 +9,7 @@
 //! `∫ y² dt = V · (−1/g) · (1/Πk) · E_ref · (1/Πp²) · (1/s²) · (dt/dτ)`.
 //! [`Reading::factors`] lists each factor so a user can check it by hand.
 
+use crate::machine::number::{Quantity, show};
 use crate::machine::program::{Link, Meter, Program};
 use crate::machine::setup::Compiled;
 use crate::machine::units;
@@ -62,7 +63,10 @@ pub fn factors(program: &Program, meter: &Meter) -> Vec<Factor> {
                 value: -1.0 / g,
             }),
             Link::Pot { name, setting } => out.push(Factor {
-                what: format!("pot {name} at {setting:.4} between squarer and meter"),
+                what: format!(
+                    "pot {name} at {} between squarer and meter",
+                    show(*setting, Quantity::Pot)
+                ),
                 value: 1.0 / setting,
             }),
             Link::Inverter(name) => out.push(Factor {
@@ -81,7 +85,10 @@ pub fn factors(program: &Program, meter: &Meter) -> Vec<Factor> {
     for link in &meter.before_squarer {
         if let Link::Pot { name, setting } = link {
             out.push(Factor {
-                what: format!("pot {name} at {setting:.4} before the squarer (squared)"),
+                what: format!(
+                    "pot {name} at {} before the squarer (squared)",
+                    show(*setting, Quantity::Pot)
+                ),
                 value: 1.0 / (setting * setting),
             });
         }

@@ -181,14 +181,4 @@ impl fmt::Display for Problems {
 
 impl std::error::Error for Problems {}
 
-/// A number as a message shows it: plain where that is short
-/// (`0.25`, `100`), in exponent form where it would run to many digits
-/// (`1e308`, `5e-324`).
-pub fn number(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 || (1e-4..1e7).contains(&a) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
+pub use super::number::number;

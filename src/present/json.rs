@@ -13,6 +13,7 @@
 //! keys the schemas have always been printed in, so the text stays byte for
 //! byte what it was; a new field goes in its alphabetical place.
 
+use crate::present::provenance::Provenance;
 use std::path::Path;
 
 use serde::Serialize;
@@ -248,6 +249,9 @@ pub struct Parameter {
 /// The least objective of a sweep and where.
 #[derive(Debug, Serialize)]
 pub struct Least {
+    /// `low` or `high` if the least lies on that end of the range (only
+    /// the least of the range, not a minimum), else `null`.
+    pub end_of_range: Option<&'static str>,
     /// The objective there.
     pub objective: f64,
     /// The parameter's value.
@@ -342,12 +346,15 @@ pub fn sweep(
             }
         })
         .collect();
-    let least = values
-        .iter()
-        .zip(evals)
-        .filter_map(|(v, e)| e.value(goal).map(|f| (*v, f)))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(value, objective)| Least { objective, value });
+    let objectives: Vec<Option<f64>> = evals.iter().map(|e| e.value(goal)).collect();
+    let least = crate::study::least(values, &objectives).map(|l| Least {
+        end_of_range: l.end.map(|e| match e {
+            crate::study::End::Low => "low",
+            crate::study::End::High => "high",
+        }),
+        objective: l.objective,
+        value: l.value,
+    });
     SweepView {
         board: path(source.board),
         criteria: p
@@ -782,6 +789,8 @@ pub struct RunView {
     pub meters: Vec<RunMeter>,
     /// Every amplifier that overloaded.
     pub overloads: Vec<OverloadView>,
+    /// Where the run came from: files, settings, profile, seed, version.
+    pub provenance: Provenance,
     /// Always `anacomp-run-1`.
     pub schema: &'static str,
     /// The sheet's title.
@@ -843,9 +852,15 @@ pub struct RunMeter {
     pub volts: Option<f64>,
 }
 
-/// The view of `run` of `p` (board file `board`) with its `readings`;
+/// The view of `run` of `p` (of `provenance`) with its `readings`;
 /// `valid` says whether the physical values may be shown.
-pub fn run(p: &Compiled, board: &Path, run: &Run, readings: &[Reading], valid: bool) -> RunView {
+pub fn run(
+    p: &Compiled,
+    provenance: &Provenance,
+    run: &Run,
+    readings: &[Reading],
+    valid: bool,
+) -> RunView {
     let stop = match run.stop {
         Stop::Settled { at } => StopView {
             at_macsecs: at,
@@ -910,10 +925,11 @@ pub fn run(p: &Compiled, board: &Path, run: &Run, readings: &[Reading], valid: b
         })
         .collect();
     RunView {
-        board: path(board),
+        board: provenance.board.clone(),
         criteria,
         meters,
         overloads,
+        provenance: provenance.clone(),
         schema: "anacomp-run-1",
         sheet: p.setup.sheet.clone(),
         steps: run.stats.steps,

@@ -12,6 +12,7 @@ pub mod json;
 pub mod optimize;
 pub mod outcome;
 pub mod plots;
+pub mod provenance;
 pub mod readout;
 pub mod record;
 pub mod render;
@@ -19,9 +20,7 @@ pub mod sheet;
 pub mod table;
 pub mod turbulence;
 
-mod number;
-
-pub use number::{
+pub use crate::machine::number::{
     NO_READING, Quantity, READING_DIGITS, exact, finite, percent, reading, reading_because, show,
     sig, signed,
 };

@@ -167,9 +167,12 @@ pub fn result_text(opt: &Optimization) -> String {
     );
     let _ = writeln!(s, "at K = 0: {name} = {at_zero}");
     let line = |label: &str, o: &Optimum| {
-        let reduction = opt
-            .reduction(o.value)
-            .map_or(String::new(), |r| format!(", {r:.1} % below K = 0"));
+        let reduction = opt.reduction(o.value).map_or(String::new(), |r| {
+            format!(
+                ", {} % below K = 0",
+                crate::present::show(r, crate::present::Quantity::Figure)
+            )
+        });
         format!(
             "{label}: {}; {name} = {}{reduction}",
             gains_text(o),

@@ -3,8 +3,9 @@
 //! phrase (run text, console, chart banner), and the severity its banner
 //! is drawn in. Every view that says how a run ended says it with these.
 
+use crate::present::finite;
 use crate::present::render::Severity;
-use crate::present::{self, finite};
+use crate::present::{Quantity, show};
 use crate::study::outcome::{Detail, Outcome, Status};
 
 /// The fixed key of a status for machine-readable output: `settled`,
@@ -46,10 +47,11 @@ pub fn phrase(outcome: &Outcome) -> String {
     let at = outcome.at;
     match (&outcome.detail, outcome.status) {
         (Detail::Diverged { component, value }, _) => format!(
-            "DIVERGED at τ = {at:.3} macsecs: {component} reached {}",
+            "DIVERGED at τ = {} macsecs: {component} reached {}",
+            show(at, Quantity::Time),
             finite(*value).map_or("a value that is not a finite number".into(), |v| format!(
                 "{} V",
-                present::sig(v, 4)
+                show(v, Quantity::Volts)
             ))
         ),
         (Detail::Overloaded(o), _) => {
@@ -58,23 +60,39 @@ pub fn phrase(outcome: &Outcome) -> String {
                 n => format!(" (and {n} more)"),
             };
             format!(
-                "OVERLOAD {} first at τ = {:.3}, peak {} V{more}; stopped at τ = {at:.2} macsecs",
+                "OVERLOAD {} first at τ = {}, peak {} V{more}; stopped at τ = {} macsecs",
                 o.component,
-                o.first_at,
-                present::sig(o.peak, 4)
+                show(o.first_at, Quantity::Time),
+                show(o.peak, Quantity::Volts),
+                show(at, Quantity::Time)
             )
         }
         (Detail::Refused(why), _) => format!("REFUSED: {why}"),
         (Detail::Unstable(_), _) => {
             "UNSTABLE by its eigenvalues (a mode grows), so it was not run".into()
         }
-        (Detail::None, Status::Settled) => format!("settled at τ = {at:.2} macsecs"),
-        (Detail::None, Status::FullLength) => format!("ran its full length to τ = {at:.2} macsecs"),
-        (Detail::None, Status::ReadAsPlanned) => format!("read at τ = {at:.2} macsecs, as planned"),
-        (Detail::None, Status::NotSettled) => {
-            format!("NOT SETTLED by the longest run, τ = {at:.2} macsecs")
+        (Detail::None, Status::Settled) => {
+            format!("settled at τ = {} macsecs", show(at, Quantity::Time))
         }
-        (Detail::None, status) => format!("{} at τ = {at:.2} macsecs", key(status).to_uppercase()),
+        (Detail::None, Status::FullLength) => format!(
+            "ran its full length to τ = {} macsecs",
+            show(at, Quantity::Time)
+        ),
+        (Detail::None, Status::ReadAsPlanned) => format!(
+            "read at τ = {} macsecs, as planned",
+            show(at, Quantity::Time)
+        ),
+        (Detail::None, Status::NotSettled) => {
+            format!(
+                "NOT SETTLED by the longest run, τ = {} macsecs",
+                show(at, Quantity::Time)
+            )
+        }
+        (Detail::None, status) => format!(
+            "{} at τ = {} macsecs",
+            key(status).to_uppercase(),
+            show(at, Quantity::Time)
+        ),
     }
 }
 

@@ -6,8 +6,8 @@ use crate::machine::bookkeeping::Reading;
 use crate::machine::engine::{Run, Trace};
 use crate::machine::setup::Compiled;
 use crate::present;
-use crate::present::outcome;
 use crate::present::render::{self, Chart, Marker, Panel, Series, Style};
+use crate::present::{outcome, readout};
 use crate::study::Evaluation;
 use crate::study::outcome::{Outcome, Status};
 
@@ -140,27 +140,29 @@ pub fn sweep_chart_with(
                     style: Style::Flagged(m, Some(k)),
                 });
             }
-            if let Some((i, &y)) = ys
-                .iter()
-                .enumerate()
-                .filter(|(_, y)| y.is_finite())
-                .min_by(|a, b| a.1.total_cmp(b.1))
-            {
+            let values: Vec<Option<f64>> = ys.iter().map(|&y| present::finite(y)).collect();
+            if let Some(least) = crate::study::least(xs, &values) {
+                let end = least
+                    .end
+                    .map_or(String::new(), |e| format!(" ({})", readout::end_note(e)));
                 marks.push(Series {
                     label: format!(
-                        "{label}: least {} at {name} = {}",
-                        present::sig(y, 4),
-                        present::sig(xs[i], 4)
+                        "{label}: least {} at {name} = {}{end}",
+                        present::show(least.objective, present::Quantity::Reading),
+                        present::exact(least.value)
                     ),
-                    xs: vec![xs[i]],
-                    ys: vec![y],
+                    xs: vec![least.value],
+                    ys: vec![least.objective],
                     style: Style::Points(Marker::Star, Some(k)),
                 });
             }
             for (_, what, x) in references.iter().filter(|r| r.0 == k) {
                 let y = interpolate(xs, &ys, *x);
                 marks.push(Series {
-                    label: format!("{what}: {name} = {}", present::sig(*x, 4)),
+                    label: format!(
+                        "{what}: {name} = {}",
+                        present::show(*x, present::Quantity::Figure)
+                    ),
                     xs: vec![*x],
                     ys: vec![y],
                     style: Style::Points(Marker::Diamond, None),
@@ -255,13 +257,22 @@ pub fn run_chart(
         let (Some(series), Some(r)) = (panel.series.first_mut(), readings.get(i)) else {
             continue;
         };
-        let volts = format!("{} = {} V", p.components[c].name, present::sig(r.volts, 5));
+        let volts = format!(
+            "{} = {} V",
+            p.components[c].name,
+            present::show(
+                r.volts,
+                present::Quantity::meter(p.profile.meter_resolution)
+            )
+        );
         series.label = if outcome.valid() {
             format!(
                 "{volts} (∫{}² dt = {} {})",
                 r.variable,
-                r.integral_square
-                    .map_or_else(|| present::NO_READING.to_string(), |v| present::sig(v, 5)),
+                r.integral_square.map_or_else(
+                    || present::NO_READING.to_string(),
+                    |v| present::show(v, present::Quantity::Reading)
+                ),
                 r.result_unit
             )
         } else {

@@ -17,7 +17,7 @@ use crate::machine::setup::Compiled;
 use crate::present::outcome::{phrase, word};
 use crate::present::{self, NO_READING, exact, finite, reading, reading_because};
 use crate::study::outcome::{Outcome, Status};
-use crate::study::{self, Evaluation};
+use crate::study::{self, Evaluation, Objective};
 
 /// One line naming the board's pot settings and the step, for a run's
 /// `settings` line and plot subtitles.
@@ -27,7 +27,7 @@ pub fn settings_line(p: &Compiled, options: &RunOptions) -> String {
         .pots
         .iter()
         // `+ 0.0`: a pot at −0 (from a sheet) reads 0.0000.
-        .map(|(n, v, _)| format!("{n}={:.4}", v + 0.0))
+        .map(|(n, v, _)| format!("{n}={}", present::show(*v, present::Quantity::Pot)))
         .collect();
     format!(
         "pots: {}   step {} macsec",
@@ -50,12 +50,16 @@ pub fn chart_settings_line(p: &Compiled, options: &RunOptions) -> String {
     }
 }
 
-/// A mode's eigenvalue as `λ = re ± im i per UNIT`.
+/// A mode's eigenvalue as `λ = re ± im i per UNIT`, or `λ = re per UNIT`
+/// for a real mode.
 pub fn eigenvalue(m: &ModeInfo, unit: &str) -> String {
+    let re = present::show(m.lambda.re, present::Quantity::Mode);
+    if m.lambda.im == 0.0 {
+        return format!("λ = {re} per {unit}");
+    }
     format!(
-        "λ = {} ± {}i per {unit}",
-        present::sig(m.lambda.re, 6),
-        present::sig(m.lambda.im.abs(), 6)
+        "λ = {re} ± {}i per {unit}",
+        present::show(m.lambda.im.abs(), present::Quantity::Mode)
     )
 }
 
@@ -81,7 +85,6 @@ fn criterion_gap(c: &crate::machine::setup::Criterion, readings: &[Reading]) -> 
 /// linearisation does say.
 pub fn stability_text(p: &Program, st: &Stability) -> String {
     let unit = &p.time.problem_unit;
-    let sig = present::sig;
     if let Some(j) = st.moving {
         return format!(
             "not judged: `{}` moves at τ = 0, so the start is not an equilibrium of this nonlinear board; the linearisation about τ = 0 (least damped: {}) tells how nearby starts part at first, not whether the motion settles",
@@ -102,8 +105,8 @@ pub fn stability_text(p: &Program, st: &Stability) -> String {
             "UNSTABLE (eigenvalues{}): mode {}, ω = {} rad/{unit}, ζ = {}",
             st.qualifier(),
             eigenvalue(&m, unit),
-            sig(m.omega, 6),
-            sig(m.zeta, 4)
+            present::show(m.omega, present::Quantity::Mode),
+            present::show(m.zeta, present::Quantity::Figure)
         ),
         None => {
             let input = match st.input_modes().first() {
@@ -151,9 +154,12 @@ fn peaks(p: &Program, run: &Run) -> Vec<String> {
         out.push(format!(
             "{} = {} {} at t = {} {}",
             var.name,
-            present::sig(values[k] / var.volts_per_unit, 4),
+            present::show(values[k] / var.volts_per_unit, present::Quantity::Figure),
             var.unit,
-            present::sig(run.trace.times[k] * p.time.problem_per_macsec, 4),
+            present::show(
+                run.trace.times[k] * p.time.problem_per_macsec,
+                present::Quantity::Time
+            ),
             p.time.problem_unit
         ));
     }
@@ -180,7 +186,6 @@ pub fn run_text(
             let _ = writeln!(text, $($arg)*);
         }};
     }
-    let sig = present::sig;
     line!("board     {} ({})", p.setup.title, path.display());
     if let Some(sheet) = &p.setup.sheet {
         line!("sheet     {sheet}");
@@ -218,11 +223,11 @@ pub fn run_text(
         const SHOWN: usize = 5;
         for o in run.overloads.iter().take(SHOWN) {
             line!(
-                "OVERLOAD  {} first at τ = {:.3} macsecs, peak {} V at τ = {:.3}",
+                "OVERLOAD  {} first at τ = {} macsecs, peak {} V at τ = {}",
                 p.components[o.component].name,
-                o.first_at,
-                sig(o.peak, 5),
-                o.peak_at
+                present::show(o.first_at, present::Quantity::Time),
+                present::show(o.peak, present::Quantity::Volts),
+                present::show(o.peak_at, present::Quantity::Time)
             );
         }
         if run.overloads.len() > SHOWN {
@@ -256,7 +261,10 @@ pub fn run_text(
         line!(
             "{:<10} {:>14}  {:<10} {:>16}  {}",
             r.meter,
-            reading(Some(r.volts)),
+            present::show(
+                r.volts,
+                present::Quantity::meter(p.profile.meter_resolution)
+            ),
             r.variable,
             value,
             r.result_unit
@@ -266,7 +274,10 @@ pub fn run_text(
         if run.plan == RunPlan::FullLength {
             line!(
                 "          (∫ y² dt over the run's {} {unit} of problem time; divided by it, the mean square of y)",
-                sig(run.time * p.time.problem_per_macsec, 6),
+                present::show(
+                    run.time * p.time.problem_per_macsec,
+                    present::Quantity::Time
+                ),
             );
         } else if exponential_gust(p) {
             line!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
@@ -312,13 +323,20 @@ pub fn run_text(
     if !init.is_empty() {
         let v: Vec<String> = init
             .iter()
-            .map(|(n, u, v)| format!("{n} = {} {u}", sig(*v, 5)))
+            .map(|(n, u, v)| format!("{n} = {} {u}", present::show(*v, present::Quantity::Figure)))
             .collect();
         line!("at 0+     {}", v.join(", "));
     }
     if explain {
         for r in readings {
-            line!("explain   {} = {} V", r.meter, reading(Some(r.volts)));
+            line!(
+                "explain   {} = {} V",
+                r.meter,
+                present::show(
+                    r.volts,
+                    present::Quantity::meter(p.profile.meter_resolution)
+                )
+            );
             for f in &r.factors {
                 line!(
                     "            × {:<14} {}",
@@ -354,9 +372,9 @@ pub fn invalid_reason(p: &Program, options: &RunOptions, path: &Path, outcome: &
                         "{file}: `{}`: the board diverged; the readings mean nothing.\n    hint: the dynamics are stable, but the step is too long for RK4: mode {} has |λh| = {} at a step of {} macsec, past RK4's limit of {} {}; --step {} would serve",
                         component,
                         eigenvalue(&t.mode, unit),
-                        present::sig(t.lambda_h, 4),
+                        present::show(t.lambda_h, present::Quantity::Figure),
                         exact(options.step),
-                        present::sig(t.reach, 4),
+                        present::show(t.reach, present::Quantity::Figure),
                         if t.mode.lambda.im == 0.0 {
                             "on the real axis"
                         } else {
@@ -402,11 +420,42 @@ pub fn fixed_text(sets: &[(String, f64)], except: &str) -> String {
     }
 }
 
+/// The one line every text view of a sweep gives its optimum in:
+/// `least R: 0.1234 at K1 = 0.2 (R, Eq. 3.9 …)`, flagged when it lies on
+/// an end of the range ([`end_note`]).
+pub fn least_line(objective: &Objective, name: &str, least: &study::Least) -> String {
+    format!(
+        "least {}: {} at {name} = {}{} ({})",
+        objective.name(),
+        present::show(least.objective, present::Quantity::Reading),
+        exact(least.value),
+        least
+            .end
+            .map_or(String::new(), |e| format!(", {}", end_note(e))),
+        objective.definition()
+    )
+}
+
+/// What a least on an end of its range means: `at the range's upper end:
+/// the least may lie above it`.
+pub fn end_note(end: study::End) -> &'static str {
+    match end {
+        study::End::Low => "at the range's lower end: the least may lie below it",
+        study::End::High => "at the range's upper end: the least may lie above it",
+    }
+}
+
 /// The terminal table of a sweep of parameter `name` over `values`: a
 /// header with each meter's machine reading `∫e²dτ` and each criterion,
 /// then one row per point (numbers only for a valid point; an unstable one
 /// names its growing mode).
-pub fn sweep_table(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
+pub fn sweep_table(
+    p: &Compiled,
+    name: &str,
+    values: &[f64],
+    evals: &[Evaluation],
+    objective: &Objective,
+) -> String {
     let mut table = format!("{:>12} {:<14}", name, "status");
     for m in &p.meters {
         table += &format!(" {:>14}", format!("∫e_{}²dτ", m.name.trim_end_matches('2')));
@@ -419,11 +468,11 @@ pub fn sweep_table(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation
         // Numbers only for a valid point, and only finite ones.
         let ok = e.outcome.valid();
         let cell = |x: Option<&f64>| match x.copied().filter(|_| ok).and_then(finite) {
-            Some(x) => study::sig(x),
+            Some(x) => present::show(x, present::Quantity::Reading),
             None if ok => NO_READING.into(),
             None => "—".into(),
         };
-        table += &format!("{:>12} {:<14}", study::sig(*v), word(&e.outcome));
+        table += &format!("{:>12} {:<14}", exact(*v), word(&e.outcome));
         for i in 0..p.meters.len() {
             table += &format!(" {:>14}", cell(e.machine.get(i)));
         }
@@ -433,6 +482,11 @@ pub fn sweep_table(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation
         if let Some(m) = e.outcome.unstable_mode() {
             table += &format!("  {}", eigenvalue(m, &p.time.problem_unit));
         }
+        table += "\n";
+    }
+    let objectives: Vec<Option<f64>> = evals.iter().map(|e| e.value(objective)).collect();
+    if let Some(least) = study::least(values, &objectives) {
+        table += &least_line(objective, name, &least);
         table += "\n";
     }
     table

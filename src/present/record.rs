@@ -25,6 +25,7 @@ use crate::machine::bookkeeping;
 use crate::machine::engine::Run;
 use crate::machine::setup::Compiled;
 use crate::present::outcome::{self as words, key};
+use crate::present::provenance::Provenance;
 use crate::present::render::{Chart, Series};
 use crate::present::{self, exact, finite, table};
 use crate::study::Evaluation;
@@ -37,6 +38,19 @@ pub const READINGS_SUFFIX: &str = ".readings.csv";
 /// Largest trace or readings CSV read back, in bytes (a run's recorder keeps
 /// at most 20 000 samples per channel, a few MiB of text).
 pub const MAX_CSV_BYTES: u64 = 64 * 1024 * 1024;
+
+/// The `kind`s of the readings-CSV rows that carry the provenance (see
+/// [`Provenance::rows`]).
+const PROVENANCE_KINDS: [&str; 8] = [
+    "board",
+    "sheet",
+    "parameter",
+    "pot",
+    "weight",
+    "profile",
+    "seed",
+    "version",
+];
 
 /// What a number of a run is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -117,6 +131,9 @@ pub struct Record {
     pub quantities: Vec<Quantity>,
     /// Its recorder traces.
     pub traces: Traces,
+    /// Where it came from, if known (a record read from a file written
+    /// before provenance was, or built without it, has none).
+    pub provenance: Option<Provenance>,
 }
 
 impl Record {
@@ -176,7 +193,14 @@ impl Record {
                 times: run.trace.times.clone(),
                 values: run.trace.values.clone(),
             },
+            provenance: None,
         }
+    }
+
+    /// The record with its provenance, written into its readings CSV.
+    pub fn with_provenance(mut self, provenance: Provenance) -> Self {
+        self.provenance = Some(provenance);
+        self
     }
 
     /// The value of the quantity `kind` of `name`, if the record has one.
@@ -198,6 +222,7 @@ impl Record {
                 "macsec".into(),
             ],
         ];
+        let provenance = self.provenance.iter().flat_map(Provenance::rows);
         let rows = self.quantities.iter().map(|q| {
             [
                 q.kind.word().to_string(),
@@ -206,7 +231,7 @@ impl Record {
                 q.unit.clone(),
             ]
         });
-        table::write(head.into_iter().chain(rows))
+        table::write(head.into_iter().chain(provenance).chain(rows))
     }
 
     /// Reads a run written by `anacomp run --csv`: the trace CSV at `csv`
@@ -224,7 +249,8 @@ impl Record {
             RecordError::Read { path, why } => RecordError::NoReadings { path, why },
             other => other,
         })?;
-        let (outcome, quantities) = parse_readings_csv(&text).map_err(parsed(&companion))?;
+        let (outcome, quantities, provenance) =
+            parse_readings_csv(&text).map_err(parsed(&companion))?;
         Ok(Record {
             label: csv
                 .file_stem()
@@ -232,6 +258,7 @@ impl Record {
             outcome,
             quantities,
             traces,
+            provenance,
         })
     }
 }
@@ -417,9 +444,12 @@ pub fn parse_trace_csv(text: &str) -> Result<Traces, CsvError> {
     Ok(traces)
 }
 
-/// Parses a readings CSV (format in the module doc): the outcome (its
-/// status and the time the run stopped at) and the quantities.
-pub fn parse_readings_csv(text: &str) -> Result<(Outcome, Vec<Quantity>), CsvError> {
+/// What a readings CSV holds: the outcome (its status and the time the run
+/// stopped at), the quantities, and the provenance if the file has one.
+pub type Readings = (Outcome, Vec<Quantity>, Option<Provenance>);
+
+/// Parses a readings CSV (format in the module doc).
+pub fn parse_readings_csv(text: &str) -> Result<Readings, CsvError> {
     let mut lines = table::read(text).into_iter();
     if lines.next().map(|(_, cells)| cells)
         != Some(["kind", "name", "value", "unit"].map(String::from).to_vec())
@@ -428,12 +458,19 @@ pub fn parse_readings_csv(text: &str) -> Result<(Outcome, Vec<Quantity>), CsvErr
     }
     let mut status = None;
     let mut quantities = Vec::new();
-    for (line, cells) in lines {
+    let mut provenance = Vec::new();
+    let lines: Vec<_> = lines.collect();
+    for (line, cells) in &lines {
+        let line = *line;
         let at = |fault| CsvError::Reading { line, fault };
         let [kind, name, value, unit] = cells.iter().map(String::as_str).collect::<Vec<_>>()[..]
         else {
             return Err(at(RowFault::Cells(cells.len())));
         };
+        if PROVENANCE_KINDS.contains(&kind) {
+            provenance.push([kind, name, value, unit]);
+            continue;
+        }
         let value = match value {
             "" => None,
             v => Some(
@@ -466,7 +503,7 @@ pub fn parse_readings_csv(text: &str) -> Result<(Outcome, Vec<Quantity>), CsvErr
         });
     }
     let outcome = status.ok_or(CsvError::NoStatus)?;
-    Ok((outcome, quantities))
+    Ok((outcome, quantities, Provenance::from_rows(provenance)))
 }
 
 /// One row of a comparison: a quantity in this run and in the other.

@@ -7,6 +7,7 @@
 //! or NaN range), every string drawn is cut to [`MAX_TEXT_CHARS`] and at
 //! most [`MAX_PANELS`] panels are drawn.
 
+use crate::present::provenance::Provenance;
 use std::sync::Once;
 
 use plotters::coord::ranged1d::ValueFormatter;
@@ -490,7 +491,7 @@ where
                 6,
                 RGBColor(160, 0, 0).stroke_width(1),
             ))?;
-            let label = clip(&format!("overload ±{:.0} V", lim.abs()));
+            let label = clip(&format!("overload ±{} V", crate::present::exact(lim.abs())));
             if !entries.iter().any(|(l, _)| *l == label) {
                 entries.push((label, Swatch::Dashed(RGBColor(160, 0, 0))));
             }
@@ -1232,8 +1233,9 @@ pub fn csv(header: &[String], columns: &[&[f64]]) -> String {
     crate::present::table::write(std::iter::once(header.to_vec()).chain(samples))
 }
 
-/// The recorder trace as CSV: `time_macsec` then one volts column per channel.
-pub fn trace_csv(program: &Program, trace: &Trace) -> String {
+/// The recorder trace as CSV: the run's provenance as `#` comment lines
+/// (if given), then `time_macsec` and one volts column per channel.
+pub fn trace_csv(program: &Program, trace: &Trace, provenance: Option<&Provenance>) -> String {
     let mut header = vec!["time_macsec".to_string()];
     header.extend(
         trace
@@ -1243,5 +1245,5 @@ pub fn trace_csv(program: &Program, trace: &Trace) -> String {
     );
     let mut cols: Vec<&[f64]> = vec![&trace.times];
     cols.extend(trace.values.iter().map(|v| v.as_slice()));
-    csv(&header, &cols)
+    provenance.map_or(String::new(), Provenance::comment_lines) + &csv(&header, &cols)
 }

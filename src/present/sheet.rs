@@ -98,7 +98,12 @@ pub fn setting_sheet(
             let pots: Vec<String> = p
                 .pot_settings()
                 .iter()
-                .map(|(n, v)| format!("{n} = {v:.4}"))
+                .map(|(n, v)| {
+                    format!(
+                        "{n} = {}",
+                        crate::present::show(*v, crate::present::Quantity::Pot)
+                    )
+                })
                 .collect();
             let _ = writeln!(
                 s,

@@ -28,7 +28,8 @@ where
 }
 
 /// The rows of a CSV table, each with the line it starts on (from 1);
-/// blank lines are skipped, rows may differ in length (the caller says
+/// blank lines and comment lines (opening with `#`, as a trace CSV's
+/// provenance does) are skipped, rows may differ in length (the caller says
 /// what it expects). Text in memory, and flexible rows, give the reader
 /// nothing to fail on (it fails only on I/O and on bytes that are not
 /// UTF-8).
@@ -36,6 +37,7 @@ pub fn read(text: &str) -> Vec<(usize, Vec<String>)> {
     csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
+        .comment(Some(b'#'))
         .from_reader(text.as_bytes())
         .records()
         .map_while(Result::ok)

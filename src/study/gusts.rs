@@ -121,7 +121,8 @@ pub enum GustError {
     },
     /// A variable peaks too late for its peak to be trusted.
     #[error(
-        "{variable} peaks at τ = {at:.2} macsecs, in the last half of the {max_time}-macsec run: lengthen the board's max_time"
+        "{variable} peaks at τ = {} macsecs, in the last half of the {max_time}-macsec run: lengthen the board's max_time",
+        crate::machine::number::show(*at, crate::machine::number::Quantity::Time)
     )]
     LatePeak {
         /// The variable.

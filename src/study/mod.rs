@@ -181,7 +181,7 @@ fn definition(p: &Compiled, target: Target) -> String {
                 .iter()
                 .filter_map(|m| {
                     let w = c.machine_weights.get(&m.name)?;
-                    Some(format!("{}·{}", crate::present::exact(*w), m.name))
+                    Some(format!("{}·{}", crate::machine::number::exact(*w), m.name))
                 })
                 .collect();
             format!(
@@ -370,6 +370,53 @@ impl<'a> Study<'a> {
     }
 }
 
+/// Where a sweep's least value lies in its range.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum End {
+    /// At the range's first value: the least may lie below the range.
+    Low,
+    /// At the range's last value: the least may lie above it.
+    High,
+}
+
+/// The least of a sweep's objective values and where it lies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Least {
+    /// Its point's index in the sweep.
+    pub index: usize,
+    /// The swept value there.
+    pub value: f64,
+    /// The objective there.
+    pub objective: f64,
+    /// The end of the range it lies on, if it does: a least there is only
+    /// the least of the range, not a minimum.
+    pub end: Option<End>,
+}
+
+/// The least of `objectives` (one per swept value, `None` where there is
+/// no value) over the sweep of `values`, the one optimum every view of a
+/// sweep shows; `None` if no point has a value.
+pub fn least(values: &[f64], objectives: &[Option<f64>]) -> Option<Least> {
+    let (index, objective) = objectives
+        .iter()
+        .enumerate()
+        .filter_map(|(i, f)| Some((i, (*f)?)))
+        .filter(|(_, f)| f.is_finite())
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let end = match index {
+        _ if values.len() < 2 => None,
+        0 => Some(End::Low),
+        i if i + 1 == values.len() => Some(End::High),
+        _ => None,
+    };
+    Some(Least {
+        index,
+        value: values[index],
+        objective,
+        end,
+    })
+}
+
 /// The plan of a run of `p` in steps of `step` macsecs: the board's own
 /// ([`RunPlan::of`]), except that a drifting machine (offsets, drift or
 /// leak, [`Profile::drifts`](crate::machine::profile::Profile::drifts)),
@@ -529,7 +576,7 @@ pub enum RangeError {
     /// More than [`MAX_SWEEP_POINTS`] points.
     #[error(
         "`{range}` has {} points; at most {MAX_SWEEP_POINTS}",
-        crate::present::finite(*.points).map_or("more than 10³⁰⁸".into(), |c| crate::present::sig(c, 4))
+        crate::machine::number::finite(*.points).map_or("more than 10³⁰⁸".into(), |c| crate::machine::number::show(c, crate::machine::number::Quantity::Figure))
     )]
     TooMany {
         /// The number of points the range has (possibly not finite).

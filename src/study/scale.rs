@@ -43,11 +43,11 @@ use std::path::{Path, PathBuf};
 use crate::machine::board::{self, LoadedBoard, LoadedSheet, ParameterSetting};
 use crate::machine::compiler::{self, Settings};
 use crate::machine::engine::{self, Run, RunRequest, Stop};
+use crate::machine::number::{Quantity, exact, show};
 use crate::machine::program::{Program, Scaling};
 use crate::machine::setup::Compiled;
 use crate::machine::setup::{Origin, ParamValue};
 use crate::present::record;
-use crate::present::{exact, sig};
 use crate::study::outcome::Outcome;
 
 /// A group peaking at or above this fraction of the reference is in range
@@ -155,8 +155,8 @@ impl Change {
         };
         format!(
             "{what} {} → {}: {}",
-            short(self.from),
-            short(self.to),
+            show(self.from, Quantity::Factor),
+            show(self.to, Quantity::Factor),
             self.why
         )
     }
@@ -237,7 +237,7 @@ pub fn rescale(
         return Err(ScaleError::Board(format!(
             "after rescaling, {} still overloads ({} V)",
             q.components[o.component].name,
-            sig(o.peak, 4)
+            show(o.peak, Quantity::Volts)
         )));
     }
     let peaks = p
@@ -543,14 +543,18 @@ impl<'p> Model<'p> {
                 }
                 Role::Free if (LOW * reference..=HIGH * reference).contains(&peak) => format!(
                     "{name} peaked at {} V, inside {}–{} V: left alone",
-                    sig(peak, 4),
-                    short(LOW * reference),
-                    short(HIGH * reference)
+                    show(peak, Quantity::Volts),
+                    show(LOW * reference, Quantity::Factor),
+                    show(HIGH * reference, Quantity::Factor)
                 ),
                 Role::Free => {
                     let f = round_at_most(HIGH * reference / peak);
                     self.factor[g] = f;
-                    format!("{name} peaked at {} V: {}", sig(peak, 4), verb(f))
+                    format!(
+                        "{name} peaked at {} V: {}",
+                        show(peak, Quantity::Volts),
+                        verb(f)
+                    )
                 }
             };
         }
@@ -597,7 +601,11 @@ impl<'p> Model<'p> {
             if !matches!(self.role[g], Role::Derived(_)) || predicted <= HIGH * reference {
                 continue;
             }
-            let reason = format!("{} would peak at {} V", self.name(g), sig(predicted, 4));
+            let reason = format!(
+                "{} would peak at {} V",
+                self.name(g),
+                show(predicted, Quantity::Volts)
+            );
             // A failed lowering changes nothing; within the reference it
             // may stay where it is.
             match self.lower(g, HIGH * reference / self.peak[g], &reason) {
@@ -678,7 +686,7 @@ impl<'p> Model<'p> {
         format!(
             "{} peaks at {} V, beyond ±{} V, and cannot be rescaled: {} holds its group at the board's scale; repatch: lower the gain or the board's own setting ahead of {}",
             self.name(g),
-            sig(self.peak[g], 4),
+            show(self.peak[g], Quantity::Volts),
             exact(self.p.reference),
             self.holder(by),
             self.name(g)
@@ -1019,19 +1027,6 @@ fn power_of_ten(m: f64, k: i32) -> f64 {
     }
 }
 
-/// `v` to 6 significant digits, without trailing zeros: `0.0208`,
-/// `99855`, `4e-6` in exponent form outside 1e-4…1e7.
-fn short(v: f64) -> String {
-    let text = sig(v, 6);
-    match text.split_once('e') {
-        Some((m, e)) if m.contains('.') => {
-            format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
-        }
-        None if text.contains('.') => text.trim_end_matches('0').trim_end_matches('.').into(),
-        _ => text,
-    }
-}
-
 /// `v` to 12 significant digits: the products of the rescaling without
 /// their last bits of rounding (`0.05 × 0.2` is written `0.01`), which
 /// moves a result by less than 10⁻¹².
@@ -1042,9 +1037,9 @@ fn tidy(v: f64) -> f64 {
 /// A factor as an operator says it: `×20`, `÷5`, `×1`, `÷1.89474`.
 pub fn factor_text(f: f64) -> String {
     if f >= 1.0 {
-        format!("×{}", short(f))
+        format!("×{}", show(f, Quantity::Factor))
     } else {
-        format!("÷{}", short(1.0 / f))
+        format!("÷{}", show(1.0 / f, Quantity::Factor))
     }
 }
 

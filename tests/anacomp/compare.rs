@@ -213,7 +213,11 @@ fn a_record_reads_back_from_its_csvs() {
     let rec = Record::of_run("a", &p, &run);
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("a.csv");
-    std::fs::write(&csv, anacomp::present::render::trace_csv(&p, &run.trace)).unwrap();
+    std::fs::write(
+        &csv,
+        anacomp::present::render::trace_csv(&p, &run.trace, None),
+    )
+    .unwrap();
     std::fs::write(record::readings_path(&csv), rec.readings_csv()).unwrap();
     assert_eq!(
         record::readings_path(&csv),
@@ -254,8 +258,9 @@ fn names_with_commas_and_quotes_survive_the_readings_csv() {
             },
         ],
         traces: record::Traces::default(),
+        provenance: None,
     };
-    let (outcome, quantities) = record::parse_readings_csv(&rec.readings_csv()).unwrap();
+    let (outcome, quantities, _) = record::parse_readings_csv(&rec.readings_csv()).unwrap();
     assert_eq!(outcome, rec.outcome);
     assert_eq!(quantities, rec.quantities);
     assert_eq!(
@@ -302,6 +307,7 @@ fn a_component_named_with_a_comma_and_a_quote_gives_a_trace_csv_of_even_rows() {
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
+        .comment(Some(b'#'))
         .from_path(&trace)
         .unwrap();
     let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();

@@ -235,7 +235,7 @@ fn exit_3_a_transient_that_overloads_and_its_status_per_run() {
         .assert()
         .code(3)
         .stdout(contains(
-            "K1 = 0: ran to τ = 30.00 macsecs, every amplifier inside ±100 V",
+            "K1 = 0: ran to τ = 30 macsecs, every amplifier inside ±100 V",
         ))
         .stdout(contains("K1 = 0.5: OVERLOAD "))
         .stderr(contains("1 of 2 runs failed"));

@@ -259,7 +259,7 @@ fn etkins_theorem_is_named_only_with_an_exponential_gust_and_a_ramp_gust_prints_
         (printed - peak).abs() < 1e-3,
         "{printed} against {peak}: {out}"
     );
-    assert!(out.contains("at t = 10.00 s"), "{out}");
+    assert!(out.contains("at t = 10 s"), "{out}");
     let airplane_ramp = root().join("patchboards/airplane_ramp.ron");
     let (_, out, _) = anacomp(&["run", airplane_ramp.to_str().unwrap(), "--no-plot"]);
     assert!(

@@ -307,7 +307,7 @@ fn the_banner_says_how_the_run_ended() {
         r#""K": 0.1"#,
         0.5,
     );
-    assert_eq!(text, "ran its full length to τ = 0.50 macsecs");
+    assert_eq!(text, "ran its full length to τ = 0.5 macsecs");
     assert_eq!(severity, Severity::Ok);
     // Fig. 3 settles; its chart labels the meter with its reading.
     let p = compile_with(&load(&fig3_path()), &[]).unwrap();

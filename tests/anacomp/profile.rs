@@ -298,11 +298,11 @@ fn run_on_the_1960_machine_reads_when_the_ideal_machine_settles() {
     assert_eq!(out.status.code(), Some(0), "{text}");
     // The ideal Fig. 3 board settles at τ = 140 macsecs.
     assert!(
-        text.contains("at τ = 140.000 macsecs, when the ideal machine's meters settle"),
+        text.contains("at τ = 140 macsecs, when the ideal machine's meters settle"),
         "{text}"
     );
     assert!(
-        text.contains("read at τ = 140.00 macsecs, as planned (HOLD)"),
+        text.contains("read at τ = 140 macsecs, as planned (HOLD)"),
         "{text}"
     );
 }

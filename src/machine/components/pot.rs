@@ -2,6 +2,7 @@
 //! pot sheet. Not an amplifier; the compiler resolves its setting from the
 //! board, the sheet, the parameters and `--pot` (`compiler::settings`).
 
+use crate::machine::number::{Quantity, show};
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
@@ -61,7 +62,7 @@ impl Kind for Pot {
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {
         let setting = sheet
             .setting
-            .map_or("  NOT SET".to_string(), |(v, o)| format!("{v:.4}  ({o})"));
+            .map_or("  NOT SET".to_string(), |(v, o)| format!("{}  ({o})", show(*v, Quantity::Pot)));
         SheetLine::Pot(format!(
             "  {:<8} {setting:<28} in ← {}",
             self.name,

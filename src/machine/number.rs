@@ -1,5 +1,7 @@
-//! How numbers are printed: one formatter, [`show`], with the digits of
-//! each kind of quantity named in [`Quantity`].
+//! How numbers are printed, in one place for every layer: [`show`] with the
+//! digits of each kind of quantity named in [`Quantity`] (for results and
+//! views), [`exact`] for values the user gave, and [`number`] for a value
+//! quoted in a message (which may be the infinity or NaN being refused).
 
 /// What is printed where a value cannot be computed.
 pub const NO_READING: &str = "no reading";
@@ -98,8 +100,16 @@ pub enum Quantity {
     Change,
     /// A mode's decay rate, frequency or eigenvalue part: 6 digits.
     Mode,
-    /// A time on the machine or problem clock: 6 digits.
+    /// An instant or a duration on the machine or problem clock: 6 digits,
+    /// trailing zeros dropped (a fixed-step clock's times are exact
+    /// multiples of the step: `τ = 140`, `τ = 3.21`).
     Time,
+    /// A scale factor or repatch ratio as an operator says it: 6 digits,
+    /// trailing zeros dropped (`20`, `1.89474`, `4e-6`).
+    Factor,
+    /// A pot's dial, read to 4 decimals as a ten-turn pot is (`0.2500`,
+    /// `1.0000`).
+    Pot,
     /// A voltage seen on a trace (a peak, an overload, a sample): 4 digits.
     Volts,
     /// A summary figure (a gain found, a factor, a ratio, a damping ratio,
@@ -112,12 +122,21 @@ pub enum Quantity {
 }
 
 impl Quantity {
+    /// A meter reading as the machine's voltmeter gives it: to its
+    /// `resolution` (a 1960 profile's), or as a [`Quantity::Reading`] of
+    /// the ideal machine (`None`).
+    pub fn meter(resolution: Option<f64>) -> Self {
+        resolution.map_or(Quantity::Reading, |resolution| Quantity::Dial {
+            resolution,
+        })
+    }
+
     /// The significant digits this kind is shown to (a [`Quantity::Dial`]
     /// is shown to its resolution instead).
     const fn digits(self) -> usize {
         match self {
-            Quantity::Reading | Quantity::Dial { .. } => READING_DIGITS,
-            Quantity::Change | Quantity::Mode | Quantity::Time => 6,
+            Quantity::Reading | Quantity::Dial { .. } | Quantity::Pot => READING_DIGITS,
+            Quantity::Change | Quantity::Mode | Quantity::Time | Quantity::Factor => 6,
             Quantity::Volts | Quantity::Figure => 4,
             Quantity::Coarse => 3,
             Quantity::Tolerance => 2,
@@ -129,24 +148,48 @@ impl Quantity {
 /// print `0`. `v` must be finite (debug-asserted), as for [`sig`].
 pub fn show(v: f64, kind: Quantity) -> String {
     match kind {
-        Quantity::Dial { resolution } if v.is_finite() && resolution > 0.0 => dial(v, resolution),
+        Quantity::Dial { resolution } if v.is_finite() && resolution > 0.0 => {
+            dial(v, resolution, false)
+        }
+        Quantity::Pot => dial(v, 1e-4, true),
+        Quantity::Time | Quantity::Factor => trimmed(sig(v, kind.digits())),
         kind => sig(v, kind.digits()),
     }
 }
 
 /// `v` to the decimals of `resolution` (`-62.85` at 0.01 V); a value that
-/// rounds to zero prints `0`, never `-0.00`.
-fn dial(v: f64, resolution: f64) -> String {
+/// rounds to zero prints `0` (or, with `keep_zero_decimals`, `0.0000`),
+/// never `-0.00`.
+fn dial(v: f64, resolution: f64, keep_zero_decimals: bool) -> String {
     let decimals = (-resolution.log10()).ceil().max(0.0) as usize;
     let text = format!("{v:.decimals$}");
-    if text
-        .trim_start_matches('-')
-        .chars()
-        .all(|c| c == '0' || c == '.')
-    {
-        "0".into()
+    let digits = text.trim_start_matches('-');
+    if digits.chars().all(|c| c == '0' || c == '.') {
+        if keep_zero_decimals {
+            digits.to_string()
+        } else {
+            "0".into()
+        }
     } else {
         text
+    }
+}
+
+/// `text` without trailing zeros after its decimal point, in fixed or
+/// exponent form (`140.000` → `140`, `3.2100` → `3.21`, `4.00000e-6` →
+/// `4e-6`).
+fn trimmed(text: String) -> String {
+    let (mantissa, exponent) = match text.split_once('e') {
+        Some((m, e)) => (m, Some(e)),
+        None => (text.as_str(), None),
+    };
+    if !mantissa.contains('.') {
+        return text;
+    }
+    let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+    match exponent {
+        Some(e) => format!("{mantissa}e{e}"),
+        None => mantissa.to_string(),
     }
 }
 
@@ -159,4 +202,16 @@ pub fn signed(change: f64, kind: Quantity) -> String {
 /// A relative change as a signed percentage: `+12.40 %`, `-3.000 %`.
 pub fn percent(relative: f64) -> String {
     format!("{} %", signed(100.0 * relative, Quantity::Figure))
+}
+
+/// A number as a message shows it: plain where that is short
+/// (`0.25`, `100`), in exponent form where it would run to many digits
+/// (`1e308`, `5e-324`).
+pub fn number(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-4..1e7).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
