@@ -6,8 +6,10 @@
 
 pub mod forensics;
 pub mod report;
+pub mod table;
 
 use crate::analysis::minimize;
+use crate::present::{Quantity, show};
 
 /// Which study a number belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -800,79 +802,21 @@ const HINT_WINDOW: f64 = 0.02;
 /// A hint only saves evaluations; the value is this evaluator's.
 pub fn answer_near(query: &Query, ev: &dyn Evaluator, quantity: &str, near: Option<f64>) -> Answer {
     let mut notes = Vec::new();
-    let value_at = |k: &[f64; 4], name: &str, notes: &mut Vec<String>| -> Option<f64> {
-        let p = ev.point(k);
-        if let Some(n) = &p.note
-            && !notes.contains(n)
-        {
-            notes.push(n.clone());
-        }
-        p.quantity(name)
-    };
     let value = match *query {
         Query::Optimum { gain, fixed, range } | Query::OptimumReduction { gain, fixed, range } => {
-            let f = |x: f64| {
-                let mut k = fixed;
-                k[gain] = x;
-                ev.point(&k).quantity(quantity)
+            let reduction = matches!(query, Query::OptimumReduction { .. });
+            let search = OptimumSearch {
+                gain,
+                fixed,
+                range,
+                quantity,
             };
-            let tol = OPTIMUM_TOLERANCE * (range.1 - range.0);
-            let whole = || minimize::minimize(&f, range.0, range.1, OPTIMUM_SCAN, tol);
-            let found = match near.filter(|x| (range.0..=range.1).contains(x)) {
-                Some(x) => {
-                    let w = HINT_WINDOW * (range.1 - range.0);
-                    let (lo, hi) = ((x - w).max(range.0), (x + w).min(range.1));
-                    match minimize::minimize(&f, lo, hi, 5, tol) {
-                        // On the window's edge but not the range's: look again.
-                        Some(m)
-                            if (m.x - lo <= tol && lo > range.0)
-                                || (hi - m.x <= tol && hi < range.1) =>
-                        {
-                            whole()
-                        }
-                        Some(m) => Some(minimize::Minimum {
-                            at_bound: if m.x - range.0 <= tol {
-                                Some(minimize::Bound::Lower)
-                            } else if range.1 - m.x <= tol {
-                                Some(minimize::Bound::Upper)
-                            } else {
-                                None
-                            },
-                            ..m
-                        }),
-                        None => whole(),
-                    }
-                }
-                None => whole(),
-            };
-            match found {
-                None => {
-                    notes.push("no valid setting in the range".into());
-                    None
-                }
-                Some(m) => {
-                    if let Some(b) = m.at_bound {
-                        notes.push(format!(
-                            "on the {} bound of the range {}…{}",
-                            b.word(),
-                            crate::present::sig(range.0, 4),
-                            crate::present::sig(range.1, 4)
-                        ));
-                    }
-                    if matches!(query, Query::Optimum { .. }) {
-                        Some(m.x)
-                    } else {
-                        let mut k0 = fixed;
-                        k0[gain] = 0.0;
-                        value_at(&k0, quantity, &mut notes).map(|q0| 100.0 * (1.0 - m.value / q0))
-                    }
-                }
-            }
+            search.answer(ev, near, reduction, &mut notes)
         }
         Query::Reduction { at, from, of } => {
             let name = of.unwrap_or(quantity);
-            let a = value_at(&at, name, &mut notes);
-            let b = value_at(&from, name, &mut notes);
+            let a = value_at(ev, &at, name, &mut notes);
+            let b = value_at(ev, &from, name, &mut notes);
             a.zip(b).map(|(a, b)| 100.0 * (1.0 - a / b))
         }
         Query::Ratio {
@@ -896,8 +840,8 @@ pub fn answer_near(query: &Query, ev: &dyn Evaluator, quantity: &str, near: Opti
             if v.is_none() {
                 notes.push(format!(
                     "no instability found from {} to {}",
-                    crate::present::sig(stable, 4),
-                    crate::present::sig(toward, 4)
+                    show(stable, Quantity::Figure),
+                    show(toward, Quantity::Figure)
                 ));
             }
             v
@@ -920,6 +864,93 @@ pub fn answer_near(query: &Query, ev: &dyn Evaluator, quantity: &str, near: Opti
         notes.push("no valid reading there (unstable or not patchable)".into());
     }
     Answer { value, notes }
+}
+
+/// The quantity `name` at gains `k`, with the point's note added to
+/// `notes` once.
+fn value_at(ev: &dyn Evaluator, k: &[f64; 4], name: &str, notes: &mut Vec<String>) -> Option<f64> {
+    let p = ev.point(k);
+    if let Some(n) = &p.note
+        && !notes.contains(n)
+    {
+        notes.push(n.clone());
+    }
+    p.quantity(name)
+}
+
+/// The search for an optimum of [`Query::Optimum`] and
+/// [`Query::OptimumReduction`].
+struct OptimumSearch<'a> {
+    gain: usize,
+    fixed: [f64; 4],
+    range: (f64, f64),
+    quantity: &'a str,
+}
+
+impl OptimumSearch<'_> {
+    /// The optimum's location, or with `reduction` the reduction there from
+    /// the gain at 0; a note where it is on a bound of the range.
+    fn answer(
+        &self,
+        ev: &dyn Evaluator,
+        near: Option<f64>,
+        reduction: bool,
+        notes: &mut Vec<String>,
+    ) -> Option<f64> {
+        let Some(m) = self.find(ev, near) else {
+            notes.push("no valid setting in the range".into());
+            return None;
+        };
+        if let Some(b) = m.at_bound {
+            notes.push(format!(
+                "on the {} bound of the range {}…{}",
+                b.word(),
+                show(self.range.0, Quantity::Figure),
+                show(self.range.1, Quantity::Figure)
+            ));
+        }
+        if !reduction {
+            return Some(m.x);
+        }
+        let mut k0 = self.fixed;
+        k0[self.gain] = 0.0;
+        value_at(ev, &k0, self.quantity, notes).map(|q0| 100.0 * (1.0 - m.value / q0))
+    }
+
+    /// The minimum over the range, sought first within ±2 % of the range
+    /// around `near` where it is given and inside the range.
+    fn find(&self, ev: &dyn Evaluator, near: Option<f64>) -> Option<minimize::Minimum> {
+        let range = self.range;
+        let f = |x: f64| {
+            let mut k = self.fixed;
+            k[self.gain] = x;
+            ev.point(&k).quantity(self.quantity)
+        };
+        let tol = OPTIMUM_TOLERANCE * (range.1 - range.0);
+        let whole = || minimize::minimize(&f, range.0, range.1, OPTIMUM_SCAN, tol);
+        let Some(x) = near.filter(|x| (range.0..=range.1).contains(x)) else {
+            return whole();
+        };
+        let w = HINT_WINDOW * (range.1 - range.0);
+        let (lo, hi) = ((x - w).max(range.0), (x + w).min(range.1));
+        match minimize::minimize(&f, lo, hi, 5, tol) {
+            // On the window's edge but not the range's: look again.
+            Some(m) if (m.x - lo <= tol && lo > range.0) || (hi - m.x <= tol && hi < range.1) => {
+                whole()
+            }
+            Some(m) => Some(minimize::Minimum {
+                at_bound: if m.x - range.0 <= tol {
+                    Some(minimize::Bound::Lower)
+                } else if range.1 - m.x <= tol {
+                    Some(minimize::Bound::Upper)
+                } else {
+                    None
+                },
+                ..m
+            }),
+            None => whole(),
+        }
+    }
 }
 
 /// The eigenvalue boundary of gain `gain` between `stable` and `toward`: a

@@ -4,7 +4,7 @@
 
 use crate::machine::board::Law;
 use crate::machine::board::{LoadedBoard, LoadedSheet, ParameterSetting};
-use crate::present::sig;
+use crate::present::{Quantity, show};
 
 /// One machine element a hypothesis multiplies by a factor.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -176,67 +176,8 @@ pub fn slip(
         (0.5, "a factor of 1/2".into()),
     ];
     match e {
-        Element::Pot(_) => {
-            let digits = (nominal * 1e4).round() as i64;
-            if (1..10_000).contains(&digits) {
-                let d: Vec<i64> = (0..4).rev().map(|i| digits / 10_i64.pow(i) % 10).collect();
-                let setting = |d: &[i64]| d.iter().fold(0, |a, x| 10 * a + x) as f64 / 1e4;
-                for i in 0..3 {
-                    let mut s = d.clone();
-                    s.swap(i, i + 1);
-                    if s != d {
-                        candidates.push((
-                            setting(&s) / nominal,
-                            format!(
-                                "digits swapped: {:.4} set as {:.4}",
-                                setting(&d),
-                                setting(&s)
-                            ),
-                        ));
-                    }
-                }
-                for i in 0..4 {
-                    for delta in [-1, 1] {
-                        let mut s = d.clone();
-                        s[i] += delta;
-                        if (0..10).contains(&s[i]) {
-                            candidates.push((
-                                setting(&s) / nominal,
-                                format!(
-                                    "one digit off: {:.4} set as {:.4}",
-                                    setting(&d),
-                                    setting(&s)
-                                ),
-                            ));
-                        }
-                    }
-                }
-            }
-            for (name, v) in others {
-                candidates.push((
-                    v / nominal,
-                    format!("set to {name}'s setting {}", sig(*v, 4)),
-                ));
-            }
-        }
-        Element::Gain(_) => {
-            for (k, what) in [
-                (57.3, "degrees taken for radians"),
-                (1.0 / 57.3, "radians taken for degrees"),
-                (
-                    95.3,
-                    "seconds taken for cruise airsecs (95.3 airsecs per second)",
-                ),
-                (1.0 / 95.3, "cruise airsecs taken for seconds"),
-                (
-                    38.2,
-                    "seconds taken for landing airsecs (38.2 airsecs per second)",
-                ),
-                (1.0 / 38.2, "landing airsecs taken for seconds"),
-            ] {
-                candidates.push((k, what.to_string()));
-            }
-        }
+        Element::Pot(_) => candidates.extend(pot_slips(nominal, others)),
+        Element::Gain(_) => candidates.extend(GAIN_SLIPS.iter().map(|(k, w)| (*k, w.to_string()))),
         Element::Parameter(_) | Element::Meter(_) => {}
     }
     candidates
@@ -249,9 +190,72 @@ pub fn slip(
         })
         .map(|(c, what)| {
             format!(
-                "{what} (factor {}, {:.1} % from the fit)",
-                sig(c, 4),
-                100.0 * (c / factor - 1.0).abs()
+                "{what} (factor {}, {} % from the fit)",
+                show(c, Quantity::Figure),
+                show(100.0 * (c / factor - 1.0).abs(), Quantity::Coarse)
             )
         })
+}
+
+/// The unit slips of a gain: a factor and what it would be.
+const GAIN_SLIPS: [(f64, &str); 6] = [
+    (57.3, "degrees taken for radians"),
+    (1.0 / 57.3, "radians taken for degrees"),
+    (
+        95.3,
+        "seconds taken for cruise airsecs (95.3 airsecs per second)",
+    ),
+    (1.0 / 95.3, "cruise airsecs taken for seconds"),
+    (
+        38.2,
+        "seconds taken for landing airsecs (38.2 airsecs per second)",
+    ),
+    (1.0 / 38.2, "landing airsecs taken for seconds"),
+];
+
+/// A pot setting to its four digits, as the dial reads it.
+fn setting_text(v: f64) -> String {
+    show(v, Quantity::Dial { resolution: 1e-4 })
+}
+
+/// The slips of a pot set to `nominal`, as factors on it: two digits of
+/// its four-digit setting swapped, one digit off by one, or another pot's
+/// setting (`others`).
+fn pot_slips(nominal: f64, others: &[(String, f64)]) -> Vec<(f64, String)> {
+    let mut out = Vec::new();
+    let digits = (nominal * 1e4).round() as i64;
+    if (1..10_000).contains(&digits) {
+        let d: Vec<i64> = (0..4).rev().map(|i| digits / 10_i64.pow(i) % 10).collect();
+        let setting = |d: &[i64]| d.iter().fold(0, |a, x| 10 * a + x) as f64 / 1e4;
+        let from = setting_text(setting(&d));
+        for i in 0..3 {
+            let mut s = d.clone();
+            s.swap(i, i + 1);
+            if s != d {
+                let what = format!(
+                    "digits swapped: {from} set as {}",
+                    setting_text(setting(&s))
+                );
+                out.push((setting(&s) / nominal, what));
+            }
+        }
+        for i in 0..4 {
+            for delta in [-1, 1] {
+                let mut s = d.clone();
+                s[i] += delta;
+                if (0..10).contains(&s[i]) {
+                    let what =
+                        format!("one digit off: {from} set as {}", setting_text(setting(&s)));
+                    out.push((setting(&s) / nominal, what));
+                }
+            }
+        }
+    }
+    for (name, v) in others {
+        out.push((
+            v / nominal,
+            format!("set to {name}'s setting {}", show(*v, Quantity::Figure)),
+        ));
+    }
+    out
 }

@@ -105,7 +105,7 @@ impl<'a> Machine<'a> {
             board,
             format!(
                 "at 1/{cut} of the board's step (its fastest mode, |λ| = {} per macsec, is beyond RK4 at the board's step)",
-                crate::present::sig(fastest, 3)
+                crate::present::show(fastest, crate::present::Quantity::Mode)
             ),
         ))
     }

@@ -147,7 +147,13 @@ impl Fit {
         self.elements
             .iter()
             .zip(&self.factors)
-            .map(|(e, f)| format!("{} × {}", e.label(), crate::present::sig(*f, 4)))
+            .map(|(e, f)| {
+                format!(
+                    "{} × {}",
+                    e.label(),
+                    crate::present::show(*f, crate::present::Quantity::Figure)
+                )
+            })
             .collect::<Vec<_>>()
             .join(" and ")
     }
@@ -223,28 +229,7 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, Forensic
         .iter()
         .flat_map(|c| scored(numbers, *c))
         .collect();
-    // The elements every case has, each with the factors every case admits.
-    let mut candidates: Option<Vec<Candidate>> = None;
-    for case in cases {
-        let els = case_elements(case)?;
-        candidates = Some(match candidates {
-            None => els,
-            Some(prev) => prev
-                .into_iter()
-                .filter_map(|(e, (lo, hi))| {
-                    els.iter()
-                        .find(|(f, _)| *f == e)
-                        .map(|(_, (l, h))| (e.clone(), (lo.max(*l), hi.min(*h))))
-                })
-                .collect(),
-        });
-    }
-    let candidates: Vec<Candidate> = candidates
-        .unwrap_or_default()
-        .into_iter()
-        .map(|(e, (lo, hi))| (e, (lo.max(FACTOR_RANGE.0), hi.min(FACTOR_RANGE.1))))
-        .filter(|(_, (lo, hi))| lo < hi)
-        .collect();
+    let candidates = shared_candidates(cases)?;
     let stated = evaluate(cases, &rows, &[], &[])?;
     let stated_misfit = misfit(&rows, &stated, None);
     let singles: Vec<Result<Option<Fit>, ForensicsError>> = candidates
@@ -268,40 +253,8 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, Forensic
         }
     }
     ranked.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
-    // Pairs of the best singles, started from their single fits.
-    let top: Vec<&Fit> = ranked.iter().take(PAIRED).collect();
-    let mut pairs = Vec::new();
-    for i in 0..top.len() {
-        for j in i + 1..top.len() {
-            pairs.push((top[i].clone(), top[j].clone()));
-        }
-    }
-    let range_of = |e: &Element| {
-        candidates
-            .iter()
-            .find(|c| c.0 == *e)
-            .map_or(FACTOR_RANGE, |c| c.1)
-    };
-    let fitted: Vec<Result<Option<Fit>, ForensicsError>> = pairs
-        .par_iter()
-        .map(|(a, b)| {
-            let els = [a.elements[0].clone(), b.elements[0].clone()];
-            let starts = [
-                (a.factors[0], range_of(&els[0])),
-                (b.factors[0], range_of(&els[1])),
-            ];
-            fit(cases, &rows, &els, &starts, &stated)
-        })
-        .collect();
-    for ((a, b), r) in pairs.iter().zip(fitted) {
-        let single = a.misfit.min(b.misfit);
-        if let Some(f) = r?
-            && f.misfit < PAIR_GAIN * single
-            && single - f.misfit > PAIR_MIN_GAIN
-        {
-            ranked.push(f);
-        }
-    }
+    let pairs = fit_pairs(cases, &rows, &candidates, &ranked, &stated)?;
+    ranked.extend(pairs);
     ranked.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
     let leave_one_out = (0..rows.len())
         .map(|skip| {
@@ -320,6 +273,79 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, Forensic
         inert,
         leave_one_out,
     })
+}
+
+/// The elements every case has, each with the factors every case admits
+/// (within [`FACTOR_RANGE`]).
+fn shared_candidates(cases: &[Case]) -> Result<Vec<Candidate>, ForensicsError> {
+    let mut candidates: Option<Vec<Candidate>> = None;
+    for case in cases {
+        let els = case_elements(case)?;
+        candidates = Some(match candidates {
+            None => els,
+            Some(prev) => prev
+                .into_iter()
+                .filter_map(|(e, (lo, hi))| {
+                    els.iter()
+                        .find(|(f, _)| *f == e)
+                        .map(|(_, (l, h))| (e.clone(), (lo.max(*l), hi.min(*h))))
+                })
+                .collect(),
+        });
+    }
+    Ok(candidates
+        .unwrap_or_default()
+        .into_iter()
+        .map(|(e, (lo, hi))| (e, (lo.max(FACTOR_RANGE.0), hi.min(FACTOR_RANGE.1))))
+        .filter(|(_, (lo, hi))| lo < hi)
+        .collect())
+}
+
+/// Pairs of the [`PAIRED`] best singles of `ranked` (best first), fitted
+/// from their single fits; those kept explain clearly more than either
+/// alone ([`PAIR_GAIN`], [`PAIR_MIN_GAIN`]).
+fn fit_pairs(
+    cases: &[Case],
+    rows: &[PaperNumber],
+    candidates: &[Candidate],
+    ranked: &[Fit],
+    stated: &[Option<f64>],
+) -> Result<Vec<Fit>, ForensicsError> {
+    let top: Vec<&Fit> = ranked.iter().take(PAIRED).collect();
+    let mut pairs = Vec::new();
+    for i in 0..top.len() {
+        for j in i + 1..top.len() {
+            pairs.push((top[i], top[j]));
+        }
+    }
+    let range_of = |e: &Element| {
+        candidates
+            .iter()
+            .find(|c| c.0 == *e)
+            .map_or(FACTOR_RANGE, |c| c.1)
+    };
+    let fitted: Vec<Result<Option<Fit>, ForensicsError>> = pairs
+        .par_iter()
+        .map(|(a, b)| {
+            let els = [a.elements[0].clone(), b.elements[0].clone()];
+            let starts = [
+                (a.factors[0], range_of(&els[0])),
+                (b.factors[0], range_of(&els[1])),
+            ];
+            fit(cases, rows, &els, &starts, stated)
+        })
+        .collect();
+    let mut kept = Vec::new();
+    for ((a, b), r) in pairs.iter().zip(fitted) {
+        let single = a.misfit.min(b.misfit);
+        if let Some(f) = r?
+            && f.misfit < PAIR_GAIN * single
+            && single - f.misfit > PAIR_MIN_GAIN
+        {
+            kept.push(f);
+        }
+    }
+    Ok(kept)
 }
 
 /// The elements a hypothesis may change in `case`, with the factors each

@@ -7,8 +7,9 @@ use std::fmt::Write;
 use rayon::prelude::*;
 
 use crate::machine::board::{LoadedBoard, LoadedSheet};
+use crate::paper::table::{Table, cell, or_none};
 use crate::paper::{self, Answer, Condition, Misfit, PaperNumber};
-use crate::present::sig;
+use crate::present::{Quantity, show, signed};
 
 use super::hypothesis::{self, Element};
 use super::machine::Machine;
@@ -76,17 +77,20 @@ fn far(c: &Compared) -> bool {
     c.misfit().is_none_or(|d| d.abs() > 10.0)
 }
 
-fn cell(text: &str) -> String {
-    text.replace('|', "\\|")
-}
-
+/// An emulator's value as the tables show it.
 fn value(v: Option<f64>) -> String {
-    v.map_or("—".into(), |v| sig(v, 4))
+    or_none(v, Quantity::Figure)
 }
 
+/// A row's signed misfit with its unit (`+2.0 %`, `-8.9 pp`), or `not
+/// scored`.
 fn misfit_text(c: &Compared) -> String {
     match (c.misfit(), c.number.value) {
-        (Some(d), Some(_)) => format!("{d:+.1} {}", c.number.query.misfit().unit()),
+        (Some(d), Some(_)) => format!(
+            "{} {}",
+            signed(d, Quantity::Coarse),
+            c.number.query.misfit().unit()
+        ),
         _ => "not scored".into(),
     }
 }
@@ -102,30 +106,31 @@ pub fn comparison(rows: &[Compared]) -> String {
             .map(|c| format!("{}: `{}`", c.key(), c.quantity()))
             .collect::<Vec<_>>()
             .join("; "),
-        100.0 * paper::OPTIMUM_FLOOR,
-        paper::MISFIT_CAP
+        show(100.0 * paper::OPTIMUM_FLOOR, Quantity::Tolerance),
+        show(paper::MISFIT_CAP, Quantity::Tolerance)
     );
-    let _ = writeln!(
-        md,
-        "| where | quantity | paper | emulator | misfit | query | note |\n|---|---|---|---|---|---|---|"
-    );
+    let mut table = Table::new([
+        "where", "quantity", "paper", "emulator", "misfit", "query", "note",
+    ]);
     for c in rows {
-        let _ = writeln!(
-            md,
-            "| {} | {}{} | {} | {} | {} | {} | {} |",
+        table.row([
             cell(c.number.section),
-            match c.number.condition {
-                Condition::Fig3 => String::new(),
-                k => format!("{}: ", k.key()),
-            },
-            cell(c.number.what),
+            format!(
+                "{}{}",
+                match c.number.condition {
+                    Condition::Fig3 => String::new(),
+                    k => format!("{}: ", k.key()),
+                },
+                cell(c.number.what)
+            ),
             cell(c.number.paper),
             value(c.answer.value),
             misfit_text(c),
-            c.number.query.kind(),
-            cell(&c.answer.notes.join("; "))
-        );
+            c.number.query.kind().into(),
+            cell(&c.answer.notes.join("; ")),
+        ]);
     }
+    md += &table.markdown();
     let numeric: Vec<&Compared> = rows.iter().filter(|c| c.number.value.is_some()).collect();
     let _ = writeln!(
         md,
@@ -200,6 +205,52 @@ fn scope_name(scope: &Scope) -> String {
         .join(" and ")
 }
 
+/// The table of a scope's `top` hypotheses.
+fn ranking_table(scope: &Scope, sheet: &LoadedSheet, top: usize) -> String {
+    let mut table = Table::new([
+        "rank",
+        "hypothesis",
+        "misfit",
+        "of the stated",
+        "numbers moved toward the paper",
+        "away",
+        "a recognisable slip",
+    ]);
+    for (i, f) in scope.ranked.iter().take(top).enumerate() {
+        let (toward, away) = moved(scope, f);
+        let slip = slips(f, sheet, SLIP);
+        table.row([
+            (i + 1).to_string(),
+            format!(
+                "{}{}",
+                cell(&f.label()),
+                if f.at_bound {
+                    " (a factor at the end of its range)"
+                } else {
+                    ""
+                }
+            ),
+            show(f.misfit, Quantity::Coarse),
+            format!(
+                "{} %",
+                show(100.0 * f.misfit / scope.stated_misfit, Quantity::Coarse)
+            ),
+            toward.len().to_string(),
+            if away.is_empty() {
+                "none".into()
+            } else {
+                cell(&away.join("; "))
+            },
+            if slip.is_empty() {
+                format!("none within {} %", show(100.0 * SLIP, Quantity::Tolerance))
+            } else {
+                cell(&slip.join("; "))
+            },
+        ]);
+    }
+    table.markdown()
+}
+
 /// One scope's ranking: the top hypotheses, what they move, the inert
 /// elements and the leave-one-out robustness.
 pub fn ranking(scope: &Scope, sheet: &LoadedSheet, top: usize) -> String {
@@ -209,40 +260,9 @@ pub fn ranking(scope: &Scope, sheet: &LoadedSheet, top: usize) -> String {
         "**{}**: {} numbers; misfit as stated {} (RMS).\n",
         scope_name(scope),
         scope.rows.len(),
-        sig(scope.stated_misfit, 3)
+        show(scope.stated_misfit, Quantity::Coarse)
     );
-    let _ = writeln!(
-        md,
-        "| rank | hypothesis | misfit | of the stated | numbers moved toward the paper | away | a recognisable slip |\n|---|---|---|---|---|---|---|"
-    );
-    for (i, f) in scope.ranked.iter().take(top).enumerate() {
-        let (toward, away) = moved(scope, f);
-        let slip = slips(f, sheet, SLIP);
-        let _ = writeln!(
-            md,
-            "| {} | {}{} | {} | {:.0} % | {} | {} | {} |",
-            i + 1,
-            cell(&f.label()),
-            if f.at_bound {
-                " (a factor at the end of its range)"
-            } else {
-                ""
-            },
-            sig(f.misfit, 3),
-            100.0 * f.misfit / scope.stated_misfit,
-            toward.len(),
-            if away.is_empty() {
-                "none".into()
-            } else {
-                cell(&away.join("; "))
-            },
-            if slip.is_empty() {
-                format!("none within {} %", sig(100.0 * SLIP, 2))
-            } else {
-                cell(&slip.join("; "))
-            }
-        );
-    }
+    md += &ranking_table(scope, sheet, top);
     if !scope.inert.is_empty() {
         let _ = writeln!(
             md,
@@ -291,30 +311,32 @@ pub fn ranking(scope: &Scope, sheet: &LoadedSheet, top: usize) -> String {
 /// machine runs.
 pub fn side_by_side(fit: &Fit, stated: &[Compared], hypothesis: &[Compared]) -> String {
     let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "| quantity | paper | as stated | misfit | {} | misfit |\n|---|---|---|---|---|---|",
-        cell(&fit.label())
-    );
+    let label = cell(&fit.label());
+    let mut table = Table::new([
+        "quantity",
+        "paper",
+        "as stated",
+        "misfit",
+        label.as_str(),
+        "misfit",
+    ]);
     for (s, h) in stated.iter().zip(hypothesis) {
-        let _ = writeln!(
-            md,
-            "| {}: {} | {} | {} | {} | {} | {} |",
-            s.number.condition.key(),
-            cell(s.number.what),
+        table.row([
+            format!("{}: {}", s.number.condition.key(), cell(s.number.what)),
             cell(s.number.paper),
             value(s.answer.value),
             misfit_text(s),
             value(h.answer.value),
-            misfit_text(h)
-        );
+            misfit_text(h),
+        ]);
     }
+    md += &table.markdown();
     let rms = |rows: &[Compared]| super::rms(rows.iter().filter_map(Compared::misfit));
     let _ = writeln!(
         md,
         "\nBy machine runs: misfit {} as stated, {} with the hypothesis.\n",
-        sig(rms(stated), 3),
-        sig(rms(hypothesis), 3)
+        show(rms(stated), Quantity::Coarse),
+        show(rms(hypothesis), Quantity::Coarse)
     );
     md
 }
@@ -349,15 +371,15 @@ pub fn conclusion(scopes: &[Scope]) -> String {
     });
     let _ = writeln!(
         md,
-        "Across both flight conditions, with one factor for the shared patch, the best hypothesis is **{}**: it lowers the misfit from {} to {} ({:.0} % of it){}. {} Leaving one number out keeps it first in {} of {} cases. {}",
+        "Across both flight conditions, with one factor for the shared patch, the best hypothesis is **{}**: it lowers the misfit from {} to {} ({} % of it){}. {} Leaving one number out keeps it first in {} of {} cases. {}",
         best.label(),
-        sig(both.stated_misfit, 3),
-        sig(best.misfit, 3),
-        100.0 * share,
+        show(both.stated_misfit, Quantity::Coarse),
+        show(best.misfit, Quantity::Coarse),
+        show(100.0 * share, Quantity::Coarse),
         runner.map_or(String::new(), |r| format!(
             "; the best hypothesis that changes other elements, {}, reaches {}",
             r.label(),
-            sig(r.misfit, 3)
+            show(r.misfit, Quantity::Coarse)
         )),
         singles
             .iter()
@@ -365,8 +387,8 @@ pub fn conclusion(scopes: &[Scope]) -> String {
                 "Alone, {} is best explained by {} ({} against {} as stated).",
                 scope_name(s),
                 b.label(),
-                sig(b.misfit, 3),
-                sig(s.stated_misfit, 3)
+                show(b.misfit, Quantity::Coarse),
+                show(s.stated_misfit, Quantity::Coarse)
             )))
             .collect::<Vec<_>>()
             .join(" "),
@@ -392,10 +414,10 @@ pub fn conclusion(scopes: &[Scope]) -> String {
     };
     let _ = writeln!(
         md,
-        "\nThe evidence is {verdict} (a residual misfit of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption). Pairs of changes are kept only where they lower the misfit of the better of their two changes below {:.0} % of it, and by more than {}.\n",
-        sig(READING_NOISE, 2),
-        100.0 * PAIR_GAIN,
-        sig(super::PAIR_MIN_GAIN, 2)
+        "\nThe evidence is {verdict} (a residual misfit of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption). Pairs of changes are kept only where they lower the misfit of the better of their two changes below {} % of it, and by more than {}.\n",
+        show(READING_NOISE, Quantity::Tolerance),
+        show(100.0 * PAIR_GAIN, Quantity::Tolerance),
+        show(super::PAIR_MIN_GAIN, Quantity::Tolerance)
     );
     md
 }
@@ -423,13 +445,13 @@ pub fn slip_sentences<'a>(
     if out.is_empty() {
         format!(
             "No winner's factor is within {} % of a recognisable slip ({kinds}).{}\n",
-            sig(100.0 * SLIP, 2),
+            show(100.0 * SLIP, Quantity::Tolerance),
             if near.is_empty() {
                 String::new()
             } else {
                 format!(
                     " Within {} %: {}",
-                    sig(100.0 * NEAR_SLIP, 2),
+                    show(100.0 * NEAR_SLIP, Quantity::Tolerance),
                     near.join(" ")
                 )
             }
@@ -493,8 +515,8 @@ pub fn forensics(
     let _ = writeln!(
         md,
         "A hypothesis multiplies one element of the 1960 machine by a factor: a pot (one coefficient of the machine equations), a gain's scaling (its pot per unit), a parameter such as the elevator lag T, or a meter's reading (a slip in its pot, or in its variable's scale factor). The factor is fitted continuously between {} and {} (Brent's method over its logarithm, a pot kept at or below 1) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests). The search is run for each condition alone and for both at once with one factor, since the 1960 patch was shared; then pairs of the {} best single changes. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
-        sig(super::FACTOR_RANGE.0, 2),
-        sig(super::FACTOR_RANGE.1, 2),
+        show(super::FACTOR_RANGE.0, Quantity::Tolerance),
+        show(super::FACTOR_RANGE.1, Quantity::Tolerance),
         misfit_kinds(),
         super::PAIRED,
         elements
@@ -586,30 +608,24 @@ fn imperfection_hypotheses(
         md,
         "The 1960 machine's pot loading (section \"The 1960 machine's imperfections\" below), which changes every coefficient of its equations, taken as a hypothesis at its typical size with nothing fitted, by machine runs:\n"
     );
-    let _ = writeln!(
-        md,
-        "| imperfection | cruise misfit | landing misfit | both |\n|---|---|---|---|"
-    );
     fn of(rows: &[Compared], c: Option<Condition>) -> Vec<&Compared> {
         rows.iter()
             .filter(|x| x.number.scored() && c.is_none_or(|c| x.number.condition == c))
             .collect()
     }
-    let _ = writeln!(
-        md,
-        "| none (as stated) | {} | {} | {} |",
-        sig(rms(&of(stated, Some(Condition::Cruise))), 3),
-        sig(rms(&of(stated, Some(Condition::Landing))), 3),
-        sig(rms(&of(stated, None)), 3)
-    );
+    let misfits = |label: &str, r: &[Compared]| {
+        [
+            label.to_string(),
+            show(rms(&of(r, Some(Condition::Cruise))), Quantity::Coarse),
+            show(rms(&of(r, Some(Condition::Landing))), Quantity::Coarse),
+            show(rms(&of(r, None)), Quantity::Coarse),
+        ]
+    };
+    let mut table = Table::new(["imperfection", "cruise misfit", "landing misfit", "both"]);
+    table.row(misfits("none (as stated)", stated));
     for (knob, r) in &rows {
-        let _ = writeln!(
-            md,
-            "| {knob} | {} | {} | {} |",
-            sig(rms(&of(r, Some(Condition::Cruise))), 3),
-            sig(rms(&of(r, Some(Condition::Landing))), 3),
-            sig(rms(&of(r, None)), 3)
-        );
+        table.row(misfits(knob, r));
     }
+    md += &table.markdown();
     Ok(md)
 }

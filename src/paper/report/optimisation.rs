@@ -3,9 +3,10 @@
 
 use std::fmt::Write;
 
+use crate::paper::table::{NONE, Table, or_none};
 use crate::present::optimize::{bound_notes, procedure_text, ranges_text};
+use crate::present::{Quantity, show};
 use crate::study::optimize::Optimization;
-use crate::study::sig;
 
 /// The optimisation section (Markdown): what is minimised, the
 /// search ranges, the procedure text, a table of `others` (label, gains,
@@ -21,10 +22,6 @@ pub fn section(opt: &Optimization, others: &[(&str, [f64; 4], Option<f64>)]) -> 
         ranges_text(&opt.ranges)
     );
     let _ = writeln!(md, "```\n{}```\n", procedure_text(opt));
-    let _ = writeln!(
-        md,
-        "| | K1 | K2 | K3 | K4 | {name} | reduction from K = 0 |\n|---|---|---|---|---|---|---|"
-    );
     let mut rows: Vec<(String, [f64; 4], Option<f64>)> = others
         .iter()
         .map(|(label, k, f)| (label.to_string(), *k, *f))
@@ -52,26 +49,25 @@ pub fn section(opt: &Optimization, others: &[(&str, [f64; 4], Option<f64>)]) -> 
             ));
         }
     }
+    let mut table = Table::new(["", "K1", "K2", "K3", "K4", name, "reduction from K = 0"]);
     for (label, k, f) in &rows {
-        let cells: Vec<String> = (0..4)
-            .map(|g| match opt.ranges.bound(g, k[g]) {
-                Some(b) => format!("{} ({} bound)", sig(k[g]), b.word()),
-                None => sig(k[g]),
-            })
-            .collect();
-        let _ = writeln!(
-            md,
-            "| {label} | {} | {} | {} | {} | {} | {} |",
-            cells[0],
-            cells[1],
-            cells[2],
-            cells[3],
-            f.map_or("—".into(), sig),
-            f.and_then(|f| opt.reduction(f))
-                .map_or("—".into(), |r| format!("{r:.1} %"))
+        let gains = (0..4).map(|g| {
+            let v = show(k[g], Quantity::Figure);
+            match opt.ranges.bound(g, k[g]) {
+                Some(b) => format!("{v} ({} bound)", b.word()),
+                None => v,
+            }
+        });
+        let reduction = f
+            .and_then(|f| opt.reduction(f))
+            .map_or(NONE.into(), |r| format!("{} %", show(r, Quantity::Figure)));
+        table.row(
+            std::iter::once(label.clone())
+                .chain(gains)
+                .chain([or_none(*f, Quantity::Figure), reduction]),
         );
     }
-    let _ = writeln!(md);
+    let _ = writeln!(md, "{}", table.markdown());
     if !notes.is_empty() {
         let _ = writeln!(
             md,
