@@ -35,6 +35,7 @@ mod presentation;
 mod profile;
 mod properties;
 mod rejections;
+mod report_tables;
 mod robustness;
 mod scale;
 mod shaping;
