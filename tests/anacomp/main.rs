@@ -37,6 +37,7 @@ mod profile;
 mod properties;
 mod provenance;
 mod rejections;
+mod report_tables;
 mod robustness;
 mod scale;
 mod shaping;
