@@ -227,6 +227,8 @@ pub struct SweepView {
     pub parameter: Parameter,
     /// Each setting's results.
     pub points: Vec<Point>,
+    /// Where the sweep came from: files, settings, profile, seed, version.
+    pub provenance: Provenance,
     /// Always `anacomp-sweep-1`.
     pub schema: &'static str,
     /// The sheet's title.
@@ -249,9 +251,9 @@ pub struct Parameter {
 /// The least objective of a sweep and where.
 #[derive(Debug, Serialize)]
 pub struct Least {
-    /// `low` or `high` if the least lies on that end of the range (only
+    /// `lower` or `upper` if the least lies on that end of the range (only
     /// the least of the range, not a minimum), else `null`.
-    pub end_of_range: Option<&'static str>,
+    pub at_end: Option<&'static str>,
     /// The objective there.
     pub objective: f64,
     /// The parameter's value.
@@ -348,9 +350,9 @@ pub fn sweep(
         .collect();
     let objectives: Vec<Option<f64>> = evals.iter().map(|e| e.value(goal)).collect();
     let least = crate::study::least(values, &objectives).map(|l| Least {
-        end_of_range: l.end.map(|e| match e {
-            crate::study::End::Low => "low",
-            crate::study::End::High => "high",
+        at_end: l.end.map(|e| match e {
+            crate::study::End::Low => "lower",
+            crate::study::End::High => "upper",
         }),
         objective: l.objective,
         value: l.value,
@@ -383,6 +385,7 @@ pub fn sweep(
             unit: source.unit.to_string(),
         },
         points,
+        provenance: Provenance::of(p, source.board, source.sheet),
         schema: "anacomp-sweep-1",
         sheet: p.setup.sheet.clone(),
         sheet_file: source.sheet.map(path),
@@ -409,6 +412,9 @@ pub struct OptimizeView {
     pub procedure_best: Option<OptimumView>,
     /// One procedure per starting gain.
     pub procedures: Vec<ProcedureView>,
+    /// Where the optimisation came from: files, settings, profile, seed,
+    /// version.
+    pub provenance: Provenance,
     /// Settings asked for again.
     pub repeats: usize,
     /// Always `anacomp-optimize-1`.
@@ -634,6 +640,7 @@ pub fn optimize(
                 steps: pr.steps.iter().map(|s| StepView::new(s, opt)).collect(),
             })
             .collect(),
+        provenance: Provenance::of(p, board, Some(sheet)),
         repeats: opt.repeats,
         schema: "anacomp-optimize-1",
         search: (0..4)
@@ -666,6 +673,8 @@ pub struct CheckView {
     pub meters: Vec<MeterCheckView>,
     /// The modes of the linearised board.
     pub modes: Vec<Mode>,
+    /// Where the check came from: files, settings, profile, seed, version.
+    pub provenance: Provenance,
     /// Whether the run the check compares was valid.
     pub run_valid: bool,
     /// Always `anacomp-check-1`.
@@ -723,7 +732,13 @@ pub struct MeterCheckView {
 }
 
 /// The view of the check `r` of `p` (board file `board`) at `tolerance`.
-pub fn check(board: &Path, p: &Compiled, r: &CheckResult, tolerance: f64) -> CheckView {
+pub fn check(
+    board: &Path,
+    sheet: Option<&Path>,
+    p: &Compiled,
+    r: &CheckResult,
+    tolerance: f64,
+) -> CheckView {
     let meters = r
         .meters
         .iter()
@@ -765,6 +780,7 @@ pub fn check(board: &Path, p: &Compiled, r: &CheckResult, tolerance: f64) -> Che
         }),
         meters,
         modes: r.modes.iter().map(Mode::from).collect(),
+        provenance: Provenance::of(p, board, sheet),
         run_valid: r.run_valid,
         schema: "anacomp-check-1",
         sheet: p.setup.sheet.clone(),

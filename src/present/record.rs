@@ -11,7 +11,10 @@
 //! [`readings_path`]) has the header `kind,name,value,unit` and one row per
 //! number; `kind` is one of the [`Kind`] words. The first row is
 //! `status,KEY,τ,macsec` with the key of the run's [`Outcome`]
-//! ([`crate::present::outcome::key`]) and the machine time it stopped at. An empty `value` is "no reading" (a pot at 0 in the
+//! ([`crate::present::outcome::key`]) and the machine time it stopped at;
+//! then the run's provenance ([`Provenance::rows`]: board, sheet,
+//! parameters, pots, weights, profile, seed, version), then its numbers.
+//! An empty `value` is "no reading" (a pot at 0 in the
 //! meter's chain, or a run whose physical values are invalid). Numbers are
 //! written exactly (the shortest text that reads back as the same number).
 //! Every CSV here is written and read by [`crate::present::table`] (the
