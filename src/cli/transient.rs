@@ -11,7 +11,7 @@ use clap::Args;
 
 use anacomp::machine::engine;
 use anacomp::present::exact;
-use anacomp::present::outcome::phrase;
+use anacomp::present::outcome::transient_phrase;
 use anacomp::present::plots;
 use anacomp::present::readout::fixed_text;
 use anacomp::present::record;
@@ -106,20 +106,15 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
         // A transient is planned to run its whole time without settling
         // (`transient_request`): it fails only by diverging or overloading.
         let outcome = Outcome::of(p, &run);
-        let status = if outcome.valid() {
-            format!(
-                "ran to τ = {} macsecs, every amplifier inside ±{} V",
-                exact(args.time),
-                exact(p.reference)
-            )
-        } else {
+        if !outcome.valid() {
             failed += 1;
-            phrase(&outcome)
-        };
+        }
+        let status = transient_phrase(&outcome, p.reference);
         out!("{name} = {}: {status}", exact(*v));
         runs.push((
             format!("{name} = {} {}", exact(*v), unit_of(p, name)),
             run.trace,
+            outcome,
         ));
     }
     let Some((_, p, _)) = settings.last() else {

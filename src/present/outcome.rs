@@ -38,6 +38,21 @@ pub fn word(outcome: &Outcome) -> String {
     }
 }
 
+/// How a transient run ended, as its line and chart say it: `ran to τ = 30
+/// macsecs, every amplifier inside ±100 V` for a valid one (a transient is
+/// planned to run its whole length), else its [`phrase`].
+pub fn transient_phrase(outcome: &Outcome, reference: f64) -> String {
+    if outcome.valid() {
+        format!(
+            "ran to τ = {} macsecs, every amplifier inside ±{} V",
+            show(outcome.at, Quantity::Time),
+            crate::present::exact(reference)
+        )
+    } else {
+        phrase(outcome)
+    }
+}
+
 /// How a run ended, in one line: `settled at τ = 61.40 macsecs`, `ran its
 /// full length to τ = …`, `read at τ = … macsecs, as planned`, `NOT SETTLED
 /// by the longest run, τ = …`, `DIVERGED at τ = 3.250 macsecs: I_Q reached

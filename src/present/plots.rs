@@ -49,6 +49,20 @@ pub fn cause_mark(status: Status) -> Option<(Marker, &'static str)> {
     }
 }
 
+/// A clipped sweep panel reaches up to its baseline if that lies within
+/// this multiple of the clip.
+const BASELINE_REACH: f64 = 2.0;
+
+/// The value at the swept parameter's 0 (the uncontrolled airplane, for a
+/// gain), if the sweep has that point and it is valid: the baseline the
+/// other points are read against.
+fn baseline(xs: &[f64], ys: &[f64]) -> Option<f64> {
+    xs.iter()
+        .zip(ys)
+        .find(|(x, y)| **x == 0.0 && y.is_finite())
+        .map(|(_, y)| *y)
+}
+
 /// The y range of a panel whose curves have the valid values `curves`
 /// under `scale`: `Some((just below 0, cap))`, the cap the largest of
 /// `factor ×` each curve's least value (so every curve's optimum stays in
@@ -111,6 +125,7 @@ pub fn sweep_chart_with(
         let mut series = Vec::new();
         let mut marks = Vec::new();
         let mut all = Vec::new();
+        let mut levels = Vec::new();
         for (k, (label, xs, evals)) in sweeps.iter().enumerate() {
             let ys: Vec<f64> = evals
                 .iter()
@@ -168,6 +183,18 @@ pub fn sweep_chart_with(
                     style: Style::Points(Marker::Diamond, None),
                 });
             }
+            if let Some(y) = baseline(xs, &ys) {
+                levels.push(y);
+                marks.push(Series {
+                    label: format!(
+                        "{label}: at {name} = 0, {}",
+                        present::show(y, present::Quantity::Reading)
+                    ),
+                    xs: vec![],
+                    ys: vec![y],
+                    style: Style::Level(Some(k)),
+                });
+            }
             series.push(Series {
                 label: label.clone(),
                 xs: xs.to_vec(),
@@ -176,7 +203,15 @@ pub fn sweep_chart_with(
             });
         }
         series.extend(marks);
-        let y_range = clipped_range(&all, scale);
+        // The baseline stays in view (the clip reaches above it) unless it
+        // is a blow-up far above the clip, which would squash the sweep.
+        let y_range = clipped_range(&all, scale).map(|(lo, hi)| {
+            let top = levels
+                .iter()
+                .filter(|&&y| y <= BASELINE_REACH * hi)
+                .fold(hi, |h, &y| h.max(1.05 * y));
+            (lo.min(-0.04 * top), top)
+        });
         let y_label = match (scale, y_range) {
             (YScale::Clip(f), Some(_)) => {
                 format!("{y_label}, clipped at {}× least", present::exact(f))
@@ -285,8 +320,8 @@ pub fn run_chart(
 /// Recorder traces of several runs overlaid, one panel per channel, each
 /// clipped by [`render::machine_range`] where a run leaves the machine's
 /// range.
-pub fn transient_chart(p: &Compiled, runs: &[(String, Trace)], subtitle: String) -> Chart {
-    let channels = runs.first().map_or(vec![], |(_, t)| t.channels.clone());
+pub fn transient_chart(p: &Compiled, runs: &[TransientRun], subtitle: String) -> Chart {
+    let channels = runs.first().map_or(vec![], |(_, t, _)| t.channels.clone());
     let panels = channels
         .iter()
         .enumerate()
@@ -303,7 +338,7 @@ pub fn transient_chart(p: &Compiled, runs: &[(String, Trace)], subtitle: String)
             };
             let all: Vec<f64> = runs
                 .iter()
-                .flat_map(|(_, t)| t.values[c].iter().copied())
+                .flat_map(|(_, t, _)| t.values[c].iter().copied())
                 .collect();
             let y_range = render::machine_range(&all, p.reference);
             Panel {
@@ -314,8 +349,13 @@ pub fn transient_chart(p: &Compiled, runs: &[(String, Trace)], subtitle: String)
                 },
                 series: runs
                     .iter()
-                    .map(|(label, t)| {
-                        Series::line(label.clone(), t.times.clone(), t.values[c].clone())
+                    .map(|(label, t, outcome)| {
+                        let label = if outcome.valid() {
+                            label.clone()
+                        } else {
+                            format!("{label}: {}", outcome::word(outcome).to_uppercase())
+                        };
+                        Series::line(label, t.times.clone(), t.values[c].clone())
                     })
                     .collect(),
                 limits: vec![p.reference, -p.reference],
@@ -329,7 +369,38 @@ pub fn transient_chart(p: &Compiled, runs: &[(String, Trace)], subtitle: String)
         subtitle,
         x_label: render::MACHINE_TIME.into(),
         panels,
+        banner: Some(transient_banner(runs, p.reference)),
         ..Chart::default()
+    }
+}
+
+/// A transient's run: its legend label, trace and outcome.
+pub type TransientRun = (String, Trace, Outcome);
+
+/// The banner of a transient chart: every run's end when all are valid
+/// ([`outcome::transient_phrase`]), else how many failed and how, each
+/// failed run named (a failure's severity).
+fn transient_banner(runs: &[TransientRun], reference: f64) -> (String, render::Severity) {
+    let failed: Vec<String> = runs
+        .iter()
+        .filter(|(_, _, o)| !o.valid())
+        .map(|(label, _, o)| format!("{label}: {}", outcome::phrase(o)))
+        .collect();
+    match (failed.is_empty(), runs.first()) {
+        (true, Some((_, _, first))) => (
+            format!("every run {}", outcome::transient_phrase(first, reference)),
+            render::Severity::Ok,
+        ),
+        (true, None) => ("no runs".into(), render::Severity::Warning),
+        (false, _) => (
+            format!(
+                "{} of {} runs failed; {}",
+                failed.len(),
+                runs.len(),
+                failed.join("; ")
+            ),
+            render::Severity::Failure,
+        ),
     }
 }
 

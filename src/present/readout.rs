@@ -26,7 +26,6 @@ pub fn settings_line(p: &Compiled, options: &RunOptions) -> String {
         .setup
         .pots
         .iter()
-        // `+ 0.0`: a pot at −0 (from a sheet) reads 0.0000.
         .map(|(n, v, _)| format!("{n}={}", present::show(*v, present::Quantity::Pot)))
         .collect();
     format!(
@@ -36,14 +35,37 @@ pub fn settings_line(p: &Compiled, options: &RunOptions) -> String {
     )
 }
 
-/// [`settings_line`] for a chart: a long pot list (which would run off the
-/// chart) becomes its count.
+/// [`settings_line`] for a chart, short enough to fit: the parameters in
+/// force (`K1=0 K2=0 K3=250 …`, which set their pots) and any pot given
+/// with `--pot`, or, on a board without parameters, its pots (a long list
+/// becomes its count).
 pub fn chart_settings_line(p: &Compiled, options: &RunOptions) -> String {
-    if p.setup.pots.len() > 8 {
+    let step = format!("step {} macsec", exact(options.step));
+    let overridden = crate::machine::setup::Origin::Override.describe(None);
+    let given: Vec<String> = p
+        .setup
+        .pots
+        .iter()
+        .filter(|(_, _, origin)| *origin == overridden)
+        .map(|(n, v, _)| format!("{n}={}", present::show(*v, present::Quantity::Pot)))
+        .collect();
+    let given = if given.is_empty() {
+        String::new()
+    } else {
+        format!("--pot {}   ", given.join(" "))
+    };
+    if !p.setup.parameters.is_empty() {
+        let parameters: Vec<String> = p
+            .setup
+            .parameters
+            .iter()
+            .map(|q| format!("{}={}", q.name, exact(q.value)))
+            .collect();
+        format!("parameters: {}   {given}{step}", parameters.join(" "))
+    } else if p.setup.pots.len() > 8 {
         format!(
-            "{} pots as set (anacomp show lists them)   step {} macsec",
-            p.setup.pots.len(),
-            exact(options.step)
+            "{} pots as set (anacomp show lists them)   {given}{step}",
+            p.setup.pots.len()
         )
     } else {
         settings_line(p, options)

@@ -66,6 +66,9 @@ pub enum Style {
     Flagged(Marker, Option<usize>),
     /// Marks at the points (kept at the panel's edge if outside it).
     Points(Marker, Option<usize>),
+    /// A dashed level across the panel at the first ordinate (a
+    /// baseline to read others against), in the given colour.
+    Level(Option<usize>),
 }
 
 impl Series {
@@ -272,6 +275,13 @@ fn palette(k: usize) -> RGBColor {
 }
 
 /// The colour of the `k`-th line (`None`: black).
+/// Least distance in pixels between two marks of invalid points drawn
+/// along a panel's bottom (a mark is about this wide).
+const MARK_SPACING: i32 = 12;
+
+/// Least distance in pixels (across plus up) between two dots on a line.
+const DOT_SPACING: i32 = 8;
+
 fn ink(k: Option<usize>) -> RGBColor {
     k.map_or(BLACK, palette)
 }
@@ -506,11 +516,18 @@ where
                 let row = colour.map_or(0, |k| k as i32 % 4);
                 let py = ys_px.end - 10 - 13 * row;
                 let mut any = false;
+                // Marks closer than their own width are thinned, so a dense
+                // sweep's marks stay marks instead of merging into a bar.
+                let mut last: Option<i32> = None;
                 for &x in
                     s.xs.iter()
                         .filter(|x| x.is_finite() && **x >= x0 && **x <= x1)
                 {
                     let (px, _) = cc.plotting_area().map_coordinate(&(x, y0));
+                    if last.is_some_and(|l| (px - l).abs() < MARK_SPACING) {
+                        continue;
+                    }
+                    last = Some(px);
                     mark(root, (px, py), marker, color)?;
                     any = true;
                 }
@@ -533,6 +550,20 @@ where
                     entries.push((label, Swatch::Mark(marker, color)));
                 }
             }
+            Style::Level(colour) => {
+                let color = ink(colour);
+                if let Some(&y) = s.ys.first().filter(|y| inside(**y)) {
+                    cc.draw_series(DashedLineSeries::new(
+                        vec![(x0, y), (x1, y)],
+                        8,
+                        6,
+                        color.stroke_width(1),
+                    ))?;
+                    if !label.is_empty() {
+                        entries.push((label, Swatch::Dashed(color)));
+                    }
+                }
+            }
             Style::Line | Style::LineDots => {
                 let color = palette(line_index);
                 line_index += 1;
@@ -550,12 +581,24 @@ where
                             .map(|(a, b)| PathElement::new(vec![a, b], color.stroke_width(2)))
                     }))?;
                     if s.style == Style::LineDots {
-                        cc.draw_series(
-                            segment
-                                .iter()
-                                .filter(|p| inside(p.1) || p.1 == y0 || p.1 == y1)
-                                .map(|&p| Circle::new(p, 3, color.filled())),
-                        )?;
+                        // A dot per point only where dots can be told apart.
+                        let area = cc.plotting_area();
+                        let mut last: Option<(i32, i32)> = None;
+                        let mut dots = Vec::new();
+                        for &p in segment
+                            .iter()
+                            .filter(|p| inside(p.1) || p.1 == y0 || p.1 == y1)
+                        {
+                            let at = area.map_coordinate(&p);
+                            if last.is_some_and(|l| {
+                                (at.0 - l.0).abs() + (at.1 - l.1).abs() < DOT_SPACING
+                            }) {
+                                continue;
+                            }
+                            last = Some(at);
+                            dots.push(Circle::new(p, 3, color.filled()));
+                        }
+                        cc.draw_series(dots)?;
                     }
                 }
                 if any && !label.is_empty() {

@@ -230,8 +230,12 @@ mod time_axis {
     fn a_transient_chart_spans_its_time_times_the_axis_factor() {
         let p = airplane("landing", [0.0; 4]);
         let request = study::transient_request(&p, 30.0).unwrap();
-        let runs: Vec<(String, engine::Trace)> = (0..2)
-            .map(|k| (format!("run {k}"), engine::run_with(&p, &request).trace))
+        let runs: Vec<plots::TransientRun> = (0..2)
+            .map(|k| {
+                let run = engine::run_with(&p, &request);
+                let outcome = anacomp::study::outcome::Outcome::of(&p, &run);
+                (format!("run {k}"), run.trace, outcome)
+            })
             .collect();
         for axis in [TimeAxis::Machine, TimeAxis::Problem, TimeAxis::Real] {
             let scale = axis.scale(&p.time).unwrap();

@@ -280,7 +280,8 @@ pub(super) fn transients(cond: &Condition) -> Result<Section, ReportError> {
         let mut last = None;
         for v in vals {
             let (p, run) = cond.study.transient(&[(gain.to_string(), v)], 30.0)?;
-            runs.push((format!("{gain} = {}", exact(v)), run.trace));
+            let outcome = crate::study::outcome::Outcome::of(&p, &run);
+            runs.push((format!("{gain} = {}", exact(v)), run.trace, outcome));
             last = Some(p);
         }
         if let Some(p) = last {
