@@ -19,9 +19,9 @@ use std::time::Instant;
 
 use anacomp::machine::board::{self, LoadedSheet};
 use anacomp::machine::compiler::Settings;
+use anacomp::present::figure;
 use anacomp::present::render;
 use anacomp::present::turbulence as plots;
-use anacomp::study::sig;
 use anacomp::study::turbulence::{self, Request};
 
 fn main() {
@@ -56,7 +56,7 @@ fn main() {
     println!(
         "runs      {runs} × {duration} macsecs from seed 1, averaged after {:.1} macsecs ({} {} each)",
         t.warm_up,
-        sig(t.averaged_problem_time()),
+        figure(t.averaged_problem_time()),
         t.program.time.problem_unit
     );
     println!(

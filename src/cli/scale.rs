@@ -69,7 +69,7 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
     }
     let rescaled = match scale::rescale(&b, &s, &args.set) {
         Ok(r) => r,
-        Err(e @ ScaleError::Diverged(_)) => {
+        Err(e @ ScaleError::Diverged { .. }) => {
             eprintln!("error: {e}");
             return Ok(ExitCode::from(super::common::EXIT_RUN));
         }

@@ -193,6 +193,12 @@ fn trimmed(text: String) -> String {
     }
 }
 
+/// A summary figure ([`Quantity::Figure`], 4 digits): a gain found, a
+/// factor, a ratio.
+pub fn figure(v: f64) -> String {
+    show(v, Quantity::Figure)
+}
+
 /// A change with its sign, as `kind` shows it: `+0.669877`, `-12.5`, `0`.
 pub fn signed(change: f64, kind: Quantity) -> String {
     let sign = if change > 0.0 { "+" } else { "" };
@@ -214,4 +220,9 @@ pub fn number(v: f64) -> String {
     } else {
         format!("{v:e}")
     }
+}
+
+/// `NAME=VALUE` with the value exactly, for an output name: `K3=250`.
+pub fn tag(name: &str, value: f64) -> String {
+    format!("{name}={}", exact(value))
 }

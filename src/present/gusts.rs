@@ -3,9 +3,9 @@
 
 use std::fmt::Write;
 
+use crate::present::figure;
 use crate::present::render::{Chart, Panel, Series, Style};
 use crate::study::gusts::GustStudy;
-use crate::study::sig;
 
 /// `unit per ft/s`.
 fn per_gust_unit(unit: &str) -> String {
@@ -98,13 +98,13 @@ pub fn table(s: &GustStudy) -> String {
                 "| {} | {:.2} | {} | {} | {} | {} | {} | {} | {} |",
                 z.length_ft,
                 z.ramp,
-                sig(z.per_gust[0]),
-                sig(b.per_gust[0]),
+                figure(z.per_gust[0]),
+                figure(b.per_gust[0]),
                 a[0].map_or("—".into(), |v| format!("{v:.1}")),
-                sig(z.per_gust[1]),
-                sig(b.per_gust[1]),
-                sig(z.per_gust[2]),
-                sig(b.per_gust[2]),
+                figure(z.per_gust[1]),
+                figure(b.per_gust[1]),
+                figure(z.per_gust[2]),
+                figure(b.per_gust[2]),
             );
         }
         let overloads: Vec<&str> = [&c.unalleviated, &c.best]

@@ -21,8 +21,8 @@ pub mod table;
 pub mod turbulence;
 
 pub use crate::machine::number::{
-    NO_READING, Quantity, READING_DIGITS, exact, finite, percent, reading, reading_because, show,
-    sig, signed,
+    NO_READING, Quantity, READING_DIGITS, exact, figure, finite, percent, reading, reading_because,
+    show, sig, signed,
 };
 
 // --- Units ----------------------------------------------------------------

@@ -5,8 +5,9 @@
 
 use std::fmt::Write;
 
+use crate::present::figure;
 use crate::study::optimize::{Bound, Optimization, Optimum, Step};
-use crate::study::{GAINS, Ranges, sig};
+use crate::study::{GAINS, Ranges};
 
 /// `K1 = 0.7585, K2 = 1.200 (at the upper bound of the search range), …`.
 pub fn gains_text(o: &Optimum) -> String {
@@ -29,14 +30,14 @@ pub fn bound_notes(o: &Optimum) -> Vec<String> {
 /// search range)`) or short (`(upper bound)`).
 fn gain_text(g: usize, x: f64, bound: Option<Bound>, full: bool) -> String {
     match bound {
-        None => format!("{} = {}", GAINS[g], sig(x)),
+        None => format!("{} = {}", GAINS[g], figure(x)),
         Some(b) if full => format!(
             "{} = {} (at the {} bound of the search range)",
             GAINS[g],
-            sig(x),
+            figure(x),
             b.word()
         ),
-        Some(b) => format!("{} = {} ({} bound)", GAINS[g], sig(x), b.word()),
+        Some(b) => format!("{} = {} ({} bound)", GAINS[g], figure(x), b.word()),
     }
 }
 
@@ -45,7 +46,7 @@ pub fn ranges_text(ranges: &Ranges) -> String {
     GAINS
         .iter()
         .zip(ranges.0)
-        .map(|(g, (a, b))| format!("{g} ∈ [{}, {}]", sig(a), sig(b)))
+        .map(|(g, (a, b))| format!("{g} ∈ [{}, {}]", figure(a), figure(b)))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -86,7 +87,7 @@ pub fn procedure_text(opt: &Optimization) -> String {
                     "  step 1: {} alone: optimum {}, {name} = {}",
                     GAINS[*gain],
                     short(*gain, *x),
-                    sig(*f)
+                    figure(*f)
                 ),
                 Step::Alone { gain, found: None } => {
                     writeln!(s, "  step 1: no valid setting of {} alone", GAINS[*gain])
@@ -104,11 +105,13 @@ pub fn procedure_text(opt: &Optimization) -> String {
                                 Some(b) => format!(
                                     "{} = {} ({} bound; {name} = {})",
                                     GAINS[g],
-                                    sig(x),
+                                    figure(x),
                                     b.word(),
-                                    sig(f)
+                                    figure(f)
                                 ),
-                                None => format!("{} = {} ({name} = {})", GAINS[g], sig(x), sig(f)),
+                                None => {
+                                    format!("{} = {} ({name} = {})", GAINS[g], figure(x), figure(f))
+                                }
                             },
                             None => format!("{}: no valid setting", GAINS[g]),
                         })
@@ -137,12 +140,17 @@ pub fn procedure_text(opt: &Optimization) -> String {
                     s,
                     "  step {number}: readjusted: {}, {name} = {}",
                     list(gains),
-                    sig(*value)
+                    figure(*value)
                 ),
             };
         }
         let _ = match &p.result {
-            Some(o) => writeln!(s, "  result: {}; {name} = {}", gains_text(o), sig(o.value)),
+            Some(o) => writeln!(
+                s,
+                "  result: {}; {name} = {}",
+                gains_text(o),
+                figure(o.value)
+            ),
             None => writeln!(s, "  result: none"),
         };
     }
@@ -163,7 +171,7 @@ pub fn result_text(opt: &Optimization) -> String {
                 crate::present::NO_READING
             )
         },
-        sig,
+        figure,
     );
     let _ = writeln!(s, "at K = 0: {name} = {at_zero}");
     let line = |label: &str, o: &Optimum| {
@@ -176,7 +184,7 @@ pub fn result_text(opt: &Optimization) -> String {
         format!(
             "{label}: {}; {name} = {}{reduction}",
             gains_text(o),
-            sig(o.value)
+            figure(o.value)
         )
     };
     match &opt.procedure_best {

@@ -634,10 +634,7 @@ pub fn overlay(chart: &mut Chart, names: &[String], other: &Traces, label: &str)
     overlaid
 }
 
-/// `NAME=VALUE` with the value exactly, for an output name: `K3=250`.
-pub fn tag(name: &str, value: f64) -> String {
-    format!("{name}={}", exact(value))
-}
+pub use crate::machine::number::tag;
 
 /// An output file stem that carries the setting: the board's file stem,
 /// the sheet's, then the tags, joined by `-`: `airplane-cruise-K3=250`.

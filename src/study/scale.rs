@@ -43,11 +43,10 @@ use std::path::{Path, PathBuf};
 use crate::machine::board::{self, LoadedBoard, LoadedSheet, ParameterSetting};
 use crate::machine::compiler::{self, Settings};
 use crate::machine::engine::{self, Run, RunRequest, Stop};
-use crate::machine::number::{Quantity, exact, show};
+use crate::machine::number::{Quantity, exact, show, tag};
 use crate::machine::program::{Program, Scaling};
 use crate::machine::setup::Compiled;
 use crate::machine::setup::{Origin, ParamValue};
-use crate::present::record;
 use crate::study::outcome::Outcome;
 
 /// A group peaking at or above this fraction of the reference is in range
@@ -190,8 +189,22 @@ pub enum ScaleError {
     #[error("{0}")]
     Setting(String),
     /// The run at the setting diverges: there is nothing to scale.
-    #[error("{0}")]
-    Diverged(String),
+    #[error(
+        "the run at this setting diverges (at τ = {} macsecs {component} reached {} V): no scaling keeps a diverging machine inside ±{} V",
+        show(*at, Quantity::Time),
+        show(*value, Quantity::Volts),
+        exact(*reference)
+    )]
+    Diverged {
+        /// When, macsecs.
+        at: f64,
+        /// The amplifier that diverged.
+        component: String,
+        /// Its value then, volts (the divergence limit it passed).
+        value: f64,
+        /// The machine's reference, volts.
+        reference: f64,
+    },
     /// No rescaling fits the board as patched: what to repatch.
     #[error("cannot rescale: {0}")]
     Board(String),
@@ -277,9 +290,7 @@ pub fn default_path(sheet: &Path, tags: &[String]) -> PathBuf {
 /// The tags of the parameters set on top of the sheet (`K4=99855`), in
 /// the board's order.
 pub fn setting_tags(p: &Compiled) -> Vec<String> {
-    set_parameters(p)
-        .map(|q| record::tag(&q.name, q.value))
-        .collect()
+    set_parameters(p).map(|q| tag(&q.name, q.value)).collect()
 }
 
 /// The parameters set on top of the sheet.
@@ -311,12 +322,18 @@ fn peak_run(p: &Program) -> Result<(Run, Vec<f64>), ScaleError> {
     request.options.record_interval = request.options.step;
     request.max_samples = PEAK_SAMPLES;
     let run = engine::run_with(p, &request);
-    if let Stop::Diverged { .. } = run.stop {
-        return Err(ScaleError::Diverged(format!(
-            "the run at this setting diverges ({}): no scaling keeps a diverging machine inside ±{} V",
-            crate::present::outcome::phrase(&Outcome::of(p, &run)),
-            exact(p.reference)
-        )));
+    if let Stop::Diverged {
+        at,
+        component,
+        value,
+    } = run.stop
+    {
+        return Err(ScaleError::Diverged {
+            at,
+            component: p.components[component].name.clone(),
+            value,
+            reference: p.reference,
+        });
     }
     let mut peak = vec![0.0f64; p.components.len()];
     for (&c, values) in run.trace.channels.iter().zip(&run.trace.values) {

@@ -18,11 +18,9 @@ const LAYERS: [&str; 7] = [
 /// layer)`. A violation not listed fails the test, and so does an entry
 /// that no longer occurs (delete it then): the list only shrinks.
 const ALLOWED_UPWARD: &[(&str, &str)] = &[
-    // Still to do (issue 15): the objective's definition and the range
-    // refusals format numbers, and rescaling words its reasons and status
-    // lines, inside the study; they should return data for present/.
+    // Still to do (issue 15): `study::sig`, a 4-digit shorthand kept for
+    // the views that still call it, goes once they use `present::show`.
     ("src/study/mod.rs", "present"),
-    ("src/study/scale.rs", "present"),
 ];
 
 /// One source file: its path from the repository root (with `/`) and text.
