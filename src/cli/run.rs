@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
+use anacomp::machine::board::{LoadedBoard, LoadedSheet};
 use anacomp::machine::bookkeeping;
 use anacomp::machine::engine::{self, RunPlan, RunRequest};
 use anacomp::machine::setup::Compiled;
@@ -81,42 +82,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, set.pots.as_deref())?;
     let program = compile_panel(&b, s.as_ref(), &args.panel)?;
     let axis = args.time_axis.scale(&program.time)?;
-    let mut request = RunRequest::new(&program);
-    // The meters are on the chart too: their settling is the point of a run.
-    for m in &program.meters {
-        if !request.channels.contains(&m.component) {
-            request.channels.push(m.component);
-        }
-    }
-    let mut given = Vec::new();
-    if let Some(h) = args.step {
-        request.options.step = h;
-        given.push(format!("--step {}", exact(h)));
-    }
-    if let Some(t) = args.max_time {
-        request.options.max_time = t;
-        given.push(format!("--max-time {}", exact(t)));
-    }
-    // The board's own options were checked when it compiled.
-    if !given.is_empty()
-        && let Err(why) = request.options.check()
-    {
-        usage!("{}: {why}", given.join(" "));
-    }
-    // A drifting machine never settles by the settle rule: the operator
-    // reads it when the ideal machine's meters settle (unless the length
-    // is given).
-    if args.max_time.is_none() {
-        request.plan = study::plan(&program, request.options.step, || {
-            compile(&b, s.as_ref(), &args.panel.pot, &set.set, None)
-        })?;
-    }
-    if let (RunPlan::ReadAt(t), false) = (request.plan, args.json) {
-        out!(
-            "reading   at τ = {} macsecs, when the ideal machine's meters settle (this machine's offsets, drift and leak keep its meters moving)",
-            present::show(t, present::Quantity::Time)
-        );
-    }
+    let request = request_for(args, &b, s.as_ref(), &program)?;
     let writes = !args.no_plot || args.csv;
     // The output name only matters, and is only checked, if files are written.
     let stem = if writes {
@@ -174,14 +140,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     }
     if args.csv {
         let path = args.out.join(format!("{stem}.csv"));
-        output::write_atomic(
-            &path,
-            render::trace_csv(&program, &run.trace, Some(&provenance)).as_bytes(),
-        )?;
-        let readings = record::readings_path(&path);
-        output::write_atomic(&readings, record.readings_csv().as_bytes())?;
-        written.push(path);
-        written.push(readings);
+        written.extend(write_csv(&path, &program, &run, &record)?);
     }
     for w in written.iter().filter(|_| !args.json) {
         out!("wrote     {}", w.display());
@@ -195,6 +154,71 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(EXIT_RUN))
     }
+}
+
+/// Writes the trace CSV at `path` (its provenance first, as comments)
+/// and the readings CSV beside it; returns both paths.
+fn write_csv(
+    path: &Path,
+    program: &Compiled,
+    run: &anacomp::machine::engine::Run,
+    record: &Record,
+) -> Result<[PathBuf; 2]> {
+    let trace = render::trace_csv(program, &run.trace, record.provenance.as_ref());
+    output::write_atomic(path, trace.as_bytes())?;
+    let readings = record::readings_path(path);
+    output::write_atomic(&readings, record.readings_csv().as_bytes())?;
+    Ok([path.to_path_buf(), readings])
+}
+
+/// The run asked for: the board's request with the meters recorded, the
+/// `--step` and `--max-time` given (checked), and the plan
+/// ([`study::plan`]: a drifting machine is read when the ideal one
+/// settles, which is said unless `--json`).
+fn request_for(
+    args: &RunArgs,
+    b: &LoadedBoard,
+    s: Option<&LoadedSheet>,
+    program: &Compiled,
+) -> Result<RunRequest> {
+    let set = &args.panel.setting;
+    let mut request = RunRequest::new(program);
+    // The meters are on the chart too: their settling is the point of a run.
+    for m in &program.meters {
+        if !request.channels.contains(&m.component) {
+            request.channels.push(m.component);
+        }
+    }
+    let mut given = Vec::new();
+    if let Some(h) = args.step {
+        request.options.step = h;
+        given.push(format!("--step {}", exact(h)));
+    }
+    if let Some(t) = args.max_time {
+        request.options.max_time = t;
+        given.push(format!("--max-time {}", exact(t)));
+    }
+    // The board's own options were checked when it compiled.
+    if !given.is_empty()
+        && let Err(why) = request.options.check()
+    {
+        usage!("{}: {why}", given.join(" "));
+    }
+    // A drifting machine never settles by the settle rule: the operator
+    // reads it when the ideal machine's meters settle (unless the length
+    // is given).
+    if args.max_time.is_none() {
+        request.plan = study::plan(program, request.options.step, || {
+            compile(b, s, &args.panel.pot, &set.set, None)
+        })?;
+    }
+    if let (RunPlan::ReadAt(t), false) = (request.plan, args.json) {
+        out!(
+            "reading   at τ = {} macsecs, when the ideal machine's meters settle (this machine's offsets, drift and leak keep its meters moving)",
+            present::show(t, present::Quantity::Time)
+        );
+    }
+    Ok(request)
 }
 
 /// A run chart's title: the board and sheet files, and the parameter and

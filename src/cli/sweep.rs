@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use anyhow::{Result, bail};
 use clap::Args;
 
+use anacomp::machine::board::{LoadedBoard, LoadedSheet};
 use anacomp::output;
 use anacomp::present::readout::{self, fixed_text};
 use anacomp::present::record;
@@ -97,6 +98,67 @@ fn range_tag(range: &str) -> String {
         .join("..")
 }
 
+/// Refuses a pot sweep whose range leaves 0…1, or of a pot that a
+/// parameter drives, before any point is run.
+fn check_pot_range(
+    b: &LoadedBoard,
+    s: Option<&LoadedSheet>,
+    base: &[(String, f64)],
+    (given, range): (&str, &str),
+    name: &str,
+    values: &[f64],
+) -> Result<()> {
+    let (low, high) = (values[0], values[values.len() - 1]);
+    if low < 0.0 || high > 1.0 {
+        usage!(
+            "--vary {given}={range}: pot {name} is set within 0…1, and this range runs {}\n    hint: sweep the pot from 0 to 1 at most; a larger coefficient takes a gain-10 input, a negative one an inverter",
+            if low < 0.0 {
+                format!("down to {} (below 0)", exact(low))
+            } else {
+                format!("up to {} (above 1)", exact(high))
+            }
+        );
+    }
+    // A pot that a parameter drives is refused here, not point by point.
+    compile(b, s, &[(name.to_string(), low)], base, None)?;
+    Ok(())
+}
+
+/// Prints the sweep: its JSON view with `--json`, else its table.
+fn print_sweep(
+    args: &SweepArgs,
+    p: &Compiled,
+    (name, base): (&str, &[(String, f64)]),
+    st: &Study,
+    (values, evals): (&[f64], &[anacomp::study::Evaluation]),
+) -> Result<()> {
+    if args.json {
+        out!(
+            "{}",
+            serde_json::to_string(&json::sweep(
+                &json::SweepSource {
+                    board: &args.board,
+                    sheet: args.setting.pots.as_deref(),
+                    program: p,
+                    name,
+                    unit: &unit_of(p, name),
+                    fixed: base,
+                },
+                values,
+                evals,
+                &st.objective,
+                default_source(p)
+            ))?
+        );
+    } else {
+        out_raw!(
+            "{}",
+            readout::sweep_table(p, name, values, evals, &st.objective)
+        );
+    }
+    Ok(())
+}
+
 /// Sweeps, prints and writes the CSV and the chart.
 pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     let (given, range) = split_assignment(&args.vary, "--vary", "K1=-0.1:1:0.02")?;
@@ -107,19 +169,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     let (knob, name) = knob(&p, given)?;
     let name = name.as_str();
     if let Knob::Pot = knob {
-        let (low, high) = (values[0], values[values.len() - 1]);
-        if low < 0.0 || high > 1.0 {
-            usage!(
-                "--vary {given}={range}: pot {name} is set within 0…1, and this range runs {}\n    hint: sweep the pot from 0 to 1 at most; a larger coefficient takes a gain-10 input, a negative one an inverter",
-                if low < 0.0 {
-                    format!("down to {} (below 0)", exact(low))
-                } else {
-                    format!("up to {} (above 1)", exact(high))
-                }
-            );
-        }
-        // A pot that a parameter drives is refused here, not point by point.
-        compile(&b, s.as_ref(), &[(name.to_string(), low)], &base, None)?;
+        check_pot_range(&b, s.as_ref(), &base, (given, range), name, &values)?;
     }
     let mut tags = vec![format!("{name}={}", range_tag(range))];
     let fixed: Vec<(String, f64)> = base
@@ -155,30 +205,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
         Knob::Pot => st.sweep_pot(name, &values, &base, &|| bar.inc(1)),
     };
     bar.finish_and_clear();
-    if args.json {
-        out!(
-            "{}",
-            serde_json::to_string(&json::sweep(
-                &json::SweepSource {
-                    board: &args.board,
-                    sheet: args.setting.pots.as_deref(),
-                    program: &p,
-                    name,
-                    unit: &unit_of(&p, name),
-                    fixed: &base,
-                },
-                &values,
-                &evals,
-                &st.objective,
-                default_source(&p)
-            ))?
-        );
-    } else {
-        out_raw!(
-            "{}",
-            readout::sweep_table(&p, name, &values, &evals, &st.objective)
-        );
-    }
+    print_sweep(args, &p, (name, &base), &st, (&values, &evals))?;
     let csv_path = args.out.join(format!("{stem}.csv"));
     let csv = record::sweep_csv(&p, name, &values, &evals);
     output::write_atomic(&csv_path, csv.as_bytes())?;

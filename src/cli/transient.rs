@@ -53,27 +53,17 @@ pub struct TransientArgs {
     time_axis: TimeAxisArg,
 }
 
-/// Runs every value, prints each status and writes the chart.
-pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
-    let (name, list) = split_assignment(&args.vary, "--vary", "K3=0,3000")?;
-    let values = parse_list(list)?;
-    let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
-    // Every setting compiled and the time checked before anything runs.
-    let mut settings = Vec::new();
-    for v in &values {
-        let mut sets = args.setting.set.clone();
-        sets.retain(|(n, _)| n != name);
-        sets.push((name.to_string(), *v));
-        let p = compile(&b, s.as_ref(), &[], &sets, None)?;
-        check_parameter(&p, name)?;
-        let request = study::transient_request(&p, args.time)
-            .map_err(|why| UsageError(format!("--time {}: {why}", exact(args.time))))?;
-        args.time_axis.scale(&p.time)?;
-        settings.push((*v, p, request));
-    }
-    let stem = match (&args.name, settings.first()) {
+/// The output stem: `--name`, or the board's, the sheet's and the values
+/// varied (of the first setting's program `first`, none if no value).
+fn transient_stem(
+    args: &TransientArgs,
+    name: &str,
+    values: &[f64],
+    first: Option<&anacomp::machine::setup::Compiled>,
+) -> Result<String> {
+    let stem = match (&args.name, first) {
         (Some(given), _) => given.clone(),
-        (None, Some((_, p, _))) => {
+        (None, Some(p)) => {
             let list: Vec<String> = values.iter().map(|v| exact(*v)).collect();
             let mut tags = vec![format!("{}={}", canonical(p, name), list.join(","))];
             let fixed: Vec<(String, f64)> = args
@@ -97,6 +87,28 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
         }
         (None, None) => usage!("--vary {name}: give at least one value"),
     };
+    Ok(stem)
+}
+
+/// Runs every value, prints each status and writes the chart.
+pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
+    let (name, list) = split_assignment(&args.vary, "--vary", "K3=0,3000")?;
+    let values = parse_list(list)?;
+    let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
+    // Every setting compiled and the time checked before anything runs.
+    let mut settings = Vec::new();
+    for v in &values {
+        let mut sets = args.setting.set.clone();
+        sets.retain(|(n, _)| n != name);
+        sets.push((name.to_string(), *v));
+        let p = compile(&b, s.as_ref(), &[], &sets, None)?;
+        check_parameter(&p, name)?;
+        let request = study::transient_request(&p, args.time)
+            .map_err(|why| UsageError(format!("--time {}: {why}", exact(args.time))))?;
+        args.time_axis.scale(&p.time)?;
+        settings.push((*v, p, request));
+    }
+    let stem = transient_stem(args, name, &values, settings.first().map(|(_, p, _)| p))?;
     check_stem(&stem)?;
     check_out(&args.out)?;
     let mut runs = Vec::new();

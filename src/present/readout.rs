@@ -188,6 +188,13 @@ fn peaks(p: &Program, run: &Run) -> Vec<String> {
     out
 }
 
+/// Appends one formatted line to a `String` (which cannot fail).
+macro_rules! line {
+    ($text:expr, $($arg:tt)*) => {{
+        let _ = writeln!($text, $($arg)*);
+    }};
+}
+
 /// What a run of `p` from the board file `path` printed as a block of
 /// lines, each ending in a newline: the board and its settings, stability,
 /// the run's [`Outcome`] (`outcome`, of `run`), overloads, the readings
@@ -201,18 +208,34 @@ pub fn run_text(
     readings: &[Reading],
     explain: bool,
 ) -> String {
+    let mut text = board_lines(p, options, path);
+    text += &run_lines(p, options, run, outcome);
+    text += &meter_lines(p, run, outcome.valid(), readings);
+    if outcome.valid() {
+        text += &criterion_lines(p, readings);
+    }
+    let init = bookkeeping::initial_values(p);
+    if !init.is_empty() {
+        let v: Vec<String> = init
+            .iter()
+            .map(|(n, u, v)| format!("{n} = {} {u}", present::show(*v, present::Quantity::Figure)))
+            .collect();
+        line!(text, "at 0+     {}", v.join(", "));
+    }
+    if explain {
+        text += &explain_lines(p, readings);
+    }
+    text
+}
+
+/// The board, sheet, settings, parameters and stability lines of a run.
+fn board_lines(p: &Compiled, options: &RunOptions, path: &Path) -> String {
     let mut text = String::new();
-    // Writing to a `String` cannot fail.
-    macro_rules! line {
-        ($($arg:tt)*) => {{
-            let _ = writeln!(text, $($arg)*);
-        }};
-    }
-    line!("board     {} ({})", p.setup.title, path.display());
+    line!(text, "board     {} ({})", p.setup.title, path.display());
     if let Some(sheet) = &p.setup.sheet {
-        line!("sheet     {sheet}");
+        line!(text, "sheet     {sheet}");
     }
-    line!("settings  {}", settings_line(p, options));
+    line!(text, "settings  {}", settings_line(p, options));
     if !p.setup.parameters.is_empty() {
         let params: Vec<String> = p
             .setup
@@ -220,17 +243,23 @@ pub fn run_text(
             .iter()
             .map(|q| format!("{} = {} {}", q.name, exact(q.value), q.unit))
             .collect();
-        line!("params    {}", params.join(", "));
+        line!(text, "params    {}", params.join(", "));
     }
     // Stability from the eigenvalues, before trusting the run.
-    let unit = &p.time.problem_unit;
-    line!("stability {}", stability_text(p, &Stability::of(p)));
+    line!(text, "stability {}", stability_text(p, &Stability::of(p)));
+    text
+}
+
+/// How the run ended and what overloaded (at most five by name).
+fn run_lines(p: &Compiled, options: &RunOptions, run: &Run, outcome: &Outcome) -> String {
+    let mut text = String::new();
     // The machine is left in HOLD unless the run diverged.
     let stop = match outcome.status {
         Status::Diverged => phrase(outcome),
         _ => format!("{} (HOLD)", phrase(outcome)),
     };
     line!(
+        text,
         "run       {stop}; {} steps of {} macsec, {} evaluations",
         run.stats.steps,
         exact(options.step),
@@ -238,40 +267,50 @@ pub fn run_text(
     );
     if run.overloads.is_empty() {
         line!(
+            text,
             "overload  none (all amplifiers within ±{} V)",
             exact(p.reference)
         );
-    } else {
-        const SHOWN: usize = 5;
-        for o in run.overloads.iter().take(SHOWN) {
-            line!(
-                "OVERLOAD  {} first at τ = {} macsecs, peak {} V at τ = {}",
-                p.components[o.component].name,
-                present::show(o.first_at, present::Quantity::Time),
-                present::show(o.peak, present::Quantity::Volts),
-                present::show(o.peak_at, present::Quantity::Time)
-            );
-        }
-        if run.overloads.len() > SHOWN {
-            let rest: Vec<&str> = run.overloads[SHOWN..]
-                .iter()
-                .map(|o| p.components[o.component].name.as_str())
-                .collect();
-            line!(
-                "OVERLOAD  and {} more, in this order: {}",
-                rest.len(),
-                rest.join(", ")
-            );
-        }
+        return text;
     }
+    const SHOWN: usize = 5;
+    for o in run.overloads.iter().take(SHOWN) {
+        line!(
+            text,
+            "OVERLOAD  {} first at τ = {} macsecs, peak {} V at τ = {}",
+            p.components[o.component].name,
+            present::show(o.first_at, present::Quantity::Time),
+            present::show(o.peak, present::Quantity::Volts),
+            present::show(o.peak_at, present::Quantity::Time)
+        );
+    }
+    if run.overloads.len() > SHOWN {
+        let rest: Vec<&str> = run.overloads[SHOWN..]
+            .iter()
+            .map(|o| p.components[o.component].name.as_str())
+            .collect();
+        line!(
+            text,
+            "OVERLOAD  and {} more, in this order: {}",
+            rest.len(),
+            rest.join(", ")
+        );
+    }
+    text
+}
+
+/// The meter table (volts always, physical values only for a `valid`
+/// run) and what its `∫ y² dt` means on this board.
+fn meter_lines(p: &Compiled, run: &Run, valid: bool, readings: &[Reading]) -> String {
+    let mut text = String::new();
     line!(
+        text,
         "{:<10} {:>14}  {:<10} {:>16}  unit",
         "meter",
         "reading (V)",
         "variable",
         "∫ y² dt"
     );
-    let valid = outcome.valid();
     for r in readings {
         // An invalid run's volts are shown (the voltmeter reads something);
         // its physical values are not.
@@ -281,6 +320,7 @@ pub fn run_text(
             "invalid".to_string()
         };
         line!(
+            text,
             "{:<10} {:>14}  {:<10} {:>16}  {}",
             r.meter,
             present::show(
@@ -292,83 +332,94 @@ pub fn run_text(
             r.result_unit
         );
     }
-    if !readings.is_empty() {
-        if run.plan == RunPlan::FullLength {
-            line!(
-                "          (∫ y² dt over the run's {} {unit} of problem time; divided by it, the mean square of y)",
-                present::show(
-                    run.time * p.time.problem_per_macsec,
-                    present::Quantity::Time
-                ),
-            );
-        } else if exponential_gust(p) {
-            line!("          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)");
-        } else {
-            line!("          (∫ y² dt over problem time)");
-            let peaks = peaks(p, run);
-            // An invalid run's peaks are no physical values either.
-            if valid && !peaks.is_empty() {
-                line!("peak      {} (as recorded)", peaks.join(", "));
-            }
+    if readings.is_empty() {
+        return text;
+    }
+    let unit = &p.time.problem_unit;
+    if run.plan == RunPlan::FullLength {
+        line!(
+            text,
+            "          (∫ y² dt over the run's {} {unit} of problem time; divided by it, the mean square of y)",
+            present::show(
+                run.time * p.time.problem_per_macsec,
+                present::Quantity::Time
+            ),
+        );
+    } else if exponential_gust(p) {
+        line!(
+            text,
+            "          (∫ y² dt over problem time = mean square of y, by Etkin's theorem)"
+        );
+    } else {
+        line!(text, "          (∫ y² dt over problem time)");
+        let peaks = peaks(p, run);
+        // An invalid run's peaks are no physical values either.
+        if valid && !peaks.is_empty() {
+            line!(text, "peak      {} (as recorded)", peaks.join(", "));
         }
     }
-    if valid {
-        let squares: Vec<f64> = readings
-            .iter()
-            .map(|r| r.integral_square.unwrap_or(f64::NAN))
-            .collect();
-        let machine = bookkeeping::machine_readings(p, &squares);
-        for (c, v) in p
-            .setup
-            .criteria
-            .iter()
-            .zip(bookkeeping::criteria(p, &machine, &squares))
-        {
-            match (finite(v.machine), finite(v.physical)) {
-                (Some(m), Some(r)) => line!(
-                    "criterion {} ({}) = {} from the readings ∫e²dτ; physical r = {}",
-                    c.name,
-                    c.source,
-                    reading(Some(m)),
-                    reading(Some(r))
-                ),
-                _ => line!(
-                    "criterion {} ({}) = {}",
-                    c.name,
-                    c.source,
-                    reading_because(None, &criterion_gap(c, readings))
-                ),
-            }
+    text
+}
+
+/// Each criterion of the sheet from the readings of a valid run (or why it
+/// has no value).
+fn criterion_lines(p: &Compiled, readings: &[Reading]) -> String {
+    let mut text = String::new();
+    let squares: Vec<f64> = readings
+        .iter()
+        .map(|r| r.integral_square.unwrap_or(f64::NAN))
+        .collect();
+    let machine = bookkeeping::machine_readings(p, &squares);
+    for (c, v) in p
+        .setup
+        .criteria
+        .iter()
+        .zip(bookkeeping::criteria(p, &machine, &squares))
+    {
+        match (finite(v.machine), finite(v.physical)) {
+            (Some(m), Some(r)) => line!(
+                text,
+                "criterion {} ({}) = {} from the readings ∫e²dτ; physical r = {}",
+                c.name,
+                c.source,
+                reading(Some(m)),
+                reading(Some(r))
+            ),
+            _ => line!(
+                text,
+                "criterion {} ({}) = {}",
+                c.name,
+                c.source,
+                reading_because(None, &criterion_gap(c, readings))
+            ),
         }
     }
-    let init = bookkeeping::initial_values(p);
-    if !init.is_empty() {
-        let v: Vec<String> = init
-            .iter()
-            .map(|(n, u, v)| format!("{n} = {} {u}", present::show(*v, present::Quantity::Figure)))
-            .collect();
-        line!("at 0+     {}", v.join(", "));
-    }
-    if explain {
-        for r in readings {
+    text
+}
+
+/// Every reading's chain of factors from volts to its physical value.
+fn explain_lines(p: &Compiled, readings: &[Reading]) -> String {
+    let mut text = String::new();
+    for r in readings {
+        line!(
+            text,
+            "explain   {} = {} V",
+            r.meter,
+            present::show(
+                r.volts,
+                present::Quantity::meter(p.profile.meter_resolution)
+            )
+        );
+        for f in &r.factors {
             line!(
-                "explain   {} = {} V",
-                r.meter,
-                present::show(
-                    r.volts,
-                    present::Quantity::meter(p.profile.meter_resolution)
-                )
+                text,
+                "            × {:<14} {}",
+                reading_because(finite(f.value), "divides by a pot at 0"),
+                f.what
             );
-            for f in &r.factors {
-                line!(
-                    "            × {:<14} {}",
-                    reading_because(finite(f.value), "divides by a pot at 0"),
-                    f.what
-                );
-            }
-            if let Some(v) = r.integral_square {
-                line!("            = {} {}", reading(Some(v)), r.result_unit);
-            }
+        }
+        if let Some(v) = r.integral_square {
+            line!(text, "            = {} {}", reading(Some(v)), r.result_unit);
         }
     }
     text
