@@ -44,6 +44,10 @@ pub struct MeterCheck {
     /// The physical value of a 1 µV meter reading: differences below it are
     /// rounding (a meter that reads 0 V).
     pub floor: f64,
+    /// The metered variable is 0 at every instant on this board
+    /// ([`LinearModel::meter_identically_zero`]): every comparison of it
+    /// (the three methods, the spectra, N0, Duhamel) tests nothing.
+    pub identically_zero: bool,
 }
 
 impl MeterCheck {
@@ -100,6 +104,11 @@ pub enum NotJudged {
         "the RK4 run is not valid (unstable, diverged, overloaded or not settled), so it has no readings to compare"
     )]
     RunInvalid,
+    /// Every metered variable is 0 at every instant on this board.
+    #[error(
+        "every metered variable is identically 0 on this board, so the methods have nothing to compare"
+    )]
+    NothingVaries,
     /// This meter has no RK4 reading.
     #[error("meter {0} has no RK4 reading (a pot in its chain is at 0)")]
     NoRk4(String),
@@ -118,9 +127,10 @@ pub enum NotJudged {
 
 impl CheckResult {
     /// The largest relative difference between the methods (RK4 vs
-    /// Lyapunov, frequency domain vs Lyapunov), or why there is nothing to
-    /// compare: no meters, a run that is not valid, or a meter without an
-    /// RK4 or Lyapunov value.
+    /// Lyapunov, frequency domain vs Lyapunov) over the meters whose
+    /// variable is not identically 0, or why there is nothing to compare:
+    /// no meters, a run that is not valid, no metered variable that varies,
+    /// or a meter without an RK4 or Lyapunov value.
     pub fn worst_difference(&self) -> Result<f64, NotJudged> {
         if self.meters.is_empty() {
             return Err(NotJudged::NoMeters);
@@ -128,8 +138,11 @@ impl CheckResult {
         if !self.run_valid {
             return Err(NotJudged::RunInvalid);
         }
+        if self.meters.iter().all(|m| m.identically_zero) {
+            return Err(NotJudged::NothingVaries);
+        }
         let mut worst = 0.0f64;
-        for m in &self.meters {
+        for m in self.meters.iter().filter(|m| !m.identically_zero) {
             let meter = || m.name.clone();
             if !m.rk4.is_finite() {
                 return Err(NotJudged::NoRk4(meter()));
@@ -157,7 +170,6 @@ impl CheckResult {
 pub fn check(p: &Program) -> Result<CheckResult, LinearError> {
     let lin = LinearModel::extract(p)?;
     let modes = lin.modes();
-    let exact = exact_physical(p, &lin).unwrap_or_else(|| vec![f64::INFINITY; p.meters.len()]);
     let mut traced = p.clone();
     traced.recorder = p
         .meters
@@ -165,8 +177,6 @@ pub fn check(p: &Program) -> Result<CheckResult, LinearError> {
         .map(|m| p.variables[m.variable].at)
         .collect();
     let run: Run = engine::run(&traced);
-    let readings = bookkeeping::readings(p, &run.meters);
-    let run_valid = run.is_valid();
     let (frequency, frequency_note) = match FrequencyModel::new(p, &lin) {
         Ok(f) if modes.iter().all(ModeInfo::is_stable) => (Some(f), None),
         Ok(_) => (
@@ -175,77 +185,24 @@ pub fn check(p: &Program) -> Result<CheckResult, LinearError> {
         ),
         Err(e) => (None, Some(e.to_string())),
     };
-    let k = p.time.problem_per_macsec;
     let spectra = frequency.as_ref().map_or(vec![], |f| {
         let exp = f.exponential_spectrum();
         let dryden = Spectrum::dryden_of(&exp).expect("exponential");
         let vk = Spectrum::von_karman_of(&dryden).expect("Dryden");
         vec![exp, dryden, vk]
     });
-    // The comparison window: five time constants of the slowest mode; at
-    // most 300 samples of the trace.
-    let slowest = modes
-        .iter()
-        .map(|m| -m.lambda.re)
-        .filter(|r| *r > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let window = if slowest.is_finite() {
-        5.0 / slowest / k
-    } else {
-        f64::INFINITY
+    let samples = comparison_samples(&modes, &run, p.time.problem_per_macsec);
+    let methods = Methods {
+        p,
+        lin: &lin,
+        run: &run,
+        readings: bookkeeping::readings(p, &run.meters),
+        exact: exact_physical(p, &lin).unwrap_or_else(|| vec![f64::INFINITY; p.meters.len()]),
+        frequency: frequency.as_ref(),
+        spectra: &spectra,
+        samples: &samples,
     };
-    let n_window = run
-        .trace
-        .times
-        .iter()
-        .take_while(|&&t| t <= window)
-        .count()
-        .max(2);
-    let stride = n_window.div_ceil(300).max(1);
-    let idx: Vec<usize> = (0..n_window.min(run.trace.times.len()))
-        .step_by(stride)
-        .collect();
-    let times: Vec<f64> = idx.iter().map(|&i| run.trace.times[i] * k).collect();
-    let meters = p
-        .meters
-        .iter()
-        .enumerate()
-        .map(|(i, m)| {
-            let var = &p.variables[m.variable];
-            let trace: Vec<f64> = idx
-                .iter()
-                .map(|&j| run.trace.values[i][j] / var.volts_per_unit)
-                .collect();
-            let fd = frequency.as_ref();
-            MeterCheck {
-                name: m.name.clone(),
-                variable: var.name.clone(),
-                unit: var.unit.clone(),
-                rk4: if run_valid {
-                    readings[i].integral_square.unwrap_or(f64::NAN)
-                } else {
-                    f64::NAN
-                },
-                lyapunov: exact[i],
-                frequency: fd.map(|f| f.mean_square(i, &spectra[0])),
-                dryden: fd.map(|f| f.mean_square(i, &spectra[1])),
-                von_karman: fd.map(|f| f.mean_square(i, &spectra[2])),
-                n0_exponential: fd.and_then(|f| f.zero_crossings(i, &spectra[0])),
-                n0_dryden: fd.and_then(|f| f.zero_crossings(i, &spectra[1])),
-                step: fd.map_or(vec![], |f| f.step_response(i, &times)),
-                duhamel: fd.map_or(vec![], |f| f.exponential_response(i, &times)),
-                times: times.clone(),
-                trace,
-                floor: 1e-6
-                    * readings[i]
-                        .factors
-                        .iter()
-                        .map(|f| f.value)
-                        .product::<f64>()
-                        .abs(),
-            }
-        })
-        .collect();
+    let meters = (0..p.meters.len()).map(|i| methods.meter(i)).collect();
     let input = frequency
         .as_ref()
         .map_or(String::new(), |f| f.input_name.clone());
@@ -261,7 +218,99 @@ pub fn check(p: &Program) -> Result<CheckResult, LinearError> {
         spectra,
         input,
         input_unit,
-        run_valid,
+        run_valid: run.is_valid(),
         frequency,
     })
+}
+
+/// The trace samples the responses are compared at: five time constants of
+/// the slowest mode (the whole trace if none decays), at most 300 of them.
+fn comparison_samples(modes: &[ModeInfo], run: &Run, problem_per_macsec: f64) -> Vec<usize> {
+    let slowest = modes
+        .iter()
+        .map(|m| -m.lambda.re)
+        .filter(|r| *r > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let window = if slowest.is_finite() {
+        5.0 / slowest / problem_per_macsec
+    } else {
+        f64::INFINITY
+    };
+    let n_window = run
+        .trace
+        .times
+        .iter()
+        .take_while(|&&t| t <= window)
+        .count()
+        .max(2);
+    let stride = n_window.div_ceil(300).max(1);
+    (0..n_window.min(run.trace.times.len()))
+        .step_by(stride)
+        .collect()
+}
+
+/// What the meters are checked with: the board, its linear model, the RK4
+/// run (recording each metered variable) and its readings, the Lyapunov
+/// integral squares (infinite if the board is unstable), the frequency
+/// model with its spectra, and the trace samples compared.
+struct Methods<'a> {
+    p: &'a Program,
+    lin: &'a LinearModel,
+    run: &'a Run,
+    readings: Vec<bookkeeping::Reading>,
+    exact: Vec<f64>,
+    frequency: Option<&'a FrequencyModel>,
+    spectra: &'a [Spectrum],
+    samples: &'a [usize],
+}
+
+impl Methods<'_> {
+    /// Meter `i` checked every way.
+    fn meter(&self, i: usize) -> MeterCheck {
+        let (p, run) = (self.p, self.run);
+        let m = &p.meters[i];
+        let var = &p.variables[m.variable];
+        let k = p.time.problem_per_macsec;
+        let times: Vec<f64> = self
+            .samples
+            .iter()
+            .map(|&j| run.trace.times[j] * k)
+            .collect();
+        let trace = self
+            .samples
+            .iter()
+            .map(|&j| run.trace.values[i][j] / var.volts_per_unit)
+            .collect();
+        let reading = &self.readings[i];
+        let fd = self.frequency;
+        let spectrum = |s: usize| fd.map(|f| f.mean_square(i, &self.spectra[s]));
+        let crossings = |s: usize| fd.and_then(|f| f.zero_crossings(i, &self.spectra[s]));
+        MeterCheck {
+            name: m.name.clone(),
+            variable: var.name.clone(),
+            unit: var.unit.clone(),
+            rk4: match reading.integral_square {
+                Some(v) if run.is_valid() => v,
+                _ => f64::NAN,
+            },
+            lyapunov: self.exact[i],
+            frequency: spectrum(0),
+            dryden: spectrum(1),
+            von_karman: spectrum(2),
+            n0_exponential: crossings(0),
+            n0_dryden: crossings(1),
+            step: fd.map_or(vec![], |f| f.step_response(i, &times)),
+            duhamel: fd.map_or(vec![], |f| f.exponential_response(i, &times)),
+            times,
+            trace,
+            floor: 1e-6
+                * reading
+                    .factors
+                    .iter()
+                    .map(|f| f.value)
+                    .product::<f64>()
+                    .abs(),
+            identically_zero: self.lin.meter_identically_zero(i),
+        }
+    }
 }

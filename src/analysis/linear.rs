@@ -69,6 +69,10 @@ pub type MeterTerm = (f64, DVector<f64>, DVector<f64>);
 /// marginal (neither growing nor decaying, to rounding).
 pub const MARGINAL: f64 = 1e-9;
 
+/// Relative size below which a signal's projection counts as 0 (see
+/// [`LinearModel::identically_zero`]): rounding of a sum of products.
+pub const ZERO_SIGNAL: f64 = 1e-12;
+
 /// One mode of the board's dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModeInfo {
@@ -303,6 +307,36 @@ impl LinearModel {
         let p = k.lu().solve(&rhs)?;
         let p = DMatrix::from_column_slice(n, n, p.as_slice());
         Some((self.z0.transpose() * p * &self.z0)[(0, 0)])
+    }
+
+    /// Whether `l·z(τ)` is 0 at every instant of the free motion `z(τ) =
+    /// e^{Aτ} z0`, to rounding: `l·Aᵏz0 = 0` for every `k` below the number
+    /// of states (by Cayley–Hamilton the higher powers are combinations of
+    /// these). Each `Aᵏz0` is normalised, and `|l·v|` counts as 0 below
+    /// [`ZERO_SIGNAL`] of `|l|·|v|`.
+    pub fn identically_zero(&self, l: &DVector<f64>) -> bool {
+        let scale = l.norm();
+        let mut v = self.z0.clone();
+        for _ in 0..self.a.nrows().max(1) {
+            let size = v.norm();
+            if scale == 0.0 || size == 0.0 {
+                return true;
+            }
+            if l.dot(&v).abs() > ZERO_SIGNAL * scale * size {
+                return false;
+            }
+            v = &self.a * (v / size);
+        }
+        true
+    }
+
+    /// Whether meter `i` integrates 0 at every instant: each product
+    /// `w·(l_a·z)(l_b·z)` it integrates has a weight of 0 or a factor that
+    /// is [`identically_zero`](Self::identically_zero).
+    pub fn meter_identically_zero(&self, i: usize) -> bool {
+        self.meters[i]
+            .iter()
+            .all(|(w, la, lb)| *w == 0.0 || self.identically_zero(la) || self.identically_zero(lb))
     }
 
     /// The exact meter voltages the RK4 run converges to; `None` if unstable.

@@ -12,6 +12,7 @@ use clap::Args;
 use anacomp::analysis::check;
 use anacomp::present::check as check_view;
 use anacomp::present::json;
+use anacomp::present::{Quantity, exact, show};
 
 use super::args::{PanelArgs, parse_tolerance};
 use super::common::{
@@ -95,8 +96,9 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
         }
         Ok(worst) if worst > args.tolerance => {
             eprintln!(
-                "error: {file}: the methods disagree by {worst:.2e}, more than the tolerance {:e}\n    hint: a smaller --step or a longer run brings RK4 closer; a large difference means the board is not what its equations say",
-                args.tolerance
+                "error: {file}: the methods disagree by {}, more than the tolerance {}\n    hint: a smaller --step or a longer run brings RK4 closer; a large difference means the board is not what its equations say",
+                show(worst, Quantity::Coarse),
+                exact(args.tolerance)
             );
             Ok(ExitCode::from(EXIT_CHECK))
         }
