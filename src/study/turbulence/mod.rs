@@ -190,201 +190,335 @@ pub fn run(
     settings: &Settings,
     request: &Request,
 ) -> Result<Turbulence, TurbulenceError> {
-    let bad = |m: String| Err(TurbulenceError::Request(m));
     if request.runs == 0 {
-        return bad("runs must be at least 1".into());
+        return refused("runs must be at least 1".into());
     }
     if request.points < 2 {
-        return bad("points must be at least 2".into());
+        return refused("points must be at least 2".into());
     }
-    let first = seeded(board, request.seed);
-    let program = compiler::compile(&first, settings)?;
+    let program = compiler::compile(&seeded(board, request.seed), settings)?;
     if exact::noise_sources(&program).is_empty() {
-        return bad(format!(
+        return refused(format!(
             "`{}` has no noise generator: there is no turbulence to average",
             program.setup.title
         ));
     }
     if program.meters.is_empty() {
-        return bad(format!(
+        return refused(format!(
             "`{}` has no meters: nothing to average",
             program.setup.title
         ));
     }
     let ex = exact(&program);
-    let h = program.defaults.step;
-    let d = request.duration;
-    if !(d.is_finite() && d > 0.0) {
-        return bad(format!("duration {d} macsecs must be positive and finite"));
-    }
-    let record_every = ((d / (request.points as f64 * h)).round() as u64).max(1);
-    let grid = record_every as f64 * h;
-    // Room for every sample, so the recorder never halves its rate.
-    let samples = (d / grid).floor() as usize + 4;
-    // Five (twenty) time constants of the slowest mode by default.
-    let slowest = crate::analysis::linear::Stability::of(&program)
-        .model
-        .modes()
-        .iter()
-        .map(|m| -m.lambda.re * program.time.problem_per_macsec)
-        .filter(|r| *r > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let warm_up = request.warm_up.unwrap_or(if slowest.is_finite() {
-        5.0 / slowest
-    } else {
-        0.0
-    });
-    let warm_steps = (warm_up.max(0.0) / grid).ceil() as usize;
-    let warm_up = warm_steps as f64 * grid;
-    if warm_up >= d - grid {
-        return bad(format!(
-            "the warm-up of {warm_up:.4} macsecs leaves nothing of a {d} macsec run to average: lengthen the run"
-        ));
-    }
-    // A meter that would outgrow the reference is refused before running.
-    if let Ok(e) = &ex {
-        for (m, rate) in program.meters.iter().zip(&e.meter_rate) {
-            let end = rate * d;
-            if end.abs() > 0.9 * program.reference {
-                let fits = 0.9 * program.reference / rate.abs();
-                return bad(format!(
-                    "meter `{}` would read about {end:.1} V after {d} macsecs, beyond the ±{} V reference (it integrates the square over the whole run): run at most {fits:.0} macsecs, or lower the pot feeding the meter integrator",
-                    m.name, program.reference
-                ));
-            }
-        }
-    }
-    let mut options = program.defaults.clone();
-    options.max_time = d;
-    options.record_interval = grid;
-    options.max_steps = options.max_steps.max((d / h).ceil() as u64 + 1);
-    options.check()?;
-    let per_volt: Vec<f64> = bookkeeping::readings(&program, &vec![1.0; program.meters.len()])
-        .iter()
-        .map(|r| r.integral_square.unwrap_or(f64::NAN))
-        .collect();
-    if let Some(i) = per_volt.iter().position(|v| !v.is_finite()) {
-        return bad(format!(
-            "meter `{}` carries no reading (a pot in its chain is at 0)",
-            program.meters[i].name
-        ));
-    }
-    let k_time = program.time.problem_per_macsec;
-    // One run: its mean squares, running mean squares, steps, and the
-    // running mean squares' times.
-    type Outcome = (Vec<f64>, Vec<Vec<f64>>, u64, Vec<f64>);
-    let one = |k: usize| -> Result<Outcome, TurbulenceError> {
-        let seed = request.seed.wrapping_add(k as u64);
-        let p = if k == 0 {
-            program.clone()
-        } else {
-            compiler::compile(&seeded(board, seed), settings)?
-        };
-        let req = RunRequest {
-            options: options.clone(),
-            plan: engine::RunPlan::FullLength,
-            method: engine::Method::Auto,
-            channels: p.meters.iter().map(|m| m.component).collect(),
-            max_samples: samples,
-        };
-        let r = engine::run_with(&p, &req);
-        if let Some(why) = invalid(&p, &r) {
-            return Err(TurbulenceError::Run { seed, what: why });
-        }
-        let t_w = r.trace.times[warm_steps];
-        let mut finals = Vec::new();
-        let mut running = Vec::new();
-        for (i, f) in per_volt.iter().enumerate() {
-            let trace = &r.trace.values[i];
-            let at_w = trace[warm_steps] * f;
-            finals.push((r.meters[i] * f - at_w) / ((r.time - t_w) * k_time));
-            running.push(
-                r.trace.times[warm_steps + 1..]
-                    .iter()
-                    .zip(&trace[warm_steps + 1..])
-                    .map(|(t, v)| (v * f - at_w) / ((t - t_w) * k_time))
-                    .collect(),
-            );
-        }
-        let times = r.trace.times[warm_steps + 1..].to_vec();
-        Ok((finals, running, r.stats.steps, times))
-    };
-    let work = || {
-        (0..request.runs)
-            .into_par_iter()
-            .map(one)
-            .collect::<Result<Vec<_>, _>>()
-    };
-    let results = match request.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| TurbulenceError::Request(format!("cannot start {n} threads: {e}")))?
-            .install(work)?,
-        None => work()?,
-    };
-    // The first run's recorder channels, over the strip's length (the same
-    // trajectory: the run is a function of its seed).
-    let strip_len = request
-        .strip
-        .unwrap_or(if slowest.is_finite() {
-            20.0 / slowest
-        } else {
-            d
-        })
-        .clamp(h, d);
-    let mut strip_req = RunRequest::new(&program);
-    strip_req.options = options.clone();
-    strip_req.options.max_time = strip_len;
-    strip_req.options.record_interval = program.defaults.record_interval;
-    let strip = engine::run_with(&program, &strip_req).trace;
-    let runs = request.runs;
+    let plan = Plan::new(&program, request, ex.as_ref().ok())?;
+    let results = plan.all(board, settings, &program, request)?;
+    let strip = plan.strip(&program, request);
     let meters = program
         .meters
         .iter()
         .enumerate()
         .map(|(i, m)| {
             let var = &program.variables[m.variable];
-            let per_run: Vec<f64> = results.iter().map(|r| r.0[i]).collect();
-            let (mean, se) = mean_and_error(&per_run);
-            MeterResult {
-                name: m.name.clone(),
-                variable: var.name.clone(),
-                unit: var.unit.clone(),
-                ci95: se.map(|s| {
-                    let t = student_t_quantile(0.95, runs as f64 - 1.0) * s;
-                    (mean - t, mean + t)
-                }),
-                per_run,
-                mean,
-                standard_error: se,
-            }
+            MeterResult::of(
+                m.name.clone(),
+                var,
+                results.iter().map(|r| r.finals[i]).collect(),
+            )
         })
         .collect();
-    let n_points = results[0].3.len();
-    let running = Running {
-        times: results[0].3.clone(),
-        first: results[0].1.clone(),
-        mean: (0..program.meters.len())
-            .map(|i| {
-                (0..n_points)
-                    .map(|j| results.iter().map(|r| r.1[i][j]).sum::<f64>() / runs as f64)
-                    .collect()
-            })
-            .collect(),
-    };
     Ok(Turbulence {
-        steps: results.iter().map(|r| r.2).sum(),
+        steps: results.iter().map(|r| r.steps).sum(),
+        running: Running::of(&results, program.meters.len()),
         program,
-        duration: d,
-        warm_up,
-        runs,
+        duration: request.duration,
+        warm_up: plan.warm_up,
+        runs: request.runs,
         seed: request.seed,
         meters,
-        running,
         strip,
         exact: ex,
     })
+}
+
+/// A request the study refuses, and why.
+fn refused<T>(why: String) -> Result<T, TurbulenceError> {
+    Err(TurbulenceError::Request(why))
+}
+
+/// How every run of a study is made: the recording grid, the warm-up, the
+/// run options, and each meter's physical value per volt.
+struct Plan {
+    /// The RK4 step, macsecs.
+    step: f64,
+    /// Recorded samples that fit every run (so the recorder never halves
+    /// its rate).
+    samples: usize,
+    /// Recorded samples before the averaging starts.
+    warm_steps: usize,
+    /// Start of the averaging, macsecs (on the recording grid).
+    warm_up: f64,
+    /// The slowest mode's decay rate, per macsec (infinite if none decays).
+    slowest: f64,
+    /// The run options of every run.
+    options: engine::RunOptions,
+    /// Per meter: the physical integral square of one volt of reading.
+    per_volt: Vec<f64>,
+}
+
+/// One run's results.
+struct OneRun {
+    /// Per meter: the mean square over the averaging.
+    finals: Vec<f64>,
+    /// Per meter: the running mean square at `times`.
+    running: Vec<Vec<f64>>,
+    /// RK4 steps taken.
+    steps: u64,
+    /// Machine times of the running mean squares, macsecs.
+    times: Vec<f64>,
+}
+
+impl Plan {
+    /// The plan of `request` on `program`, or why it cannot be run: a
+    /// duration that is not positive, a warm-up that leaves nothing to
+    /// average, a meter that would outgrow the reference (by the exact
+    /// analysis, where there is one), options the engine refuses, or a
+    /// meter without a reading.
+    fn new(
+        program: &Compiled,
+        request: &Request,
+        ex: Option<&Exact>,
+    ) -> Result<Self, TurbulenceError> {
+        let h = program.defaults.step;
+        let d = request.duration;
+        if !(d.is_finite() && d > 0.0) {
+            return refused(format!("duration {d} macsecs must be positive and finite"));
+        }
+        let record_every = ((d / (request.points as f64 * h)).round() as u64).max(1);
+        let grid = record_every as f64 * h;
+        // Five (twenty) time constants of the slowest mode by default.
+        let slowest = crate::analysis::linear::Stability::of(program)
+            .model
+            .modes()
+            .iter()
+            .map(|m| -m.lambda.re * program.time.problem_per_macsec)
+            .filter(|r| *r > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let warm_up = request.warm_up.unwrap_or(if slowest.is_finite() {
+            5.0 / slowest
+        } else {
+            0.0
+        });
+        let warm_steps = (warm_up.max(0.0) / grid).ceil() as usize;
+        let warm_up = warm_steps as f64 * grid;
+        if warm_up >= d - grid {
+            return refused(format!(
+                "the warm-up of {warm_up:.4} macsecs leaves nothing of a {d} macsec run to average: lengthen the run"
+            ));
+        }
+        if let Some(e) = ex {
+            fits_the_reference(program, e, d)?;
+        }
+        let mut options = program.defaults.clone();
+        options.max_time = d;
+        options.record_interval = grid;
+        options.max_steps = options.max_steps.max((d / h).ceil() as u64 + 1);
+        options.check()?;
+        let per_volt: Vec<f64> = bookkeeping::readings(program, &vec![1.0; program.meters.len()])
+            .iter()
+            .map(|r| r.integral_square.unwrap_or(f64::NAN))
+            .collect();
+        if let Some(i) = per_volt.iter().position(|v| !v.is_finite()) {
+            return refused(format!(
+                "meter `{}` carries no reading (a pot in its chain is at 0)",
+                program.meters[i].name
+            ));
+        }
+        Ok(Self {
+            step: h,
+            samples: (d / grid).floor() as usize + 4,
+            warm_steps,
+            warm_up,
+            slowest,
+            options,
+            per_volt,
+        })
+    }
+
+    /// Every run of the request, in parallel (on `request.threads` threads
+    /// if given), in seed order.
+    fn all(
+        &self,
+        board: &LoadedBoard,
+        settings: &Settings,
+        program: &Compiled,
+        request: &Request,
+    ) -> Result<Vec<OneRun>, TurbulenceError> {
+        let work = || {
+            (0..request.runs)
+                .into_par_iter()
+                .map(|k| self.one(board, settings, program, request.seed, k))
+                .collect::<Result<Vec<_>, _>>()
+        };
+        match request.threads {
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| TurbulenceError::Request(format!("cannot start {n} threads: {e}")))?
+                .install(work),
+            None => work(),
+        }
+    }
+
+    /// Run `k` (the board reseeded with `seed + k`; run 0 is `program`):
+    /// its mean squares and running mean squares after the warm-up.
+    fn one(
+        &self,
+        board: &LoadedBoard,
+        settings: &Settings,
+        program: &Compiled,
+        seed: u64,
+        k: usize,
+    ) -> Result<OneRun, TurbulenceError> {
+        let seed = seed.wrapping_add(k as u64);
+        let p = if k == 0 {
+            program.clone()
+        } else {
+            compiler::compile(&seeded(board, seed), settings)?
+        };
+        let req = RunRequest {
+            options: self.options.clone(),
+            plan: engine::RunPlan::FullLength,
+            method: engine::Method::Auto,
+            channels: p.meters.iter().map(|m| m.component).collect(),
+            max_samples: self.samples,
+        };
+        let r = engine::run_with(&p, &req);
+        if let Some(why) = invalid(&p, &r) {
+            return Err(TurbulenceError::Run { seed, what: why });
+        }
+        let k_time = program.time.problem_per_macsec;
+        let w = self.warm_steps;
+        let t_w = r.trace.times[w];
+        let mut finals = Vec::new();
+        let mut running = Vec::new();
+        for (i, f) in self.per_volt.iter().enumerate() {
+            let trace = &r.trace.values[i];
+            let at_w = trace[w] * f;
+            finals.push((r.meters[i] * f - at_w) / ((r.time - t_w) * k_time));
+            running.push(
+                r.trace.times[w + 1..]
+                    .iter()
+                    .zip(&trace[w + 1..])
+                    .map(|(t, v)| (v * f - at_w) / ((t - t_w) * k_time))
+                    .collect(),
+            );
+        }
+        Ok(OneRun {
+            finals,
+            running,
+            steps: r.stats.steps,
+            times: r.trace.times[w + 1..].to_vec(),
+        })
+    }
+
+    /// The first run's recorder channels over the strip's length (the same
+    /// trajectory: a run is a function of its seed).
+    fn strip(&self, program: &Compiled, request: &Request) -> Trace {
+        let d = request.duration;
+        let strip_len = request
+            .strip
+            .unwrap_or(if self.slowest.is_finite() {
+                20.0 / self.slowest
+            } else {
+                d
+            })
+            .clamp(self.step, d);
+        let mut strip_req = RunRequest::new(program);
+        strip_req.options = self.options.clone();
+        strip_req.options.max_time = strip_len;
+        strip_req.options.record_interval = program.defaults.record_interval;
+        engine::run_with(program, &strip_req).trace
+    }
+}
+
+/// Refuses a run of `d` macsecs in which a meter would outgrow the
+/// reference (it integrates the square over the whole run).
+fn fits_the_reference(program: &Program, e: &Exact, d: f64) -> Result<(), TurbulenceError> {
+    for (m, rate) in program.meters.iter().zip(&e.meter_rate) {
+        let end = rate * d;
+        if end.abs() > 0.9 * program.reference {
+            let fits = 0.9 * program.reference / rate.abs();
+            return refused(format!(
+                "meter `{}` would read about {end:.1} V after {d} macsecs, beyond the ±{} V reference (it integrates the square over the whole run): run at most {fits:.0} macsecs, or lower the pot feeding the meter integrator",
+                m.name, program.reference
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl MeterResult {
+    /// The statistics of one meter's per-run mean squares.
+    fn of(name: String, var: &crate::machine::program::Variable, per_run: Vec<f64>) -> Self {
+        let (mean, se) = mean_and_error(&per_run);
+        let runs = per_run.len() as f64;
+        Self {
+            name,
+            variable: var.name.clone(),
+            unit: var.unit.clone(),
+            ci95: se.map(|s| {
+                let t = student_t_quantile(0.95, runs - 1.0) * s;
+                (mean - t, mean + t)
+            }),
+            per_run,
+            mean,
+            standard_error: se,
+        }
+    }
+
+    /// Why this meter's interval tests nothing, if it does not: its
+    /// variable was 0 over every run's averaging, or every run gave the
+    /// same mean square (the noise does not reach it) so the interval has
+    /// no width.
+    pub fn untested(&self) -> Option<Untested> {
+        if self.per_run.iter().all(|&v| v == 0.0) {
+            Some(Untested::IdenticallyZero)
+        } else if self.standard_error == Some(0.0) {
+            Some(Untested::NoScatter)
+        } else {
+            None
+        }
+    }
+}
+
+/// Why a meter's 95 % interval cannot test the exact value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Untested {
+    /// The metered variable was 0 over every run's averaging: every mean
+    /// square is 0 and so is the interval.
+    IdenticallyZero,
+    /// Every run gave the same mean square (the noise does not reach the
+    /// meter): the interval has no width.
+    NoScatter,
+}
+
+impl Running {
+    /// The first run's running mean squares and their mean over the runs.
+    fn of(results: &[OneRun], meters: usize) -> Self {
+        let n_points = results[0].times.len();
+        let runs = results.len() as f64;
+        Self {
+            times: results[0].times.clone(),
+            first: results[0].running.clone(),
+            mean: (0..meters)
+                .map(|i| {
+                    (0..n_points)
+                        .map(|j| results.iter().map(|r| r.running[i][j]).sum::<f64>() / runs)
+                        .collect()
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Why a run's readings cannot be used, if they cannot.
