@@ -25,11 +25,12 @@ use crate::machine::setup::Compiled;
 use crate::output;
 use crate::present::outcome;
 use crate::present::plots;
+use crate::present::readout;
 use crate::present::record::{self, Kind, Record, differences_text};
 use crate::present::render;
 use crate::present::{self, NO_READING, exact, finite};
-use crate::present::{percent, signed};
-use crate::study::{self, RangeError, Study, StudyError};
+use crate::present::{Quantity, percent, show, signed};
+use crate::study::{self, Evaluation, RangeError, Study, StudyError};
 
 /// Every command: name, usage, what it does. `help` prints them; the
 /// command names complete.
@@ -484,9 +485,9 @@ impl Session {
         text
     }
 
-    /// The compact block of a run: its setting, status, each meter's
-    /// reading and physical value, the criteria, and the change of each
-    /// from `before`.
+    /// The compact block of a run: its setting, status, stability where
+    /// the eigenvalues warn, each meter's reading and physical value, the
+    /// criteria, and the change of each from `before`.
     fn block(&self, this: &Kept, before: Option<&Kept>) -> String {
         let p = &this.program;
         let mut out = match before {
@@ -501,95 +502,8 @@ impl Session {
             None => format!("run {:<5} {}\n", this.number, self.setting_text(p)),
         };
         out += &format!("status    {}\n", outcome::phrase(&this.record.outcome));
-        let stability = Stability::of(p);
-        if let Some(m) = stability.unstable_mode() {
-            out += &format!(
-                "stability UNSTABLE (eigenvalues{}): λ = {} ± {}i per {}\n",
-                stability.qualifier(),
-                present::sig(m.lambda.re, 6),
-                present::sig(m.lambda.im.abs(), 6),
-                p.time.problem_unit
-            );
-        }
-        out += &format!(
-            "{:<14} {:>18} {:>18}  {:<16} {}\n",
-            "",
-            "reading (V)",
-            "value",
-            "unit",
-            match before {
-                Some(b) => format!("change from run {}", b.number),
-                None => "change".into(),
-            }
-        );
-        let valid = this.record.outcome.valid();
-        let physical = |v: Option<f64>, why: &str| {
-            if valid {
-                present::reading_because(v, why)
-            } else {
-                "invalid".into()
-            }
-        };
-        let change = |kind: Kind, name: &str| -> String {
-            let Some(b) = before else {
-                return String::new();
-            };
-            let row = record::Difference {
-                kind,
-                name: name.to_string(),
-                unit: String::new(),
-                this: this.record.value(kind, name),
-                other: b.record.value(kind, name),
-            };
-            match (row.relative(), row.change()) {
-                (Some(r), _) => percent(r),
-                (None, Some(d)) => signed(d, present::Quantity::Change),
-                (None, None) => "—".into(),
-            }
-        };
-        for m in &p.meters {
-            let unit = this
-                .record
-                .quantities
-                .iter()
-                .find(|q| q.kind == Kind::IntegralSquare && q.name == m.name)
-                .map_or(String::new(), |q| q.unit.clone());
-            // The change of the physical value, or of the volts where
-            // there is none.
-            let mut delta = change(Kind::IntegralSquare, &m.name);
-            if delta == "—" {
-                delta = change(Kind::Reading, &m.name);
-            }
-            out += &format!(
-                "{:<14} {:>18} {:>18}  {:<16} {}\n",
-                format!("∫y²dt {}", m.name),
-                present::reading(this.record.value(Kind::Reading, &m.name)),
-                physical(
-                    this.record.value(Kind::IntegralSquare, &m.name),
-                    "a pot in its chain is at 0"
-                ),
-                unit,
-                delta
-            );
-        }
-        for c in &p.setup.criteria {
-            for (kind, label, unit) in [
-                (Kind::Criterion, c.name.clone(), "V²·macsec"),
-                (Kind::CriterionPhysical, format!("{} physical", c.name), ""),
-            ] {
-                out += &format!(
-                    "{:<14} {:>18} {:>18}  {:<16} {}\n",
-                    label,
-                    "",
-                    physical(
-                        this.record.value(kind, &c.name),
-                        "a meter it weighs has no reading"
-                    ),
-                    unit,
-                    change(kind, &c.name)
-                );
-            }
-        }
+        out += &stability_warning(p);
+        out += &Rows { this, before }.text();
         out
     }
 
@@ -825,7 +739,60 @@ impl Session {
         })
     }
 
+    /// `sweep NAME RANGE`: runs each value of a parameter or pot, the rest
+    /// as set now; the table, the least objective, and a chart.
     fn sweep(&self, args: &[&str]) -> Result<String, ConsoleError> {
+        let (name, values, is_pot) = self.sweep_values(args)?;
+        let sheet = self.current_sheet()?;
+        let st = Study::new(&self.board, Some(&sheet), None)?;
+        let evals = if is_pot {
+            st.sweep_pot(&name, &values, &[], &|| {})
+        } else {
+            st.sweep(&name, &values, &[], &|| {})
+        };
+        let p = &self.program;
+        let mut out = sweep_table(p, &name, &values, &evals);
+        let best = values
+            .iter()
+            .zip(&evals)
+            .filter_map(|(v, e)| e.value(&st.objective).map(|f| (*v, f)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((v, f)) = best {
+            out += &format!(
+                "least {}: {} at {name} = {} ({})\n",
+                st.objective.name(),
+                show(f, Quantity::Reading),
+                exact(v),
+                st.objective.definition()
+            );
+        }
+        let unit = p
+            .setup
+            .parameters
+            .iter()
+            .find(|q| q.name == name)
+            .map_or(String::new(), |q| q.unit.clone());
+        let lines = [(
+            format!("{name} varied"),
+            values.as_slice(),
+            evals.as_slice(),
+        )];
+        let subtitle = format!("{}; {name} varied", self.setting_text(p));
+        let chart = plots::sweep_chart(p, &name, &unit, &lines, subtitle);
+        let path = self
+            .out
+            .join(format!("{}-console-sweep-{name}.png", self.stem));
+        out += &match write_png(&path, &chart) {
+            Ok(()) => format!("chart     {}\n", path.display()),
+            Err(why) => format!("chart     not written: {why}\n"),
+        };
+        Ok(out)
+    }
+
+    /// What a `sweep` varies: the parameter's or pot's name, its values,
+    /// and whether it is a pot; refused when the board has no meters, or a
+    /// pot is set by a parameter or swept outside 0…1.
+    fn sweep_values(&self, args: &[&str]) -> Result<(String, Vec<f64>, bool), ConsoleError> {
         let [name, range] = args else {
             return Err(ConsoleError::Command(usage("sweep")));
         };
@@ -867,73 +834,7 @@ impl Session {
                 )));
             }
         }
-        let sheet = self.current_sheet()?;
-        let st = Study::new(&self.board, Some(&sheet), None)?;
-        let evals = if is_pot {
-            st.sweep_pot(&name, &values, &[], &|| {})
-        } else {
-            st.sweep(&name, &values, &[], &|| {})
-        };
-        let p = &self.program;
-        let mut out = format!("{:>12} {:<14}", name, "status");
-        for m in &p.meters {
-            out += &format!(" {:>16}", format!("∫y²dt {}", m.name));
-        }
-        for c in &p.setup.criteria {
-            out += &format!(" {:>16}", c.name);
-        }
-        out += "\n";
-        for (v, e) in values.iter().zip(&evals) {
-            let ok = e.outcome.valid();
-            let cell = |x: Option<&f64>| match x.copied().filter(|_| ok).and_then(finite) {
-                Some(x) => present::sig(x, 7),
-                None if ok => NO_READING.into(),
-                None => "—".into(),
-            };
-            out += &format!("{:>12} {:<14}", exact(*v), outcome::word(&e.outcome));
-            for i in 0..p.meters.len() {
-                out += &format!(" {:>16}", cell(e.mean_squares.get(i)));
-            }
-            for j in 0..p.setup.criteria.len() {
-                out += &format!(" {:>16}", cell(e.criteria.get(j).map(|c| &c.machine)));
-            }
-            out += "\n";
-        }
-        let best = values
-            .iter()
-            .zip(&evals)
-            .filter_map(|(v, e)| e.value(&st.objective).map(|f| (*v, f)))
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        if let Some((v, f)) = best {
-            out += &format!(
-                "least {}: {} at {name} = {} ({})\n",
-                st.objective.name(),
-                present::sig(f, 7),
-                exact(v),
-                st.objective.definition()
-            );
-        }
-        let unit = p
-            .setup
-            .parameters
-            .iter()
-            .find(|q| q.name == name)
-            .map_or(String::new(), |q| q.unit.clone());
-        let lines = [(
-            format!("{name} varied"),
-            values.as_slice(),
-            evals.as_slice(),
-        )];
-        let subtitle = format!("{}; {name} varied", self.setting_text(p));
-        let chart = plots::sweep_chart(p, &name, &unit, &lines, subtitle);
-        let path = self
-            .out
-            .join(format!("{}-console-sweep-{name}.png", self.stem));
-        out += &match write_png(&path, &chart) {
-            Ok(()) => format!("chart     {}\n", path.display()),
-            Err(why) => format!("chart     not written: {why}\n"),
-        };
-        Ok(out)
+        Ok((name, values, is_pot))
     }
 
     /// The settings in force as a pot sheet: the sheet given (or an empty
@@ -1076,6 +977,155 @@ fn changes(
         }
     }
     (!out.is_empty()).then(|| out.join(", "))
+}
+
+/// The stability line when the eigenvalues warn (a mode that does not
+/// decay), as `anacomp run` words it
+/// ([`readout::stability_text`](crate::present::readout::stability_text)):
+/// a board whose start is not an equilibrium gets no verdict there either.
+/// Nothing when every mode decays.
+fn stability_warning(p: &Compiled) -> String {
+    let stability = Stability::of(p);
+    if stability.unstable_mode().is_none() {
+        return String::new();
+    }
+    format!("stability {}\n", readout::stability_text(p, &stability))
+}
+
+/// The table of a run's block: each meter's reading and physical value and
+/// each criterion, with the change of each from the run `before`.
+struct Rows<'a> {
+    /// The run shown.
+    this: &'a Kept,
+    /// The run it is compared with, if any.
+    before: Option<&'a Kept>,
+}
+
+impl Rows<'_> {
+    /// The heading and every row.
+    fn text(&self) -> String {
+        let p = &self.this.program;
+        let mut out = format!(
+            "{:<14} {:>18} {:>18}  {:<16} {}\n",
+            "",
+            "reading (V)",
+            "value",
+            "unit",
+            match self.before {
+                Some(b) => format!("change from run {}", b.number),
+                None => "change".into(),
+            }
+        );
+        for m in &p.meters {
+            out += &self.meter(&m.name);
+        }
+        for c in &p.setup.criteria {
+            for (kind, label, unit) in [
+                (Kind::Criterion, c.name.clone(), "V²·macsec"),
+                (Kind::CriterionPhysical, format!("{} physical", c.name), ""),
+            ] {
+                out += &format!(
+                    "{:<14} {:>18} {:>18}  {:<16} {}\n",
+                    label,
+                    "",
+                    self.physical(
+                        self.this.record.value(kind, &c.name),
+                        "a meter it weighs has no reading"
+                    ),
+                    unit,
+                    self.change(kind, &c.name)
+                );
+            }
+        }
+        out
+    }
+
+    /// A meter's row: its reading, physical value, unit, and the change of
+    /// the physical value (of the volts where there is none).
+    fn meter(&self, name: &str) -> String {
+        let record = &self.this.record;
+        let unit = record
+            .quantities
+            .iter()
+            .find(|q| q.kind == Kind::IntegralSquare && q.name == name)
+            .map_or(String::new(), |q| q.unit.clone());
+        let mut delta = self.change(Kind::IntegralSquare, name);
+        if delta == "—" {
+            delta = self.change(Kind::Reading, name);
+        }
+        format!(
+            "{:<14} {:>18} {:>18}  {:<16} {}\n",
+            format!("∫y²dt {name}"),
+            present::reading(record.value(Kind::Reading, name)),
+            self.physical(
+                record.value(Kind::IntegralSquare, name),
+                "a pot in its chain is at 0"
+            ),
+            unit,
+            delta
+        )
+    }
+
+    /// A physical value, "no reading (why)" without one, or "invalid" if
+    /// the run's readings are not valid.
+    fn physical(&self, v: Option<f64>, why: &str) -> String {
+        if self.this.record.outcome.valid() {
+            present::reading_because(v, why)
+        } else {
+            "invalid".into()
+        }
+    }
+
+    /// The change of a quantity from the run `before`: relative where it
+    /// can be, else absolute, "—" without both values, nothing without a
+    /// run before.
+    fn change(&self, kind: Kind, name: &str) -> String {
+        let Some(b) = self.before else {
+            return String::new();
+        };
+        let row = record::Difference {
+            kind,
+            name: name.to_string(),
+            unit: String::new(),
+            this: self.this.record.value(kind, name),
+            other: b.record.value(kind, name),
+        };
+        match (row.relative(), row.change()) {
+            (Some(r), _) => percent(r),
+            (None, Some(d)) => signed(d, Quantity::Change),
+            (None, None) => "—".into(),
+        }
+    }
+}
+
+/// A sweep's table: per value, its outcome's word, each meter's mean
+/// square and each criterion ("—" where the run is not valid).
+fn sweep_table(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
+    let mut out = format!("{:>12} {:<14}", name, "status");
+    for m in &p.meters {
+        out += &format!(" {:>16}", format!("∫y²dt {}", m.name));
+    }
+    for c in &p.setup.criteria {
+        out += &format!(" {:>16}", c.name);
+    }
+    out += "\n";
+    for (v, e) in values.iter().zip(evals) {
+        let ok = e.outcome.valid();
+        let cell = |x: Option<&f64>| match x.copied().filter(|_| ok).and_then(finite) {
+            Some(x) => show(x, Quantity::Reading),
+            None if ok => NO_READING.into(),
+            None => "—".into(),
+        };
+        out += &format!("{:>12} {:<14}", exact(*v), outcome::word(&e.outcome));
+        for i in 0..p.meters.len() {
+            out += &format!(" {:>16}", cell(e.mean_squares.get(i)));
+        }
+        for j in 0..p.setup.criteria.len() {
+            out += &format!(" {:>16}", cell(e.criteria.get(j).map(|c| &c.machine)));
+        }
+        out += "\n";
+    }
+    out
 }
 
 /// Refuses arguments to a command that takes none.
