@@ -41,4 +41,5 @@ mod shaping;
 mod switching;
 mod turbulence;
 mod units;
+mod vacuous_checks;
 mod watch;
