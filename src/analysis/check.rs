@@ -44,9 +44,10 @@ pub struct MeterCheck {
     /// The physical value of a 1 µV meter reading: differences below it are
     /// rounding (a meter that reads 0 V).
     pub floor: f64,
-    /// The metered variable is 0 at every instant on this board
-    /// ([`LinearModel::meter_identically_zero`]): every comparison of it
-    /// (the three methods, the spectra, N0, Duhamel) tests nothing.
+    /// The metered variable is 0 at every instant on this board (its row
+    /// over the states sees none of the motion from the initial state:
+    /// [`LinearModel::identically_zero`]): every comparison of it (the
+    /// three methods, the spectra, N0, Duhamel) tests nothing.
     pub identically_zero: bool,
 }
 
@@ -310,7 +311,10 @@ impl Methods<'_> {
                     .map(|f| f.value)
                     .product::<f64>()
                     .abs(),
-            identically_zero: self.lin.meter_identically_zero(i),
+            identically_zero: self
+                .lin
+                .row_over_states(&p.components[var.at].output)
+                .is_some_and(|l| self.lin.identically_zero(&l)),
         }
     }
 }

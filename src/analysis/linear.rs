@@ -330,13 +330,16 @@ impl LinearModel {
         true
     }
 
-    /// Whether meter `i` integrates 0 at every instant: each product
-    /// `w·(l_a·z)(l_b·z)` it integrates has a weight of 0 or a factor that
-    /// is [`identically_zero`](Self::identically_zero).
-    pub fn meter_identically_zero(&self, i: usize) -> bool {
-        self.meters[i]
-            .iter()
-            .all(|(w, la, lb)| *w == 0.0 || self.identically_zero(la) || self.identically_zero(lb))
+    /// The row `l` over the model's states with `y = l·z` for a row over
+    /// the program's basis (a component's output); `None` if `y` is not a
+    /// linear function of these states alone (it has a constant, a
+    /// nonlinear term, or a state the model leaves out, such as a meter's).
+    pub fn row_over_states(&self, row: &Row) -> Option<DVector<f64>> {
+        let mut l = DVector::zeros(self.states.len());
+        for &(b, c) in &row.0 {
+            l[self.states.iter().position(|&j| j == b)?] += c;
+        }
+        Some(l)
     }
 
     /// The exact meter voltages the RK4 run converges to; `None` if unstable.
