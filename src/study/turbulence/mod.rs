@@ -19,7 +19,7 @@
 //! standard error `s/√runs` and a **95 % Student-t** confidence interval
 //! `mean ± t₀.₉₇₅(runs − 1) · s/√runs` (the per-run mean squares are close to
 //! normal for runs much longer than the correlation time). Beside them,
-//! [`exact`] gives what the board must converge to (discrete Lyapunov of
+//! [`exact()`] gives what the board must converge to (discrete Lyapunov of
 //! the held samples, and the white-noise value), and [`gust_reference`]
 //! what the exponential-gust board gives (its RK4 integral square, the
 //! Lyapunov integral square, and the frequency-domain mean square in the
