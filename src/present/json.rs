@@ -13,6 +13,7 @@
 //! keys the schemas have always been printed in, so the text stays byte for
 //! byte what it was; a new field goes in its alphabetical place.
 
+use crate::present::provenance::Provenance;
 use std::path::Path;
 
 use serde::Serialize;
@@ -226,6 +227,8 @@ pub struct SweepView {
     pub parameter: Parameter,
     /// Each setting's results.
     pub points: Vec<Point>,
+    /// Where the sweep came from: files, settings, profile, seed, version.
+    pub provenance: Provenance,
     /// Always `anacomp-sweep-1`.
     pub schema: &'static str,
     /// The sheet's title.
@@ -248,6 +251,9 @@ pub struct Parameter {
 /// The least objective of a sweep and where.
 #[derive(Debug, Serialize)]
 pub struct Least {
+    /// `lower` or `upper` if the least lies on that end of the range (only
+    /// the least of the range, not a minimum), else `null`.
+    pub at_end: Option<&'static str>,
     /// The objective there.
     pub objective: f64,
     /// The parameter's value.
@@ -342,12 +348,15 @@ pub fn sweep(
             }
         })
         .collect();
-    let least = values
-        .iter()
-        .zip(evals)
-        .filter_map(|(v, e)| e.value(goal).map(|f| (*v, f)))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(value, objective)| Least { objective, value });
+    let objectives: Vec<Option<f64>> = evals.iter().map(|e| e.value(goal)).collect();
+    let least = crate::study::least(values, &objectives).map(|l| Least {
+        at_end: l.end.map(|e| match e {
+            crate::study::End::Low => "lower",
+            crate::study::End::High => "upper",
+        }),
+        objective: l.objective,
+        value: l.value,
+    });
     SweepView {
         board: path(source.board),
         criteria: p
@@ -376,6 +385,7 @@ pub fn sweep(
             unit: source.unit.to_string(),
         },
         points,
+        provenance: Provenance::of(p, source.board, source.sheet),
         schema: "anacomp-sweep-1",
         sheet: p.setup.sheet.clone(),
         sheet_file: source.sheet.map(path),
@@ -402,6 +412,9 @@ pub struct OptimizeView {
     pub procedure_best: Option<OptimumView>,
     /// One procedure per starting gain.
     pub procedures: Vec<ProcedureView>,
+    /// Where the optimisation came from: files, settings, profile, seed,
+    /// version.
+    pub provenance: Provenance,
     /// Settings asked for again.
     pub repeats: usize,
     /// Always `anacomp-optimize-1`.
@@ -627,6 +640,7 @@ pub fn optimize(
                 steps: pr.steps.iter().map(|s| StepView::new(s, opt)).collect(),
             })
             .collect(),
+        provenance: Provenance::of(p, board, Some(sheet)),
         repeats: opt.repeats,
         schema: "anacomp-optimize-1",
         search: (0..4)
@@ -659,6 +673,8 @@ pub struct CheckView {
     pub meters: Vec<MeterCheckView>,
     /// The modes of the linearised board.
     pub modes: Vec<Mode>,
+    /// Where the check came from: files, settings, profile, seed, version.
+    pub provenance: Provenance,
     /// Whether the run the check compares was valid.
     pub run_valid: bool,
     /// Always `anacomp-check-1`.
@@ -716,7 +732,13 @@ pub struct MeterCheckView {
 }
 
 /// The view of the check `r` of `p` (board file `board`) at `tolerance`.
-pub fn check(board: &Path, p: &Compiled, r: &CheckResult, tolerance: f64) -> CheckView {
+pub fn check(
+    board: &Path,
+    sheet: Option<&Path>,
+    p: &Compiled,
+    r: &CheckResult,
+    tolerance: f64,
+) -> CheckView {
     let meters = r
         .meters
         .iter()
@@ -758,6 +780,7 @@ pub fn check(board: &Path, p: &Compiled, r: &CheckResult, tolerance: f64) -> Che
         }),
         meters,
         modes: r.modes.iter().map(Mode::from).collect(),
+        provenance: Provenance::of(p, board, sheet),
         run_valid: r.run_valid,
         schema: "anacomp-check-1",
         sheet: p.setup.sheet.clone(),
@@ -782,6 +805,8 @@ pub struct RunView {
     pub meters: Vec<RunMeter>,
     /// Every amplifier that overloaded.
     pub overloads: Vec<OverloadView>,
+    /// Where the run came from: files, settings, profile, seed, version.
+    pub provenance: Provenance,
     /// Always `anacomp-run-1`.
     pub schema: &'static str,
     /// The sheet's title.
@@ -843,9 +868,15 @@ pub struct RunMeter {
     pub volts: Option<f64>,
 }
 
-/// The view of `run` of `p` (board file `board`) with its `readings`;
+/// The view of `run` of `p` (of `provenance`) with its `readings`;
 /// `valid` says whether the physical values may be shown.
-pub fn run(p: &Compiled, board: &Path, run: &Run, readings: &[Reading], valid: bool) -> RunView {
+pub fn run(
+    p: &Compiled,
+    provenance: &Provenance,
+    run: &Run,
+    readings: &[Reading],
+    valid: bool,
+) -> RunView {
     let stop = match run.stop {
         Stop::Settled { at } => StopView {
             at_macsecs: at,
@@ -910,10 +941,11 @@ pub fn run(p: &Compiled, board: &Path, run: &Run, readings: &[Reading], valid: b
         })
         .collect();
     RunView {
-        board: path(board),
+        board: provenance.board.clone(),
         criteria,
         meters,
         overloads,
+        provenance: provenance.clone(),
         schema: "anacomp-run-1",
         sheet: p.setup.sheet.clone(),
         steps: run.stats.steps,
