@@ -73,7 +73,13 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            serde_json::to_string(&json::check(&args.board, set.pots.as_deref(), &p, &result, args.tolerance))?
+            serde_json::to_string(&json::check(
+                &args.board,
+                set.pots.as_deref(),
+                &p,
+                &result,
+                args.tolerance
+            ))?
         );
     } else {
         out_raw!("{}", check_view::text(&p, &result, args.tolerance));

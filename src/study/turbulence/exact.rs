@@ -38,6 +38,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::machine::bookkeeping;
+use crate::machine::number::{Quantity, show};
 use crate::machine::program::{Program, Term};
 
 /// One noise generator of the board, as the exact analysis needs it.
@@ -88,7 +89,10 @@ pub enum ExactError {
     #[error("{0}")]
     Grid(String),
     /// A mode does not decay, so no stationary state exists.
-    #[error("a mode does not decay (λ = {0:.5} per macsec): no stationary mean square exists")]
+    #[error(
+        "a mode does not decay (λ = {} per macsec): no stationary mean square exists",
+        show(*.0, Quantity::Mode)
+    )]
     Unstable(f64),
 }
 

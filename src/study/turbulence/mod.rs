@@ -39,6 +39,7 @@ use crate::machine::board::{ComponentSpec, LoadedBoard};
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{self, Settings};
 use crate::machine::engine::{self, RunRequest, Stop, Trace};
+use crate::machine::number::{Quantity, number, show};
 use crate::machine::program::Program;
 use crate::machine::setup::Compiled;
 
@@ -291,7 +292,10 @@ impl Plan {
         let h = program.defaults.step;
         let d = request.duration;
         if !(d.is_finite() && d > 0.0) {
-            return refused(format!("duration {d} macsecs must be positive and finite"));
+            return refused(format!(
+                "duration {} macsecs must be positive and finite",
+                number(d)
+            ));
         }
         let record_every = ((d / (request.points as f64 * h)).round() as u64).max(1);
         let grid = record_every as f64 * h;
@@ -312,7 +316,9 @@ impl Plan {
         let warm_up = warm_steps as f64 * grid;
         if warm_up >= d - grid {
             return refused(format!(
-                "the warm-up of {warm_up:.4} macsecs leaves nothing of a {d} macsec run to average: lengthen the run"
+                "the warm-up of {} macsecs leaves nothing of a {} macsec run to average: lengthen the run",
+                show(warm_up, Quantity::Time),
+                number(d)
             ));
         }
         if let Some(e) = ex {
@@ -449,8 +455,12 @@ fn fits_the_reference(program: &Program, e: &Exact, d: f64) -> Result<(), Turbul
         if end.abs() > 0.9 * program.reference {
             let fits = 0.9 * program.reference / rate.abs();
             return refused(format!(
-                "meter `{}` would read about {end:.1} V after {d} macsecs, beyond the ±{} V reference (it integrates the square over the whole run): run at most {fits:.0} macsecs, or lower the pot feeding the meter integrator",
-                m.name, program.reference
+                "meter `{}` would read about {} V after {} macsecs, beyond the ±{} V reference (it integrates the square over the whole run): run at most {} macsecs, or lower the pot feeding the meter integrator",
+                m.name,
+                show(end, Quantity::Volts),
+                number(d),
+                number(program.reference),
+                show(fits, Quantity::Time)
             ));
         }
     }
@@ -525,8 +535,9 @@ impl Running {
 fn invalid(p: &Program, r: &engine::Run) -> Option<String> {
     if let Stop::Diverged { at, component, .. } = r.stop {
         return Some(format!(
-            "`{}` diverged at τ = {at:.2} macsecs",
-            p.components[component].name
+            "`{}` diverged at τ = {} macsecs",
+            p.components[component].name,
+            show(at, Quantity::Time)
         ));
     }
     let o = r.overloads.first()?;
@@ -537,8 +548,10 @@ fn invalid(p: &Program, r: &engine::Run) -> Option<String> {
         "random turbulence reaches many standard deviations over a long run: lower the scale factors (a pot sheet's `scales` and the noise level)"
     };
     Some(format!(
-        "`{}` overloaded at τ = {:.2} macsecs (peak {:.1} V): {hint}",
-        c.name, o.first_at, o.peak
+        "`{}` overloaded at τ = {} macsecs (peak {} V): {hint}",
+        c.name,
+        show(o.first_at, Quantity::Time),
+        show(o.peak, Quantity::Volts)
     ))
 }
 
