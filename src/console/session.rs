@@ -763,19 +763,10 @@ impl Session {
         };
         let p = &self.program;
         let mut out = sweep_table(p, &name, &values, &evals);
-        let best = values
-            .iter()
-            .zip(&evals)
-            .filter_map(|(v, e)| e.value(&st.objective).map(|f| (*v, f)))
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        if let Some((v, f)) = best {
-            out += &format!(
-                "least {}: {} at {name} = {} ({})\n",
-                st.objective.name(),
-                show(f, Quantity::Reading),
-                exact(v),
-                st.objective.definition()
-            );
+        let objectives: Vec<Option<f64>> = evals.iter().map(|e| e.value(&st.objective)).collect();
+        if let Some(least) = study::least(&values, &objectives) {
+            out += &readout::least_line(&st.objective, &name, &least);
+            out += "\n";
         }
         let unit = p
             .setup

@@ -185,8 +185,25 @@ fn sweep_optimize_and_check_json_name_their_files_and_version_too() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
     let views = [
-        ok(&["sweep", "patchboards/airplane.ron", "--pots", "patchboards/cruise.ron", "--vary", "K1=0:0.1:0.1", "--out", out, "--json"]),
-        ok(&["check", "patchboards/airplane.ron", "--pots", "patchboards/cruise.ron", "--no-plot", "--json"]),
+        ok(&[
+            "sweep",
+            "patchboards/airplane.ron",
+            "--pots",
+            "patchboards/cruise.ron",
+            "--vary",
+            "K1=0:0.1:0.1",
+            "--out",
+            out,
+            "--json",
+        ]),
+        ok(&[
+            "check",
+            "patchboards/airplane.ron",
+            "--pots",
+            "patchboards/cruise.ron",
+            "--no-plot",
+            "--json",
+        ]),
     ];
     for text in views {
         let v: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
@@ -194,6 +211,9 @@ fn sweep_optimize_and_check_json_name_their_files_and_version_too() {
         assert_eq!(p["board"], "patchboards/airplane.ron", "{p}");
         assert_eq!(p["sheet"], "patchboards/cruise.ron", "{p}");
         assert_eq!(p["version"], env!("CARGO_PKG_VERSION"), "{p}");
-        assert!(p["weights"].as_array().is_some_and(|w| !w.is_empty()), "{p}");
+        assert!(
+            p["weights"].as_array().is_some_and(|w| !w.is_empty()),
+            "{p}"
+        );
     }
 }

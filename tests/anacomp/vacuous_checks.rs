@@ -5,7 +5,8 @@
 //! turbulence` does not call an interval `[0, 0]` (or any interval of no
 //! width) "inside"; and the console gives no stability verdict to a board
 //! that does not start at an equilibrium, wording the line as `anacomp
-//! run` does.
+//! run` does; its sweep gives the one least `anacomp sweep` gives, flagged
+//! on the end of its range.
 
 use std::path::Path;
 
@@ -337,4 +338,61 @@ fn the_console_gives_no_stability_verdict_off_an_equilibrium_and_words_it_as_run
         "{console}"
     );
     assert_eq!(Some(console), run);
+}
+
+#[test]
+fn the_consoles_sweep_gives_its_least_as_sweep_does_flagged_at_the_range_end() {
+    // Cruise, K1 over 0…0.2: n2's machine reading ∫e_n² dτ is least at
+    // K1 = 0, the lower end of the range.
+    let p = crate::helpers::airplane("cruise", [0.0; 4]);
+    let run = engine::run(&p);
+    assert!(run.is_valid());
+    let squares: Vec<f64> = anacomp::machine::bookkeeping::readings(&p, &run.meters)
+        .iter()
+        .map(|r| r.integral_square.unwrap())
+        .collect();
+    let n2 = anacomp::machine::bookkeeping::machine_readings(&p, &squares)[0];
+
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().to_str().unwrap();
+    let least = |text: &str| lines_of(text, "least n2:").first().map(|l| l.to_string());
+    let (code, console, err) = anacomp(
+        &[
+            "console",
+            "patchboards/airplane.ron",
+            "--pots",
+            "patchboards/cruise.ron",
+            "--out",
+            out_dir,
+        ],
+        "sweep K1 0:0.2:0.1\n",
+    );
+    assert_eq!(code, 0, "{console}{err}");
+    let (code, sweep, err) = anacomp(
+        &[
+            "sweep",
+            "patchboards/airplane.ron",
+            "--pots",
+            "patchboards/cruise.ron",
+            "--vary",
+            "K1=0:0.2:0.1",
+            "--out",
+            out_dir,
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{sweep}{err}");
+    let line = least(&console).unwrap_or_else(|| panic!("{console}"));
+    assert_eq!(Some(line.clone()), least(&sweep));
+    assert!(
+        line.contains("at K1 = 0, at the range's lower end"),
+        "{line}"
+    );
+    let shown: f64 = line["least n2: ".len()..]
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    crate::helpers::assert_rel(shown, n2, 1e-9, "the least n2");
 }
