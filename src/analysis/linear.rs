@@ -69,6 +69,10 @@ pub type MeterTerm = (f64, DVector<f64>, DVector<f64>);
 /// marginal (neither growing nor decaying, to rounding).
 pub const MARGINAL: f64 = 1e-9;
 
+/// Relative size below which a signal's projection counts as 0 (see
+/// [`LinearModel::identically_zero`]): rounding of a sum of products.
+pub const ZERO_SIGNAL: f64 = 1e-12;
+
 /// One mode of the board's dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModeInfo {
@@ -303,6 +307,39 @@ impl LinearModel {
         let p = k.lu().solve(&rhs)?;
         let p = DMatrix::from_column_slice(n, n, p.as_slice());
         Some((self.z0.transpose() * p * &self.z0)[(0, 0)])
+    }
+
+    /// Whether `l·z(τ)` is 0 at every instant of the free motion `z(τ) =
+    /// e^{Aτ} z0`, to rounding: `l·Aᵏz0 = 0` for every `k` below the number
+    /// of states (by Cayley–Hamilton the higher powers are combinations of
+    /// these). Each `Aᵏz0` is normalised, and `|l·v|` counts as 0 below
+    /// [`ZERO_SIGNAL`] of `|l|·|v|`.
+    pub fn identically_zero(&self, l: &DVector<f64>) -> bool {
+        let scale = l.norm();
+        let mut v = self.z0.clone();
+        for _ in 0..self.a.nrows().max(1) {
+            let size = v.norm();
+            if scale == 0.0 || size == 0.0 {
+                return true;
+            }
+            if l.dot(&v).abs() > ZERO_SIGNAL * scale * size {
+                return false;
+            }
+            v = &self.a * (v / size);
+        }
+        true
+    }
+
+    /// The row `l` over the model's states with `y = l·z` for a row over
+    /// the program's basis (a component's output); `None` if `y` is not a
+    /// linear function of these states alone (it has a constant, a
+    /// nonlinear term, or a state the model leaves out, such as a meter's).
+    pub fn row_over_states(&self, row: &Row) -> Option<DVector<f64>> {
+        let mut l = DVector::zeros(self.states.len());
+        for &(b, c) in &row.0 {
+            l[self.states.iter().position(|&j| j == b)?] += c;
+        }
+        Some(l)
     }
 
     /// The exact meter voltages the RK4 run converges to; `None` if unstable.

@@ -45,4 +45,5 @@ mod shaping;
 mod switching;
 mod turbulence;
 mod units;
+mod vacuous_checks;
 mod watch;
