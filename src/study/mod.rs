@@ -689,9 +689,3 @@ impl Study<'_> {
         self.evaluate(&sets_of(k)).value(&self.objective)
     }
 }
-
-/// A number to four significant figures, for logs and reports (see
-/// [`present::sig`](crate::present::sig)).
-pub fn sig(v: f64) -> String {
-    crate::present::sig(v, 4)
-}

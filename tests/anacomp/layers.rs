@@ -14,15 +14,6 @@ const LAYERS: [&str; 7] = [
     "machine", "analysis", "study", "present", "paper", "console", "cli",
 ];
 
-/// Layer imports still to be removed, each by its owner: `(file, target
-/// layer)`. A violation not listed fails the test, and so does an entry
-/// that no longer occurs (delete it then): the list only shrinks.
-const ALLOWED_UPWARD: &[(&str, &str)] = &[
-    // Still to do (issue 15): `study::sig`, a 4-digit shorthand kept for
-    // the views that still call it, goes once they use `present::show`.
-    ("src/study/mod.rs", "present"),
-];
-
 /// One source file: its path from the repository root (with `/`) and text.
 struct Source {
     path: String,
@@ -274,25 +265,16 @@ fn no_layer_imports_one_above_it() {
     let found = upward_imports();
     let mut problems = Vec::new();
     for (file, line, target) in &found {
-        if !ALLOWED_UPWARD.contains(&(file.as_str(), target.as_str())) {
-            let layer = layer_of(file).unwrap_or("?");
-            let why = if layer == "output" {
-                "src/output.rs is a leaf: it may use nothing of the crate".to_string()
-            } else {
-                format!(
-                    "layer `{layer}` may use only the layers below it ({})",
-                    LAYERS.join(" < ")
-                )
-            };
-            problems.push(format!("{file}:{line}: uses `crate::{target}`: {why}"));
-        }
-    }
-    for (file, target) in ALLOWED_UPWARD {
-        if !found.iter().any(|(f, _, t)| f == file && t == target) {
-            problems.push(format!(
-                "{file} no longer uses `crate::{target}`: delete its entry from ALLOWED_UPWARD in tests/anacomp/layers.rs"
-            ));
-        }
+        let layer = layer_of(file).unwrap_or("?");
+        let why = if layer == "output" {
+            "src/output.rs is a leaf: it may use nothing of the crate".to_string()
+        } else {
+            format!(
+                "layer `{layer}` may use only the layers below it ({})",
+                LAYERS.join(" < ")
+            )
+        };
+        problems.push(format!("{file}:{line}: uses `crate::{target}`: {why}"));
     }
     assert!(problems.is_empty(), "\n{}\n", problems.join("\n"));
 }
