@@ -723,6 +723,10 @@ pub struct MeterCheckView {
     pub rk4: Option<f64>,
     /// `rk4` against `lyapunov`, relative.
     pub rk4_vs_lyapunov: Option<f64>,
+    /// Whether the methods' agreement tests anything: `false` for a
+    /// variable that is identically 0 on the board (its comparisons and
+    /// zero-crossing counts are then `null`).
+    pub tested: bool,
     /// The metered variable's unit.
     pub unit: String,
     /// The metered variable.
@@ -743,10 +747,14 @@ pub fn check(
         .meters
         .iter()
         .map(|m| {
-            let rel = |a: f64, b: f64| num(m.relative(a, b));
+            let tested = !m.identically_zero;
+            let rel = |a: f64, b: f64| num(m.relative(a, b)).filter(|_| tested);
             MeterCheckView {
                 dryden: maybe(m.dryden),
-                duhamel_difference: if r.frequency_note.is_some() || m.duhamel.is_empty() {
+                duhamel_difference: if !tested
+                    || r.frequency_note.is_some()
+                    || m.duhamel.is_empty()
+                {
                     None
                 } else {
                     num(m.duhamel_difference())
@@ -754,11 +762,12 @@ pub fn check(
                 frequency: maybe(m.frequency),
                 frequency_vs_lyapunov: m.frequency.and_then(|f| rel(f, m.lyapunov)),
                 lyapunov: num(m.lyapunov),
-                n0_dryden: maybe(m.n0_dryden),
-                n0_exponential: maybe(m.n0_exponential),
+                n0_dryden: maybe(m.n0_dryden).filter(|_| tested),
+                n0_exponential: maybe(m.n0_exponential).filter(|_| tested),
                 name: m.name.clone(),
                 rk4: num(m.rk4),
                 rk4_vs_lyapunov: rel(m.rk4, m.lyapunov),
+                tested,
                 unit: m.unit.clone(),
                 variable: m.variable.clone(),
                 von_karman: maybe(m.von_karman),

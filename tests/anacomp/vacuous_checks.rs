@@ -133,6 +133,25 @@ fn check_says_not_tested_for_a_meter_whose_variable_is_identically_zero() {
         }
     }
     assert!(out.contains("agreement OK"), "{out}");
+    // The JSON view says the same: eta2 not tested, its comparisons null.
+    let (_, json, _) = anacomp(
+        &[
+            "check",
+            "patchboards/airplane.ron",
+            "--pots",
+            "patchboards/cruise.ron",
+            "--no-plot",
+            "--json",
+        ],
+        "",
+    );
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    let meters = v["meters"].as_array().unwrap();
+    assert_eq!(meters[2]["tested"], false, "{}", meters[2]);
+    assert!(meters[2]["rk4_vs_lyapunov"].is_null(), "{}", meters[2]);
+    assert!(meters[2]["n0_exponential"].is_null(), "{}", meters[2]);
+    assert_eq!(meters[0]["tested"], true, "{}", meters[0]);
+    assert!(meters[0]["rk4_vs_lyapunov"].is_f64(), "{}", meters[0]);
 }
 
 #[test]
