@@ -113,7 +113,8 @@ fn csv_has_a_header_and_one_row_per_sample() {
         .assert()
         .success();
     let csv = std::fs::read_to_string(dir.path().join("fig3_etkin.csv")).unwrap();
-    let mut lines = csv.lines();
+    // The provenance comments first, then the table.
+    let mut lines = csv.lines().skip_while(|l| l.starts_with('#'));
     assert_eq!(lines.next().unwrap(), "time_macsec,F_V,X_V,V_V,M_V");
     let first: Vec<f64> = lines
         .next()
@@ -622,8 +623,9 @@ fn a_sweep_of_tiny_values_prints_them_in_exponent_form_and_no_nan() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     assert_all_finite(&stdout);
-    assert!(stdout.contains("5.000e-301 settled"), "{stdout}");
-    assert!(stdout.contains("1.000e-300 settled"), "{stdout}");
+    // Sweep points are settings, printed exactly as given.
+    assert!(stdout.contains("5e-301 settled"), "{stdout}");
+    assert!(stdout.contains("1e-300 settled"), "{stdout}");
     let csv = std::fs::read_to_string(
         dir.path()
             .join("airplane-cruise-sweep-K3=0..1e-300..1e-301.csv"),
