@@ -1,6 +1,25 @@
 //! The engine: runs a compiled [`Program`] through the machine's modes
 //! IC → OP → HOLD with fixed-step classical RK4, until every integral-square
-//! meter settles, the longest run is reached, or the board diverges.
+//! meter settles, the run reaches its end, the board diverges, or a
+//! caller's stop rule holds it.
+//!
+//! **Problem, state, method** (as diffsol splits a solver): the problem is
+//! the [`Program`] and the [`RunRequest`] (with its [`RunPlan`]); the state
+//! is the [`Machine`]'s mode, time, steps and states; the method is a
+//! [`Stepper`]. [`Machine::step`] takes one step, [`Machine::operate_steps`]
+//! a number of them, [`Machine::operate`] runs to the end and
+//! [`Machine::operate_until`] until a caller's [`StopRule`] holds the
+//! machine; each returns a [`Progress`]: still running, held, or stopped
+//! and why. A machine paused ([`Machine::hold`]) or held and operated
+//! again ends bit for bit as one uninterrupted run.
+//!
+//! **Observers of accepted steps** ([`observers`]): the overload watch, the
+//! recorder, the settle rule and the caller's rule. The run loop is
+//! written once over them and over the stepper: each observer keeps a
+//! countdown to the next step boundary it must see, and the loop takes the
+//! quiet steps in between with nothing but the step and the stepper's
+//! quick range check; the inner loop allocates nothing, divides nothing
+//! and looks nothing up by name.
 //!
 //! **Settle rule.** At the end of every window of `settle_window` macsecs the
 //! meter voltages are compared with their values one window earlier; the run
@@ -15,10 +34,8 @@
 //! **Two steppers, one method** ([`Stepper`]): [`stage_wise`] evaluates the
 //! four RK4 stages from the program's rows and terms, for any board;
 //! [`folded`] applies the same step as one precomputed matrix product where
-//! that is exact (linear dynamics, product terms feeding only meters). The
-//! run loop is written once, generic over the stepper; the inner loop
-//! allocates nothing and looks nothing up by name. [`kernel`] holds the
-//! matrix product and every `unsafe` of the crate.
+//! that is exact (linear dynamics, product terms feeding only meters).
+//! [`kernel`] holds the matrix product and every `unsafe` of the crate.
 //!
 //! **Recorder.** A run request names its channels and a sample interval;
 //! the recorder keeps at most [`RunRequest::max_samples`] samples, halving
@@ -29,15 +46,19 @@ pub mod folded;
 // Every `unsafe` of the crate (the AVX2 build of the hot loop).
 #[allow(unsafe_code)]
 pub mod kernel;
+mod machine;
+pub mod observers;
 pub mod stage_wise;
 
 pub use folded::Folded;
+pub use machine::{Machine, Progress};
+pub use observers::{Moment, StopRule};
 pub use stage_wise::StageWise;
 
 use folded::Source;
 
+use crate::machine::program::Program;
 pub use crate::machine::program::RunOptions;
-use crate::machine::program::{Program, Row};
 
 /// Machine mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,7 +79,9 @@ pub enum Stop {
         /// Machine time of settling.
         at: f64,
     },
-    /// The longest run was reached before the meters settled.
+    /// The run reached the end it was given before the meters settled:
+    /// the longest run, the plan's read time, or the step boundary at
+    /// which a caller's [`StopRule`] held it ([`run_until`]).
     TimeLimit {
         /// Machine time at the end.
         at: f64,
@@ -260,6 +283,17 @@ pub fn run_with(program: &Program, request: &RunRequest) -> Run {
     machine.finish()
 }
 
+/// Runs a program as requested until the run stops or `rule` holds the
+/// machine, and hands over the results; a run the rule held ends as
+/// [`Stop::TimeLimit`] at that time, valid (unless something overloaded)
+/// under any plan but [`RunPlan::Settle`], whose meters have not settled.
+pub fn run_until(program: &Program, request: &RunRequest, rule: &mut dyn StopRule) -> Run {
+    RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let mut machine = Machine::new(program, request);
+    machine.operate_until(rule);
+    machine.finish()
+}
+
 /// One RK4 method, two ways of taking its step. The machine hands the state
 /// to the stepper ([`Stepper::load`]) and takes it back ([`Stepper::store`]).
 pub trait Stepper {
@@ -279,462 +313,4 @@ pub trait Stepper {
     fn sources(&self, p: &Program, channels: &[usize]) -> Option<Vec<Source>>;
     /// A held channel's value at the step start (after [`Stepper::begin`]).
     fn value(&self, source: Source) -> f64;
-}
-
-/// Rows over the basis, flattened into two arrays.
-struct FlatRows {
-    /// `(start, end)` into `index`/`coef` of each row.
-    spans: Vec<(usize, usize)>,
-    index: Vec<usize>,
-    coef: Vec<f64>,
-}
-
-impl FlatRows {
-    fn new<'a>(rows: impl Iterator<Item = &'a Row>) -> Self {
-        let mut f = FlatRows {
-            spans: Vec::new(),
-            index: Vec::new(),
-            coef: Vec::new(),
-        };
-        for row in rows {
-            let start = f.index.len();
-            for &(b, v) in &row.0 {
-                f.index.push(b);
-                f.coef.push(v);
-            }
-            f.spans.push((start, f.index.len()));
-        }
-        f
-    }
-
-    /// Row `i` evaluated on `basis`.
-    #[inline]
-    fn eval(&self, i: usize, basis: &[f64]) -> f64 {
-        let (start, end) = self.spans[i];
-        self.index[start..end]
-            .iter()
-            .zip(&self.coef[start..end])
-            .map(|(&b, &k)| k * basis[b])
-            .sum()
-    }
-}
-
-/// What the machine watches for overload, flattened for the inner loop.
-struct Watch {
-    /// `(component, state)` of each integrator.
-    states: Vec<(usize, usize)>,
-    /// Component of each row in `rows`: every other amplifier.
-    components: Vec<usize>,
-    /// Their output rows.
-    rows: FlatRows,
-}
-
-impl Watch {
-    fn new(p: &Program) -> Self {
-        let mut states = Vec::new();
-        let mut components = Vec::new();
-        for (i, c) in p.components.iter().enumerate() {
-            match c.state {
-                Some(state) => states.push((i, state)),
-                None if c.amplifier => components.push(i),
-                None => {}
-            }
-        }
-        let rows = FlatRows::new(components.iter().map(|&i| &p.components[i].output));
-        Watch {
-            states,
-            components,
-            rows,
-        }
-    }
-}
-
-/// The stepper chosen for a run.
-enum Steppers {
-    Folded(Box<Folded>),
-    StageWise,
-}
-
-/// The machine: a program, its state and mode.
-pub struct Machine<'p> {
-    program: &'p Program,
-    request: RunRequest,
-    mode: Mode,
-    time: f64,
-    x: Vec<f64>,
-    basis: Vec<f64>,
-    general: StageWise,
-    chosen: Steppers,
-    overloads: Vec<Overload>,
-    overload_of: Vec<Option<usize>>,
-    watch: Watch,
-    channel_rows: FlatRows,
-    /// Record every this many steps (doubles when the recorder is full).
-    record_every: u64,
-    trace: Trace,
-    stats: Stats,
-    stop: Option<Stop>,
-}
-
-impl<'p> Machine<'p> {
-    /// A machine in IC mode with the program patched in.
-    pub fn new(program: &'p Program, request: &RunRequest) -> Self {
-        let h = request.options.step;
-        let chosen = match request.method {
-            Method::Auto => Folded::new(program, h)
-                .map_or(Steppers::StageWise, |f| Steppers::Folded(Box::new(f))),
-            Method::StageWise => Steppers::StageWise,
-        };
-        let channels = request.channels.clone();
-        let record_every = record_every(request);
-        Self {
-            program,
-            request: request.clone(),
-            mode: Mode::Ic,
-            time: 0.0,
-            x: program.ic.clone(),
-            basis: vec![0.0; program.basis_len()],
-            general: StageWise::new(program),
-            chosen,
-            overloads: Vec::new(),
-            overload_of: vec![None; program.components.len()],
-            watch: Watch::new(program),
-            channel_rows: FlatRows::new(channels.iter().map(|&c| &program.components[c].output)),
-            record_every,
-            trace: Trace {
-                values: vec![Vec::new(); channels.len()],
-                times: Vec::new(),
-                channels,
-            },
-            stats: Stats::default(),
-            stop: None,
-        }
-    }
-
-    /// Current mode.
-    pub fn mode(&self) -> Mode {
-        self.mode
-    }
-
-    /// IC mode: integrators back to their initial conditions; the stop
-    /// reason, overloads, trace and counters are cleared.
-    pub fn reset(&mut self) {
-        self.mode = Mode::Ic;
-        self.time = 0.0;
-        self.x.copy_from_slice(&self.program.ic);
-        self.stop = None;
-        self.overloads.clear();
-        self.overload_of.iter_mut().for_each(|o| *o = None);
-        self.trace.times.clear();
-        self.trace.values.iter_mut().for_each(Vec::clear);
-        self.record_every = record_every(&self.request);
-        self.stats = Stats::default();
-    }
-
-    /// OP mode until the meters settle, the longest run ends or the board
-    /// diverges; then HOLD.
-    pub fn operate(&mut self) {
-        match std::mem::replace(&mut self.chosen, Steppers::StageWise) {
-            Steppers::Folded(mut f) => {
-                self.operate_with(&mut *f);
-                self.chosen = Steppers::Folded(f);
-            }
-            Steppers::StageWise => {
-                let mut s = StageWise::new(self.program);
-                self.operate_with(&mut s);
-            }
-        }
-    }
-
-    /// The run loop, once for either stepper.
-    fn operate_with<S: Stepper>(&mut self, s: &mut S) {
-        self.mode = Mode::Op;
-        let p = self.program;
-        let reference = p.reference;
-        let options = self.request.options.clone();
-        let plan = self.request.plan;
-        let max_time = plan.end(&options);
-        let h = options.step;
-        // The options were checked when the program or request was made;
-        // the cap holds whatever the caller passes.
-        let full_steps = (((max_time / h) * (1.0 + 1e-12)).floor() as u64).min(options.max_steps);
-        let remainder = if full_steps == options.max_steps {
-            0.0
-        } else {
-            max_time - full_steps as f64 * h
-        };
-        let can_settle = plan == RunPlan::Settle && !p.meters.is_empty();
-        // A plan that does not settle never ends a window inside the run.
-        let window = if can_settle {
-            ((options.settle_window / h).round() as u64).max(1)
-        } else {
-            u64::MAX / 2
-        };
-        let mut previous = vec![0.0; p.meters.len()];
-        let mut current = vec![0.0; p.meters.len()];
-        let mut windows_seen = 0u32;
-        // Countdowns instead of `step % k`: no division in the inner loop.
-        let mut to_record = 0u64;
-        let mut to_window = window;
-        let sources = s.sources(p, &self.trace.channels);
-        s.load(&self.x);
-        let mut steps_done = 0.0;
-        let mut step = 0u64;
-        while step < full_steps {
-            // The quiet steps before the next record or window end: nothing
-            // but the step and the quick range check, in a tight loop. A
-            // step that the quick check cannot clear drops to the full step
-            // below, which looks closer.
-            let quiet = to_record.min(to_window).min(full_steps - step);
-            let mut done = 0;
-            while done < quiet {
-                let t = (steps_done + done as f64) * h;
-                if !s.begin(reference, t) {
-                    break;
-                }
-                s.advance(p, t, h);
-                done += 1;
-            }
-            steps_done += done as f64;
-            step += done;
-            to_record -= done;
-            to_window -= done;
-            self.stats.steps += done;
-            if step == full_steps {
-                break;
-            }
-            step += 1;
-            let record = to_record == 0;
-            to_record = if record {
-                self.record_every - 1
-            } else {
-                to_record - 1
-            };
-            let window_end = to_window == 0;
-            self.time = steps_done * h;
-            let quick = s.begin(reference, self.time);
-            let fast_record = record && quick && sources.is_some();
-            if fast_record {
-                // Record straight from the stepper.
-                self.trace.times.push(self.time);
-                for (values, &src) in self.trace.values.iter_mut().zip(sources.iter().flatten()) {
-                    values.push(s.value(src));
-                }
-            }
-            if !quick || (record && !fast_record) || window_end {
-                s.store(&mut self.x);
-                s.basis(p, &self.x, self.time, &mut self.basis);
-            }
-            let record_slowly = record && !fast_record;
-            if (!quick || record_slowly) && !self.watch(!quick, record_slowly) {
-                // The states were stored above (the quick check failed) and
-                // made finite by the watch.
-                return self.hold();
-            }
-            if record {
-                self.thin_trace();
-            }
-            if window_end {
-                to_window = window;
-                for (m, meter) in current.iter_mut().zip(&p.meters) {
-                    *m = self.x[meter.state];
-                }
-                windows_seen += 1;
-                if can_settle
-                    && windows_seen > 1
-                    && settled(&previous, &current, options.settle_tolerance, reference)
-                {
-                    self.stop = Some(Stop::Settled { at: self.time });
-                    return self.hold();
-                }
-                std::mem::swap(&mut previous, &mut current);
-            }
-            to_window -= 1;
-            s.advance(p, self.time, h);
-            self.stats.steps += 1;
-            steps_done += 1.0;
-        }
-        self.time = steps_done * h;
-        s.store(&mut self.x);
-        if remainder > 1e-9 * h {
-            self.general.load(&self.x);
-            self.general.advance(p, self.time, remainder);
-            self.general.store(&mut self.x);
-            self.stats.steps += 1;
-            self.time = max_time;
-        }
-        self.general.basis(p, &self.x, self.time, &mut self.basis);
-        if self.watch(true, true) {
-            self.stop = Some(Stop::TimeLimit { at: self.time });
-        }
-        self.hold();
-    }
-
-    /// When the recorder is full, keeps every other sample and halves the
-    /// rate from here on.
-    fn thin_trace(&mut self) {
-        if self.trace.times.len() < self.request.max_samples.max(2) {
-            return;
-        }
-        fn halve(v: &mut Vec<f64>) {
-            let mut k = 0;
-            for i in (0..v.len()).step_by(2) {
-                v[k] = v[i];
-                k += 1;
-            }
-            v.truncate(k);
-        }
-        halve(&mut self.trace.times);
-        self.trace.values.iter_mut().for_each(halve);
-        // The next sample is due at the old rate and falls on the new grid;
-        // the ones after it come at half the rate.
-        self.record_every *= 2;
-    }
-
-    /// HOLD: integrators frozen.
-    pub fn hold(&mut self) {
-        self.mode = Mode::Hold;
-    }
-
-    /// Checks overloads and divergence on the current basis if asked, and
-    /// records a sample if asked. Returns false if the run diverged.
-    #[inline]
-    fn watch(&mut self, check: bool, record: bool) -> bool {
-        if check && !self.check() {
-            return false;
-        }
-        if record {
-            self.trace.times.push(self.time);
-            for (i, values) in self.trace.values.iter_mut().enumerate() {
-                values.push(self.channel_rows.eval(i, &self.basis));
-            }
-        }
-        true
-    }
-
-    /// Checks every amplifier on the current basis for overload and
-    /// divergence. Returns false if the run diverged.
-    fn check(&mut self) -> bool {
-        let reference = self.program.reference;
-        let mut ok = true;
-        for i in 0..self.watch.states.len() {
-            let (c, j) = self.watch.states[i];
-            let v = self.x[j];
-            if !within(v, reference) {
-                ok &= self.out_of_range(c, v);
-            }
-        }
-        for i in 0..self.watch.components.len() {
-            let c = self.watch.components[i];
-            let v = self.watch.rows.eval(i, &self.basis);
-            if !within(v, reference) {
-                ok &= self.out_of_range(c, v);
-            }
-        }
-        if !ok {
-            self.sanitize();
-        }
-        ok
-    }
-
-    /// Records an overload of component `c` at value `v`; returns false (and
-    /// sets the stop) if `v` is beyond the divergence limit or not finite.
-    #[cold]
-    fn out_of_range(&mut self, c: usize, v: f64) -> bool {
-        if !v.is_finite() || v.abs() > self.request.options.divergence_limit {
-            if self.stop.is_none() {
-                // A value that overflowed in one step is reported as the
-                // limit it passed, with its sign (0 V for NaN).
-                let limit = self.request.options.divergence_limit;
-                let value = if v.is_finite() {
-                    v
-                } else if v.is_nan() {
-                    0.0
-                } else {
-                    limit.copysign(v)
-                };
-                self.stop = Some(Stop::Diverged {
-                    at: self.time,
-                    component: c,
-                    value,
-                });
-            }
-            return false;
-        }
-        match self.overload_of[c] {
-            None => {
-                self.overload_of[c] = Some(self.overloads.len());
-                self.overloads.push(Overload {
-                    component: c,
-                    first_at: self.time,
-                    peak: v,
-                    peak_at: self.time,
-                });
-            }
-            Some(k) => {
-                let o = &mut self.overloads[k];
-                if v.abs() > o.peak.abs() {
-                    o.peak = v;
-                    o.peak_at = self.time;
-                }
-            }
-        }
-        true
-    }
-
-    /// After divergence: keep states finite so no NaN reaches a reading
-    /// (an infinite state is held at ± the divergence limit, a NaN at 0 V).
-    fn sanitize(&mut self) {
-        let limit = self.request.options.divergence_limit;
-        for v in &mut self.x {
-            if v.is_nan() {
-                *v = 0.0;
-            } else if v.is_infinite() {
-                *v = limit.copysign(*v);
-            }
-        }
-    }
-
-    /// Ends the run and hands over the results.
-    pub fn finish(mut self) -> Run {
-        self.stats.evaluations = 4 * self.stats.steps;
-        let meters = self
-            .program
-            .meters
-            .iter()
-            .map(|m| self.x[m.state])
-            .collect();
-        Run {
-            stop: self.stop.unwrap_or(Stop::TimeLimit { at: self.time }),
-            plan: self.request.plan,
-            mode: self.mode,
-            time: self.time,
-            meters,
-            states: self.x,
-            overloads: self.overloads,
-            trace: self.trace,
-            stats: self.stats,
-        }
-    }
-}
-
-/// Steps between recorder samples: the request's interval, or (with no
-/// channels) never after the first, so nothing interrupts the quiet steps.
-fn record_every(request: &RunRequest) -> u64 {
-    if request.channels.is_empty() {
-        return u64::MAX / 2;
-    }
-    ((request.options.record_interval / request.options.step).round() as u64).max(1)
-}
-
-/// `|v| ≤ reference`; false for NaN, so `!within` catches NaN too.
-#[inline]
-fn within(v: f64, reference: f64) -> bool {
-    v.abs() <= reference
-}
-
-fn settled(prev: &[f64], now: &[f64], tol: f64, reference: f64) -> bool {
-    prev.iter()
-        .zip(now)
-        .all(|(a, b)| (b - a).abs() <= tol * b.abs() + 1e-12 * reference)
 }
