@@ -38,6 +38,7 @@ mod rejections;
 mod robustness;
 mod scale;
 mod shaping;
+mod stepping;
 mod switching;
 mod turbulence;
 mod units;
