@@ -10,24 +10,36 @@ use nalgebra::DMatrix;
 use super::Compiler;
 use super::places::{SCALE_RANGE, run_options, usable_scale};
 use super::topology::{Feeds, nonlinear_order};
-use crate::machine::components::{Behaviour, InitialCondition};
+use crate::machine::components::{Behaviour, ComponentSpec, InitialCondition};
 use crate::machine::diagnostics::{Problem, number};
 use crate::machine::program::{Component, Program, Row, Term, TimeScale};
 use crate::machine::setup::{Compiled, Criterion, ParamValue, Setup};
 
-impl<'a> Compiler<'a> {
-    /// Builds the program and its set-up, or `None` if the linear network has no unique
-    /// solution.
-    pub(super) fn build(
-        &mut self,
-        feeds: &Feeds,
-        behaviours: &[Behaviour],
-        pots: BTreeMap<String, (f64, String)>,
-        parameters: Vec<ParamValue>,
-    ) -> Option<Compiled> {
-        let comps = &self.file.components;
-        let reference = self.file.machine.reference;
-        // Numbering: states, the constant, nonlinear terms in dependency order.
+/// Where each component's output sits: among the states, the nonlinear
+/// terms, or the linear unknowns of the algebraic network.
+struct Numbering {
+    /// The component that owns each state.
+    state_owner: Vec<usize>,
+    /// The state of each component (`usize::MAX`: none).
+    state_of: Vec<usize>,
+    /// The basis index of each nonlinear component's term (`usize::MAX`: none).
+    term_of: Vec<usize>,
+    /// The nonlinear components in evaluation order.
+    order: Vec<usize>,
+    /// The linear elements: the network's unknowns.
+    linear: Vec<usize>,
+    /// Each component's index among `linear` (`usize::MAX`: none).
+    lin_of: Vec<usize>,
+    /// The number of states, which is the constant's basis index.
+    n: usize,
+    /// The basis length: states, the constant, the nonlinear terms.
+    nb: usize,
+}
+
+impl Numbering {
+    /// States, the constant, nonlinear terms in dependency order; then the
+    /// linear unknowns.
+    fn new(comps: &[ComponentSpec], feeds: &Feeds, behaviours: &[Behaviour]) -> Self {
         let mut state_owner = Vec::new();
         let mut state_of = vec![usize::MAX; comps.len()];
         for (i, b) in behaviours.iter().enumerate() {
@@ -42,8 +54,6 @@ impl<'a> Compiler<'a> {
         for (k, &q) in order.iter().enumerate() {
             term_of[q] = n + 1 + k;
         }
-        let nb = n + 1 + order.len();
-        // The linear algebraic unknowns.
         let linear: Vec<usize> = (0..comps.len())
             .filter(|&i| matches!(behaviours[i], Behaviour::Linear { .. }))
             .collect();
@@ -51,30 +61,61 @@ impl<'a> Compiler<'a> {
         for (k, &i) in linear.iter().enumerate() {
             lin_of[i] = k;
         }
-        let nl = linear.len();
-        let src = |i: usize, j: usize| feeds[i][j].expect("every jack is wired");
-        // Direct (unsolved) contribution of a source's output to a row.
-        let direct =
-            |s: usize, scale: f64, m_row: &mut [f64], n_row: &mut [f64]| match &behaviours[s] {
-                Behaviour::Integrator { .. } => n_row[state_of[s]] += scale,
-                Behaviour::Constant(v) => n_row[n] += scale * v,
-                Behaviour::Nonlinear { .. } => n_row[term_of[s]] += scale,
-                Behaviour::Linear { .. } => m_row[lin_of[s]] += scale,
-            };
-        // (I − M) Y = N
+        Numbering {
+            nb: n + 1 + order.len(),
+            state_owner,
+            state_of,
+            term_of,
+            order,
+            linear,
+            lin_of,
+            n,
+        }
+    }
+}
+
+/// The network being solved: the wiring, each component's behaviour and
+/// the numbering.
+struct Network<'b> {
+    feeds: &'b Feeds,
+    behaviours: &'b [Behaviour],
+    num: Numbering,
+}
+
+impl Network<'_> {
+    /// The source of jack `j` of component `i`.
+    fn src(&self, i: usize, j: usize) -> usize {
+        self.feeds[i][j].expect("every jack is wired")
+    }
+
+    /// The direct (unsolved) contribution of source `s`'s output, times
+    /// `scale`, to a row of `M` or of `N`.
+    fn direct(&self, s: usize, scale: f64, m_row: &mut [f64], n_row: &mut [f64]) {
+        let num = &self.num;
+        match &self.behaviours[s] {
+            Behaviour::Integrator { .. } => n_row[num.state_of[s]] += scale,
+            Behaviour::Constant(v) => n_row[num.n] += scale * v,
+            Behaviour::Nonlinear { .. } => n_row[num.term_of[s]] += scale,
+            Behaviour::Linear { .. } => m_row[num.lin_of[s]] += scale,
+        }
+    }
+
+    /// The system `(I − M) Y = N` of the linear elements.
+    fn system(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        let (nl, nb) = (self.num.linear.len(), self.num.nb);
         let mut mm = DMatrix::<f64>::identity(nl, nl);
         let mut nn = DMatrix::<f64>::zeros(nl, nb);
-        for (k, &i) in linear.iter().enumerate() {
-            let Behaviour::Linear { coefs, offset } = &behaviours[i] else {
+        for (k, &i) in self.num.linear.iter().enumerate() {
+            let Behaviour::Linear { coefs, offset } = &self.behaviours[i] else {
                 unreachable!("only linear elements are unknowns")
             };
             let mut m_row = vec![0.0; nl];
             let mut n_row = vec![0.0; nb];
             for (j, c) in coefs.iter().enumerate() {
-                direct(src(i, j), *c, &mut m_row, &mut n_row);
+                self.direct(self.src(i, j), *c, &mut m_row, &mut n_row);
             }
             if *offset != 0.0 {
-                n_row[n] += offset;
+                n_row[self.num.n] += offset;
             }
             for (j, v) in m_row.iter().enumerate() {
                 mm[(k, j)] -= v;
@@ -83,145 +124,266 @@ impl<'a> Compiler<'a> {
                 nn[(k, j)] = *v;
             }
         }
-        let lu = mm.clone().lu();
-        let network_determinant = if nl == 0 { 1.0 } else { lu.determinant() };
-        let solved = if nl == 0 {
-            DMatrix::zeros(0, nb)
-        } else {
-            match lu.solve(&nn) {
-                Some(y) if y.iter().all(|v| v.is_finite()) => y,
-                _ => {
-                    let names: Vec<&str> = linear.iter().map(|&i| comps[i].name()).collect();
-                    let first = names.first().copied().unwrap_or("board");
-                    let pos = self.at_component(first, 0);
-                    self.problem_at(pos, first, "the algebraic loop through summers and pots has no unique solution (loop gain exactly 1)".into(), "change a pot in the loop or break it with an integrator");
-                    return None;
-                }
-            }
-        };
-        let outputs: Vec<Row> = (0..comps.len())
-            .map(|i| match &behaviours[i] {
-                Behaviour::Integrator { .. } => Row(vec![(state_of[i], 1.0)]),
-                Behaviour::Constant(v) => Row(vec![(n, *v)]),
-                Behaviour::Nonlinear { .. } => Row(vec![(term_of[i], 1.0)]),
+        (mm, nn)
+    }
+
+    /// Every component's output as a row over the basis, the linear
+    /// elements' from the solved network `solved`.
+    fn outputs(&self, solved: &DMatrix<f64>) -> Vec<Row> {
+        let num = &self.num;
+        (0..self.behaviours.len())
+            .map(|i| match &self.behaviours[i] {
+                Behaviour::Integrator { .. } => Row(vec![(num.state_of[i], 1.0)]),
+                Behaviour::Constant(v) => Row(vec![(num.n, *v)]),
+                Behaviour::Nonlinear { .. } => Row(vec![(num.term_of[i], 1.0)]),
                 Behaviour::Linear { .. } => {
-                    let r: Vec<f64> = solved.row(lin_of[i]).iter().copied().collect();
+                    let r: Vec<f64> = solved.row(num.lin_of[i]).iter().copied().collect();
                     Row::from_dense(&r)
                 }
             })
-            .collect();
-        // Σ g · output(source) over the given jacks of component `i`.
-        let combine = |i: usize, terms: &[(usize, f64)]| -> Row {
-            let mut dense = vec![0.0; nb];
-            for &(j, g) in terms {
-                for &(b, c) in &outputs[src(i, j)].0 {
-                    dense[b] += g * c;
-                }
+            .collect()
+    }
+
+    /// `Σ g · output(source)` over the given jacks of component `i`.
+    fn combine(&self, outputs: &[Row], i: usize, terms: &[(usize, f64)]) -> Row {
+        let mut dense = vec![0.0; self.num.nb];
+        for &(j, g) in terms {
+            for &(b, c) in &outputs[self.src(i, j)].0 {
+                dense[b] += g * c;
             }
-            Row::from_dense(&dense)
-        };
-        let mut basis: Vec<Term> = (0..n).map(Term::State).collect();
+        }
+        Row::from_dense(&dense)
+    }
+
+    /// The basis: the states, the constant, then each nonlinear term over
+    /// the entries before it.
+    fn basis(&self, outputs: &[Row]) -> Vec<Term> {
+        let mut basis: Vec<Term> = (0..self.num.n).map(Term::State).collect();
         basis.push(Term::Const);
-        for &q in &order {
-            let Behaviour::Nonlinear { op, inputs } = &behaviours[q] else {
+        for &q in &self.num.order {
+            let Behaviour::Nonlinear { op, inputs } = &self.behaviours[q] else {
                 unreachable!("the order holds nonlinear elements only")
             };
             basis.push(Term::Nonlinear {
                 op: op.clone(),
-                inputs: inputs.iter().map(|terms| combine(q, terms)).collect(),
+                inputs: inputs
+                    .iter()
+                    .map(|terms| self.combine(outputs, q, terms))
+                    .collect(),
                 component: q,
             });
         }
-        let mut components = Vec::with_capacity(comps.len());
-        let mut derivatives = vec![Row::default(); n];
-        let mut ic = vec![0.0; n];
-        for (i, c) in comps.iter().enumerate() {
-            let kind = c.kind();
-            let link = kind.link(&self.machine(i, &pots, feeds));
-            let inputs: Vec<(usize, f64)> = match &behaviours[i] {
-                Behaviour::Integrator { gains, .. } => gains
-                    .iter()
-                    .enumerate()
-                    .map(|(j, g)| (src(i, j), *g))
-                    .collect(),
-                Behaviour::Linear { coefs, .. } => coefs
-                    .iter()
-                    .enumerate()
-                    .map(|(j, k)| (src(i, j), k.abs()))
-                    .collect(),
-                _ => (0..feeds[i].len()).map(|j| (src(i, j), 1.0)).collect(),
-            };
+        basis
+    }
+
+    /// Component `i`'s inputs: `(source, gain)` per jack (a linear
+    /// element's gains as magnitudes).
+    fn inputs(&self, i: usize) -> Vec<(usize, f64)> {
+        match &self.behaviours[i] {
+            Behaviour::Integrator { gains, .. } => gains
+                .iter()
+                .enumerate()
+                .map(|(j, g)| (self.src(i, j), *g))
+                .collect(),
+            Behaviour::Linear { coefs, .. } => coefs
+                .iter()
+                .enumerate()
+                .map(|(j, k)| (self.src(i, j), k.abs()))
+                .collect(),
+            _ => (0..self.feeds[i].len())
+                .map(|j| (self.src(i, j), 1.0))
+                .collect(),
+        }
+    }
+
+    /// Integrator `i`'s derivative: its rates times its inputs' outputs,
+    /// less its leak, plus its drift.
+    fn derivative(&self, outputs: &[Row], i: usize, rates: &[f64], leak: f64, drift: f64) -> Row {
+        let terms: Vec<(usize, f64)> = rates.iter().copied().enumerate().collect();
+        let row = self.combine(outputs, i, &terms);
+        if leak == 0.0 && drift == 0.0 {
+            return row;
+        }
+        let mut dense = vec![0.0; self.num.nb];
+        for &(b, c) in &row.0 {
+            dense[b] = c;
+        }
+        dense[self.num.state_of[i]] -= leak;
+        dense[self.num.n] += drift;
+        Row::from_dense(&dense)
+    }
+}
+
+/// The program's components with the integrators' derivatives and ICs.
+struct Parts {
+    components: Vec<Component>,
+    derivatives: Vec<Row>,
+    ic: Vec<f64>,
+}
+
+impl<'a> Compiler<'a> {
+    /// Builds the program and its set-up, or `None` if the linear network has no unique
+    /// solution.
+    pub(super) fn build(
+        &mut self,
+        feeds: &Feeds,
+        behaviours: &[Behaviour],
+        pots: BTreeMap<String, (f64, String)>,
+        parameters: Vec<ParamValue>,
+    ) -> Option<Compiled> {
+        let net = Network {
+            feeds,
+            behaviours,
+            num: Numbering::new(&self.file.components, feeds, behaviours),
+        };
+        let (solved, network_determinant) = self.solve(&net)?;
+        let outputs = net.outputs(&solved);
+        let basis = net.basis(&outputs);
+        let parts = self.parts(&net, &outputs, &pots);
+        let variables = self.variables();
+        let meters = self.meters(&parts.components, &variables);
+        let recorder = self.recorder();
+        let time = self.time_scale();
+        self.check_criteria(&meters);
+        let objective = self.check_objective(&meters);
+        let program = Program {
+            reference: self.file.machine.reference,
+            defaults: run_options(&self.file.machine),
+            time,
+            components: parts.components,
+            state_owner: net.num.state_owner,
+            ic: parts.ic,
+            derivatives: parts.derivatives,
+            basis,
+            variables,
+            meters,
+            recorder,
+            profile: self.profile.clone(),
+            network_determinant,
+        };
+        let setup = self.setup(pots, parameters, objective);
+        Some(Compiled { program, setup })
+    }
+
+    /// Solves the linear network: its solution (a row over the basis per
+    /// unknown) and determinant, or `None` with a problem if it has no
+    /// unique solution.
+    fn solve(&mut self, net: &Network) -> Option<(DMatrix<f64>, f64)> {
+        let (nl, nb) = (net.num.linear.len(), net.num.nb);
+        if nl == 0 {
+            return Some((DMatrix::zeros(0, nb), 1.0));
+        }
+        let (mm, nn) = net.system();
+        let lu = mm.lu();
+        let determinant = lu.determinant();
+        match lu.solve(&nn) {
+            Some(y) if y.iter().all(|v| v.is_finite()) => Some((y, determinant)),
+            _ => {
+                let comps = &self.file.components;
+                let names: Vec<&str> = net.num.linear.iter().map(|&i| comps[i].name()).collect();
+                let first = names.first().copied().unwrap_or("board");
+                let pos = self.at_component(first, 0);
+                self.problem_at(pos, first, "the algebraic loop through summers and pots has no unique solution (loop gain exactly 1)".into(), "change a pot in the loop or break it with an integrator");
+                None
+            }
+        }
+    }
+
+    /// Every component of the program, and each integrator's derivative
+    /// and initial condition (with a problem for an IC the machine cannot
+    /// set).
+    fn parts(
+        &mut self,
+        net: &Network,
+        outputs: &[Row],
+        pots: &BTreeMap<String, (f64, String)>,
+    ) -> Parts {
+        let num = &net.num;
+        let mut parts = Parts {
+            components: Vec::with_capacity(self.file.components.len()),
+            derivatives: vec![Row::default(); num.n],
+            ic: vec![0.0; num.n],
+        };
+        for i in 0..self.file.components.len() {
             if let Behaviour::Integrator {
                 rates,
-                ic: ic_spec,
+                ic,
                 leak,
                 drift,
                 ..
-            } = &behaviours[i]
+            } = &net.behaviours[i]
             {
-                let s = state_of[i];
-                let terms: Vec<(usize, f64)> = rates.iter().copied().enumerate().collect();
-                derivatives[s] = combine(i, &terms);
-                if *leak != 0.0 || *drift != 0.0 {
-                    let mut dense = vec![0.0; nb];
-                    for &(b, c) in &derivatives[s].0 {
-                        dense[b] = c;
-                    }
-                    dense[s] -= leak;
-                    dense[n] += drift;
-                    derivatives[s] = Row::from_dense(&dense);
-                }
-                ic[s] = match *ic_spec {
-                    InitialCondition::Volts(v) => v,
-                    InitialCondition::Jack(j) => {
-                        let row = &outputs[src(i, j)];
-                        if row.0.iter().any(|&(b, _)| b != n) {
-                            let pos = self.at_component(c.name(), 0);
-                            self.problem_at(
-                                pos,
-                                c.name(),
-                                "the IC jack must be fed from the reference through pots".into(),
-                                "patch the IC from a reference supply via a pot",
-                            );
-                        }
-                        -row.coef(n)
-                    }
-                };
-                if !ic[s].is_finite() || ic[s].abs() > reference {
-                    let pos = self.at_component(c.name(), 0);
-                    self.problem_at(
-                        pos,
-                        c.name(),
-                        format!(
-                            "initial condition {} V is beyond the ±{reference} V reference",
-                            ic[s]
-                        ),
-                        "rescale the variable so its IC fits the machine",
-                    );
-                }
+                let s = num.state_of[i];
+                parts.derivatives[s] = net.derivative(outputs, i, rates, *leak, *drift);
+                parts.ic[s] = self.initial_condition(net, outputs, i, ic);
             }
-            components.push(Component {
+            let c = &self.file.components[i];
+            let kind = c.kind();
+            parts.components.push(Component {
                 name: c.name().to_string(),
                 kind: kind.label(),
-                state: (state_of[i] != usize::MAX).then_some(state_of[i]),
-                term: (term_of[i] != usize::MAX).then_some(term_of[i]),
+                state: (num.state_of[i] != usize::MAX).then_some(num.state_of[i]),
+                term: (num.term_of[i] != usize::MAX).then_some(num.term_of[i]),
                 amplifier: kind.is_amplifier(),
                 output: outputs[i].clone(),
-                inputs,
-                feeds: (0..feeds[i].len()).map(|j| src(i, j)).collect(),
+                inputs: net.inputs(i),
+                feeds: (0..net.feeds[i].len()).map(|j| net.src(i, j)).collect(),
                 scaling: kind.scaling(),
-                link,
+                link: kind.link(&self.machine(i, pots, net.feeds)),
             });
         }
-        let variables = self.variables();
-        let meters = self.meters(&components, &variables);
-        let recorder = self.recorder();
-        let m = &self.file.machine;
+        parts
+    }
+
+    /// Integrator `i`'s initial condition, volts: as set, or from its IC
+    /// jack (which must be fed from the reference through pots); a problem
+    /// if it is beyond the reference.
+    fn initial_condition(
+        &mut self,
+        net: &Network,
+        outputs: &[Row],
+        i: usize,
+        spec: &InitialCondition,
+    ) -> f64 {
+        let name = self.file.components[i].name();
+        let reference = self.file.machine.reference;
+        let n = net.num.n;
+        let ic = match *spec {
+            InitialCondition::Volts(v) => v,
+            InitialCondition::Jack(j) => {
+                let row = &outputs[net.src(i, j)];
+                if row.0.iter().any(|&(b, _)| b != n) {
+                    let pos = self.at_component(name, 0);
+                    self.problem_at(
+                        pos,
+                        name,
+                        "the IC jack must be fed from the reference through pots".into(),
+                        "patch the IC from a reference supply via a pot",
+                    );
+                }
+                -row.coef(n)
+            }
+        };
+        if !ic.is_finite() || ic.abs() > reference {
+            let pos = self.at_component(name, 0);
+            self.problem_at(
+                pos,
+                name,
+                format!("initial condition {ic} V is beyond the ±{reference} V reference"),
+                "rescale the variable so its IC fits the machine",
+            );
+        }
+        ic
+    }
+
+    /// The time scale in force (the sheet's, else the board's, else the
+    /// default), with a problem where it is declared if it is not usable.
+    fn time_scale(&mut self) -> TimeScale {
         let declared = self
             .sheet
             .and_then(|s| s.sheet.time.as_ref())
             .or(self.file.time.as_ref());
-        let t = &declared.cloned().unwrap_or_default();
+        let t = declared.cloned().unwrap_or_default();
         if !(t.problem_per_macsec > 0.0
             && t.real_seconds_per_macsec > 0.0
             && usable_scale(t.problem_per_macsec)
@@ -252,30 +414,12 @@ impl<'a> Compiler<'a> {
                 }
             }
         }
-        self.check_criteria(&meters);
-        let objective = self.check_objective(&meters);
-        let program = Program {
-            reference,
-            defaults: run_options(m),
-            time: TimeScale {
-                problem_per_macsec: t.problem_per_macsec,
-                problem_unit: t.problem_unit.clone(),
-                real_seconds_per_macsec: t.real_seconds_per_macsec,
-                declared: declared.is_some(),
-            },
-            components,
-            state_owner,
-            ic,
-            derivatives,
-            basis,
-            variables,
-            meters,
-            recorder,
-            profile: self.profile.clone(),
-            network_determinant,
-        };
-        let setup = self.setup(pots, parameters, objective);
-        Some(Compiled { program, setup })
+        TimeScale {
+            problem_per_macsec: t.problem_per_macsec,
+            problem_unit: t.problem_unit.clone(),
+            real_seconds_per_macsec: t.real_seconds_per_macsec,
+            declared: declared.is_some(),
+        }
     }
 
     /// The set-up beside the program: titles, the pots and parameters in

@@ -214,6 +214,19 @@ impl<'a> Compiler<'a> {
         } else {
             names.join(", ")
         };
+        self.check_sets(settings, &names, &list);
+        self.check_driven_pots(settings);
+        self.check_sheet_parameters(settings, &names, &list);
+        for p in parameter_table(self.file, settings) {
+            self.check_parameter_pots(&p);
+            let found = self.value_problems(settings, &p);
+            self.problems.0.extend(found);
+        }
+    }
+
+    /// Every `--set` names a parameter of the board (`names`, listed in
+    /// `list`).
+    fn check_sets(&mut self, settings: &Settings, names: &[&str], list: &str) {
         for (n, _) in &settings.sets {
             if !names.iter().any(|p| p.eq_ignore_ascii_case(n)) {
                 let hint = match did_you_mean(n, names.iter().copied()) {
@@ -227,8 +240,11 @@ impl<'a> Compiler<'a> {
                 );
             }
         }
-        // A `--pot` on a pot that a parameter drives would leave the
-        // parameter's value saying one thing and the pot another.
+    }
+
+    /// No `--pot` on a pot that a parameter drives: it would leave the
+    /// parameter's value saying one thing and the pot another.
+    fn check_driven_pots(&mut self, settings: &Settings) {
         for p in parameter_table(self.file, settings) {
             for (pot, _) in p.pot_settings() {
                 if let Some((given, v)) = settings
@@ -257,88 +273,109 @@ impl<'a> Compiler<'a> {
                 }
             }
         }
-        if let Some(s) = settings.sheet {
-            for n in s.sheet.parameters.keys() {
-                if !names.contains(&n.as_str()) {
-                    let (src, (l, c)) = locate_in(&[&s.source], "parameters", n, 0);
-                    self.problems.push(
-                        Problem::new(format!("`{n}` is not a parameter of this board"))
-                            .at(src, l, c)
-                            .component(n)
-                            .with_hint(format!("the parameters are: {list}")),
-                    );
-                }
+    }
+
+    /// Every parameter the sheet sets is one of the board's (`names`,
+    /// listed in `list`).
+    fn check_sheet_parameters(&mut self, settings: &Settings, names: &[&str], list: &str) {
+        let Some(s) = settings.sheet else {
+            return;
+        };
+        for n in s.sheet.parameters.keys() {
+            if !names.contains(&n.as_str()) {
+                let (src, (l, c)) = locate_in(&[&s.source], "parameters", n, 0);
+                self.problems.push(
+                    Problem::new(format!("`{n}` is not a parameter of this board"))
+                        .at(src, l, c)
+                        .component(n)
+                        .with_hint(format!("the parameters are: {list}")),
+                );
             }
         }
-        for p in parameter_table(self.file, settings) {
-            for pot in std::iter::once(&p.pot).chain(p.negative_pot.as_ref()) {
-                if !self.is_pot(pot) {
-                    let loc = self.locate("parameters", &p.name, 0);
-                    self.problem_at(
-                        loc,
-                        &p.name,
-                        format!(
-                            "parameter {} sets `{pot}`, which is not a pot on this board",
-                            p.name
-                        ),
-                        "name a pot in `pot` / `negative_pot`",
-                    );
-                }
+    }
+
+    /// The pots parameter `p` sets are pots of the board.
+    fn check_parameter_pots(&mut self, p: &ParamValue) {
+        for pot in std::iter::once(&p.pot).chain(p.negative_pot.as_ref()) {
+            if !self.is_pot(pot) {
+                let loc = self.locate("parameters", &p.name, 0);
+                self.problem_at(
+                    loc,
+                    &p.name,
+                    format!(
+                        "parameter {} sets `{pot}`, which is not a pot on this board",
+                        p.name
+                    ),
+                    "name a pot in `pot` / `negative_pot`",
+                );
             }
-            let value = format!("{} = {} {}", p.name, number(p.value), p.unit);
-            // Where the value was written: the sheet, the board, or the
-            // command line (`--set`, no place); the scaling likewise.
-            let in_sheet = settings
-                .sheet
-                .filter(|s| s.sheet.parameters.contains_key(&p.name));
-            let place = |origin: &Origin| -> Option<Loc> {
-                match (origin, in_sheet) {
-                    (Origin::Set, _) => None,
-                    (_, Some(s)) => Some(locate_in(&[&s.source], "parameters", &p.name, 0)),
-                    (_, None) => Some(self.resolve(&self.locate("parameters", &p.name, 0))),
-                }
-            };
-            let placed = |q: Problem, at: Option<Loc>| match at {
-                Some((src, (l, c))) => q.at(src, l, c),
-                None => q,
-            };
-            let mut found = Vec::new();
-            if !(p.pot_per_unit.is_finite() && p.pot_per_unit > 0.0) {
-                let q = Problem::new(format!(
+        }
+    }
+
+    /// The problems of parameter `p`'s value and scaling, each placed where
+    /// it was written: the sheet, the board, or the command line (`--set`,
+    /// no place).
+    fn value_problems(&self, settings: &Settings, p: &ParamValue) -> Vec<Problem> {
+        let value = format!("{} = {} {}", p.name, number(p.value), p.unit);
+        let in_sheet = settings
+            .sheet
+            .filter(|s| s.sheet.parameters.contains_key(&p.name));
+        let place = |origin: &Origin| -> Option<Loc> {
+            match (origin, in_sheet) {
+                (Origin::Set, _) => None,
+                (_, Some(s)) => Some(locate_in(&[&s.source], "parameters", &p.name, 0)),
+                (_, None) => Some(self.resolve(&self.locate("parameters", &p.name, 0))),
+            }
+        };
+        let placed = |q: Problem, origin: &Origin| match place(origin) {
+            Some((src, (l, c))) => q.at(src, l, c),
+            None => q,
+        };
+        let problem = |message: String, hint: String| {
+            Problem::new(message).component(&p.name).with_hint(hint)
+        };
+        if !(p.pot_per_unit.is_finite() && p.pot_per_unit > 0.0) {
+            let q = problem(
+                format!(
                     "{}: pot_per_unit = {} is not usable",
                     p.name,
                     number(p.pot_per_unit)
-                ))
-                .component(&p.name)
-                .with_hint("give the pot setting per unit as a positive, finite number");
-                found.push(placed(q, place(&Origin::Sheet)));
-            } else if !p.value.is_finite() || (p.law == Law::Reciprocal && p.value <= 0.0) {
-                let q = Problem::new(format!("{value} is not a usable value"))
-                    .component(&p.name)
-                    .with_hint("give a positive, finite value");
-                found.push(placed(q, place(&p.origin)));
-            } else if p.value < 0.0 && p.law == Law::Proportional && p.negative_pot.is_none() {
-                let q = Problem::new(format!("{value} is negative, and this patch has no inverted feed for {}", p.name))
-                        .component(&p.name)
-                        .with_hint(format!(
-                            "patch a second pot from the inverted signal and name it as `negative_pot` of {}",
-                            p.name
-                        ));
-                found.push(placed(q, place(&p.origin)));
-            } else {
-                for (pot, k) in p.pot_settings() {
-                    if k > 1.0 || k.is_nan() {
-                        let q = Problem::new(format!(
-                            "{value} needs pot {pot} at {k:.4}, above 1.0000"
-                        ))
-                        .component(&p.name)
-                        .with_hint(self.repatch_hint(&pot, k));
-                        found.push(placed(q, place(&p.origin)));
-                    }
-                }
-            }
-            self.problems.0.extend(found);
+                ),
+                "give the pot setting per unit as a positive, finite number".into(),
+            );
+            return vec![placed(q, &Origin::Sheet)];
         }
+        if !p.value.is_finite() || (p.law == Law::Reciprocal && p.value <= 0.0) {
+            let q = problem(
+                format!("{value} is not a usable value"),
+                "give a positive, finite value".into(),
+            );
+            return vec![placed(q, &p.origin)];
+        }
+        if p.value < 0.0 && p.law == Law::Proportional && p.negative_pot.is_none() {
+            let q = problem(
+                format!(
+                    "{value} is negative, and this patch has no inverted feed for {}",
+                    p.name
+                ),
+                format!(
+                    "patch a second pot from the inverted signal and name it as `negative_pot` of {}",
+                    p.name
+                ),
+            );
+            return vec![placed(q, &p.origin)];
+        }
+        p.pot_settings()
+            .into_iter()
+            .filter(|&(_, k)| k > 1.0 || k.is_nan())
+            .map(|(pot, k)| {
+                let q = problem(
+                    format!("{value} needs pot {pot} at {k:.4}, above 1.0000"),
+                    self.repatch_hint(&pot, k),
+                );
+                placed(q, &p.origin)
+            })
+            .collect()
     }
 
     /// What repatch would let pot `pot` serve a setting of `k` > 1: the

@@ -5,6 +5,7 @@
 use std::collections::{BTreeMap, HashMap};
 
 use super::Compiler;
+use super::places::Place;
 use crate::machine::components::{Behaviour, ComponentSpec, Machine};
 
 /// Where each component's input jacks are fed from.
@@ -32,36 +33,7 @@ impl<'a> Compiler<'a> {
                     "wires run from a component's name to a jack `NAME.inK`",
                 );
             }
-            let Some((comp, jack)) = to.split_once('.') else {
-                self.problem_at(
-                    pos,
-                    to,
-                    format!("`{to}` is not an input jack"),
-                    "name jacks as `NAME.in1`, `NAME.in` or `NAME.ic`",
-                );
-                continue;
-            };
-            let Some(&ci) = self.index.get(comp) else {
-                self.problem_at(
-                    pos,
-                    to,
-                    format!("wire to unknown component `{comp}`"),
-                    "check the spelling against the components list",
-                );
-                continue;
-            };
-            let Some(ji) = jacks[ci].iter().position(|j| j == jack) else {
-                let list = if jacks[ci].is_empty() {
-                    "none".to_string()
-                } else {
-                    jacks[ci].join(", ")
-                };
-                self.problem_at(
-                    pos,
-                    to,
-                    format!("{} `{comp}` has no jack `{jack}`", comps[ci].label()),
-                    &format!("its jacks are: {list}"),
-                );
+            let Some((ci, ji)) = self.jack(to, pos.clone(), &jacks) else {
                 continue;
             };
             if let Some(s) = src_idx {
@@ -78,7 +50,53 @@ impl<'a> Compiler<'a> {
                 }
             }
         }
-        for (ci, c) in comps.iter().enumerate() {
+        self.report_open_jacks(&jacks, &feeds);
+        feeds
+    }
+
+    /// The `(component, jack)` a wire's `to` names, or `None` with a
+    /// problem at `pos` if it names no jack of a component on the board.
+    fn jack(&mut self, to: &str, pos: Place, jacks: &[Vec<String>]) -> Option<(usize, usize)> {
+        let Some((comp, jack)) = to.split_once('.') else {
+            self.problem_at(
+                pos,
+                to,
+                format!("`{to}` is not an input jack"),
+                "name jacks as `NAME.in1`, `NAME.in` or `NAME.ic`",
+            );
+            return None;
+        };
+        let Some(&ci) = self.index.get(comp) else {
+            self.problem_at(
+                pos,
+                to,
+                format!("wire to unknown component `{comp}`"),
+                "check the spelling against the components list",
+            );
+            return None;
+        };
+        let Some(ji) = jacks[ci].iter().position(|j| j == jack) else {
+            let list = if jacks[ci].is_empty() {
+                "none".to_string()
+            } else {
+                jacks[ci].join(", ")
+            };
+            let label = self.file.components[ci].label();
+            self.problem_at(
+                pos,
+                to,
+                format!("{label} `{comp}` has no jack `{jack}`"),
+                &format!("its jacks are: {list}"),
+            );
+            return None;
+        };
+        Some((ci, ji))
+    }
+
+    /// A problem for every jack no wire feeds (unless one was already
+    /// reported for it).
+    fn report_open_jacks(&mut self, jacks: &[Vec<String>], feeds: &Feeds) {
+        for (ci, c) in self.file.components.iter().enumerate() {
             for (ji, jack) in jacks[ci].iter().enumerate() {
                 if feeds[ci][ji].is_none() && !self.jack_already_reported(c.name(), jack) {
                     let pos = self.at_component(c.name(), 0);
@@ -93,7 +111,6 @@ impl<'a> Compiler<'a> {
                 }
             }
         }
-        feeds
     }
 
     fn jack_already_reported(&self, comp: &str, jack: &str) -> bool {

@@ -40,9 +40,9 @@ pub struct Folded {
     /// Number of distinct factor rows.
     factors: usize,
     /// `(passive position, factor a, factor b, h/6 · weight · scale)`.
-    terms: Vec<(usize, usize, usize, f64)>,
+    terms: Vec<ProductTerm>,
     /// `(basis index, factor a, factor b, scale)` of each product term.
-    products: Vec<(usize, usize, usize, f64)>,
+    products: Vec<ProductTerm>,
     /// `(passive position, row of out)` of non-zero linear increments.
     linear: Vec<(usize, usize)>,
     /// Augmented active state.
@@ -76,6 +76,10 @@ pub enum Source {
     Constant(f64),
 }
 
+/// A product of two factor rows: `(basis index or passive position,
+/// factor a, factor b, coefficient)`.
+type ProductTerm = (usize, usize, usize, f64);
+
 impl Folded {
     /// Builds the folded stepper for step `h`, or `None` if the board's
     /// dynamics are not linear with product terms feeding only meters.
@@ -83,48 +87,20 @@ impl Folded {
         let n = p.n_states();
         let passive = p.passive_states();
         let active: Vec<usize> = (0..n).filter(|j| !passive.contains(j)).collect();
-        let linear_row = |r: &Row| r.reads_only_below(n + 1);
-        if active.iter().any(|&j| !linear_row(&p.derivatives[j])) {
+        if active
+            .iter()
+            .any(|&j| !p.derivatives[j].reads_only_below(n + 1))
+        {
             return None;
         }
-        // Every nonlinear term must be a product of linear rows.
-        let mut factor_rows: Vec<&Row> = Vec::new();
-        let mut products = Vec::new();
-        for (b, op, inputs) in p.nonlinear() {
-            let prod = op.product()?;
-            if op.depends_on_time() || !inputs.iter().all(linear_row) {
-                return None;
-            }
-            let fa = factor_index(&mut factor_rows, &inputs[prod.a]);
-            let fb = factor_index(&mut factor_rows, &inputs[prod.b]);
-            products.push((b, fa, fb, prod.scale));
-        }
-        let na = active.len() + 1;
-        let to_aug = |row: &Row| -> RowDVector<f64> {
-            let mut v = RowDVector::zeros(na);
-            for &(b, c) in &row.0 {
-                if b == n {
-                    v[na - 1] += c;
-                } else if let Some(i) = active.iter().position(|&j| j == b) {
-                    v[i] += c;
-                }
-            }
-            v
-        };
+        let (factor_rows, products) = product_terms(p)?;
+        let aug = Augmented { active: &active, n };
+        let na = aug.len();
         let mut a = DMatrix::<f64>::zeros(na, na);
         for (r, &j) in active.iter().enumerate() {
-            a.set_row(r, &to_aug(&p.derivatives[j]));
+            a.set_row(r, &aug.row(&p.derivatives[j]));
         }
-        let id = DMatrix::<f64>::identity(na, na);
-        let ha = &a * h;
-        let ha2 = &ha * &ha;
-        let ha3 = &ha2 * &ha;
-        let ha4 = &ha3 * &ha;
-        let phi = &id + &ha + &ha2 / 2.0 + &ha3 / 6.0 + &ha4 / 24.0;
-        let s2 = &id + &a * (h / 2.0);
-        let s3 = &id + &a * (h / 2.0) * &s2;
-        let s4 = &id + &a * h * &s3;
-        let stages = [id.clone(), s2, s3, s4];
+        let (phi, stages) = rk4_maps(&a, h);
         // Row blocks: Φ without the constant's row; what the overload check
         // reads (each factor row now, each summer's output); the factor rows
         // at stages 2–4; the non-zero passive increments.
@@ -132,49 +108,18 @@ impl Folded {
         for r in 0..na - 1 {
             matrix.extend(phi.row(r).iter());
         }
-        let factor_aug: Vec<RowDVector<f64>> = factor_rows.iter().map(|r| to_aug(r)).collect();
+        let factor_aug: Vec<RowDVector<f64>> = factor_rows.iter().map(|r| aug.row(r)).collect();
         for l in &factor_aug {
             matrix.extend(l.iter());
         }
-        let mut quick = true;
-        let mut summer_rows = Vec::new();
-        for (ci, c) in p.components.iter().enumerate() {
-            if c.amplifier && c.state.is_none() && c.term.is_none() {
-                quick &= c
-                    .output
-                    .0
-                    .iter()
-                    .all(|&(b, _)| b == n || active.contains(&b));
-                summer_rows.push((ci, matrix.len() / na));
-                matrix.extend(to_aug(&c.output).iter());
-            }
-        }
+        let (quick, summer_rows) = summer_rows(p, &aug, &mut matrix);
         let checked_end = matrix.len() / na;
         for l in &factor_aug {
             for s in &stages[1..] {
                 matrix.extend((l * s).iter());
             }
         }
-        let mut terms = Vec::new();
-        let mut linear = Vec::new();
-        for (k, &j) in passive.iter().enumerate() {
-            let row = &p.derivatives[j];
-            let c = to_aug(row);
-            if c.iter().any(|v| *v != 0.0) {
-                let mut acc = RowDVector::<f64>::zeros(na);
-                for (s, w) in stages.iter().zip(RK4_WEIGHTS) {
-                    acc += &c * s * (w * h / 6.0);
-                }
-                linear.push((k, matrix.len() / na));
-                matrix.extend(acc.iter());
-            }
-            for &(b, w) in &row.0 {
-                if b > n {
-                    let &(_, fa, fb, scale) = products.iter().find(|t| t.0 == b)?;
-                    terms.push((k, fa, fb, w * h / 6.0 * scale));
-                }
-            }
-        }
+        let (linear, terms) = passive_rows(p, &passive, &aug, &stages, &products, h, &mut matrix)?;
         let rows = (matrix.len() / na).div_ceil(4) * 4;
         let matrix = blocked(&matrix, na);
         Some(Self {
@@ -202,6 +147,131 @@ impl Folded {
     fn factor(&self, k: usize) -> f64 {
         self.out[self.z.len() - 1 + k]
     }
+}
+
+/// Rows over the basis read as rows over the augmented active state
+/// `[active states…, 1]` (what they read of other entries dropped).
+struct Augmented<'a> {
+    active: &'a [usize],
+    /// The constant's basis index.
+    n: usize,
+}
+
+impl Augmented<'_> {
+    /// The augmented state's length.
+    fn len(&self) -> usize {
+        self.active.len() + 1
+    }
+
+    fn row(&self, row: &Row) -> RowDVector<f64> {
+        let na = self.len();
+        let mut v = RowDVector::zeros(na);
+        for &(b, c) in &row.0 {
+            if b == self.n {
+                v[na - 1] += c;
+            } else if let Some(i) = self.active.iter().position(|&j| j == b) {
+                v[i] += c;
+            }
+        }
+        v
+    }
+}
+
+/// Every nonlinear term as a product of two linear rows: the distinct
+/// factor rows and each term's factors; `None` if a term is not such a
+/// product, or depends on time.
+fn product_terms(p: &Program) -> Option<(Vec<&Row>, Vec<ProductTerm>)> {
+    let linear_row = |r: &Row| r.reads_only_below(p.n_states() + 1);
+    let mut factor_rows: Vec<&Row> = Vec::new();
+    let mut products = Vec::new();
+    for (b, op, inputs) in p.nonlinear() {
+        let prod = op.product()?;
+        if op.depends_on_time() || !inputs.iter().all(linear_row) {
+            return None;
+        }
+        let fa = factor_index(&mut factor_rows, &inputs[prod.a]);
+        let fb = factor_index(&mut factor_rows, &inputs[prod.b]);
+        products.push((b, fa, fb, prod.scale));
+    }
+    Some((factor_rows, products))
+}
+
+/// RK4's step matrix for `ż = A z`, `Φ = I + hA + (hA)²/2 + (hA)³/6 +
+/// (hA)⁴/24`, and its four stage maps `zᵢ = Sᵢ z`.
+fn rk4_maps(a: &DMatrix<f64>, h: f64) -> (DMatrix<f64>, [DMatrix<f64>; 4]) {
+    let na = a.nrows();
+    let id = DMatrix::<f64>::identity(na, na);
+    let ha = a * h;
+    let ha2 = &ha * &ha;
+    let ha3 = &ha2 * &ha;
+    let ha4 = &ha3 * &ha;
+    let phi = &id + &ha + &ha2 / 2.0 + &ha3 / 6.0 + &ha4 / 24.0;
+    let s2 = &id + a * (h / 2.0);
+    let s3 = &id + a * (h / 2.0) * &s2;
+    let s4 = &id + a * h * &s3;
+    (phi, [id, s2, s3, s4])
+}
+
+/// Appends each summer's and inverter's output row to `matrix`; returns
+/// whether they all read only the augmented state (so the quick range
+/// check covers every amplifier) and `(component, row)` of each.
+fn summer_rows(p: &Program, aug: &Augmented, matrix: &mut Vec<f64>) -> (bool, Vec<(usize, usize)>) {
+    let na = aug.len();
+    let mut quick = true;
+    let mut rows = Vec::new();
+    for (ci, c) in p.components.iter().enumerate() {
+        if c.amplifier && c.state.is_none() && c.term.is_none() {
+            quick &= c
+                .output
+                .0
+                .iter()
+                .all(|&(b, _)| b == aug.n || aug.active.contains(&b));
+            rows.push((ci, matrix.len() / na));
+            matrix.extend(aug.row(&c.output).iter());
+        }
+    }
+    (quick, rows)
+}
+
+/// `(passive position, row)` of each non-zero linear increment, and the
+/// products each passive state integrates.
+type PassiveRows = (Vec<(usize, usize)>, Vec<ProductTerm>);
+
+/// Appends each passive state's non-zero linear increment over a step to
+/// `matrix`; returns `(passive position, row)` of those and `(passive
+/// position, factor a, factor b, h/6 · weight · scale)` of each product
+/// it integrates (`None` if it reads a term that is not a product).
+fn passive_rows(
+    p: &Program,
+    passive: &[usize],
+    aug: &Augmented,
+    stages: &[DMatrix<f64>; 4],
+    products: &[ProductTerm],
+    h: f64,
+    matrix: &mut Vec<f64>,
+) -> Option<PassiveRows> {
+    let (na, n) = (aug.len(), aug.n);
+    let mut terms = Vec::new();
+    let mut linear = Vec::new();
+    for (k, &j) in passive.iter().enumerate() {
+        let row = &p.derivatives[j];
+        let c = aug.row(row);
+        if c.iter().any(|v| *v != 0.0) {
+            let mut acc = RowDVector::<f64>::zeros(na);
+            for (s, w) in stages.iter().zip(RK4_WEIGHTS) {
+                acc += &c * s * (w * h / 6.0);
+            }
+            linear.push((k, matrix.len() / na));
+            matrix.extend(acc.iter());
+        }
+        for &(b, w) in &row.0 {
+            if b > n {
+                let &(_, fa, fb, scale) = products.iter().find(|t| t.0 == b)?;
+                terms.push((k, fa, fb, w * h / 6.0 * scale));
+            }
+        }
+    }
+    Some((linear, terms))
 }
 
 /// The index of `row` among the distinct factor rows, adding it if new.

@@ -219,7 +219,7 @@ impl State {
         let window_end = obs.settle.due == 0;
         self.time = self.steps_done * pb.h;
         let quick = s.begin(p.reference, self.time);
-        let fast_record = record && quick && obs.recorder.from_stepper();
+        let fast_record = record && quick && obs.recorder.held_by_stepper();
         if fast_record {
             obs.recorder.sample_stepper(self.time, s);
         }
@@ -228,11 +228,9 @@ impl State {
             s.store(&mut self.x);
             s.basis(p, &self.x, self.time, &mut self.basis);
         }
-        if !quick {
-            if let Err(stop) = obs.watch.check(&mut self.x, &self.basis, self.time) {
-                // The states were stored above and made finite by the watch.
-                return Some(self.stopped(stop));
-            }
+        if !quick && let Err(stop) = obs.watch.check(&mut self.x, &self.basis, self.time) {
+            // The states were stored above and made finite by the watch.
+            return Some(self.stopped(stop));
         }
         if record_slowly {
             obs.recorder.sample_basis(self.time, &self.basis);

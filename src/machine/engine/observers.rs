@@ -241,7 +241,7 @@ impl Recorder {
     }
 
     /// Whether the stepper holds every channel.
-    pub(super) fn from_stepper(&self) -> bool {
+    pub(super) fn held_by_stepper(&self) -> bool {
         self.sources.is_some()
     }
 
