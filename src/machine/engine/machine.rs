@@ -207,6 +207,7 @@ impl State {
     /// Shows the boundary `step` to the observers that are due, and to the
     /// watch if the stepper's quick check cannot clear it. Returns how the
     /// leg ends if one of them stops the run or `rule` holds it.
+    #[inline]
     fn observe<'r, S: Stepper>(
         &mut self,
         pb: &Problem,
@@ -251,6 +252,7 @@ impl State {
     }
 
     /// One step from the boundary just observed (after [`Stepper::begin`]).
+    #[inline]
     fn step_on<S: Stepper>(&mut self, pb: &Problem, obs: &mut Observers, s: &mut S) {
         s.advance(pb.program, self.time, pb.h);
         self.stats.steps += 1;

@@ -247,6 +247,7 @@ impl Recorder {
 
     /// A sample at `time` read straight from the stepper (after
     /// [`Stepper::begin`]).
+    #[inline]
     pub(super) fn sample_stepper<S: Stepper>(&mut self, time: f64, s: &S) {
         self.trace.times.push(time);
         let values = self.trace.values.iter_mut();
@@ -266,6 +267,7 @@ impl Recorder {
     /// After a sample: the next is due at the current rate; then, if the
     /// recorder is full, keeps every other sample and halves the rate from
     /// the one after (the next falls on the new grid).
+    #[inline]
     pub(super) fn sampled(&mut self) {
         self.due = self.every;
         if self.trace.times.len() < self.max_samples.max(2) {
