@@ -42,6 +42,7 @@ mod report_tables;
 mod robustness;
 mod scale;
 mod shaping;
+mod stepping;
 mod switching;
 mod turbulence;
 mod units;
