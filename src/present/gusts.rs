@@ -47,7 +47,7 @@ pub fn chart(s: &GustStudy) -> Chart {
     let shortest: Vec<String> = s
         .conditions
         .iter()
-        .map(|c| format!("{} {:.2} ft", c.name, c.shortest_ft))
+        .map(|c| format!("{} {} ft", c.name, figure(c.shortest_ft)))
         .collect();
     Chart {
         title: "Response to discrete ramp gusts (cf. RAE Fig. 8): peak per unit gust velocity"
@@ -71,12 +71,12 @@ pub fn table(s: &GustStudy) -> String {
         let u = &c.units;
         let _ = writeln!(
             out,
-            "{}: {:.2} ft/s, 1 airsec = {:.4} ft; peaks per ft/s of gust velocity; best {}; the 0-ft ramp is made as {:.2} ft; a negative reduction is a rise\n",
+            "{}: {} ft/s, 1 airsec = {} ft; peaks per ft/s of gust velocity; best {}; the 0-ft ramp is made as {} ft; a negative reduction is a rise\n",
             c.name,
-            c.speed,
-            c.ft_per_airsec,
+            figure(c.speed),
+            figure(c.ft_per_airsec),
             gains_label(&c.best.gains),
-            c.shortest_ft
+            figure(c.shortest_ft)
         );
         let _ = writeln!(
             out,
@@ -95,12 +95,12 @@ pub fn table(s: &GustStudy) -> String {
         {
             let _ = writeln!(
                 out,
-                "| {} | {:.2} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 z.length_ft,
-                z.ramp,
+                figure(z.ramp),
                 figure(z.per_gust[0]),
                 figure(b.per_gust[0]),
-                a[0].map_or("—".into(), |v| format!("{v:.1}")),
+                a[0].map_or("—".into(), figure),
                 figure(z.per_gust[1]),
                 figure(b.per_gust[1]),
                 figure(z.per_gust[2]),

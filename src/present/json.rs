@@ -751,9 +751,7 @@ pub fn check(
             let rel = |a: f64, b: f64| num(m.relative(a, b)).filter(|_| tested);
             MeterCheckView {
                 dryden: maybe(m.dryden),
-                duhamel_difference: if !tested
-                    || r.frequency_note.is_some()
-                    || m.duhamel.is_empty()
+                duhamel_difference: if !tested || r.frequency_note.is_some() || m.duhamel.is_empty()
                 {
                     None
                 } else {

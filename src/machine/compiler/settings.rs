@@ -3,6 +3,7 @@
 //! into one pot table, each setting with where it came from. Settings past
 //! 1.0000 are refused with the repatch that would serve.
 
+use crate::machine::number::{Quantity, show};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -370,7 +371,10 @@ impl<'a> Compiler<'a> {
             .filter(|&(_, k)| k > 1.0 || k.is_nan())
             .map(|(pot, k)| {
                 let q = problem(
-                    format!("{value} needs pot {pot} at {k:.4}, above 1.0000"),
+                    format!(
+                        "{value} needs pot {pot} at {}, above 1.0000",
+                        show(k, Quantity::Pot)
+                    ),
                     self.repatch_hint(&pot, k),
                 );
                 placed(q, &p.origin)
@@ -412,7 +416,8 @@ impl<'a> Compiler<'a> {
         };
         let setting = coefficient / 10f64.powi(summers + 1);
         let product = format!(
-            "pot {setting:.4}{} × 10 (input) = {}",
+            "pot {}{} × 10 (input) = {}",
+            show(setting, Quantity::Pot),
             " × 10 (summer)".repeat(summers as usize),
             number(coefficient)
         );
@@ -428,7 +433,8 @@ impl<'a> Compiler<'a> {
         };
         match (gain == 1.0, summers) {
             (true, 0) => format!(
-                "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input (the pot would then read {setting:.4})"
+                "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input (the pot would then read {})",
+                show(setting, Quantity::Pot)
             ),
             (true, _) => format!(
                 "{pot} feeds {jack} at gain 1: move its cord to a gain-10 input and put {summers_text}: {product}{sign}"

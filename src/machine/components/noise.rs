@@ -177,10 +177,10 @@ impl Kind for Noise {
         } else if self.rms > largest {
             out.push(Complaint::new(
                 format!(
-                    "noise generator `{}` has rms {} V, more than a quarter of the ±{reference} V reference: its output stage would clip the samples beyond {:.2}σ",
+                    "noise generator `{}` has rms {} V, more than a quarter of the ±{reference} V reference: its output stage would clip the samples beyond {}σ",
                     self.name,
                     self.rms,
-                    reference / self.rms
+                    crate::machine::number::show(reference / self.rms, crate::machine::number::Quantity::Tolerance)
                 ),
                 format!(
                     "set rms at most {largest} V and raise the level after it (a gain-10 input, or the variable's scale factor)"
