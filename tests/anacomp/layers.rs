@@ -426,3 +426,55 @@ fn the_source_reader_blanks_comments_and_strings_but_keeps_lines() {
         .collect();
     assert_eq!(paths, ["machine", "study", "present"]);
 }
+
+/// Where a fixed precision may be written: the one number formatter.
+const FORMATTER: &str = "src/machine/number.rs";
+
+/// A format spec with a fixed precision (`{v:.4}`, `{:.2}`, `{:+.1}`),
+/// but not `{v:.11e}` (rounding to 12 digits through text, not display).
+fn fixed_precision(spec: &str) -> bool {
+    let Some(rest) = spec.split_once(':').map(|(_, r)| r) else {
+        return false;
+    };
+    let rest = rest.trim_start_matches(['+', '-', '0']);
+    let Some(digits) = rest.strip_prefix('.') else {
+        return false;
+    };
+    let digits = digits.trim_end_matches('}');
+    !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit())
+}
+
+#[test]
+fn numbers_are_shown_only_through_the_one_formatter() {
+    let mut problems = Vec::new();
+    for s in sources(Path::new("src")) {
+        if s.path == FORMATTER {
+            continue;
+        }
+        let text = code(&s.text, true);
+        for (at, _) in text.match_indices('{') {
+            let Some(len) = text[at..].find('}') else {
+                continue;
+            };
+            let spec = &text[at..=at + len];
+            if spec.len() < 24 && !spec.contains(' ') && fixed_precision(spec) {
+                problems.push(format!(
+                    "{}:{}: `{spec}` fixes a precision: show the number with present::show and its Quantity ({FORMATTER})",
+                    s.path,
+                    line_of(&text, at)
+                ));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "\n{}\n", problems.join("\n"));
+}
+
+#[test]
+fn the_precision_check_tells_fixed_precisions_apart() {
+    for spec in ["{v:.4}", "{:.2}", "{:+.1}", "{at:.3}"] {
+        assert!(fixed_precision(spec), "{spec}");
+    }
+    for spec in ["{v:.11e}", "{v}", "{:>12}", "{:<10}", "{name}", "{:?}"] {
+        assert!(!fixed_precision(spec), "{spec}");
+    }
+}
