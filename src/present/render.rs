@@ -321,13 +321,31 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> DrawResult {
     let root = Typeset(BitMapBackend::with_buffer(buf, size)).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(TITLE_HEIGHT);
+    draw_heading(&top, chart)?;
+    let empty = Panel::default();
+    let mut drawn: Vec<&Panel> = chart.panels.iter().take(MAX_PANELS).collect();
+    if drawn.is_empty() {
+        drawn.push(&empty);
+    }
+    let areas = body.split_evenly((drawn.len(), 1));
+    let x = x_range(&drawn, chart.log_x);
+    let x_label = clip(&chart.x_label);
+    for (k, (area, panel)) in areas.iter().zip(&drawn).enumerate() {
+        let last = k + 1 == drawn.len();
+        draw_panel_area(&root, area, panel, (x, &x_label, chart.log_x), last)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Draws a chart's title, its subtitle (saying how many panels were left
+/// out) and its banner, if any.
+fn draw_heading(top: &Root, chart: &Chart) -> DrawResult {
     top.draw(&Text::new(
         clip(&chart.title),
         (20, 8),
         ("sans-serif", 26).into_font().style(FontStyle::Bold),
     ))?;
-    let empty = Panel::default();
-    let mut drawn: Vec<&Panel> = chart.panels.iter().take(MAX_PANELS).collect();
     let subtitle = if chart.panels.len() > MAX_PANELS {
         format!(
             "{} (first {MAX_PANELS} of {} panels drawn)",
@@ -337,9 +355,6 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> DrawResult {
     } else {
         clip(&chart.subtitle)
     };
-    if drawn.is_empty() {
-        drawn.push(&empty);
-    }
     top.draw(&Text::new(
         subtitle,
         (20, 42),
@@ -364,52 +379,56 @@ fn draw(chart: &Chart, buf: &mut [u8], size: (u32, u32)) -> DrawResult {
                 .color(&fg),
         ))?;
     }
-    let areas = body.split_evenly((drawn.len(), 1));
-    let (x0, x1) = x_range(&drawn, chart.log_x);
-    let x_label = clip(&chart.x_label);
-    for (k, (area, panel)) in areas.iter().zip(&drawn).enumerate() {
-        let (plot_area, legend_area) = area.split_horizontally(WIDTH - LEGEND_WIDTH);
-        let y_axis = y_axis(panel);
-        let (y0, y1) = y_axis.unwrap_or(if panel.log_y { (1.0, 10.0) } else { (0.0, 1.0) });
-        let last = k + 1 == drawn.len();
-        let mut builder = ChartBuilder::on(&plot_area);
-        builder
-            .margin_left(10)
-            .margin_right(10)
-            .margin_top(10)
-            .margin_bottom(if last { 5 } else { 10 })
-            .x_label_area_size(50)
-            .y_label_area_size(Y_LABEL_AREA);
-        let view = View {
-            x: (x0, x1),
-            y: (y0, y1),
-            x_label: &x_label,
-            empty: y_axis.is_none(),
-            log_x: chart.log_x,
-        };
-        let entries = match (chart.log_x, panel.log_y) {
-            (false, false) => {
-                let mut cc = builder.build_cartesian_2d(x0..x1, y0..y1)?;
-                draw_panel(&root, &mut cc, panel, &view)?
-            }
-            (true, false) => {
-                let mut cc = builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
-                draw_panel(&root, &mut cc, panel, &view)?
-            }
-            (false, true) => {
-                let mut cc = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
-                draw_panel(&root, &mut cc, panel, &view)?
-            }
-            (true, true) => {
-                let mut cc =
-                    builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
-                draw_panel(&root, &mut cc, panel, &view)?
-            }
-        };
-        draw_legend(&root, &legend_area, &entries)?;
-    }
-    root.present()?;
     Ok(())
+}
+
+/// Draws one panel and its legend in `area` on the shared x axis (its range,
+/// label and whether it is logarithmic); `last` is the bottom panel.
+fn draw_panel_area(
+    root: &Root,
+    area: &Root,
+    panel: &Panel,
+    (x, x_label, log_x): ((f64, f64), &str, bool),
+    last: bool,
+) -> DrawResult {
+    let (plot_area, legend_area) = area.split_horizontally(WIDTH - LEGEND_WIDTH);
+    let y_axis = y_axis(panel);
+    let (y0, y1) = y_axis.unwrap_or(if panel.log_y { (1.0, 10.0) } else { (0.0, 1.0) });
+    let mut builder = ChartBuilder::on(&plot_area);
+    builder
+        .margin_left(10)
+        .margin_right(10)
+        .margin_top(10)
+        .margin_bottom(if last { 5 } else { 10 })
+        .x_label_area_size(50)
+        .y_label_area_size(Y_LABEL_AREA);
+    let view = View {
+        x,
+        y: (y0, y1),
+        x_label,
+        empty: y_axis.is_none(),
+        log_x,
+    };
+    let (x0, x1) = view.x;
+    let entries = match (view.log_x, panel.log_y) {
+        (false, false) => {
+            let mut cc = builder.build_cartesian_2d(x0..x1, y0..y1)?;
+            draw_panel(root, &mut cc, panel, &view)?
+        }
+        (true, false) => {
+            let mut cc = builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
+            draw_panel(root, &mut cc, panel, &view)?
+        }
+        (false, true) => {
+            let mut cc = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
+            draw_panel(root, &mut cc, panel, &view)?
+        }
+        (true, true) => {
+            let mut cc = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+            draw_panel(root, &mut cc, panel, &view)?
+        }
+    };
+    draw_legend(root, &legend_area, &entries)
 }
 
 /// What one panel's axes show.
@@ -419,6 +438,13 @@ struct View<'a> {
     x_label: &'a str,
     empty: bool,
     log_x: bool,
+}
+
+impl View<'_> {
+    /// Whether `v` is strictly inside the y range.
+    fn inside(&self, v: f64) -> bool {
+        v > self.y.0 && v < self.y.1
+    }
 }
 
 /// How a legend entry's swatch is drawn.
@@ -440,6 +466,39 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
+    draw_mesh(cc, panel, view)?;
+    draw_panel_labels(root, cc, panel, view)?;
+    let mut entries = draw_limits(cc, panel, view)?;
+    let mut line_index = 0;
+    for s in &panel.series {
+        let label = clip(&s.label);
+        let swatch = match s.style {
+            Style::Flagged(marker, colour) => draw_flagged(root, cc, s, (marker, colour), view)?,
+            Style::Points(marker, colour) => draw_points(root, cc, s, (marker, colour), view)?,
+            Style::Level(colour) => draw_level(cc, s, ink(colour), view)?,
+            Style::Line | Style::LineDots => {
+                let color = palette(line_index);
+                line_index += 1;
+                draw_line(cc, s, color, panel.log_y, view)?
+            }
+        };
+        if let Some(swatch) = swatch.filter(|_| !label.is_empty()) {
+            entries.push((label, swatch));
+        }
+    }
+    Ok(entries)
+}
+
+/// Draws a panel's grid, tick labels and x-axis description.
+fn draw_mesh<X, Y>(
+    cc: &mut ChartContext<Backend, Cartesian2d<X, Y>>,
+    panel: &Panel,
+    view: &View,
+) -> DrawResult
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     let (x0, x1) = view.x;
     let (y0, y1) = view.y;
     let log_label = |v: f64, (lo, hi): (f64, f64)| {
@@ -453,13 +512,12 @@ where
     let lin_x = |v: &f64| tick_label(*v, x1 - x0);
     let log_y = |v: &f64| log_label(*v, view.y);
     let lin_y = |v: &f64| tick_label(*v, y1 - y0);
-    let x_is_log = view.log_x;
     let mut mesh = cc.configure_mesh();
     mesh.x_desc(view.x_label)
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
         .light_line_style(RGBColor(235, 235, 235));
-    if x_is_log {
+    if view.log_x {
         mesh.x_label_formatter(&log_x);
     } else {
         mesh.x_label_formatter(&lin_x);
@@ -470,7 +528,21 @@ where
         mesh.y_label_formatter(&lin_y);
     }
     mesh.draw()?;
-    let mut entries = Vec::new();
+    Ok(())
+}
+
+/// Draws a panel's y-axis label and, on a panel with nothing to show, the
+/// note that says so.
+fn draw_panel_labels<X, Y>(
+    root: &Root,
+    cc: &ChartContext<Backend, Cartesian2d<X, Y>>,
+    panel: &Panel,
+    view: &View,
+) -> DrawResult
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     let (xs_px, ys_px) = cc.plotting_area().get_pixel_range();
     draw_y_label(
         root,
@@ -492,9 +564,24 @@ where
             ("sans-serif", 22).into_font(),
         ))?;
     }
-    let inside = |v: f64| v > y0 && v < y1;
+    Ok(())
+}
+
+/// Draws a panel's overload limits that fall inside its y range, dashed;
+/// returns their legend entries, one per distinct label.
+fn draw_limits<X, Y>(
+    cc: &mut ChartContext<Backend, Cartesian2d<X, Y>>,
+    panel: &Panel,
+    view: &View,
+) -> Result<Vec<(String, Swatch)>, Box<dyn std::error::Error>>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let (x0, x1) = view.x;
+    let mut entries: Vec<(String, Swatch)> = Vec::new();
     for &lim in &panel.limits {
-        if inside(lim) {
+        if view.inside(lim) {
             cc.draw_series(DashedLineSeries::new(
                 vec![(x0, lim), (x1, lim)],
                 8,
@@ -507,107 +594,161 @@ where
             }
         }
     }
-    let mut line_index = 0;
-    for s in &panel.series {
-        let label = clip(&s.label);
-        match s.style {
-            Style::Flagged(marker, colour) => {
-                let color = ink(colour);
-                let row = colour.map_or(0, |k| k as i32 % 4);
-                let py = ys_px.end - 10 - 13 * row;
-                let mut any = false;
-                // Marks closer than their own width are thinned, so a dense
-                // sweep's marks stay marks instead of merging into a bar.
-                let mut last: Option<i32> = None;
-                for &x in
-                    s.xs.iter()
-                        .filter(|x| x.is_finite() && **x >= x0 && **x <= x1)
-                {
-                    let (px, _) = cc.plotting_area().map_coordinate(&(x, y0));
-                    if last.is_some_and(|l| (px - l).abs() < MARK_SPACING) {
-                        continue;
-                    }
-                    last = Some(px);
-                    mark(root, (px, py), marker, color)?;
-                    any = true;
-                }
-                if any && !label.is_empty() {
-                    entries.push((label, Swatch::Mark(marker, color)));
-                }
-            }
-            Style::Points(marker, colour) => {
-                let color = ink(colour);
-                let mut any = false;
-                for (&x, &y) in s.xs.iter().zip(&s.ys) {
-                    if !(x.is_finite() && y.is_finite() && x >= x0 && x <= x1) {
-                        continue;
-                    }
-                    let at = cc.plotting_area().map_coordinate(&(x, y.clamp(y0, y1)));
-                    mark(root, at, marker, color)?;
-                    any = true;
-                }
-                if any && !label.is_empty() {
-                    entries.push((label, Swatch::Mark(marker, color)));
-                }
-            }
-            Style::Level(colour) => {
-                let color = ink(colour);
-                if let Some(&y) = s.ys.first().filter(|y| inside(**y)) {
-                    cc.draw_series(DashedLineSeries::new(
-                        vec![(x0, y), (x1, y)],
-                        8,
-                        6,
-                        color.stroke_width(1),
-                    ))?;
-                    if !label.is_empty() {
-                        entries.push((label, Swatch::Dashed(color)));
-                    }
-                }
-            }
-            Style::Line | Style::LineDots => {
-                let color = palette(line_index);
-                line_index += 1;
-                // One line per run of finite points: gaps (no reading) stay
-                // gaps. Each is drawn piece by piece, cut at the panel's
-                // edges: plotters joins the pieces of a thick polyline with
-                // mitres that it does not cap on the inner side of a sharp
-                // angle, so a zigzag (held noise) would throw spikes far
-                // beyond the panel.
-                let mut any = false;
-                for segment in segments(&s.xs, &s.ys, view.x, view.y, x_is_log, panel.log_y) {
-                    any = true;
-                    cc.draw_series(segment.windows(2).filter_map(|w| {
-                        cut(w[0], w[1], y0, y1)
-                            .map(|(a, b)| PathElement::new(vec![a, b], color.stroke_width(2)))
-                    }))?;
-                    if s.style == Style::LineDots {
-                        // A dot per point only where dots can be told apart.
-                        let area = cc.plotting_area();
-                        let mut last: Option<(i32, i32)> = None;
-                        let mut dots = Vec::new();
-                        for &p in segment
-                            .iter()
-                            .filter(|p| inside(p.1) || p.1 == y0 || p.1 == y1)
-                        {
-                            let at = area.map_coordinate(&p);
-                            if last.is_some_and(|l| {
-                                (at.0 - l.0).abs() + (at.1 - l.1).abs() < DOT_SPACING
-                            }) {
-                                continue;
-                            }
-                            last = Some(at);
-                            dots.push(Circle::new(p, 3, color.filled()));
-                        }
-                        cc.draw_series(dots)?;
-                    }
-                }
-                if any && !label.is_empty() {
-                    entries.push((label, Swatch::Line(color)));
-                }
-            }
+    Ok(entries)
+}
+
+/// Draws a flagged series: a mark at each abscissa in range, in a row along
+/// the panel's foot chosen by its colour; returns its swatch if any was drawn.
+fn draw_flagged<X, Y>(
+    root: &Root,
+    cc: &ChartContext<Backend, Cartesian2d<X, Y>>,
+    s: &Series,
+    (marker, colour): (Marker, Option<usize>),
+    view: &View,
+) -> Result<Option<Swatch>, Box<dyn std::error::Error>>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let (x0, x1) = view.x;
+    let color = ink(colour);
+    let (_, ys_px) = cc.plotting_area().get_pixel_range();
+    let row = colour.map_or(0, |k| k as i32 % 4);
+    let py = ys_px.end - 10 - 13 * row;
+    let mut any = false;
+    // Marks closer than their own width are thinned, so a dense
+    // sweep's marks stay marks instead of merging into a bar.
+    let mut last: Option<i32> = None;
+    for &x in
+        s.xs.iter()
+            .filter(|x| x.is_finite() && **x >= x0 && **x <= x1)
+    {
+        let (px, _) = cc.plotting_area().map_coordinate(&(x, view.y.0));
+        if last.is_some_and(|l| (px - l).abs() < MARK_SPACING) {
+            continue;
+        }
+        last = Some(px);
+        mark(root, (px, py), marker, color)?;
+        any = true;
+    }
+    Ok(any.then_some(Swatch::Mark(marker, color)))
+}
+
+/// Draws a series as marks at its points, its ordinates clamped into the
+/// y range; returns its swatch if any was drawn.
+fn draw_points<X, Y>(
+    root: &Root,
+    cc: &ChartContext<Backend, Cartesian2d<X, Y>>,
+    s: &Series,
+    (marker, colour): (Marker, Option<usize>),
+    view: &View,
+) -> Result<Option<Swatch>, Box<dyn std::error::Error>>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let ((x0, x1), (y0, y1)) = (view.x, view.y);
+    let color = ink(colour);
+    let mut any = false;
+    for (&x, &y) in s.xs.iter().zip(&s.ys) {
+        if !(x.is_finite() && y.is_finite() && x >= x0 && x <= x1) {
+            continue;
+        }
+        let at = cc.plotting_area().map_coordinate(&(x, y.clamp(y0, y1)));
+        mark(root, at, marker, color)?;
+        any = true;
+    }
+    Ok(any.then_some(Swatch::Mark(marker, color)))
+}
+
+/// Draws a series' first ordinate as a dashed level across the panel if it
+/// is inside the y range; returns its swatch if drawn.
+fn draw_level<X, Y>(
+    cc: &mut ChartContext<Backend, Cartesian2d<X, Y>>,
+    s: &Series,
+    color: RGBColor,
+    view: &View,
+) -> Result<Option<Swatch>, Box<dyn std::error::Error>>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let (x0, x1) = view.x;
+    let Some(&y) = s.ys.first().filter(|y| view.inside(**y)) else {
+        return Ok(None);
+    };
+    cc.draw_series(DashedLineSeries::new(
+        vec![(x0, y), (x1, y)],
+        8,
+        6,
+        color.stroke_width(1),
+    ))?;
+    Ok(Some(Swatch::Dashed(color)))
+}
+
+/// Draws a series as lines (with dots for [`Style::LineDots`]); returns its
+/// swatch if any segment was drawn.
+fn draw_line<X, Y>(
+    cc: &mut ChartContext<Backend, Cartesian2d<X, Y>>,
+    s: &Series,
+    color: RGBColor,
+    log_y: bool,
+    view: &View,
+) -> Result<Option<Swatch>, Box<dyn std::error::Error>>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let (y0, y1) = view.y;
+    // One line per run of finite points: gaps (no reading) stay
+    // gaps. Each is drawn piece by piece, cut at the panel's
+    // edges: plotters joins the pieces of a thick polyline with
+    // mitres that it does not cap on the inner side of a sharp
+    // angle, so a zigzag (held noise) would throw spikes far
+    // beyond the panel.
+    let mut any = false;
+    for segment in segments(&s.xs, &s.ys, view.x, view.y, view.log_x, log_y) {
+        any = true;
+        cc.draw_series(segment.windows(2).filter_map(|w| {
+            cut(w[0], w[1], y0, y1)
+                .map(|(a, b)| PathElement::new(vec![a, b], color.stroke_width(2)))
+        }))?;
+        if s.style == Style::LineDots {
+            draw_dots(cc, &segment, color, view)?;
         }
     }
-    Ok(entries)
+    Ok(any.then_some(Swatch::Line(color)))
+}
+
+/// Draws a dot on each point of a line segment inside the y range (or on its
+/// edges), only where dots can be told apart.
+fn draw_dots<X, Y>(
+    cc: &mut ChartContext<Backend, Cartesian2d<X, Y>>,
+    segment: &[(f64, f64)],
+    color: RGBColor,
+    view: &View,
+) -> DrawResult
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let (y0, y1) = view.y;
+    let area = cc.plotting_area();
+    let mut last: Option<(i32, i32)> = None;
+    let mut dots = Vec::new();
+    for &p in segment
+        .iter()
+        .filter(|p| view.inside(p.1) || p.1 == y0 || p.1 == y1)
+    {
+        let at = area.map_coordinate(&p);
+        if last.is_some_and(|l| (at.0 - l.0).abs() + (at.1 - l.1).abs() < DOT_SPACING) {
+            continue;
+        }
+        last = Some(at);
+        dots.push(Circle::new(p, 3, color.filled()));
+    }
+    cc.draw_series(dots)?;
+    Ok(())
 }
 
 /// Draws `marker` centred on pixel `at`, at its full size.
