@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::machine::board::{LoadedBoard, TimeSpec};
+use crate::machine::board::{BoardFile, LoadedBoard, TimeSpec};
 use crate::machine::components::{SheetContext, SheetLine};
 use crate::machine::profile::Profile;
 use crate::machine::setup::{Law, ParamValue};
@@ -25,6 +25,46 @@ pub fn setting_sheet(
 ) -> String {
     let f = &board.file;
     let mut s = String::new();
+    write_heading(&mut s, board, time);
+    let lines = component_lines(f, pots);
+    let _ = writeln!(s, "\nAMPLIFIERS (summers and integrators invert)");
+    for l in &lines.amplifiers {
+        let _ = writeln!(s, "{l}");
+    }
+    let _ = writeln!(s, "\nPOTS");
+    for l in &lines.pots {
+        let _ = writeln!(s, "{l}");
+    }
+    if !lines.sources.is_empty() {
+        let _ = writeln!(s, "\nSOURCES        {}", lines.sources.join("; "));
+    }
+    write_parameters(&mut s, params);
+    let _ = writeln!(s, "\nSCALE FACTORS");
+    for v in &f.variables {
+        let unit = crate::present::volts_per(&v.unit);
+        let (vpu, origin) = match scales.get(&v.name) {
+            Some(x) => (*x, "  (sheet)"),
+            None => (v.volts_per_unit, ""),
+        };
+        let _ = writeln!(s, "  {:<10} on {:<8} {vpu} {unit}{origin}", v.name, v.at);
+    }
+    if !f.meters.is_empty() {
+        let _ = writeln!(s, "\nMETERS (integral square)");
+        for mt in &f.meters {
+            let _ = writeln!(s, "  {:<10} read on {}", mt.name, mt.integrator);
+        }
+    }
+    if !f.recorder.is_empty() {
+        let _ = writeln!(s, "\nRECORDER       {}", f.recorder.join(", "));
+    }
+    write_open_jacks(&mut s, board, &lines.open);
+    s
+}
+
+/// Writes the sheet's head: title, board file, notes, machine and time
+/// scale (`time` replacing the board's own).
+fn write_heading(s: &mut String, board: &LoadedBoard, time: Option<&TimeSpec>) {
+    let f = &board.file;
     let m = &f.machine;
     let t = &time.or(f.time.as_ref()).cloned().unwrap_or_default();
     let _ = writeln!(s, "SETTING SHEET  {}", f.title);
@@ -44,6 +84,19 @@ pub fn setting_sheet(
         "time scale     1 macsec = {} {} of problem time = {:.6} s real time",
         t.problem_per_macsec, t.problem_unit, t.real_seconds_per_macsec
     );
+}
+
+/// The components' sheet lines by section, and the jacks wired to nothing.
+struct ComponentLines {
+    amplifiers: Vec<String>,
+    pots: Vec<String>,
+    sources: Vec<String>,
+    open: Vec<String>,
+}
+
+/// Each component's sheet line (what feeds its inputs, its setting), and
+/// the open jacks, in board order.
+fn component_lines(f: &BoardFile, pots: &BTreeMap<String, (f64, String)>) -> ComponentLines {
     let mut feeds: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
     for (from, to) in &f.wires {
         feeds.entry(to.as_str()).or_default().push(from.as_str());
@@ -54,90 +107,75 @@ pub fn setting_sheet(
             None => "OPEN".into(),
         }
     };
-    let mut open = Vec::new();
-    let mut amplifiers = Vec::new();
-    let mut pot_lines = Vec::new();
-    let mut sources = Vec::new();
+    let mut lines = ComponentLines {
+        amplifiers: Vec::new(),
+        pots: Vec::new(),
+        sources: Vec::new(),
+        open: Vec::new(),
+    };
     for c in &f.components {
         let kind = c.kind();
         let line = kind.sheet_line(&SheetContext {
             source: &|jack: &str| source(jack.to_string()),
             setting: pots.get(c.name()),
-            reference: m.reference,
+            reference: f.machine.reference,
         });
         match line {
-            SheetLine::Amplifier(l) => amplifiers.push(l),
-            SheetLine::Pot(l) => pot_lines.push(l),
-            SheetLine::Source(l) => sources.push(l),
+            SheetLine::Amplifier(l) => lines.amplifiers.push(l),
+            SheetLine::Pot(l) => lines.pots.push(l),
+            SheetLine::Source(l) => lines.sources.push(l),
         }
         for jack in kind.jacks() {
             let full = format!("{}.{jack}", c.name());
             if !feeds.contains_key(full.as_str()) {
-                open.push(full);
+                lines.open.push(full);
             }
         }
     }
-    let _ = writeln!(s, "\nAMPLIFIERS (summers and integrators invert)");
-    for l in &amplifiers {
-        let _ = writeln!(s, "{l}");
+    lines
+}
+
+/// Writes the PARAMETERS section (nothing if there are none): each value
+/// and the pot settings it makes through its law.
+fn write_parameters(s: &mut String, params: &[ParamValue]) {
+    if params.is_empty() {
+        return;
     }
-    let _ = writeln!(s, "\nPOTS");
-    for l in &pot_lines {
-        let _ = writeln!(s, "{l}");
-    }
-    if !sources.is_empty() {
-        let _ = writeln!(s, "\nSOURCES        {}", sources.join("; "));
-    }
-    if !params.is_empty() {
-        let _ = writeln!(s, "\nPARAMETERS (set pots through the scale factors)");
-        for p in params {
-            let law = match p.law {
-                Law::Proportional => format!("{} per {}", p.pot_per_unit, p.unit),
-                Law::Reciprocal => format!("{} / value", p.pot_per_unit),
-            };
-            let pots: Vec<String> = p
-                .pot_settings()
-                .iter()
-                .map(|(n, v)| {
-                    format!(
-                        "{n} = {}",
-                        crate::present::show(*v, crate::present::Quantity::Pot)
-                    )
-                })
-                .collect();
-            let _ = writeln!(
-                s,
-                "  {:<4} = {:<10} {:<18} sets {}  (pot {law}){}",
-                p.name,
-                p.value,
-                p.unit,
-                pots.join(", "),
-                if p.doc.is_empty() {
-                    String::new()
-                } else {
-                    format!("  — {}", p.doc)
-                }
-            );
-        }
-    }
-    let _ = writeln!(s, "\nSCALE FACTORS");
-    for v in &f.variables {
-        let unit = crate::present::volts_per(&v.unit);
-        let (vpu, origin) = match scales.get(&v.name) {
-            Some(x) => (*x, "  (sheet)"),
-            None => (v.volts_per_unit, ""),
+    let _ = writeln!(s, "\nPARAMETERS (set pots through the scale factors)");
+    for p in params {
+        let law = match p.law {
+            Law::Proportional => format!("{} per {}", p.pot_per_unit, p.unit),
+            Law::Reciprocal => format!("{} / value", p.pot_per_unit),
         };
-        let _ = writeln!(s, "  {:<10} on {:<8} {vpu} {unit}{origin}", v.name, v.at);
+        let pots: Vec<String> = p
+            .pot_settings()
+            .iter()
+            .map(|(n, v)| {
+                format!(
+                    "{n} = {}",
+                    crate::present::show(*v, crate::present::Quantity::Pot)
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "  {:<4} = {:<10} {:<18} sets {}  (pot {law}){}",
+            p.name,
+            p.value,
+            p.unit,
+            pots.join(", "),
+            if p.doc.is_empty() {
+                String::new()
+            } else {
+                format!("  — {}", p.doc)
+            }
+        );
     }
-    if !f.meters.is_empty() {
-        let _ = writeln!(s, "\nMETERS (integral square)");
-        for mt in &f.meters {
-            let _ = writeln!(s, "  {:<10} read on {}", mt.name, mt.integrator);
-        }
-    }
-    if !f.recorder.is_empty() {
-        let _ = writeln!(s, "\nRECORDER       {}", f.recorder.join(", "));
-    }
+}
+
+/// Writes the open jacks and, for a figure shown alone, the boards that
+/// patch it in.
+fn write_open_jacks(s: &mut String, board: &LoadedBoard, open: &[String]) {
     let _ = writeln!(s);
     if open.is_empty() {
         let _ = writeln!(s, "OPEN JACKS     none");
@@ -158,7 +196,6 @@ pub fn setting_sheet(
             names.join(", ")
         );
     }
-    s
 }
 
 /// The MACHINE PROFILE section: which imperfections are on.
