@@ -789,15 +789,19 @@ impl<'p> Model<'p> {
         old: &LoadedSheet,
         setting: &str,
     ) -> (board::PotSheet, Vec<Change>) {
-        let p = self.p;
-        let unset = Settings {
-            sheet: Some(old),
-            ..Settings::default()
-        };
-        let sheet_values = compiler::parameter_table(&board.file, &unset);
         let mut sheet = old.sheet.clone();
         sheet.title = format!("{}, rescaled at {setting}", old.sheet.title);
         let mut changes = Vec::new();
+        self.pot_changes(&mut sheet, &mut changes);
+        self.parameter_changes(board, old, &mut sheet, &mut changes);
+        self.scale_changes(&mut sheet, &mut changes);
+        self.weight_changes(&mut sheet, &mut changes);
+        (sheet, changes)
+    }
+
+    /// Rescales the pots no parameter drives (and that are set and change).
+    fn pot_changes(&self, sheet: &mut board::PotSheet, changes: &mut Vec<Change>) {
+        let p = self.p;
         let meter_pots: BTreeSet<&str> = p
             .meters
             .iter()
@@ -831,6 +835,23 @@ impl<'p> Model<'p> {
                 why: self.pot_why(pot),
             });
         }
+    }
+
+    /// Rescales each parameter's pot per unit, and writes into the sheet the
+    /// value rescaled for where it differs from the old sheet's.
+    fn parameter_changes(
+        &self,
+        board: &LoadedBoard,
+        old: &LoadedSheet,
+        sheet: &mut board::PotSheet,
+        changes: &mut Vec<Change>,
+    ) {
+        let p = self.p;
+        let unset = Settings {
+            sheet: Some(old),
+            ..Settings::default()
+        };
+        let sheet_values = compiler::parameter_table(&board.file, &unset);
         for q in &p.setup.parameters {
             let Some(pot) = self
                 .pots
@@ -874,6 +895,11 @@ impl<'p> Model<'p> {
                 );
             }
         }
+    }
+
+    /// Rescales the variables' scale factors in groups whose factor changes.
+    fn scale_changes(&self, sheet: &mut board::PotSheet, changes: &mut Vec<Change>) {
+        let p = self.p;
         for v in &p.variables {
             let g = self.group_of[v.at];
             if self.factor[g] == 1.0 {
@@ -895,6 +921,12 @@ impl<'p> Model<'p> {
                 ),
             });
         }
+    }
+
+    /// Rescales the criteria's machine weights so each keeps its value as its
+    /// meter's reading scales with the factor squared.
+    fn weight_changes(&self, sheet: &mut board::PotSheet, changes: &mut Vec<Change>) {
+        let p = self.p;
         for criterion in &mut sheet.criteria {
             for (meter, w) in criterion.machine_weights.iter_mut() {
                 let Some(m) = p.meters.iter().find(|m| &m.name == meter) else {
@@ -923,7 +955,6 @@ impl<'p> Model<'p> {
                 *w = to;
             }
         }
-        (sheet, changes)
     }
 
     /// The new sheet's comment header.
