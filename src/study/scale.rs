@@ -345,6 +345,106 @@ fn peak_run(p: &Program) -> Result<(Run, Vec<f64>), ScaleError> {
     Ok((run, peak))
 }
 
+/// The groups of components that share one scale factor (joined by a
+/// shared scaling, or by a parameter's two pots): each component's group,
+/// and each group's members, numbered in board order.
+fn groups(p: &Compiled) -> (Vec<usize>, Vec<Vec<usize>>) {
+    let n = p.components.len();
+    let mut uf = UnionFind((0..n).collect());
+    for (i, c) in p.components.iter().enumerate() {
+        if let Scaling::Shared(jacks) = &c.scaling {
+            for &j in jacks {
+                uf.union(i, c.feeds[j]);
+            }
+        }
+    }
+    // A parameter's two pots share one pot_per_unit, so one ratio.
+    for q in &p.setup.parameters {
+        let pots: Vec<usize> = std::iter::once(&q.pot)
+            .chain(&q.negative_pot)
+            .filter_map(|name| p.find(name))
+            .collect();
+        if let [a, b] = pots[..] {
+            uf.union(a, b);
+            uf.union(p.components[a].feeds[0], p.components[b].feeds[0]);
+        }
+    }
+    let mut dense: BTreeMap<usize, usize> = BTreeMap::new();
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    let mut group_of = vec![0; n];
+    for (i, g) in group_of.iter_mut().enumerate() {
+        let root = uf.find(i);
+        let next = dense.len();
+        *g = *dense.entry(root).or_insert(next);
+        if *g == members.len() {
+            members.push(Vec::new());
+        }
+        members[*g].push(i);
+    }
+    (group_of, members)
+}
+
+/// Which component holds each group's factor at 1 (if any), the product
+/// relations between groups, and the pots between them.
+fn links(
+    p: &Compiled,
+    group_of: &[usize],
+    ng: usize,
+) -> (Vec<Option<usize>>, Vec<Relation>, Vec<PotLink>) {
+    let mut fixed: Vec<Option<usize>> = vec![None; ng];
+    let mut relations = Vec::new();
+    let mut pots = Vec::new();
+    for (i, c) in p.components.iter().enumerate() {
+        match &c.scaling {
+            Scaling::Fixed => {
+                for g in std::iter::once(i)
+                    .chain(c.feeds.iter().copied())
+                    .map(|k| group_of[k])
+                {
+                    fixed[g].get_or_insert(i);
+                }
+            }
+            Scaling::Product(jacks) => relations.push(Relation {
+                out: group_of[i],
+                inputs: jacks.iter().map(|&j| group_of[c.feeds[j]]).collect(),
+                component: i,
+            }),
+            Scaling::Adjustable => pots.push(PotLink {
+                component: i,
+                from: group_of[c.feeds[0]],
+                into: group_of[i],
+                setting: p
+                    .setup
+                    .pots
+                    .iter()
+                    .find(|(name, _, _)| *name == c.name)
+                    .map_or(c.inputs[0].1, |(_, v, _)| *v),
+            }),
+            Scaling::Shared(_) => {}
+        }
+    }
+    (fixed, relations, pots)
+}
+
+/// Each group's peak amplifier output, and the amplifier it is on.
+fn group_peaks(
+    p: &Compiled,
+    group_of: &[usize],
+    peaks: &[f64],
+    ng: usize,
+) -> (Vec<f64>, Vec<Option<usize>>) {
+    let mut peak = vec![0.0f64; ng];
+    let mut peak_at = vec![None; ng];
+    for (i, c) in p.components.iter().enumerate() {
+        let g = group_of[i];
+        if c.amplifier && (peak_at[g].is_none() || peaks[i] > peak[g]) {
+            peak[g] = peaks[i];
+            peak_at[g] = Some(i);
+        }
+    }
+    (peak, peak_at)
+}
+
 /// Union-find over component indices.
 struct UnionFind(Vec<usize>);
 
@@ -425,71 +525,9 @@ struct Model<'p> {
 
 impl<'p> Model<'p> {
     fn new(p: &'p Compiled, peaks: &[f64]) -> Self {
-        let n = p.components.len();
-        let mut uf = UnionFind((0..n).collect());
-        for (i, c) in p.components.iter().enumerate() {
-            if let Scaling::Shared(jacks) = &c.scaling {
-                for &j in jacks {
-                    uf.union(i, c.feeds[j]);
-                }
-            }
-        }
-        // A parameter's two pots share one pot_per_unit, so one ratio.
-        for q in &p.setup.parameters {
-            let pots: Vec<usize> = std::iter::once(&q.pot)
-                .chain(&q.negative_pot)
-                .filter_map(|name| p.find(name))
-                .collect();
-            if let [a, b] = pots[..] {
-                uf.union(a, b);
-                uf.union(p.components[a].feeds[0], p.components[b].feeds[0]);
-            }
-        }
-        let mut dense: BTreeMap<usize, usize> = BTreeMap::new();
-        let mut members: Vec<Vec<usize>> = Vec::new();
-        let mut group_of = vec![0; n];
-        for (i, g) in group_of.iter_mut().enumerate() {
-            let root = uf.find(i);
-            let next = dense.len();
-            *g = *dense.entry(root).or_insert(next);
-            if *g == members.len() {
-                members.push(Vec::new());
-            }
-            members[*g].push(i);
-        }
+        let (group_of, members) = groups(p);
         let ng = members.len();
-        let mut fixed: Vec<Option<usize>> = vec![None; ng];
-        let mut relations = Vec::new();
-        let mut pots = Vec::new();
-        for (i, c) in p.components.iter().enumerate() {
-            match &c.scaling {
-                Scaling::Fixed => {
-                    for g in std::iter::once(i)
-                        .chain(c.feeds.iter().copied())
-                        .map(|k| group_of[k])
-                    {
-                        fixed[g].get_or_insert(i);
-                    }
-                }
-                Scaling::Product(jacks) => relations.push(Relation {
-                    out: group_of[i],
-                    inputs: jacks.iter().map(|&j| group_of[c.feeds[j]]).collect(),
-                    component: i,
-                }),
-                Scaling::Adjustable => pots.push(PotLink {
-                    component: i,
-                    from: group_of[c.feeds[0]],
-                    into: group_of[i],
-                    setting: p
-                        .setup
-                        .pots
-                        .iter()
-                        .find(|(name, _, _)| *name == c.name)
-                        .map_or(c.inputs[0].1, |(_, v, _)| *v),
-                }),
-                Scaling::Shared(_) => {}
-            }
-        }
+        let (mut fixed, relations, pots) = links(p, &group_of, ng);
         hold_conflicts(&relations, &mut fixed);
         let mut role: Vec<Role> = fixed
             .iter()
@@ -501,15 +539,7 @@ impl<'p> Model<'p> {
             }
         }
         let order = relation_order(&relations, &role);
-        let mut peak = vec![0.0f64; ng];
-        let mut peak_at = vec![None; ng];
-        for (i, c) in p.components.iter().enumerate() {
-            let g = group_of[i];
-            if c.amplifier && (peak_at[g].is_none() || peaks[i] > peak[g]) {
-                peak[g] = peaks[i];
-                peak_at[g] = Some(i);
-            }
-        }
+        let (peak, peak_at) = group_peaks(p, &group_of, peaks, ng);
         let mut carries_variable = vec![false; ng];
         for v in &p.variables {
             carries_variable[group_of[v.at]] = true;
