@@ -122,110 +122,7 @@ pub fn sweep_chart_with(
     references: &[(usize, String, f64)],
 ) -> Chart {
     let panel = |y_label: String, value: &dyn Fn(&Evaluation) -> f64| {
-        let mut series = Vec::new();
-        let mut marks = Vec::new();
-        let mut all = Vec::new();
-        let mut levels = Vec::new();
-        for (k, (label, xs, evals)) in sweeps.iter().enumerate() {
-            let ys: Vec<f64> = evals
-                .iter()
-                .map(|e| {
-                    if e.outcome.valid() {
-                        value(e)
-                    } else {
-                        f64::NAN
-                    }
-                })
-                .collect();
-            all.push(ys.clone());
-            let mut causes: Vec<(Marker, &str, Vec<f64>)> = Vec::new();
-            for (x, e) in xs.iter().zip(evals.iter()) {
-                if let Some((m, word)) = cause_mark(e.outcome.status) {
-                    match causes.iter_mut().find(|c| c.0 == m) {
-                        Some(c) => c.2.push(*x),
-                        None => causes.push((m, word, vec![*x])),
-                    }
-                }
-            }
-            for (m, word, cx) in causes {
-                marks.push(Series {
-                    label: format!("{label}: {word}"),
-                    ys: vec![0.0; cx.len()],
-                    xs: cx,
-                    style: Style::Flagged(m, Some(k)),
-                });
-            }
-            let values: Vec<Option<f64>> = ys.iter().map(|&y| present::finite(y)).collect();
-            if let Some(least) = crate::study::least(xs, &values) {
-                let end = least
-                    .end
-                    .map_or(String::new(), |e| format!(" ({})", readout::end_note(e)));
-                marks.push(Series {
-                    label: format!(
-                        "{label}: least {} at {name} = {}{end}",
-                        present::show(least.objective, present::Quantity::Reading),
-                        present::exact(least.value)
-                    ),
-                    xs: vec![least.value],
-                    ys: vec![least.objective],
-                    style: Style::Points(Marker::Star, Some(k)),
-                });
-            }
-            for (_, what, x) in references.iter().filter(|r| r.0 == k) {
-                let y = interpolate(xs, &ys, *x);
-                marks.push(Series {
-                    label: format!(
-                        "{what}: {name} = {}",
-                        present::show(*x, present::Quantity::Figure)
-                    ),
-                    xs: vec![*x],
-                    ys: vec![y],
-                    style: Style::Points(Marker::Diamond, None),
-                });
-            }
-            if let Some(y) = baseline(xs, &ys) {
-                levels.push(y);
-                marks.push(Series {
-                    label: format!(
-                        "{label}: at {name} = 0, {}",
-                        present::show(y, present::Quantity::Reading)
-                    ),
-                    xs: vec![],
-                    ys: vec![y],
-                    style: Style::Level(Some(k)),
-                });
-            }
-            series.push(Series {
-                label: label.clone(),
-                xs: xs.to_vec(),
-                ys,
-                style: Style::LineDots,
-            });
-        }
-        series.extend(marks);
-        // The baseline stays in view (the clip reaches above it) unless it
-        // is a blow-up far above the clip, which would squash the sweep.
-        let y_range = clipped_range(&all, scale).map(|(lo, hi)| {
-            let top = levels
-                .iter()
-                .filter(|&&y| y <= BASELINE_REACH * hi)
-                .fold(hi, |h, &y| h.max(1.05 * y));
-            (lo.min(-0.04 * top), top)
-        });
-        let y_label = match (scale, y_range) {
-            (YScale::Clip(f), Some(_)) => {
-                format!("{y_label}, clipped at {}× least", present::exact(f))
-            }
-            (YScale::Log, _) => format!("{y_label}, log scale"),
-            _ => y_label,
-        };
-        Panel {
-            y_label,
-            series,
-            limits: vec![],
-            log_y: scale == YScale::Log,
-            y_range,
-        }
+        sweep_panel(sweeps, name, scale, references, y_label, value)
     };
     let mut panels = Vec::new();
     for (i, m) in p.meters.iter().enumerate() {
@@ -247,6 +144,143 @@ pub fn sweep_chart_with(
         panels,
         ..Chart::default()
     }
+}
+
+/// One panel of a sweep chart: `value` of each valid evaluation against the
+/// parameter, a curve per sweep with its marks (see [`sweep_chart_with`]).
+fn sweep_panel(
+    sweeps: &[SweepLine],
+    name: &str,
+    scale: YScale,
+    references: &[(usize, String, f64)],
+    y_label: String,
+    value: &dyn Fn(&Evaluation) -> f64,
+) -> Panel {
+    let mut series = Vec::new();
+    let mut marks = Vec::new();
+    let mut all = Vec::new();
+    let mut levels = Vec::new();
+    for (k, (label, xs, evals)) in sweeps.iter().enumerate() {
+        let ys: Vec<f64> = evals
+            .iter()
+            .map(|e| {
+                if e.outcome.valid() {
+                    value(e)
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect();
+        all.push(ys.clone());
+        marks.extend(cause_marks(k, label, xs, evals));
+        marks.extend(least_mark(k, label, name, xs, &ys));
+        for (_, what, x) in references.iter().filter(|r| r.0 == k) {
+            let y = interpolate(xs, &ys, *x);
+            marks.push(Series {
+                label: format!(
+                    "{what}: {name} = {}",
+                    present::show(*x, present::Quantity::Figure)
+                ),
+                xs: vec![*x],
+                ys: vec![y],
+                style: Style::Points(Marker::Diamond, None),
+            });
+        }
+        if let Some(y) = baseline(xs, &ys) {
+            levels.push(y);
+            marks.push(Series {
+                label: format!(
+                    "{label}: at {name} = 0, {}",
+                    present::show(y, present::Quantity::Reading)
+                ),
+                xs: vec![],
+                ys: vec![y],
+                style: Style::Level(Some(k)),
+            });
+        }
+        series.push(Series {
+            label: label.clone(),
+            xs: xs.to_vec(),
+            ys,
+            style: Style::LineDots,
+        });
+    }
+    series.extend(marks);
+    let (y_label, y_range) = sweep_y_axis(y_label, &all, &levels, scale);
+    Panel {
+        y_label,
+        series,
+        limits: vec![],
+        log_y: scale == YScale::Log,
+        y_range,
+    }
+}
+
+/// Sweep `k`'s failed runs flagged along the foot, one series per cause.
+fn cause_marks(k: usize, label: &str, xs: &[f64], evals: &[Evaluation]) -> Vec<Series> {
+    let mut causes: Vec<(Marker, &str, Vec<f64>)> = Vec::new();
+    for (x, e) in xs.iter().zip(evals.iter()) {
+        if let Some((m, word)) = cause_mark(e.outcome.status) {
+            match causes.iter_mut().find(|c| c.0 == m) {
+                Some(c) => c.2.push(*x),
+                None => causes.push((m, word, vec![*x])),
+            }
+        }
+    }
+    causes
+        .into_iter()
+        .map(|(m, word, cx)| Series {
+            label: format!("{label}: {word}"),
+            ys: vec![0.0; cx.len()],
+            xs: cx,
+            style: Style::Flagged(m, Some(k)),
+        })
+        .collect()
+}
+
+/// Sweep `k`'s least value, starred (none if it has no finite value).
+fn least_mark(k: usize, label: &str, name: &str, xs: &[f64], ys: &[f64]) -> Option<Series> {
+    let values: Vec<Option<f64>> = ys.iter().map(|&y| present::finite(y)).collect();
+    let least = crate::study::least(xs, &values)?;
+    let end = least
+        .end
+        .map_or(String::new(), |e| format!(" ({})", readout::end_note(e)));
+    Some(Series {
+        label: format!(
+            "{label}: least {} at {name} = {}{end}",
+            present::show(least.objective, present::Quantity::Reading),
+            present::exact(least.value)
+        ),
+        xs: vec![least.value],
+        ys: vec![least.objective],
+        style: Style::Points(Marker::Star, Some(k)),
+    })
+}
+
+/// A sweep panel's y label and range: the curves clipped by `scale`, the
+/// baselines `levels` kept in view unless one is a blow-up far above the
+/// clip, which would squash the sweep.
+fn sweep_y_axis(
+    y_label: String,
+    all: &[Vec<f64>],
+    levels: &[f64],
+    scale: YScale,
+) -> (String, Option<(f64, f64)>) {
+    let y_range = clipped_range(all, scale).map(|(lo, hi)| {
+        let top = levels
+            .iter()
+            .filter(|&&y| y <= BASELINE_REACH * hi)
+            .fold(hi, |h, &y| h.max(1.05 * y));
+        (lo.min(-0.04 * top), top)
+    });
+    let y_label = match (scale, y_range) {
+        (YScale::Clip(f), Some(_)) => {
+            format!("{y_label}, clipped at {}× least", present::exact(f))
+        }
+        (YScale::Log, _) => format!("{y_label}, log scale"),
+        _ => y_label,
+    };
+    (y_label, y_range)
 }
 
 /// `ys` at `x` by linear interpolation between the neighbouring finite
