@@ -57,19 +57,6 @@ pub fn ranges_text(ranges: &Ranges) -> String {
 /// report both print.
 pub fn procedure_text(opt: &Optimization) -> String {
     let name = opt.objective.name();
-    let ranges = &opt.ranges;
-    let short = |g: usize, x: f64| gain_text(g, x, ranges.bound(g, x), false);
-    let list = |gains: &[(usize, f64)]| -> String {
-        if gains.is_empty() {
-            "the others zero".into()
-        } else {
-            gains
-                .iter()
-                .map(|&(g, x)| short(g, x))
-                .collect::<Vec<_>>()
-                .join(", ")
-        }
-    };
     let mut s = String::new();
     for p in &opt.procedures {
         let _ = writeln!(
@@ -78,71 +65,7 @@ pub fn procedure_text(opt: &Optimization) -> String {
             GAINS[p.start]
         );
         for step in &p.steps {
-            let _ = match step {
-                Step::Alone {
-                    gain,
-                    found: Some((x, f)),
-                } => writeln!(
-                    s,
-                    "  step 1: {} alone: optimum {}, {name} = {}",
-                    GAINS[*gain],
-                    short(*gain, *x),
-                    figure(*f)
-                ),
-                Step::Alone { gain, found: None } => {
-                    writeln!(s, "  step 1: no valid setting of {} alone", GAINS[*gain])
-                }
-                Step::Add {
-                    number,
-                    fixed,
-                    trials,
-                    chosen,
-                } => {
-                    let tried: Vec<String> = trials
-                        .iter()
-                        .map(|&(g, t)| match t {
-                            Some((x, f)) => match ranges.bound(g, x) {
-                                Some(b) => format!(
-                                    "{} = {} ({} bound; {name} = {})",
-                                    GAINS[g],
-                                    figure(x),
-                                    b.word(),
-                                    figure(f)
-                                ),
-                                None => {
-                                    format!("{} = {} ({name} = {})", GAINS[g], figure(x), figure(f))
-                                }
-                            },
-                            None => format!("{}: no valid setting", GAINS[g]),
-                        })
-                        .collect();
-                    match chosen {
-                        Some(g) => writeln!(
-                            s,
-                            "  step {number}: with {}: {}; set {}",
-                            list(fixed),
-                            tried.join(", "),
-                            GAINS[*g]
-                        ),
-                        None => writeln!(
-                            s,
-                            "  step {number}: with {}: {}; no valid setting of the remaining gains",
-                            list(fixed),
-                            tried.join(", ")
-                        ),
-                    }
-                }
-                Step::Readjust {
-                    number,
-                    gains,
-                    value,
-                } => writeln!(
-                    s,
-                    "  step {number}: readjusted: {}, {name} = {}",
-                    list(gains),
-                    figure(*value)
-                ),
-            };
+            let _ = writeln!(s, "{}", step_line(step, name, &opt.ranges));
         }
         let _ = match &p.result {
             Some(o) => writeln!(
@@ -155,6 +78,95 @@ pub fn procedure_text(opt: &Optimization) -> String {
         };
     }
     s
+}
+
+/// A gain and its value, a bound of its search range noted short.
+fn short_gain(ranges: &Ranges, g: usize, x: f64) -> String {
+    gain_text(g, x, ranges.bound(g, x), false)
+}
+
+/// The gains held while a step searches (short), or `the others zero`.
+fn held_gains(ranges: &Ranges, gains: &[(usize, f64)]) -> String {
+    if gains.is_empty() {
+        "the others zero".into()
+    } else {
+        gains
+            .iter()
+            .map(|&(g, x)| short_gain(ranges, g, x))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// One step of the procedure as a line, the objective called `name`.
+fn step_line(step: &Step, name: &str, ranges: &Ranges) -> String {
+    match step {
+        Step::Alone {
+            gain,
+            found: Some((x, f)),
+        } => format!(
+            "  step 1: {} alone: optimum {}, {name} = {}",
+            GAINS[*gain],
+            short_gain(ranges, *gain, *x),
+            figure(*f)
+        ),
+        Step::Alone { gain, found: None } => {
+            format!("  step 1: no valid setting of {} alone", GAINS[*gain])
+        }
+        Step::Add {
+            number,
+            fixed,
+            trials,
+            chosen,
+        } => {
+            let tried: Vec<String> = trials
+                .iter()
+                .map(|&(g, t)| trial_text(g, t, name, ranges))
+                .collect();
+            match chosen {
+                Some(g) => format!(
+                    "  step {number}: with {}: {}; set {}",
+                    held_gains(ranges, fixed),
+                    tried.join(", "),
+                    GAINS[*g]
+                ),
+                None => format!(
+                    "  step {number}: with {}: {}; no valid setting of the remaining gains",
+                    held_gains(ranges, fixed),
+                    tried.join(", ")
+                ),
+            }
+        }
+        Step::Readjust {
+            number,
+            gains,
+            value,
+        } => format!(
+            "  step {number}: readjusted: {}, {name} = {}",
+            held_gains(ranges, gains),
+            figure(*value)
+        ),
+    }
+}
+
+/// One gain tried in a step: its best setting (and bound) and the
+/// objective there, or that it has no valid setting.
+fn trial_text(g: usize, t: Option<(f64, f64)>, name: &str, ranges: &Ranges) -> String {
+    match t {
+        Some((x, f)) => match ranges.bound(g, x) {
+            Some(b) => format!(
+                "{} = {} ({} bound; {name} = {})",
+                GAINS[g],
+                figure(x),
+                b.word(),
+                figure(f)
+            ),
+            None => {
+                format!("{} = {} ({name} = {})", GAINS[g], figure(x), figure(f))
+            }
+        },
+        None => format!("{}: no valid setting", GAINS[g]),
+    }
 }
 
 /// The optimisation's result as text: the objective and its definition,
