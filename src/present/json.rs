@@ -318,35 +318,7 @@ pub fn sweep(
     let points = values
         .iter()
         .zip(evals)
-        .map(|(&value, e)| {
-            let ok = e.outcome.valid();
-            let shown = |x: Option<&f64>| if ok { maybe(x.copied()) } else { None };
-            Point {
-                criteria: e
-                    .criteria
-                    .iter()
-                    .map(|c| CriterionView {
-                        machine: shown(Some(&c.machine)),
-                        name: c.name.clone(),
-                        physical: shown(Some(&c.physical)),
-                    })
-                    .collect(),
-                detail: Detail::of(&e.outcome),
-                meters: p
-                    .meters
-                    .iter()
-                    .enumerate()
-                    .map(|(i, m)| PointMeter {
-                        integral_square: shown(e.mean_squares.get(i)),
-                        machine: shown(e.machine.get(i)),
-                        name: m.name.clone(),
-                    })
-                    .collect(),
-                objective: maybe(e.value(goal)),
-                status: key(e.outcome.status),
-                value,
-            }
-        })
+        .map(|(&value, e)| point(p, value, e, goal))
         .collect();
     let objectives: Vec<Option<f64>> = evals.iter().map(|e| e.value(goal)).collect();
     let least = crate::study::least(values, &objectives).map(|l| Least {
@@ -390,6 +362,38 @@ pub fn sweep(
         sheet: p.setup.sheet.clone(),
         sheet_file: source.sheet.map(path),
         title: p.setup.title.clone(),
+    }
+}
+
+/// One point of a sweep: the evaluation `e` at `value`, its readings
+/// shown only if its run is valid.
+fn point(p: &Compiled, value: f64, e: &Evaluation, goal: &Objective) -> Point {
+    let ok = e.outcome.valid();
+    let shown = |x: Option<&f64>| if ok { maybe(x.copied()) } else { None };
+    Point {
+        criteria: e
+            .criteria
+            .iter()
+            .map(|c| CriterionView {
+                machine: shown(Some(&c.machine)),
+                name: c.name.clone(),
+                physical: shown(Some(&c.physical)),
+            })
+            .collect(),
+        detail: Detail::of(&e.outcome),
+        meters: p
+            .meters
+            .iter()
+            .enumerate()
+            .map(|(i, m)| PointMeter {
+                integral_square: shown(e.mean_squares.get(i)),
+                machine: shown(e.machine.get(i)),
+                name: m.name.clone(),
+            })
+            .collect(),
+        objective: maybe(e.value(goal)),
+        status: key(e.outcome.status),
+        value,
     }
 }
 
@@ -868,16 +872,10 @@ pub struct RunMeter {
     pub volts: Option<f64>,
 }
 
-/// The view of `run` of `p` (of `provenance`) with its `readings`;
-/// `valid` says whether the physical values may be shown.
-pub fn run(
-    p: &Compiled,
-    provenance: &Provenance,
-    run: &Run,
-    readings: &[Reading],
-    valid: bool,
-) -> RunView {
-    let stop = match run.stop {
+/// Why the run stopped, when, and (if it diverged) where and at what
+/// voltage.
+fn stop_view(p: &Compiled, stop: &Stop) -> StopView {
+    match *stop {
         Stop::Settled { at } => StopView {
             at_macsecs: at,
             component: None,
@@ -900,7 +898,19 @@ pub fn run(
             kind: "diverged",
             volts: Some(num(value)),
         },
-    };
+    }
+}
+
+/// The view of `run` of `p` (of `provenance`) with its `readings`;
+/// `valid` says whether the physical values may be shown.
+pub fn run(
+    p: &Compiled,
+    provenance: &Provenance,
+    run: &Run,
+    readings: &[Reading],
+    valid: bool,
+) -> RunView {
+    let stop = stop_view(p, &run.stop);
     let overloads = run
         .overloads
         .iter()
