@@ -81,8 +81,10 @@ fn write_heading(s: &mut String, board: &LoadedBoard, time: Option<&TimeSpec>) {
     );
     let _ = writeln!(
         s,
-        "time scale     1 macsec = {} {} of problem time = {:.6} s real time",
-        t.problem_per_macsec, t.problem_unit, t.real_seconds_per_macsec
+        "time scale     1 macsec = {} {} of problem time = {} s real time",
+        t.problem_per_macsec,
+        t.problem_unit,
+        crate::present::show(t.real_seconds_per_macsec, crate::present::Quantity::Time)
     );
 }
 

@@ -633,9 +633,10 @@ impl<'p> Model<'p> {
             let pot = &self.p.components[component];
             let source = &self.p.components[pot.feeds[0]].name;
             let reason = format!(
-                "pot {} from {source} ({}) would need {need:.4} at {}",
+                "pot {} from {source} ({}) would need {} at {}",
                 pot.name,
                 factor_text(self.factor[from]),
+                show(need, Quantity::Pot),
                 factor_text(self.factor[into])
             );
             self.lower(into, self.factor[from] / setting, &reason)
@@ -743,12 +744,13 @@ impl<'p> Model<'p> {
     fn blocked_pot(&self, b: Blocked, pot: usize, need: f64) -> String {
         let c = &self.p.components[pot];
         format!(
-            "pot {} would have to be set to {need:.4}, above 1.0000, and {} cannot be scaled down: {} holds it at the board's scale; repatch: give {} gain 10 after it (move its cord to a gain-10 input, where it would read {:.4}, or put a gain-10 summer after it)",
+            "pot {} would have to be set to {}, above 1.0000, and {} cannot be scaled down: {} holds it at the board's scale; repatch: give {} gain 10 after it (move its cord to a gain-10 input, where it would read {}, or put a gain-10 summer after it)",
             c.name,
+            show(need, Quantity::Pot),
             self.name(b.group),
             self.holder(b.by),
             c.name,
-            need / 10.0
+            show(need / 10.0, Quantity::Pot)
         )
     }
 
