@@ -180,7 +180,7 @@ impl Kind for Noise {
                     "noise generator `{}` has rms {} V, more than a quarter of the ±{reference} V reference: its output stage would clip the samples beyond {}σ",
                     self.name,
                     self.rms,
-                    crate::machine::number::show(reference / self.rms, crate::machine::number::Quantity::Tolerance)
+                    crate::machine::number::show(reference / self.rms, crate::machine::number::Quantity::Coarse)
                 ),
                 format!(
                     "set rms at most {largest} V and raise the level after it (a gain-10 input, or the variable's scale factor)"
