@@ -64,6 +64,19 @@ pub struct Provenance {
 }
 
 impl Provenance {
+    /// The `kind`s of the readings-CSV rows that carry a provenance (see
+    /// [`Provenance::rows`]).
+    pub const ROW_KINDS: [&'static str; 8] = [
+        "board",
+        "sheet",
+        "parameter",
+        POT_ROW,
+        "weight",
+        "profile",
+        "seed",
+        "version",
+    ];
+
     /// The provenance of a run of `p`, compiled from `board` and `sheet`.
     pub fn of(p: &Compiled, board: &Path, sheet: Option<&Path>) -> Self {
         let parameters = p

@@ -42,19 +42,6 @@ pub const READINGS_SUFFIX: &str = ".readings.csv";
 /// at most 20 000 samples per channel, a few MiB of text).
 pub const MAX_CSV_BYTES: u64 = 64 * 1024 * 1024;
 
-/// The `kind`s of the readings-CSV rows that carry the provenance (see
-/// [`Provenance::rows`]).
-const PROVENANCE_KINDS: [&str; 8] = [
-    "board",
-    "sheet",
-    "parameter",
-    "pot",
-    "weight",
-    "profile",
-    "seed",
-    "version",
-];
-
 /// What a number of a run is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -470,7 +457,7 @@ pub fn parse_readings_csv(text: &str) -> Result<Readings, CsvError> {
         else {
             return Err(at(RowFault::Cells(cells.len())));
         };
-        if PROVENANCE_KINDS.contains(&kind) {
+        if Provenance::ROW_KINDS.contains(&kind) {
             provenance.push([kind, name, value, unit]);
             continue;
         }

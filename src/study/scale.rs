@@ -190,7 +190,7 @@ pub enum ScaleError {
     Setting(String),
     /// The run at the setting diverges: there is nothing to scale.
     #[error(
-        "the run at this setting diverges (at τ = {} macsecs {component} reached {} V): no scaling keeps a diverging machine inside ±{} V",
+        "the run at this setting diverges (at τ = {} macsecs, {component} reached {} V): no scaling keeps a diverging machine inside ±{} V",
         show(*at, Quantity::Time),
         show(*value, Quantity::Volts),
         exact(*reference)

@@ -5,6 +5,7 @@
 //! is not an equilibrium, and the Etkin wording appears only with an
 //! exponential gust.
 
+use crate::helpers::LOTKA_VOLTERRA;
 use std::path::Path;
 
 use crate::helpers::{fig3_path, root};
@@ -165,31 +166,6 @@ fn a_stable_board_run_with_too_long_a_step_names_lambda_h_and_a_step_that_runs()
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("settled at"), "{out}");
 }
-
-/// Lotka–Volterra, `u' = a u − b u v/100`, `v' = −c v + d u v/100` (volts),
-/// a = c = 0.2, b = d = 0.5: the equilibrium is u = v = 40 V; the board
-/// starts at `U0`, `V0`.
-const LOTKA_VOLTERRA: &str = r#"Board(
-    title: "Lotka-Volterra",
-    machine: (step: 0.01, max_time: 50.0),
-    time: (problem_per_macsec: 1.0, problem_unit: "s", real_seconds_per_macsec: 1.0),
-    components: [
-        Integrator(name: "U", inputs: [1, 1], ic: Volts(U0)),
-        Integrator(name: "V", inputs: [1, 1], ic: Volts(V0)),
-        Inverter(name: "NU"),
-        Multiplier(name: "MUL", realisation: QuarterSquare),
-        Inverter(name: "NM"),
-        Pot(name: "P_A"), Pot(name: "P_B"), Pot(name: "P_C"), Pot(name: "P_D"),
-    ],
-    wires: [
-        ("U", "NU.in"), ("NU", "P_A.in"), ("P_A", "U.in1"),
-        ("U", "MUL.in1"), ("V", "MUL.in2"), ("MUL", "P_B.in"), ("P_B", "U.in2"),
-        ("V", "P_C.in"), ("P_C", "V.in1"),
-        ("MUL", "NM.in"), ("NM", "P_D.in"), ("P_D", "V.in2"),
-    ],
-    pots: { "P_A": 0.2, "P_B": 0.5, "P_C": 0.2, "P_D": 0.5 },
-    recorder: ["U", "V"],
-)"#;
 
 #[test]
 fn a_lotka_volterra_board_off_its_equilibrium_gets_no_stability_verdict() {

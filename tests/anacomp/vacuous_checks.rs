@@ -8,6 +8,7 @@
 //! run` does; its sweep gives the one least `anacomp sweep` gives, flagged
 //! on the end of its range.
 
+use crate::helpers::LOTKA_VOLTERRA;
 use std::path::Path;
 
 use anacomp::analysis::linear::LinearModel;
@@ -295,31 +296,6 @@ fn an_interval_of_no_width_tests_nothing() {
         "not tested: y is identically 0 on this board"
     );
 }
-
-/// Lotka–Volterra, `u' = a u − b u v/100`, `v' = −c v + d u v/100` (volts),
-/// a = c = 0.2, b = d = 0.5: the equilibrium is u = v = 40 V; the board
-/// starts at `U0`, `V0`.
-const LOTKA_VOLTERRA: &str = r#"Board(
-    title: "Lotka-Volterra",
-    machine: (step: 0.01, max_time: 50.0),
-    time: (problem_per_macsec: 1.0, problem_unit: "s", real_seconds_per_macsec: 1.0),
-    components: [
-        Integrator(name: "U", inputs: [1, 1], ic: Volts(U0)),
-        Integrator(name: "V", inputs: [1, 1], ic: Volts(V0)),
-        Inverter(name: "NU"),
-        Multiplier(name: "MUL", realisation: QuarterSquare),
-        Inverter(name: "NM"),
-        Pot(name: "P_A"), Pot(name: "P_B"), Pot(name: "P_C"), Pot(name: "P_D"),
-    ],
-    wires: [
-        ("U", "NU.in"), ("NU", "P_A.in"), ("P_A", "U.in1"),
-        ("U", "MUL.in1"), ("V", "MUL.in2"), ("MUL", "P_B.in"), ("P_B", "U.in2"),
-        ("V", "P_C.in"), ("P_C", "V.in1"),
-        ("MUL", "NM.in"), ("NM", "P_D.in"), ("P_D", "V.in2"),
-    ],
-    pots: { "P_A": 0.2, "P_B": 0.5, "P_C": 0.2, "P_D": 0.5 },
-    recorder: ["U", "V"],
-)"#;
 
 /// The `stability` line of `anacomp run` and of one `run` in the console,
 /// on the Lotka–Volterra board from (`u0`, `v0`).
