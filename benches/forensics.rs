@@ -43,6 +43,7 @@ fn bench(c: &mut Criterion) {
                 overrides: Vec::new(),
                 sets: sets_of(black_box(&k)),
                 profile: None,
+                seed: None,
             };
             let p = compiler::compile(&b, &settings).expect("compiles");
             let lin = LinearModel::extract(&p).expect("linear");

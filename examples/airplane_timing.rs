@@ -16,6 +16,7 @@ fn main() {
         overrides: vec![],
         sets: vec![("K3".into(), 250.0)],
         profile: None,
+        seed: None,
     };
     let n = 200;
     let t = Instant::now();

@@ -61,6 +61,7 @@ fn main() {
         overrides: vec![],
         sets: vec![("K3".into(), 250.0)],
         profile: None,
+        seed: None,
     };
     let airplane = compiler::compile(&b, &settings).expect("compiles");
     let text = board::parse_board(NONLINEAR, Path::new("nonlinear.ron")).expect("parses");

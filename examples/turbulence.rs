@@ -185,5 +185,6 @@ fn settings_for<'a>(sheet: Option<&'a LoadedSheet>, sets: &[(String, f64)]) -> S
         overrides: vec![],
         sets: sets.to_vec(),
         profile: None,
+        seed: None,
     }
 }

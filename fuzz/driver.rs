@@ -445,6 +445,7 @@ impl Fuzzer {
             overrides: case.overrides.clone(),
             sets: case.sets.clone(),
             profile: None,
+            seed: None,
         };
         match compile_and_run(&board, &settings) {
             Err(problems) => compile_error(case, &problems, findings),

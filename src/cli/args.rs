@@ -44,10 +44,20 @@ pub struct PanelArgs {
     /// 1960 machine (replaces the board's and the sheet's profile).
     #[arg(long, value_enum, value_name = "PROFILE")]
     pub machine: Option<MachineArg>,
-    /// Seed of the drawn amplifier offsets and integrator drifts of
-    /// `--machine 1960`.
-    #[arg(long, default_value_t = 0, requires = "machine")]
-    pub seed: u64,
+    /// Reseed every noise generator (generator j of the board gets
+    /// SEED + j·2³²) and, with `--machine 1960`, the drawn amplifier
+    /// offsets and integrator drifts (default: the board's seeds, 0).
+    #[arg(long, value_name = "SEED")]
+    pub seed: Option<u64>,
+}
+
+/// What the panel's `--machine` and `--seed` ask of the compiler.
+#[derive(Debug, Clone, Default)]
+pub struct MachineSetting {
+    /// The imperfections (`None`: the sheet's or board's).
+    pub profile: Option<Profile>,
+    /// The noise generators' seed (`None`: the board's).
+    pub seed: Option<u64>,
 }
 
 /// A machine profile named on the command line.
@@ -61,12 +71,15 @@ pub enum MachineArg {
 }
 
 impl PanelArgs {
-    /// The profile `--machine` and `--seed` ask for, if any.
-    pub fn profile(&self) -> Option<Profile> {
-        self.machine.map(|m| match m {
-            MachineArg::Ideal => Profile::default(),
-            MachineArg::M1960 => Profile::machine_1960(self.seed),
-        })
+    /// The profile and seed `--machine` and `--seed` ask for.
+    pub fn machine(&self) -> MachineSetting {
+        MachineSetting {
+            profile: self.machine.map(|m| match m {
+                MachineArg::Ideal => Profile::default(),
+                MachineArg::M1960 => Profile::machine_1960(self.seed.unwrap_or(0)),
+            }),
+            seed: self.seed,
+        }
     }
 }
 

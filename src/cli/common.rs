@@ -9,10 +9,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 
+use super::args::MachineSetting;
 use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::machine::compiler::{self, Settings};
 use anacomp::machine::diagnostics::{Problem, Problems};
-use anacomp::machine::profile::Profile;
 use anacomp::machine::setup::Compiled;
 use anacomp::output;
 use anacomp::present::render;
@@ -94,13 +94,14 @@ pub fn settings<'a>(
     sheet: Option<&'a LoadedSheet>,
     pots: &[(String, f64)],
     sets: &[(String, f64)],
-    profile: Option<Profile>,
+    machine: MachineSetting,
 ) -> Settings<'a> {
     Settings {
         sheet,
         overrides: pots.to_vec(),
         sets: sets.to_vec(),
-        profile,
+        profile: machine.profile,
+        seed: machine.seed,
     }
 }
 
@@ -115,7 +116,7 @@ pub fn command_line_share(
     if !given {
         return (Vec::new(), false);
     }
-    match compiler::compile(b, &settings(s, &[], &[], None)) {
+    match compiler::compile(b, &settings(s, &[], &[], MachineSetting::default())) {
         Ok(_) => (with.0.clone(), true),
         Err(alone) => (
             with.0
@@ -137,9 +138,9 @@ pub fn compile(
     s: Option<&LoadedSheet>,
     pots: &[(String, f64)],
     sets: &[(String, f64)],
-    profile: Option<Profile>,
+    machine: MachineSetting,
 ) -> Result<Compiled> {
-    compiler::compile(b, &settings(s, pots, sets, profile)).map_err(|problems| {
+    compiler::compile(b, &settings(s, pots, sets, machine)).map_err(|problems| {
         let given = !(pots.is_empty() && sets.is_empty());
         if command_line_share(b, s, &problems, given).1 {
             UsageError(problems.to_string()).into()
@@ -156,7 +157,7 @@ pub fn compile_panel(
     s: Option<&LoadedSheet>,
     panel: &PanelArgs,
 ) -> Result<Compiled> {
-    compile(b, s, &panel.pot, &panel.setting.set, panel.profile())
+    compile(b, s, &panel.pot, &panel.setting.set, panel.machine())
 }
 
 /// Checks `--out` before any work (exit 2 if it cannot take files).

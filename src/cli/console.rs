@@ -37,6 +37,10 @@ pub struct ConsoleArgs {
     /// charts.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Reseed every noise generator (generator j of the board gets
+    /// SEED + j·2³²; the `seed` command changes it later).
+    #[arg(long, value_name = "SEED")]
+    seed: Option<u64>,
 }
 
 /// Runs the console until `quit` or the end of the input.
@@ -44,6 +48,9 @@ pub fn console(args: &ConsoleArgs) -> Result<ExitCode> {
     super::common::check_out(&args.out)?;
     let mut session =
         Session::open(&args.board, args.pots.as_deref(), &args.out).map_err(anyhow::Error::msg)?;
+    if let Some(seed) = args.seed {
+        session = session.with_seed(seed).map_err(anyhow::Error::msg)?;
+    }
     say(&session.banner())?;
     if std::io::stdin().is_terminal() {
         interactive(&mut session)

@@ -53,9 +53,9 @@ pub fn panel_tags(p: &Compiled, panel: &PanelArgs) -> Vec<String> {
                 MachineArg::M1960 => "1960",
             }
         ));
-        if panel.seed != 0 {
-            tags.push(format!("seed={}", panel.seed));
-        }
+    }
+    if let Some(seed) = panel.seed {
+        tags.push(format!("seed={seed}"));
     }
     tags
 }

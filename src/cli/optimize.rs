@@ -14,6 +14,7 @@ use anacomp::present::json;
 use anacomp::present::optimize as view;
 use anacomp::study::{Objective, Ranges, Study};
 
+use super::args::MachineSetting;
 use super::common::{EXIT_RUN, UsageError, compile, default_source, load, out, out_raw};
 use super::progress::spinner;
 
@@ -40,7 +41,7 @@ pub struct OptimizeArgs {
 /// Optimises and prints.
 pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, Some(&args.pots))?;
-    let p = compile(&b, s.as_ref(), &[], &[], None)?;
+    let p = compile(&b, s.as_ref(), &[], &[], MachineSetting::default())?;
     let ranges = Ranges::from_sheet(s.as_ref())?;
     let (objective, from) = match &args.objective {
         Some(name) => (
@@ -58,6 +59,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
         board: &b,
         sheet: s.as_ref(),
         objective,
+        seed: None,
     };
     let bar = spinner(&format!(
         "minimising {}: the paper's procedure from each gain, then Nelder–Mead",

@@ -23,6 +23,7 @@ use anacomp::present::{self, exact};
 use anacomp::present::{json, readout};
 use anacomp::study::{self, Outcome};
 
+use super::args::MachineSetting;
 use super::args::{PanelArgs, TimeAxisArg, parse_macsecs};
 use super::common::{EXIT_RUN, check_out, compile, compile_panel, load, out, out_raw, usage};
 
@@ -209,7 +210,7 @@ fn request_for(
     // is given).
     if args.max_time.is_none() {
         request.plan = study::plan(program, request.options.step, || {
-            compile(b, s, &args.panel.pot, &set.set, None)
+            compile(b, s, &args.panel.pot, &set.set, MachineSetting::default())
         })?;
     }
     if let (RunPlan::ReadAt(t), false) = (request.plan, args.json) {

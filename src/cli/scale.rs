@@ -51,7 +51,13 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
     let s = board::load_sheet(&args.pots)?;
     // The setting compiles (a refused --set exits 2, a bad file 1) before
     // anything runs.
-    let p = super::common::compile(&b, Some(&s), &[], &args.set, None)?;
+    let p = super::common::compile(
+        &b,
+        Some(&s),
+        &[],
+        &args.set,
+        super::args::MachineSetting::default(),
+    )?;
     let stem = args.name.clone().unwrap_or_else(|| {
         let mut tags = scale::setting_tags(&p);
         tags.push("scaled".into());

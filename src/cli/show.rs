@@ -34,7 +34,7 @@ pub struct ShowArgs {
 pub fn show(args: &ShowArgs) -> Result<ExitCode> {
     let set = &args.panel.setting;
     let (b, s) = load(&args.board, set.pots.as_deref())?;
-    let settings = settings(s.as_ref(), &args.panel.pot, &set.set, args.panel.profile());
+    let settings = settings(s.as_ref(), &args.panel.pot, &set.set, args.panel.machine());
     // Refuse what `run` would refuse of the command line's settings; the
     // files' own problems (a lone figure's unset pots) still show.
     if let Err(with) = compiler::compile(&b, &settings) {
@@ -56,7 +56,7 @@ pub fn show(args: &ShowArgs) -> Result<ExitCode> {
     let time = s.as_ref().and_then(|s| s.sheet.time.as_ref());
     out_raw!(
         "{}",
-        sheet::setting_sheet(&b, &table, &params, &scales, time)
+        sheet::setting_sheet(&b, &table, &params, &scales, time, args.panel.seed)
     );
     let (profile, loads) = compiler::pot_loads(&b, &settings);
     out_raw!("{}", sheet::profile_section(&profile));

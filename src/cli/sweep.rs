@@ -21,6 +21,7 @@ use anacomp::machine::compiler::settings::{did_you_mean, resolve_name};
 use anacomp::machine::setup::Compiled;
 use anacomp::present::exact;
 
+use super::args::MachineSetting;
 use super::args::{SettingArgs, parse_finite};
 use super::common::{
     UsageError, check_out, check_stem, compile, default_source, load, out, out_raw,
@@ -52,6 +53,10 @@ pub struct SweepArgs {
     /// table; the CSV and PNG are still written, silently.
     #[arg(long)]
     json: bool,
+    /// Reseed every noise generator (generator j of the board gets
+    /// SEED + j·2³²; default: the board's seeds).
+    #[arg(long, value_name = "SEED")]
+    seed: Option<u64>,
 }
 
 /// What `--vary` names: a parameter of the board, or one of its pots.
@@ -120,7 +125,13 @@ fn check_pot_range(
         );
     }
     // A pot that a parameter drives is refused here, not point by point.
-    compile(b, s, &[(name.to_string(), low)], base, None)?;
+    compile(
+        b,
+        s,
+        &[(name.to_string(), low)],
+        base,
+        MachineSetting::default(),
+    )?;
     Ok(())
 }
 
@@ -165,7 +176,11 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     let values = study::parse_range(range).map_err(|why| UsageError(format!("--vary: {why}")))?;
     let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
     let base = args.setting.set.clone();
-    let p = compile(&b, s.as_ref(), &[], &base, None)?;
+    let machine = MachineSetting {
+        profile: None,
+        seed: args.seed,
+    };
+    let p = compile(&b, s.as_ref(), &[], &base, machine)?;
     let (knob, name) = knob(&p, given)?;
     let name = name.as_str();
     if let Knob::Pot = knob {
@@ -198,6 +213,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
         board: &b,
         sheet: s.as_ref(),
         objective: Objective::default_for(&p)?,
+        seed: args.seed,
     };
     let bar = progress(values.len() as u64);
     let evals = match knob {

@@ -18,6 +18,7 @@ use anacomp::present::record;
 use anacomp::study;
 use anacomp::study::outcome::Outcome;
 
+use super::args::MachineSetting;
 use super::args::{SettingArgs, TimeAxisArg, parse_macsecs};
 use super::common::{
     EXIT_RUN, UsageError, check_out, check_parameter, check_stem, compile, load, out, parse_list,
@@ -101,7 +102,7 @@ pub fn transient(args: &TransientArgs) -> Result<ExitCode> {
         let mut sets = args.setting.set.clone();
         sets.retain(|(n, _)| n != name);
         sets.push((name.to_string(), *v));
-        let p = compile(&b, s.as_ref(), &[], &sets, None)?;
+        let p = compile(&b, s.as_ref(), &[], &sets, MachineSetting::default())?;
         check_parameter(&p, name)?;
         let request = study::transient_request(&p, args.time)
             .map_err(|why| UsageError(format!("--time {}: {why}", exact(args.time))))?;

@@ -14,6 +14,7 @@ use anacomp::machine::board;
 use anacomp::present::turbulence as view;
 use anacomp::study::turbulence::{self, TurbulenceError};
 
+use super::args::MachineSetting;
 use super::args::{SettingArgs, parse_macsecs, parse_runs};
 use anacomp::machine::setup::Compiled;
 use anacomp::present::record;
@@ -86,10 +87,13 @@ pub fn turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
     let (b, s) = load(&args.board, set.pots.as_deref())?;
     let stem = match &args.name {
         Some(given) => given.clone(),
-        None => default_stem(args, &compile(&b, s.as_ref(), &[], &set.set, None)?),
+        None => default_stem(
+            args,
+            &compile(&b, s.as_ref(), &[], &set.set, MachineSetting::default())?,
+        ),
     };
     check_stem(&stem)?;
-    let with = settings(s.as_ref(), &[], &set.set, None);
+    let with = settings(s.as_ref(), &[], &set.set, MachineSetting::default());
     let request = turbulence::Request::new(args.duration, args.runs, args.seed);
     let bar = spinner("random-turbulence runs");
     let t = turbulence::run(&b, &with, &request).map_err(|e| {
@@ -108,7 +112,11 @@ pub fn turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
             Some(p) => Some(board::load_sheet(&p).ok()?),
             None => None,
         };
-        turbulence::gust_reference(&gb, &settings(gs.as_ref(), &[], &set.set, None)).ok()
+        turbulence::gust_reference(
+            &gb,
+            &settings(gs.as_ref(), &[], &set.set, MachineSetting::default()),
+        )
+        .ok()
     });
     out_raw!("{}", view::text(&t, gust.as_ref()));
     for (suffix, chart) in [

@@ -35,7 +35,7 @@ use crate::study::{self, Evaluation, RangeError, Study, StudyError};
 
 /// Every command: name, usage, what it does. `help` prints them; the
 /// command names complete.
-pub const COMMANDS: [(&str, &str, &str); 13] = [
+pub const COMMANDS: [(&str, &str, &str); 14] = [
     (
         "set",
         "set PARAM VALUE",
@@ -67,7 +67,12 @@ pub const COMMANDS: [(&str, &str, &str); 13] = [
         "keep NAME",
         "keep the last run as NAME for `diff NAME`; also writes NAME.csv and NAME.readings.csv",
     ),
-    ("undo", "undo", "take back the last `set` or `pot`"),
+    (
+        "seed",
+        "seed N",
+        "reseed every noise generator from N (generator j gets N + j·2³²); undo takes it back",
+    ),
+    ("undo", "undo", "take back the last `set`, `pot` or `seed`"),
     (
         "plot",
         "plot [CHANNEL…]",
@@ -108,9 +113,22 @@ struct Setting {
     sets: Vec<(String, f64)>,
     /// Pots that no parameter sets (`pot`).
     pots: Vec<(String, f64)>,
+    /// The noise generators' seed (`seed`; `None`: the board's own).
+    seed: Option<u64>,
 }
 
 impl Setting {
+    /// The compiler's settings for this setting on `sheet`.
+    fn settings<'a>(&self, sheet: Option<&'a LoadedSheet>) -> Settings<'a> {
+        Settings {
+            sheet,
+            overrides: self.pots.clone(),
+            sets: self.sets.clone(),
+            profile: None,
+            seed: self.seed,
+        }
+    }
+
     /// Replaces or adds `name = value` in `list`.
     fn put(list: &mut Vec<(String, f64)>, name: &str, value: f64) {
         match list.iter_mut().find(|(n, _)| n == name) {
@@ -126,6 +144,7 @@ impl Setting {
             .iter()
             .chain(&self.pots)
             .map(|(n, v)| format!("{n} = {}", exact(*v)))
+            .chain(self.seed.map(|seed| format!("seed {seed}")))
             .collect();
         (!all.is_empty()).then(|| all.join(", "))
     }
@@ -234,11 +253,7 @@ impl Session {
             .setup
             .parameters
             .iter()
-            .flat_map(|q| {
-                std::iter::once(q.pot.clone())
-                    .chain(q.negative_pot.clone())
-                    .map(|pot| (pot, q.name.clone()))
-            })
+            .flat_map(|q| q.pots().into_iter().map(|pot| (pot, q.name.clone())))
             .collect();
         let stem = record::stem(board, sheet.as_ref().map(|s| s.source.path.as_path()), &[]);
         Ok(Session {
@@ -297,6 +312,7 @@ impl Session {
         let text = match command.as_str() {
             "set" => self.set(args)?,
             "pot" => self.pot(args)?,
+            "seed" => self.seed(args)?,
             "run" => {
                 no_arguments("run", args)?;
                 self.run()
@@ -367,12 +383,7 @@ impl Session {
     /// Compiles `next`; if it compiles, makes it the setting in force (the
     /// one before goes on the undo list) and says what changed.
     fn apply(&mut self, next: Setting) -> Result<String, ConsoleError> {
-        let settings = Settings {
-            sheet: self.sheet.as_ref(),
-            overrides: next.pots.clone(),
-            sets: next.sets.clone(),
-            profile: None,
-        };
+        let settings = next.settings(self.sheet.as_ref());
         let program = compiler::compile(&self.board, &settings)?;
         let changed = changes(&self.program, &program, &self.driven);
         self.undo.push(std::mem::replace(&mut self.setting, next));
@@ -446,17 +457,50 @@ impl Session {
         self.apply(next)
     }
 
+    /// The session with every noise generator reseeded from `seed`
+    /// (`anacomp console --seed N`), as its starting setting: `undo` does
+    /// not take it back.
+    pub fn with_seed(mut self, seed: u64) -> Result<Self, ConsoleError> {
+        self.setting.seed = Some(seed);
+        let settings = self.setting.settings(self.sheet.as_ref());
+        self.program = compiler::compile(&self.board, &settings)?;
+        Ok(self)
+    }
+
+    /// `seed N`: reseeds every noise generator from `N` (generator `j`
+    /// with `N + j·2³²`).
+    fn seed(&mut self, args: &[&str]) -> Result<String, ConsoleError> {
+        let [n] = args else {
+            return Err(ConsoleError::Command(
+                "seed takes one whole number: seed 7".into(),
+            ));
+        };
+        let seed: u64 = n.parse().map_err(|_| {
+            ConsoleError::Command(format!(
+                "`{n}` is not a seed: give a whole number from 0 to {}",
+                u64::MAX
+            ))
+        })?;
+        if self.program.noise_generators().is_empty() {
+            return Err(ConsoleError::Command(
+                "this board has no noise generator to reseed".into(),
+            ));
+        }
+        if self.setting.seed == Some(seed) {
+            return Ok(format!("the seed is already {seed}\n"));
+        }
+        let mut next = self.setting.clone();
+        next.seed = Some(seed);
+        self.apply(next)?;
+        Ok(format!("noise generators reseeded from {seed}\n"))
+    }
+
     fn undo(&mut self) -> Result<String, ConsoleError> {
         let earlier = self
             .undo
             .pop()
             .ok_or_else(|| ConsoleError::Command("nothing to undo".into()))?;
-        let settings = Settings {
-            sheet: self.sheet.as_ref(),
-            overrides: earlier.pots.clone(),
-            sets: earlier.sets.clone(),
-            profile: None,
-        };
+        let settings = earlier.settings(self.sheet.as_ref());
         // It compiled when it was in force.
         let program = compiler::compile(&self.board, &settings)?;
         let text = changes(&self.program, &program, &self.driven);
@@ -630,6 +674,9 @@ impl Session {
             };
             out += &format!("{}{:<11} {:>16} {from}\n", mark(n), n, exact(*v));
         }
+        if let Some(seed) = self.setting.seed {
+            out += &format!("noise seed {seed}: generator j (in file order) gets {seed} + j·2³²\n");
+        }
         match self.setting.text() {
             Some(t) => out += &format!("changed in this session (*): {t}\n"),
             None => out += "nothing changed in this session\n",
@@ -755,7 +802,10 @@ impl Session {
     fn sweep(&self, args: &[&str]) -> Result<String, ConsoleError> {
         let (name, values, is_pot) = self.sweep_values(args)?;
         let sheet = self.current_sheet()?;
-        let st = Study::new(&self.board, Some(&sheet), None)?;
+        let st = Study {
+            seed: self.setting.seed,
+            ..Study::new(&self.board, Some(&sheet), None)?
+        };
         let evals = if is_pot {
             st.sweep_pot(&name, &values, &[], &|| {})
         } else {

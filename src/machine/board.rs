@@ -103,6 +103,27 @@ pub struct ParameterSpec {
     pub value: f64,
     /// Pot setting per unit of the value (for `Reciprocal`: setting × value).
     pub pot_per_unit: f64,
+    /// Further pots the same value sets, each through its own law (Van der
+    /// Pol's μ on two pots): `also: [(pot: "P_MU2", pot_per_unit: 0.1)]`.
+    /// A pot sheet's `pot_per_unit` replaces only the first pot's.
+    #[serde(default)]
+    pub also: Vec<DriveSpec>,
+}
+
+/// One more pot a parameter sets, with its own law and scaling.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSpec {
+    /// The pot it sets for values ≥ 0.
+    pub pot: String,
+    /// The pot, patched from the inverted signal, it sets for values < 0.
+    #[serde(default)]
+    pub negative_pot: Option<String>,
+    /// How the value maps to this pot's setting.
+    #[serde(default)]
+    pub law: Law,
+    /// This pot's setting per unit of the value.
+    pub pot_per_unit: f64,
 }
 
 /// How a parameter maps to its pot setting.

@@ -81,25 +81,77 @@ pub struct ParamValue {
     pub pot: String,
     /// Pot for values < 0, if patched.
     pub negative_pot: Option<String>,
+    /// Further pots the value sets, each through its own law.
+    pub also: Vec<Drive>,
     /// Where the value came from.
     pub origin: Origin,
 }
 
-impl ParamValue {
-    /// The pot settings this value asks for (possibly outside 0…1; the
-    /// compiler refuses those with a repatch hint).
-    pub fn pot_settings(&self) -> Vec<(String, f64)> {
+/// One pot (and perhaps its inverted-feed twin) a parameter sets, through
+/// a law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Drive {
+    /// Pot for values ≥ 0.
+    pub pot: String,
+    /// Pot for values < 0, if patched.
+    pub negative_pot: Option<String>,
+    /// The mapping law.
+    pub law: Law,
+    /// Pot setting per unit (or setting × value for a reciprocal law).
+    pub pot_per_unit: f64,
+}
+
+impl Drive {
+    /// The pot settings `value` asks of this drive (possibly outside 0…1).
+    pub fn settings(&self, value: f64) -> Vec<(String, f64)> {
         match self.law {
-            Law::Reciprocal => vec![(self.pot.clone(), self.pot_per_unit / self.value)],
+            Law::Reciprocal => vec![(self.pot.clone(), self.pot_per_unit / value)],
             Law::Proportional => {
-                let k = self.pot_per_unit * self.value.abs();
-                match (&self.negative_pot, self.value < 0.0) {
+                let k = self.pot_per_unit * value.abs();
+                match (&self.negative_pot, value < 0.0) {
                     (Some(neg), true) => vec![(self.pot.clone(), 0.0), (neg.clone(), k)],
                     (Some(neg), false) => vec![(self.pot.clone(), k), (neg.clone(), 0.0)],
-                    (None, _) => vec![(self.pot.clone(), self.pot_per_unit * self.value)],
+                    (None, _) => vec![(self.pot.clone(), self.pot_per_unit * value)],
                 }
             }
         }
+    }
+
+    /// The pots this drive may set.
+    pub fn pots(&self) -> impl Iterator<Item = &str> {
+        std::iter::once(self.pot.as_str()).chain(self.negative_pot.as_deref())
+    }
+}
+
+impl ParamValue {
+    /// Every drive of the value: the first pot's, then the `also` pots'.
+    pub fn drives(&self) -> Vec<Drive> {
+        let first = Drive {
+            pot: self.pot.clone(),
+            negative_pot: self.negative_pot.clone(),
+            law: self.law,
+            pot_per_unit: self.pot_per_unit,
+        };
+        std::iter::once(first)
+            .chain(self.also.iter().cloned())
+            .collect()
+    }
+
+    /// The pot settings this value asks for (possibly outside 0…1; the
+    /// compiler refuses those with a repatch hint).
+    pub fn pot_settings(&self) -> Vec<(String, f64)> {
+        self.drives()
+            .iter()
+            .flat_map(|d| d.settings(self.value))
+            .collect()
+    }
+
+    /// Every pot the value may set, on either sign.
+    pub fn pots(&self) -> Vec<String> {
+        self.drives()
+            .iter()
+            .flat_map(|d| d.pots().map(str::to_string).collect::<Vec<_>>())
+            .collect()
     }
 }
 
@@ -119,6 +171,9 @@ pub struct Setup {
     /// The sheet's `objective` as the sheet or board spells it (checked to
     /// name a criterion or a meter), if the sheet gives one.
     pub objective: Option<String>,
+    /// `--seed`: the noise generators' new first seed, if given
+    /// ([`crate::machine::compiler::Settings::seed`]).
+    pub seed: Option<u64>,
 }
 
 impl Setup {

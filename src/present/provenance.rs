@@ -57,7 +57,9 @@ pub struct Provenance {
     pub weights: Vec<Weight>,
     /// The machine profile (`ideal`, or the imperfections in force).
     pub profile: String,
-    /// The seed of the profile's drawn offsets and drifts.
+    /// The seed in force: `--seed`'s (every noise generator reseeded from
+    /// it, and the profile's drawn offsets and drifts), else the
+    /// profile's.
     pub seed: u64,
     /// The program's version.
     pub version: String,
@@ -118,7 +120,7 @@ impl Provenance {
             pots,
             weights,
             profile: profile_text(&p.profile),
-            seed: p.profile.seed,
+            seed: p.setup.seed.unwrap_or(p.profile.seed),
             version: VERSION.to_string(),
         }
     }

@@ -29,10 +29,18 @@ pub fn settings_line(p: &Compiled, options: &RunOptions) -> String {
         .map(|(n, v, _)| format!("{n}={}", present::show(*v, present::Quantity::Pot)))
         .collect();
     format!(
-        "pots: {}   step {} macsec",
+        "pots: {}   step {} macsec{}",
         pots.join(" "),
-        exact(options.step)
+        exact(options.step),
+        seed_note(p)
     )
+}
+
+/// `   seed N` where `--seed` reseeded the noise generators, else nothing.
+fn seed_note(p: &Compiled) -> String {
+    p.setup
+        .seed
+        .map_or(String::new(), |seed| format!("   seed {seed}"))
 }
 
 /// [`settings_line`] for a chart, short enough to fit: the parameters in
@@ -40,7 +48,7 @@ pub fn settings_line(p: &Compiled, options: &RunOptions) -> String {
 /// with `--pot`, or, on a board without parameters, its pots (a long list
 /// becomes its count).
 pub fn chart_settings_line(p: &Compiled, options: &RunOptions) -> String {
-    let step = format!("step {} macsec", exact(options.step));
+    let step = format!("step {} macsec{}", exact(options.step), seed_note(p));
     let overridden = crate::machine::setup::Origin::Override.describe(None);
     let given: Vec<String> = p
         .setup
@@ -241,7 +249,11 @@ fn board_lines(p: &Compiled, options: &RunOptions, path: &Path) -> String {
             .setup
             .parameters
             .iter()
-            .map(|q| format!("{} = {} {}", q.name, exact(q.value), q.unit))
+            .map(|q| {
+                format!("{} = {} {}", q.name, exact(q.value), q.unit)
+                    .trim_end()
+                    .to_string()
+            })
             .collect();
         line!(text, "params    {}", params.join(", "));
     }

@@ -22,6 +22,7 @@ pub fn setting_sheet(
     params: &[ParamValue],
     scales: &BTreeMap<String, f64>,
     time: Option<&TimeSpec>,
+    seed: Option<u64>,
 ) -> String {
     let f = &board.file;
     let mut s = String::new();
@@ -37,6 +38,12 @@ pub fn setting_sheet(
     }
     if !lines.sources.is_empty() {
         let _ = writeln!(s, "\nSOURCES        {}", lines.sources.join("; "));
+        if let Some(seed) = seed.filter(|_| f.components.iter().any(|c| c.is_noise())) {
+            let _ = writeln!(
+                s,
+                "               noise reseeded by --seed {seed}: generator j (in file order) gets {seed} + j·2³²"
+            );
+        }
     }
     write_parameters(&mut s, params);
     let _ = writeln!(s, "\nSCALE FACTORS");

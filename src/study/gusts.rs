@@ -329,6 +329,7 @@ impl Condition<'_> {
             overrides: Vec::new(),
             sets,
             profile: None,
+            seed: None,
         };
         Ok(compiler::compile(self.board, &settings)?)
     }

@@ -226,6 +226,8 @@ pub struct Study<'a> {
     pub sheet: Option<&'a LoadedSheet>,
     /// What the optimisers minimise.
     pub objective: Objective,
+    /// `--seed`: every noise generator reseeded ([`Settings::seed`]).
+    pub seed: Option<u64>,
 }
 
 impl<'a> Study<'a> {
@@ -238,7 +240,7 @@ impl<'a> Study<'a> {
         sheet: Option<&'a LoadedSheet>,
         objective: Option<&str>,
     ) -> Result<Self, StudyError> {
-        let p = Study::program_of(board, sheet, &[], &[])?;
+        let p = Study::program_of(board, sheet, None, &[], &[])?;
         let objective = match objective {
             Some(name) => Objective::resolve(&p, name)?,
             None => Objective::default_for(&p)?,
@@ -247,12 +249,14 @@ impl<'a> Study<'a> {
             board,
             sheet,
             objective,
+            seed: None,
         })
     }
 
     fn program_of(
         board: &LoadedBoard,
         sheet: Option<&LoadedSheet>,
+        seed: Option<u64>,
         sets: &[(String, f64)],
         pots: &[(String, f64)],
     ) -> Result<Compiled, Problems> {
@@ -261,13 +265,14 @@ impl<'a> Study<'a> {
             overrides: pots.to_vec(),
             sets: sets.to_vec(),
             profile: None,
+            seed,
         };
         compiler::compile(board, &settings)
     }
 
     /// Compiles with parameter values `sets` (on top of the sheet).
     pub fn program(&self, sets: &[(String, f64)]) -> Result<Compiled, Problems> {
-        Study::program_of(self.board, self.sheet, sets, &[])
+        Study::program_of(self.board, self.sheet, self.seed, sets, &[])
     }
 
     /// Evaluates one setting: refuse, or check stability, or run and read.
@@ -285,7 +290,7 @@ impl<'a> Study<'a> {
             machine: Vec::new(),
             criteria: Vec::new(),
         };
-        let p = match Study::program_of(self.board, self.sheet, sets, pots) {
+        let p = match Study::program_of(self.board, self.sheet, self.seed, sets, pots) {
             Ok(p) => p,
             Err(e) => {
                 ev.outcome = Outcome::refused(e.to_string());

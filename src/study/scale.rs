@@ -394,8 +394,21 @@ fn links(
     let mut fixed: Vec<Option<usize>> = vec![None; ng];
     let mut relations = Vec::new();
     let mut pots = Vec::new();
+    // A sheet gives only a parameter's first pot its pot_per_unit, so the
+    // further pots it drives (`also`) keep the board's scale at both ends.
+    let also: Vec<&str> = p
+        .setup
+        .parameters
+        .iter()
+        .flat_map(|q| q.also.iter().flat_map(|d| d.pots()))
+        .collect();
     for (i, c) in p.components.iter().enumerate() {
         match &c.scaling {
+            Scaling::Adjustable if also.contains(&c.name.as_str()) => {
+                for g in [group_of[i], group_of[c.feeds[0]]] {
+                    fixed[g].get_or_insert(i);
+                }
+            }
             Scaling::Fixed => {
                 for g in std::iter::once(i)
                     .chain(c.feeds.iter().copied())
@@ -847,7 +860,7 @@ impl<'p> Model<'p> {
             p.setup
                 .parameters
                 .iter()
-                .position(|q| q.pot == name || q.negative_pot.as_deref() == Some(name))
+                .position(|q| q.pots().iter().any(|pot| pot == name))
         };
         for pot in &self.pots {
             let name = &p.components[pot.component].name;

@@ -77,6 +77,7 @@ fn a_sweep_chart_keeps_the_uncontrolled_baseline_in_view() {
         board: &b,
         sheet: Some(&sheet),
         objective: study::Objective::default_for(&p).unwrap(),
+        seed: None,
     };
     let values = [0.0, 0.05, 0.1, 0.15, 0.2];
     let evals = st.sweep("K1", &values, &[], &|| {});

@@ -177,6 +177,7 @@ fn a_script_sets_runs_compares_undoes_saves_and_survives_bad_lines() {
             overrides: vec![("P_QQ".into(), 0.12)],
             sets: vec![("K3".into(), 250.0)],
             profile: None,
+            seed: None,
         },
     )
     .unwrap();
@@ -267,7 +268,7 @@ fn the_session_completes_names_and_suggests_the_nearest() {
     assert_eq!(c.complete("ru", 2), (0, words(&["run"])));
     assert_eq!(
         c.complete("s", 1),
-        (0, words(&["save", "set", "show", "sweep"]))
+        (0, words(&["save", "seed", "set", "show", "sweep"]))
     );
     assert_eq!(
         c.complete("set k", 5),

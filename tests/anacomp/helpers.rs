@@ -32,6 +32,7 @@ pub fn compile_with(b: &LoadedBoard, overrides: &[(&str, f64)]) -> Result<Compil
         overrides: overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
         sets: Vec::new(),
         profile: None,
+        seed: None,
     };
     compiler::compile(b, &settings)
 }
@@ -87,6 +88,7 @@ pub fn airplane(sheet: &str, k: [f64; 4]) -> Compiled {
             overrides: vec![],
             sets,
             profile: None,
+            seed: None,
         },
     )
     .unwrap_or_else(|e| panic!("{e}"))

@@ -32,6 +32,7 @@ mod optimize;
 mod outcome;
 mod output_names;
 mod paper;
+mod parameters;
 mod pot_sweeps;
 mod presentation;
 mod profile;

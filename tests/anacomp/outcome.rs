@@ -36,6 +36,7 @@ fn program(
         overrides: Vec::new(),
         sets: sets.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
         profile,
+        seed: None,
     };
     compiler::compile(b, &settings).unwrap_or_else(|e| panic!("{e}"))
 }

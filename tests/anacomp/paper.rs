@@ -230,6 +230,7 @@ fn eigen_crossing(b: &LoadedBoard, s: &LoadedSheet) -> f64 {
                 overrides: Vec::new(),
                 sets: sets_of(&[k1, 0.0, 0.0, 0.0]),
                 profile: None,
+                seed: None,
             },
         )
         .expect("compiles");
@@ -286,6 +287,7 @@ fn direct(
             overrides: Vec::new(),
             sets: sets_of(k),
             profile: None,
+            seed: None,
         },
     )
     .expect("compiles");

@@ -35,6 +35,7 @@ fn settings<'a>(sheet: Option<&'a LoadedSheet>, k: [f64; 4]) -> Settings<'a> {
             .map(|(n, v)| (n.to_string(), v))
             .collect(),
         profile: None,
+        seed: None,
     }
 }
 
@@ -247,8 +248,11 @@ fn a_seed_reproduces_its_runs_bit_for_bit() {
     // one its board carries.
     assert_eq!(a.strip.times[0], 0.0);
     assert_ne!(a.strip.values, c.strip.values);
-    let seeded = turbulence::seeded(&b, 8);
-    let p = compiler::compile(&seeded, &Settings::default()).unwrap();
+    let seeded = Settings {
+        seed: Some(8),
+        ..Settings::default()
+    };
+    let p = compiler::compile(&b, &seeded).unwrap();
     assert_eq!(
         anacomp::machine::engine::run_with(&p, &{
             let mut r = anacomp::machine::engine::RunRequest::new(&p);

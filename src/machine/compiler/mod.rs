@@ -73,6 +73,8 @@ struct Compiler<'a> {
     /// The imperfections in force: `--machine`, else the sheet's, else the
     /// board's, else the ideal machine.
     profile: Profile,
+    /// `--seed`: the noise generators' new first seed, if given.
+    seed: Option<u64>,
     /// The problems (by index) that a part file has when run alone, and why.
     incomplete: Vec<(usize, parts::Missing)>,
 }
@@ -86,6 +88,7 @@ impl<'a> Compiler<'a> {
             problems: Problems::default(),
             index: HashMap::new(),
             incomplete: Vec::new(),
+            seed: settings.seed,
             profile: settings
                 .profile
                 .clone()

@@ -449,6 +449,7 @@ impl<'a> Compiler<'a> {
             parameters,
             criteria,
             objective,
+            seed: self.seed,
         }
     }
 }

@@ -11,7 +11,7 @@ use super::Compiler;
 use super::places::Loc;
 use crate::machine::board::{self, BoardFile, LoadedSheet};
 use crate::machine::diagnostics::{Problem, SourceText, locate_in, number};
-use crate::machine::setup::{Law, Origin, ParamValue};
+use crate::machine::setup::{Drive, Law, Origin, ParamValue};
 
 /// The most gain-10 summers a repatch hint proposes in series; a coefficient
 /// past that is a scale factor to change, not a patch.
@@ -29,6 +29,10 @@ pub struct Settings<'a> {
     /// The machine's imperfections (`--machine 1960`), replacing the
     /// sheet's and the board's profile.
     pub profile: Option<crate::machine::profile::Profile>,
+    /// `--seed N`: every noise generator reseeded, generator `j` of the
+    /// board (in file order, parts included) with `N + j·2³²`; `None`
+    /// keeps the seeds the board gives.
+    pub seed: Option<u64>,
 }
 
 impl Settings<'_> {
@@ -79,6 +83,14 @@ fn canonical<'n>(given: &'n str, names: &[&'n str]) -> &'n str {
         .unwrap_or(given)
 }
 
+/// The set-up's law for the file's.
+fn law(l: board::Law) -> Law {
+    match l {
+        board::Law::Proportional => Law::Proportional,
+        board::Law::Reciprocal => Law::Reciprocal,
+    }
+}
+
 /// The parameter values in force: board defaults, then the sheet, then
 /// `--set` (names matched regardless of case). Not validated.
 pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue> {
@@ -92,12 +104,19 @@ pub fn parameter_table(board: &BoardFile, settings: &Settings) -> Vec<ParamValue
                 doc: p.doc.clone(),
                 value: p.value,
                 pot_per_unit: p.pot_per_unit,
-                law: match p.law {
-                    board::Law::Proportional => Law::Proportional,
-                    board::Law::Reciprocal => Law::Reciprocal,
-                },
+                law: law(p.law),
                 pot: p.pot.clone(),
                 negative_pot: p.negative_pot.clone(),
+                also: p
+                    .also
+                    .iter()
+                    .map(|d| Drive {
+                        pot: d.pot.clone(),
+                        negative_pot: d.negative_pot.clone(),
+                        law: law(d.law),
+                        pot_per_unit: d.pot_per_unit,
+                    })
+                    .collect(),
                 origin: Origin::Board,
             };
             if let Some(s) = settings.sheet.and_then(|s| s.sheet.parameters.get(&p.name)) {
@@ -297,7 +316,7 @@ impl<'a> Compiler<'a> {
 
     /// The pots parameter `p` sets are pots of the board.
     fn check_parameter_pots(&mut self, p: &ParamValue) {
-        for pot in std::iter::once(&p.pot).chain(p.negative_pot.as_ref()) {
+        for pot in &p.pots() {
             if !self.is_pot(pot) {
                 let loc = self.locate("parameters", &p.name, 0);
                 self.problem_at(
@@ -307,7 +326,19 @@ impl<'a> Compiler<'a> {
                         "parameter {} sets `{pot}`, which is not a pot on this board",
                         p.name
                     ),
-                    "name a pot in `pot` / `negative_pot`",
+                    "name a pot in `pot` / `negative_pot` (or in `also`)",
+                );
+            }
+        }
+        let pots = p.pots();
+        for (i, pot) in pots.iter().enumerate() {
+            if pots[..i].contains(pot) {
+                let loc = self.locate("parameters", &p.name, 0);
+                self.problem_at(
+                    loc,
+                    &p.name,
+                    format!("parameter {} names pot `{pot}` twice", p.name),
+                    "name each pot once among `pot`, `negative_pot` and `also`",
                 );
             }
         }
@@ -317,7 +348,9 @@ impl<'a> Compiler<'a> {
     /// it was written: the sheet, the board, or the command line (`--set`,
     /// no place).
     fn value_problems(&self, settings: &Settings, p: &ParamValue) -> Vec<Problem> {
-        let value = format!("{} = {} {}", p.name, number(p.value), p.unit);
+        let value = format!("{} = {} {}", p.name, number(p.value), p.unit)
+            .trim_end()
+            .to_string();
         let in_sheet = settings
             .sheet
             .filter(|s| s.sheet.parameters.contains_key(&p.name));
@@ -335,33 +368,47 @@ impl<'a> Compiler<'a> {
         let problem = |message: String, hint: String| {
             Problem::new(message).component(&p.name).with_hint(hint)
         };
-        if !(p.pot_per_unit.is_finite() && p.pot_per_unit > 0.0) {
+        let drives = p.drives();
+        if let Some(d) = drives
+            .iter()
+            .find(|d| !(d.pot_per_unit.is_finite() && d.pot_per_unit > 0.0))
+        {
             let q = problem(
                 format!(
-                    "{}: pot_per_unit = {} is not usable",
+                    "{}: pot_per_unit = {} (pot {}) is not usable",
                     p.name,
-                    number(p.pot_per_unit)
+                    number(d.pot_per_unit),
+                    d.pot
                 ),
                 "give the pot setting per unit as a positive, finite number".into(),
             );
-            return vec![placed(q, &Origin::Sheet)];
+            let origin = if d.pot == p.pot {
+                Origin::Sheet
+            } else {
+                Origin::Board
+            };
+            return vec![placed(q, &origin)];
         }
-        if !p.value.is_finite() || (p.law == Law::Reciprocal && p.value <= 0.0) {
+        let reciprocal = drives.iter().any(|d| d.law == Law::Reciprocal);
+        if !p.value.is_finite() || (reciprocal && p.value <= 0.0) {
             let q = problem(
                 format!("{value} is not a usable value"),
                 "give a positive, finite value".into(),
             );
             return vec![placed(q, &p.origin)];
         }
-        if p.value < 0.0 && p.law == Law::Proportional && p.negative_pot.is_none() {
+        if let Some(d) = drives
+            .iter()
+            .find(|d| p.value < 0.0 && d.law == Law::Proportional && d.negative_pot.is_none())
+        {
             let q = problem(
                 format!(
-                    "{value} is negative, and this patch has no inverted feed for {}",
-                    p.name
+                    "{value} is negative, and this patch has no inverted feed for pot {} of {}",
+                    d.pot, p.name
                 ),
                 format!(
-                    "patch a second pot from the inverted signal and name it as `negative_pot` of {}",
-                    p.name
+                    "patch a second pot from the inverted signal and name it as the `negative_pot` beside {} of {}",
+                    d.pot, p.name
                 ),
             );
             return vec![placed(q, &p.origin)];

@@ -167,12 +167,18 @@ impl<'a> Compiler<'a> {
         } else {
             0.0
         };
+        // Generator j (in file order) reseeded with seed + j·2³².
+        let seed = self.seed.filter(|_| comps[i].is_noise()).map(|s| {
+            let j = comps[..i].iter().filter(|c| c.is_noise()).count() as u64;
+            s.wrapping_add(j << 32)
+        });
         Machine {
             reference: self.file.machine.reference,
             setting,
             profile: &self.profile,
             index: i,
             load,
+            seed,
         }
     }
 

@@ -87,6 +87,8 @@ pub struct Machine<'a> {
     /// For a pot: its resistance over that of the inputs it feeds
     /// ([`Profile::load_of`]); 0 unloaded.
     pub load: f64,
+    /// For a noise generator reseeded by `--seed`: its new seed.
+    pub seed: Option<u64>,
 }
 
 /// How a component computes, in terms of its jacks (by index).
@@ -289,12 +291,8 @@ impl ComponentSpec {
         }
     }
 
-    /// The seed of a noise generator's sample sequence, to reseed it; `None`
-    /// for any other kind.
-    pub fn noise_seed(&mut self) -> Option<&mut u64> {
-        match self {
-            Self::Noise(n) => Some(&mut n.seed),
-            _ => None,
-        }
+    /// Whether the component is a noise generator (reseeded by `--seed`).
+    pub fn is_noise(&self) -> bool {
+        matches!(self, Self::Noise(_))
     }
 }

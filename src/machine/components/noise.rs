@@ -205,7 +205,7 @@ impl Kind for Noise {
                 rms: self.rms,
                 interval: self.interval,
                 per_interval: 1.0 / self.interval,
-                seed: self.seed,
+                seed: machine.seed.unwrap_or(self.seed),
                 reference: machine.reference,
             }),
             inputs: Vec::new(),

@@ -222,6 +222,7 @@ fn compile_linear(
         overrides: Vec::new(),
         sets: sets_of(k),
         profile: None,
+        seed: None,
     };
     let p = compile(board, &settings)?;
     let lin = LinearModel::extract(&p)?;

@@ -53,12 +53,19 @@ pub fn elements(
     meters: &[String],
 ) -> Vec<Candidate> {
     let any = (0.0, f64::INFINITY);
-    let parameter_pots: Vec<&str> = board
-        .file
-        .parameters
-        .iter()
-        .flat_map(|p| std::iter::once(p.pot.as_str()).chain(p.negative_pot.as_deref()))
-        .collect();
+    let parameter_pots: Vec<&str> =
+        board
+            .file
+            .parameters
+            .iter()
+            .flat_map(|p| {
+                std::iter::once(p.pot.as_str())
+                    .chain(p.negative_pot.as_deref())
+                    .chain(p.also.iter().flat_map(|d| {
+                        std::iter::once(d.pot.as_str()).chain(d.negative_pot.as_deref())
+                    }))
+            })
+            .collect();
     let mut out = Vec::new();
     for (pot, &v) in &sheet.sheet.pots {
         if parameter_pots.contains(&pot.as_str()) || meter_pots.contains(pot) || v <= 0.0 {

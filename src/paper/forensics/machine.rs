@@ -121,6 +121,7 @@ impl<'a> Machine<'a> {
             board,
             sheet: Some(&self.sheet),
             objective: self.objective.clone(),
+            seed: None,
         };
         let ev = study.evaluate(sets);
         let Some(c) = ev.outcome.overloaded().map(str::to_string) else {
@@ -157,6 +158,7 @@ fn compile_sets(
         overrides: Vec::new(),
         sets,
         profile: None,
+        seed: None,
     };
     compile(board, &settings)
 }

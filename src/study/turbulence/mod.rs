@@ -35,7 +35,7 @@ use rayon::prelude::*;
 
 use crate::analysis::linear::{FrequencyModel, LinearModel, exact_physical};
 use crate::analysis::spectrum::Spectrum;
-use crate::machine::board::{ComponentSpec, LoadedBoard};
+use crate::machine::board::LoadedBoard;
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{self, Settings};
 use crate::machine::engine::{self, RunRequest, Stop, Trace};
@@ -168,20 +168,13 @@ impl Turbulence {
     }
 }
 
-/// The board with its noise generators reseeded: generator `j` (in file
-/// order, parts included) gets `seed + j·2³²` (run `k` of a study is the
-/// board reseeded with `seed + k`).
-pub fn seeded(board: &LoadedBoard, seed: u64) -> LoadedBoard {
-    let mut b = board.clone();
-    let seeds = b
-        .file
-        .components
-        .iter_mut()
-        .filter_map(ComponentSpec::noise_seed);
-    for (j, s) in seeds.enumerate() {
-        *s = seed.wrapping_add((j as u64) << 32);
+/// The settings with every noise generator reseeded from `seed`
+/// ([`Settings::seed`]; run `k` of a study is seeded with `seed + k`).
+fn reseeded<'a>(settings: &Settings<'a>, seed: u64) -> Settings<'a> {
+    Settings {
+        seed: Some(seed),
+        ..settings.clone()
     }
-    b
 }
 
 /// Runs the turbulence study: `request.runs` runs of the board with its
@@ -197,7 +190,7 @@ pub fn run(
     if request.points < 2 {
         return refused("points must be at least 2".into());
     }
-    let program = compiler::compile(&seeded(board, request.seed), settings)?;
+    let program = compiler::compile(board, &reseeded(settings, request.seed))?;
     if exact::noise_sources(&program).is_empty() {
         return refused(format!(
             "`{}` has no noise generator: there is no turbulence to average",
@@ -389,7 +382,7 @@ impl Plan {
         let p = if k == 0 {
             program.clone()
         } else {
-            compiler::compile(&seeded(board, seed), settings)?
+            compiler::compile(board, &reseeded(settings, seed))?
         };
         let req = RunRequest {
             options: self.options.clone(),
