@@ -1,7 +1,8 @@
 //! Exact and numerical analysis of a compiled program: the [`linear`]
 //! analysis (eigenvalues, Lyapunov, transfer functions), gust [`spectrum`]s,
-//! [`quadrature`] on `[0, ∞)`, one-dimensional [`minimize`]ation, and the
-//! three-way [`check`] of every meter.
+//! [`quadrature`] on `[0, ∞)`, one-dimensional [`minimize`]ation, the
+//! three-way [`check`] of every meter, and [`step_advice`] (how closely RK4
+//! follows each mode at a step).
 //!
 //! **May use:** `machine/`.
 
@@ -10,3 +11,4 @@ pub mod linear;
 pub mod minimize;
 pub mod quadrature;
 pub mod spectrum;
+pub mod step_advice;

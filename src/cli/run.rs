@@ -73,6 +73,10 @@ pub struct RunArgs {
     /// For testing: with --watch, stop after this many reruns.
     #[arg(long, value_name = "N", requires = "watch")]
     pub watch_max: Option<u64>,
+    /// Rerun at half the step and print how much each reading (each
+    /// recorded channel's final value, on a board without meters) moved.
+    #[arg(long, conflicts_with = "json")]
+    pub step_check: bool,
     #[command(flatten)]
     pub time_axis: TimeAxisArg,
 }
@@ -115,6 +119,21 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 (&run, &outcome),
                 &readings,
                 args.explain,
+            )
+        );
+    }
+    if args.step_check {
+        let mut half = request.clone();
+        half.options.step /= 2.0;
+        let again = engine::run_with(&program, &half);
+        let again_outcome = Outcome::of(&program, &again);
+        out_raw!(
+            "{}",
+            readout::step_check_text(
+                &program,
+                options.step,
+                (&run, &outcome),
+                (&again, &again_outcome)
             )
         );
     }

@@ -10,6 +10,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::analysis::linear::{FrequencyModel, LinearModel, ModeInfo, Stability};
+use crate::analysis::step_advice::{self, StepAdvice};
 use crate::machine::bookkeeping::{self, Reading};
 use crate::machine::engine::{Run, RunOptions, RunPlan};
 use crate::machine::program::Program;
@@ -226,7 +227,11 @@ pub fn run_text(
     if !init.is_empty() {
         let v: Vec<String> = init
             .iter()
-            .map(|(n, u, v)| format!("{n} = {} {u}", present::show(*v, present::Quantity::Figure)))
+            .map(|(n, u, v)| {
+                format!("{n} = {} {u}", present::show(*v, present::Quantity::Figure))
+                    .trim_end()
+                    .to_string()
+            })
             .collect();
         line!(text, "at 0+     {}", v.join(", "));
     }
@@ -258,8 +263,136 @@ fn board_lines(p: &Compiled, options: &RunOptions, path: &Path) -> String {
         line!(text, "params    {}", params.join(", "));
     }
     // Stability from the eigenvalues, before trusting the run.
-    line!(text, "stability {}", stability_text(p, &Stability::of(p)));
+    let stability = Stability::of(p);
+    line!(text, "stability {}", stability_text(p, &stability));
+    if let Some(advice) = step_advice::advise(&stability, options.step, options.max_time) {
+        line!(text, "step      {}", step_warning(p, options, &advice));
+    }
     text
+}
+
+/// `run --step-check`: how much each meter's reading (each recorded
+/// channel's final value, on a board without meters) moved from the run at
+/// `step` (`this`) to the rerun at half of it (`half`), relative to its
+/// size; runs that are not valid are named instead.
+pub fn step_check_text(
+    p: &Program,
+    step: f64,
+    this: (&Run, &Outcome),
+    half: (&Run, &Outcome),
+) -> String {
+    let mut text = String::new();
+    line!(
+        text,
+        "step check rerun at {} macsec (half the step): {}",
+        exact(step / 2.0),
+        phrase(half.1)
+    );
+    if !this.1.valid() || !half.1.valid() {
+        line!(
+            text,
+            "          not compared: {}",
+            if this.1.valid() {
+                "the rerun's readings are not valid"
+            } else {
+                "this run's readings are not valid"
+            }
+        );
+        return text;
+    }
+    let (pairs, what) = if p.meters.is_empty() {
+        let (at, pairs) = final_values(p, this.0, half.0);
+        line!(
+            text,
+            "          each channel at τ = {} macsecs, moved by a share of its peak",
+            present::show(at, present::Quantity::Time)
+        );
+        (pairs, "channel (V)")
+    } else {
+        let pairs = p
+            .meters
+            .iter()
+            .zip(this.0.meters.iter().zip(&half.0.meters))
+            .map(|(m, (&a, &b))| (m.name.clone(), a, b, a.abs()))
+            .collect();
+        (pairs, "reading (V)")
+    };
+    line!(
+        text,
+        "          {:<12} {:>16} {:>16} {:>10}",
+        what,
+        "at h",
+        "at h/2",
+        if p.meters.is_empty() {
+            "of peak"
+        } else {
+            "moved"
+        }
+    );
+    for (name, a, b, size) in pairs {
+        let moved = if a == b {
+            "0".to_string()
+        } else if size == 0.0 {
+            format!("{} V", present::show(b - a, present::Quantity::Tolerance))
+        } else {
+            present::show((b - a).abs() / size, present::Quantity::Tolerance)
+        };
+        line!(
+            text,
+            "          {name:<12} {:>16} {:>16} {moved:>10}",
+            present::show(a, present::Quantity::Reading),
+            present::show(b, present::Quantity::Reading)
+        );
+    }
+    text
+}
+
+/// The last time both runs recorded, and there each recorded channel: name,
+/// the value at h, at h/2, and the channel's peak |value| in the run at h,
+/// which the move is measured against.
+fn final_values(p: &Program, this: &Run, half: &Run) -> (f64, Vec<(String, f64, f64, f64)>) {
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(1.0);
+    let common = this
+        .trace
+        .times
+        .iter()
+        .enumerate()
+        .rev()
+        .find_map(|(i, &t)| {
+            let j = half.trace.times.iter().rposition(|&u| same(t, u))?;
+            Some((i, j))
+        });
+    let Some((i, j)) = common else {
+        return (f64::NAN, Vec::new());
+    };
+    let rows = this
+        .trace
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(k, &c)| {
+            let peak = this.trace.values[k]
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            let name = p.components[c].name.clone();
+            (name, this.trace.values[k][i], half.trace.values[k][j], peak)
+        })
+        .collect();
+    (this.trace.times[i], rows)
+}
+
+/// The warning of a step RK4 does not follow a mode accurately with: the
+/// mode, its `|λh|`, its error over its life, and the step that serves.
+pub fn step_warning(p: &Program, options: &RunOptions, advice: &StepAdvice) -> String {
+    format!(
+        "warning: at a step of {} macsec RK4 misses mode {} (|λh| = {}) by {} of its amplitude over its life (accurate: within {}); --step {} follows every mode within that",
+        exact(options.step),
+        eigenvalue(&advice.mode, &p.time.problem_unit),
+        present::show(advice.lambda_h, present::Quantity::Figure),
+        present::show(advice.error, present::Quantity::Tolerance),
+        present::show(step_advice::ACCURACY, present::Quantity::Tolerance),
+        exact(advice.serving)
+    )
 }
 
 /// How the run ended and what overloaded (at most five by name).

@@ -43,6 +43,7 @@ mod report_tables;
 mod robustness;
 mod scale;
 mod shaping;
+mod step_advice;
 mod stepping;
 mod switching;
 mod turbulence;
