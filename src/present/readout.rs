@@ -31,7 +31,11 @@ pub fn settings_line(p: &Compiled, options: &RunOptions) -> String {
         .collect();
     format!(
         "pots: {}   step {} macsec{}",
-        pots.join(" "),
+        if pots.is_empty() {
+            "none".to_string()
+        } else {
+            pots.join(" ")
+        },
         exact(options.step),
         seed_note(p)
     )
@@ -448,6 +452,10 @@ fn run_lines(p: &Compiled, options: &RunOptions, run: &Run, outcome: &Outcome) -
 /// run) and what its `∫ y² dt` means on this board.
 fn meter_lines(p: &Compiled, run: &Run, valid: bool, readings: &[Reading]) -> String {
     let mut text = String::new();
+    if readings.is_empty() {
+        line!(text, "meter     none on this board");
+        return text;
+    }
     line!(
         text,
         "{:<10} {:>14}  {:<10} {:>16}  unit",
@@ -476,9 +484,6 @@ fn meter_lines(p: &Compiled, run: &Run, valid: bool, readings: &[Reading]) -> St
             value,
             r.result_unit
         );
-    }
-    if readings.is_empty() {
-        return text;
     }
     let unit = &p.time.problem_unit;
     if run.plan == RunPlan::FullLength {
