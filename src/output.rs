@@ -1,5 +1,7 @@
-//! Writing output files completely or not at all: the bytes go to a
-//! temporary file beside the target, which is then renamed over it. Before
+//! Writing output files completely or not at all, and never through a
+//! planted name: the bytes go to a temporary file beside the target,
+//! created exclusively, which is then put in place ([`write`]) over a
+//! regular file only. Before
 //! any work starts, [`check_name`] checks a `--name` and [`check_out_dir`]
 //! an `--out` directory, so a bad one is refused at once, not after the
 //! computation.
@@ -21,11 +23,42 @@ pub struct WriteError {
     pub source: std::io::Error,
 }
 
-/// Writes `bytes` to `path` atomically (temporary file `.NAME.tmp-PID`, then
-/// rename). On any failure the temporary file is removed and the target left
-/// untouched. Temporary files of the same target left by an earlier write
-/// that was killed are removed first (see [`is_stale`]).
+impl WriteError {
+    /// Whether a [`Replace::Nothing`] write found a file already at its
+    /// target (the caller says how to replace it).
+    pub fn target_exists(&self) -> bool {
+        self.source.kind() == std::io::ErrorKind::AlreadyExists
+            && std::fs::symlink_metadata(&self.path).is_ok()
+    }
+}
+
+/// Writes `bytes` to `path` atomically (see [`write`]), replacing a
+/// regular file already there: how every regenerated output is written.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    write(path, bytes, Replace::RegularFile)
+}
+
+/// What a write may do to a file already at its target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Replace {
+    /// Replace it if it is a regular file (outputs that are regenerated,
+    /// and `--force`).
+    RegularFile,
+    /// Never: an existing file, of any kind, is refused, and the check is
+    /// made by the step that puts the file in place (a hard link, which
+    /// fails if the name exists), so a file created meanwhile is not lost.
+    Nothing,
+}
+
+/// Writes `bytes` to `path` completely or not at all: into a temporary
+/// file `.NAME.tmp-PID-N` beside it, created exclusively (`O_CREAT|O_EXCL`:
+/// a planted file or symlink at that name is never opened), then put in
+/// place. A target that is not a regular file (a symlink, a directory, a
+/// device, a FIFO) is never replaced; with [`Replace::Nothing`] no existing
+/// target is. On any failure the temporary file is removed and the target
+/// left untouched. Temporary files of the same target left by a killed
+/// write are removed first (see [`is_stale`]).
+pub fn write(path: &Path, bytes: &[u8], replace: Replace) -> Result<(), WriteError> {
     let err = |source| WriteError {
         path: path.to_path_buf(),
         source,
@@ -39,12 +72,22 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     remove_stale_temporaries(&dir, &name);
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let (tmp, mut f) =
+        create_exclusive(&dir, &format!(".{name}.tmp-{}", std::process::id())).map_err(err)?;
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        drop(f);
+        match replace {
+            Replace::RegularFile => {
+                refuse_special(path)?;
+                std::fs::rename(&tmp, path)
+            }
+            Replace::Nothing => {
+                std::fs::hard_link(&tmp, path)?;
+                std::fs::remove_file(&tmp)
+            }
+        }
     })();
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
@@ -53,11 +96,82 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     Ok(())
 }
 
+/// An error if something other than a regular file is at `path`.
+fn refuse_special(path: &Path) -> std::io::Result<()> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if !m.file_type().is_file() => Err(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            format!(
+                "{} is there and is not a regular file (a {}); it is never replaced",
+                path.display(),
+                file_kind(&m.file_type())
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// What kind of file `t` is, in words.
+#[cfg(unix)]
+fn file_kind(t: &std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_symlink() {
+        "symbolic link"
+    } else if t.is_dir() {
+        "directory"
+    } else if t.is_block_device() || t.is_char_device() {
+        "device"
+    } else if t.is_fifo() {
+        "FIFO"
+    } else if t.is_socket() {
+        "socket"
+    } else {
+        "special file"
+    }
+}
+
+/// What kind of file `t` is, in words.
+#[cfg(not(unix))]
+fn file_kind(t: &std::fs::FileType) -> &'static str {
+    if t.is_symlink() {
+        "symbolic link"
+    } else if t.is_dir() {
+        "directory"
+    } else {
+        "special file"
+    }
+}
+
+/// Creates `dir/PREFIX-N` exclusively for the first free `N` (a name
+/// taken, by anyone, is skipped, never opened).
+fn create_exclusive(dir: &Path, prefix: &str) -> std::io::Result<(PathBuf, std::fs::File)> {
+    let start = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    let mut last = None;
+    for attempt in 0..64u32 {
+        let path = dir.join(format!(
+            "{prefix}-{}",
+            start.wrapping_add(attempt) % 1_000_000
+        ));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
+            Ok(f) => return Ok((path, f)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| std::io::Error::other("no free temporary name")))
+}
+
 /// Where process ids cannot be checked, a temporary file this old is taken
 /// to be left by a killed write.
 const STALE_AFTER: Duration = Duration::from_secs(600);
 
-/// Removes `dir/.NAME.tmp-PID` files (our naming, for this target) whose
+/// Removes `dir/.NAME.tmp-PID[-N]` files (our naming, for this target) whose
 /// writer is gone. Best effort: a file that cannot be removed stays.
 fn remove_stale_temporaries(dir: &Path, name: &str) {
     let prefix = format!(".{name}.tmp-");
@@ -69,6 +183,7 @@ fn remove_stale_temporaries(dir: &Path, name: &str) {
         let Some(pid) = file
             .to_str()
             .and_then(|f| f.strip_prefix(&prefix))
+            .map(|p| p.split_once('-').map_or(p, |(pid, _)| pid))
             .filter(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()))
             .and_then(|p| p.parse::<u32>().ok())
         else {
@@ -106,8 +221,8 @@ pub fn ensure_dir(dir: &Path) -> Result<(), WriteError> {
 
 /// Checks, before any work starts, that `dir` (an `--out`) can take output
 /// files: created with its parents if missing, a directory, and writable,
-/// which is probed by creating and removing a file `.anacomp-probe-PID` in
-/// it. A regular file given as the directory is an error naming it.
+/// which is probed by creating (exclusively) and removing a file
+/// `.anacomp-probe-PID-N` in it. A regular file given as the directory is an error naming it.
 pub fn check_out_dir(dir: &Path) -> Result<(), WriteError> {
     let err = |source| WriteError {
         path: dir.to_path_buf(),
@@ -120,8 +235,8 @@ pub fn check_out_dir(dir: &Path) -> Result<(), WriteError> {
         )));
     }
     ensure_dir(dir)?;
-    let probe = dir.join(format!(".anacomp-probe-{}", std::process::id()));
-    std::fs::File::create(&probe).map_err(err)?;
+    let (probe, _) =
+        create_exclusive(dir, &format!(".anacomp-probe-{}", std::process::id())).map_err(err)?;
     std::fs::remove_file(&probe).map_err(err)
 }
 

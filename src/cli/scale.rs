@@ -82,7 +82,21 @@ pub fn scale(args: &ScaleArgs) -> Result<ExitCode> {
         Err(e) => return Err(anyhow::Error::new(e)),
     };
     print(&rescaled)?;
-    output::write_atomic(&out, rescaled.sheet.source.text.as_bytes())?;
+    let replace = if args.force {
+        output::Replace::RegularFile
+    } else {
+        output::Replace::Nothing
+    };
+    match output::write(&out, rescaled.sheet.source.text.as_bytes(), replace) {
+        Err(e) if e.target_exists() && !args.force => {
+            return Err(super::common::UsageError(format!(
+                "{} appeared while scale ran, and was kept: give --force to replace it, or another --name or --out",
+                out.display()
+            ))
+            .into());
+        }
+        written => written?,
+    }
     writeln!(std::io::stdout(), "wrote     {}", out.display())?;
     if rescaled.after.valid() {
         Ok(ExitCode::SUCCESS)

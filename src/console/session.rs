@@ -984,7 +984,20 @@ impl Session {
         let text = self.sheet_text()?;
         // What is written must read back as a sheet.
         board::parse_sheet(&text, &path)?;
-        output::write_atomic(&path, text.as_bytes())?;
+        let replace = if force {
+            output::Replace::RegularFile
+        } else {
+            output::Replace::Nothing
+        };
+        match output::write(&path, text.as_bytes(), replace) {
+            Err(e) if e.target_exists() && !force => {
+                return Err(ConsoleError::Command(format!(
+                    "{} appeared meanwhile and was kept: `save {file} --force` replaces it, or give another name",
+                    path.display()
+                )));
+            }
+            written => written?,
+        }
         Ok(format!(
             "wrote     {} (pot sheet; changed here: {})\n",
             path.display(),

@@ -8,14 +8,13 @@
 //! fields, so a misspelt key is an error with its line and column, never a
 //! silent default; every map refuses a key given twice (and so does a pot
 //! set both in a board and in one of its parts). Files are read only up to
-//! [`MAX_FILE_BYTES`], and only if they are regular files (or devices),
-//! never directories or pipes.
+//! [`MAX_FILE_BYTES`], and only if they are regular files (never devices,
+//! directories or pipes: [`crate::machine::input`]).
 //!
 //! The format is documented with a complete example in `docs/patchboard.md`.
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::io::Read;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
@@ -26,6 +25,7 @@ pub use crate::machine::components::ComponentSpec;
 pub use crate::machine::components::integrator::IcSpec;
 pub use crate::machine::components::reference::Polarity;
 use crate::machine::diagnostics::{Problem, SourceText};
+use crate::machine::input;
 use crate::machine::profile::Profile;
 
 /// A whole patchboard file: machine, components, wires, scale factors,
@@ -511,48 +511,34 @@ pub fn sheet_text(sheet: &PotSheet, header: &[String]) -> Result<String, ron::Er
     Ok(format!("{comments}{body}\n"))
 }
 
-/// Reads an input file of at most [`MAX_FILE_BYTES`]: refuses directories,
-/// pipes and sockets before opening them (opening a pipe would wait for a
-/// writer), and stops reading one byte past the limit. Every error names the
-/// file; `what` says what it should have been.
+/// Reads an input file of at most [`MAX_FILE_BYTES`] through
+/// [`input::read_text`]: anything but a regular file is refused before it
+/// is read (a pipe or a terminal device would wait for a writer), reading
+/// stops one byte past the limit, and a byte that is not UTF-8 is located
+/// by line and column. Every error names the file; `what` says what it
+/// should have been.
 fn read_source(path: &Path, what: &str) -> Result<SourceText, Problem> {
     let shown = path.display();
-    let refuse = |why: String| {
-        Problem::new(format!("cannot read {shown}: {why}")).with_hint(format!(
-            "give the path of a {what} file; boards live in patchboards/"
-        ))
-    };
-    let meta = std::fs::metadata(path).map_err(|e| refuse(e.to_string()))?;
-    let kind = meta.file_type();
-    if kind.is_dir() {
-        return Err(refuse(format!("it is a directory, not a {what}")));
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if kind.is_fifo() || kind.is_socket() {
-            return Err(refuse(format!("it is a pipe or socket, not a {what} file")));
-        }
-    }
-    let file = std::fs::File::open(path).map_err(|e| refuse(e.to_string()))?;
-    let mut bytes = Vec::new();
-    file.take(MAX_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| refuse(e.to_string()))?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(Problem::new(format!(
+    match input::read_text(path, MAX_FILE_BYTES) {
+        Ok(text) => Ok(SourceText::new(path.to_path_buf(), text)),
+        Err(input::Unreadable::TooLarge(_)) => Err(Problem::new(format!(
             "{shown} is larger than {} MiB: not a {what}",
             MAX_FILE_BYTES >> 20
         ))
-        .with_hint(format!("a {what} is a small text file; check the path")));
+        .with_hint(format!("a {what} is a small text file; check the path"))),
+        Err(why) => {
+            let why = match why {
+                input::Unreadable::NotRegular(kind) => format!("it is a {kind}, not a {what}"),
+                input::Unreadable::NotUtf8 { .. } => format!("{why}, so not a {what}"),
+                _ => why.to_string(),
+            };
+            Err(
+                Problem::new(format!("cannot read {shown}: {why}")).with_hint(format!(
+                    "give the path of a {what} file; boards live in patchboards/"
+                )),
+            )
+        }
     }
-    let text = String::from_utf8(bytes).map_err(|e| {
-        refuse(format!(
-            "it is not UTF-8 text (byte {} is not), so not a {what}",
-            e.utf8_error().valid_up_to()
-        ))
-    })?;
-    Ok(SourceText::new(path.to_path_buf(), text))
 }
 
 fn parse_ron<T: for<'de> Deserialize<'de>>(source: &SourceText, what: &str) -> Result<T, Problem> {

@@ -13,6 +13,7 @@ pub mod compiler;
 pub mod components;
 pub mod diagnostics;
 pub mod engine;
+pub mod input;
 pub mod number;
 pub mod profile;
 pub mod program;

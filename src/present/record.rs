@@ -21,7 +21,6 @@
 //! `csv` crate): a name or unit with a comma or a double quote is quoted as
 //! in RFC 4180.
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use crate::machine::bookkeeping;
@@ -360,27 +359,13 @@ pub fn readings_path(csv: &Path) -> PathBuf {
     PathBuf::from(format!("{stem}{READINGS_SUFFIX}"))
 }
 
-/// Reads a CSV file of at most [`MAX_CSV_BYTES`] as UTF-8 text.
+/// Reads a CSV file of at most [`MAX_CSV_BYTES`] as UTF-8 text (a regular
+/// file only: [`crate::machine::input::read_text`]).
 fn read_text(path: &Path) -> Result<String, RecordError> {
-    let refuse = |why: String| RecordError::Read {
+    crate::machine::input::read_text(path, MAX_CSV_BYTES).map_err(|why| RecordError::Read {
         path: path.to_path_buf(),
-        why,
-    };
-    let file = std::fs::File::open(path).map_err(|e| refuse(e.to_string()))?;
-    if file.metadata().is_ok_and(|m| m.is_dir()) {
-        return Err(refuse("it is a directory".into()));
-    }
-    let mut bytes = Vec::new();
-    file.take(MAX_CSV_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| refuse(e.to_string()))?;
-    if bytes.len() as u64 > MAX_CSV_BYTES {
-        return Err(refuse(format!(
-            "it is larger than {} MiB",
-            MAX_CSV_BYTES >> 20
-        )));
-    }
-    String::from_utf8(bytes).map_err(|_| refuse("it is not UTF-8 text".into()))
+        why: why.to_string(),
+    })
 }
 
 /// Parses a trace CSV as [`crate::present::render::trace_csv`] writes it: a header
@@ -625,7 +610,9 @@ pub use crate::machine::number::tag;
 
 /// An output file stem that carries the setting: the board's file stem,
 /// the sheet's, then the tags, joined by `-`: `airplane-cruise-K3=250`.
-/// The caller checks it with [`crate::output::check_name`].
+/// Names from a board's content (a parameter `D/../../x`) stay one path
+/// component: path separators and control characters become `_`, as does
+/// a leading `.`. The caller checks it with [`crate::output::check_name`].
 pub fn stem(board: &Path, sheet: Option<&Path>, tags: &[String]) -> String {
     let file_stem = |p: &Path| {
         p.file_stem()
@@ -634,7 +621,21 @@ pub fn stem(board: &Path, sheet: Option<&Path>, tags: &[String]) -> String {
     let mut parts = vec![file_stem(board)];
     parts.extend(sheet.map(file_stem));
     parts.extend(tags.iter().cloned());
-    parts.join("-")
+    let joined: String = parts
+        .join("-")
+        .chars()
+        .map(|c| {
+            if c == '/' || c == '\\' || c.is_control() {
+                '_'
+            } else {
+                c
+            }
+        })
+        .collect();
+    match joined.strip_prefix('.') {
+        Some(rest) => format!("_{rest}"),
+        None => joined,
+    }
 }
 
 /// The CSV of a sweep of parameter `name` over `values`: a header

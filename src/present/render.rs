@@ -654,7 +654,7 @@ where
         if !(x.is_finite() && y.is_finite() && x >= x0 && x <= x1) {
             continue;
         }
-        let at = cc.plotting_area().map_coordinate(&(x, y.clamp(y0, y1)));
+        let at = cc.plotting_area().map_coordinate(&(x, within(y, y0, y1)));
         mark(root, at, marker, color)?;
         any = true;
     }
@@ -1122,6 +1122,17 @@ fn shown(v: f64) -> f64 {
     v.clamp(-AXIS_LIMIT, AXIS_LIMIT)
 }
 
+/// `v` clamped to `lo…hi`, whichever way round they are given; `v` itself
+/// where a bound is not a number (never the panic of `f64::clamp`).
+fn within(v: f64, lo: f64, hi: f64) -> f64 {
+    let (lo, hi) = (lo.min(hi), lo.max(hi));
+    if lo.is_nan() || hi.is_nan() {
+        v
+    } else {
+        v.max(lo).min(hi)
+    }
+}
+
 /// Runs of consecutive points with finite coordinates (positive on a
 /// logarithmic axis), as drawn.
 fn segments(
@@ -1136,13 +1147,13 @@ fn segments(
     // Far beyond the panel is as good as at its edge, and keeps the cut
     // arithmetic finite.
     let far = |(lo, hi): (f64, f64), v: f64| {
-        let w = hi - lo;
-        v.clamp(lo - 10.0 * w, hi + 10.0 * w)
+        let w = (hi - lo).abs();
+        within(v, lo.min(hi) - 10.0 * w, lo.max(hi) + 10.0 * w)
     };
     for (&x, &y) in xs.iter().zip(ys) {
         if x.is_finite() && y.is_finite() && (!log_x || x > 0.0) && (!log_y || y > 0.0) {
             let y = if log_y {
-                y.clamp(y_range.0 / 10.0, y_range.1 * 10.0)
+                within(y, y_range.0 / 10.0, y_range.1 * 10.0)
             } else {
                 far(y_range, y)
             };
@@ -1218,13 +1229,20 @@ pub fn y_axis(panel: &Panel) -> Option<(f64, f64)> {
     };
     let pad = 0.08 * (hi - lo);
     let (mut lo, mut hi) = (lo - pad, hi + pad);
-    // Show an overload line when the trace comes within 20 % of it.
+    // Show an overload line when the trace comes within 20 % of it, or
+    // lies past it by less than 30 %: the range only ever widens.
     for &lim in &panel.limits {
         if lim > 0.0 && hi > 0.8 * lim && hi < 1.3 * lim {
-            hi = 1.05 * lim;
+            hi = hi.max(1.05 * lim);
+            if lo > lim {
+                lo = 0.95 * lim;
+            }
         }
         if lim < 0.0 && lo < 0.8 * lim && lo > 1.3 * lim {
-            lo = 1.05 * lim;
+            lo = lo.min(1.05 * lim);
+            if hi < lim {
+                hi = 0.95 * lim;
+            }
         }
     }
     Some((lo, hi))

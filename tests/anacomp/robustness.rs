@@ -325,7 +325,7 @@ fn a_pipe_is_refused_without_waiting_for_a_writer() {
     let e = board::load_sheet(&fifo).unwrap_err().to_string();
     assert!(
         e.starts_with(&format!(
-            "cannot read {}: it is a pipe or socket, not a pot sheet file",
+            "cannot read {}: it is a pipe (FIFO), not a pot sheet",
             fifo.display()
         )),
         "{e}"
@@ -349,7 +349,9 @@ fn a_missing_or_binary_include_is_placed_at_its_entry() {
     let (_d2, path, _) = including(dir.path().join("binary.ron").to_str().unwrap());
     let e = board::load_board(&path).unwrap_err().to_string();
     assert!(
-        e.contains("binary.ron: it is not UTF-8 text (byte 14 is not), so not a patchboard part"),
+        e.contains(
+            "binary.ron: it is not UTF-8 text (line 1, column 15 is not), so not a patchboard part"
+        ),
         "{e}"
     );
 }
