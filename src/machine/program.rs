@@ -98,8 +98,30 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn held_noise(&self) -> Option<HeldNoise> {
         None
     }
-    /// If the output jumps when an input changes sign, that input's index:
-    /// the engine then locates the switching instant inside a step.
+    /// Whether the op is piecewise: one smooth formula per *piece* of its
+    /// input range, with a jump (a switch's changeover) or a corner (a
+    /// limiter's bound, a function generator's breakpoint) where the inputs
+    /// pass from one piece to the next. The stage-wise stepper holds each
+    /// such op on its piece for a whole step ([`Op::eval_on`]) and locates
+    /// inside the step the instant the piece changes ([`Op::piece`]), so
+    /// each stretch it integrates is smooth and RK4 keeps its order.
+    fn piecewise(&self) -> bool {
+        false
+    }
+    /// The piece these inputs lie in, for a piecewise op; `was` is the piece
+    /// it was in (an op with memory, a comparator with hysteresis, stays
+    /// there inside its dead band). `eval` is `eval_on` of this piece.
+    fn piece(&self, _inputs: &[f64], _was: u32) -> u32 {
+        0
+    }
+    /// The output of piece `piece`'s formula at these inputs, continued
+    /// past the piece's edges (the stepper holds a piece for a whole step).
+    fn eval_on(&self, inputs: &[f64], _piece: u32, clock: Clock) -> f64 {
+        self.eval(inputs, clock)
+    }
+    /// If the output jumps between two pieces when this input changes sign
+    /// (a switch), that input's index: where both pieces drive it back to
+    /// 0 the stepper slides along its zero (Filippov).
     fn switches_on(&self) -> Option<usize> {
         None
     }
@@ -454,9 +476,10 @@ impl Program {
     }
 
     /// Fills `basis` from states `x` at `clock`, nonlinear terms in order;
-    /// `scratch` holds at least [`Program::max_op_inputs`] values. `frozen`
-    /// is empty, or holds per basis entry the sign (±1) a switching term's
-    /// control input is held at during a step (NaN: not held).
+    /// `scratch` holds at least [`Program::max_op_inputs`] values. `held`
+    /// is empty (every op evaluated on its inputs), or holds per basis
+    /// entry the piece a piecewise op is held on during a step
+    /// ([`Op::eval_on`]; entries of other terms are ignored).
     #[inline]
     pub fn fill_basis(
         &self,
@@ -464,7 +487,7 @@ impl Program {
         clock: Clock,
         basis: &mut [f64],
         scratch: &mut [f64],
-        frozen: &[f64],
+        held: &[u32],
     ) {
         let n = x.len();
         basis[..n].copy_from_slice(x);
@@ -475,13 +498,39 @@ impl Program {
                 for (a, row) in args.iter_mut().zip(inputs) {
                     *a = row.eval(basis);
                 }
-                if let Some(&held) = frozen.get(b)
-                    && !held.is_nan()
-                    && let Some(j) = op.switches_on()
-                {
-                    args[j] = held;
+                basis[b] = match held.get(b) {
+                    Some(&piece) => op.eval_on(args, piece, clock),
+                    None => op.eval(args, clock),
+                };
+            }
+        }
+    }
+
+    /// Fills `basis` as [`Program::fill_basis`] does and moves every
+    /// piecewise op to the piece its inputs now lie in, from the piece in
+    /// `pieces` (one entry per basis entry), in basis order: each op's
+    /// inputs are read with the ops before it on their new pieces.
+    pub fn update_pieces(
+        &self,
+        x: &[f64],
+        clock: Clock,
+        basis: &mut [f64],
+        scratch: &mut [f64],
+        pieces: &mut [u32],
+    ) {
+        let n = x.len();
+        basis[..n].copy_from_slice(x);
+        basis[n] = 1.0;
+        for b in n + 1..self.basis.len() {
+            if let Term::Nonlinear { op, inputs, .. } = &self.basis[b] {
+                let args = &mut scratch[..inputs.len()];
+                for (a, row) in args.iter_mut().zip(inputs) {
+                    *a = row.eval(basis);
                 }
-                basis[b] = op.eval(args, clock);
+                if op.piecewise() {
+                    pieces[b] = op.piece(args, pieces[b]);
+                }
+                basis[b] = op.eval_on(args, pieces[b], clock);
             }
         }
     }

@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 use anacomp::analysis::linear::LinearModel;
 use anacomp::machine::bookkeeping;
 use anacomp::machine::engine::{Run, RunRequest, Stop, run_with};
-use anacomp::machine::program::Program;
+use anacomp::machine::program::{Clock, Program, Term};
 
 use crate::helpers::{
     assert_rel, channel, compile_text, compile_with, load, root, run_text, small_board,
@@ -463,4 +463,163 @@ fn linearised_slopes_are_the_local_ones() {
     assert_eq!(slope(20.0, "DFG"), 0.5);
     assert_eq!(slope(50.0, "DFG"), 1.5);
     assert_eq!(slope(120.0, "DFG"), 1.5);
+}
+
+// ------------------------------------------- corners inside the RK4 step
+
+/// `x'' = a(x)` with `a` piecewise linear through `(xs, ys)` (end segments
+/// extrapolated), from `(x0, v0)` to `t_end`, exactly: on each segment the
+/// motion is a closed form (harmonic, hyperbolic or a parabola), and the
+/// instant it leaves the segment is found by bisection on that closed form
+/// to rounding. Independent of the emulator's stepper.
+fn piecewise_oscillator(xs: &[f64], ys: &[f64], x0: f64, v0: f64, t_end: f64) -> (f64, f64) {
+    let (mut x, mut v, mut t) = (x0, v0, 0.0_f64);
+    let slope = |k: usize| (ys[k + 1] - ys[k]) / (xs[k + 1] - xs[k]);
+    let accel = |k: usize, x: f64| ys[k] + (x - xs[k]) * slope(k);
+    let last = xs.len() - 2;
+    while t < t_end {
+        // The segment the motion is on: the one containing x, at a
+        // breakpoint the one it moves into.
+        let rising =
+            v > 0.0 || (v == 0.0 && accel(xs[1..].partition_point(|&b| b <= x).min(last), x) > 0.0);
+        let k = if rising {
+            xs[1..].partition_point(|&b| b <= x)
+        } else {
+            xs[1..].partition_point(|&b| b < x)
+        }
+        .min(last);
+        let (lo, hi) = (
+            if k == 0 { f64::NEG_INFINITY } else { xs[k] },
+            if k == last { f64::INFINITY } else { xs[k + 1] },
+        );
+        let (s, a0) = (slope(k), accel(k, x));
+        // u = x − x*, u'' = s u about the segment line's zero x*; s = 0 is
+        // a constant acceleration.
+        let path = |tau: f64| -> (f64, f64) {
+            if s == 0.0 {
+                return (x + v * tau + 0.5 * a0 * tau * tau, v + a0 * tau);
+            }
+            let (w, u0) = (s.abs().sqrt(), a0 / s);
+            let (c, sn, dsn) = if s < 0.0 {
+                ((w * tau).cos(), (w * tau).sin(), -(w * tau).sin())
+            } else {
+                ((w * tau).cosh(), (w * tau).sinh(), (w * tau).sinh())
+            };
+            (x - u0 + u0 * c + v / w * sn, u0 * w * dsn + v * c)
+        };
+        let inside = |tau: f64| (lo..=hi).contains(&path(tau).0);
+        let left = t_end - t;
+        let dt = 1e-3;
+        let mut a = 0.0_f64;
+        let exit = loop {
+            let b = (a + dt).min(left);
+            if !inside(b) {
+                break Some((a, b));
+            }
+            if b >= left {
+                break None;
+            }
+            a = b;
+        };
+        let Some((mut a, mut b)) = exit else {
+            (x, v) = path(left);
+            break;
+        };
+        for _ in 0..200 {
+            let mid = 0.5 * (a + b);
+            if inside(mid) { a = mid } else { b = mid }
+        }
+        let (_, vb) = path(b);
+        x = if path(b).0 > hi { hi } else { lo };
+        v = vb;
+        t += b;
+    }
+    (x, v)
+}
+
+/// The worst error, over `X` and `V` at `t_end`, of `board` at steps
+/// 1/32 … 1/256 macsec against `exact` (`(x, x')` there; `V` = −x'), and
+/// the convergence orders between successive halvings.
+fn orders(p: &Program, t_end: f64, exact: (f64, f64)) -> (Vec<f64>, Vec<f64>) {
+    let errors: Vec<f64> = [32.0, 64.0, 128.0, 256.0]
+        .iter()
+        .map(|n| {
+            let mut request = RunRequest::unrecorded(p);
+            request.options.step = 1.0 / n;
+            request.options.max_time = t_end;
+            request.options.settle_window = 1e9;
+            let r = run_with(p, &request);
+            assert!(matches!(r.stop, Stop::TimeLimit { .. }), "{:?}", r.stop);
+            let (x, v) = (state(p, &r, "X"), state(p, &r, "V"));
+            (x - exact.0).abs().max((v + exact.1).abs())
+        })
+        .collect();
+    let orders = errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+    (errors, orders)
+}
+
+#[test]
+fn a_pendulum_through_a_ten_segment_sine_generator_converges_at_fourth_order() {
+    // patchboards/examples/pendulum.ron: x'' = f(x), f the DFG's table.
+    let p = compile_with(
+        &load(&root().join("patchboards/examples/pendulum.ron")),
+        &[],
+    )
+    .unwrap();
+    let xs: Vec<f64> = (0..=10).map(|k| -100.0 + 20.0 * f64::from(k)).collect();
+    let ys = [
+        0.0, 29.3893, 47.5528, 47.5528, 29.3893, 0.0, -29.3893, -47.5528, -47.5528, -29.3893, 0.0,
+    ];
+    // The board's generator is this table, at every breakpoint and between.
+    let term = p.components[p.find("SIN").unwrap()].term.unwrap();
+    let Term::Nonlinear { op, .. } = &p.basis[term] else {
+        panic!("the generator is a nonlinear term")
+    };
+    for (k, (&x, &y)) in xs.iter().zip(&ys).enumerate() {
+        assert_eq!(op.eval(&[x], Clock::default()), y, "breakpoint {k}");
+    }
+    // Three and a half swings, through 60 corners.
+    let t_end = 20.0;
+    let exact = piecewise_oscillator(&xs, &ys, 70.0, 0.0, t_end);
+    let (errors, orders) = orders(&p, t_end, exact);
+    for o in &orders {
+        assert!(
+            (3.5..=4.5).contains(o),
+            "errors {errors:?}, orders {orders:?}"
+        );
+    }
+    // Within 1e-9 of the swing at h = 1/128 macsec.
+    assert!(errors[2] < 70e-9, "error at h = 1/128: {:e}", errors[2]);
+}
+
+#[test]
+fn an_oscillator_with_a_saturating_spring_through_a_limiter_converges_at_fourth_order() {
+    // x'' = −sat(x), sat bound at ±30 V: parabolas outside, harmonic inside.
+    let text = board(
+        0.01,
+        r#"Integrator(name: "V", inputs: [1]),
+           Integrator(name: "X", inputs: [1], ic: Volts(70.0)),
+           Limiter(name: "L", inputs: [1], lower: -30.0, upper: 30.0),"#,
+        r#"("L", "V.in1"), ("V", "X.in1"), ("X", "L.in1"),"#,
+        "",
+        r#"recorder: ["X"],"#,
+    );
+    let p = compile_text(&text).unwrap();
+    let t_end = 20.0;
+    let exact = piecewise_oscillator(
+        &[-100.0, -30.0, 30.0, 100.0],
+        &[30.0, 30.0, -30.0, -30.0],
+        70.0,
+        0.0,
+        t_end,
+    );
+    let (errors, orders) = orders(&p, t_end, exact);
+    for o in &orders {
+        assert!(
+            (3.5..=4.5).contains(o),
+            "errors {errors:?}, orders {orders:?}"
+        );
+    }
+    // Within 1e-9 of the swing at h = 1/128 macsec.
+    assert!(errors[2] < 70e-9, "error at h = 1/128: {:e}", errors[2]);
 }

@@ -11,6 +11,13 @@
 //! segments continue with their slopes (linear extrapolation): on the real
 //! unit the last diode on each side stays conducting, so nothing holds the
 //! output. Its output amplifier overloads past `±reference` like any other.
+//!
+//! **Breakpoints inside an RK4 step.** The op is piecewise ([`Op::piece`]:
+//! the segment), so the stage-wise stepper
+//! ([`crate::machine::engine::stage_wise`]) holds each segment's line for a
+//! whole step and bisects for the instant the input reaches a breakpoint:
+//! a board with a function generator in its dynamics keeps RK4's fourth
+//! order.
 
 use std::sync::Arc;
 
@@ -69,6 +76,22 @@ impl Op for Table {
         let x = inputs[0];
         let (at, seg) = self.segment(x);
         self.ys[at] + (x - self.xs[at]) * self.slopes[seg]
+    }
+
+    fn piecewise(&self) -> bool {
+        true
+    }
+
+    /// The segment whose slope applies at the input (its index).
+    fn piece(&self, inputs: &[f64], _was: u32) -> u32 {
+        self.segment(inputs[0]).1 as u32
+    }
+
+    /// Segment `piece`'s line, continued past its breakpoints.
+    #[inline]
+    fn eval_on(&self, inputs: &[f64], piece: u32, _clock: Clock) -> f64 {
+        let k = piece as usize;
+        self.ys[k] + (inputs[0] - self.xs[k]) * self.slopes[k]
     }
 
     /// The local segment's slope; at a breakpoint, the segment to its right

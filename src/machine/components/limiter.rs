@@ -4,7 +4,11 @@
 //! reference through pots). Between the bounds it is an ordinary summer; at
 //! a bound a diode conducts and the output stays there however far the
 //! inputs go. The bounds are ideal: sharp corners, no diode drop, no
-//! rounding.
+//! rounding. The corners are located inside an RK4 step: the op is
+//! piecewise ([`Op::piece`]: below, between, above), so the stage-wise
+//! stepper ([`crate::machine::engine::stage_wise`]) holds it on one piece
+//! for a step and bisects for the instant its input reaches a bound, and a
+//! board through a limiter keeps RK4's fourth order.
 //!
 //! Being bound inside `±reference`, a limiter's output cannot overload; its
 //! inputs can (they are other amplifiers, watched as usual).
@@ -51,6 +55,32 @@ impl Op for Clamp {
         // `clamp` passes a NaN on (the divergence watch must see it); the
         // checks guarantee lower < upper, both finite.
         inputs[0].clamp(self.lower, self.upper)
+    }
+
+    fn piecewise(&self) -> bool {
+        true
+    }
+
+    /// 0 below the lower bound, 1 between the bounds (included), 2 above
+    /// the upper bound: the corners are located inside a step.
+    fn piece(&self, inputs: &[f64], _was: u32) -> u32 {
+        let u = inputs[0];
+        if u < self.lower {
+            0
+        } else if u > self.upper {
+            2
+        } else {
+            1
+        }
+    }
+
+    #[inline]
+    fn eval_on(&self, inputs: &[f64], piece: u32, _clock: Clock) -> f64 {
+        match piece {
+            0 => self.lower,
+            1 => inputs[0],
+            _ => self.upper,
+        }
     }
 
     /// 1 between the bounds (the bounds included: a diode conducts only

@@ -14,7 +14,7 @@
 //! **The switching instant inside an RK4 step.** The output jumps when `c`
 //! changes sign, so the derivatives it feeds do too, and an RK4 step across
 //! the jump would lose its order (its stages would mix both positions).
-//! The op declares its control input ([`Op::switches_on`]), and the
+//! The op is piecewise ([`Op::piece`]: which input it passes), and the
 //! stage-wise stepper ([`crate::machine::engine::stage_wise`]) holds every switch in
 //! its position at the step start for all four stages, checks the control's
 //! sign at the step end, and if it has changed, bisects the step for the
@@ -88,6 +88,20 @@ impl Op for Select {
         slopes[0] = if upper { 1.0 } else { 0.0 };
         slopes[1] = if upper { 0.0 } else { 1.0 };
         slopes[CONTROL] = 0.0;
+    }
+
+    fn piecewise(&self) -> bool {
+        true
+    }
+
+    /// 0 (passing `e₁`) while `c ≥ 0`, else 1 (passing `e₂`).
+    fn piece(&self, inputs: &[f64], _was: u32) -> u32 {
+        if inputs[CONTROL] >= 0.0 { 0 } else { 1 }
+    }
+
+    #[inline]
+    fn eval_on(&self, inputs: &[f64], piece: u32, _clock: Clock) -> f64 {
+        if piece == 0 { inputs[0] } else { inputs[1] }
     }
 
     fn switches_on(&self) -> Option<usize> {

@@ -1,15 +1,21 @@
 //! The stage-wise RK4 stepper: the four stages evaluated from the
 //! program's sparse rows and nonlinear terms, for any board.
 //!
-//! **Switching inside a step.** A term that switches on the sign of an
-//! input (a comparator's switch or relay) makes the derivative jump. The
-//! stepper freezes every switch in its position at the start of the step
-//! and integrates; if a control input has changed sign by the end, it
-//! locates the switching instant by bisection on the step fraction (to
-//! 2⁻⁴⁰ of the step), integrates up to just past it with the old positions,
-//! switches, and integrates the rest of the step with the new ones. Each
-//! piece is smooth, so RK4 keeps its order across the switch. A control
-//! that crosses 0 and back within one step is not seen.
+//! **Pieces inside a step.** A piecewise term ([`Op::piecewise`]) has one
+//! smooth formula per piece of its input range: a comparator's switch
+//! jumps from one input to the other when its control changes sign, a
+//! limiter's output has corners at its bounds, a function generator's at
+//! its breakpoints. A step across a jump or a corner would mix two formulas
+//! in its stages and lose RK4's order. The stepper holds every piecewise
+//! term on its piece at the start of the step ([`Op::eval_on`], the piece's
+//! formula continued past its edges) and integrates; if a term is on
+//! another piece by the end ([`Op::piece`]), it locates the first instant
+//! one changes by bisection on the step fraction (to 2⁻⁴⁰ of the step),
+//! integrates up to just past it on the old pieces, moves to the new ones,
+//! and integrates the rest of the step. Each stretch is smooth, so RK4
+//! keeps its order across switchings and corners. An input that crosses
+//! an edge and back within one step is not seen. A board with no
+//! piecewise term takes plain RK4 steps with nothing held.
 //!
 //! **Sliding.** When both positions drive the control towards 0 (a relay
 //! in a loop that it holds at the switching point, `x' = −A·sign(x)`), the
@@ -23,12 +29,12 @@
 //! constant, first order otherwise). Without this, every step of a sliding
 //! relay would locate [`MAX_SWITCHES_PER_STEP`] switchings and chatter by
 //! about a step's worth of its rate. At most that many switchings are
-//! located in one step (two relays chattering against each other beyond
-//! that are integrated with their positions frozen).
+//! located in one step (beyond that, e.g. two relays chattering against
+//! each other, the step is integrated on the pieces it has reached).
 
 use super::Stepper;
 use super::folded::Source;
-use crate::machine::program::{Clock, Program, Term};
+use crate::machine::program::{Clock, Op, Program, Term};
 
 /// Switchings located within one step at most.
 pub const MAX_SWITCHES_PER_STEP: usize = 8;
@@ -47,11 +53,11 @@ pub struct StageWise {
     trial: Vec<f64>,
     start: Vec<f64>,
     work: Work,
-    /// `(basis index, op input)` of each switching term's control.
-    controls: Vec<(usize, usize)>,
-    /// Control signs at the start of a piece, and at a trial end.
-    signs: Vec<f64>,
-    now: Vec<f64>,
+    /// Basis index of each piecewise term (switch, limiter, function
+    /// generator).
+    controls: Vec<usize>,
+    /// Pieces per basis entry at a trial end.
+    now: Vec<u32>,
 }
 
 impl StageWise {
@@ -60,8 +66,16 @@ impl StageWise {
         let n = p.n_states();
         let controls = p
             .nonlinear()
-            .filter_map(|(b, op, _)| op.switches_on().map(|j| (b, j)))
+            .filter(|(_, op, _)| op.piecewise())
+            .map(|(b, _, _)| b)
             .collect::<Vec<_>>();
+        // No piecewise term: the held pieces stay empty, so every stage
+        // evaluates its ops directly.
+        let pieces = if controls.is_empty() {
+            0
+        } else {
+            p.basis_len()
+        };
         Self {
             x: p.ic.clone(),
             trial: vec![0.0; n],
@@ -71,15 +85,15 @@ impl StageWise {
                 tmp: vec![0.0; n],
                 basis: vec![0.0; p.basis_len()],
                 scratch: vec![0.0; p.max_op_inputs()],
-                frozen: vec![f64::NAN; p.basis_len()],
+                held: vec![0; pieces],
             },
-            signs: vec![0.0; controls.len()],
-            now: vec![0.0; controls.len()],
+            now: vec![0; pieces],
             controls,
         }
     }
 
-    /// A step with switching instants located (see the module doc).
+    /// A step with the instants at which a piecewise term changes piece
+    /// located (see the module doc).
     fn switched_step(&mut self, p: &Program, time: f64, h: f64) {
         let Self {
             x,
@@ -87,62 +101,29 @@ impl StageWise {
             start,
             work,
             controls,
-            signs,
             now,
         } = self;
         let mut t0 = time;
         let mut remaining = h;
         for switches in 0..=MAX_SWITCHES_PER_STEP {
-            work.signs(p, x, clock_at(t0, time), controls, signs);
-            for (&(b, _), s) in controls.iter().zip(signs.iter()) {
-                work.frozen[b] = *s;
-            }
+            work.hold_pieces_at(p, x, clock_at(t0, time));
             let end = clock_at(t0 + remaining, time);
             work.rk4(p, x, trial, t0, remaining, time);
-            work.signs(p, trial, end, controls, now);
-            if now == signs || switches == MAX_SWITCHES_PER_STEP {
+            if work.same_pieces(p, trial, end, controls, now) || switches == MAX_SWITCHES_PER_STEP {
                 std::mem::swap(x, trial);
                 break;
             }
-            if let Some(c) = single_change(signs, now) {
-                // Sliding: the control crosses at once, and the other
-                // position drives it straight back.
-                let held = work.control(p, controls[c]);
-                let soon = AT_ONCE * remaining;
-                work.rk4(p, x, start, t0, soon, time);
-                work.signs(p, start, clock_at(t0 + soon, time), controls, now);
-                if now[c] != signs[c] {
-                    let (b, _) = controls[c];
-                    work.frozen[b] = -signs[c];
-                    work.rk4(p, x, start, t0, remaining, time);
-                    work.signs(p, start, end, controls, now);
-                    if now == signs {
-                        // Filippov's average: the time fractions of the two
-                        // positions that bring the control back to 0.
-                        let other = work.control(p, controls[c]);
-                        let alpha = other / (other - held);
-                        for (xi, (a, b)) in x.iter_mut().zip(trial.iter().zip(start.iter())) {
-                            *xi = alpha * a + (1.0 - alpha) * b;
-                        }
-                        break;
-                    }
-                    work.frozen[b] = signs[c];
-                }
+            if work.slides(p, (x, trial, start), (t0, remaining, time), controls, now) {
+                break;
             }
-            // Bisect for the first fraction at which a control has changed sign.
+            // Bisect for the first fraction at which a piece has changed.
             start.copy_from_slice(x);
             let (mut lo, mut hi) = (0.0f64, 1.0f64);
             for _ in 0..BISECTIONS {
                 let mid = 0.5 * (lo + hi);
                 work.rk4(p, start, trial, t0, mid * remaining, time);
-                work.signs(
-                    p,
-                    trial,
-                    clock_at(t0 + mid * remaining, time),
-                    controls,
-                    now,
-                );
-                if now == signs {
+                let at = clock_at(t0 + mid * remaining, time);
+                if work.same_pieces(p, trial, at, controls, now) {
                     lo = mid;
                 } else {
                     hi = mid;
@@ -155,18 +136,14 @@ impl StageWise {
                 break;
             }
         }
-        work.frozen.iter_mut().for_each(|f| *f = f64::NAN);
     }
 }
 
-/// The index of the one control whose sign differs, if exactly one does.
-fn single_change(signs: &[f64], now: &[f64]) -> Option<usize> {
-    let mut changed = signs
-        .iter()
-        .zip(now)
-        .enumerate()
-        .filter(|(_, (a, b))| a != b);
-    let first = changed.next().map(|(c, _)| c);
+/// The one control whose piece differs between `held` and `now`, if
+/// exactly one does.
+fn single_change(controls: &[usize], held: &[u32], now: &[u32]) -> Option<usize> {
+    let mut changed = controls.iter().filter(|&&b| held[b] != now[b]);
+    let first = changed.next().copied();
     if changed.next().is_some() {
         None
     } else {
@@ -180,13 +157,14 @@ struct Work {
     tmp: Vec<f64>,
     basis: Vec<f64>,
     scratch: Vec<f64>,
-    /// Frozen control sign per basis entry (NaN: not frozen).
-    frozen: Vec<f64>,
+    /// The piece each piecewise term is held on, per basis entry (empty
+    /// when the board has none).
+    held: Vec<u32>,
 }
 
 impl Work {
     /// One RK4 step of `h` from `src` (at `time`) into `dst`, switches as
-    /// frozen, within the machine step that began at `step_start`.
+    /// held, within the machine step that began at `step_start`.
     #[inline]
     fn rk4(
         &mut self,
@@ -199,8 +177,8 @@ impl Work {
     ) {
         let [k1, k2, k3, k4] = &mut self.k;
         let clock = |t: f64| clock_at(t, step_start);
-        let (basis, scratch, frozen) = (&mut self.basis, &mut self.scratch, &self.frozen);
-        derivative(p, src, clock(time), basis, scratch, frozen, k1);
+        let (basis, scratch, held) = (&mut self.basis, &mut self.scratch, &self.held[..]);
+        derivative(p, src, clock(time), basis, scratch, held, k1);
         for (t, (xi, ki)) in self.tmp.iter_mut().zip(src.iter().zip(k1.iter())) {
             *t = xi + 0.5 * h * ki;
         }
@@ -210,7 +188,7 @@ impl Work {
             clock(time + 0.5 * h),
             basis,
             scratch,
-            frozen,
+            held,
             k2,
         );
         for (t, (xi, ki)) in self.tmp.iter_mut().zip(src.iter().zip(k2.iter())) {
@@ -222,45 +200,100 @@ impl Work {
             clock(time + 0.5 * h),
             basis,
             scratch,
-            frozen,
+            held,
             k3,
         );
         for (t, (xi, ki)) in self.tmp.iter_mut().zip(src.iter().zip(k3.iter())) {
             *t = xi + h * ki;
         }
-        derivative(p, &self.tmp, clock(time + h), basis, scratch, frozen, k4);
+        derivative(p, &self.tmp, clock(time + h), basis, scratch, held, k4);
         for (i, d) in dst.iter_mut().enumerate() {
             *d = src[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
     }
 
-    /// The sign (±1) of every control input at states `x`, unfrozen; the
-    /// basis is left filled at `x`.
-    fn signs(
+    /// Moves the held pieces to those of states `x` (the basis is left
+    /// filled at `x`).
+    fn hold_pieces_at(&mut self, p: &Program, x: &[f64], clock: Clock) {
+        p.update_pieces(x, clock, &mut self.basis, &mut self.scratch, &mut self.held);
+    }
+
+    /// Whether every piecewise term is on its held piece at states `x`;
+    /// `now` gets the pieces there, and the basis is left filled at `x`.
+    fn same_pieces(
         &mut self,
         p: &Program,
         x: &[f64],
         clock: Clock,
-        controls: &[(usize, usize)],
-        out: &mut [f64],
-    ) {
-        p.fill_basis(x, clock, &mut self.basis, &mut self.scratch, &[]);
-        for (o, &control) in out.iter_mut().zip(controls) {
-            *o = if self.control(p, control) >= 0.0 {
-                1.0
-            } else {
-                -1.0
-            };
-        }
+        controls: &[usize],
+        now: &mut [u32],
+    ) -> bool {
+        now.copy_from_slice(&self.held);
+        p.update_pieces(x, clock, &mut self.basis, &mut self.scratch, now);
+        controls.iter().all(|&b| now[b] == self.held[b])
     }
 
-    /// A control input's voltage on the basis last filled by
-    /// [`Work::signs`].
-    fn control(&self, p: &Program, (b, j): (usize, usize)) -> f64 {
+    /// Sliding (see the module doc): if one switch alone changed over by the
+    /// end of the step from `x` (its end in `trial`, with `now` its pieces
+    /// there), at once, and its other position drives its control straight
+    /// back, writes Filippov's average into `x` and says so. `span` is the
+    /// piece's start, its length and the step's start.
+    fn slides(
+        &mut self,
+        p: &Program,
+        (x, trial, other_end): (&mut [f64], &[f64], &mut [f64]),
+        (t0, remaining, step_start): (f64, f64, f64),
+        controls: &[usize],
+        now: &mut [u32],
+    ) -> bool {
+        let Some(b) = single_change(controls, &self.held, now) else {
+            return false;
+        };
+        let Some(j) = op_of(p, b).and_then(|op| op.switches_on()) else {
+            return false;
+        };
+        let (piece, other) = (self.held[b], now[b]);
+        let held_ctl = self.control(p, b, j);
+        let soon = AT_ONCE * remaining;
+        self.rk4(p, x, other_end, t0, soon, step_start);
+        self.same_pieces(p, other_end, clock_at(t0 + soon, step_start), controls, now);
+        if now[b] == piece {
+            return false;
+        }
+        self.held[b] = other;
+        self.rk4(p, x, other_end, t0, remaining, step_start);
+        let end = clock_at(t0 + remaining, step_start);
+        self.same_pieces(p, other_end, end, controls, now);
+        let back = controls
+            .iter()
+            .all(|&k| now[k] == if k == b { piece } else { self.held[k] });
+        if back {
+            // Filippov's average: the time fractions of the two positions
+            // that bring the control back to 0.
+            let other_ctl = self.control(p, b, j);
+            let alpha = other_ctl / (other_ctl - held_ctl);
+            for (xi, (a, o)) in x.iter_mut().zip(trial.iter().zip(other_end.iter())) {
+                *xi = alpha * a + (1.0 - alpha) * o;
+            }
+        }
+        self.held[b] = piece;
+        back
+    }
+
+    /// Input `j` of the term at basis entry `b`, on the basis last filled.
+    fn control(&self, p: &Program, b: usize, j: usize) -> f64 {
         match p.basis.get(b) {
             Some(Term::Nonlinear { inputs, .. }) => inputs[j].eval(&self.basis),
             _ => 0.0,
         }
+    }
+}
+
+/// The op of the term at basis entry `b`.
+fn op_of(p: &Program, b: usize) -> Option<&dyn Op> {
+    match p.basis.get(b) {
+        Some(Term::Nonlinear { op, .. }) => Some(&**op),
+        _ => None,
     }
 }
 
@@ -280,10 +313,10 @@ fn derivative(
     clock: Clock,
     basis: &mut [f64],
     scratch: &mut [f64],
-    frozen: &[f64],
+    held: &[u32],
     out: &mut [f64],
 ) {
-    p.fill_basis(x, clock, basis, scratch, frozen);
+    p.fill_basis(x, clock, basis, scratch, held);
     for (o, row) in out.iter_mut().zip(&p.derivatives) {
         *o = row.eval(basis);
     }
