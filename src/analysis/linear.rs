@@ -438,8 +438,8 @@ impl Stability {
         let inputs = input_states(&a);
         let moving = if linearised {
             let mut basis = vec![0.0; p.basis_len()];
-            let mut scratch = vec![0.0; p.max_op_inputs()];
-            p.fill_basis(&p.ic, Clock::default(), &mut basis, &mut scratch, &[]);
+            // Each switch, limiter or function generator on its piece there.
+            p.pieces_at(&p.ic, Clock::default(), &mut basis);
             // Moving: a rate of more than a nanovolt per macsec per volt of
             // reference.
             let tolerance = 1e-9 * p.reference;

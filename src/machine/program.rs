@@ -119,6 +119,14 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn eval_on(&self, inputs: &[f64], _piece: u32, clock: Clock) -> f64 {
         self.eval(inputs, clock)
     }
+    /// Whether the op keeps its piece until its inputs, read with it on
+    /// that piece, move it (a comparator with hysteresis, whose position is
+    /// memory). Its control input may then read any basis entry, its own
+    /// output's included: it is read for [`Op::piece`] only once the whole
+    /// basis is filled, and [`Op::eval_on`] does not read it.
+    fn latched(&self) -> bool {
+        false
+    }
     /// If the output jumps between two pieces when this input changes sign
     /// (a switch), that input's index: where both pieces drive it back to
     /// 0 the stepper slides along its zero (Filippov).
@@ -305,6 +313,9 @@ pub struct RunOptions {
     pub max_steps: u64,
 }
 
+/// Passes of [`Program::update_pieces`] that may move latched ops.
+pub const LATCH_PASSES: usize = 4;
+
 /// Shortest RK4 step the machine accepts, macsecs: below it rounding in
 /// `τ + h` loses the step.
 pub const MIN_STEP: f64 = 1e-6;
@@ -417,7 +428,8 @@ pub struct Program {
     /// `d state / dτ` as rows over the basis.
     pub derivatives: Vec<Row>,
     /// The basis: `[State(0)…, Const, Nonlinear…]`, each nonlinear term
-    /// reading only entries before it.
+    /// reading only entries before it (but a latched op's control,
+    /// [`Op::latched`], read once the basis is filled).
     pub basis: Vec<Term>,
     /// Declared scale factors.
     pub variables: Vec<Variable>,
@@ -509,8 +521,30 @@ impl Program {
     /// Fills `basis` as [`Program::fill_basis`] does and moves every
     /// piecewise op to the piece its inputs now lie in, from the piece in
     /// `pieces` (one entry per basis entry), in basis order: each op's
-    /// inputs are read with the ops before it on their new pieces.
+    /// inputs are read with the ops before it on their new pieces. A
+    /// latched op ([`Op::latched`]) is moved once the whole basis is filled,
+    /// and the basis filled again after it moves (at most
+    /// [`LATCH_PASSES`] times: a relay whose changeover carries its own
+    /// control past its other threshold stays where the last pass left it).
     pub fn update_pieces(
+        &self,
+        x: &[f64],
+        clock: Clock,
+        basis: &mut [f64],
+        scratch: &mut [f64],
+        pieces: &mut [u32],
+    ) {
+        for pass in 0..=LATCH_PASSES {
+            self.fill_moving(x, clock, basis, scratch, pieces);
+            if pass == LATCH_PASSES || !self.move_latches(basis, scratch, pieces) {
+                break;
+            }
+        }
+    }
+
+    /// One pass of [`Program::update_pieces`]: the basis in order, each
+    /// piecewise op but a latched one moved to its inputs' piece.
+    fn fill_moving(
         &self,
         x: &[f64],
         clock: Clock,
@@ -527,7 +561,7 @@ impl Program {
                 for (a, row) in args.iter_mut().zip(inputs) {
                     *a = row.eval(basis);
                 }
-                if op.piecewise() {
+                if op.piecewise() && !op.latched() {
                     pieces[b] = op.piece(args, pieces[b]);
                 }
                 basis[b] = op.eval_on(args, pieces[b], clock);
@@ -535,12 +569,39 @@ impl Program {
         }
     }
 
+    /// Moves each latched op to the piece its inputs give on the filled
+    /// basis; whether any moved.
+    fn move_latches(&self, basis: &[f64], scratch: &mut [f64], pieces: &mut [u32]) -> bool {
+        let mut moved = false;
+        for (b, op, inputs) in self.nonlinear() {
+            if op.latched() {
+                let args = &mut scratch[..inputs.len()];
+                for (a, row) in args.iter_mut().zip(inputs) {
+                    *a = row.eval(basis);
+                }
+                let piece = op.piece(args, pieces[b]);
+                moved |= piece != pieces[b];
+                pieces[b] = piece;
+            }
+        }
+        moved
+    }
+
+    /// The piece of every piecewise op at states `x`, each latched one
+    /// moved from its rest piece 0 (a relay rests in its `in1` position),
+    /// with `basis` filled there.
+    pub fn pieces_at(&self, x: &[f64], clock: Clock, basis: &mut [f64]) -> Vec<u32> {
+        let mut pieces = vec![0; self.basis_len()];
+        let mut scratch = vec![0.0; self.max_op_inputs()];
+        self.update_pieces(x, clock, basis, &mut scratch, &mut pieces);
+        pieces
+    }
+
     /// Every component's output voltage at states `x` and time 0 (e.g. the
     /// initial conditions: the values at τ = 0+).
     pub fn outputs_at(&self, x: &[f64]) -> Vec<f64> {
         let mut basis = vec![0.0; self.basis_len()];
-        let mut scratch = vec![0.0; self.max_op_inputs()];
-        self.fill_basis(x, Clock::default(), &mut basis, &mut scratch, &[]);
+        self.pieces_at(x, Clock::default(), &mut basis);
         self.components
             .iter()
             .map(|c| c.output.eval(&basis))

@@ -12,7 +12,7 @@ use anacomp::machine::engine::{self, Run, RunRequest};
 use anacomp::machine::program::Program;
 use anacomp::machine::setup::Compiled;
 
-use crate::helpers::{compile_text, compile_with, load, root, small_board};
+use crate::helpers::{channel, compile_text, compile_with, load, root, run_text, small_board};
 
 /// Runs `p` for `time` macsecs at step `h`, never settling, recording
 /// `channels` every `every` macsecs.
@@ -440,6 +440,115 @@ fn filtered_noise_has_the_exact_mean_square_within_its_confidence_interval() {
         4.0 * se
     );
     assert!(4.0 * se < 0.03 * exact, "the band is tight: ±{}", 4.0 * se);
+}
+
+// ------------------------------------------------- hysteresis
+
+/// `patchboards/examples/hysteresis_relay.ron` with `P_K` at `k`: X' = −S,
+/// S = ±A from a relay whose control is X + k·S, dead band D.
+fn hysteresis_relay(k: f64) -> Compiled {
+    compile_with(
+        &load(&root().join("patchboards/examples/hysteresis_relay.ron")),
+        &[("P_K", k)],
+    )
+    .unwrap()
+}
+
+/// The relay's dead band, volts, and its rate, volts per macsec.
+const D: f64 = 20.0;
+const RATE: f64 = 10.0;
+
+/// The triangle X(t) from X(0) = 0, falling first: it turns at
+/// `±a`, `a = D/2 + k·A`, the first time at `a/A`, period `4a/A`.
+fn triangle(k: f64, t: f64) -> f64 {
+    let a = D / 2.0 + k * RATE;
+    let (t1, period) = (a / RATE, 4.0 * a / RATE);
+    if t < t1 {
+        return -RATE * t;
+    }
+    let s = (t - t1).rem_euclid(period);
+    if s < period / 2.0 {
+        -a + RATE * s
+    } else {
+        a - RATE * (s - period / 2.0)
+    }
+}
+
+#[test]
+fn a_relay_with_hysteresis_oscillates_at_the_closed_form_period() {
+    // k = 0: the dead band alone, thresholds ±D/2 on X, period 2D/A = 4;
+    // k = 0.5: the relay also drives its own control, ±(D/2 + kA), period 6.
+    for (k, period) in [
+        (0.0, 2.0 * D / RATE),
+        (0.5, 4.0 * (D / 2.0 + 0.5 * RATE) / RATE),
+    ] {
+        let p = hysteresis_relay(k);
+        for h in [0.01, 0.0137] {
+            let run = run_for(&p, h, 30.0, h, &["X", "RELAY"]);
+            let (xs, times) = (&run.trace.values[0], &run.trace.times);
+            // Rising zero crossings, interpolated: X is a straight line
+            // there (the turns are at ±a, far from 0).
+            let ups: Vec<f64> = (0..times.len() - 1)
+                .filter(|&i| xs[i] < 0.0 && xs[i + 1] >= 0.0)
+                .map(|i| times[i] - xs[i] * (times[i + 1] - times[i]) / (xs[i + 1] - xs[i]))
+                .collect();
+            let cycles = ups.len() - 1;
+            assert!(
+                cycles >= 4,
+                "k = {k}, h = {h}: {} rising crossings",
+                ups.len()
+            );
+            let measured = (ups[cycles] - ups[0]) / cycles as f64;
+            assert!(
+                ((measured - period) / period).abs() < 1e-8,
+                "k = {k}, h = {h}: period {measured} vs {period}"
+            );
+            // Every recorded X on the triangle, and the relay's position with it.
+            let a = D / 2.0 + k * RATE;
+            for (i, &t) in times.iter().enumerate() {
+                let exact = triangle(k, t);
+                assert!(
+                    (xs[i] - exact).abs() < 1e-9 * a,
+                    "k = {k}, h = {h}: X({t}) = {} vs {exact}",
+                    xs[i]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_switch_driving_its_own_control_needs_a_dead_band() {
+    let board = |band: &str, feedback: &str| {
+        small_board(
+            &format!(
+                r#"Reference(name: "R", polarity: Plus), Reference(name: "RN", polarity: Minus),
+                Switch(name: "SW"{band}), Inverter(name: "N")"#
+            ),
+            &format!(r#"("R", "SW.in1"), ("RN", "SW.in2"), ("SW", "N.in"), {feedback}"#),
+            "",
+            r#""SW""#,
+            1.0,
+        )
+    };
+    let e = rejection(&board("", r#"("N", "SW.ctl")"#));
+    assert!(
+        e.contains("loop through switch with no integrator in it: SW → N → SW"),
+        "{e}"
+    );
+    let e = rejection(&board(", dead_band: -1.0", r#"("N", "SW.ctl")"#));
+    assert!(
+        e.contains(
+            "dead band -1 V must be a finite number of volts from 0 to 2 × reference (200 V)"
+        ),
+        "{e}"
+    );
+    // With a dead band its position is memory: fed its own output (a
+    // latch), it rests at in1 (+100 V, ctl = +100 V) and stays there.
+    let (p, r) = run_text(&board(", dead_band: 20.0", r#"("SW", "SW.ctl")"#));
+    let sw = p.find("SW").unwrap();
+    assert_eq!(p.outputs_at(&p.ic)[sw], 100.0);
+    assert!(channel(&p, &r, "SW").iter().all(|&v| v == 100.0));
 }
 
 // ---------------------------------------------------------- rejections

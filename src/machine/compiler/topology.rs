@@ -205,7 +205,9 @@ impl<'a> Compiler<'a> {
     }
 }
 
-/// A cycle of algebraic components from `start` back to itself, if any.
+/// A cycle of algebraic components from `start` back to itself, if any (a
+/// latched jack, [`crate::machine::components::Kind::latched_jacks`], breaks
+/// a cycle).
 fn algebraic_cycle(comps: &[ComponentSpec], feeds: &Feeds, start: usize) -> Option<Vec<usize>> {
     // Depth-first search upstream through algebraic components.
     let mut stack = vec![(start, 0usize)];
@@ -215,9 +217,12 @@ fn algebraic_cycle(comps: &[ComponentSpec], feeds: &Feeds, start: usize) -> Opti
     while let Some(&mut (node, ref mut next)) = stack.last_mut() {
         let srcs = &feeds[node];
         if *next < srcs.len() {
-            let s = srcs[*next];
+            let (jack, s) = (*next, srcs[*next]);
             *next += 1;
             let Some(s) = s else { continue };
+            if comps[node].kind().latched_jacks().contains(&jack) {
+                continue;
+            }
             if s == start {
                 // The stack runs upstream; signals flow the other way.
                 let mut cycle = vec![start];
@@ -258,7 +263,12 @@ pub(super) fn nonlinear_order(
         let mut stack = vec![(root, 0usize)];
         while let Some(&mut (node, ref mut next)) = stack.last_mut() {
             if let Some(&s) = feeds[node].get(*next) {
+                let jack = *next;
                 *next += 1;
+                if comps[node].kind().latched_jacks().contains(&jack) {
+                    // Read only once the basis is filled (a latch).
+                    continue;
+                }
                 // Walk through every element evaluated with the basis:
                 // algebraic ones, and sources whose outputs are terms.
                 if let Some(s) = s

@@ -82,16 +82,19 @@ impl Op for Table {
         true
     }
 
-    /// The segment whose slope applies at the input (its index).
+    /// The breakpoint the output is measured from ([`Table::segment`]), so
+    /// `eval_on` of this piece is `eval` bit for bit.
     fn piece(&self, inputs: &[f64], _was: u32) -> u32 {
-        self.segment(inputs[0]).1 as u32
+        self.segment(inputs[0]).0 as u32
     }
 
-    /// Segment `piece`'s line, continued past its breakpoints.
+    /// The line from breakpoint `piece` (that segment's; from the last
+    /// breakpoint, the last segment's), continued past its breakpoints.
     #[inline]
     fn eval_on(&self, inputs: &[f64], piece: u32, _clock: Clock) -> f64 {
-        let k = piece as usize;
-        self.ys[k] + (inputs[0] - self.xs[k]) * self.slopes[k]
+        let at = piece as usize;
+        let seg = at.min(self.slopes.len() - 1);
+        self.ys[at] + (inputs[0] - self.xs[at]) * self.slopes[seg]
     }
 
     /// The local segment's slope; at a breakpoint, the segment to its right

@@ -28,6 +28,12 @@ pub trait Kind {
     fn is_algebraic(&self) -> bool;
     /// Whether its output is an amplifier that can overload.
     fn is_amplifier(&self) -> bool;
+    /// The jacks its output follows only through memory (a comparator
+    /// with hysteresis: its control moves a latched position), so a loop
+    /// through them is no algebraic loop; empty for most kinds.
+    fn latched_jacks(&self) -> Vec<usize> {
+        Vec::new()
+    }
     /// The patched gain of each numbered input jack (`in1`, `in2`, …), for
     /// amplifiers whose inputs have gains 1 or 10; empty otherwise.
     fn gains(&self) -> &[u32] {

@@ -4,12 +4,22 @@
 //! electronic (diode) switch or a relay whose changeover contact passed one
 //! of two voltages on. Both realise the same ideal law here; `realisation`
 //! records which one the operator patched, for the setting sheet. The
-//! relay's few milliseconds of operate time and any comparator hysteresis
-//! are not modelled: the switch changes over exactly when `c` crosses 0.
+//! relay's few milliseconds of operate time are not modelled.
+//!
+//! **Hysteresis.** A comparator may have a dead band `d` volts wide
+//! (`dead_band`, default 0): it changes over to `e₂` when `c` falls below
+//! `−d/2` and back to `e₁` when `c` reaches `+d/2`, and between the
+//! thresholds it stays where it is, so its position is memory (the op is
+//! latched, [`Op::latched`]). Its output then depends on `c` only through
+//! that memory, so the switch may drive its own control (a Schmitt
+//! trigger, a relay oscillator fed back from its own contact): a loop
+//! through `ctl` is no algebraic loop. At τ = 0 it rests at `e₁` and
+//! changes over at once if `c` is below `−d/2` there.
 //!
 //! A switch passes a voltage on (it is not an amplifier and cannot
 //! overload) and follows its inputs at once (it is algebraic, so a loop
-//! from its output back to any of its jacks needs an integrator in it).
+//! from its output back to any of its jacks needs an integrator in it,
+//! but for the control of a comparator with a dead band).
 //!
 //! **The switching instant inside an RK4 step.** The output jumps when `c`
 //! changes sign, so the derivatives it feeds do too, and an RK4 step across
@@ -35,7 +45,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
 use crate::machine::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
@@ -50,6 +60,12 @@ pub struct Switch {
     /// How the unit is built (default: electronic switch).
     #[serde(default)]
     pub realisation: Realisation,
+    /// The comparator's dead band, volts (default 0: no hysteresis). With
+    /// a band `d` the switch changes over to `in2` when `ctl` falls below
+    /// `−d/2`, and back to `in1` when `ctl` reaches `+d/2`; in between it
+    /// stays where it is.
+    #[serde(default)]
+    pub dead_band: f64,
 }
 
 /// How a comparator's switch is built.
@@ -65,15 +81,20 @@ pub enum Realisation {
 /// Jack index of the control input.
 const CONTROL: usize = 2;
 
-/// `e₁` if `c ≥ 0`, else `e₂`.
+/// `e₁` if `c ≥ 0`, else `e₂`; with a dead band, `e₁` from when `c`
+/// reaches `+band/2` until it falls below `−band/2`.
 #[derive(Debug, Clone, Copy)]
-struct Select;
+struct Select {
+    /// Half the dead band, volts (0: no hysteresis).
+    half_band: f64,
+}
 
 impl Op for Select {
     fn name(&self) -> &'static str {
         "switch"
     }
 
+    /// Without memory of its position: by the sign of `c`.
     #[inline]
     fn eval(&self, inputs: &[f64], _clock: Clock) -> f64 {
         if inputs[CONTROL] >= 0.0 {
@@ -94,9 +115,17 @@ impl Op for Select {
         true
     }
 
-    /// 0 (passing `e₁`) while `c ≥ 0`, else 1 (passing `e₂`).
-    fn piece(&self, inputs: &[f64], _was: u32) -> u32 {
-        if inputs[CONTROL] >= 0.0 { 0 } else { 1 }
+    /// 0 (passing `e₁`) or 1 (passing `e₂`): without a band 0 while
+    /// `c ≥ 0`; with one, 0 is left when `c < −band/2` and 1 when
+    /// `c ≥ +band/2`.
+    fn piece(&self, inputs: &[f64], was: u32) -> u32 {
+        let c = inputs[CONTROL];
+        let threshold = if was == 0 {
+            -self.half_band
+        } else {
+            self.half_band
+        };
+        if c >= threshold { 0 } else { 1 }
     }
 
     #[inline]
@@ -104,8 +133,13 @@ impl Op for Select {
         if piece == 0 { inputs[0] } else { inputs[1] }
     }
 
+    fn latched(&self) -> bool {
+        self.half_band > 0.0
+    }
+
     fn switches_on(&self) -> Option<usize> {
-        Some(CONTROL)
+        // With hysteresis it never chatters, so it never slides.
+        (self.half_band == 0.0).then_some(CONTROL)
     }
 }
 
@@ -130,9 +164,35 @@ impl Kind for Switch {
         false
     }
 
+    fn check(&self, reference: f64) -> Vec<Complaint> {
+        let band = self.dead_band;
+        if band.is_finite() && (0.0..=2.0 * reference).contains(&band) {
+            return Vec::new();
+        }
+        vec![Complaint::new(
+            format!(
+                "dead band {band} V must be a finite number of volts from 0 to 2 × reference ({} V)",
+                2.0 * reference
+            ),
+            "give the comparator's dead band in volts, e.g. dead_band: 10.0 (thresholds ±5 V), or leave it out for none",
+        )]
+    }
+
+    fn latched_jacks(&self) -> Vec<usize> {
+        // With hysteresis the control moves the position only past a
+        // threshold, from where it is: a loop through it is no algebraic one.
+        if self.dead_band > 0.0 {
+            vec![CONTROL]
+        } else {
+            Vec::new()
+        }
+    }
+
     fn compile(&self, _machine: &Machine) -> Behaviour {
         Behaviour::Nonlinear {
-            op: Arc::new(Select),
+            op: Arc::new(Select {
+                half_band: 0.5 * self.dead_band,
+            }),
             inputs: vec![vec![(0, 1.0)], vec![(1, 1.0)], vec![(CONTROL, 1.0)]],
         }
     }
@@ -144,10 +204,18 @@ impl Kind for Switch {
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {
-        let built = match self.realisation {
+        let mut built = match self.realisation {
             Realisation::Electronic => "electronic switch",
             Realisation::Relay => "relay",
-        };
+        }
+        .to_string();
+        if self.dead_band > 0.0 {
+            let half = 0.5 * self.dead_band;
+            built.push_str(&format!(
+                "; dead band {} V: to in2 below −{half} V, to in1 at +{half} V",
+                self.dead_band
+            ));
+        }
         let jack = |j: &str| (sheet.source)(&format!("{}.{j}", self.name));
         SheetLine::Amplifier(format!(
             "  {:<8} switch      {:<17} in1 ← {}; in2 ← {}; ctl ← {}  (out = in1 if ctl ≥ 0, else in2; {built})",

@@ -360,6 +360,7 @@ impl<'p> Machine<'p> {
     /// reason, overloads, trace and counters are cleared.
     pub fn reset(&mut self) {
         self.state = State::new(self.problem.program);
+        self.general.restart();
         self.observers.watch.clear();
         self.observers.recorder.clear();
         self.observers.settle.clear();

@@ -92,6 +92,12 @@ impl StageWise {
         }
     }
 
+    /// Puts every piecewise term back on its rest piece (a relay in its
+    /// `in1` position), as for a new run.
+    pub fn restart(&mut self) {
+        self.work.held.iter_mut().for_each(|h| *h = 0);
+    }
+
     /// A step with the instants at which a piecewise term changes piece
     /// located (see the module doc).
     fn switched_step(&mut self, p: &Program, time: f64, h: f64) {
@@ -336,7 +342,19 @@ impl Stepper for StageWise {
     }
 
     fn basis(&mut self, p: &Program, x: &[f64], time: f64, basis: &mut [f64]) {
-        p.fill_basis(x, clock_at(time, time), basis, &mut self.work.scratch, &[]);
+        if self.controls.is_empty() {
+            p.fill_basis(x, clock_at(time, time), basis, &mut self.work.scratch, &[]);
+            return;
+        }
+        // The pieces reached at `x` (a latched relay's position is memory).
+        self.now.copy_from_slice(&self.work.held);
+        p.update_pieces(
+            x,
+            clock_at(time, time),
+            basis,
+            &mut self.work.scratch,
+            &mut self.now,
+        );
     }
 
     fn advance(&mut self, p: &Program, time: f64, h: f64) {
