@@ -551,6 +551,44 @@ fn a_switch_driving_its_own_control_needs_a_dead_band() {
     assert!(channel(&p, &r, "SW").iter().all(|&v| v == 100.0));
 }
 
+// ------------------------------------------------------- ground
+
+#[test]
+fn a_switch_to_ground_rectifies_a_cosine() {
+    // patchboards/examples/half_wave.ron: x = 80 cos τ with a grounded spare
+    // summer input; RECT = x while x ≥ 0, else the 0 V of GND.
+    let p = compile_with(
+        &load(&root().join("patchboards/examples/half_wave.ron")),
+        &[],
+    )
+    .unwrap();
+    let run = run_for(&p, 0.01, 20.0, 0.05, &["X", "RECT", "GND"]);
+    let (xs, rs) = (&run.trace.values[0], &run.trace.values[1]);
+    assert!(
+        run.trace.values[2].iter().all(|&g| g == 0.0),
+        "ground is 0 V"
+    );
+    let mut grounded = 0;
+    for (k, &t) in run.trace.times.iter().enumerate() {
+        let exact = 80.0 * t.cos();
+        // RK4's phase error at this step: A·τ·h⁴/120 ≤ 1.4e-7 V.
+        let bound = 80.0 * t * 1e-8 / 120.0 + 1e-12;
+        assert!(
+            (xs[k] - exact).abs() < bound,
+            "X({t}) = {} vs {exact}",
+            xs[k]
+        );
+        let want = if xs[k] >= 0.0 { xs[k] } else { 0.0 };
+        assert_eq!(rs[k], want, "RECT at τ = {t}");
+        grounded += usize::from(xs[k] < 0.0);
+    }
+    // About half the samples are on the grounded side.
+    assert!(
+        (150..250).contains(&grounded),
+        "{grounded} of 400 samples grounded"
+    );
+}
+
 // ---------------------------------------------------------- rejections
 
 fn rejection(text: &str) -> String {

@@ -254,6 +254,8 @@ registry! {
     Squarer => squarer,
     /// Reference supply.
     Reference => reference,
+    /// Ground (0 V).
+    Ground => ground,
     /// Multiplier.
     Multiplier => multiplier,
     /// Diode-bound summer.
