@@ -1,13 +1,16 @@
 //! The shaping components — limiter, diode function generator, time base —
 //! each against a closed form worked out here, their rejections with file
-//! positions, and the linear analysis refusing boards they make nonlinear.
+//! positions, the linear analysis refusing boards they make nonlinear, and
+//! fourth-order convergence with their corners located inside the RK4 step
+//! (against piecewise closed forms).
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use anacomp::analysis::linear::LinearModel;
 use anacomp::machine::bookkeeping;
 use anacomp::machine::engine::{Run, RunRequest, Stop, run_with};
-use anacomp::machine::program::{Clock, Program, Term};
+use anacomp::machine::program::{Clock, Op, Program, Term};
 
 use crate::helpers::{
     assert_rel, channel, compile_text, compile_with, load, root, run_text, small_board,
@@ -622,4 +625,55 @@ fn an_oscillator_with_a_saturating_spring_through_a_limiter_converges_at_fourth_
     }
     // Within 1e-9 of the swing at h = 1/128 macsec.
     assert!(errors[2] < 70e-9, "error at h = 1/128: {:e}", errors[2]);
+}
+
+/// A piecewise op seen as a plain one: evaluated at every stage, its
+/// corners not located (what the stepper did before).
+#[derive(Debug)]
+struct Unlocated(Arc<dyn Op>);
+
+impl Op for Unlocated {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+
+    fn eval(&self, inputs: &[f64], clock: Clock) -> f64 {
+        self.0.eval(inputs, clock)
+    }
+
+    fn slopes(&self, inputs: &[f64], slopes: &mut [f64]) {
+        self.0.slopes(inputs, slopes)
+    }
+}
+
+#[test]
+fn without_its_corners_located_the_pendulum_loses_its_order() {
+    // The guard on the test above: the same board with the generator's
+    // corners not located errs by orders of magnitude more, irregularly.
+    let located = compile_with(
+        &load(&root().join("patchboards/examples/pendulum.ron")),
+        &[],
+    )
+    .unwrap()
+    .program;
+    let mut plain = located.clone();
+    for term in &mut plain.basis {
+        if let Term::Nonlinear { op, .. } = term {
+            *op = Arc::new(Unlocated(op.clone()));
+        }
+    }
+    let xs: Vec<f64> = (0..=10).map(|k| -100.0 + 20.0 * f64::from(k)).collect();
+    let ys = [
+        0.0, 29.3893, 47.5528, 47.5528, 29.3893, 0.0, -29.3893, -47.5528, -47.5528, -29.3893, 0.0,
+    ];
+    let exact = piecewise_oscillator(&xs, &ys, 70.0, 0.0, 20.0);
+    let (fine, _) = orders(&located, 20.0, exact);
+    let (coarse, plain_orders) = orders(&plain, 20.0, exact);
+    for (f, c) in fine.iter().zip(&coarse) {
+        assert!(*c > 1000.0 * f, "located {fine:?}, not located {coarse:?}");
+    }
+    assert!(
+        plain_orders.iter().any(|o| *o < 3.0),
+        "not located: orders {plain_orders:?}"
+    );
 }
