@@ -20,6 +20,7 @@ mod fuzz_driver;
 mod gusts;
 mod helpers;
 mod hints;
+mod hostile;
 mod imperfections;
 mod json;
 mod layers;

@@ -1,0 +1,185 @@
+//! Hostile files and filesystems, each test written as the attack or the
+//! mistake it guards against: charts that cannot panic, writes that never
+//! follow a planted name or clobber what is not theirs, inputs that never
+//! block, names from a board that stay one path component.
+
+use std::path::Path;
+
+use anacomp::machine::board;
+use anacomp::machine::input::{self, Unreadable};
+use anacomp::output::{self, Replace};
+use anacomp::present::record;
+use anacomp::present::render;
+
+use crate::helpers::run_text;
+
+/// A summer held at −110 V: the whole trace lies past the reference.
+const HELD_PAST: &str = r#"Board(
+    title: "held past the reference",
+    machine: (step: 0.01, max_time: 2.0, record_interval: 0.01),
+    components: [
+        Reference(name: "REF+", polarity: Plus),
+        Pot(name: "P_A"), Pot(name: "P_B"),
+        Summer(name: "S", inputs: [1, 1]),
+    ],
+    wires: [("REF+", "P_A.in"), ("REF+", "P_B.in"), ("P_A", "S.in1"), ("P_B", "S.in2")],
+    pots: { "P_A": 0.55, "P_B": 0.55 },
+    recorder: ["S"],
+)"#;
+
+#[test]
+fn a_trace_held_past_the_reference_is_drawn_with_the_overload_line() {
+    let (p, run) = run_text(HELD_PAST);
+    let outcome = anacomp::study::Outcome::of(&p, &run);
+    let readings = anacomp::machine::bookkeeping::readings(&p, &run.meters);
+    let chart =
+        anacomp::present::plots::run_chart(&p, (&run, &outcome), &readings, "t".into(), "s".into());
+    let (lo, hi) = render::y_axis(&chart.panels[0]).expect("a range");
+    assert!(lo < hi, "({lo}, {hi})");
+    assert!(
+        lo <= -110.0 && hi >= -100.0,
+        "trace and line in view: ({lo}, {hi})"
+    );
+    render::render_png(&chart).expect("renders");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_symlink_planted_at_the_output_name_is_not_followed() {
+    let dir = tempfile::tempdir().unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "precious").unwrap();
+    let target = dir.path().join("chart.png");
+    std::os::unix::fs::symlink(&victim, &target).unwrap();
+    let e = output::write_atomic(&target, b"PNG")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a regular file (a symbolic link)"), "{e}");
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+    // No temporary is left behind.
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 2, "{left:?}");
+}
+
+#[cfg(unix)]
+#[test]
+fn symlinks_planted_at_the_temporary_and_probe_names_are_never_opened() {
+    let dir = tempfile::tempdir().unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "precious").unwrap();
+    let pid = std::process::id();
+    // Every name of the old scheme, and the new scheme's first candidates
+    // this second: none is opened (the temporaries are created exclusively).
+    for name in [
+        format!(".chart.png.tmp-{pid}"),
+        format!(".anacomp-probe-{pid}"),
+    ] {
+        std::os::unix::fs::symlink(&victim, dir.path().join(name)).unwrap();
+    }
+    output::check_out_dir(dir.path()).unwrap();
+    output::write_atomic(&dir.path().join("chart.png"), b"PNG").unwrap();
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+    assert_eq!(std::fs::read(dir.path().join("chart.png")).unwrap(), b"PNG");
+}
+
+#[cfg(unix)]
+#[test]
+fn force_never_replaces_a_fifo_or_a_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("sheet.ron");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let e = output::write(&fifo, b"x", Replace::RegularFile)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("(a FIFO)"), "{e}");
+    let sub = dir.path().join("sub.ron");
+    std::fs::create_dir(&sub).unwrap();
+    let e = output::write(&sub, b"x", Replace::RegularFile)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("(a directory)"), "{e}");
+    assert!(sub.is_dir());
+}
+
+#[test]
+fn a_file_that_appears_before_a_new_write_lands_is_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scaled.ron");
+    // Someone else's file, created after any check a caller made.
+    std::fs::write(&path, "theirs").unwrap();
+    let e = output::write(&path, b"ours", Replace::Nothing).unwrap_err();
+    assert!(e.target_exists(), "{e}");
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "theirs");
+    output::write(&path, b"ours", Replace::RegularFile).unwrap();
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "ours");
+}
+
+#[test]
+fn a_name_from_the_board_stays_one_path_component() {
+    let stem = record::stem(
+        Path::new("b.ron"),
+        None,
+        &["D/../../escaped=1".to_string(), "new\nline".to_string()],
+    );
+    assert_eq!(stem, "b-D_.._.._escaped=1-new_line");
+    output::check_name(&stem).unwrap();
+    assert_eq!(record::stem(Path::new(".hidden.ron"), None, &[]), "_hidden");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_terminal_device_or_a_fifo_is_refused_before_reading() {
+    // /dev/ptmx would block a read forever; /dev/zero never ends.
+    for dev in ["/dev/ptmx", "/dev/zero", "/dev/null"] {
+        if Path::new(dev).exists() {
+            let e = board::load_board(Path::new(dev)).unwrap_err().to_string();
+            assert!(e.contains("it is a device, not a patchboard"), "{dev}: {e}");
+            assert_eq!(
+                input::read_text(Path::new(dev), 100),
+                Err(Unreadable::NotRegular("device"))
+            );
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("other.csv");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    // The --compare and console `diff` reader.
+    let e = record::Record::load(&fifo).unwrap_err().to_string();
+    assert!(e.contains("it is a pipe (FIFO), not a regular file"), "{e}");
+}
+
+#[test]
+fn a_byte_order_mark_is_accepted_and_a_bad_byte_is_placed() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bom.ron");
+    std::fs::write(
+        &path,
+        format!(
+            "\u{feff}{}",
+            crate::helpers::small_board("", "", "", "", 1.0)
+        ),
+    )
+    .unwrap();
+    board::load_board(&path).unwrap();
+    std::fs::write(&path, b"Board(\n  title: \"caf\xe9\",\n)").unwrap();
+    let e = board::load_board(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("it is not UTF-8 text (line 2, column 14 is not)"),
+        "{e}"
+    );
+}
