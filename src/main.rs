@@ -63,6 +63,9 @@ enum Command {
     /// factors, pots and meter pots so every amplifier peaks inside
     /// ±reference, the physical results unchanged; writes a new sheet.
     Scale(cli::scale::ScaleArgs),
+    /// Frequency response between two jacks of a linear board: gain and
+    /// phase against frequency (text, CSV and PNG).
+    Bode(cli::bode::BodeArgs),
     /// Print a shell completion script (bash, zsh, fish, elvish,
     /// powershell) to stdout.
     Completions {
@@ -89,6 +92,7 @@ fn main() -> ExitCode {
         Some(Command::Gusts(args)) => cli::gusts::gusts(&args),
         Some(Command::Console(args)) => cli::console::console(&args),
         Some(Command::Scale(args)) => cli::scale::scale(&args),
+        Some(Command::Bode(args)) => cli::bode::bode(&args),
         Some(Command::Completions { shell }) => {
             let mut cmd = Cli::command();
             clap_complete::generate(shell, &mut cmd, "anacomp", &mut std::io::stdout());

@@ -1,6 +1,6 @@
 //! Exact and numerical analysis of a compiled program: the [`linear`]
 //! analysis (eigenvalues, Lyapunov, transfer functions), gust [`spectrum`]s,
-//! [`quadrature`] on `[0, ∞)`, one-dimensional [`minimize`]ation, and the
+//! [`quadrature`] on `[0, ∞)`, the [`transfer`] between two jacks, one-dimensional [`minimize`]ation, and the
 //! three-way [`check`] of every meter.
 //!
 //! **May use:** `machine/`.
@@ -10,3 +10,4 @@ pub mod linear;
 pub mod minimize;
 pub mod quadrature;
 pub mod spectrum;
+pub mod transfer;

@@ -1,6 +1,6 @@
 //! The commands of the binary, one file each: the argument struct and the
 //! body of `run`, `show`, `sweep`, `transient`, `optimize`, `check`,
-//! `reproduce`, `turbulence`, `gusts`, `console` and `scale`; `run
+//! `reproduce`, `turbulence`, `gusts`, `console`, `scale` and `bode`; `run
 //! --watch` in `watch`, `run`'s output names and `--compare` in `compare`,
 //! the manual pages in `man`, the default output names of every command in
 //! `names`. Shared: `args` (argument groups and
@@ -15,6 +15,7 @@ pub mod args;
 pub mod common;
 pub mod progress;
 
+pub mod bode;
 pub mod check;
 pub mod compare;
 pub mod console;

@@ -6,6 +6,7 @@
 //! Units combined from others (a mean square's, a scale factor's, an axis's)
 //! are composed by [`unit`] alone.
 
+pub mod bode;
 pub mod check;
 pub mod gusts;
 pub mod json;

@@ -2,6 +2,7 @@
 //! conventions, rejections of bad boards, and the command line.
 
 mod airplane;
+mod bode;
 mod chart_items;
 mod charts;
 mod cli;
