@@ -70,7 +70,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
             .collect::<Result<_, _>>()
             .map_err(anyhow::Error::msg)?
     };
-    for (stem, png) in &rendered {
+    for (stem, png) in rendered.iter().chain(&repro.images) {
         output::write_atomic(&args.out.join(format!("{stem}.png")), png)?;
     }
     let report = anacomp::paper::report::with_footer(&repro, &summary);
@@ -80,7 +80,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
     out!(
         "wrote     {} and {} PNGs beside it",
         path.display(),
-        rendered.len()
+        rendered.len() + repro.images.len()
     );
     Ok(ExitCode::SUCCESS)
 }

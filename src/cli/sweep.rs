@@ -2,7 +2,10 @@
 //! swept in parallel ([`anacomp::study::Study::sweep`]); the table
 //! ([`anacomp::present::readout::sweep_table`]) or the JSON, the CSV
 //! ([`anacomp::present::record::sweep_csv`]) and the chart
-//! ([`anacomp::present::plots::sweep_chart`]).
+//! ([`anacomp::present::plots::sweep_chart`]). With two `--vary` ranges,
+//! a two-gain map ([`map`]).
+
+mod map;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -37,9 +40,11 @@ pub struct SweepArgs {
     #[command(flatten)]
     setting: SettingArgs,
     /// The parameter or pot and its range, e.g. --vary K1=-0.1:1:0.02 or
-    /// --vary P_DAMP=0.1:0.2:0.05 (a pot's range within 0…1).
-    #[arg(long, value_name = "NAME=FROM:TO:STEP")]
-    vary: String,
+    /// --vary P_DAMP=0.1:0.2:0.05 (a pot's range within 0…1). Given twice,
+    /// a two-gain map: the objective's contours over the grid (CSV and
+    /// PNG), the least and the invalid points marked by cause.
+    #[arg(long, value_name = "NAME=FROM:TO:STEP", required = true)]
+    vary: Vec<String>,
     /// Directory for the CSV and PNG.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -161,7 +166,12 @@ fn print_sweep(
 
 /// Sweeps, prints and writes the CSV and the chart.
 pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
-    let (given, range) = split_assignment(&args.vary, "--vary", "K1=-0.1:1:0.02")?;
+    let vary = match args.vary.as_slice() {
+        [one] => one,
+        [x, y] => return map::map(args, x, y),
+        _ => usage!("--vary: give one range (a sweep) or two (a map)"),
+    };
+    let (given, range) = split_assignment(vary, "--vary", "K1=-0.1:1:0.02")?;
     let values = study::parse_range(range).map_err(|why| UsageError(format!("--vary: {why}")))?;
     let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
     let base = args.setting.set.clone();

@@ -8,8 +8,10 @@
 
 pub mod bode;
 pub mod check;
+pub mod contour;
 pub mod gusts;
 pub mod json;
+pub mod map;
 pub mod optimize;
 pub mod outcome;
 pub mod plots;

@@ -242,7 +242,7 @@ static FONT: Once = Once::new();
 
 /// Registers the bundled font with plotters, whose text styles look it up
 /// (the glyphs themselves are set by [`typeset`]).
-fn register_font() {
+pub(crate) fn register_font() {
     FONT.call_once(|| {
         // The bundled font is valid; registration cannot fail for it.
         let _ =

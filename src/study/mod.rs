@@ -5,6 +5,7 @@
 
 pub mod gusts;
 pub mod imperfections;
+pub mod map;
 pub mod optimize;
 pub mod outcome;
 pub mod scale;

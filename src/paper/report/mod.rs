@@ -12,6 +12,7 @@ pub mod fig3;
 mod flight;
 pub mod imperfections;
 pub mod linear;
+mod maps;
 mod numbers;
 pub mod optimisation;
 mod spectra;
@@ -44,6 +45,8 @@ pub struct Reproduction {
     pub timing: Vec<(String, f64, u64)>,
     /// `(file stem, chart)` of every figure the report links.
     pub charts: Vec<(String, Chart)>,
+    /// `(file stem, PNG)` of the figures rendered already (the maps).
+    pub images: Vec<(String, Vec<u8>)>,
 }
 
 /// One part of the report: its Markdown and the charts it links.
@@ -101,6 +104,9 @@ pub enum ReportError {
         /// Why not.
         error: NotJudged,
     },
+    /// A map's chart cannot be rendered.
+    #[error(transparent)]
+    Render(#[from] crate::present::render::RenderError),
     /// A flight condition without a sheet (its title).
     #[error("{0}: no sheet")]
     NoSheet(String),
@@ -138,6 +144,7 @@ impl Boards {
 struct Report {
     markdown: String,
     charts: Vec<(String, Chart)>,
+    images: Vec<(String, Vec<u8>)>,
     clock: Clock,
 }
 
@@ -154,6 +161,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
     let mut report = Report {
         markdown: String::new(),
         charts: Vec::new(),
+        images: Vec::new(),
         clock: Clock::new(),
     };
     report.add(Section::text(introduction()));
@@ -199,6 +207,7 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
     Ok(Reproduction {
         markdown: report.markdown,
         charts: report.charts,
+        images: report.images,
         timing: report.clock.laps,
     })
 }
@@ -215,6 +224,14 @@ fn flight_sections(
         .clock
         .lap(&format!("{}: sweeps and their optima", cond.key));
     report.add(flight::sweeps_section(number, cond, &sweeps));
+    let (markdown, image) = maps::section(cond)?;
+    report.markdown += &markdown;
+    report.images.push(image);
+    report.clock.lap(&format!(
+        "{}: K1–K3 map ({} runs)",
+        cond.key,
+        maps::POINTS * maps::POINTS
+    ));
     report.add(flight::transients(cond)?);
     report
         .clock
