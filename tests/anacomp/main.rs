@@ -26,6 +26,7 @@ mod json;
 mod layers;
 mod linear;
 mod man_pages;
+mod maps;
 mod multiplier;
 mod numbers;
 mod numeric_inputs;

@@ -17,10 +17,10 @@ use crate::helpers::root;
 
 /// The weight of the `a` meters and of the `b` meters in the bowl's
 /// criterion.
-const W_A: f64 = 1.0;
-const W_B: f64 = 2.0;
+pub const W_A: f64 = 1.0;
+pub const W_B: f64 = 2.0;
 /// The decay rate of every lag, per macsec.
-const DECAY: f64 = 1.0;
+pub const DECAY: f64 = 1.0;
 
 /// Four cells, one per gain K_i: two first-order lags decaying at rate
 /// [`DECAY`] from `a_i(0) = 100 K_i` and `b_i(0) = 100 (p_i − K_i)` volts,
@@ -30,7 +30,7 @@ const DECAY: f64 = 1.0;
 /// exactly (the run is linear in the ICs), so the criterion
 /// `R = Σ W_A ∫a_i² + W_B ∫b_i²` is a parabola in each gain with its vertex
 /// at `K_i = W_B p_i / (W_A + W_B)`.
-fn bowl_board(p: [f64; 4]) -> String {
+pub fn bowl_board(p: [f64; 4]) -> String {
     let mut components = vec![
         r#"Reference(name: "REF+", polarity: Plus)"#.to_string(),
         r#"Reference(name: "REF-", polarity: Minus)"#.to_string(),
@@ -106,7 +106,7 @@ fn bowl_board(p: [f64; 4]) -> String {
 }
 
 /// The bowl's sheet: search ranges, the criterion `R` and `objective`.
-fn bowl_sheet(search: [(f64, f64); 4], objective: &str) -> String {
+pub fn bowl_sheet(search: [(f64, f64); 4], objective: &str) -> String {
     let ranges: Vec<String> = (1..=4)
         .map(|i| {
             let (lo, hi) = search[i - 1];
@@ -129,7 +129,7 @@ fn bowl_sheet(search: [(f64, f64); 4], objective: &str) -> String {
 }
 
 /// The bowl's criterion in closed form.
-fn bowl_r(p: [f64; 4], k: [f64; 4]) -> f64 {
+pub fn bowl_r(p: [f64; 4], k: [f64; 4]) -> f64 {
     (0..4)
         .map(|i| {
             let a = 100.0 * k[i];
@@ -139,7 +139,7 @@ fn bowl_r(p: [f64; 4], k: [f64; 4]) -> f64 {
         .sum()
 }
 
-const P: [f64; 4] = [0.45, 0.6, 0.3, 0.81];
+pub const P: [f64; 4] = [0.45, 0.6, 0.3, 0.81];
 
 /// The vertex of the bowl in each gain.
 fn vertex() -> [f64; 4] {
