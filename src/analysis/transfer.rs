@@ -356,3 +356,30 @@ pub fn sweep(t: &Transfer, (low, high): (f64, f64), points: usize) -> Vec<Point>
         })
         .collect()
 }
+
+/// The largest gain of a response: the grid's largest point refined by
+/// Brent's method in `log ω` between its neighbours (to 10⁻¹⁰ of a decade),
+/// or the grid's point itself where it lies on an end of the grid; the
+/// phase there unwrapped against the grid's. `None` if no point has a
+/// finite gain.
+pub fn peak(t: &Transfer, points: &[Point]) -> Option<Point> {
+    let (k, best) = points
+        .iter()
+        .enumerate()
+        .filter(|(_, q)| q.gain.is_finite())
+        .max_by(|a, b| a.1.gain.total_cmp(&b.1.gain))?;
+    if k == 0 || k + 1 == points.len() {
+        return Some(*best);
+    }
+    let (lo, hi) = (points[k - 1].omega.log10(), points[k + 1].omega.log10());
+    let f = |x: f64| Some(-t.response(10f64.powf(x)).norm());
+    let m = crate::analysis::minimize::minimize(&f, lo, hi, 5, 1e-10)?;
+    let omega = 10f64.powf(m.x);
+    let mut phase = t.response(omega).arg().to_degrees();
+    phase -= 360.0 * ((phase - best.phase) / 360.0).round();
+    Some(Point {
+        omega,
+        gain: -m.value,
+        phase,
+    })
+}

@@ -4,7 +4,7 @@
 //! decade), the CSV (every frequency, full precision) and the chart (gain
 //! in dB over phase in degrees, against frequency on a log axis).
 
-use crate::analysis::transfer::{Point, Transfer};
+use crate::analysis::transfer::{self, Point, Transfer};
 use crate::present::render::{Chart, Panel, Series, Severity};
 use crate::present::{Quantity, exact, finite, labelled, show, table};
 
@@ -135,11 +135,7 @@ pub fn text(t: &Transfer, points: &[Point]) -> String {
             ""
         }
     );
-    if let Some(peak) = points
-        .iter()
-        .filter(|q| q.gain.is_finite())
-        .max_by(|a, b| a.gain.total_cmp(&b.gain))
-    {
+    if let Some(peak) = transfer::peak(t, points) {
         s += &format!(
             "peak      {} ({} dB) at ω = {}\n",
             show(peak.gain, Quantity::Figure),

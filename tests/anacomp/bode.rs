@@ -10,7 +10,7 @@ use assert_cmd::Command;
 use nalgebra::Complex;
 
 use anacomp::analysis::linear::{FrequencyModel, LinearModel};
-use anacomp::analysis::transfer::{Transfer, TransferError, sweep};
+use anacomp::analysis::transfer::{Transfer, TransferError, peak, sweep};
 use anacomp::present::table;
 
 use crate::helpers::{airplane, assert_rel, compile_with, fig3_path, load, root};
@@ -146,6 +146,21 @@ fn the_second_order_filter_example_is_its_closed_form() {
         );
         previous = q.phase;
     }
+    // The resonance: |H| = 1/(2ζ√(1−ζ²)) at ω0√(1−2ζ²).
+    let top = peak(&t, &points).unwrap();
+    let zeta: f64 = 0.3;
+    assert_rel(
+        top.omega,
+        2.0 * (1.0 - 2.0 * zeta * zeta).sqrt(),
+        1e-6,
+        "peak ω",
+    );
+    assert_rel(
+        top.gain,
+        1.0 / (2.0 * zeta * (1.0 - zeta * zeta).sqrt()),
+        1e-12,
+        "peak |H|",
+    );
 }
 
 #[test]
