@@ -1,8 +1,9 @@
 //! Exact and numerical analysis of a compiled program: the [`linear`]
 //! analysis (eigenvalues, Lyapunov, transfer functions), gust [`spectrum`]s,
-//! [`quadrature`] on `[0, ∞)`, one-dimensional [`minimize`]ation, the
-//! three-way [`check`] of every meter, and [`step_advice`] (how closely RK4
-//! follows each mode at a step).
+//! [`quadrature`] on `[0, ∞)`, the [`transfer`] between two jacks,
+//! one-dimensional [`minimize`]ation, the three-way [`check`] of every
+//! meter, and [`step_advice`] (how closely RK4 follows each mode at a
+//! step).
 //!
 //! **May use:** `machine/`.
 
@@ -12,3 +13,4 @@ pub mod minimize;
 pub mod quadrature;
 pub mod spectrum;
 pub mod step_advice;
+pub mod transfer;

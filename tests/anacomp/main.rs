@@ -2,6 +2,7 @@
 //! conventions, rejections of bad boards, and the command line.
 
 mod airplane;
+mod bode;
 mod chart_items;
 mod charts;
 mod cli;
@@ -26,6 +27,7 @@ mod json;
 mod layers;
 mod linear;
 mod man_pages;
+mod maps;
 mod multiplier;
 mod numbers;
 mod numeric_inputs;
