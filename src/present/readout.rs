@@ -388,6 +388,16 @@ fn final_values(p: &Program, this: &Run, half: &Run) -> (f64, Vec<(String, f64, 
 /// The warning of a step RK4 does not follow a mode accurately with: the
 /// mode, its `|λh|`, its error over its life, and the step that serves.
 pub fn step_warning(p: &Program, options: &RunOptions, advice: &StepAdvice) -> String {
+    if !advice.error.is_finite() {
+        return format!(
+            "warning: at a step of {} macsec RK4 does not decay mode {} (|λh| = {}, past RK4's limit); --step {} follows every mode within {}",
+            exact(options.step),
+            eigenvalue(&advice.mode, &p.time.problem_unit),
+            present::show(advice.lambda_h, present::Quantity::Figure),
+            exact(advice.serving),
+            present::show(step_advice::ACCURACY, present::Quantity::Tolerance)
+        );
+    }
     format!(
         "warning: at a step of {} macsec RK4 misses mode {} (|λh| = {}) by {} of its amplitude over its life (accurate: within {}); --step {} follows every mode within that",
         exact(options.step),

@@ -1182,7 +1182,7 @@ fn x_range(panels: &[&Panel], log: bool) -> (f64, f64) {
     });
     if log {
         return match finite_range(xs) {
-            Some((lo, hi)) if hi > lo * (1.0 + 1e-9) => (lo, hi),
+            Some((lo, hi)) if hi > lo * (1.0 + 1e-9) => log_span(lo, hi),
             Some((lo, _)) => (lo / 2.0, lo * 2.0),
             None => (1.0, 10.0),
         };
@@ -1192,6 +1192,17 @@ fn x_range(panels: &[&Panel], log: bool) -> (f64, f64) {
         Some((lo, _)) => (lo, lo + (1e-3 * lo.abs()).max(1.0)),
         None => (0.0, 1.0),
     }
+}
+
+/// Most decades a logarithmic axis spans: plotters' tick search over
+/// hundreds of decades does not end in useful time, and no chart is read
+/// over more.
+pub const MAX_DECADES: f64 = 30.0;
+
+/// A logarithmic axis `lo…hi` cut to its top [`MAX_DECADES`] (points
+/// below are cut at the edge, as beyond a fixed range).
+fn log_span(lo: f64, hi: f64) -> (f64, f64) {
+    (lo.max(hi / 10f64.powf(MAX_DECADES)), hi)
 }
 
 /// A panel's y axis as drawn: its fixed range if it has a valid one, else
@@ -1204,7 +1215,12 @@ pub fn y_axis(panel: &Panel) -> Option<(f64, f64)> {
         && lo < hi
         && (!panel.log_y || lo > 0.0)
     {
-        return Some((shown(lo), shown(hi)));
+        let (lo, hi) = (shown(lo), shown(hi));
+        return Some(if panel.log_y {
+            log_span(lo, hi)
+        } else {
+            (lo, hi)
+        });
     }
     let ys = panel
         .series
@@ -1219,7 +1235,7 @@ pub fn y_axis(panel: &Panel) -> Option<(f64, f64)> {
         .filter(|&y| !panel.log_y || y > 0.0);
     let (lo, hi) = finite_range(ys)?;
     if panel.log_y {
-        return Some((lo / 1.5, hi * 1.5));
+        return Some(log_span(lo / 1.5, hi * 1.5));
     }
     let (lo, hi) = if hi - lo > 1e-12 * lo.abs().max(hi.abs()) {
         (lo, hi)

@@ -5,11 +5,13 @@
 
 use std::path::Path;
 
+use proptest::prelude::*;
+
 use anacomp::machine::board;
 use anacomp::machine::input::{self, Unreadable};
 use anacomp::output::{self, Replace};
 use anacomp::present::record;
-use anacomp::present::render;
+use anacomp::present::render::{self, Chart, Panel, Series, Style};
 
 use crate::helpers::run_text;
 
@@ -41,6 +43,69 @@ fn a_trace_held_past_the_reference_is_drawn_with_the_overload_line() {
         "trace and line in view: ({lo}, {hi})"
     );
     render::render_png(&chart).expect("renders");
+}
+
+fn value() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        4 => -300.0..300.0f64,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(f64::NEG_INFINITY),
+        1 => -1e300..1e300f64,
+        1 => Just(0.0),
+        1 => -1e-300..1e-300f64,
+    ]
+}
+
+fn panel() -> impl Strategy<Value = Panel> {
+    (
+        prop::collection::vec((value(), value()), 0..40),
+        prop::option::of((value(), value())),
+        prop::collection::vec(value(), 0..3),
+        any::<bool>(),
+        0..3usize,
+    )
+        .prop_map(|(points, y_range, limits, log_y, style)| {
+            let (xs, ys): (Vec<f64>, Vec<f64>) = points.into_iter().unzip();
+            let style = match style {
+                0 => Style::Line,
+                1 => Style::Points(render::Marker::Circle, Some(1)),
+                _ => Style::Level(None),
+            };
+            Panel {
+                y_label: "y".into(),
+                series: vec![Series {
+                    label: "s".into(),
+                    xs,
+                    ys,
+                    style,
+                }],
+                limits,
+                log_y,
+                y_range,
+            }
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Any data, any fixed range (inverted, infinite, NaN), any reference
+    /// levels, either axis logarithmic: a chart renders or says why; it
+    /// never panics, and an axis it draws runs from low to high.
+    #[test]
+    fn a_chart_of_anything_renders_without_panicking(
+        panels in prop::collection::vec(panel(), 1..3),
+        log_x in any::<bool>(),
+    ) {
+        for p in &panels {
+            if let Some((lo, hi)) = render::y_axis(p) {
+                prop_assert!(lo < hi && lo.is_finite() && hi.is_finite(), "({}, {})", lo, hi);
+            }
+        }
+        let chart = Chart { title: "t".into(), panels, log_x, ..Chart::default() };
+        let _ = render::render_png(&chart);
+    }
 }
 
 #[cfg(unix)]

@@ -190,3 +190,23 @@ fn step_check_prints_how_far_each_reading_moved_at_half_the_step() {
         "printed {moved}, computed {expected}"
     );
 }
+
+#[test]
+fn a_step_past_rk4s_limit_is_warned_of_in_words_not_as_infinity() {
+    let p = compile_text(&oscillator(0.01)).unwrap();
+    let st = Stability::of(&p);
+    // |λh| = 3 on the imaginary axis is past RK4's reach of 2.83.
+    let advice = step_advice::advise(&st, 3.0, 200.0 * PI).expect("a warning");
+    assert!(advice.error.is_infinite());
+    let text = anacomp::present::readout::step_warning(
+        &p,
+        &{
+            let mut o = RunRequest::new(&p).options;
+            o.step = 3.0;
+            o
+        },
+        &advice,
+    );
+    assert!(text.contains("does not decay mode"), "{text}");
+    assert!(!text.contains("inf"), "{text}");
+}
