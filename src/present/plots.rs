@@ -467,3 +467,82 @@ pub fn curves(
         ..Chart::default()
     }
 }
+
+/// The units of an X–Y plot's axes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum XyUnits {
+    /// Machine volts.
+    #[default]
+    Volts,
+    /// The board's variables' units where a variable is declared at the
+    /// channel (volts, said so on the axis, where none is).
+    Physical,
+}
+
+/// One axis of an X–Y plot: channel `c`'s recorded values in `units`,
+/// and the axis label saying what and in which unit.
+fn xy_axis(p: &Compiled, trace: &Trace, c: usize, units: XyUnits) -> (Vec<f64>, String) {
+    let name = &p.components[c].name;
+    let values = trace
+        .channels
+        .iter()
+        .position(|&k| k == c)
+        .map_or_else(Vec::new, |k| trace.values[k].clone());
+    match (units, p.variable_at(c)) {
+        (XyUnits::Physical, Some(v)) => (
+            values.iter().map(|e| e / v.volts_per_unit).collect(),
+            present::labelled(&format!("{} (at {name})", v.name), &v.unit),
+        ),
+        _ => (values, format!("{name} output (V)")),
+    }
+}
+
+/// The X–Y plotter's phase portrait of channel `x` against channel `y`
+/// (component indices, recorded in `run`'s trace), in `units`: the path,
+/// its start and its end marked, the run's outcome as the banner (as on
+/// the strip chart). Render it with [`render::render_portrait_png`].
+pub fn xy_chart(
+    p: &Compiled,
+    (run, outcome): (&Run, &Outcome),
+    (x, y): (usize, usize),
+    units: XyUnits,
+    (title, subtitle): (String, String),
+) -> Chart {
+    let (xs, x_label) = xy_axis(p, &run.trace, x, units);
+    let (ys, y_label) = xy_axis(p, &run.trace, y, units);
+    let time = |k: Option<usize>| {
+        k.and_then(|k| run.trace.times.get(k)).map_or_else(
+            || present::NO_READING.to_string(),
+            |&t| present::show(t, present::Quantity::Time),
+        )
+    };
+    let last = xs.len().checked_sub(1);
+    let mark = |label: String, k: Option<usize>, marker: Marker, colour: usize| Series {
+        label,
+        xs: k.map(|k| vec![xs[k]]).unwrap_or_default(),
+        ys: k.map(|k| vec![ys[k]]).unwrap_or_default(),
+        style: Style::Points(marker, Some(colour)),
+    };
+    let first = (!xs.is_empty()).then_some(0);
+    let series = vec![
+        Series::line(
+            format!("{} against {}", p.components[y].name, p.components[x].name),
+            xs.clone(),
+            ys.clone(),
+        ),
+        mark(format!("start, τ = {} macsecs", time(first)), first, Marker::Circle, 1),
+        mark(format!("end, τ = {} macsecs", time(last)), last, Marker::Square, 2),
+    ];
+    Chart {
+        title,
+        subtitle,
+        x_label,
+        panels: vec![Panel {
+            y_label,
+            series,
+            ..Panel::default()
+        }],
+        banner: Some(outcome::banner(outcome)),
+        log_x: false,
+    }
+}

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use crate::analysis::linear::{FrequencyModel, LinearModel, ModeInfo, Stability};
 use crate::machine::bookkeeping::{self, Reading};
-use crate::machine::engine::{Run, RunOptions, RunPlan};
+use crate::machine::engine::{Run, RunOptions, RunPlan, Trace};
 use crate::machine::program::Program;
 use crate::machine::setup::Compiled;
 use crate::present::outcome::{phrase, word};
@@ -167,19 +167,16 @@ fn peaks(p: &Program, run: &Run) -> Vec<String> {
         let Some(c) = run.trace.channels.iter().position(|&c| c == var.at) else {
             continue;
         };
-        let values = &run.trace.values[c];
-        let Some(k) =
-            (0..values.len()).max_by(|&a, &b| values[a].abs().total_cmp(&values[b].abs()))
-        else {
+        let Some((peak, at)) = run.trace.peak(c) else {
             continue;
         };
         out.push(format!(
             "{} = {} {} at t = {} {}",
             var.name,
-            present::show(values[k] / var.volts_per_unit, present::Quantity::Figure),
+            present::show(peak / var.volts_per_unit, present::Quantity::Figure),
             var.unit,
             present::show(
-                run.trace.times[k] * p.time.problem_per_macsec,
+                at * p.time.problem_per_macsec,
                 present::Quantity::Time
             ),
             p.time.problem_unit
@@ -193,6 +190,44 @@ macro_rules! line {
     ($text:expr, $($arg:tt)*) => {{
         let _ = writeln!($text, $($arg)*);
     }};
+}
+
+/// Every amplifier's peak in `trace` (which records every amplifier, at
+/// the record interval `every` in macsecs) and its headroom to the
+/// reference: a table, one row per amplifier in board order, the peak the
+/// greatest magnitude the recorder saw (thinning loses none).
+pub fn peak_text(p: &Program, trace: &Trace, every: f64) -> String {
+    let mut text = String::new();
+    line!(
+        text,
+        "{:<10} {:>10}  {:>14}  {:>12}  (each amplifier's largest |output|, looked at every {} macsecs, against ±{} V)",
+        "amplifier",
+        "peak (V)",
+        "at τ (macsecs)",
+        "headroom (V)",
+        exact(every),
+        exact(p.reference)
+    );
+    for (k, &c) in trace.channels.iter().enumerate() {
+        let comp = &p.components[c];
+        if !(comp.amplifier || comp.state.is_some()) {
+            continue;
+        }
+        let Some((peak, at)) = trace.peak(k) else {
+            continue;
+        };
+        let headroom = p.reference - peak.abs();
+        line!(
+            text,
+            "{:<10} {:>10}  {:>14}  {:>12}{}",
+            comp.name,
+            present::show(peak, present::Quantity::Volts),
+            present::show(at, present::Quantity::Time),
+            present::show(headroom, present::Quantity::Volts),
+            if headroom < 0.0 { "  OVERLOAD" } else { "" }
+        );
+    }
+    text
 }
 
 /// What a run of `p` from the board file `path` printed as a block of

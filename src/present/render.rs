@@ -299,8 +299,24 @@ pub enum RenderError {
 
 /// Renders a chart to PNG bytes.
 pub fn render_png(chart: &Chart) -> Result<Vec<u8>, RenderError> {
+    render_sized(chart, chart_height(chart.panels.len()))
+}
+
+/// Height of an X–Y plot (a one-panel chart drawn nearly square:
+/// [`PORTRAIT_HEIGHT`] − [`TITLE_HEIGHT`] against [`WIDTH`] −
+/// [`LEGEND_WIDTH`]), pixels.
+pub const PORTRAIT_HEIGHT: u32 = TITLE_HEIGHT + 800;
+
+/// A chart drawn [`PORTRAIT_HEIGHT`] high: an X–Y plot, whose two axes
+/// want about the same length.
+pub fn render_portrait_png(chart: &Chart) -> Result<Vec<u8>, RenderError> {
+    render_sized(chart, PORTRAIT_HEIGHT)
+}
+
+/// A chart `h` pixels high, [`WIDTH`] wide, as PNG bytes.
+fn render_sized(chart: &Chart, h: u32) -> Result<Vec<u8>, RenderError> {
     register_font();
-    let (w, h) = (WIDTH, chart_height(chart.panels.len()));
+    let w = WIDTH;
     let mut buf = vec![255u8; (w * h * 3) as usize];
     draw(chart, &mut buf, (w, h)).map_err(|e| RenderError::Draw(e.to_string()))?;
     let mut png = Vec::new();

@@ -48,3 +48,4 @@ mod turbulence;
 mod units;
 mod vacuous_checks;
 mod watch;
+mod xy;

@@ -524,6 +524,7 @@ mod charts {
             channels: p.recorder.clone(),
             times: vec![],
             values: vec![vec![]; p.recorder.len()],
+            extremes: vec![vec![]; p.recorder.len()],
         };
         let c = render::trace_chart(&p, &trace, "step 1000".into());
         render(&c, p.recorder.len());

@@ -431,7 +431,7 @@ impl<'p> Machine<'p> {
         self.general.basis(p, &st.x, st.time, &mut st.basis);
         let stop = match obs.watch.check(&mut st.x, &st.basis, st.time) {
             Ok(()) => {
-                obs.recorder.sample_basis(st.time, &st.basis);
+                obs.recorder.sample_end(st.time, &st.basis);
                 Stop::TimeLimit { at: st.time }
             }
             Err(stop) => stop,

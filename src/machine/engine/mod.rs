@@ -40,7 +40,9 @@
 //! **Recorder.** A run request names its channels and a sample interval;
 //! the recorder keeps at most [`RunRequest::max_samples`] samples, halving
 //! its rate (dropping every other sample) when full, so a long run records
-//! fewer points rather than more memory.
+//! fewer points rather than more memory; it goes on looking at the
+//! request's rate, and every sample keeps each channel's exact least and
+//! greatest value over its interval ([`Extremes`]), so no peak is lost.
 
 pub mod folded;
 // Every `unsafe` of the crate (the AVX2 build of the hot loop).
@@ -129,6 +131,112 @@ pub struct Trace {
     pub times: Vec<f64>,
     /// `values[c][k]`: channel `c` at `times[k]`, volts.
     pub values: Vec<Vec<f64>>,
+    /// `extremes[c][k]`: the least and greatest value of channel `c` over
+    /// every look of the recorder (at the request's record interval) from
+    /// `times[k]` up to the next sample, so a thinned trace keeps every
+    /// peak the unthinned one had.
+    pub extremes: Vec<Vec<Extremes>>,
+}
+
+/// The least and greatest value of a channel over one sample's interval,
+/// with the machine times (macsecs) at which they were seen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extremes {
+    /// Least value, volts.
+    pub low: f64,
+    /// When it was seen, macsecs.
+    pub low_at: f64,
+    /// Greatest value, volts.
+    pub high: f64,
+    /// When it was seen, macsecs.
+    pub high_at: f64,
+}
+
+impl Extremes {
+    /// One value `v` seen at `time`.
+    pub fn at(v: f64, time: f64) -> Self {
+        Extremes {
+            low: v,
+            low_at: time,
+            high: v,
+            high_at: time,
+        }
+    }
+
+    /// Both intervals' extremes (the earlier one's on a tie).
+    pub fn merge(self, later: Extremes) -> Self {
+        let mut e = self;
+        e.fold(later.low, later.low_at);
+        e.fold(later.high, later.high_at);
+        e
+    }
+
+    /// Takes in value `v` seen at `time`.
+    #[inline]
+    fn fold(&mut self, v: f64, time: f64) {
+        if v < self.low {
+            self.low = v;
+            self.low_at = time;
+        }
+        if v > self.high {
+            self.high = v;
+            self.high_at = time;
+        }
+    }
+}
+
+impl Trace {
+    /// The recorder's look at channel `c`: value `v` at `time`, a new
+    /// sample if `push`, else folded into the last sample's extremes.
+    #[inline]
+    fn take(&mut self, c: usize, time: f64, v: f64, push: bool) {
+        match (push, self.extremes[c].last_mut()) {
+            (false, Some(e)) => e.fold(v, time),
+            _ => {
+                self.values[c].push(v);
+                self.extremes[c].push(Extremes::at(v, time));
+            }
+        }
+    }
+
+    /// After a look at every channel: its time, if it was a sample.
+    #[inline]
+    fn end_look(&mut self, time: f64, push: bool) {
+        if push {
+            self.times.push(time);
+        }
+    }
+
+    /// The trace of `channels` alone (those it holds, in that order).
+    pub fn only(&self, channels: &[usize]) -> Trace {
+        let held: Vec<usize> = channels
+            .iter()
+            .filter_map(|c| self.channels.iter().position(|k| k == c))
+            .collect();
+        Trace {
+            channels: held.iter().map(|&k| self.channels[k]).collect(),
+            times: self.times.clone(),
+            values: held.iter().map(|&k| self.values[k].clone()).collect(),
+            extremes: held.iter().map(|&k| self.extremes[k].clone()).collect(),
+        }
+    }
+
+    /// Channel `c`'s extremes over the whole trace (`None` if it has no
+    /// sample).
+    pub fn range(&self, c: usize) -> Option<Extremes> {
+        self.extremes.get(c)?.iter().copied().reduce(Extremes::merge)
+    }
+
+    /// Channel `c`'s peak: the value of largest magnitude over every look
+    /// and its time, `(volts, macsecs)`.
+    pub fn peak(&self, c: usize) -> Option<(f64, f64)> {
+        let e = self.range(c)?;
+        Some(if e.high.abs() >= e.low.abs() {
+            (e.high, e.high_at)
+        } else {
+            (e.low, e.low_at)
+        })
+    }
 }
 
 /// The outcome of one run.

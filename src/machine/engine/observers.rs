@@ -9,7 +9,7 @@
 //! looks closer only where that check cannot clear a step, and at the end.
 
 use super::folded::Source;
-use super::{Overload, Stepper, Stop, Trace};
+use super::{Extremes, Overload, Stepper, Stop, Trace};
 use crate::machine::program::{Program, Row};
 
 /// A countdown that never runs out within a run.
@@ -190,19 +190,25 @@ fn within(v: f64, reference: f64) -> bool {
     v.abs() <= reference
 }
 
-/// The recorder: its channels every `every` steps, at most `max_samples`
-/// samples, halving its rate (dropping every other sample) when full.
+/// The recorder: it looks at its channels every `every` steps and keeps
+/// at most `max_samples` samples; when full it keeps every other sample
+/// and halves its rate, but goes on looking at the first rate: every
+/// sample keeps the exact least and greatest value (with their times) of
+/// each channel over every look in its interval ([`Trace::extremes`]), so
+/// thinning never loses a peak.
 pub(super) struct Recorder {
     pub(super) trace: Trace,
     /// The channels' output rows.
     rows: FlatRows,
     /// Where the stepper holds each channel, if it holds all.
     sources: Option<Vec<Source>>,
-    /// Record every this many steps (doubles when the recorder is full).
+    /// Look every this many steps (the request's rate; never changes).
     every: u64,
-    /// The request's rate, which a reset restores.
-    first_every: u64,
-    /// Steps to the next sample (0: this boundary).
+    /// Looks per kept sample (doubles when the recorder is full).
+    stride: u64,
+    /// Looks folded into the last sample's interval since it was taken.
+    since: u64,
+    /// Steps to the next look (0: this boundary).
     pub(super) due: u64,
     max_samples: usize,
 }
@@ -220,13 +226,15 @@ impl Recorder {
         Recorder {
             trace: Trace {
                 values: vec![Vec::new(); channels.len()],
+                extremes: vec![Vec::new(); channels.len()],
                 times: Vec::new(),
                 channels: channels.to_vec(),
             },
             rows: FlatRows::new(channels.iter().map(|&c| &p.components[c].output)),
             sources,
             every,
-            first_every: every,
+            stride: 1,
+            since: 0,
             due: 0,
             max_samples,
         }
@@ -236,7 +244,9 @@ impl Recorder {
     pub(super) fn clear(&mut self) {
         self.trace.times.clear();
         self.trace.values.iter_mut().for_each(Vec::clear);
-        self.every = self.first_every;
+        self.trace.extremes.iter_mut().for_each(Vec::clear);
+        self.stride = 1;
+        self.since = 0;
         self.due = 0;
     }
 
@@ -245,45 +255,78 @@ impl Recorder {
         self.sources.is_some()
     }
 
-    /// A sample at `time` read straight from the stepper (after
+    /// A look at `time` read straight from the stepper (after
     /// [`Stepper::begin`]).
     #[inline]
     pub(super) fn sample_stepper<S: Stepper>(&mut self, time: f64, s: &S) {
-        self.trace.times.push(time);
-        let values = self.trace.values.iter_mut();
-        for (values, &src) in values.zip(self.sources.iter().flatten()) {
-            values.push(s.value(src));
+        let push = self.push_due();
+        let sources = self.sources.iter().flatten();
+        for (c, &src) in sources.enumerate() {
+            self.trace.take(c, time, s.value(src), push);
         }
+        self.trace.end_look(time, push);
     }
 
-    /// A sample at `time` evaluated on the basis.
+    /// A look at `time` evaluated on the basis.
     pub(super) fn sample_basis(&mut self, time: f64, basis: &[f64]) {
-        self.trace.times.push(time);
-        for (i, values) in self.trace.values.iter_mut().enumerate() {
-            values.push(self.rows.eval(i, basis));
+        let push = self.push_due();
+        for c in 0..self.trace.channels.len() {
+            self.trace.take(c, time, self.rows.eval(c, basis), push);
         }
+        self.trace.end_look(time, push);
     }
 
-    /// After a sample: the next is due at the current rate; then, if the
-    /// recorder is full, keeps every other sample and halves the rate from
-    /// the one after (the next falls on the new grid).
+    /// The last look of a run, at its end: always a sample of its own.
+    pub(super) fn sample_end(&mut self, time: f64, basis: &[f64]) {
+        self.since = self.stride - 1;
+        self.sample_basis(time, basis);
+    }
+
+    /// Whether this look starts a new sample (else it is folded into the
+    /// last sample's extremes).
+    #[inline]
+    fn push_due(&self) -> bool {
+        self.since + 1 >= self.stride
+    }
+
+    /// After a look: the next is due at the request's rate; then, if the
+    /// recorder is full, keeps every other sample (each kept one taking
+    /// the extremes of the one after it) and doubles the looks per sample
+    /// (the next sample falls on the new grid).
     #[inline]
     pub(super) fn sampled(&mut self) {
         self.due = self.every;
-        if self.trace.times.len() < self.max_samples.max(2) {
+        if self.push_due() {
+            self.since = 0;
+        } else {
+            self.since += 1;
             return;
         }
-        fn halve(v: &mut Vec<f64>) {
+        let len = self.trace.times.len();
+        if len < self.max_samples.max(2) {
+            return;
+        }
+        fn halve<T: Copy>(v: &mut Vec<T>, merge: impl Fn(T, T) -> T) {
             let mut k = 0;
             for i in (0..v.len()).step_by(2) {
-                v[k] = v[i];
+                v[k] = match v.get(i + 1) {
+                    Some(&next) => merge(v[i], next),
+                    None => v[i],
+                };
                 k += 1;
             }
             v.truncate(k);
         }
-        halve(&mut self.trace.times);
-        self.trace.values.iter_mut().for_each(halve);
-        self.every *= 2;
+        halve(&mut self.trace.times, |a, _| a);
+        self.trace.values.iter_mut().for_each(|v| halve(v, |a, _| a));
+        let extremes = self.trace.extremes.iter_mut();
+        extremes.for_each(|v| halve(v, Extremes::merge));
+        // The last kept sample now also covers the one after it when the
+        // count was even.
+        if len % 2 == 0 {
+            self.since = self.stride;
+        }
+        self.stride *= 2;
     }
 }
 

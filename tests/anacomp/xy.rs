@@ -1,0 +1,106 @@
+//! The X–Y plotter and the peak-keeping recorder: a thinned trace keeps
+//! every peak (against a closed form and against a run recorded on every
+//! step), and the Van der Pol limit cycle's amplitude read from the X–Y
+//! plot's data is 2 for small μ.
+
+use anacomp::machine::engine::{self, RunPlan, RunRequest};
+use anacomp::machine::program::Program;
+use anacomp::present::plots::{self, XyUnits};
+use anacomp::study::Outcome;
+
+use crate::helpers::{compile_text, compile_with, load, root, small_board};
+
+/// A harmonic oscillator `x = 90 sin(ω τ)` V with ω = 2π/(4·251·h): its
+/// crests fall on steps 251, 1255, 2259, … — every one an odd sample when the
+/// recorder looks at every step, so plain thinning by two drops them all.
+fn oscillator() -> (String, f64) {
+    let h = 0.01;
+    let omega = std::f64::consts::TAU / (1004.0 * h);
+    let board = small_board(
+        r#"Integrator(name: "X", inputs: [1]), Integrator(name: "Y", inputs: [1], ic: Volts(-90.0)),
+           Inverter(name: "NX"), Pot(name: "W1"), Pot(name: "W2"), Pot(name: "W3"), Pot(name: "W4")"#,
+        r#"("Y", "W1.in"), ("W1", "W2.in"), ("W2", "X.in1"),
+           ("X", "NX.in"), ("NX", "W3.in"), ("W3", "W4.in"), ("W4", "Y.in1")"#,
+        &format!(
+            r#""W1": {s}, "W2": {s}, "W3": {s}, "W4": {s}"#,
+            s = omega.sqrt()
+        ),
+        r#""X", "Y""#,
+        400.0,
+    );
+    (board, omega)
+}
+
+/// The recorded peak of channel `name` with at most `max_samples` kept.
+fn peak(p: &Program, max_samples: usize, name: &str) -> (f64, usize) {
+    let mut request = RunRequest::new(p);
+    request.plan = RunPlan::FullLength;
+    request.max_samples = max_samples;
+    let run = engine::run_with(p, &request);
+    let c = p.find(name).unwrap();
+    let k = run.trace.channels.iter().position(|&x| x == c).unwrap();
+    (run.trace.peak(k).unwrap().0, run.trace.times.len())
+}
+
+#[test]
+fn a_thinned_recording_keeps_the_true_peak() {
+    let (board, omega) = oscillator();
+    let p = compile_text(&board).unwrap();
+    // √ω through two pots each way: e_X' = −ω e_Y, e_Y' = ω e_X with
+    // e_Y(0) = −90 V give e_X = 90 sin ωτ; RK4 at ωh = 0.0063 keeps the
+    // amplitude to (ωh)⁶/144 per step, far below 1e-9 V over the run.
+    let (every_step, kept) = peak(&p, 1_000_000, "X");
+    assert_eq!(kept, 40_001, "the reference run keeps every step");
+    assert!((every_step - 90.0).abs() < 1e-7, "{every_step} vs 90");
+    for max in [1000, 777, 64, 10] {
+        let (thinned, kept) = peak(&p, max, "X");
+        assert!(kept <= max + 1, "{kept} samples kept of at most {max}");
+        assert!(
+            (thinned - every_step).abs() <= 1e-9,
+            "{max} samples: peak {thinned} against {every_step} recorded on every step"
+        );
+    }
+    // Plain thinning would have lost it: the nearest off-crest sample.
+    let off_crest = 90.0 * (omega * 0.01).cos();
+    assert!(every_step - off_crest > 1e-3, "the test can fail");
+}
+
+/// The Van der Pol board, with μ set through its two pots.
+fn van_der_pol(mu: f64) -> anacomp::machine::setup::Compiled {
+    let b = load(&root().join("patchboards/examples/van_der_pol.ron"));
+    compile_with(&b, &[("P_MU", mu), ("P_MUX2", 0.625 * mu)]).unwrap()
+}
+
+#[test]
+fn the_van_der_pol_limit_cycle_has_amplitude_two() {
+    // For small μ the limit cycle of x'' − μ(1 − x²)x' + x = 0 is
+    // x ≈ 2 cos t + O(μ), its amplitude 2 + O(μ²) (the averaged
+    // amplitude equation a' = μa(1 − a²/4)/2; the first correction is
+    // μ²/96·… well below 1e-3 at μ = 0.1).
+    let p = van_der_pol(0.1);
+    let mut request = RunRequest::new(&p);
+    let (x, v) = (p.find("X").unwrap(), p.find("V").unwrap());
+    request.channels = vec![x, v];
+    let run = engine::run_with(&p, &request);
+    let outcome = Outcome::of(&p, &run);
+    assert!(outcome.valid(), "{outcome:?}");
+    let chart = plots::xy_chart(
+        &p,
+        (&run, &outcome),
+        (x, v),
+        XyUnits::Physical,
+        ("vdp".into(), String::new()),
+    );
+    let path = &chart.panels[0].series[0];
+    assert_eq!(chart.x_label, "x (at X)");
+    // The last 20 % of the run lies on the cycle (the approach decays as
+    // e^(−μτ/2): e^(−8) by then).
+    let tail = path.xs.len() * 4 / 5;
+    let high = path.xs[tail..].iter().cloned().fold(f64::MIN, f64::max);
+    let low = path.xs[tail..].iter().cloned().fold(f64::MAX, f64::min);
+    assert!((high - 2.0).abs() < 2e-3, "amplitude {high}");
+    assert!((low + 2.0).abs() < 2e-3, "amplitude {low}");
+    // And v = x' reaches about 2 too (2 + O(μ)).
+    let vmax = path.ys[tail..].iter().cloned().fold(f64::MIN, f64::max);
+    assert!((vmax - 2.0).abs() < 0.1, "v amplitude {vmax}");
+}
