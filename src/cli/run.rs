@@ -21,10 +21,15 @@ use anacomp::present::record::{self, Record};
 use anacomp::present::render;
 use anacomp::present::{self, exact};
 use anacomp::present::{json, readout};
+use anacomp::machine::engine::Run;
+use anacomp::present::plots::{self, XyUnits};
+use anacomp::study::measure::{Channel, Measure};
 use anacomp::study::{self, Outcome};
 
 use super::args::{PanelArgs, TimeAxisArg, parse_macsecs};
-use super::common::{EXIT_RUN, check_out, compile, compile_panel, load, out, out_raw, usage};
+use super::common::{
+    EXIT_RUN, UsageError, check_out, compile, compile_panel, load, out, out_raw, usage,
+};
 
 /// The arguments of `anacomp run`.
 #[derive(Args, Debug)]
@@ -74,6 +79,28 @@ pub struct RunArgs {
     pub watch_max: Option<u64>,
     #[command(flatten)]
     pub time_axis: TimeAxisArg,
+    /// Draw channel Y against channel X on the X–Y plotter, e.g. --xy X:V
+    /// (components or variables; repeatable): one PNG per pair,
+    /// STEM.xy-X-V.png.
+    #[arg(long, value_name = "X:Y")]
+    pub xy: Vec<String>,
+    /// The X–Y plots' axes: machine volts, or the variables' own units
+    /// (`physical`) where the board declares a variable at the channel.
+    #[arg(long, value_enum, default_value = "volts")]
+    pub units: UnitsArg,
+    /// Print a measure of a channel, e.g. --measure "peak(x)" (peak, at,
+    /// final, rms, cross, period; see docs/patchboard.md; repeatable).
+    #[arg(long, value_name = "MEASURE")]
+    pub measure: Vec<String>,
+}
+
+/// The units of the X–Y plots' axes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnitsArg {
+    /// Machine volts.
+    Volts,
+    /// The variables' units.
+    Physical,
 }
 
 /// Runs the board once: prints, writes, and exits 3 if the run is invalid.
@@ -93,8 +120,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         String::new()
     };
     let other = super::compare::other(args)?;
+    let extra = Extra::of(args, &program)?;
     let options = &request.options;
-    let run = engine::run_with(&program, &request);
+    let (run, full) = extra.run(&program, &request);
     let outcome = Outcome::of(&program, &run);
     let readings = bookkeeping::readings(&program, &run.meters);
     let valid = outcome.valid();
@@ -117,6 +145,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             )
         );
     }
+    if !args.json {
+        out_raw!("{}", extra.text(&program, (&full, &outcome), &request));
+    }
     let record = Record::of_run("this run", &program, &run).with_provenance(provenance.clone());
     if let (Some(o), Some(path)) = (&other, &args.compare) {
         out_raw!("{}", super::compare::text(&record, o, path));
@@ -137,6 +168,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         let path = args.out.join(format!("{stem}.png"));
         output::write_atomic(&path, &png)?;
         written.push(path);
+    }
+    if !args.no_plot {
+        let title = (run_title(&program, args), readout::chart_settings_line(&program, options));
+        written.extend(extra.plots(args, &program, (&full, &outcome), title, &stem)?);
     }
     if args.csv {
         let path = args.out.join(format!("{stem}.csv"));
@@ -243,4 +278,103 @@ fn run_title(p: &Compiled, args: &RunArgs) -> String {
         );
     }
     format!("{} — {}", p.setup.title, parts.join(" · "))
+}
+
+/// What `run` adds to the readout: every amplifier's peak, the X–Y plots
+/// and the measures asked for.
+struct Extra {
+    /// The X–Y pairs, component indices.
+    xy: Vec<(usize, usize)>,
+    /// The measures.
+    measures: Vec<Measure>,
+}
+
+impl Extra {
+    /// The `--xy` pairs and `--measure`s of `args`, resolved on `p`
+    /// (a [`UsageError`] naming the one that is not there).
+    fn of(args: &RunArgs, p: &Compiled) -> Result<Self> {
+        let channel = |given: &str, flag: &str| {
+            Channel::resolve(p, given.trim())
+                .map(|c| c.component)
+                .map_err(|why| UsageError(format!("{flag}: {why}")))
+        };
+        let mut xy = Vec::new();
+        for pair in &args.xy {
+            let Some((x, y)) = pair.split_once(':') else {
+                usage!("--xy {pair}: give two channels as X:Y, e.g. --xy X:V");
+            };
+            let flag = format!("--xy {pair}");
+            let pair = (channel(x, &flag)?, channel(y, &flag)?);
+            if !xy.contains(&pair) {
+                xy.push(pair);
+            }
+        }
+        let measures = args
+            .measure
+            .iter()
+            .map(|text| {
+                Measure::parse(p, text).map_err(|why| UsageError(format!("--measure {text}: {why}")))
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Extra { xy, measures })
+    }
+
+    /// Runs `request` with every amplifier and the X–Y channels recorded
+    /// too: the run as the board's recorder shows it, and the full one.
+    fn run(&self, p: &Compiled, request: &RunRequest) -> (Run, Run) {
+        let mut wide = request.clone();
+        let amplifiers = p
+            .components
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.amplifier || c.state.is_some())
+            .map(|(i, _)| i);
+        let pairs = self.xy.iter().flat_map(|&(x, y)| [x, y]);
+        for c in amplifiers.chain(pairs) {
+            if !wide.channels.contains(&c) {
+                wide.channels.push(c);
+            }
+        }
+        let full = engine::run_with(p, &wide);
+        let mut shown = full.clone();
+        shown.trace = full.trace.only(&request.channels);
+        (shown, full)
+    }
+
+    /// The peak table and the measures' values (none shown for a run that
+    /// is not valid).
+    fn text(&self, p: &Compiled, (full, outcome): (&Run, &Outcome), request: &RunRequest) -> String {
+        let mut text = readout::peak_text(p, &full.trace, request.options.record_interval);
+        if self.measures.is_empty() {
+            return text;
+        }
+        let values = study::measure::measure(p, request, &self.measures);
+        text += &readout::measure_text(&self.measures, &values, outcome.valid());
+        text
+    }
+
+    /// Writes one X–Y plot per pair; returns the paths written.
+    fn plots(
+        &self,
+        args: &RunArgs,
+        p: &Compiled,
+        (full, outcome): (&Run, &Outcome),
+        title: (String, String),
+        stem: &str,
+    ) -> Result<Vec<PathBuf>> {
+        let units = match args.units {
+            UnitsArg::Volts => XyUnits::Volts,
+            UnitsArg::Physical => XyUnits::Physical,
+        };
+        let mut written = Vec::new();
+        for &(x, y) in &self.xy {
+            let chart = plots::xy_chart(p, (full, outcome), (x, y), units, title.clone());
+            let png = render::render_portrait_png(&chart).map_err(anyhow::Error::msg)?;
+            let (xn, yn) = (&p.components[x].name, &p.components[y].name);
+            let path = args.out.join(format!("{stem}.xy-{xn}-{yn}.png"));
+            output::write_atomic(&path, &png)?;
+            written.push(path);
+        }
+        Ok(written)
+    }
 }

@@ -52,6 +52,11 @@ pub struct SweepArgs {
     /// table; the CSV and PNG are still written, silently.
     #[arg(long)]
     json: bool,
+    /// Sweep by a measure of a channel instead of the meters, e.g.
+    /// --measure "peak(X)" (peak, at, final, rms, cross, period; see
+    /// docs/patchboard.md): a board needs no meters for it.
+    #[arg(long, value_name = "MEASURE")]
+    measure: Option<String>,
 }
 
 /// What `--vary` names: a parameter of the board, or one of its pots.
@@ -188,16 +193,15 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     });
     check_stem(&stem)?;
     check_out(&args.out)?;
-    if p.meters.is_empty() {
-        bail!(
-            "{}: the board has no meters, so a sweep has nothing to read\n    hint: meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md), or look at its traces with `anacomp transient`",
-            args.board.display()
-        );
-    }
+    let objective = match &args.measure {
+        Some(text) => Objective::resolve(&p, text)
+            .map_err(|why| UsageError(format!("--measure {text}: {why}")))?,
+        None => objective_of_meters(args, &p)?,
+    };
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
-        objective: Objective::default_for(&p)?,
+        objective,
     };
     let bar = progress(values.len() as u64);
     let evals = match knob {
@@ -207,7 +211,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     bar.finish_and_clear();
     print_sweep(args, &p, (name, &base), &st, (&values, &evals))?;
     let csv_path = args.out.join(format!("{stem}.csv"));
-    let csv = record::sweep_csv(&p, name, &values, &evals);
+    let csv = record::sweep_csv(&p, name, (&values, &evals), st.objective.measure());
     output::write_atomic(&csv_path, csv.as_bytes())?;
     if !args.json {
         out!("wrote     {}", csv_path.display());
@@ -222,11 +226,22 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
         values.as_slice(),
         evals.as_slice(),
     )];
-    write_png(
-        &args.out,
-        &stem,
-        &plots::sweep_chart(&p, name, &unit_of(&p, name), &lines, subtitle),
-        args.json,
-    )?;
+    let mut chart = plots::sweep_chart(&p, name, &unit_of(&p, name), &lines, subtitle);
+    if let Some(m) = st.objective.measure() {
+        chart = plots::with_measure(chart, &lines, name, m);
+    }
+    write_png(&args.out, &stem, &chart, args.json)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The board's own objective, from its meters; refused (with what to do)
+/// if it has none.
+fn objective_of_meters(args: &SweepArgs, p: &Compiled) -> Result<Objective> {
+    if p.meters.is_empty() {
+        bail!(
+            "{}: the board has no meters, so a sweep has nothing to read\n    hint: sweep by a measure of a channel (--measure \"peak(X)\"; see docs/patchboard.md), meter a variable (`meters: [(name: …, integrator: …)]`), or look at its traces with `anacomp transient`",
+            args.board.display()
+        );
+    }
+    Ok(Objective::default_for(p)?)
 }

@@ -105,6 +105,7 @@ impl ObjectiveView {
             kind: match o.target() {
                 Target::Criterion(_) => "criterion",
                 Target::Meter(_) => "meter",
+                Target::Measure => "measure",
             },
             name: o.name().to_string(),
             unit: MACHINE_UNIT,

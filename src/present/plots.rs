@@ -9,6 +9,7 @@ use crate::present;
 use crate::present::render::{self, Chart, Marker, Panel, Series, Style};
 use crate::present::{outcome, readout};
 use crate::study::Evaluation;
+use crate::study::measure::Measure;
 use crate::study::outcome::{Outcome, Status};
 
 /// `unit²` as [`present::unit`] composes it: `g²`, `(rad/s)²`, `1` for a
@@ -144,6 +145,21 @@ pub fn sweep_chart_with(
         panels,
         ..Chart::default()
     }
+}
+
+/// `chart` (a [`sweep_chart`] of `sweeps` of `name`) with a panel of
+/// `measure`, the sweeps' objective, below the meters' (the only panel of
+/// a board with no meters).
+pub fn with_measure(mut chart: Chart, sweeps: &[SweepLine], name: &str, measure: &Measure) -> Chart {
+    chart.panels.push(sweep_panel(
+        sweeps,
+        name,
+        DEFAULT_Y_SCALE,
+        &[],
+        present::labelled(&measure.text, measure.unit()),
+        &|e| e.measured.unwrap_or(f64::NAN),
+    ));
+    chart
 }
 
 /// One panel of a sweep chart: `value` of each valid evaluation against the

@@ -17,6 +17,7 @@ use crate::machine::setup::Compiled;
 use crate::present::outcome::{phrase, word};
 use crate::present::{self, NO_READING, exact, finite, reading, reading_because};
 use crate::study::outcome::{Outcome, Status};
+use crate::study::measure::Measure;
 use crate::study::{self, Evaluation, Objective};
 
 /// One line naming the board's pot settings and the step, for a run's
@@ -190,6 +191,23 @@ macro_rules! line {
     ($text:expr, $($arg:tt)*) => {{
         let _ = writeln!($text, $($arg)*);
     }};
+}
+
+/// The values of `measures` (one each, `None` where the run does not reach
+/// what it asks for), one line each; "invalid" for all unless `valid`.
+pub fn measure_text(measures: &[Measure], values: &[Option<f64>], valid: bool) -> String {
+    let mut text = String::new();
+    for (m, v) in measures.iter().zip(values) {
+        let value = match v {
+            _ if !valid => "invalid".to_string(),
+            Some(v) => format!("{} {}", present::show(*v, present::Quantity::Reading), m.unit())
+                .trim_end()
+                .to_string(),
+            None => format!("{NO_READING} (the run does not reach it)"),
+        };
+        line!(text, "measure   {} = {value}", m.text);
+    }
+    text
 }
 
 /// Every amplifier's peak in `trace` (which records every amplifier, at
@@ -571,7 +589,15 @@ pub fn sweep_table(
     for c in &p.setup.criteria {
         table += &format!(" {:>12}", c.name);
     }
-    table += "\n          (the paper's machine readings ∫e² dτ, V²·macsec; criteria on them)\n";
+    let measure = objective.measure();
+    if let Some(m) = measure {
+        table += &format!(" {:>14}", present::labelled(&m.text, m.unit()));
+    }
+    table += if p.meters.is_empty() {
+        "\n"
+    } else {
+        "\n          (the paper's machine readings ∫e² dτ, V²·macsec; criteria on them)\n"
+    };
     for (v, e) in values.iter().zip(evals) {
         // Numbers only for a valid point, and only finite ones.
         let ok = e.outcome.valid();
@@ -586,6 +612,10 @@ pub fn sweep_table(
         }
         for j in 0..p.setup.criteria.len() {
             table += &format!(" {:>12}", cell(e.criteria.get(j).map(|c| &c.machine)));
+        }
+        if let Some(m) = measure {
+            let w = present::labelled(&m.text, m.unit()).chars().count().max(14);
+            table += &format!(" {:>w$}", cell(e.measured.as_ref()));
         }
         if let Some(m) = e.outcome.unstable_mode() {
             table += &format!("  {}", eigenvalue(m, &p.time.problem_unit));

@@ -32,6 +32,7 @@ use crate::present::provenance::Provenance;
 use crate::present::render::{Chart, Series};
 use crate::present::{self, exact, finite, table};
 use crate::study::Evaluation;
+use crate::study::measure::Measure;
 use crate::study::outcome::{Detail, Outcome};
 
 /// What the companion file of a trace CSV is called: `STEM.csv` →
@@ -641,9 +642,15 @@ pub fn stem(board: &Path, sheet: Option<&Path>, tags: &[String]) -> String {
 /// `NAME,status`, then for each meter its variable's physical mean square
 /// (`VAR_mean_square_UNIT²`) and its machine reading
 /// (`METER_machine_V2macsec`), then each criterion's machine and physical
-/// value; one row per point, numbers written exactly and only for a valid
-/// point (an empty cell otherwise).
-pub fn sweep_csv(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation]) -> String {
+/// value, then the sweep's `measure` if its objective is one
+/// (`MEASURE_UNIT`); one row per point, numbers written exactly and only
+/// for a valid point (an empty cell otherwise).
+pub fn sweep_csv(
+    p: &Compiled,
+    name: &str,
+    (values, evals): (&[f64], &[Evaluation]),
+    measure: Option<&Measure>,
+) -> String {
     let mut head = vec![name.to_string(), "status".into()];
     for m in &p.meters {
         let v = &p.variables[m.variable];
@@ -657,6 +664,9 @@ pub fn sweep_csv(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation])
     for c in &p.setup.criteria {
         head.push(c.name.clone());
         head.push(format!("{}_physical", c.name));
+    }
+    if let Some(m) = measure {
+        head.push(format!("{}_{}", m.text, m.unit()));
     }
     let rows = values.iter().zip(evals).map(|(v, e)| {
         // Numbers only for a valid point, and only finite ones.
@@ -676,6 +686,9 @@ pub fn sweep_csv(p: &Compiled, name: &str, values: &[f64], evals: &[Evaluation])
             let c = e.criteria.get(j);
             row.push(cell(c.map(|c| &c.machine)));
             row.push(cell(c.map(|c| &c.physical)));
+        }
+        if measure.is_some() {
+            row.push(cell(e.measured.as_ref()));
         }
         row
     });

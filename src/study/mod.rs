@@ -5,6 +5,7 @@
 
 pub mod gusts;
 pub mod imperfections;
+pub mod measure;
 pub mod optimize;
 pub mod outcome;
 pub mod scale;
@@ -38,6 +39,10 @@ pub struct Evaluation {
     pub machine: Vec<f64>,
     /// The sheet's criteria.
     pub criteria: Vec<CriterionValue>,
+    /// The value of the study's objective where that is a measure
+    /// ([`measure::Measure`], in its unit); `None` otherwise, or where the
+    /// run does not reach what it asks for.
+    pub measured: Option<f64>,
 }
 
 /// What an objective is, by index into the program's criteria or meters.
@@ -47,23 +52,31 @@ pub enum Target {
     Criterion(usize),
     /// One meter's machine reading `∫ e² dτ`.
     Meter(usize),
+    /// A measure of a channel ([`Objective::measure`]).
+    Measure,
 }
 
 /// What the optimisers minimise, chosen by name: a criterion of the sheet
-/// (`R`, `R'`) or a meter of the board (`n2`, `q2`, `eta2`), always from the
-/// machine readings in V²·macsec. It knows its name and says what it is.
+/// (`R`, `R'`) or a meter of the board (`n2`, `q2`, `eta2`), from the
+/// machine readings in V²·macsec, or a measure of a channel (`peak(x)`,
+/// [`measure`]). It knows its name and says what it is.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Objective {
     name: String,
     target: Target,
     definition: String,
+    measure: Option<measure::Measure>,
 }
 
 impl Objective {
     /// The objective `name` names in `p`: a criterion of its sheet, or else
     /// one of its meters, matched regardless of case. Refused, with the
     /// name it most likely means, if it is neither.
+    /// Text written as a measure (`peak(x)`) is read as one.
     pub fn resolve(p: &Compiled, name: &str) -> Result<Self, ObjectiveError> {
+        if measure::looks_like_measure(name) {
+            return Ok(Self::of_measure(measure::Measure::parse(p, name)?));
+        }
         let names = p.setup.objective_names(&p.meters);
         let found = compiler::settings::resolve_name(name, &names).map_err(|guess| {
             ObjectiveError::Unknown {
@@ -85,7 +98,29 @@ impl Objective {
             name: found.to_string(),
             target,
             definition: definition(p, target),
+            measure: None,
         })
+    }
+
+    /// The objective that is measure `m`.
+    pub fn of_measure(m: measure::Measure) -> Self {
+        let definition = format!(
+            "{}: a measure of {} ({}), from a run recorded on every step",
+            m.text,
+            m.channel.name,
+            m.unit()
+        );
+        Self {
+            name: m.text.clone(),
+            target: Target::Measure,
+            definition,
+            measure: Some(m),
+        }
+    }
+
+    /// The measure it is, if it is one.
+    pub fn measure(&self) -> Option<&measure::Measure> {
+        self.measure.as_ref()
     }
 
     /// The sheet's objective: the one its `objective` names, else its first
@@ -133,8 +168,14 @@ pub enum ObjectiveError {
         objectives: Vec<String>,
     },
     /// The sheet has no criteria and the board no meters.
-    #[error("nothing to minimise: the sheet has no criteria and the board no meters")]
+    #[error(
+        "nothing to minimise: the sheet has no criteria and the board no meters\n    hint: minimise a measure of a channel, e.g. --measure \"peak(X)\" ({})",
+        measure::FORMS
+    )]
     Nothing,
+    /// A measure that cannot be read.
+    #[error(transparent)]
+    Measure(#[from] measure::MeasureError),
 }
 
 /// The message of [`ObjectiveError::Unknown`].
@@ -198,6 +239,7 @@ fn definition(p: &Compiled, target: Target) -> String {
                 m.name, p.variables[m.variable].name
             )
         }
+        Target::Measure => String::new(),
     }
 }
 
@@ -212,6 +254,7 @@ impl Evaluation {
         match objective.target {
             Target::Criterion(i) => self.criteria.get(i).map(|c| c.machine),
             Target::Meter(i) => self.machine.get(i).copied(),
+            Target::Measure => self.measured,
         }
         .filter(|v| v.is_finite())
     }
@@ -284,6 +327,7 @@ impl<'a> Study<'a> {
             mean_squares: Vec::new(),
             machine: Vec::new(),
             criteria: Vec::new(),
+            measured: None,
         };
         let p = match Study::program_of(self.board, self.sheet, sets, pots) {
             Ok(p) => p,
@@ -300,8 +344,13 @@ impl<'a> Study<'a> {
             ev.outcome = Outcome::unstable(mode);
             return ev;
         }
-        // A study reads meters, not traces.
-        let run = engine::run_with(&p, &RunRequest::unrecorded(&p));
+        // A study reads meters, not traces, unless it measures a channel.
+        let quiet = RunRequest::unrecorded(&p);
+        let run = match &self.objective.measure {
+            Some(m) => engine::run_with(&p, &m.request(&quiet)),
+            None => engine::run_with(&p, &quiet),
+        };
+        ev.measured = self.objective.measure.as_ref().and_then(|m| m.value(&run.trace));
         ev.outcome = Outcome::of(&p, &run);
         let readings = bookkeeping::readings(&p, &run.meters);
         ev.mean_squares = readings

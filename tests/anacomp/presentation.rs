@@ -172,6 +172,7 @@ fn evaluation(y: f64, status: Status) -> Evaluation {
         mean_squares: vec![y],
         machine: vec![y],
         criteria: vec![],
+        measured: None,
     }
 }
 

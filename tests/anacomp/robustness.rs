@@ -507,6 +507,7 @@ mod charts {
                 mean_squares: vec![],
                 machine: vec![],
                 criteria: vec![],
+                measured: None,
             })
             .collect();
         let c = plots::sweep_chart(&p, "K3", "1", &[("K3".into(), &xs, &evals)], "s".into());

@@ -133,6 +133,7 @@ fn run_readings_csv_sweep_and_charts_spell_the_airplanes_units_alike() {
                 machine: 1.0,
                 physical: 1.0,
             }],
+            measured: None,
         })
         .collect();
     let xs = [0.0, 1.0, 2.0];
