@@ -27,9 +27,11 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "SHEET")]
     pots: PathBuf,
     /// What to minimise: a criterion of the sheet (R, R') or a meter of the
-    /// board (n2, q2, eta2), regardless of case (default: the sheet's
-    /// `objective`, else its first criterion, else the first meter).
-    #[arg(long, value_name = "NAME")]
+    /// board (n2, q2, eta2), regardless of case, or a measure of a channel
+    /// ("peak(x)", or one the board or sheet declares, by name; also
+    /// --measure) (default: the sheet's `objective`, else its first
+    /// criterion, else the first meter, else the first declared measure).
+    #[arg(long, visible_alias = "measure", value_name = "NAME")]
     objective: Option<String>,
     /// Print the optimisation as one JSON object (schema in README) instead
     /// of the text.
@@ -44,12 +46,12 @@ pub fn optimize(args: &OptimizeArgs) -> Result<ExitCode> {
     let ranges = Ranges::from_sheet(s.as_ref())?;
     let (objective, from) = match &args.objective {
         Some(name) => (
-            Objective::resolve(&p, name)
+            Objective::resolve_in(&p, (&b, s.as_ref()), name)
                 .map_err(|why| UsageError(format!("--objective {name}: {why}")))?,
             "--objective",
         ),
         None => (
-            Objective::default_for(&p)
+            Objective::default_in(&p, (&b, s.as_ref()))
                 .map_err(|why| anyhow::anyhow!("{}: {why}", args.pots.display()))?,
             default_source(&p),
         ),

@@ -120,7 +120,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         String::new()
     };
     let other = super::compare::other(args)?;
-    let extra = Extra::of(args, &program)?;
+    let extra = Extra::of(args, &program, (&b, s.as_ref()))?;
     let options = &request.options;
     let (run, full) = extra.run(&program, &request);
     let outcome = Outcome::of(&program, &run);
@@ -290,9 +290,10 @@ struct Extra {
 }
 
 impl Extra {
-    /// The `--xy` pairs and `--measure`s of `args`, resolved on `p`
-    /// (a [`UsageError`] naming the one that is not there).
-    fn of(args: &RunArgs, p: &Compiled) -> Result<Self> {
+    /// The `--xy` pairs of `args`, the measures the board and sheet declare
+    /// and the `--measure`s, resolved on `p` (a [`UsageError`] naming the
+    /// one that is not there).
+    fn of(args: &RunArgs, p: &Compiled, (b, s): (&LoadedBoard, Option<&LoadedSheet>)) -> Result<Self> {
         let channel = |given: &str, flag: &str| {
             Channel::resolve(p, given.trim())
                 .map(|c| c.component)
@@ -309,13 +310,12 @@ impl Extra {
                 xy.push(pair);
             }
         }
-        let measures = args
-            .measure
-            .iter()
-            .map(|text| {
-                Measure::parse(p, text).map_err(|why| UsageError(format!("--measure {text}: {why}")))
-            })
-            .collect::<Result<_, _>>()?;
+        let mut measures = study::measure::declared(p, b, s)?;
+        for text in &args.measure {
+            let m = Measure::parse(p, text)
+                .map_err(|why| UsageError(format!("--measure {text}: {why}")))?;
+            measures.push(m);
+        }
         Ok(Extra { xy, measures })
     }
 

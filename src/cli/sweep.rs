@@ -54,7 +54,8 @@ pub struct SweepArgs {
     json: bool,
     /// Sweep by a measure of a channel instead of the meters, e.g.
     /// --measure "peak(X)" (peak, at, final, rms, cross, period; see
-    /// docs/patchboard.md): a board needs no meters for it.
+    /// docs/patchboard.md), or one the board or sheet declares, by name: a
+    /// board needs no meters for it.
     #[arg(long, value_name = "MEASURE")]
     measure: Option<String>,
 }
@@ -194,9 +195,9 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     check_stem(&stem)?;
     check_out(&args.out)?;
     let objective = match &args.measure {
-        Some(text) => Objective::resolve(&p, text)
+        Some(text) => Objective::resolve_in(&p, (&b, s.as_ref()), text)
             .map_err(|why| UsageError(format!("--measure {text}: {why}")))?,
-        None => objective_of_meters(args, &p)?,
+        None => objective_of_meters(args, &p, (&b, s.as_ref()))?,
     };
     let st = Study {
         board: &b,
@@ -234,14 +235,19 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The board's own objective, from its meters; refused (with what to do)
-/// if it has none.
-fn objective_of_meters(args: &SweepArgs, p: &Compiled) -> Result<Objective> {
-    if p.meters.is_empty() {
+/// The board's own objective, from its meters (or the first measure it or
+/// its sheet declares); refused (with what to do) if it has none.
+fn objective_of_meters(
+    args: &SweepArgs,
+    p: &Compiled,
+    files: (&LoadedBoard, Option<&LoadedSheet>),
+) -> Result<Objective> {
+    let objective = Objective::default_in(p, files);
+    if let Err(anacomp::study::ObjectiveError::Nothing) = objective {
         bail!(
             "{}: the board has no meters, so a sweep has nothing to read\n    hint: sweep by a measure of a channel (--measure \"peak(X)\"; see docs/patchboard.md), meter a variable (`meters: [(name: …, integrator: …)]`), or look at its traces with `anacomp transient`",
             args.board.display()
         );
     }
-    Ok(Objective::default_for(p)?)
+    Ok(objective?)
 }

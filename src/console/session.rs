@@ -31,11 +31,12 @@ use crate::present::record::{self, Kind, Record, differences_text};
 use crate::present::render;
 use crate::present::{self, NO_READING, exact, finite};
 use crate::present::{Quantity, percent, show, signed};
+use crate::study::measure::Channel;
 use crate::study::{self, Evaluation, RangeError, Study, StudyError};
 
 /// Every command: name, usage, what it does. `help` prints them; the
 /// command names complete.
-pub const COMMANDS: [(&str, &str, &str); 13] = [
+pub const COMMANDS: [(&str, &str, &str); 14] = [
     (
         "set",
         "set PARAM VALUE",
@@ -72,6 +73,11 @@ pub const COMMANDS: [(&str, &str, &str); 13] = [
         "plot",
         "plot [CHANNEL…]",
         "chart only these recorder channels, from now on (no channels: all); redraws the last run",
+    ),
+    (
+        "xy",
+        "xy X Y",
+        "run the settings in force and draw Y against X on the X–Y plotter (components or variables, in volts): a phase portrait PNG",
     ),
     (
         "sweep",
@@ -320,6 +326,7 @@ impl Session {
                 self.undo()?
             }
             "plot" => self.plot(args)?,
+            "xy" => self.xy(args)?,
             "sweep" => self.sweep(args)?,
             "save" => self.save(args)?,
             "help" => help(args)?,
@@ -750,6 +757,51 @@ impl Session {
         })
     }
 
+    /// `xy X Y`: a run of the settings in force recording channels X and
+    /// Y, drawn as Y against X (in volts) with the run's outcome;
+    /// `OUT/BOARD-SHEET-console-xy-X-Y.png`.
+    fn xy(&self, args: &[&str]) -> Result<String, ConsoleError> {
+        let [x, y] = args else {
+            return Err(ConsoleError::Command(
+                "xy takes two channels, components or variables: `xy X Y`".into(),
+            ));
+        };
+        let p = &self.program;
+        let channel = |a: &str| {
+            Channel::resolve(p, a)
+                .map(|c| c.component)
+                .map_err(|e| ConsoleError::Command(format!("xy: {e}")))
+        };
+        let (cx, cy) = (channel(x)?, channel(y)?);
+        let mut request = RunRequest::new(p);
+        request.channels = vec![cx, cy];
+        let run = engine::run_with(p, &request);
+        let outcome = study::Outcome::of(p, &run);
+        let title = format!("{}: X–Y plot", p.setup.title);
+        let chart = plots::xy_chart(
+            p,
+            (&run, &outcome),
+            (cx, cy),
+            plots::XyUnits::Volts,
+            (title, self.setting_text(p)),
+        );
+        let (xn, yn) = (&p.components[cx].name, &p.components[cy].name);
+        let path = self
+            .out
+            .join(format!("{}-console-xy-{xn}-{yn}.png", self.stem));
+        let written = render::render_portrait_png(&chart)
+            .map_err(ConsoleError::from)
+            .and_then(|png| Ok(output::write_atomic(&path, &png)?));
+        Ok(match written {
+            Ok(()) => format!(
+                "xy        {yn} against {xn}: {}\nchart     {}\n",
+                outcome::phrase(&outcome),
+                path.display()
+            ),
+            Err(why) => format!("chart     not written: {why}\n"),
+        })
+    }
+
     /// `sweep NAME RANGE`: runs each value of a parameter or pot, the rest
     /// as set now; the table, the least objective, and a chart.
     fn sweep(&self, args: &[&str]) -> Result<String, ConsoleError> {
@@ -864,6 +916,7 @@ impl Session {
                 machine_profile: None,
                 criteria: Vec::new(),
                 objective: None,
+                measures: BTreeMap::new(),
             },
         };
         for (n, v) in &self.setting.pots {
@@ -1289,7 +1342,7 @@ impl Completer {
             ["set"] => &self.parameters,
             ["sweep"] => &knobs,
             ["pot"] => &self.pots,
-            ["plot", ..] => &self.channels,
+            ["plot", ..] | ["xy", ..] => &self.channels,
             ["diff"] => &self.kept,
             ["help"] => &commands,
             _ => &[],

@@ -72,6 +72,11 @@ pub struct BoardFile {
     /// Physical parameters (autopilot gains, time constants) that set pots.
     #[serde(default)]
     pub parameters: Vec<ParameterSpec>,
+    /// Named measures of a channel, name → measure (`"amplitude":
+    /// "peak(x)"`; the forms in `crate::study::measure`), printed by every
+    /// run and usable as objectives. Read by the studies, not the compiler.
+    #[serde(default, deserialize_with = "unique_keys")]
+    pub measures: BTreeMap<String, String>,
     /// The machine's imperfections (default: the ideal machine); see
     /// [`crate::machine::profile`].
     #[serde(default)]
@@ -242,6 +247,11 @@ pub struct PotSheet {
     /// compiled with the sheet.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub objective: Option<String>,
+    /// Named measures of a channel for this setting, name → measure, as
+    /// the board's [`BoardFile::measures`] (a name given in both is the
+    /// sheet's).
+    #[serde(default, deserialize_with = "unique_keys", skip_serializing_if = "BTreeMap::is_empty")]
+    pub measures: BTreeMap<String, String>,
 }
 
 /// A parameter's value and scaling on one pot sheet.
@@ -457,6 +467,7 @@ fn merge(board: &mut BoardFile, part: BoardFile) {
     board.recorder.extend(part.recorder);
     board.meters.extend(part.meters);
     board.parameters.extend(part.parameters);
+    board.measures.extend(part.measures);
     if board.machine_profile.is_none() {
         board.machine_profile = part.machine_profile;
     }

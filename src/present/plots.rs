@@ -156,7 +156,7 @@ pub fn with_measure(mut chart: Chart, sweeps: &[SweepLine], name: &str, measure:
         name,
         DEFAULT_Y_SCALE,
         &[],
-        present::labelled(&measure.text, measure.unit()),
+        present::labelled(&measure.name, measure.unit()),
         &|e| e.measured.unwrap_or(f64::NAN),
     ));
     chart

@@ -205,7 +205,11 @@ pub fn measure_text(measures: &[Measure], values: &[Option<f64>], valid: bool) -
                 .to_string(),
             None => format!("{NO_READING} (the run does not reach it)"),
         };
-        line!(text, "measure   {} = {value}", m.text);
+        if m.name == m.text {
+            line!(text, "measure   {} = {value}", m.name);
+        } else {
+            line!(text, "measure   {} = {} = {value}", m.name, m.text);
+        }
     }
     text
 }
@@ -591,7 +595,7 @@ pub fn sweep_table(
     }
     let measure = objective.measure();
     if let Some(m) = measure {
-        table += &format!(" {:>14}", present::labelled(&m.text, m.unit()));
+        table += &format!(" {:>14}", present::labelled(&m.name, m.unit()));
     }
     table += if p.meters.is_empty() {
         "\n"
@@ -614,7 +618,7 @@ pub fn sweep_table(
             table += &format!(" {:>12}", cell(e.criteria.get(j).map(|c| &c.machine)));
         }
         if let Some(m) = measure {
-            let w = present::labelled(&m.text, m.unit()).chars().count().max(14);
+            let w = present::labelled(&m.name, m.unit()).chars().count().max(14);
             table += &format!(" {:>w$}", cell(e.measured.as_ref()));
         }
         if let Some(m) = e.outcome.unstable_mode() {

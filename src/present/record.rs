@@ -666,7 +666,7 @@ pub fn sweep_csv(
         head.push(format!("{}_physical", c.name));
     }
     if let Some(m) = measure {
-        head.push(format!("{}_{}", m.text, m.unit()));
+        head.push(format!("{}_{}", m.name, m.unit()));
     }
     let rows = values.iter().zip(evals).map(|(v, e)| {
         // Numbers only for a valid point, and only finite ones.

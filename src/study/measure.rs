@@ -11,7 +11,9 @@
 //! peak is refined by the parabola through its sample and their two
 //! neighbours; the RMS is the trapezoidal rule over the steps (O(h²)).
 
+use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::compiler::settings::{did_you_mean, resolve_name};
+use crate::machine::diagnostics::{SourceText, locate_in};
 use crate::machine::engine::{RunRequest, Trace};
 use crate::machine::number::exact;
 use crate::machine::program::Program;
@@ -96,7 +98,10 @@ impl Channel {
 /// A measure: what it reads off which channel, and how it was written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Measure {
-    /// The text as written, spaces removed (`peak(X)`): its name.
+    /// Its name: the name a board or sheet declares it under, else its
+    /// text.
+    pub name: String,
+    /// The text as written, spaces removed (`peak(X)`).
     pub text: String,
     /// What it reads.
     pub kind: Kind,
@@ -115,6 +120,16 @@ pub enum MeasureError {
         text: String,
         /// What is wrong with it.
         why: String,
+    },
+    /// A measure a board or sheet declares cannot be read.
+    #[error("{place}: measure `{name}`: {error}")]
+    Declared {
+        /// `FILE:LINE:COLUMN` of its name.
+        place: String,
+        /// Its name.
+        name: String,
+        /// Why.
+        error: Box<MeasureError>,
     },
     /// The channel is neither a variable nor a component of the board.
     #[error(
@@ -197,6 +212,7 @@ impl Measure {
         };
         let channel = Channel::resolve(p, channel)?;
         Ok(Measure {
+            name: compact.clone(),
             text: compact.clone(),
             kind,
             channel,
@@ -247,6 +263,42 @@ impl Measure {
         };
         v.is_finite().then_some(v)
     }
+}
+
+/// The measures a board and its sheet declare (`measures: { NAME: TEXT }`),
+/// in name order, the sheet's replacing the board's of the same name; a
+/// text that cannot be read is refused at its place in the file.
+pub fn declared(
+    p: &Program,
+    board: &LoadedBoard,
+    sheet: Option<&LoadedSheet>,
+) -> Result<Vec<Measure>, MeasureError> {
+    let mut texts: Vec<(&str, &str, Vec<&SourceText>)> = Vec::new();
+    let from_sheet = sheet.into_iter().flat_map(|s| {
+        (s.sheet.measures.iter()).map(move |(n, t)| (n.as_str(), t.as_str(), vec![&s.source]))
+    });
+    let from_board = (board.file.measures.iter()).map(|(n, t)| (n.as_str(), t.as_str(), board.sources()));
+    for (name, text, sources) in from_sheet.chain(from_board) {
+        if !texts.iter().any(|(n, _, _)| *n == name) {
+            texts.push((name, text, sources));
+        }
+    }
+    texts.sort_by(|a, b| a.0.cmp(b.0));
+    texts
+        .into_iter()
+        .map(|(name, text, sources)| {
+            let mut m = Measure::parse(p, text).map_err(|error| {
+                let (src, (line, column)) = locate_in(&sources, "measures", name, 0);
+                MeasureError::Declared {
+                    place: format!("{}:{line}:{column}", src.path.display()),
+                    name: name.to_string(),
+                    error: Box::new(error),
+                }
+            })?;
+            m.name = name.to_string();
+            Ok(m)
+        })
+        .collect()
 }
 
 /// `base` changed to record the channels of `measures` on every step,

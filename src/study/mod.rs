@@ -102,16 +102,53 @@ impl Objective {
         })
     }
 
+    /// The objective `name` names for `board` with `sheet`, compiled as
+    /// `p`: a measure they declare ([`measure::declared`], by name,
+    /// regardless of case), else as [`Objective::resolve`] finds it.
+    pub fn resolve_in(
+        p: &Compiled,
+        (board, sheet): (&LoadedBoard, Option<&LoadedSheet>),
+        name: &str,
+    ) -> Result<Self, ObjectiveError> {
+        let declared = measure::declared(p, board, sheet)?;
+        let names: Vec<&str> = declared.iter().map(|m| m.name.as_str()).collect();
+        match compiler::settings::resolve_name(name, &names) {
+            Ok(n) => {
+                let n = n.to_string();
+                let m = declared.into_iter().find(|m| m.name == n).expect("resolved");
+                Ok(Self::of_measure(m))
+            }
+            Err(_) => Self::resolve(p, name),
+        }
+    }
+
+    /// [`Objective::default_for`], or where the sheet has no criteria and
+    /// the board no meters, the first measure they declare.
+    pub fn default_in(
+        p: &Compiled,
+        (board, sheet): (&LoadedBoard, Option<&LoadedSheet>),
+    ) -> Result<Self, ObjectiveError> {
+        match Self::default_for(p) {
+            Err(ObjectiveError::Nothing) => measure::declared(p, board, sheet)?
+                .into_iter()
+                .next()
+                .map(Self::of_measure)
+                .ok_or(ObjectiveError::Nothing),
+            found => found,
+        }
+    }
+
     /// The objective that is measure `m`.
     pub fn of_measure(m: measure::Measure) -> Self {
         let definition = format!(
-            "{}: a measure of {} ({}), from a run recorded on every step",
+            "{}: {}, a measure of {} ({}), from a run recorded on every step",
+            m.name,
             m.text,
             m.channel.name,
             m.unit()
         );
         Self {
-            name: m.text.clone(),
+            name: m.name.clone(),
             target: Target::Measure,
             definition,
             measure: Some(m),
@@ -283,8 +320,8 @@ impl<'a> Study<'a> {
     ) -> Result<Self, StudyError> {
         let p = Study::program_of(board, sheet, &[], &[])?;
         let objective = match objective {
-            Some(name) => Objective::resolve(&p, name)?,
-            None => Objective::default_for(&p)?,
+            Some(name) => Objective::resolve_in(&p, (board, sheet), name)?,
+            None => Objective::default_in(&p, (board, sheet))?,
         };
         Ok(Study {
             board,

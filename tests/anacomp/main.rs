@@ -25,6 +25,7 @@ mod json;
 mod layers;
 mod linear;
 mod man_pages;
+mod measures;
 mod multiplier;
 mod numbers;
 mod numeric_inputs;

@@ -1,0 +1,169 @@
+//! Measures of a channel (`study::measure`), each against a closed form on
+//! a harmonic oscillator `e_X = 90 sin ωτ`, their parsing errors, and a
+//! sweep over a pot of a board with no meters, by a measure.
+
+use anacomp::machine::board;
+use anacomp::machine::engine::RunRequest;
+use anacomp::machine::setup::Compiled;
+use anacomp::study::measure::{self, Measure, MeasureError};
+use anacomp::study::{Objective, Study};
+
+use crate::helpers::compile_text;
+
+/// ω = √(W1·W2) rad/macsec.
+const OSCILLATOR: &str = r#"Board(
+    title: "oscillator",
+    machine: (step: 0.001, max_time: 30.0, record_interval: 0.1),
+    components: [
+        Integrator(name: "X", inputs: [1]), Integrator(name: "Y", inputs: [1], ic: Volts(-90.0)),
+        Inverter(name: "NX"), Pot(name: "W1"), Pot(name: "W2"),
+    ],
+    wires: [("Y", "W1.in"), ("W1", "X.in1"), ("X", "NX.in"), ("NX", "W2.in"), ("W2", "Y.in1")],
+    pots: { "W1": 0.5, "W2": 0.5 },
+    variables: [(name: "x", unit: "m", at: "X", volts_per_unit: 90.0)],
+    recorder: ["X"],
+)"#;
+
+const OMEGA: f64 = 0.5;
+
+/// The value of measure `text` on the oscillator.
+fn measured(text: &str) -> f64 {
+    let p = compile_text(OSCILLATOR).unwrap();
+    let m = Measure::parse(&p, text).unwrap_or_else(|e| panic!("{e}"));
+    measure::measure(&p, &RunRequest::new(&p), &[m])[0].expect("a value")
+}
+
+fn close(a: f64, b: f64, tol: f64, what: &str) {
+    assert!((a - b).abs() <= tol * b.abs().max(1.0), "{what}: {a} vs {b}");
+}
+
+#[test]
+fn peak_is_the_amplitude() {
+    // The crest at τ = π/(2ω) falls between steps; the parabola through
+    // the three samples there is off by O((ωh)⁴).
+    close(measured("peak(X)"), 90.0, 1e-9, "peak(X) in volts");
+    close(measured("peak(x)"), 1.0, 1e-9, "peak(x) in metres");
+}
+
+#[test]
+fn at_reads_between_the_steps() {
+    let t: f64 = 1.2345678;
+    close(measured("at(X, 1.2345678)"), 90.0 * (OMEGA * t).sin(), 1e-9, "at");
+}
+
+#[test]
+fn final_is_the_last_value() {
+    close(measured("final(x)"), (OMEGA * 30.0).sin(), 1e-8, "final");
+}
+
+#[test]
+fn rms_over_a_window() {
+    // ∫ sin² ωτ dτ = τ/2 − sin 2ωτ/(4ω).
+    let (t0, t1): (f64, f64) = (1.3, 7.9);
+    let f = |t: f64| t / 2.0 - (2.0 * OMEGA * t).sin() / (4.0 * OMEGA);
+    let exact = 90.0 * ((f(t1) - f(t0)) / (t1 - t0)).sqrt();
+    close(measured("rms(X, 1.3, 7.9)"), exact, 1e-6, "rms");
+}
+
+#[test]
+fn cross_is_the_first_crossing() {
+    // 90 sin ωτ = 45 first at ωτ = π/6.
+    let exact = std::f64::consts::FRAC_PI_6 / OMEGA;
+    close(measured("cross(X, 45)"), exact, 1e-9, "cross");
+    // Downward too: 90 sin ωτ = −45 first at ωτ = 7π/6.
+    close(measured("cross(X, -45)"), 7.0 * exact, 1e-9, "cross down");
+}
+
+#[test]
+fn period_between_upward_crossings() {
+    close(measured("period(X, 30)"), std::f64::consts::TAU / OMEGA, 1e-9, "period");
+    close(measured("period(x)"), std::f64::consts::TAU / OMEGA, 1e-9, "period at 0");
+}
+
+#[test]
+fn a_measure_that_the_run_does_not_reach_has_no_value() {
+    let p = compile_text(OSCILLATOR).unwrap();
+    let texts = ["at(X, 31)", "cross(X, 95)", "rms(X, 20, 40)"];
+    let ms: Vec<Measure> = texts.iter().map(|t| Measure::parse(&p, t).unwrap()).collect();
+    let values = measure::measure(&p, &RunRequest::new(&p), &ms);
+    assert_eq!(values, vec![None, None, None]);
+}
+
+#[test]
+fn measures_are_refused_with_the_reason() {
+    let p = compile_text(OSCILLATOR).unwrap();
+    let err = |t: &str| Measure::parse(&p, t).unwrap_err();
+    assert_eq!(
+        err("peak(XX)"),
+        MeasureError::UnknownChannel {
+            name: "XX".into(),
+            guess: Some("X".into())
+        }
+    );
+    assert!(err("peak(XX)").to_string().contains("did you mean X?"));
+    for (text, why) in [
+        ("peek(X)", "`peek` is not a kind of measure"),
+        ("peak(X", "it must end in `)`"),
+        ("peak X", "no `(`"),
+        ("at(X)", "at takes 1 number after the channel, not 0"),
+        ("rms(X, 5, 2)", "must start at 0 or later and end after it starts"),
+        ("at(X, inf)", "`inf` is not a finite number"),
+        ("final()", "no channel named"),
+    ] {
+        let e = err(text).to_string();
+        assert!(e.contains(why), "{text}: {e}");
+        assert!(e.contains("a measure is one of peak(X)"), "{text}: {e}");
+    }
+}
+
+#[test]
+fn a_board_with_no_meters_is_swept_by_a_measure() {
+    let b = board::parse_board(OSCILLATOR, std::path::Path::new("osc.ron")).unwrap();
+    let p: Compiled = compile_text(OSCILLATOR).unwrap();
+    assert!(p.meters.is_empty());
+    let st = Study {
+        board: &b,
+        sheet: None,
+        objective: Objective::resolve(&p, "period(X)").unwrap(),
+    };
+    let values = [0.4, 0.6, 0.8, 1.0];
+    let evals = st.sweep_pot("W1", &values, &[], &|| {});
+    for (w1, e) in values.iter().zip(&evals) {
+        // ω = √(W1·W2), W2 = 0.5; the run of 30 macsecs holds two upward
+        // crossings for every ω here.
+        let exact = std::f64::consts::TAU / (w1 * 0.5f64).sqrt();
+        let got = e.value(&st.objective).expect("a valid measured point");
+        close(got, exact, 1e-9, &format!("period at W1 = {w1}"));
+    }
+    let least = anacomp::study::least(&values, &evals.iter().map(|e| e.value(&st.objective)).collect::<Vec<_>>());
+    assert_eq!(least.map(|l| l.value), Some(1.0), "the shortest period is at the largest W1");
+}
+
+#[test]
+fn the_example_boards_declared_overshoot_follows_the_damping() {
+    // x'' + 2ζx' + x = 1 from rest overshoots to 1 + exp(−πζ/√(1−ζ²)).
+    let b = crate::helpers::load(&crate::helpers::root().join("patchboards/examples/measures.ron"));
+    let st = Study::new(&b, None, Some("Overshoot")).unwrap();
+    assert_eq!(st.objective.name(), "overshoot");
+    let settings = [0.2, 0.4, 0.8, 1.0];
+    let evals = st.sweep_pot("P_Z", &settings, &[], &|| {});
+    for (pz, e) in settings.iter().zip(&evals) {
+        let zeta = pz / 2.0;
+        let exact = 1.0 + (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+        let got = e.value(&st.objective).expect("valid");
+        close(got, exact, 1e-8, &format!("overshoot at ζ = {zeta}"));
+    }
+}
+
+#[test]
+fn a_declared_measure_that_cannot_be_read_is_placed_in_its_file() {
+    let text = std::fs::read_to_string(crate::helpers::root().join("patchboards/examples/measures.ron"))
+        .unwrap()
+        .replace("\"rms(v, 10, 40)\"", "\"rms(w, 10, 40)\"");
+    let b = board::parse_board(&text, std::path::Path::new("bad.ron")).unwrap();
+    let p = crate::helpers::compile_with(&b, &[]).unwrap();
+    let e = measure::declared(&p, &b, None).unwrap_err().to_string();
+    let line = text.lines().position(|l| l.contains("\"wobble\"")).unwrap() + 1;
+    assert!(e.starts_with(&format!("bad.ron:{line}:")), "{e}");
+    assert!(e.contains("measure `wobble`") && e.contains("`w` is neither"), "{e}");
+}
