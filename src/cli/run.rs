@@ -13,16 +13,16 @@ use clap::Args;
 
 use anacomp::machine::board::{LoadedBoard, LoadedSheet};
 use anacomp::machine::bookkeeping;
+use anacomp::machine::engine::Run;
 use anacomp::machine::engine::{self, RunPlan, RunRequest};
 use anacomp::machine::setup::Compiled;
 use anacomp::output;
+use anacomp::present::plots::{self, XyUnits};
 use anacomp::present::provenance::Provenance;
 use anacomp::present::record::{self, Record};
 use anacomp::present::render;
 use anacomp::present::{self, exact};
 use anacomp::present::{json, readout};
-use anacomp::machine::engine::Run;
-use anacomp::present::plots::{self, XyUnits};
 use anacomp::study::measure::{Channel, Measure};
 use anacomp::study::{self, Outcome};
 
@@ -110,15 +110,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let program = compile_panel(&b, s.as_ref(), &args.panel)?;
     let axis = args.time_axis.scale(&program.time)?;
     let request = request_for(args, &b, s.as_ref(), &program)?;
-    let writes = !args.no_plot || args.csv;
-    // The output name only matters, and is only checked, if files are written.
-    let stem = if writes {
-        let stem = super::compare::stem(args, &program)?;
-        check_out(&args.out)?;
-        stem
-    } else {
-        String::new()
-    };
+    let stem = output_stem(args, &program)?;
     let other = super::compare::other(args)?;
     let extra = Extra::of(args, &program, (&b, s.as_ref()))?;
     let options = &request.options;
@@ -133,20 +125,18 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             serde_json::to_string(&json::run(&program, &provenance, &run, &readings, valid))?
         );
     } else {
-        out_raw!(
-            "{}",
-            readout::run_text(
-                &program,
-                options,
-                &args.board,
-                (&run, &outcome),
-                &readings,
-                args.explain,
-            )
+        let text = readout::run_text(
+            &program,
+            options,
+            &args.board,
+            (&run, &outcome),
+            &readings,
+            args.explain,
         );
-    }
-    if !args.json {
-        out_raw!("{}", extra.text(&program, (&full, &outcome), &request));
+        out_raw!(
+            "{text}{}",
+            extra.text(&program, (&full, &outcome), &request)
+        );
     }
     let record = Record::of_run("this run", &program, &run).with_provenance(provenance.clone());
     if let (Some(o), Some(path)) = (&other, &args.compare) {
@@ -154,12 +144,16 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     }
     let mut written = Vec::new();
     if !args.no_plot {
-        let mut chart = anacomp::present::plots::run_chart(
+        let title = (
+            run_title(&program, args),
+            readout::chart_settings_line(&program, options),
+        );
+        let mut chart = plots::run_chart(
             &program,
             (&run, &outcome),
             &readings,
-            run_title(&program, args),
-            readout::chart_settings_line(&program, options),
+            title.0.clone(),
+            title.1.clone(),
         );
         if let Some(o) = &other {
             record::overlay(&mut chart, &record.traces.names, &o.traces, &o.label);
@@ -168,9 +162,6 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         let path = args.out.join(format!("{stem}.png"));
         output::write_atomic(&path, &png)?;
         written.push(path);
-    }
-    if !args.no_plot {
-        let title = (run_title(&program, args), readout::chart_settings_line(&program, options));
         written.extend(extra.plots(args, &program, (&full, &outcome), title, &stem)?);
     }
     if args.csv {
@@ -189,6 +180,18 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(EXIT_RUN))
     }
+}
+
+/// The stem of the files written, checked with `--out`; empty when none
+/// is (the output name only matters, and is only checked, if files are
+/// written).
+fn output_stem(args: &RunArgs, program: &Compiled) -> Result<String> {
+    if args.no_plot && !args.csv {
+        return Ok(String::new());
+    }
+    let stem = super::compare::stem(args, program)?;
+    check_out(&args.out)?;
+    Ok(stem)
 }
 
 /// Writes the trace CSV at `path` (its provenance first, as comments)
@@ -293,7 +296,11 @@ impl Extra {
     /// The `--xy` pairs of `args`, the measures the board and sheet declare
     /// and the `--measure`s, resolved on `p` (a [`UsageError`] naming the
     /// one that is not there).
-    fn of(args: &RunArgs, p: &Compiled, (b, s): (&LoadedBoard, Option<&LoadedSheet>)) -> Result<Self> {
+    fn of(
+        args: &RunArgs,
+        p: &Compiled,
+        (b, s): (&LoadedBoard, Option<&LoadedSheet>),
+    ) -> Result<Self> {
         let channel = |given: &str, flag: &str| {
             Channel::resolve(p, given.trim())
                 .map(|c| c.component)
@@ -343,7 +350,12 @@ impl Extra {
 
     /// The peak table and the measures' values (none shown for a run that
     /// is not valid).
-    fn text(&self, p: &Compiled, (full, outcome): (&Run, &Outcome), request: &RunRequest) -> String {
+    fn text(
+        &self,
+        p: &Compiled,
+        (full, outcome): (&Run, &Outcome),
+        request: &RunRequest,
+    ) -> String {
         let mut text = readout::peak_text(p, &full.trace, request.options.record_interval);
         if self.measures.is_empty() {
             return text;

@@ -250,7 +250,11 @@ pub struct PotSheet {
     /// Named measures of a channel for this setting, name → measure, as
     /// the board's [`BoardFile::measures`] (a name given in both is the
     /// sheet's).
-    #[serde(default, deserialize_with = "unique_keys", skip_serializing_if = "BTreeMap::is_empty")]
+    #[serde(
+        default,
+        deserialize_with = "unique_keys",
+        skip_serializing_if = "BTreeMap::is_empty"
+    )]
     pub measures: BTreeMap<String, String>,
 }
 

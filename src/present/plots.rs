@@ -150,7 +150,12 @@ pub fn sweep_chart_with(
 /// `chart` (a [`sweep_chart`] of `sweeps` of `name`) with a panel of
 /// `measure`, the sweeps' objective, below the meters' (the only panel of
 /// a board with no meters).
-pub fn with_measure(mut chart: Chart, sweeps: &[SweepLine], name: &str, measure: &Measure) -> Chart {
+pub fn with_measure(
+    mut chart: Chart,
+    sweeps: &[SweepLine],
+    name: &str,
+    measure: &Measure,
+) -> Chart {
     chart.panels.push(sweep_panel(
         sweeps,
         name,
@@ -546,8 +551,18 @@ pub fn xy_chart(
             xs.clone(),
             ys.clone(),
         ),
-        mark(format!("start, τ = {} macsecs", time(first)), first, Marker::Circle, 1),
-        mark(format!("end, τ = {} macsecs", time(last)), last, Marker::Square, 2),
+        mark(
+            format!("start, τ = {} macsecs", time(first)),
+            first,
+            Marker::Circle,
+            1,
+        ),
+        mark(
+            format!("end, τ = {} macsecs", time(last)),
+            last,
+            Marker::Square,
+            2,
+        ),
     ];
     Chart {
         title,

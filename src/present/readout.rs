@@ -16,8 +16,8 @@ use crate::machine::program::Program;
 use crate::machine::setup::Compiled;
 use crate::present::outcome::{phrase, word};
 use crate::present::{self, NO_READING, exact, finite, reading, reading_because};
-use crate::study::outcome::{Outcome, Status};
 use crate::study::measure::Measure;
+use crate::study::outcome::{Outcome, Status};
 use crate::study::{self, Evaluation, Objective};
 
 /// One line naming the board's pot settings and the step, for a run's
@@ -176,10 +176,7 @@ fn peaks(p: &Program, run: &Run) -> Vec<String> {
             var.name,
             present::show(peak / var.volts_per_unit, present::Quantity::Figure),
             var.unit,
-            present::show(
-                at * p.time.problem_per_macsec,
-                present::Quantity::Time
-            ),
+            present::show(at * p.time.problem_per_macsec, present::Quantity::Time),
             p.time.problem_unit
         ));
     }
@@ -200,9 +197,13 @@ pub fn measure_text(measures: &[Measure], values: &[Option<f64>], valid: bool) -
     for (m, v) in measures.iter().zip(values) {
         let value = match v {
             _ if !valid => "invalid".to_string(),
-            Some(v) => format!("{} {}", present::show(*v, present::Quantity::Reading), m.unit())
-                .trim_end()
-                .to_string(),
+            Some(v) => format!(
+                "{} {}",
+                present::show(*v, present::Quantity::Reading),
+                m.unit()
+            )
+            .trim_end()
+            .to_string(),
             None => format!("{NO_READING} (the run does not reach it)"),
         };
         if m.name == m.text {

@@ -643,7 +643,7 @@ pub fn stem(board: &Path, sheet: Option<&Path>, tags: &[String]) -> String {
 /// (`VAR_mean_square_UNIT²`) and its machine reading
 /// (`METER_machine_V2macsec`), then each criterion's machine and physical
 /// value, then the sweep's `measure` if its objective is one
-/// (`MEASURE_UNIT`); one row per point, numbers written exactly and only
+/// (`NAME_UNIT`, `NAME` for a pure number); one row per point, numbers written exactly and only
 /// for a valid point (an empty cell otherwise).
 pub fn sweep_csv(
     p: &Compiled,
@@ -666,7 +666,10 @@ pub fn sweep_csv(
         head.push(format!("{}_physical", c.name));
     }
     if let Some(m) = measure {
-        head.push(format!("{}_{}", m.name, m.unit()));
+        head.push(match m.unit() {
+            "" => m.name.clone(),
+            unit => format!("{}_{unit}", m.name),
+        });
     }
     let rows = values.iter().zip(evals).map(|(v, e)| {
         // Numbers only for a valid point, and only finite ones.

@@ -184,7 +184,10 @@ impl Measure {
             } else {
                 Err(syntax(format!(
                     "{kind} takes {} number{} after the channel, not {}",
-                    n.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(" or "),
+                    n.iter()
+                        .map(|k| k.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" or "),
                     if n == [1] { "" } else { "s" },
                     numbers.len()
                 )))
@@ -207,7 +210,9 @@ impl Measure {
                 Kind::Rms(from, to)
             }
             "cross" => count(&[1]).map(|()| Kind::Cross(numbers[0]))?,
-            "period" => count(&[0, 1]).map(|()| Kind::Period(numbers.first().copied().unwrap_or(0.0)))?,
+            "period" => {
+                count(&[0, 1]).map(|()| Kind::Period(numbers.first().copied().unwrap_or(0.0)))?
+            }
             other => return Err(syntax(format!("`{other}` is not a kind of measure"))),
         };
         let channel = Channel::resolve(p, channel)?;
@@ -277,7 +282,8 @@ pub fn declared(
     let from_sheet = sheet.into_iter().flat_map(|s| {
         (s.sheet.measures.iter()).map(move |(n, t)| (n.as_str(), t.as_str(), vec![&s.source]))
     });
-    let from_board = (board.file.measures.iter()).map(|(n, t)| (n.as_str(), t.as_str(), board.sources()));
+    let from_board =
+        (board.file.measures.iter()).map(|(n, t)| (n.as_str(), t.as_str(), board.sources()));
     for (name, text, sources) in from_sheet.chain(from_board) {
         if !texts.iter().any(|(n, _, _)| *n == name) {
             texts.push((name, text, sources));
@@ -344,11 +350,10 @@ fn peak(ts: &[f64], ys: &[f64]) -> f64 {
 }
 
 /// The cubic through the four samples nearest interval `k` (`ts[k]…ts[k+1]`)
-/// evaluated at `t` (Lagrange's form; fewer points near the ends).
+/// evaluated at `t` (Lagrange's form; all the samples if there are fewer).
 fn cubic(ts: &[f64], ys: &[f64], k: usize, t: f64) -> f64 {
-    let lo = k.saturating_sub(1);
-    let hi = (k + 3).min(ts.len());
-    let lo = hi.saturating_sub(4).min(lo);
+    let hi = (k.saturating_sub(1) + 4).min(ts.len());
+    let lo = hi.saturating_sub(4);
     let mut sum = 0.0;
     for i in lo..hi {
         let mut w = 1.0;

@@ -115,7 +115,10 @@ impl Objective {
         match compiler::settings::resolve_name(name, &names) {
             Ok(n) => {
                 let n = n.to_string();
-                let m = declared.into_iter().find(|m| m.name == n).expect("resolved");
+                let m = declared
+                    .into_iter()
+                    .find(|m| m.name == n)
+                    .expect("resolved");
                 Ok(Self::of_measure(m))
             }
             Err(_) => Self::resolve(p, name),
@@ -387,7 +390,11 @@ impl<'a> Study<'a> {
             Some(m) => engine::run_with(&p, &m.request(&quiet)),
             None => engine::run_with(&p, &quiet),
         };
-        ev.measured = self.objective.measure.as_ref().and_then(|m| m.value(&run.trace));
+        ev.measured = self
+            .objective
+            .measure
+            .as_ref()
+            .and_then(|m| m.value(&run.trace));
         ev.outcome = Outcome::of(&p, &run);
         let readings = bookkeeping::readings(&p, &run.meters);
         ev.mean_squares = readings

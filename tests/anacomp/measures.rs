@@ -34,7 +34,10 @@ fn measured(text: &str) -> f64 {
 }
 
 fn close(a: f64, b: f64, tol: f64, what: &str) {
-    assert!((a - b).abs() <= tol * b.abs().max(1.0), "{what}: {a} vs {b}");
+    assert!(
+        (a - b).abs() <= tol * b.abs().max(1.0),
+        "{what}: {a} vs {b}"
+    );
 }
 
 #[test]
@@ -48,7 +51,12 @@ fn peak_is_the_amplitude() {
 #[test]
 fn at_reads_between_the_steps() {
     let t: f64 = 1.2345678;
-    close(measured("at(X, 1.2345678)"), 90.0 * (OMEGA * t).sin(), 1e-9, "at");
+    close(
+        measured("at(X, 1.2345678)"),
+        90.0 * (OMEGA * t).sin(),
+        1e-9,
+        "at",
+    );
 }
 
 #[test]
@@ -76,15 +84,28 @@ fn cross_is_the_first_crossing() {
 
 #[test]
 fn period_between_upward_crossings() {
-    close(measured("period(X, 30)"), std::f64::consts::TAU / OMEGA, 1e-9, "period");
-    close(measured("period(x)"), std::f64::consts::TAU / OMEGA, 1e-9, "period at 0");
+    close(
+        measured("period(X, 30)"),
+        std::f64::consts::TAU / OMEGA,
+        1e-9,
+        "period",
+    );
+    close(
+        measured("period(x)"),
+        std::f64::consts::TAU / OMEGA,
+        1e-9,
+        "period at 0",
+    );
 }
 
 #[test]
 fn a_measure_that_the_run_does_not_reach_has_no_value() {
     let p = compile_text(OSCILLATOR).unwrap();
     let texts = ["at(X, 31)", "cross(X, 95)", "rms(X, 20, 40)"];
-    let ms: Vec<Measure> = texts.iter().map(|t| Measure::parse(&p, t).unwrap()).collect();
+    let ms: Vec<Measure> = texts
+        .iter()
+        .map(|t| Measure::parse(&p, t).unwrap())
+        .collect();
     let values = measure::measure(&p, &RunRequest::new(&p), &ms);
     assert_eq!(values, vec![None, None, None]);
 }
@@ -106,7 +127,10 @@ fn measures_are_refused_with_the_reason() {
         ("peak(X", "it must end in `)`"),
         ("peak X", "no `(`"),
         ("at(X)", "at takes 1 number after the channel, not 0"),
-        ("rms(X, 5, 2)", "must start at 0 or later and end after it starts"),
+        (
+            "rms(X, 5, 2)",
+            "must start at 0 or later and end after it starts",
+        ),
         ("at(X, inf)", "`inf` is not a finite number"),
         ("final()", "no channel named"),
     ] {
@@ -135,8 +159,18 @@ fn a_board_with_no_meters_is_swept_by_a_measure() {
         let got = e.value(&st.objective).expect("a valid measured point");
         close(got, exact, 1e-9, &format!("period at W1 = {w1}"));
     }
-    let least = anacomp::study::least(&values, &evals.iter().map(|e| e.value(&st.objective)).collect::<Vec<_>>());
-    assert_eq!(least.map(|l| l.value), Some(1.0), "the shortest period is at the largest W1");
+    let least = anacomp::study::least(
+        &values,
+        &evals
+            .iter()
+            .map(|e| e.value(&st.objective))
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(
+        least.map(|l| l.value),
+        Some(1.0),
+        "the shortest period is at the largest W1"
+    );
 }
 
 #[test]
@@ -157,13 +191,17 @@ fn the_example_boards_declared_overshoot_follows_the_damping() {
 
 #[test]
 fn a_declared_measure_that_cannot_be_read_is_placed_in_its_file() {
-    let text = std::fs::read_to_string(crate::helpers::root().join("patchboards/examples/measures.ron"))
-        .unwrap()
-        .replace("\"rms(v, 10, 40)\"", "\"rms(w, 10, 40)\"");
+    let text =
+        std::fs::read_to_string(crate::helpers::root().join("patchboards/examples/measures.ron"))
+            .unwrap()
+            .replace("\"rms(v, 10, 40)\"", "\"rms(w, 10, 40)\"");
     let b = board::parse_board(&text, std::path::Path::new("bad.ron")).unwrap();
     let p = crate::helpers::compile_with(&b, &[]).unwrap();
     let e = measure::declared(&p, &b, None).unwrap_err().to_string();
     let line = text.lines().position(|l| l.contains("\"wobble\"")).unwrap() + 1;
     assert!(e.starts_with(&format!("bad.ron:{line}:")), "{e}");
-    assert!(e.contains("measure `wobble`") && e.contains("`w` is neither"), "{e}");
+    assert!(
+        e.contains("measure `wobble`") && e.contains("`w` is neither"),
+        "{e}"
+    );
 }

@@ -104,3 +104,89 @@ fn the_van_der_pol_limit_cycle_has_amplitude_two() {
     let vmax = path.ys[tail..].iter().cloned().fold(f64::MIN, f64::max);
     assert!((vmax - 2.0).abs() < 0.1, "v amplitude {vmax}");
 }
+
+#[test]
+fn run_xy_writes_a_portrait_prints_peaks_and_measures() {
+    let dir = tempfile::tempdir().unwrap();
+    let board = root().join("patchboards/examples/van_der_pol.ron");
+    let out = assert_cmd::Command::cargo_bin("anacomp")
+        .unwrap()
+        .args([
+            "run",
+            board.to_str().unwrap(),
+            "--xy",
+            "X:V",
+            "--units",
+            "physical",
+        ])
+        .args([
+            "--measure",
+            "period(x)",
+            "--out",
+            dir.path().to_str().unwrap(),
+        ])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(out).unwrap();
+    let png = dir.path().join("van_der_pol.xy-X-V.png");
+    let img = image::open(&png).expect("PNG decodes");
+    let height = anacomp::present::render::PORTRAIT_HEIGHT;
+    assert_eq!((img.width(), img.height()), (1200, height));
+    // X peaks near 80 V (x = 2 at 40 V per unit): 20 V of headroom.
+    let x_line = text.lines().find(|l| l.starts_with("X ")).expect(&text);
+    let fields: Vec<f64> = x_line
+        .split_whitespace()
+        .skip(1)
+        .map(|f| f.parse().unwrap())
+        .collect();
+    assert!((fields[0].abs() - 80.0).abs() < 0.1, "{x_line}");
+    assert!(
+        (fields[0].abs() + fields[2] - 100.0).abs() < 0.02,
+        "{x_line}"
+    );
+    // The period of the cycle, 2π(1 + μ²/16 + O(μ⁴)).
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("measure   period(x)"))
+        .expect(&text);
+    let period: f64 = line.split_whitespace().nth(3).unwrap().parse().unwrap();
+    let expected = std::f64::consts::TAU * (1.0 + 0.01 / 16.0);
+    assert!((period - expected).abs() < 1e-3, "{line}");
+}
+
+#[test]
+fn sweep_by_a_measure_of_a_board_with_no_meters() {
+    let dir = tempfile::tempdir().unwrap();
+    let board = root().join("patchboards/examples/measures.ron");
+    let out = assert_cmd::Command::cargo_bin("anacomp")
+        .unwrap()
+        .args([
+            "sweep",
+            board.to_str().unwrap(),
+            "--vary",
+            "P_Z=0.2:1:0.4",
+            "--measure",
+            "overshoot",
+        ])
+        .args(["--out", dir.path().to_str().unwrap()])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(out).unwrap();
+    let csv =
+        std::fs::read_to_string(dir.path().join("measures-sweep-P_Z=0.2..1..0.4.csv")).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(rows.next(), Some("P_Z,status,overshoot"), "{csv}");
+    for row in rows {
+        let cells: Vec<&str> = row.split(',').collect();
+        let zeta = cells[0].parse::<f64>().unwrap() / 2.0;
+        let exact = 1.0 + (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+        let got: f64 = cells[2].parse().unwrap();
+        assert!((got - exact).abs() < 1e-8, "{row}: {exact}\n{text}");
+    }
+}

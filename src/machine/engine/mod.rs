@@ -134,7 +134,9 @@ pub struct Trace {
     /// `extremes[c][k]`: the least and greatest value of channel `c` over
     /// every look of the recorder (at the request's record interval) from
     /// `times[k]` up to the next sample, so a thinned trace keeps every
-    /// peak the unthinned one had.
+    /// peak the unthinned one had. Empty until the recorder first thins
+    /// the trace (until then each sample is its own extremes: see
+    /// [`Trace::range`]).
     pub extremes: Vec<Vec<Extremes>>,
 }
 
@@ -187,15 +189,29 @@ impl Extremes {
 
 impl Trace {
     /// The recorder's look at channel `c`: value `v` at `time`, a new
-    /// sample if `push`, else folded into the last sample's extremes.
+    /// sample if `push` (with its extremes once the trace is `thinned`),
+    /// else folded into the last sample's extremes (only a thinned trace
+    /// has looks between samples).
     #[inline]
-    fn take(&mut self, c: usize, time: f64, v: f64, push: bool) {
-        match (push, self.extremes[c].last_mut()) {
-            (false, Some(e)) => e.fold(v, time),
-            _ => {
-                self.values[c].push(v);
+    fn take(&mut self, c: usize, time: f64, v: f64, (push, thinned): (bool, bool)) {
+        if push {
+            self.values[c].push(v);
+            if thinned {
                 self.extremes[c].push(Extremes::at(v, time));
             }
+        } else if let Some(e) = self.extremes[c].last_mut() {
+            e.fold(v, time);
+        }
+    }
+
+    /// Each sample's extremes, made its own value, for the first thinning.
+    fn start_extremes(&mut self) {
+        for (e, values) in self.extremes.iter_mut().zip(&self.values) {
+            *e = values
+                .iter()
+                .zip(&self.times)
+                .map(|(&v, &t)| Extremes::at(v, t))
+                .collect();
         }
     }
 
@@ -224,7 +240,14 @@ impl Trace {
     /// Channel `c`'s extremes over the whole trace (`None` if it has no
     /// sample).
     pub fn range(&self, c: usize) -> Option<Extremes> {
-        self.extremes.get(c)?.iter().copied().reduce(Extremes::merge)
+        let extremes = self.extremes.get(c)?;
+        if extremes.is_empty() {
+            let samples = self.values.get(c)?.iter().zip(&self.times);
+            return samples
+                .map(|(&v, &t)| Extremes::at(v, t))
+                .reduce(Extremes::merge);
+        }
+        extremes.iter().copied().reduce(Extremes::merge)
     }
 
     /// Channel `c`'s peak: the value of largest magnitude over every look

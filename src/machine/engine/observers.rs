@@ -259,21 +259,30 @@ impl Recorder {
     /// [`Stepper::begin`]).
     #[inline]
     pub(super) fn sample_stepper<S: Stepper>(&mut self, time: f64, s: &S) {
-        let push = self.push_due();
+        if self.stride == 1 {
+            // Not thinned yet: every look is a sample, its own extremes.
+            self.trace.times.push(time);
+            let values = self.trace.values.iter_mut();
+            for (values, &src) in values.zip(self.sources.iter().flatten()) {
+                values.push(s.value(src));
+            }
+            return;
+        }
+        let look = (self.push_due(), true);
         let sources = self.sources.iter().flatten();
         for (c, &src) in sources.enumerate() {
-            self.trace.take(c, time, s.value(src), push);
+            self.trace.take(c, time, s.value(src), look);
         }
-        self.trace.end_look(time, push);
+        self.trace.end_look(time, look.0);
     }
 
     /// A look at `time` evaluated on the basis.
     pub(super) fn sample_basis(&mut self, time: f64, basis: &[f64]) {
-        let push = self.push_due();
+        let look = (self.push_due(), self.stride > 1);
         for c in 0..self.trace.channels.len() {
-            self.trace.take(c, time, self.rows.eval(c, basis), push);
+            self.trace.take(c, time, self.rows.eval(c, basis), look);
         }
-        self.trace.end_look(time, push);
+        self.trace.end_look(time, look.0);
     }
 
     /// The last look of a run, at its end: always a sample of its own.
@@ -296,16 +305,23 @@ impl Recorder {
     #[inline]
     pub(super) fn sampled(&mut self) {
         self.due = self.every;
-        if self.push_due() {
+        if self.stride > 1 {
+            if !self.push_due() {
+                self.since += 1;
+                return;
+            }
             self.since = 0;
-        } else {
-            self.since += 1;
-            return;
         }
+        if self.trace.times.len() >= self.max_samples.max(2) {
+            self.thin();
+        }
+    }
+
+    /// The recorder is full: keeps every other sample, each taking the
+    /// extremes of the one after it, and doubles the looks per sample.
+    #[cold]
+    fn thin(&mut self) {
         let len = self.trace.times.len();
-        if len < self.max_samples.max(2) {
-            return;
-        }
         fn halve<T: Copy>(v: &mut Vec<T>, merge: impl Fn(T, T) -> T) {
             let mut k = 0;
             for i in (0..v.len()).step_by(2) {
@@ -317,8 +333,14 @@ impl Recorder {
             }
             v.truncate(k);
         }
+        if self.stride == 1 {
+            self.trace.start_extremes();
+        }
         halve(&mut self.trace.times, |a, _| a);
-        self.trace.values.iter_mut().for_each(|v| halve(v, |a, _| a));
+        self.trace
+            .values
+            .iter_mut()
+            .for_each(|v| halve(v, |a, _| a));
         let extremes = self.trace.extremes.iter_mut();
         extremes.for_each(|v| halve(v, Extremes::merge));
         // The last kept sample now also covers the one after it when the
