@@ -143,12 +143,13 @@ impl Objective {
 
     /// The objective that is measure `m`.
     pub fn of_measure(m: measure::Measure) -> Self {
+        let unit = match m.unit() {
+            "" => String::new(),
+            unit => format!(" in {unit}"),
+        };
         let definition = format!(
-            "{}: {}, a measure of {} ({}), from a run recorded on every step",
-            m.name,
-            m.text,
-            m.channel.name,
-            m.unit()
+            "{}: {}, a measure of {}{unit}, from a run recorded on every step",
+            m.name, m.text, m.channel.name
         );
         Self {
             name: m.name.clone(),

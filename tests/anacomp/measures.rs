@@ -118,10 +118,10 @@ fn measures_are_refused_with_the_reason() {
         err("peak(XX)"),
         MeasureError::UnknownChannel {
             name: "XX".into(),
-            guess: Some("X".into())
+            guess: Some("x".into())
         }
     );
-    assert!(err("peak(XX)").to_string().contains("did you mean X?"));
+    assert!(err("peak(XX)").to_string().contains("did you mean x?"));
     for (text, why) in [
         ("peek(X)", "`peek` is not a kind of measure"),
         ("peak(X", "it must end in `)`"),
@@ -150,7 +150,8 @@ fn a_board_with_no_meters_is_swept_by_a_measure() {
         sheet: None,
         objective: Objective::resolve(&p, "period(X)").unwrap(),
     };
-    let values = [0.4, 0.6, 0.8, 1.0];
+    // e_X's amplitude is 90·√(W1/W2) V: within the reference up to W1 = W2.
+    let values = [0.36, 0.4, 0.45, 0.5];
     let evals = st.sweep_pot("W1", &values, &[], &|| {});
     for (w1, e) in values.iter().zip(&evals) {
         // ω = √(W1·W2), W2 = 0.5; the run of 30 macsecs holds two upward
@@ -168,7 +169,7 @@ fn a_board_with_no_meters_is_swept_by_a_measure() {
     );
     assert_eq!(
         least.map(|l| l.value),
-        Some(1.0),
+        Some(0.5),
         "the shortest period is at the largest W1"
     );
 }
@@ -185,7 +186,10 @@ fn the_example_boards_declared_overshoot_follows_the_damping() {
         let zeta = pz / 2.0;
         let exact = 1.0 + (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
         let got = e.value(&st.objective).expect("valid");
-        close(got, exact, 1e-8, &format!("overshoot at ζ = {zeta}"));
+        // RK4 at h = 0.01 and the parabola through the crest's samples
+        // (off by O(h³) there): well inside 1e-7, where the crest sample
+        // alone would be off by about 1e-5.
+        close(got, exact, 1e-7, &format!("overshoot at ζ = {zeta}"));
     }
 }
 

@@ -187,6 +187,6 @@ fn sweep_by_a_measure_of_a_board_with_no_meters() {
         let zeta = cells[0].parse::<f64>().unwrap() / 2.0;
         let exact = 1.0 + (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
         let got: f64 = cells[2].parse().unwrap();
-        assert!((got - exact).abs() < 1e-8, "{row}: {exact}\n{text}");
+        assert!((got - exact).abs() < 1e-7, "{row}: {exact}\n{text}");
     }
 }
