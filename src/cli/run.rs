@@ -26,6 +26,7 @@ use anacomp::present::{json, readout};
 use anacomp::study::measure::{Channel, Measure};
 use anacomp::study::{self, Outcome};
 
+use super::args::MachineSetting;
 use super::args::{PanelArgs, TimeAxisArg, parse_macsecs};
 use super::common::{
     EXIT_RUN, UsageError, check_out, compile, compile_panel, load, out, out_raw, usage,
@@ -77,6 +78,10 @@ pub struct RunArgs {
     /// For testing: with --watch, stop after this many reruns.
     #[arg(long, value_name = "N", requires = "watch")]
     pub watch_max: Option<u64>,
+    /// Rerun at half the step and print how much each reading (each
+    /// recorded channel's final value, on a board without meters) moved.
+    #[arg(long, conflicts_with = "json")]
+    pub step_check: bool,
     #[command(flatten)]
     pub time_axis: TimeAxisArg,
     /// Draw channel Y against channel X on the X–Y plotter, e.g. --xy X:V
@@ -136,6 +141,21 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         out_raw!(
             "{text}{}",
             extra.text(&program, (&full, &outcome), &request)
+        );
+    }
+    if args.step_check {
+        let mut half = request.clone();
+        half.options.step /= 2.0;
+        let again = engine::run_with(&program, &half);
+        let again_outcome = Outcome::of(&program, &again);
+        out_raw!(
+            "{}",
+            readout::step_check_text(
+                &program,
+                options.step,
+                (&run, &outcome),
+                (&again, &again_outcome)
+            )
         );
     }
     let record = Record::of_run("this run", &program, &run).with_provenance(provenance.clone());
@@ -247,7 +267,7 @@ fn request_for(
     // is given).
     if args.max_time.is_none() {
         request.plan = study::plan(program, request.options.step, || {
-            compile(b, s, &args.panel.pot, &set.set, None)
+            compile(b, s, &args.panel.pot, &set.set, MachineSetting::default())
         })?;
     }
     if let (RunPlan::ReadAt(t), false) = (request.plan, args.json) {

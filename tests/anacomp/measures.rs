@@ -149,6 +149,7 @@ fn a_board_with_no_meters_is_swept_by_a_measure() {
         board: &b,
         sheet: None,
         objective: Objective::resolve(&p, "period(X)").unwrap(),
+        seed: None,
     };
     // e_X's amplitude is 90·√(W1/W2) V: within the reference up to W1 = W2.
     let values = [0.36, 0.4, 0.45, 0.5];
