@@ -181,7 +181,7 @@ fn peaks(p: &Program, run: &Run) -> Vec<String> {
         let Some(c) = run.trace.channels.iter().position(|&c| c == var.at) else {
             continue;
         };
-        let Some((peak, at)) = run.trace.peak(c) else {
+        let Some((peak, at)) = run.trace.peak(c).filter(|(v, _)| v.is_finite()) else {
             continue;
         };
         out.push(format!(
@@ -249,7 +249,9 @@ pub fn peak_text(p: &Program, trace: &Trace, every: f64) -> String {
         if !(comp.amplifier || comp.state.is_some()) {
             continue;
         }
-        let Some((peak, at)) = trace.peak(k) else {
+        // A diverged run's last look may be past any finite value.
+        let Some((peak, at)) = trace.peak(k).filter(|(v, _)| v.is_finite()) else {
+            line!(text, "{:<10} {:>10}  (diverged)", comp.name, NO_READING);
             continue;
         };
         let headroom = p.reference - peak.abs();

@@ -142,36 +142,32 @@ fn measures_are_refused_with_the_reason() {
 
 #[test]
 fn a_board_with_no_meters_is_swept_by_a_measure() {
-    let b = board::parse_board(OSCILLATOR, std::path::Path::new("osc.ron")).unwrap();
-    let p: Compiled = compile_text(OSCILLATOR).unwrap();
+    // The study refuses the undamped oscillator (its modes do not decay);
+    // the damped one of the example: x − 1 = A e^(−ζτ) cos(ω_d τ + φ)
+    // crosses 1 every π/ω_d exactly, ω_d = √(1 − ζ²), ζ = P_Z/2.
+    let path = crate::helpers::root().join("patchboards/examples/measures.ron");
+    let b = crate::helpers::load(&path);
+    let p: Compiled = crate::helpers::compile_with(&b, &[]).unwrap();
     assert!(p.meters.is_empty());
     let st = Study {
         board: &b,
         sheet: None,
-        objective: Objective::resolve(&p, "period(X)").unwrap(),
+        objective: Objective::resolve(&p, "period(x, 1)").unwrap(),
         seed: None,
     };
-    // e_X's amplitude is 90·√(W1/W2) V: within the reference up to W1 = W2.
-    let values = [0.36, 0.4, 0.45, 0.5];
-    let evals = st.sweep_pot("W1", &values, &[], &|| {});
-    for (w1, e) in values.iter().zip(&evals) {
-        // ω = √(W1·W2), W2 = 0.5; the run of 30 macsecs holds two upward
-        // crossings for every ω here.
-        let exact = std::f64::consts::TAU / (w1 * 0.5f64).sqrt();
+    let values = [0.05, 0.1, 0.15, 0.2];
+    let evals = st.sweep_pot("P_Z", &values, &[], &|| {});
+    let period = |pz: f64| std::f64::consts::TAU / (1.0 - pz * pz / 4.0).sqrt();
+    for (&pz, e) in values.iter().zip(&evals) {
         let got = e.value(&st.objective).expect("a valid measured point");
-        close(got, exact, 1e-9, &format!("period at W1 = {w1}"));
+        close(got, period(pz), 1e-8, &format!("period at P_Z = {pz}"));
     }
-    let least = anacomp::study::least(
-        &values,
-        &evals
-            .iter()
-            .map(|e| e.value(&st.objective))
-            .collect::<Vec<_>>(),
-    );
+    let objectives: Vec<Option<f64>> = evals.iter().map(|e| e.value(&st.objective)).collect();
+    let least = anacomp::study::least(&values, &objectives);
     assert_eq!(
         least.map(|l| l.value),
-        Some(0.5),
-        "the shortest period is at the largest W1"
+        Some(0.05),
+        "the lightest damping rings fastest"
     );
 }
 
