@@ -345,7 +345,7 @@ impl Recorder {
         extremes.for_each(|v| halve(v, Extremes::merge));
         // The last kept sample now also covers the one after it when the
         // count was even.
-        if len % 2 == 0 {
+        if len.is_multiple_of(2) {
             self.since = self.stride;
         }
         self.stride *= 2;
