@@ -6,6 +6,7 @@
 pub mod gusts;
 pub mod imperfections;
 pub mod map;
+pub mod measure;
 pub mod optimize;
 pub mod outcome;
 pub mod scale;
@@ -39,6 +40,10 @@ pub struct Evaluation {
     pub machine: Vec<f64>,
     /// The sheet's criteria.
     pub criteria: Vec<CriterionValue>,
+    /// The value of the study's objective where that is a measure
+    /// ([`measure::Measure`], in its unit); `None` otherwise, or where the
+    /// run does not reach what it asks for.
+    pub measured: Option<f64>,
 }
 
 /// What an objective is, by index into the program's criteria or meters.
@@ -48,23 +53,31 @@ pub enum Target {
     Criterion(usize),
     /// One meter's machine reading `∫ e² dτ`.
     Meter(usize),
+    /// A measure of a channel ([`Objective::measure`]).
+    Measure,
 }
 
 /// What the optimisers minimise, chosen by name: a criterion of the sheet
-/// (`R`, `R'`) or a meter of the board (`n2`, `q2`, `eta2`), always from the
-/// machine readings in V²·macsec. It knows its name and says what it is.
+/// (`R`, `R'`) or a meter of the board (`n2`, `q2`, `eta2`), from the
+/// machine readings in V²·macsec, or a measure of a channel (`peak(x)`,
+/// [`measure`]). It knows its name and says what it is.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Objective {
     name: String,
     target: Target,
     definition: String,
+    measure: Option<measure::Measure>,
 }
 
 impl Objective {
     /// The objective `name` names in `p`: a criterion of its sheet, or else
     /// one of its meters, matched regardless of case. Refused, with the
     /// name it most likely means, if it is neither.
+    /// Text written as a measure (`peak(x)`) is read as one.
     pub fn resolve(p: &Compiled, name: &str) -> Result<Self, ObjectiveError> {
+        if measure::looks_like_measure(name) {
+            return Ok(Self::of_measure(measure::Measure::parse(p, name)?));
+        }
         let names = p.setup.objective_names(&p.meters);
         let found = compiler::settings::resolve_name(name, &names).map_err(|guess| {
             ObjectiveError::Unknown {
@@ -86,7 +99,70 @@ impl Objective {
             name: found.to_string(),
             target,
             definition: definition(p, target),
+            measure: None,
         })
+    }
+
+    /// The objective `name` names for `board` with `sheet`, compiled as
+    /// `p`: a measure they declare ([`measure::declared`], by name,
+    /// regardless of case), else as [`Objective::resolve`] finds it.
+    pub fn resolve_in(
+        p: &Compiled,
+        (board, sheet): (&LoadedBoard, Option<&LoadedSheet>),
+        name: &str,
+    ) -> Result<Self, ObjectiveError> {
+        let declared = measure::declared(p, board, sheet)?;
+        let names: Vec<&str> = declared.iter().map(|m| m.name.as_str()).collect();
+        match compiler::settings::resolve_name(name, &names) {
+            Ok(n) => {
+                let n = n.to_string();
+                let m = declared
+                    .into_iter()
+                    .find(|m| m.name == n)
+                    .expect("resolved");
+                Ok(Self::of_measure(m))
+            }
+            Err(_) => Self::resolve(p, name),
+        }
+    }
+
+    /// [`Objective::default_for`], or where the sheet has no criteria and
+    /// the board no meters, the first measure they declare.
+    pub fn default_in(
+        p: &Compiled,
+        (board, sheet): (&LoadedBoard, Option<&LoadedSheet>),
+    ) -> Result<Self, ObjectiveError> {
+        match Self::default_for(p) {
+            Err(ObjectiveError::Nothing) => measure::declared(p, board, sheet)?
+                .into_iter()
+                .next()
+                .map(Self::of_measure)
+                .ok_or(ObjectiveError::Nothing),
+            found => found,
+        }
+    }
+
+    /// The objective that is measure `m`.
+    pub fn of_measure(m: measure::Measure) -> Self {
+        let unit = match m.unit() {
+            "" => String::new(),
+            unit => format!(" in {unit}"),
+        };
+        let definition = format!(
+            "{}: {}, a measure of {}{unit}, from a run recorded on every step",
+            m.name, m.text, m.channel.name
+        );
+        Self {
+            name: m.name.clone(),
+            target: Target::Measure,
+            definition,
+            measure: Some(m),
+        }
+    }
+
+    /// The measure it is, if it is one.
+    pub fn measure(&self) -> Option<&measure::Measure> {
+        self.measure.as_ref()
     }
 
     /// The sheet's objective: the one its `objective` names, else its first
@@ -134,8 +210,14 @@ pub enum ObjectiveError {
         objectives: Vec<String>,
     },
     /// The sheet has no criteria and the board no meters.
-    #[error("nothing to minimise: the sheet has no criteria and the board no meters")]
+    #[error(
+        "nothing to minimise: the sheet has no criteria and the board no meters\n    hint: minimise a measure of a channel, e.g. --measure \"peak(X)\" ({})",
+        measure::FORMS
+    )]
     Nothing,
+    /// A measure that cannot be read.
+    #[error(transparent)]
+    Measure(#[from] measure::MeasureError),
 }
 
 /// The message of [`ObjectiveError::Unknown`].
@@ -199,6 +281,7 @@ fn definition(p: &Compiled, target: Target) -> String {
                 m.name, p.variables[m.variable].name
             )
         }
+        Target::Measure => String::new(),
     }
 }
 
@@ -213,6 +296,7 @@ impl Evaluation {
         match objective.target {
             Target::Criterion(i) => self.criteria.get(i).map(|c| c.machine),
             Target::Meter(i) => self.machine.get(i).copied(),
+            Target::Measure => self.measured,
         }
         .filter(|v| v.is_finite())
     }
@@ -243,8 +327,8 @@ impl<'a> Study<'a> {
     ) -> Result<Self, StudyError> {
         let p = Study::program_of(board, sheet, None, &[], &[])?;
         let objective = match objective {
-            Some(name) => Objective::resolve(&p, name)?,
-            None => Objective::default_for(&p)?,
+            Some(name) => Objective::resolve_in(&p, (board, sheet), name)?,
+            None => Objective::default_in(&p, (board, sheet))?,
         };
         Ok(Study {
             board,
@@ -290,6 +374,7 @@ impl<'a> Study<'a> {
             mean_squares: Vec::new(),
             machine: Vec::new(),
             criteria: Vec::new(),
+            measured: None,
         };
         let p = match Study::program_of(self.board, self.sheet, self.seed, sets, pots) {
             Ok(p) => p,
@@ -306,8 +391,17 @@ impl<'a> Study<'a> {
             ev.outcome = Outcome::unstable(mode);
             return ev;
         }
-        // A study reads meters, not traces.
-        let run = engine::run_with(&p, &RunRequest::unrecorded(&p));
+        // A study reads meters, not traces, unless it measures a channel.
+        let quiet = RunRequest::unrecorded(&p);
+        let run = match &self.objective.measure {
+            Some(m) => engine::run_with(&p, &m.request(&quiet)),
+            None => engine::run_with(&p, &quiet),
+        };
+        ev.measured = self
+            .objective
+            .measure
+            .as_ref()
+            .and_then(|m| m.value(&run.trace));
         ev.outcome = Outcome::of(&p, &run);
         let readings = bookkeeping::readings(&p, &run.meters);
         ev.mean_squares = readings

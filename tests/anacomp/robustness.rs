@@ -509,6 +509,7 @@ mod charts {
                 mean_squares: vec![],
                 machine: vec![],
                 criteria: vec![],
+                measured: None,
             })
             .collect();
         let c = plots::sweep_chart(&p, "K3", "1", &[("K3".into(), &xs, &evals)], "s".into());
@@ -526,6 +527,7 @@ mod charts {
             channels: p.recorder.clone(),
             times: vec![],
             values: vec![vec![]; p.recorder.len()],
+            extremes: vec![vec![]; p.recorder.len()],
         };
         let c = render::trace_chart(&p, &trace, "step 1000".into());
         render(&c, p.recorder.len());
