@@ -45,12 +45,12 @@ fn rk4_factor(z: Complex<f64>) -> Complex<f64> {
 }
 
 /// The error over its life of a mode `lambda` (per macsec) at `step`
-/// macsecs, in a run of at most `steps` steps; infinite where RK4 does not
-/// decay a decaying mode or grows one that neither grows nor decays.
+/// macsecs, in a run of at most `steps` steps; infinite where RK4 grows a
+/// mode that decays (or neither grows nor decays).
 pub fn life_error(lambda: Complex<f64>, step: f64, steps: f64) -> f64 {
     let z = lambda * step;
     let r = rk4_factor(z);
-    if r.norm() > 1.0 && z.re <= 0.0 || r.norm() >= 1.0 && z.re < 0.0 || r.norm() == 0.0 {
+    if r.norm() > 1.0 && z.re <= 0.0 || r.norm() == 0.0 {
         return f64::INFINITY;
     }
     // ln R(z) − z, with the branch of ln R nearest z's phase (|Im z| < π

@@ -343,7 +343,7 @@ fn a_misspelt_objective_in_a_sheet_is_refused_where_it_stands() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         stderr.contains(&format!(
-            "misspelt.ron:{line}:{col}: `eta`: objective `eta` is neither a criterion of this sheet nor a meter of this board"
+            "misspelt.ron:{line}:{col}: `eta`: objective `eta` is neither a criterion of this sheet nor a meter or declared measure of this board"
         )),
         "{stderr}"
     );

@@ -234,13 +234,14 @@ fn including(include: &str) -> (tempfile::TempDir, PathBuf, String) {
 }
 
 #[test]
-fn an_endless_include_is_refused_at_the_size_limit() {
+fn an_endless_include_is_refused_before_it_is_read() {
     assert_eq!(MAX_FILE_BYTES, 4 << 20);
+    // A device is refused before a byte is read (it would never end).
     let (_dir, path, _) = including("/dev/zero");
     let e = board::load_board(&path).expect_err("/dev/zero").to_string();
     assert!(
         e.starts_with(&format!(
-            "{}:3:15: /dev/zero is larger than 4 MiB: not a patchboard part",
+            "{}:3:15: cannot read /dev/zero: it is a device, not a patchboard part",
             path.display()
         )),
         "{e}"
@@ -248,19 +249,20 @@ fn an_endless_include_is_refused_at_the_size_limit() {
 }
 
 #[test]
-fn an_endless_board_or_sheet_is_refused_at_the_size_limit() {
+fn an_endless_board_or_sheet_is_refused_before_it_is_read() {
+    // /dev/zero never ends: a device is refused before a byte is read.
     let e = board::load_board(Path::new("/dev/zero"))
         .unwrap_err()
         .to_string();
     assert!(
-        e.starts_with("/dev/zero is larger than 4 MiB: not a patchboard"),
+        e.starts_with("cannot read /dev/zero: it is a device, not a patchboard"),
         "{e}"
     );
     let e = board::load_sheet(Path::new("/dev/zero"))
         .unwrap_err()
         .to_string();
     assert!(
-        e.starts_with("/dev/zero is larger than 4 MiB: not a pot sheet"),
+        e.starts_with("cannot read /dev/zero: it is a device, not a pot sheet"),
         "{e}"
     );
 }
@@ -727,11 +729,12 @@ mod outputs {
         // No process has id u32::MAX (Linux ids stop at 2^22); process 1
         // always runs.
         let dead = format!(".chart.png.tmp-{}", u32::MAX);
-        let mine = format!(".chart.png.tmp-{}", std::process::id());
+        // A dead writer's temporary of the current naming (`-PID-N`).
+        let dead_numbered = format!(".chart.png.tmp-{}-17", u32::MAX);
         let planted = [
             dead.as_str(),
             ".chart.png.tmp-1",
-            mine.as_str(),
+            dead_numbered.as_str(),
             ".other.png.tmp-4294967295",
             ".chart.png.tmp-12ab",
             ".chart.png.tmp-",
@@ -746,7 +749,7 @@ mod outputs {
             .map(|e| e.unwrap().file_name().into_string().unwrap())
             .collect();
         left.sort();
-        // Gone: the dead writer's, and ours (renamed into place). Kept: a
+        // Gone: the dead writers', and ours (renamed into place). Kept: a
         // running writer's, another target's, and names not of our making.
         assert_eq!(
             left,

@@ -8,7 +8,7 @@ use anacomp::machine::program::Program;
 use anacomp::present::plots::{self, XyUnits};
 use anacomp::study::Outcome;
 
-use crate::helpers::{compile_text, compile_with, load, root, small_board};
+use crate::helpers::{compile_text, load, root, small_board};
 
 /// A harmonic oscillator `x = 90 sin(ω τ)` V with ω = 2π/(4·251·h): its
 /// crests fall on steps 251, 1255, 2259, … — every one an odd sample when the
@@ -65,10 +65,18 @@ fn a_thinned_recording_keeps_the_true_peak() {
     assert!(every_step - off_crest > 1e-3, "the test can fail");
 }
 
-/// The Van der Pol board, with μ set through its two pots.
+/// The Van der Pol board, with μ set through its two pots by the
+/// parameter MU.
 fn van_der_pol(mu: f64) -> anacomp::machine::setup::Compiled {
     let b = load(&root().join("patchboards/examples/van_der_pol.ron"));
-    compile_with(&b, &[("P_MU", mu), ("P_MUX2", 0.625 * mu)]).unwrap()
+    let settings = anacomp::machine::compiler::Settings {
+        sets: vec![("MU".into(), mu)],
+        ..Default::default()
+    };
+    let p = anacomp::machine::compiler::compile(&b, &settings).unwrap();
+    let pot = |n: &str| p.setup.pots.iter().find(|q| q.0 == n).unwrap().1;
+    assert_eq!((pot("P_MU"), pot("P_MUX2")), (mu, 0.625 * mu));
+    p
 }
 
 #[test]

@@ -329,25 +329,28 @@ impl Compiler<'_> {
         let given = sheet.sheet.objective.as_deref()?;
         let names: Vec<&str> = (sheet.sheet.criteria.iter().map(|c| c.name.as_str()))
             .chain(meters.iter().map(|m| m.name.as_str()))
+            .chain(sheet.sheet.measures.keys().map(String::as_str))
+            .chain(self.file.measures.keys().map(String::as_str))
             .collect();
         match resolve_name(given, &names) {
             Ok(name) => Some(name.to_string()),
             Err(guess) => {
                 let list = if names.is_empty() {
-                    "none: the sheet has no criteria and the board no meters".to_string()
+                    "none: the sheet has no criteria and the board no meters or measures"
+                        .to_string()
                 } else {
                     names.join(", ")
                 };
                 let hint = match guess {
                     Some(m) => format!("did you mean {m}? The objectives are: {list}"),
                     None => format!(
-                        "the objectives are the sheet's criteria and the board's meters: {list}"
+                        "the objectives are the sheet's criteria, the board's meters and the declared measures: {list}"
                     ),
                 };
                 let (src, (l, c)) = locate_in(&[&sheet.source], "objective:", given, 0);
                 self.problems.push(
                     Problem::new(format!(
-                        "objective `{given}` is neither a criterion of this sheet nor a meter of this board"
+                        "objective `{given}` is neither a criterion of this sheet nor a meter or declared measure of this board"
                     ))
                     .at(src, l, c)
                     .component(given)
