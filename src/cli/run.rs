@@ -144,19 +144,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         );
     }
     if args.step_check {
-        let mut half = request.clone();
-        half.options.step /= 2.0;
-        let again = engine::run_with(&program, &half);
-        let again_outcome = Outcome::of(&program, &again);
-        out_raw!(
-            "{}",
-            readout::step_check_text(
-                &program,
-                options.step,
-                (&run, &outcome),
-                (&again, &again_outcome)
-            )
-        );
+        out_raw!("{}", step_check(&program, &request, (&run, &outcome)));
     }
     let record = Record::of_run("this run", &program, &run).with_provenance(provenance.clone());
     if let (Some(o), Some(path)) = (&other, &args.compare) {
@@ -200,6 +188,21 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(EXIT_RUN))
     }
+}
+
+/// `--step-check`: the run at `request` rerun at half its step, and how far
+/// each reading moved.
+fn step_check(program: &Compiled, request: &RunRequest, this: (&Run, &Outcome)) -> String {
+    let mut half = request.clone();
+    half.options.step /= 2.0;
+    let again = engine::run_with(program, &half);
+    let again_outcome = Outcome::of(program, &again);
+    readout::step_check_text(
+        program,
+        request.options.step,
+        this,
+        (&again, &again_outcome),
+    )
 }
 
 /// The stem of the files written, checked with `--out`; empty when none

@@ -168,6 +168,59 @@ pub fn pot_table(board: &BoardFile, settings: &Settings) -> BTreeMap<String, (f6
     merged
 }
 
+/// The first problem of parameter `p`'s scaling or value (`value` its
+/// `NAME = VALUE UNIT`), with where it was given: a pot per unit that is
+/// not positive and finite (the sheet's for the first pot, else the
+/// board's), a value that is not finite (or not positive for a reciprocal
+/// law), a negative value for a drive without an inverted feed.
+fn scaling_problem(p: &ParamValue, value: &str) -> Option<(Problem, Origin)> {
+    let problem =
+        |message: String, hint: String| Problem::new(message).component(&p.name).with_hint(hint);
+    let drives = p.drives();
+    if let Some(d) = drives
+        .iter()
+        .find(|d| !(d.pot_per_unit.is_finite() && d.pot_per_unit > 0.0))
+    {
+        let q = problem(
+            format!(
+                "{}: pot_per_unit = {} (pot {}) is not usable",
+                p.name,
+                number(d.pot_per_unit),
+                d.pot
+            ),
+            "give the pot setting per unit as a positive, finite number".into(),
+        );
+        let origin = if d.pot == p.pot {
+            Origin::Sheet
+        } else {
+            Origin::Board
+        };
+        return Some((q, origin));
+    }
+    let reciprocal = drives.iter().any(|d| d.law == Law::Reciprocal);
+    if !p.value.is_finite() || (reciprocal && p.value <= 0.0) {
+        let q = problem(
+            format!("{value} is not a usable value"),
+            "give a positive, finite value".into(),
+        );
+        return Some((q, p.origin.clone()));
+    }
+    let d = drives
+        .iter()
+        .find(|d| p.value < 0.0 && d.law == Law::Proportional && d.negative_pot.is_none())?;
+    let q = problem(
+        format!(
+            "{value} is negative, and this patch has no inverted feed for pot {} of {}",
+            d.pot, p.name
+        ),
+        format!(
+            "patch a second pot from the inverted signal and name it as the `negative_pot` beside {} of {}",
+            d.pot, p.name
+        ),
+    );
+    Some((q, p.origin.clone()))
+}
+
 impl<'a> Compiler<'a> {
     /// The checked pot table: name → (setting, where it came from).
     pub(super) fn pot_settings(&mut self, settings: &Settings) -> BTreeMap<String, (f64, String)> {
@@ -365,54 +418,12 @@ impl<'a> Compiler<'a> {
             Some((src, (l, c))) => q.at(src, l, c),
             None => q,
         };
+        if let Some((q, origin)) = scaling_problem(p, &value) {
+            return vec![placed(q, &origin)];
+        }
         let problem = |message: String, hint: String| {
             Problem::new(message).component(&p.name).with_hint(hint)
         };
-        let drives = p.drives();
-        if let Some(d) = drives
-            .iter()
-            .find(|d| !(d.pot_per_unit.is_finite() && d.pot_per_unit > 0.0))
-        {
-            let q = problem(
-                format!(
-                    "{}: pot_per_unit = {} (pot {}) is not usable",
-                    p.name,
-                    number(d.pot_per_unit),
-                    d.pot
-                ),
-                "give the pot setting per unit as a positive, finite number".into(),
-            );
-            let origin = if d.pot == p.pot {
-                Origin::Sheet
-            } else {
-                Origin::Board
-            };
-            return vec![placed(q, &origin)];
-        }
-        let reciprocal = drives.iter().any(|d| d.law == Law::Reciprocal);
-        if !p.value.is_finite() || (reciprocal && p.value <= 0.0) {
-            let q = problem(
-                format!("{value} is not a usable value"),
-                "give a positive, finite value".into(),
-            );
-            return vec![placed(q, &p.origin)];
-        }
-        if let Some(d) = drives
-            .iter()
-            .find(|d| p.value < 0.0 && d.law == Law::Proportional && d.negative_pot.is_none())
-        {
-            let q = problem(
-                format!(
-                    "{value} is negative, and this patch has no inverted feed for pot {} of {}",
-                    d.pot, p.name
-                ),
-                format!(
-                    "patch a second pot from the inverted signal and name it as the `negative_pot` beside {} of {}",
-                    d.pot, p.name
-                ),
-            );
-            return vec![placed(q, &p.origin)];
-        }
         p.pot_settings()
             .into_iter()
             .filter(|&(_, k)| k > 1.0 || k.is_nan())
