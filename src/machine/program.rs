@@ -127,6 +127,14 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn latched(&self) -> bool {
         false
     }
+    /// If the term is an open amplifier's output
+    /// ([`crate::machine::components::open_amplifier`]), the voltage its
+    /// solution starts from where the basis holds no earlier value: its one
+    /// input is the sum the output makes zero, and the program solves for
+    /// it ([`OpenLoop`]) instead of evaluating it.
+    fn open_start(&self) -> Option<f64> {
+        None
+    }
     /// If the output jumps between two pieces when this input changes sign
     /// (a switch), that input's index: where both pieces drive it back to
     /// 0 the stepper slides along its zero (Filippov).
@@ -313,6 +321,27 @@ pub struct RunOptions {
     pub max_steps: u64,
 }
 
+/// An open amplifier's loop in the basis: its output's term, the last
+/// entry its sum reads (every entry between is filled again with each
+/// Newton iterate) and the voltage its solution starts from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenLoop {
+    /// Basis index of the amplifier's output term.
+    pub term: usize,
+    /// The last basis entry the loop's sum reads (`term` if none after it).
+    pub end: usize,
+    /// Volts the solution starts from where the basis holds no earlier
+    /// value ([`Op::open_start`]).
+    pub start: f64,
+}
+
+/// Newton iterations an open amplifier's loop may take at one filling.
+pub const NEWTON_ITERATIONS: usize = 30;
+
+/// An open amplifier's loop is solved when `|Σ gᵢeᵢ|` is at most this many
+/// times the reference.
+pub const OPEN_TOLERANCE: f64 = 1e-13;
+
 /// Passes of [`Program::update_pieces`] that may move latched ops.
 pub const LATCH_PASSES: usize = 4;
 
@@ -431,6 +460,9 @@ pub struct Program {
     /// reading only entries before it (but a latched op's control,
     /// [`Op::latched`], read once the basis is filled).
     pub basis: Vec<Term>,
+    /// The open amplifiers' loops, in basis order and not overlapping
+    /// (empty on most boards): each solved by Newton at every filling.
+    pub open_loops: Vec<OpenLoop>,
     /// Declared scale factors.
     pub variables: Vec<Variable>,
     /// Integral-square meters.
@@ -483,12 +515,24 @@ impl Program {
     }
 
     /// The largest number of inputs of any nonlinear term.
-    pub fn max_op_inputs(&self) -> usize {
+    fn max_op_inputs(&self) -> usize {
         self.nonlinear().map(|(_, _, i)| i.len()).max().unwrap_or(0)
     }
 
+    /// The scratch [`Program::fill_basis`] needs: the inputs of the widest
+    /// term, and for a board with open amplifiers room for their Newton
+    /// iteration (a derivative per basis entry and the widest term's slopes).
+    pub fn scratch_len(&self) -> usize {
+        let k = self.max_op_inputs();
+        if self.open_loops.is_empty() {
+            k
+        } else {
+            2 * k + self.basis_len()
+        }
+    }
+
     /// Fills `basis` from states `x` at `clock`, nonlinear terms in order;
-    /// `scratch` holds at least [`Program::max_op_inputs`] values. `held`
+    /// `scratch` holds at least [`Program::scratch_len`] values. `held`
     /// is empty (every op evaluated on its inputs), or holds per basis
     /// entry the piece a piecewise op is held on during a step
     /// ([`Op::eval_on`]; entries of other terms are ignored).
@@ -504,7 +548,30 @@ impl Program {
         let n = x.len();
         basis[..n].copy_from_slice(x);
         basis[n] = 1.0;
-        for b in n + 1..self.basis.len() {
+        if self.open_loops.is_empty() {
+            self.fill_range(n + 1..self.basis.len(), clock, basis, scratch, held);
+            return;
+        }
+        let mut from = n + 1;
+        for open in &self.open_loops {
+            self.fill_range(from..open.term, clock, basis, scratch, held);
+            self.solve_open(open, clock, basis, scratch, held);
+            from = open.end + 1;
+        }
+        self.fill_range(from..self.basis.len(), clock, basis, scratch, held);
+    }
+
+    /// Evaluates the nonlinear terms of basis entries `range` in order.
+    #[inline]
+    fn fill_range(
+        &self,
+        range: std::ops::Range<usize>,
+        clock: Clock,
+        basis: &mut [f64],
+        scratch: &mut [f64],
+        held: &[u32],
+    ) {
+        for b in range {
             if let Term::Nonlinear { op, inputs, .. } = &self.basis[b] {
                 let args = &mut scratch[..inputs.len()];
                 for (a, row) in args.iter_mut().zip(inputs) {
@@ -516,6 +583,94 @@ impl Program {
                 };
             }
         }
+    }
+
+    /// Solves an open amplifier's loop by Newton's method: its output, and
+    /// every entry up to the last its sum reads, filled so that the sum is
+    /// within [`OPEN_TOLERANCE`] of the reference of 0. It starts from the
+    /// output the basis last held (continuity from one RK4 stage to the
+    /// next), or the amplifier's `start` where that is 0 or not finite.
+    /// Where the loop's slope is 0 or the iteration does not converge the
+    /// loop is singular: the output saturates as a real open amplifier's
+    /// would, to an infinite voltage against the sum's sign, which the
+    /// overload watch stops the run on (naming the amplifier).
+    fn solve_open(
+        &self,
+        open: &OpenLoop,
+        clock: Clock,
+        basis: &mut [f64],
+        scratch: &mut [f64],
+        held: &[u32],
+    ) {
+        let last = basis[open.term];
+        let mut y = if last.is_finite() && last != 0.0 {
+            last
+        } else {
+            open.start
+        };
+        let tolerance = OPEN_TOLERANCE * self.reference;
+        let mut sum = 0.0;
+        for _ in 0..NEWTON_ITERATIONS {
+            basis[open.term] = y;
+            let (s, slope) = self.open_sum(open, clock, basis, scratch, held);
+            sum = s;
+            if s.abs() <= tolerance {
+                return;
+            }
+            if !(slope.is_finite() && slope != 0.0 && s.is_finite()) {
+                break;
+            }
+            y -= s / slope;
+        }
+        // Singular: the amplifier saturates against the sum's sign.
+        basis[open.term] = if sum < 0.0 {
+            f64::INFINITY
+        } else {
+            f64::NEG_INFINITY
+        };
+        self.fill_range(open.term + 1..open.end + 1, clock, basis, scratch, held);
+    }
+
+    /// The sum an open amplifier holds at 0 and its derivative with
+    /// respect to the amplifier's output, with the entries after the output
+    /// up to the loop's end filled from it (the derivative carried forward
+    /// through each term's [`Op::slopes`]).
+    fn open_sum(
+        &self,
+        open: &OpenLoop,
+        clock: Clock,
+        basis: &mut [f64],
+        scratch: &mut [f64],
+        held: &[u32],
+    ) -> (f64, f64) {
+        let k = self.max_op_inputs();
+        let (args, rest) = scratch.split_at_mut(k);
+        let (d, slopes) = rest.split_at_mut(self.basis.len());
+        d[..=open.end].iter_mut().for_each(|v| *v = 0.0);
+        d[open.term] = 1.0;
+        for b in open.term + 1..=open.end {
+            if let Term::Nonlinear { op, inputs, .. } = &self.basis[b] {
+                let args = &mut args[..inputs.len()];
+                for (a, row) in args.iter_mut().zip(inputs) {
+                    *a = row.eval(basis);
+                }
+                basis[b] = match held.get(b) {
+                    Some(&piece) => op.eval_on(args, piece, clock),
+                    None => op.eval(args, clock),
+                };
+                let slopes = &mut slopes[..inputs.len()];
+                op.slopes(args, slopes);
+                d[b] = inputs
+                    .iter()
+                    .zip(slopes.iter())
+                    .map(|(r, s)| s * r.eval(d))
+                    .sum();
+            }
+        }
+        let Term::Nonlinear { inputs, .. } = &self.basis[open.term] else {
+            return (f64::NAN, 0.0);
+        };
+        (inputs[0].eval(basis), inputs[0].eval(d))
     }
 
     /// Fills `basis` as [`Program::fill_basis`] does and moves every
@@ -555,7 +710,20 @@ impl Program {
         let n = x.len();
         basis[..n].copy_from_slice(x);
         basis[n] = 1.0;
-        for b in n + 1..self.basis.len() {
+        let mut b = n + 1;
+        while b < self.basis.len() {
+            if let Some(open) = self.open_loops.iter().find(|o| o.term == b) {
+                // Solved on the pieces held, then again while the solution
+                // moves a piece inside the loop.
+                for _ in 0..=LATCH_PASSES {
+                    self.solve_open(open, clock, basis, scratch, pieces);
+                    if !self.move_pieces(open.term + 1..open.end + 1, basis, scratch, pieces) {
+                        break;
+                    }
+                }
+                b = open.end + 1;
+                continue;
+            }
             if let Term::Nonlinear { op, inputs, .. } = &self.basis[b] {
                 let args = &mut scratch[..inputs.len()];
                 for (a, row) in args.iter_mut().zip(inputs) {
@@ -566,7 +734,35 @@ impl Program {
                 }
                 basis[b] = op.eval_on(args, pieces[b], clock);
             }
+            b += 1;
         }
+    }
+
+    /// Moves each piecewise op (but a latched one) of basis entries `range`
+    /// to the piece its inputs lie in on the filled basis; whether any moved.
+    fn move_pieces(
+        &self,
+        range: std::ops::Range<usize>,
+        basis: &[f64],
+        scratch: &mut [f64],
+        pieces: &mut [u32],
+    ) -> bool {
+        let mut moved = false;
+        for b in range {
+            if let Term::Nonlinear { op, inputs, .. } = &self.basis[b]
+                && op.piecewise()
+                && !op.latched()
+            {
+                let args = &mut scratch[..inputs.len()];
+                for (a, row) in args.iter_mut().zip(inputs) {
+                    *a = row.eval(basis);
+                }
+                let piece = op.piece(args, pieces[b]);
+                moved |= piece != pieces[b];
+                pieces[b] = piece;
+            }
+        }
+        moved
     }
 
     /// Moves each latched op to the piece its inputs give on the filled
@@ -592,7 +788,7 @@ impl Program {
     /// with `basis` filled there.
     pub fn pieces_at(&self, x: &[f64], clock: Clock, basis: &mut [f64]) -> Vec<u32> {
         let mut pieces = vec![0; self.basis_len()];
-        let mut scratch = vec![0.0; self.max_op_inputs()];
+        let mut scratch = vec![0.0; self.scratch_len()];
         self.update_pieces(x, clock, basis, &mut scratch, &mut pieces);
         pieces
     }
@@ -614,29 +810,72 @@ impl Program {
     pub fn basis_jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
         let n = x.len();
         let mut basis = vec![0.0; self.basis_len()];
-        let mut scratch = vec![0.0; self.max_op_inputs()];
+        let mut scratch = vec![0.0; self.scratch_len()];
         self.fill_basis(x, Clock::default(), &mut basis, &mut scratch, &[]);
         let mut jac = vec![vec![0.0; n]; self.basis_len()];
         for (j, row) in jac.iter_mut().enumerate().take(n) {
             row[j] = 1.0;
         }
         for b in n + 1..self.basis.len() {
-            if let Term::Nonlinear { op, inputs, .. } = &self.basis[b] {
-                let args: Vec<f64> = inputs.iter().map(|r| r.eval(&basis)).collect();
-                let mut slopes = vec![0.0; inputs.len()];
-                op.slopes(&args, &mut slopes);
-                let mut d = vec![0.0; n];
-                for (row, s) in inputs.iter().zip(&slopes) {
-                    for &(e, c) in &row.0 {
-                        for (dj, je) in d.iter_mut().zip(&jac[e]) {
-                            *dj += s * c * je;
-                        }
-                    }
-                }
+            if let Some(open) = self.open_loops.iter().find(|o| o.term == b) {
+                jac[b] = self.open_jacobian(open, &mut basis, &mut scratch, &mut jac);
+            } else if let Some(d) = self.term_jacobian(b, &basis, &jac) {
                 jac[b] = d;
             }
         }
         jac
+    }
+
+    /// `∂ term / ∂ x` of the nonlinear term at basis entry `b` by the chain
+    /// rule over the rows of its inputs (`None` for other entries).
+    fn term_jacobian(&self, b: usize, basis: &[f64], jac: &[Vec<f64>]) -> Option<Vec<f64>> {
+        let Term::Nonlinear { op, inputs, .. } = &self.basis[b] else {
+            return None;
+        };
+        let args: Vec<f64> = inputs.iter().map(|r| r.eval(basis)).collect();
+        let mut slopes = vec![0.0; inputs.len()];
+        op.slopes(&args, &mut slopes);
+        let mut d = vec![0.0; self.n_states()];
+        for (row, s) in inputs.iter().zip(&slopes) {
+            for &(e, c) in &row.0 {
+                for (dj, je) in d.iter_mut().zip(&jac[e]) {
+                    *dj += s * c * je;
+                }
+            }
+        }
+        Some(d)
+    }
+
+    /// `∂ y / ∂ x` of an open amplifier's output `y` by the implicit
+    /// function theorem: with the output held, the loop's entries give the
+    /// sum's derivative `P` in the states; the sum's slope in `y` is `q`
+    /// ([`Program::open_sum`]); so `∂y/∂x = −P/q`. The basis is filled at
+    /// the solution; `jac` holds the rows of the entries before the output.
+    fn open_jacobian(
+        &self,
+        open: &OpenLoop,
+        basis: &mut [f64],
+        scratch: &mut [f64],
+        jac: &mut [Vec<f64>],
+    ) -> Vec<f64> {
+        let n = self.n_states();
+        jac[open.term] = vec![0.0; n];
+        for e in open.term + 1..=open.end {
+            if let Some(d) = self.term_jacobian(e, basis, jac) {
+                jac[e] = d;
+            }
+        }
+        let (_, q) = self.open_sum(open, Clock::default(), basis, scratch, &[]);
+        let Term::Nonlinear { inputs, .. } = &self.basis[open.term] else {
+            return vec![0.0; n];
+        };
+        let mut p = vec![0.0; n];
+        for &(e, c) in &inputs[0].0 {
+            for (pj, je) in p.iter_mut().zip(&jac[e]) {
+                *pj += c * je;
+            }
+        }
+        p.iter().map(|pj| -pj / q).collect()
     }
 
     /// The nonlinear terms that the dynamics read (directly or through

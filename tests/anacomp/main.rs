@@ -28,6 +28,7 @@ mod man_pages;
 mod multiplier;
 mod numbers;
 mod numeric_inputs;
+mod open_amplifier;
 mod optimize;
 mod outcome;
 mod output_names;

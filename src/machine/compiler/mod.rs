@@ -19,6 +19,7 @@
 
 mod meters;
 mod network;
+mod open;
 mod parts;
 mod places;
 pub mod settings;

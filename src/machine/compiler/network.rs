@@ -239,6 +239,7 @@ impl<'a> Compiler<'a> {
         let (solved, network_determinant) = self.solve(&net)?;
         let outputs = net.outputs(&solved);
         let basis = net.basis(&outputs);
+        let open_loops = self.open_loops(&basis);
         let parts = self.parts(&net, &outputs, &pots);
         let variables = self.variables();
         let meters = self.meters(&parts.components, &variables);
@@ -255,12 +256,14 @@ impl<'a> Compiler<'a> {
             ic: parts.ic,
             derivatives: parts.derivatives,
             basis,
+            open_loops,
             variables,
             meters,
             recorder,
             profile: self.profile.clone(),
             network_determinant,
         };
+        self.check_open_at_ic(&program);
         let setup = self.setup(pots, parameters, objective);
         Some(Compiled { program, setup })
     }

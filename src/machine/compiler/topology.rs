@@ -213,7 +213,7 @@ impl<'a> Compiler<'a> {
 
 /// A cycle of algebraic components from `start` back to itself, if any (a
 /// latched jack, [`crate::machine::components::Kind::latched_jacks`], breaks
-/// a cycle).
+/// a cycle, and so does an open amplifier, whose loop is solved for).
 fn algebraic_cycle(comps: &[ComponentSpec], feeds: &Feeds, start: usize) -> Option<Vec<usize>> {
     // Depth-first search upstream through algebraic components.
     let mut stack = vec![(start, 0usize)];
@@ -226,7 +226,7 @@ fn algebraic_cycle(comps: &[ComponentSpec], feeds: &Feeds, start: usize) -> Opti
             let (jack, s) = (*next, srcs[*next]);
             *next += 1;
             let Some(s) = s else { continue };
-            if comps[node].kind().latched_jacks().contains(&jack) {
+            if comps[node].kind().is_open() || comps[node].kind().latched_jacks().contains(&jack) {
                 continue;
             }
             if s == start {
@@ -271,8 +271,11 @@ pub(super) fn nonlinear_order(
             if let Some(&s) = feeds[node].get(*next) {
                 let jack = *next;
                 *next += 1;
-                if comps[node].kind().latched_jacks().contains(&jack) {
-                    // Read only once the basis is filled (a latch).
+                if comps[node].kind().is_open()
+                    || comps[node].kind().latched_jacks().contains(&jack)
+                {
+                    // Read only once the basis is filled (a latch), or
+                    // solved for (an open amplifier's inputs).
                     continue;
                 }
                 // Walk through every element evaluated with the basis:

@@ -34,6 +34,12 @@ pub trait Kind {
     fn latched_jacks(&self) -> Vec<usize> {
         Vec::new()
     }
+    /// Whether it is an open (high-gain) amplifier: its output is solved
+    /// for, so a loop back into its jacks is its feedback, not an algebraic
+    /// loop to refuse; false for most kinds.
+    fn is_open(&self) -> bool {
+        false
+    }
     /// The patched gain of each numbered input jack (`in1`, `in2`, …), for
     /// amplifiers whose inputs have gains 1 or 10; empty otherwise.
     fn gains(&self) -> &[u32] {
@@ -270,6 +276,8 @@ registry! {
     Switch => switch,
     /// Noise generator.
     Noise => noise,
+    /// High-gain (open) amplifier.
+    OpenAmplifier => open_amplifier,
 }
 
 impl ComponentSpec {

@@ -84,7 +84,7 @@ impl StageWise {
                 k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
                 tmp: vec![0.0; n],
                 basis: vec![0.0; p.basis_len()],
-                scratch: vec![0.0; p.max_op_inputs()],
+                scratch: vec![0.0; p.scratch_len()],
                 held: vec![0; pieces],
             },
             now: vec![0; pieces],

@@ -1,0 +1,135 @@
+//! The open (high-gain) amplifier against closed forms: the shipped divider
+//! and square-rooter on every recorded sample, loops refused at compile
+//! time, and the run stopped where a divider's loop becomes singular.
+
+use anacomp::machine::engine::{self, Stop};
+
+use crate::helpers::{channel, compile_text, compile_with, load, root};
+
+/// Asserts every sample of `got` is within 1e-8 of `want` relative (with a
+/// floor of 1e-12 of the 100 V reference where the closed form crosses 0).
+fn assert_samples(times: &[f64], got: &[f64], want: impl Fn(f64) -> f64, what: &str) {
+    assert!(times.len() > 900, "{what}: {} samples", times.len());
+    for (&t, &g) in times.iter().zip(got) {
+        let w = want(t);
+        assert!(
+            (g - w).abs() <= 1e-8 * w.abs() + 1e-10,
+            "{what} at τ = {t}: {g} vs {w}"
+        );
+    }
+}
+
+#[test]
+fn the_divider_example_gives_minus_the_quotient_on_every_sample() {
+    let p = compile_with(&load(&root().join("patchboards/examples/divider.ron")), &[]).unwrap();
+    let run = engine::run(&p);
+    assert!(run.is_valid(), "{:?}", run.stop);
+    // e_X = 15 − 3τ, e_Y = 80 − 6τ (constant rates: RK4 is exact), and the
+    // open amplifier holds e_X + e_DIV·e_Y/100 at 0.
+    let quotient = |t: f64| -100.0 * (15.0 - 3.0 * t) / (80.0 - 6.0 * t);
+    assert_samples(&run.trace.times, channel(&p, &run, "DIV"), quotient, "DIV");
+    let last = *run.trace.times.last().unwrap();
+    assert!((last - 10.0).abs() < 1e-9, "swept to τ = {last}");
+}
+
+#[test]
+fn the_square_root_example_gives_the_positive_root_on_every_sample() {
+    let b = load(&root().join("patchboards/examples/square_root.ron"));
+    let p = compile_with(&b, &[]).unwrap();
+    let run = engine::run(&p);
+    assert!(run.is_valid(), "{:?}", run.stop);
+    // x = 1 + 8τ; the open amplifier holds e_ROOT²/100 − x at 0.
+    let root = |t: f64| (100.0 * (1.0 + 8.0 * t)).sqrt();
+    assert_samples(&run.trace.times, channel(&p, &run, "ROOT"), root, "ROOT");
+}
+
+/// A divider of the constant 1 V by `e_Y = y0 − 6τ`, with the open
+/// amplifier starting from `start`.
+fn divider(y0: f64, start: f64, feedback: &str) -> String {
+    format!(
+        r#"Board(
+    title: "divider",
+    machine: (reference: 100.0, step: 0.01, max_time: 10.0, record_interval: 0.01),
+    components: [
+        OpenAmplifier(name: "DIV", inputs: [1, 1], start: {start}),
+        Reference(name: "REF+", polarity: Plus),
+        Pot(name: "P_X"), Pot(name: "P_Y"),
+        Integrator(name: "Y", inputs: [1], ic: Volts({y0})),
+        Multiplier(name: "MUL"),
+        Pot(name: "P_F"),
+    ],
+    wires: [
+        ("REF+", "P_X.in"), ("P_X", "DIV.in1"),
+        ("REF+", "P_Y.in"), ("P_Y", "Y.in1"),
+        ("DIV", "MUL.in1"), ("Y", "MUL.in2"),
+        ("MUL", "P_F.in"), ({feedback}, "DIV.in2"),
+    ],
+    pots: {{ "P_X": 0.01, "P_Y": 0.06, "P_F": 1.0 }},
+    recorder: ["DIV", "Y"],
+)"#
+    )
+}
+
+#[test]
+fn a_divider_whose_divisor_passes_through_zero_stops_at_the_open_amplifier() {
+    // e_DIV = −100/e_Y with e_Y = 30 − 6τ: the loop's slope e_Y/100 reaches
+    // 0 at τ = 5, where the amplifier saturates.
+    let p = compile_text(&divider(30.0, -3.0, r#""P_F""#)).unwrap();
+    let run = engine::run(&p);
+    match run.stop {
+        Stop::Diverged { at, component, .. } => {
+            assert_eq!(p.components[component].name, "DIV");
+            assert!((4.9..=5.01).contains(&at), "stopped at τ = {at}");
+        }
+        other => panic!("ran on: {other:?}"),
+    }
+    assert!(!run.is_valid());
+    // Before the divisor nears 0, the quotient is exact.
+    let times = &run.trace.times;
+    for (&t, &v) in times.iter().zip(channel(&p, &run, "DIV")) {
+        if t < 4.0 {
+            let w = -100.0 / (30.0 - 6.0 * t);
+            assert!((v - w).abs() <= 1e-8 * w.abs(), "τ = {t}: {v} vs {w}");
+        }
+    }
+}
+
+#[test]
+fn an_open_amplifier_with_no_feedback_is_refused() {
+    // Its second input from the Y integrator, not from its own output.
+    let e = compile_text(&divider(30.0, -3.0, r#""Y""#)).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("open amplifier `DIV` has no feedback"),
+        "{text}"
+    );
+}
+
+#[test]
+fn an_open_amplifier_whose_feedback_pot_is_zero_is_refused() {
+    let text = divider(30.0, -3.0, r#""P_F""#).replace(r#""P_F": 1.0"#, r#""P_F": 0.0"#);
+    let e = compile_text(&text).unwrap_err().to_string();
+    assert!(e.contains("open amplifier `DIV` has no feedback"), "{e}");
+}
+
+#[test]
+fn a_loop_with_no_solution_at_the_start_is_refused() {
+    // e_Y = 0 V at τ = 0: the loop's slope e_Y/100 is 0 there.
+    let e = compile_text(&divider(0.0, -3.0, r#""P_F""#))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("open amplifier `DIV` has no unique solution at the initial conditions"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_loop_through_a_multiplier_without_an_open_amplifier_is_still_refused() {
+    let text = divider(30.0, -3.0, r#""P_F""#).replace(
+        r#"OpenAmplifier(name: "DIV", inputs: [1, 1], start: -3)"#,
+        r#"Summer(name: "DIV", inputs: [1, 1])"#,
+    );
+    let e = compile_text(&text).unwrap_err().to_string();
+    assert!(e.contains("with no integrator in it"), "{e}");
+}
