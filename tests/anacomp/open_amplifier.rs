@@ -133,3 +133,15 @@ fn a_loop_through_a_multiplier_without_an_open_amplifier_is_still_refused() {
     let e = compile_text(&text).unwrap_err().to_string();
     assert!(e.contains("with no integrator in it"), "{e}");
 }
+
+#[test]
+fn the_linearised_divider_follows_the_implicit_function_theorem() {
+    // e_DIV = −100·1/e_Y, so ∂e_DIV/∂e_Y = 100/e_Y² at e_Y = 30 V.
+    let p = compile_text(&divider(30.0, -3.0, r#""P_F""#)).unwrap();
+    let jac = p.basis_jacobian(&p.ic);
+    let b = p.components[p.find("DIV").unwrap()].term.unwrap();
+    crate::helpers::assert_rel(jac[b][0], 100.0 / 900.0, 1e-12, "∂DIV/∂Y");
+    let m = p.components[p.find("MUL").unwrap()].term.unwrap();
+    // MUL = e_DIV·e_Y/100 = −1 V whatever e_Y: its slope is 0.
+    assert!(jac[m][0].abs() < 1e-15, "∂MUL/∂Y = {}", jac[m][0]);
+}
