@@ -2,7 +2,10 @@
 //! swept in parallel ([`anacomp::study::Study::sweep`]); the table
 //! ([`anacomp::present::readout::sweep_table`]) or the JSON, the CSV
 //! ([`anacomp::present::record::sweep_csv`]) and the chart
-//! ([`anacomp::present::plots::sweep_chart`]).
+//! ([`anacomp::present::plots::sweep_chart`]). With two `--vary` ranges,
+//! a two-gain map ([`map`]).
+
+mod map;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -38,9 +41,11 @@ pub struct SweepArgs {
     #[command(flatten)]
     setting: SettingArgs,
     /// The parameter or pot and its range, e.g. --vary K1=-0.1:1:0.02 or
-    /// --vary P_DAMP=0.1:0.2:0.05 (a pot's range within 0…1).
-    #[arg(long, value_name = "NAME=FROM:TO:STEP")]
-    vary: String,
+    /// --vary P_DAMP=0.1:0.2:0.05 (a pot's range within 0…1). Given twice,
+    /// a two-gain map: the objective's contours over the grid (CSV and
+    /// PNG), the least and the invalid points marked by cause.
+    #[arg(long, value_name = "NAME=FROM:TO:STEP", required = true)]
+    vary: Vec<String>,
     /// Directory for the CSV and PNG.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -53,6 +58,12 @@ pub struct SweepArgs {
     /// table; the CSV and PNG are still written, silently.
     #[arg(long)]
     json: bool,
+    /// Sweep by a measure of a channel instead of the meters, e.g.
+    /// --measure "peak(X)" (peak, at, final, rms, cross, period; see
+    /// docs/patchboard.md), or one the board or sheet declares, by name: a
+    /// board needs no meters for it.
+    #[arg(long, value_name = "MEASURE")]
+    measure: Option<String>,
     /// Reseed every noise generator (generator j of the board gets
     /// SEED + j·2³²; default: the board's seeds).
     #[arg(long, value_name = "SEED")]
@@ -172,7 +183,12 @@ fn print_sweep(
 
 /// Sweeps, prints and writes the CSV and the chart.
 pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
-    let (given, range) = split_assignment(&args.vary, "--vary", "K1=-0.1:1:0.02")?;
+    let vary = match args.vary.as_slice() {
+        [one] => one,
+        [x, y] => return map::map(args, x, y),
+        _ => usage!("--vary: give one range (a sweep) or two (a map)"),
+    };
+    let (given, range) = split_assignment(vary, "--vary", "K1=-0.1:1:0.02")?;
     let values = study::parse_range(range).map_err(|why| UsageError(format!("--vary: {why}")))?;
     let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
     let base = args.setting.set.clone();
@@ -203,16 +219,15 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     });
     check_stem(&stem)?;
     check_out(&args.out)?;
-    if p.meters.is_empty() {
-        bail!(
-            "{}: the board has no meters, so a sweep has nothing to read\n    hint: meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md), or look at its traces with `anacomp transient`",
-            args.board.display()
-        );
-    }
+    let objective = match &args.measure {
+        Some(text) => Objective::resolve_in(&p, (&b, s.as_ref()), text)
+            .map_err(|why| UsageError(format!("--measure {text}: {why}")))?,
+        None => objective_of_meters(args, &p, (&b, s.as_ref()))?,
+    };
     let st = Study {
         board: &b,
         sheet: s.as_ref(),
-        objective: Objective::default_for(&p)?,
+        objective,
         seed: args.seed,
     };
     let bar = progress(values.len() as u64);
@@ -223,7 +238,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     bar.finish_and_clear();
     print_sweep(args, &p, (name, &base), &st, (&values, &evals))?;
     let csv_path = args.out.join(format!("{stem}.csv"));
-    let csv = record::sweep_csv(&p, name, &values, &evals);
+    let csv = record::sweep_csv(&p, name, (&values, &evals), st.objective.measure());
     output::write_atomic(&csv_path, csv.as_bytes())?;
     if !args.json {
         out!("wrote     {}", csv_path.display());
@@ -238,11 +253,27 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
         values.as_slice(),
         evals.as_slice(),
     )];
-    write_png(
-        &args.out,
-        &stem,
-        &plots::sweep_chart(&p, name, &unit_of(&p, name), &lines, subtitle),
-        args.json,
-    )?;
+    let mut chart = plots::sweep_chart(&p, name, &unit_of(&p, name), &lines, subtitle);
+    if let Some(m) = st.objective.measure() {
+        chart = plots::with_measure(chart, &lines, name, m);
+    }
+    write_png(&args.out, &stem, &chart, args.json)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The board's own objective, from its meters (or the first measure it or
+/// its sheet declares); refused (with what to do) if it has none.
+fn objective_of_meters(
+    args: &SweepArgs,
+    p: &Compiled,
+    files: (&LoadedBoard, Option<&LoadedSheet>),
+) -> Result<Objective> {
+    let objective = Objective::default_in(p, files);
+    if let Err(anacomp::study::ObjectiveError::Nothing) = objective {
+        bail!(
+            "{}: the board has no meters, so a sweep has nothing to read\n    hint: sweep by a measure of a channel (--measure \"peak(X)\"; see docs/patchboard.md), meter a variable (`meters: [(name: …, integrator: …)]`), or look at its traces with `anacomp transient`",
+            args.board.display()
+        );
+    }
+    Ok(objective?)
 }

@@ -6,9 +6,12 @@
 //! Units combined from others (a mean square's, a scale factor's, an axis's)
 //! are composed by [`unit`] alone.
 
+pub mod bode;
 pub mod check;
+pub mod contour;
 pub mod gusts;
 pub mod json;
+pub mod map;
 pub mod optimize;
 pub mod outcome;
 pub mod plots;

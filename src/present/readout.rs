@@ -12,11 +12,12 @@ use std::path::Path;
 use crate::analysis::linear::{FrequencyModel, LinearModel, ModeInfo, Stability};
 use crate::analysis::step_advice::{self, StepAdvice};
 use crate::machine::bookkeeping::{self, Reading};
-use crate::machine::engine::{Run, RunOptions, RunPlan};
+use crate::machine::engine::{Run, RunOptions, RunPlan, Trace};
 use crate::machine::program::Program;
 use crate::machine::setup::Compiled;
 use crate::present::outcome::{phrase, word};
 use crate::present::{self, NO_READING, exact, finite, reading, reading_because};
+use crate::study::measure::Measure;
 use crate::study::outcome::{Outcome, Status};
 use crate::study::{self, Evaluation, Objective};
 
@@ -180,21 +181,15 @@ fn peaks(p: &Program, run: &Run) -> Vec<String> {
         let Some(c) = run.trace.channels.iter().position(|&c| c == var.at) else {
             continue;
         };
-        let values = &run.trace.values[c];
-        let Some(k) =
-            (0..values.len()).max_by(|&a, &b| values[a].abs().total_cmp(&values[b].abs()))
-        else {
+        let Some((peak, at)) = run.trace.peak(c).filter(|(v, _)| v.is_finite()) else {
             continue;
         };
         out.push(format!(
             "{} = {} {} at t = {} {}",
             var.name,
-            present::show(values[k] / var.volts_per_unit, present::Quantity::Figure),
+            present::show(peak / var.volts_per_unit, present::Quantity::Figure),
             var.unit,
-            present::show(
-                run.trace.times[k] * p.time.problem_per_macsec,
-                present::Quantity::Time
-            ),
+            present::show(at * p.time.problem_per_macsec, present::Quantity::Time),
             p.time.problem_unit
         ));
     }
@@ -206,6 +201,71 @@ macro_rules! line {
     ($text:expr, $($arg:tt)*) => {{
         let _ = writeln!($text, $($arg)*);
     }};
+}
+
+/// The values of `measures` (one each, `None` where the run does not reach
+/// what it asks for), one line each; "invalid" for all unless `valid`.
+pub fn measure_text(measures: &[Measure], values: &[Option<f64>], valid: bool) -> String {
+    let mut text = String::new();
+    for (m, v) in measures.iter().zip(values) {
+        let value = match v {
+            _ if !valid => "invalid".to_string(),
+            Some(v) => format!(
+                "{} {}",
+                present::show(*v, present::Quantity::Reading),
+                m.unit()
+            )
+            .trim_end()
+            .to_string(),
+            None => format!("{NO_READING} (the run does not reach it)"),
+        };
+        if m.name == m.text {
+            line!(text, "measure   {} = {value}", m.name);
+        } else {
+            line!(text, "measure   {} = {} = {value}", m.name, m.text);
+        }
+    }
+    text
+}
+
+/// Every amplifier's peak in `trace` (which records every amplifier, at
+/// the record interval `every` in macsecs) and its headroom to the
+/// reference: a table, one row per amplifier in board order, the peak the
+/// greatest magnitude the recorder saw (thinning loses none).
+pub fn peak_text(p: &Program, trace: &Trace, every: f64) -> String {
+    let mut text = String::new();
+    line!(
+        text,
+        "{:<10} {:>10}  {:>14}  {:>12}  (each amplifier's largest |output|, looked at every {} macsecs, against ±{} V)",
+        "amplifier",
+        "peak (V)",
+        "at τ (macsecs)",
+        "headroom (V)",
+        exact(every),
+        exact(p.reference)
+    );
+    for (k, &c) in trace.channels.iter().enumerate() {
+        let comp = &p.components[c];
+        if !(comp.amplifier || comp.state.is_some()) {
+            continue;
+        }
+        // A diverged run's last look may be past any finite value.
+        let Some((peak, at)) = trace.peak(k).filter(|(v, _)| v.is_finite()) else {
+            line!(text, "{:<10} {:>10}  (diverged)", comp.name, NO_READING);
+            continue;
+        };
+        let headroom = p.reference - peak.abs();
+        line!(
+            text,
+            "{:<10} {:>10}  {:>14}  {:>12}{}",
+            comp.name,
+            present::show(peak, present::Quantity::Volts),
+            present::show(at, present::Quantity::Time),
+            present::show(headroom, present::Quantity::Volts),
+            if headroom < 0.0 { "  OVERLOAD" } else { "" }
+        );
+    }
+    text
 }
 
 /// What a run of `p` from the board file `path` printed as a block of
@@ -388,6 +448,16 @@ fn final_values(p: &Program, this: &Run, half: &Run) -> (f64, Vec<(String, f64, 
 /// The warning of a step RK4 does not follow a mode accurately with: the
 /// mode, its `|λh|`, its error over its life, and the step that serves.
 pub fn step_warning(p: &Program, options: &RunOptions, advice: &StepAdvice) -> String {
+    if !advice.error.is_finite() {
+        return format!(
+            "warning: at a step of {} macsec RK4 does not decay mode {} (|λh| = {}, past RK4's limit); --step {} follows every mode within {}",
+            exact(options.step),
+            eigenvalue(&advice.mode, &p.time.problem_unit),
+            present::show(advice.lambda_h, present::Quantity::Figure),
+            exact(advice.serving),
+            present::show(step_advice::ACCURACY, present::Quantity::Tolerance)
+        );
+    }
     format!(
         "warning: at a step of {} macsec RK4 misses mode {} (|λh| = {}) by {} of its amplitude over its life (accurate: within {}); --step {} follows every mode within that",
         exact(options.step),
@@ -686,7 +756,15 @@ pub fn sweep_table(
     for c in &p.setup.criteria {
         table += &format!(" {:>12}", c.name);
     }
-    table += "\n          (the paper's machine readings ∫e² dτ, V²·macsec; criteria on them)\n";
+    let measure = objective.measure();
+    if let Some(m) = measure {
+        table += &format!(" {:>14}", present::labelled(&m.name, m.unit()));
+    }
+    table += if p.meters.is_empty() {
+        "\n"
+    } else {
+        "\n          (the paper's machine readings ∫e² dτ, V²·macsec; criteria on them)\n"
+    };
     for (v, e) in values.iter().zip(evals) {
         // Numbers only for a valid point, and only finite ones.
         let ok = e.outcome.valid();
@@ -701,6 +779,10 @@ pub fn sweep_table(
         }
         for j in 0..p.setup.criteria.len() {
             table += &format!(" {:>12}", cell(e.criteria.get(j).map(|c| &c.machine)));
+        }
+        if let Some(m) = measure {
+            let w = present::labelled(&m.name, m.unit()).chars().count().max(14);
+            table += &format!(" {:>w$}", cell(e.measured.as_ref()));
         }
         if let Some(m) = e.outcome.unstable_mode() {
             table += &format!("  {}", eigenvalue(m, &p.time.problem_unit));

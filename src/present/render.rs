@@ -242,7 +242,7 @@ static FONT: Once = Once::new();
 
 /// Registers the bundled font with plotters, whose text styles look it up
 /// (the glyphs themselves are set by [`typeset`]).
-fn register_font() {
+pub(crate) fn register_font() {
     FONT.call_once(|| {
         // The bundled font is valid; registration cannot fail for it.
         let _ =
@@ -299,8 +299,24 @@ pub enum RenderError {
 
 /// Renders a chart to PNG bytes.
 pub fn render_png(chart: &Chart) -> Result<Vec<u8>, RenderError> {
+    render_sized(chart, chart_height(chart.panels.len()))
+}
+
+/// Height of an X–Y plot (a one-panel chart drawn nearly square:
+/// [`PORTRAIT_HEIGHT`] − [`TITLE_HEIGHT`] against [`WIDTH`] −
+/// [`LEGEND_WIDTH`]), pixels.
+pub const PORTRAIT_HEIGHT: u32 = TITLE_HEIGHT + 800;
+
+/// A chart drawn [`PORTRAIT_HEIGHT`] high: an X–Y plot, whose two axes
+/// want about the same length.
+pub fn render_portrait_png(chart: &Chart) -> Result<Vec<u8>, RenderError> {
+    render_sized(chart, PORTRAIT_HEIGHT)
+}
+
+/// A chart `h` pixels high, [`WIDTH`] wide, as PNG bytes.
+fn render_sized(chart: &Chart, h: u32) -> Result<Vec<u8>, RenderError> {
     register_font();
-    let (w, h) = (WIDTH, chart_height(chart.panels.len()));
+    let w = WIDTH;
     let mut buf = vec![255u8; (w * h * 3) as usize];
     draw(chart, &mut buf, (w, h)).map_err(|e| RenderError::Draw(e.to_string()))?;
     let mut png = Vec::new();
@@ -1182,7 +1198,7 @@ fn x_range(panels: &[&Panel], log: bool) -> (f64, f64) {
     });
     if log {
         return match finite_range(xs) {
-            Some((lo, hi)) if hi > lo * (1.0 + 1e-9) => (lo, hi),
+            Some((lo, hi)) if hi > lo * (1.0 + 1e-9) => log_span(lo, hi),
             Some((lo, _)) => (lo / 2.0, lo * 2.0),
             None => (1.0, 10.0),
         };
@@ -1192,6 +1208,17 @@ fn x_range(panels: &[&Panel], log: bool) -> (f64, f64) {
         Some((lo, _)) => (lo, lo + (1e-3 * lo.abs()).max(1.0)),
         None => (0.0, 1.0),
     }
+}
+
+/// Most decades a logarithmic axis spans: plotters' tick search over
+/// hundreds of decades does not end in useful time, and no chart is read
+/// over more.
+pub const MAX_DECADES: f64 = 30.0;
+
+/// A logarithmic axis `lo…hi` cut to its top [`MAX_DECADES`] (points
+/// below are cut at the edge, as beyond a fixed range).
+fn log_span(lo: f64, hi: f64) -> (f64, f64) {
+    (lo.max(hi / 10f64.powf(MAX_DECADES)), hi)
 }
 
 /// A panel's y axis as drawn: its fixed range if it has a valid one, else
@@ -1204,7 +1231,12 @@ pub fn y_axis(panel: &Panel) -> Option<(f64, f64)> {
         && lo < hi
         && (!panel.log_y || lo > 0.0)
     {
-        return Some((shown(lo), shown(hi)));
+        let (lo, hi) = (shown(lo), shown(hi));
+        return Some(if panel.log_y {
+            log_span(lo, hi)
+        } else {
+            (lo, hi)
+        });
     }
     let ys = panel
         .series
@@ -1219,7 +1251,7 @@ pub fn y_axis(panel: &Panel) -> Option<(f64, f64)> {
         .filter(|&y| !panel.log_y || y > 0.0);
     let (lo, hi) = finite_range(ys)?;
     if panel.log_y {
-        return Some((lo / 1.5, hi * 1.5));
+        return Some(log_span(lo / 1.5, hi * 1.5));
     }
     let (lo, hi) = if hi - lo > 1e-12 * lo.abs().max(hi.abs()) {
         (lo, hi)

@@ -2,6 +2,7 @@
 //! conventions, rejections of bad boards, and the command line.
 
 mod airplane;
+mod bode;
 mod chart_items;
 mod charts;
 mod cli;
@@ -20,11 +21,14 @@ mod fuzz_driver;
 mod gusts;
 mod helpers;
 mod hints;
+mod hostile;
 mod imperfections;
 mod json;
 mod layers;
 mod linear;
 mod man_pages;
+mod maps;
+mod measures;
 mod multiplier;
 mod numbers;
 mod numeric_inputs;
@@ -51,3 +55,4 @@ mod turbulence;
 mod units;
 mod vacuous_checks;
 mod watch;
+mod xy;
