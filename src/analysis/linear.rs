@@ -431,8 +431,12 @@ impl Stability {
         let n = p.n_states();
         let mut on_states = vec![false; p.basis_len()];
         on_states[..n].iter_mut().for_each(|d| *d = true);
-        for (b, _, inputs) in p.nonlinear() {
-            on_states[b] = inputs.iter().flat_map(|r| &r.0).any(|&(e, _)| on_states[e]);
+        // Twice: an open amplifier's sum reads the entries of its loop,
+        // which come after it.
+        for _ in 0..if p.open_loops.is_empty() { 1 } else { 2 } {
+            for (b, _, inputs) in p.nonlinear() {
+                on_states[b] = inputs.iter().flat_map(|r| &r.0).any(|&(e, _)| on_states[e]);
+            }
         }
         let linearised = p.nonlinear_in_dynamics().iter().any(|&b| on_states[b]);
         let inputs = input_states(&a);

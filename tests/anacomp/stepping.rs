@@ -340,3 +340,24 @@ fn a_rule_that_looks_every_fifty_steps_sees_only_those_boundaries() {
     m.reset();
     assert_eq!((m.mode(), m.time(), m.stop()), (Mode::Ic, 0.0, None));
 }
+
+#[test]
+fn an_open_amplifier_board_resumes_bit_for_bit() {
+    // The square-rooter's Newton starts from the value it last found: that
+    // memory is the stepper's own and survives a pause unchanged.
+    let b = load(&root().join("patchboards/examples/square_root.ron"));
+    let p = crate::helpers::compile_with(&b, &[]).unwrap();
+    let one = engine::run(&p);
+    assert!(one.is_valid(), "{:?}", one.stop);
+    let request = RunRequest::new(&p);
+    assert_same(
+        &step_by_step(&p, &request),
+        &one,
+        "square root step by step",
+    );
+    assert_same(
+        &in_legs(&p, &request, &[77, 1, 5]),
+        &one,
+        "square root in legs",
+    );
+}

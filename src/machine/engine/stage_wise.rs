@@ -93,9 +93,11 @@ impl StageWise {
     }
 
     /// Puts every piecewise term back on its rest piece (a relay in its
-    /// `in1` position), as for a new run.
+    /// `in1` position), and every open amplifier's solution back to its
+    /// `start` (the basis it starts from emptied), as for a new run.
     pub fn restart(&mut self) {
         self.work.held.iter_mut().for_each(|h| *h = 0);
+        self.work.basis.iter_mut().for_each(|v| *v = 0.0);
     }
 
     /// A step with the instants at which a piecewise term changes piece
