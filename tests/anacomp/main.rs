@@ -32,6 +32,7 @@ mod measures;
 mod multiplier;
 mod numbers;
 mod numeric_inputs;
+mod open_amplifier;
 mod optimize;
 mod outcome;
 mod output_names;
