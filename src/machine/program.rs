@@ -335,6 +335,18 @@ pub struct OpenLoop {
     pub start: f64,
 }
 
+/// Where an open amplifier's loop that the run diverged on comes nearest
+/// to solved ([`Program::open_saturation`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OpenSaturation {
+    /// The output there, volts.
+    pub output: f64,
+    /// The sum of its inputs there, volts: the residual (0 if solved).
+    pub sum: f64,
+    /// The sum's slope per volt of output there.
+    pub slope: f64,
+}
+
 /// Newton iterations an open amplifier's loop may take at one filling.
 pub const NEWTON_ITERATIONS: usize = 30;
 
@@ -934,6 +946,51 @@ impl Program {
                 }
             })
             .collect()
+    }
+
+    /// Where an open amplifier's loop comes nearest to solved at states `x`
+    /// and machine time `time` (where the run diverged on it): Newton's
+    /// iteration from `output` (the value it reached) and from its `start`,
+    /// keeping the iterate with the least sum of its inputs. `None` if
+    /// `component` is not an open amplifier.
+    pub fn open_saturation(
+        &self,
+        component: usize,
+        x: &[f64],
+        time: f64,
+        output: f64,
+    ) -> Option<OpenSaturation> {
+        let open = self
+            .open_loops
+            .iter()
+            .find(|o| self.owner_of(o.term) == Some(component))?;
+        let clock = Clock {
+            time,
+            step_start: time,
+        };
+        let mut basis = vec![0.0; self.basis_len()];
+        let mut scratch = vec![0.0; self.scratch_len()];
+        self.pieces_at(x, clock, &mut basis);
+        let mut best: Option<OpenSaturation> = None;
+        for first in [output, open.start] {
+            let mut y = first;
+            for _ in 0..NEWTON_ITERATIONS {
+                basis[open.term] = y;
+                let (sum, slope) = self.open_sum(open, clock, &mut basis, &mut scratch, &[]);
+                if sum.is_finite() && best.is_none_or(|b| sum.abs() < b.sum.abs()) {
+                    best = Some(OpenSaturation {
+                        output: y,
+                        sum,
+                        slope,
+                    });
+                }
+                y -= sum / slope;
+                if !y.is_finite() {
+                    break;
+                }
+            }
+        }
+        best
     }
 
     /// The component whose output a basis entry is.

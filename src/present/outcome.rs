@@ -61,14 +61,30 @@ pub fn transient_phrase(outcome: &Outcome, reference: f64) -> String {
 pub fn phrase(outcome: &Outcome) -> String {
     let at = outcome.at;
     match (&outcome.detail, outcome.status) {
-        (Detail::Diverged { component, value }, _) => format!(
-            "DIVERGED at τ = {} macsecs: {component} reached {}",
-            show(at, Quantity::Time),
-            finite(*value).map_or("a value that is not a finite number".into(), |v| format!(
-                "{} V",
-                show(v, Quantity::Volts)
-            ))
-        ),
+        (
+            Detail::Diverged {
+                component,
+                value,
+                open,
+            },
+            _,
+        ) => {
+            let loop_left = open.map_or(String::new(), |o| {
+                format!(
+                    " (an open amplifier: there the least sum of its inputs its loop reaches is {} V, at an output of {} V, where the loop's slope is {} per V; a loop with no solution, or a slope of 0, saturates a real open amplifier)",
+                    show(o.sum, Quantity::Volts),
+                    show(o.output, Quantity::Volts),
+                    show(o.slope, Quantity::Figure)
+                )
+            });
+            format!(
+                "DIVERGED at τ = {} macsecs: {component} reached {}{loop_left}",
+                show(at, Quantity::Time),
+                finite(*value).map_or("a value that is not a finite number".into(), |v| {
+                    format!("{} V", show(v, Quantity::Volts))
+                })
+            )
+        }
         (Detail::Overloaded(o), _) => {
             let more = match o.others {
                 0 => String::new(),

@@ -13,7 +13,7 @@
 
 use crate::analysis::linear::ModeInfo;
 use crate::machine::engine::{Run, RunPlan, Stop};
-use crate::machine::program::Program;
+use crate::machine::program::{OpenSaturation, Program};
 
 /// What kind of ending a run had: the verdict, with no details.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -89,6 +89,9 @@ pub enum Detail {
         component: String,
         /// Its value, volts.
         value: f64,
+        /// If it is an open amplifier, its loop held at that value: the
+        /// residual sum of its inputs and the loop's slope.
+        open: Option<OpenSaturation>,
     },
     /// The first overload.
     Overloaded(FirstOverload),
@@ -126,6 +129,7 @@ impl Outcome {
                 Detail::Diverged {
                     component: name(component),
                     value,
+                    open: p.open_saturation(component, &run.states, run.time, value),
                 },
             ),
             _ if !run.overloads.is_empty() => {

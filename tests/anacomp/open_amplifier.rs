@@ -1,8 +1,10 @@
 //! The open (high-gain) amplifier against closed forms: the shipped divider
 //! and square-rooter on every recorded sample, loops refused at compile
-//! time, and the run stopped where a divider's loop becomes singular.
+//! time, and the run stopped where a divider's loop becomes singular or a
+//! square-rooter's has no solution, with what the loop was left at.
 
 use anacomp::machine::engine::{self, Stop};
+use anacomp::study::outcome::{Detail, Outcome};
 
 use crate::helpers::{channel, compile_text, compile_with, load, root};
 
@@ -92,6 +94,84 @@ fn a_divider_whose_divisor_passes_through_zero_stops_at_the_open_amplifier() {
             assert!((v - w).abs() <= 1e-8 * w.abs(), "τ = {t}: {v} vs {w}");
         }
     }
+}
+
+#[test]
+fn the_divider_stop_gives_the_loop_slope_of_the_divisor() {
+    // The loop's slope ∂Σ/∂e_DIV is e_Y/100 = (30 − 6τ)/100: near 0 where
+    // the run stopped, and the residual there is 0 (the loop was solved).
+    let p = compile_text(&divider(30.0, -3.0, r#""P_F""#)).unwrap();
+    let run = engine::run(&p);
+    let Detail::Diverged { open: Some(o), .. } = Outcome::of(&p, &run).detail else {
+        panic!("no open-loop detail: {:?}", run.stop);
+    };
+    let e_y = run.states[p.find("Y").and_then(|c| p.components[c].state).unwrap()];
+    assert!(
+        (o.slope - e_y / 100.0).abs() <= 1e-9,
+        "{} vs {}",
+        o.slope,
+        e_y / 100.0
+    );
+    assert!(o.slope.abs() < 1e-3, "slope {}", o.slope);
+    assert!(o.sum.abs() <= 1e-9, "residual {}", o.sum);
+}
+
+#[test]
+fn a_square_root_of_a_negative_number_stops_with_its_least_residual() {
+    // x = 20 − 8τ falls through 0 at τ = 2.5; then e_ROOT²/100 − x = 0 has
+    // no root and the least the sum reaches is −x (at e_ROOT = 0).
+    let board = std::fs::read_to_string(root().join("patchboards/examples/square_root.ron"))
+        .unwrap()
+        .replace(r#"polarity: Plus"#, r#"polarity: Minus"#)
+        .replace("Volts(-1.0)", "Volts(-20.0)");
+    let p = compile_text(&board).unwrap();
+    let run = engine::run(&p);
+    let Stop::Diverged { at, component, .. } = run.stop else {
+        panic!("ran on: {:?}", run.stop);
+    };
+    assert_eq!(p.components[component].name, "ROOT");
+    assert!((2.5..=2.52).contains(&at), "stopped at τ = {at}");
+    let Detail::Diverged { open: Some(o), .. } = Outcome::of(&p, &run).detail else {
+        panic!("no open-loop detail");
+    };
+    let x = 20.0 - 8.0 * run.time;
+    assert!(
+        (o.sum + x).abs() <= 1e-4,
+        "least sum {} vs −x = {}",
+        o.sum,
+        -x
+    );
+    // The amplifier that diverged is among the overloads.
+    assert!(run.overloads.iter().any(|r| r.component == component));
+}
+
+#[test]
+fn the_inverse_function_example_inverts_its_table_on_every_sample() {
+    // e_FG + e_NX = 0 with e_NX = −x, x = 5 + 9τ (5 V to 95 V over 10
+    // macsecs): e_INV = f⁻¹(x), through corners, by inverting the chords of
+    // the monotone table f = (0,0) (20,10) (50,40) (80,90) (100,100) (each
+    // segment's own line, so the inverse is exact).
+    let table = [
+        (0.0, 0.0),
+        (20.0, 10.0),
+        (50.0, 40.0),
+        (80.0, 90.0),
+        (100.0, 100.0),
+    ];
+    let b = load(&root().join("patchboards/examples/inverse_function.ron"));
+    let p = compile_with(&b, &[]).unwrap();
+    let run = engine::run(&p);
+    assert!(run.is_valid(), "{:?}", run.stop);
+    let inverse = |t: f64| {
+        let x = 5.0 + 9.0 * t;
+        let w = table
+            .windows(2)
+            .find(|w| x <= w[1].1)
+            .unwrap_or(&table[3..]);
+        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+        x0 + (x - y0) * (x1 - x0) / (y1 - y0)
+    };
+    assert_samples(&run.trace.times, channel(&p, &run, "INV"), inverse, "INV");
 }
 
 #[test]

@@ -129,16 +129,19 @@ impl OverloadWatch {
         }
     }
 
-    /// Records an overload of component `c` at value `v`, or (the first
+    /// Records an overload of component `c` at value `v`, and (the first
     /// time in a check) the divergence if `v` is beyond the divergence
-    /// limit or not finite.
+    /// limit or not finite. A diverging amplifier has overloaded too, at
+    /// the latest where it diverged (a value that left the range within
+    /// one step, as a singular open amplifier's does, is seen only there).
     #[cold]
     fn out_of_range(&mut self, c: usize, v: f64, time: f64, diverged: &mut Option<Stop>) {
         let limit = self.divergence_limit;
+        let mut v = v;
         if !v.is_finite() || v.abs() > limit {
             // A value that overflowed in one step is reported as the limit
             // it passed, with its sign (0 V for NaN).
-            let value = if v.is_finite() {
+            v = if v.is_finite() {
                 v
             } else if v.is_nan() {
                 0.0
@@ -148,9 +151,11 @@ impl OverloadWatch {
             diverged.get_or_insert(Stop::Diverged {
                 at: time,
                 component: c,
-                value,
+                value: v,
             });
-            return;
+            if v == 0.0 {
+                return;
+            }
         }
         match self.overload_of[c] {
             None => {
