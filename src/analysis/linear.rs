@@ -9,6 +9,7 @@
 
 use nalgebra::{Complex, DMatrix, DVector};
 
+use crate::analysis::eigen::eigenvalues;
 use crate::analysis::quadrature;
 use crate::analysis::spectrum::Spectrum;
 use crate::machine::bookkeeping;
@@ -102,8 +103,7 @@ fn modes_of(a: &DMatrix<f64>, problem_per_macsec: f64) -> Vec<ModeInfo> {
     if a.nrows() == 0 {
         return Vec::new();
     }
-    let mut m: Vec<ModeInfo> = a
-        .complex_eigenvalues()
+    let mut m: Vec<ModeInfo> = eigenvalues(a)
         .iter()
         .filter(|l| l.im >= 0.0)
         .map(|l| {
@@ -268,7 +268,7 @@ impl LinearModel {
         if self.a.nrows() == 0 {
             return Vec::new();
         }
-        self.a.complex_eigenvalues().iter().copied().collect()
+        eigenvalues(&self.a)
     }
 
     /// The modes in problem time, least stable first.
@@ -682,7 +682,7 @@ impl FrequencyModel {
         let b = self.rate / self.k;
         let (mut lo, mut hi) = (b, b);
         if self.a.nrows() > 0 {
-            for l in self.a.complex_eigenvalues().iter() {
+            for l in eigenvalues(&self.a).iter() {
                 let w = l.norm() / self.k;
                 if w > 0.0 {
                     lo = lo.min(w);

@@ -8,6 +8,7 @@
 //! **May use:** `machine/`.
 
 pub mod check;
+pub mod eigen;
 pub mod linear;
 pub mod minimize;
 pub mod quadrature;

@@ -34,6 +34,7 @@
 
 use nalgebra::{Complex, DMatrix, DVector};
 
+use crate::analysis::eigen::eigenvalues;
 use crate::machine::compiler::settings::resolve_name;
 use crate::machine::program::{Program, Row};
 use crate::machine::units;
@@ -286,11 +287,7 @@ impl Transfer {
         if self.a.nrows() == 0 {
             return Vec::new();
         }
-        self.a
-            .complex_eigenvalues()
-            .iter()
-            .map(|l| l / self.k)
-            .collect()
+        eigenvalues(&self.a).iter().map(|l| l / self.k).collect()
     }
 
     /// Whether a pole lies on or right of the imaginary axis: then `G(iω)`

@@ -368,10 +368,8 @@ pub struct LoadedSheet {
     pub source: SourceText,
 }
 
-/// The largest board, part or pot sheet that is read, in bytes (4 MiB; the
-/// shipped files are a few kB). Reading stops one byte past it, so a huge
-/// file or an endless device such as `/dev/zero` is refused, not exhausted.
-pub const MAX_FILE_BYTES: u64 = 4 * 1024 * 1024;
+pub use crate::machine::limits::MAX_FILE_BYTES;
+use crate::machine::limits::{MAX_INCLUDED_BYTES, MAX_INCLUDES};
 
 /// Reads and parses a patchboard file and the parts it includes.
 pub fn load_board(path: &Path) -> Result<LoadedBoard, Problem> {
@@ -393,6 +391,16 @@ fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
         .map(Path::to_path_buf)
         .unwrap_or_default();
     let includes = std::mem::take(&mut file.include);
+    if includes.len() > MAX_INCLUDES {
+        let (l, c) = source.position(source.text.find("include").unwrap_or(0));
+        return Err(Problem::new(format!(
+            "the board includes {} parts, more than the {MAX_INCLUDES} one board may include",
+            includes.len()
+        ))
+        .at(&source, l, c)
+        .with_hint("merge parts into fewer files; the limits are in docs/patchboard.md"));
+    }
+    let mut included_bytes = 0u64;
     // Which file (0: the main board, k: part k) set each pot.
     let mut pot_file: BTreeMap<String, usize> = file.pots.keys().map(|k| (k.clone(), 0)).collect();
     let mut parts: Vec<SourceText> = Vec::new();
@@ -402,6 +410,15 @@ fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
         let (l, c) = source.locate("include", inc, nth);
         let part_src =
             read_source(&dir.join(inc), "patchboard part").map_err(|p| p.at(&source, l, c))?;
+        included_bytes += part_src.text.len() as u64;
+        if included_bytes > MAX_INCLUDED_BYTES {
+            return Err(Problem::new(format!(
+                "the parts included up to here come to {included_bytes} bytes, more than the {} MiB one board may include (a part counts each time it is included)",
+                MAX_INCLUDED_BYTES >> 20
+            ))
+            .at(&source, l, c)
+            .with_hint("include each part once, and keep parts small; the limits are in docs/patchboard.md"));
+        }
         let part = parse_ron::<BoardFile>(&part_src, "patchboard part")?;
         if !part.include.is_empty() {
             let (l, c) = part_src.position(part_src.text.find("include").unwrap_or(0));

@@ -4,8 +4,11 @@
 //! The compiler gathers every problem of a board at once ([`Problems`])
 //! instead of stopping at the first.
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::PathBuf;
+
+use crate::machine::limits::MAX_PROBLEMS_LISTED;
 
 /// The text of an input file and its path, used to point at lines.
 #[derive(Debug, Clone)]
@@ -163,14 +166,45 @@ impl From<Problem> for Problems {
     }
 }
 
+/// Components named in the count of the problems not listed.
+const COMPONENTS_COUNTED: usize = 10;
+
 impl fmt::Display for Problems {
+    /// The first [`MAX_PROBLEMS_LISTED`] in full, the rest counted by the
+    /// component they concern.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let n = self.0.len();
-        for (i, p) in self.0.iter().enumerate() {
+        for (i, p) in self.0.iter().take(MAX_PROBLEMS_LISTED).enumerate() {
             if i > 0 {
                 writeln!(f)?;
             }
             write!(f, "{p}")?;
+        }
+        if n > MAX_PROBLEMS_LISTED {
+            let mut by_component: BTreeMap<&str, usize> = BTreeMap::new();
+            for p in &self.0[MAX_PROBLEMS_LISTED..] {
+                *by_component
+                    .entry(p.component.as_deref().unwrap_or("the board"))
+                    .or_default() += 1;
+            }
+            let mut counts: Vec<String> = by_component
+                .iter()
+                .take(COMPONENTS_COUNTED)
+                .map(|(c, k)| format!("{k} at `{c}`"))
+                .collect();
+            if by_component.len() > COMPONENTS_COUNTED {
+                let rest: usize = by_component.values().skip(COMPONENTS_COUNTED).sum();
+                counts.push(format!(
+                    "{rest} at {} other components",
+                    by_component.len() - COMPONENTS_COUNTED
+                ));
+            }
+            write!(
+                f,
+                "\n… and {} more problems, not listed: {}",
+                n - MAX_PROBLEMS_LISTED,
+                counts.join(", ")
+            )?;
         }
         if n > 1 {
             write!(f, "\n({n} problems)")?;

@@ -14,6 +14,7 @@ pub mod components;
 pub mod diagnostics;
 pub mod engine;
 pub mod input;
+pub mod limits;
 pub mod number;
 pub mod profile;
 pub mod program;

@@ -13,6 +13,7 @@ use std::fmt;
 use std::sync::Arc;
 
 use crate::machine::diagnostics::number;
+use crate::machine::limits::MAX_STEPS_CEILING;
 
 /// A sparse linear combination over the basis: `Σ coef · basis[index]`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -394,6 +395,14 @@ pub enum OptionsError {
         /// The value given.
         value: f64,
     },
+    /// `max_steps` is above [`MAX_STEPS_CEILING`].
+    #[error(
+        "max_steps = {max_steps} is above the ceiling of {MAX_STEPS_CEILING} steps a run may take: lower machine.max_steps (and lengthen the step or shorten the run if it needs more)"
+    )]
+    MaxStepsCeiling {
+        /// The value given.
+        max_steps: u64,
+    },
     /// The run takes more steps than `max_steps` allows.
     #[error(
         "a run of {} macsecs in steps of {} macsec takes {} steps, more than max_steps = {max_steps}: lengthen the step, shorten the run, or raise machine.max_steps",
@@ -435,6 +444,11 @@ impl RunOptions {
             if !positive(value) {
                 return Err(OptionsError::NotPositive { option, value });
             }
+        }
+        if self.max_steps > MAX_STEPS_CEILING {
+            return Err(OptionsError::MaxStepsCeiling {
+                max_steps: self.max_steps,
+            });
         }
         let steps = (self.max_time / self.step).ceil();
         if steps > self.max_steps as f64 {

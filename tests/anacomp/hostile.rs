@@ -13,7 +13,7 @@ use anacomp::output::{self, Replace};
 use anacomp::present::record;
 use anacomp::present::render::{self, Chart, Panel, Series, Style};
 
-use crate::helpers::run_text;
+use crate::helpers::{compile_with, load, root, run_text};
 
 /// A summer held at −110 V: the whole trace lies past the reference.
 const HELD_PAST: &str = r#"Board(
@@ -247,4 +247,262 @@ fn a_byte_order_mark_is_accepted_and_a_bad_byte_is_placed() {
         e.contains("it is not UTF-8 text (line 2, column 14 is not)"),
         "{e}"
     );
+}
+
+/// A board of `n` components of the kind `component(i)` (each fed from the
+/// reference or the one before), with `extra` fields after the title.
+fn generated_board(n: usize, component: impl Fn(usize) -> (String, String), extra: &str) -> String {
+    let (comps, wires): (Vec<String>, Vec<String>) = (0..n).map(component).unzip();
+    format!(
+        r#"Board(
+    title: "generated",{extra}
+    machine: (reference: 100.0, step: 0.01, max_time: 1.0),
+    components: [Reference(name: "REF+", polarity: Plus), {}],
+    wires: [{}],
+)"#,
+        comps.join(", "),
+        wires.join(", ")
+    )
+}
+
+/// The error text of compiling `text` as a board at `path`.
+fn refusal(text: &str, path: &std::path::Path) -> String {
+    match anacomp::machine::board::parse_board(text, path) {
+        Err(e) => e.to_string(),
+        Ok(b) => compile_with(&b, &[]).expect_err("refused").to_string(),
+    }
+}
+
+#[test]
+fn a_board_past_the_component_or_integrator_limit_is_refused_by_its_count() {
+    use anacomp::machine::limits::{MAX_COMPONENTS, MAX_INTEGRATORS};
+    let inverters = generated_board(
+        MAX_COMPONENTS,
+        |i| {
+            let from = if i == 0 {
+                "REF+".to_string()
+            } else {
+                format!("S{}", i - 1)
+            };
+            (
+                format!(r#"Summer(name: "S{i}", inputs: [1])"#),
+                format!(r#"("{from}", "S{i}.in1")"#),
+            )
+        },
+        "",
+    );
+    let e = refusal(&inverters, std::path::Path::new("big.ron"));
+    assert!(
+        e.contains(&format!(
+            "{} components, more than the {MAX_COMPONENTS}",
+            MAX_COMPONENTS + 1
+        )),
+        "{e}"
+    );
+    let integrators = generated_board(
+        MAX_INTEGRATORS + 1,
+        |i| {
+            let from = if i == 0 {
+                "REF+".to_string()
+            } else {
+                format!("I{}", i - 1)
+            };
+            (
+                format!(r#"Integrator(name: "I{i}", inputs: [1])"#),
+                format!(r#"("{from}", "I{i}.in1")"#),
+            )
+        },
+        "",
+    );
+    let e = refusal(&integrators, std::path::Path::new("big.ron"));
+    assert!(
+        e.contains(&format!(
+            "{} integrators, more than the {MAX_INTEGRATORS}",
+            MAX_INTEGRATORS + 1
+        )),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_long_chain_of_inverters_within_the_limit_compiles_to_the_sign_it_should() {
+    // 1999 inverters after the reference: the last is (−1)^1999 · 100 V.
+    // (Solved block by block; the dense solve took seconds.)
+    let n = anacomp::machine::limits::MAX_COMPONENTS - 1;
+    let text = generated_board(
+        n,
+        |i| {
+            let from = if i == 0 {
+                "REF+".to_string()
+            } else {
+                format!("S{}", i - 1)
+            };
+            (
+                format!(r#"Summer(name: "S{i}", inputs: [1])"#),
+                format!(r#"("{from}", "S{i}.in1")"#),
+            )
+        },
+        "",
+    );
+    let b = anacomp::machine::board::parse_board(&text, std::path::Path::new("chain.ron")).unwrap();
+    let p = compile_with(&b, &[]).unwrap();
+    let out = p.outputs_at(&p.ic);
+    assert_eq!(out[p.find(&format!("S{}", n - 1)).unwrap()], -100.0);
+    assert_eq!(out[p.find(&format!("S{}", n - 2)).unwrap()], 100.0);
+}
+
+#[test]
+fn a_chain_of_integrators_is_analysed_without_hanging() {
+    // A nilpotent Jordan block, on which an unbounded Schur iteration never
+    // ends: 40 integrators in a chain.
+    let text = generated_board(
+        40,
+        |i| {
+            let from = if i == 0 {
+                "REF+".to_string()
+            } else {
+                format!("I{}", i - 1)
+            };
+            (
+                format!(r#"Integrator(name: "I{i}", inputs: [1])"#),
+                format!(r#"("{from}", "I{i}.in1")"#),
+            )
+        },
+        "",
+    );
+    let b = anacomp::machine::board::parse_board(&text, std::path::Path::new("chain.ron")).unwrap();
+    let p = compile_with(&b, &[]).unwrap();
+    let eigenvalues = anacomp::analysis::linear::Stability::of(&p)
+        .model
+        .eigenvalues();
+    // Every eigenvalue is 0, known in floating point to ε^(1/40) ≈ 0.4.
+    assert!(
+        (39..=40).contains(&eigenvalues.len()),
+        "{}",
+        eigenvalues.len()
+    );
+    assert!(
+        eigenvalues.iter().all(|l| l.norm() < 1.0),
+        "{eigenvalues:?}"
+    );
+}
+
+#[test]
+fn a_table_past_the_breakpoint_limit_is_one_problem_and_floods_are_counted() {
+    use anacomp::machine::limits::{MAX_BREAKPOINTS, MAX_PROBLEMS_LISTED};
+    let big: Vec<String> = (0..=MAX_BREAKPOINTS)
+        .map(|k| format!("({k}.0, 0.0)"))
+        .collect();
+    let text = generated_board(
+        1,
+        |_| {
+            (
+                format!(
+                    r#"FunctionGenerator(name: "F", breakpoints: [{}])"#,
+                    big.join(", ")
+                ),
+                r#"("REF+", "F.in")"#.to_string(),
+            )
+        },
+        "",
+    );
+    let e = refusal(&text, std::path::Path::new("fg.ron"));
+    assert!(
+        e.contains(&format!(
+            "{} breakpoints, more than the {MAX_BREAKPOINTS}",
+            MAX_BREAKPOINTS + 1
+        )),
+        "{e}"
+    );
+    assert_eq!(e.matches("hint:").count(), 1, "{e}");
+    // 300 NaN breakpoints in three tables: 100 listed, 200 counted.
+    let nan: Vec<&str> = vec!["(NaN, 0.0)"; 100];
+    let text = generated_board(
+        3,
+        |i| {
+            (
+                format!(
+                    r#"FunctionGenerator(name: "F{i}", breakpoints: [{}])"#,
+                    nan.join(", ")
+                ),
+                format!(r#"("REF+", "F{i}.in")"#),
+            )
+        },
+        "",
+    );
+    let e = refusal(&text, std::path::Path::new("fg.ron"));
+    assert_eq!(
+        e.matches("is not finite").count(),
+        MAX_PROBLEMS_LISTED,
+        "listed"
+    );
+    assert!(
+        e.contains("… and 200 more problems, not listed: 100 at `F1`, 100 at `F2`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn includes_past_their_count_or_bytes_are_refused_before_reading_the_rest() {
+    use anacomp::machine::limits::{MAX_INCLUDED_BYTES, MAX_INCLUDES};
+    let dir = tempfile::tempdir().unwrap();
+    let many: Vec<String> = (0..=MAX_INCLUDES)
+        .map(|k| format!("\"p{k}.ron\""))
+        .collect();
+    let text = generated_board(
+        0,
+        |_| unreachable!(),
+        &format!("\n    include: [{}],", many.join(", ")),
+    )
+    .replace("Plus), ]", "Plus)]");
+    let e = refusal(&text, &dir.path().join("b.ron"));
+    assert!(
+        e.contains(&format!(
+            "includes {} parts, more than the {MAX_INCLUDES}",
+            MAX_INCLUDES + 1
+        )),
+        "{e}"
+    );
+    // One part of 3 MiB included six times passes 16 MiB at the sixth.
+    let part = format!(
+        "Board(title: \"part\", notes: \"{}\", components: [], wires: [])",
+        "x".repeat(3 << 20)
+    );
+    std::fs::write(dir.path().join("part.ron"), part).unwrap();
+    let six = ["\"part.ron\""; 6].join(", ");
+    let text = generated_board(0, |_| unreachable!(), &format!("\n    include: [{six}],"))
+        .replace("Plus), ]", "Plus)]");
+    let e = refusal(&text, &dir.path().join("b.ron"));
+    assert!(
+        e.contains(&format!("more than the {} MiB", MAX_INCLUDED_BYTES >> 20)),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_name_with_a_control_character_is_refused_shown_escaped() {
+    let text = generated_board(
+        1,
+        |_| {
+            (
+                r#"Summer(name: "S\nX", inputs: [1])"#.into(),
+                r#"("REF+", "S\nX.in1")"#.into(),
+            )
+        },
+        "",
+    );
+    let e = refusal(&text, std::path::Path::new("n.ron"));
+    assert!(e.contains(r"`S\nX` is not a usable panel name"), "{e}");
+}
+
+#[test]
+fn max_steps_above_its_ceiling_is_refused() {
+    use anacomp::machine::limits::MAX_STEPS_CEILING;
+    let mut o = compile_with(&load(&root().join("patchboards/examples/limiter.ron")), &[])
+        .unwrap()
+        .program
+        .defaults;
+    o.max_steps = MAX_STEPS_CEILING + 1;
+    let e = o.check().unwrap_err().to_string();
+    assert!(e.contains("above the ceiling"), "{e}");
 }

@@ -5,8 +5,8 @@
 //!
 //! Every component output becomes a sparse row over the basis
 //! `[states…, 1, nonlinear terms…]`. The linear algebraic network (summers,
-//! inverters, pots, with loops: the airplane's K2 loop) is solved once with
-//! nalgebra; nonlinear elements (squarers, multipliers, limiters, …) become
+//! inverters, pots, with loops: the airplane's K2 loop) is solved once,
+//! block by block (`blocks`); nonlinear elements (squarers, multipliers, limiters, …) become
 //! basis terms in dependency order, and a loop through one with no
 //! integrator in it has no such order and is rejected.
 //!
@@ -17,6 +17,7 @@
 //! the algebraic network into rows and terms), `meters` (scale factors,
 //! recorder, meter chains).
 
+mod blocks;
 mod meters;
 mod network;
 mod open;
@@ -104,6 +105,9 @@ impl<'a> Compiler<'a> {
             // One problem, not one per pot, for a sheet made for another board.
             self.problems.push(q);
             self.missing(parts::Missing::Sheet);
+            return Err(self.failed(settings));
+        }
+        if !self.check_size() {
             return Err(self.failed(settings));
         }
         self.check_names();

@@ -1,13 +1,13 @@
 //! Solving the algebraic network: every component output as a row over the
 //! basis `[states…, 1, nonlinear terms…]`. The linear elements, loops
-//! included, are solved at once, `(I − M) Y = N`, with nalgebra; each
-//! nonlinear term reads rows over the entries before it.
+//! included, are solved as `(I − M) Y = N` block by block
+//! ([`super::blocks`]); each nonlinear term reads rows over the entries
+//! before it.
 
 use std::collections::BTreeMap;
 
-use nalgebra::DMatrix;
-
 use super::Compiler;
+use super::blocks::{self, Equation};
 use super::places::{SCALE_RANGE, run_options, usable_scale};
 use super::topology::{Feeds, nonlinear_order};
 use crate::machine::components::{Behaviour, ComponentSpec, InitialCondition};
@@ -89,57 +89,48 @@ impl Network<'_> {
     }
 
     /// The direct (unsolved) contribution of source `s`'s output, times
-    /// `scale`, to a row of `M` or of `N`.
-    fn direct(&self, s: usize, scale: f64, m_row: &mut [f64], n_row: &mut [f64]) {
+    /// `scale`, to an equation of the network.
+    fn direct(&self, s: usize, scale: f64, equation: &mut Equation) {
         let num = &self.num;
         match &self.behaviours[s] {
-            Behaviour::Integrator { .. } => n_row[num.state_of[s]] += scale,
-            Behaviour::Constant(v) => n_row[num.n] += scale * v,
-            Behaviour::Nonlinear { .. } => n_row[num.term_of[s]] += scale,
-            Behaviour::Linear { .. } => m_row[num.lin_of[s]] += scale,
+            Behaviour::Integrator { .. } => equation.n.push((num.state_of[s], scale)),
+            Behaviour::Constant(v) => equation.n.push((num.n, scale * v)),
+            Behaviour::Nonlinear { .. } => equation.n.push((num.term_of[s], scale)),
+            Behaviour::Linear { .. } => equation.m.push((num.lin_of[s], scale)),
         }
     }
 
-    /// The system `(I − M) Y = N` of the linear elements.
-    fn system(&self) -> (DMatrix<f64>, DMatrix<f64>) {
-        let (nl, nb) = (self.num.linear.len(), self.num.nb);
-        let mut mm = DMatrix::<f64>::identity(nl, nl);
-        let mut nn = DMatrix::<f64>::zeros(nl, nb);
-        for (k, &i) in self.num.linear.iter().enumerate() {
-            let Behaviour::Linear { coefs, offset } = &self.behaviours[i] else {
-                unreachable!("only linear elements are unknowns")
-            };
-            let mut m_row = vec![0.0; nl];
-            let mut n_row = vec![0.0; nb];
-            for (j, c) in coefs.iter().enumerate() {
-                self.direct(self.src(i, j), *c, &mut m_row, &mut n_row);
-            }
-            if *offset != 0.0 {
-                n_row[self.num.n] += offset;
-            }
-            for (j, v) in m_row.iter().enumerate() {
-                mm[(k, j)] -= v;
-            }
-            for (j, v) in n_row.iter().enumerate() {
-                nn[(k, j)] = *v;
-            }
-        }
-        (mm, nn)
+    /// The equations `Y = M Y + N` of the linear elements, one per unknown.
+    fn system(&self) -> Vec<Equation> {
+        self.num
+            .linear
+            .iter()
+            .map(|&i| {
+                let Behaviour::Linear { coefs, offset } = &self.behaviours[i] else {
+                    unreachable!("only linear elements are unknowns")
+                };
+                let mut equation = Equation::default();
+                for (j, c) in coefs.iter().enumerate() {
+                    self.direct(self.src(i, j), *c, &mut equation);
+                }
+                if *offset != 0.0 {
+                    equation.n.push((self.num.n, *offset));
+                }
+                equation
+            })
+            .collect()
     }
 
     /// Every component's output as a row over the basis, the linear
     /// elements' from the solved network `solved`.
-    fn outputs(&self, solved: &DMatrix<f64>) -> Vec<Row> {
+    fn outputs(&self, solved: &[Row]) -> Vec<Row> {
         let num = &self.num;
         (0..self.behaviours.len())
             .map(|i| match &self.behaviours[i] {
                 Behaviour::Integrator { .. } => Row(vec![(num.state_of[i], 1.0)]),
                 Behaviour::Constant(v) => Row(vec![(num.n, *v)]),
                 Behaviour::Nonlinear { .. } => Row(vec![(num.term_of[i], 1.0)]),
-                Behaviour::Linear { .. } => {
-                    let r: Vec<f64> = solved.row(num.lin_of[i]).iter().copied().collect();
-                    Row::from_dense(&r)
-                }
+                Behaviour::Linear { .. } => solved[num.lin_of[i]].clone(),
             })
             .collect()
     }
@@ -268,23 +259,14 @@ impl<'a> Compiler<'a> {
         Some(Compiled { program, setup })
     }
 
-    /// Solves the linear network: its solution (a row over the basis per
-    /// unknown) and determinant, or `None` with a problem if it has no
-    /// unique solution.
-    fn solve(&mut self, net: &Network) -> Option<(DMatrix<f64>, f64)> {
-        let (nl, nb) = (net.num.linear.len(), net.num.nb);
-        if nl == 0 {
-            return Some((DMatrix::zeros(0, nb), 1.0));
-        }
-        let (mm, nn) = net.system();
-        let lu = mm.lu();
-        let determinant = lu.determinant();
-        match lu.solve(&nn) {
-            Some(y) if y.iter().all(|v| v.is_finite()) => Some((y, determinant)),
-            _ => {
-                let comps = &self.file.components;
-                let names: Vec<&str> = net.num.linear.iter().map(|&i| comps[i].name()).collect();
-                let first = names.first().copied().unwrap_or("board");
+    /// Solves the linear network ([`blocks::solve`]): a row over the basis
+    /// per unknown, and the determinant, or `None` with a problem (at the
+    /// first element of the loop at fault) if it has no unique solution.
+    fn solve(&mut self, net: &Network) -> Option<(Vec<Row>, f64)> {
+        match blocks::solve(&net.system()) {
+            Ok(solution) => Some((solution.rows, solution.determinant)),
+            Err(k) => {
+                let first = self.file.components[net.num.linear[k]].name();
                 let pos = self.at_component(first, 0);
                 self.problem_at(pos, first, "the algebraic loop through summers and pots has no unique solution (loop gain exactly 1)".into(), "change a pot in the loop or break it with an integrator");
                 None

@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use super::Compiler;
 use crate::machine::board::MachineSpec;
 use crate::machine::diagnostics::{Problem, SourceText, locate_in, number};
+use crate::machine::limits::{MAX_COMPONENTS, MAX_INTEGRATORS, MAX_PROBLEMS_LISTED};
 use crate::machine::program::RunOptions;
 
 /// A place in one of the board's files.
@@ -86,7 +87,9 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    /// Records a problem at a place.
+    /// Records a problem at a place. Past the first
+    /// [`MAX_PROBLEMS_LISTED`] the place is not looked up (each look-up
+    /// reads the file): those problems are only counted when shown.
     pub(super) fn problem_at(
         &mut self,
         place: Place,
@@ -94,12 +97,38 @@ impl<'a> Compiler<'a> {
         message: String,
         hint: &str,
     ) {
-        let (src, (l, c)) = self.resolve(&place);
-        let p = Problem::new(message)
-            .at(src, l, c)
-            .component(component)
-            .with_hint(hint);
+        let mut p = Problem::new(message).component(component).with_hint(hint);
+        if self.problems.0.len() < MAX_PROBLEMS_LISTED {
+            let (src, (l, c)) = self.resolve(&place);
+            p = p.at(src, l, c);
+        }
         self.problems.push(p);
+    }
+
+    /// The board is within [`MAX_COMPONENTS`] and [`MAX_INTEGRATORS`];
+    /// false (with the problem) if not, before any other work.
+    pub(super) fn check_size(&mut self) -> bool {
+        let components = &self.file.components;
+        let integrators = components
+            .iter()
+            .filter(|c| c.kind().label() == "integrator")
+            .count();
+        for (count, limit, what) in [
+            (components.len(), MAX_COMPONENTS, "components"),
+            (integrators, MAX_INTEGRATORS, "integrators"),
+        ] {
+            if count > limit {
+                let pos = self.at_key("components");
+                self.problem_at(
+                    pos,
+                    "board",
+                    format!("the board has {count} {what}, more than the {limit} one board may have"),
+                    "split the problem over several boards, or simplify it; the limits are in docs/patchboard.md",
+                );
+                return false;
+            }
+        }
+        true
     }
 
     /// Every name is usable and unique; fills the name index.
@@ -107,13 +136,18 @@ impl<'a> Compiler<'a> {
         let mut seen: HashMap<&str, usize> = HashMap::new();
         for (i, c) in self.file.components.iter().enumerate() {
             let name = c.name();
-            if name.is_empty() || name.contains('.') || name.contains('=') {
+            if name.is_empty()
+                || name.contains('.')
+                || name.contains('=')
+                || name.chars().any(char::is_control)
+            {
                 let pos = self.at_component(name, 0);
+                let shown = name.escape_debug();
                 self.problem_at(
                     pos,
-                    name,
-                    format!("`{name}` is not a usable panel name"),
-                    "use letters, digits and _ (no `.` or `=`)",
+                    &shown.to_string(),
+                    format!("`{shown}` is not a usable panel name"),
+                    "use letters, digits and _ (no `.`, `=` or control characters such as a newline)",
                 );
             }
             let count = seen.entry(name).or_insert(0);

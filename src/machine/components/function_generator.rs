@@ -23,6 +23,8 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
+use crate::machine::limits::MAX_BREAKPOINTS;
+
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
 use crate::machine::program::{Clock, Op, Scaling};
 
@@ -129,6 +131,18 @@ impl Kind for FunctionGenerator {
         let points = &self.breakpoints;
         let table_hint = "list (x, y) breakpoints in volts, x increasing, e.g. breakpoints: [(-100.0, -50.0), (0.0, 0.0), (100.0, 50.0)]";
         let mut out = Vec::new();
+        if points.len() > MAX_BREAKPOINTS {
+            // Not checked point by point: the count is the problem.
+            out.push(Complaint::new(
+                format!(
+                    "function generator `{}` has {} breakpoints, more than the {MAX_BREAKPOINTS} a table may have",
+                    self.name,
+                    points.len()
+                ),
+                "fit the function with fewer segments (the 1960 units had ten to twenty)",
+            ));
+            return out;
+        }
         if points.len() < 2 {
             out.push(Complaint::new(
                 format!(

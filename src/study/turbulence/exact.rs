@@ -253,7 +253,7 @@ impl NoiseModel {
             }
         }
         let eig = if m > 0 {
-            a.complex_eigenvalues().iter().copied().collect()
+            crate::analysis::eigen::eigenvalues(&a)
         } else {
             Vec::new()
         };

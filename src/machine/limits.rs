@@ -1,0 +1,35 @@
+//! The limits on what one input may ask of the machine, each refused with
+//! a message that names it, before the work it bounds starts. They sit
+//! well above every shipped board and every machine of the period (a large
+//! 1960 installation had about a hundred amplifiers), and well inside what
+//! compiles and analyses in a second or two.
+
+/// The largest board, part or pot sheet that is read, in bytes (4 MiB; the
+/// shipped files are a few kB). Reading stops one byte past it, so a huge
+/// file or an endless device such as `/dev/zero` is refused, not exhausted.
+pub const MAX_FILE_BYTES: u64 = 4 * 1024 * 1024;
+
+/// Components on one board, its parts included.
+pub const MAX_COMPONENTS: usize = 2000;
+
+/// Integrators on one board: each is a state, and the linear analysis
+/// (eigenvalues, Lyapunov) costs the cube of their number.
+pub const MAX_INTEGRATORS: usize = 250;
+
+/// Entries in a board's `include` list.
+pub const MAX_INCLUDES: usize = 100;
+
+/// Bytes read for a board's parts in all, a part counted each time it is
+/// included (16 MiB).
+pub const MAX_INCLUDED_BYTES: u64 = 16 * 1024 * 1024;
+
+/// Breakpoints in one function generator's table (the 1960 units had ten
+/// to twenty segments).
+pub const MAX_BREAKPOINTS: usize = 1000;
+
+/// Problems listed in full for one input; the rest are counted.
+pub const MAX_PROBLEMS_LISTED: usize = 100;
+
+/// The ceiling on `machine.max_steps`: steps one run may take (10⁹, some
+/// minutes of the machine's time on a nonlinear board).
+pub const MAX_STEPS_CEILING: u64 = 1_000_000_000;
