@@ -59,6 +59,10 @@ enum Command {
     /// compare runs, sweep, save a pot sheet (commands from stdin when it is
     /// not a terminal).
     Console(cli::console::ConsoleArgs),
+    /// The live scope: the board rerun from IC continuously (repetitive
+    /// operation), traces, pots, meters and overload lamps on a full
+    /// terminal screen; turn a pot and watch the trace move.
+    Scope(cli::scope::ScopeArgs),
     /// Rescale a pot sheet as an operator did after an overload: new scale
     /// factors, pots and meter pots so every amplifier peaks inside
     /// ±reference, the physical results unchanged; writes a new sheet.
@@ -91,6 +95,7 @@ fn main() -> ExitCode {
         Some(Command::Turbulence(args)) => cli::turbulence::turbulence(&args),
         Some(Command::Gusts(args)) => cli::gusts::gusts(&args),
         Some(Command::Console(args)) => cli::console::console(&args),
+        Some(Command::Scope(args)) => cli::scope::scope(&args),
         Some(Command::Scale(args)) => cli::scale::scale(&args),
         Some(Command::Bode(args)) => cli::bode::bode(&args),
         Some(Command::Completions { shell }) => {

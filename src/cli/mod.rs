@@ -26,6 +26,7 @@ pub mod optimize;
 pub mod reproduce;
 pub mod run;
 pub mod scale;
+pub mod scope;
 pub mod show;
 pub mod sweep;
 pub mod transient;

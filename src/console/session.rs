@@ -102,6 +102,47 @@ pub const COMMANDS: [(&str, &str, &str); 15] = [
     ),
 ];
 
+/// A pot's fine step: a thousandth of its travel (a ten-turn pot's
+/// smallest division but one); the coarse step is ten of them.
+pub const POT_FINE: f64 = 0.001;
+
+/// A knob the operator turns ([`Session::knobs`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Knob {
+    /// Parameter or pot name.
+    pub name: String,
+    /// Its value in force (a parameter's physical value, or a pot's
+    /// setting 0…1).
+    pub value: f64,
+    /// A parameter's unit (empty for a pot).
+    pub unit: String,
+    /// Whether it is a parameter (`set`) rather than a pot (`pot`).
+    pub parameter: bool,
+    /// The fine step: [`POT_FINE`] of the pot it turns, in the knob's
+    /// own unit, rounded down to a power of ten; the coarse step is ten.
+    pub fine: f64,
+}
+
+impl Knob {
+    /// The value `steps` fine steps from the value in force (negative:
+    /// down), rounded to 12 significant digits so that steps of a round
+    /// value stay round (0.12 + 0.01 is 0.13).
+    pub fn stepped(&self, steps: f64) -> f64 {
+        let v = self.value + steps * self.fine;
+        format!("{v:.11e}").parse().unwrap_or(v) + 0.0
+    }
+}
+
+/// The power of ten at or below `step` (1 for a step that is not a
+/// positive finite number).
+fn knob_step(step: f64) -> f64 {
+    if step.is_finite() && step > 0.0 {
+        10f64.powf(step.log10().floor())
+    } else {
+        1.0
+    }
+}
+
 /// What a command gives back.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Reply {
@@ -241,6 +282,14 @@ pub enum ConsoleError {
     /// A file cannot be written.
     #[error(transparent)]
     Write(#[from] output::WriteError),
+    /// `save` without `--force` would replace a file (`file` as given).
+    #[error("{} exists: `save {file} --force` replaces it, or give another name", path.display())]
+    Exists {
+        /// The path that exists.
+        path: PathBuf,
+        /// The name as the operator gave it.
+        file: String,
+    },
 }
 
 impl Session {
@@ -355,6 +404,100 @@ impl Session {
         Ok(Reply::Text(text))
     }
 
+    /// The board compiled with the settings in force.
+    pub fn program(&self) -> &Compiled {
+        &self.program
+    }
+
+    /// The board file's path.
+    pub fn board_path(&self) -> &Path {
+        &self.board.source.path
+    }
+
+    /// The pot sheet's path, if one was given.
+    pub fn sheet_path(&self) -> Option<&Path> {
+        self.sheet.as_ref().map(|s| s.source.path.as_path())
+    }
+
+    /// Where charts and kept runs go.
+    pub fn out_dir(&self) -> &Path {
+        &self.out
+    }
+
+    /// The stem of the session's output files (board and sheet stems).
+    pub fn stem(&self) -> &str {
+        &self.stem
+    }
+
+    /// The recorder channels `plot` chose (`None`: all).
+    pub fn charted(&self) -> Option<&[String]> {
+        self.channels.as_deref()
+    }
+
+    /// The session's changes (`K3 = 250, P_QQ = 0.12`), or where the
+    /// settings in force come from.
+    pub fn setting_line(&self) -> String {
+        self.setting_text(&self.program)
+    }
+
+    /// The knobs the operator turns: every parameter, then every pot that
+    /// no parameter sets, with their values in force.
+    pub fn knobs(&self) -> Vec<Knob> {
+        let setup = &self.program.setup;
+        let parameters = setup.parameters.iter().map(|q| Knob {
+            name: q.name.clone(),
+            value: q.value,
+            unit: q.unit.clone(),
+            parameter: true,
+            fine: knob_step(POT_FINE / q.pot_per_unit.abs()),
+        });
+        let pots = setup
+            .pots
+            .iter()
+            .filter(|(n, _, _)| !self.driven.contains_key(n))
+            .map(|(n, v, _)| Knob {
+                name: n.clone(),
+                value: *v,
+                unit: String::new(),
+                parameter: false,
+                fine: POT_FINE,
+            });
+        parameters.chain(pots).collect()
+    }
+
+    /// Sets `knob` to `value`, as `set` (a parameter) or `pot` (a pot)
+    /// would: the same checks and messages, and `undo` takes it back.
+    pub fn turn(&mut self, knob: &Knob, value: f64) -> Result<String, ConsoleError> {
+        if !value.is_finite() {
+            return Err(ConsoleError::Command(format!(
+                "{value} is not a finite number"
+            )));
+        }
+        if knob.parameter {
+            self.set_parameter(&knob.name, value + 0.0)
+        } else {
+            self.set_pot(&knob.name, value + 0.0)
+        }
+    }
+
+    /// The session with `sets` (parameters) and `pots` in force from the
+    /// start (`--set`, `--pot`): `undo` does not take them back.
+    pub fn with_setting(
+        mut self,
+        sets: &[(String, f64)],
+        pots: &[(String, f64)],
+    ) -> Result<Self, ConsoleError> {
+        for (n, v) in sets {
+            Setting::put(&mut self.setting.sets, n, *v);
+        }
+        for (n, v) in pots {
+            Setting::put(&mut self.setting.pots, n, *v);
+        }
+        let settings = self.setting.settings(self.sheet.as_ref());
+        self.program = compiler::compile(&self.board, &settings)?;
+        Ok(self)
+    }
+
     /// What completes at the cursor, from the names in force now.
     pub fn completer(&self) -> Completer {
         Completer {
@@ -403,6 +546,11 @@ impl Session {
 
     fn set(&mut self, args: &[&str]) -> Result<String, ConsoleError> {
         let (name, value) = assignment(args, "set", "K3 250")?;
+        self.set_parameter(name, value)
+    }
+
+    /// `set NAME VALUE`: a parameter's new value, its pots following.
+    fn set_parameter(&mut self, name: &str, value: f64) -> Result<String, ConsoleError> {
         if self.program.setup.parameters.is_empty() {
             return Err(ConsoleError::Command(
                 "this board has no parameters; set its pots with `pot`".into(),
@@ -433,6 +581,11 @@ impl Session {
 
     fn pot(&mut self, args: &[&str]) -> Result<String, ConsoleError> {
         let (name, value) = assignment(args, "pot", "P_QQ 0.12")?;
+        self.set_pot(name, value)
+    }
+
+    /// `pot NAME VALUE`: a pot that no parameter sets.
+    fn set_pot(&mut self, name: &str, value: f64) -> Result<String, ConsoleError> {
         let name = resolve(
             "pot",
             name,
@@ -1024,15 +1177,22 @@ impl Session {
             [file, "--force"] | ["--force", file] => (*file, true),
             _ => return Err(ConsoleError::Command(usage("save"))),
         };
+        self.save_sheet(file, force)
+    }
+
+    /// `save FILE [--force]`: writes the settings in force as a new pot
+    /// sheet (`.ron` added if `file` has no extension); an existing file
+    /// is replaced only with `force` ([`ConsoleError::Exists`] otherwise).
+    pub fn save_sheet(&self, file: &str, force: bool) -> Result<String, ConsoleError> {
         let mut path = PathBuf::from(file);
         if path.extension().is_none() {
             path.set_extension("ron");
         }
         if !force && std::fs::symlink_metadata(&path).is_ok() {
-            return Err(ConsoleError::Command(format!(
-                "{} exists: `save {file} --force` replaces it, or give another name",
-                path.display()
-            )));
+            return Err(ConsoleError::Exists {
+                path,
+                file: file.to_string(),
+            });
         }
         let text = self.sheet_text()?;
         // What is written must read back as a sheet.

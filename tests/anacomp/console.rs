@@ -314,7 +314,7 @@ fn a_board_without_a_sheet_saves_a_sheet_that_sets_its_pot() {
     // Written again only with --force.
     let again = format!("save {}", saved.display());
     let refused = s.execute(&again).unwrap_err();
-    assert!(matches!(refused, ConsoleError::Command(_)));
+    assert!(matches!(refused, ConsoleError::Exists { .. }));
     assert!(refused.to_string().contains("--force"), "{refused}");
     s.execute(&format!("{again} --force")).unwrap();
 }

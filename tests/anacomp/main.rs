@@ -47,6 +47,7 @@ mod rejections;
 mod report_tables;
 mod robustness;
 mod scale;
+mod scope;
 mod shaping;
 mod step_advice;
 mod stepping;
