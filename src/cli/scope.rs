@@ -197,12 +197,17 @@ fn screen_text(backend: &TestBackend) -> String {
 }
 
 /// Leaves raw mode and the alternate screen when dropped: on quit, on
-/// Ctrl-C and on any error returned through `?`.
+/// Ctrl-C and on any error returned through `?`. Unwinding from a panic it
+/// does nothing: ratatui's hook restored the terminal before the message
+/// was printed, and leaving the alternate screen again would put the
+/// cursor back over that message.
 struct Restore;
 
 impl Drop for Restore {
     fn drop(&mut self) {
-        ratatui::restore();
+        if !std::thread::panicking() {
+            ratatui::restore();
+        }
     }
 }
 
