@@ -3,7 +3,8 @@
 //! exact (Lyapunov) value at the screen's precision; a pot turned with the
 //! keys moving Fig. 3's reading as the equations say; a gain past a pot's
 //! limit refused with the console's message; the pot sheet saved only
-//! with confirmation; the knobs the session offers both front ends; stdout
+//! with confirmation; overload lamps lit at the step a ramp passes the
+//! reference; the knobs the session offers both front ends; stdout
 //! that is not a terminal refused; and the real binary in tmux, leaving
 //! the terminal as it found it on `q` and on Ctrl-C.
 
@@ -385,4 +386,27 @@ fn in_tmux_q_quits_and_leaves_the_terminal_as_it_was() {
 #[test]
 fn in_tmux_ctrl_c_quits_and_leaves_the_terminal_as_it_was() {
     in_tmux(&format!("anacomp-scope-c-{}", std::process::id()), &["C-c"]);
+}
+
+#[test]
+fn the_overload_lamps_light_at_the_first_step_past_the_reference() {
+    // I integrates K·100 V: 100·K volts a macsec, past 100 V first at the
+    // step after τ = 1/K (0.01 macsec steps): 3.34 for K = 0.3, 2.86 for
+    // K = 0.35. J integrates 10 V a macsec and stays inside in 5 macsecs.
+    let dir = tempfile::tempdir().unwrap();
+    let board = crate::helpers::small_board(
+        r#"Reference(name: "M100", polarity: Minus), Pot(name: "K"), Pot(name: "L"),
+           Integrator(name: "I", inputs: [1]), Integrator(name: "J", inputs: [1])"#,
+        r#"("M100", "K.in"), ("K", "I.in1"), ("M100", "L.in"), ("L", "J.in1")"#,
+        r#""K": 0.3, "L": 0.1"#,
+        r#""I", "J""#,
+        5.0,
+    );
+    let path = dir.path().join("ramp.ron");
+    std::fs::write(&path, board).unwrap();
+    let path = path.to_str().unwrap();
+    let text = screen(path, None, "wait 1\n", dir.path());
+    assert!(text.contains("● I 3.34") && text.contains("○ J"), "{text}");
+    let text = screen(path, None, ":pot K 0.35\nwait 1\n", dir.path());
+    assert!(text.contains("● I 2.86") && text.contains("○ J"), "{text}");
 }
