@@ -16,6 +16,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use anacomp::machine::board;
 use anacomp::machine::compiler::{self, Settings};
 use anacomp::machine::engine;
+// Only the Fig. 3 reference is used here.
+#[allow(dead_code)]
 #[path = "../tests/support/reference.rs"]
 mod reference;
 

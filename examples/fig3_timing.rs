@@ -7,6 +7,8 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use anacomp::machine::compiler::{self, Settings};
+// Only the Fig. 3 reference is used here.
+#[allow(dead_code)]
 #[path = "../tests/support/reference.rs"]
 mod reference;
 

@@ -1,16 +1,30 @@
-//! Cost per RK4 step of boards on both steppers:
-//! `cargo run --release --example step_cost`. The airplane (cruise sheet,
-//! K3 = 250) on the folded and the stage-wise stepper, and a nonlinear
-//! oscillator with two multipliers and a limiter in its dynamics (stage-wise
-//! only: it has no folded form).
+//! Cost per RK4 step of boards on both steppers, beside hand-written RK4 of
+//! the same machine equations: `cargo run --release --example step_cost`.
+//!
+//! One line per case with its median ns per step over the rounds (for
+//! lanes, per board-step), then the ratios the speed issue asks about. The
+//! rounds interleave the cases, so a load that comes and goes on a shared
+//! machine falls on every case alike; each ratio is of medians measured in
+//! this one run. The stepper a case ran on is shown in brackets. Cases: the
+//! airplane (cruise sheet, K3 = 250) on the folded and the stage-wise
+//! stepper, the airplane in random turbulence (a noise generator instead
+//! of the gust generator), Van der Pol (`patchboards/examples`) and a
+//! machine-scaled Lorenz board on the stage-wise stepper with
+//! hand-written RK4 of their machine equations, and an oscillator with two
+//! multipliers and a limiter in its dynamics.
 
 use std::path::Path;
 use std::time::Instant;
 
 use anacomp::machine::board;
 use anacomp::machine::compiler::{self, Settings};
-use anacomp::machine::engine::{self, Method, RunRequest};
+use anacomp::machine::engine::{self, Folded, Method, RunRequest};
 use anacomp::machine::program::Program;
+
+// The Fig. 3 reference is the other examples'.
+#[allow(dead_code)]
+#[path = "../tests/support/reference.rs"]
+mod reference;
 
 /// `x' = sat(v)`, `v' = −x − 0.5·(x²/100)·v/100·… ` on the machine: two
 /// multipliers and a limiter in the loop.
@@ -38,24 +52,52 @@ const NONLINEAR: &str = r#"Board(
     recorder: ["X", "V"],
 )"#;
 
-/// Median ns per step of `rounds` runs of `p` as `request` asks.
-fn ns_per_step(p: &Program, request: &RunRequest, rounds: usize) -> (f64, u64) {
-    let mut times = Vec::new();
-    let mut steps = 0;
-    for _ in 0..rounds {
-        let t = Instant::now();
-        let run = engine::run_with(p, request);
-        times.push(t.elapsed().as_secs_f64());
-        steps = run.stats.steps;
-    }
-    times.sort_by(f64::total_cmp);
-    (times[rounds / 2] * 1e9 / steps as f64, steps)
+/// One case: what it is and how to time one repetition of it, which
+/// returns the steps (board-steps) it took.
+struct Case<'a> {
+    what: String,
+    once: Box<dyn FnMut() -> u64 + 'a>,
+    times: Vec<f64>,
+    steps: u64,
 }
 
-fn main() {
+impl<'a> Case<'a> {
+    fn new(what: impl Into<String>, once: impl FnMut() -> u64 + 'a) -> Self {
+        Self {
+            what: what.into(),
+            once: Box::new(once),
+            times: Vec::new(),
+            steps: 0,
+        }
+    }
+
+    /// A board run as `request` asks, labelled with the stepper it takes.
+    fn board(what: &str, p: &'a Program, request: RunRequest) -> Self {
+        let folded =
+            request.method == Method::Auto && Folded::new(p, request.options.step).is_some();
+        let label = format!("{what} [{}]", if folded { "folded" } else { "stage-wise" });
+        Self::new(label, move || engine::run_with(p, &request).stats.steps)
+    }
+
+    fn time(&mut self) {
+        let t = Instant::now();
+        self.steps = (self.once)();
+        self.times.push(t.elapsed().as_secs_f64());
+    }
+
+    /// Median ns per step.
+    fn ns(&self) -> f64 {
+        let mut t = self.times.clone();
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2] * 1e9 / self.steps as f64
+    }
+}
+
+/// The airplane (cruise, K3 = 250) or its random-turbulence twin.
+fn airplane(board_file: &str, sheet_file: &str) -> Program {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards");
-    let b = board::load_board(&dir.join("airplane.ron")).expect("board");
-    let s = board::load_sheet(&dir.join("cruise.ron")).expect("sheet");
+    let b = board::load_board(&dir.join(board_file)).expect("board");
+    let s = board::load_sheet(&dir.join(sheet_file)).expect("sheet");
     let settings = Settings {
         sheet: Some(&s),
         overrides: vec![],
@@ -63,36 +105,111 @@ fn main() {
         profile: None,
         seed: None,
     };
-    let airplane = compiler::compile(&b, &settings).expect("compiles");
-    let text = board::parse_board(NONLINEAR, Path::new("nonlinear.ron")).expect("parses");
-    let nonlinear = compiler::compile(&text, &Settings::default()).expect("compiles");
-    let rows = [
-        (
-            "airplane, folded, recorded",
-            &airplane,
-            RunRequest::new(&airplane),
-        ),
-        (
+    compiler::compile(&b, &settings).expect("compiles").program
+}
+
+/// A board from its text.
+fn text_board(text: &str, name: &str) -> Program {
+    let b = board::parse_board(text, Path::new(name)).expect("parses");
+    compiler::compile(&b, &Settings::default())
+        .expect("compiles")
+        .program
+}
+
+fn stage_wise(p: &Program) -> RunRequest {
+    RunRequest {
+        method: Method::StageWise,
+        ..RunRequest::unrecorded(p)
+    }
+}
+
+fn main() {
+    let rounds: usize = std::env::args()
+        .nth(1)
+        .map_or(15, |a| a.parse().expect("ROUNDS"));
+    let gust = airplane("airplane.ron", "cruise.ron");
+    let mut noisy = airplane("airplane_turbulence.ron", "cruise_turbulence.ron");
+    noisy.defaults.max_time = 1000.0;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards/examples");
+    let vdp_text = std::fs::read_to_string(dir.join("van_der_pol.ron")).expect("reads");
+    let vdp = text_board(&vdp_text, "van_der_pol.ron");
+    let lorenz = text_board(reference::LORENZ_BOARD, "lorenz.ron");
+    let nonlinear = text_board(NONLINEAR, "nonlinear.ron");
+    let (vdp_steps, vdp_h) = (30_000, vdp.defaults.step);
+    let (lorenz_steps, lorenz_h) = (1_000_000, lorenz.defaults.step);
+    let mut cases = vec![
+        Case::board("airplane, folded, recorded", &gust, RunRequest::new(&gust)),
+        Case::board(
             "airplane, folded, unrecorded",
-            &airplane,
-            RunRequest::unrecorded(&airplane),
+            &gust,
+            RunRequest::unrecorded(&gust),
         ),
-        (
-            "airplane, stage-wise, unrecorded",
-            &airplane,
-            RunRequest {
-                method: Method::StageWise,
-                ..RunRequest::unrecorded(&airplane)
-            },
+        Case::board("airplane, stage-wise", &gust, stage_wise(&gust)),
+        Case::board(
+            "airplane with noise, folded",
+            &noisy,
+            RunRequest::unrecorded(&noisy),
         ),
-        (
-            "multipliers + limiter in the dynamics, unrecorded",
+        Case::board(
+            "airplane with noise, stage-wise",
+            &noisy,
+            stage_wise(&noisy),
+        ),
+        Case::board("Van der Pol, stage-wise", &vdp, stage_wise(&vdp)),
+        Case::new("Van der Pol, hand-written RK4", move || {
+            std::hint::black_box(reference::van_der_pol_hand_written_rk4(vdp_steps, vdp_h));
+            vdp_steps as u64
+        }),
+        Case::board("Lorenz, stage-wise", &lorenz, stage_wise(&lorenz)),
+        Case::new("Lorenz, hand-written RK4", move || {
+            std::hint::black_box(reference::lorenz_hand_written_rk4(lorenz_steps, lorenz_h));
+            lorenz_steps as u64
+        }),
+        Case::board(
+            "multipliers + limiter in the dynamics",
             &nonlinear,
             RunRequest::unrecorded(&nonlinear),
         ),
     ];
-    for (what, p, request) in rows {
-        let (ns, steps) = ns_per_step(p, &request, 41);
-        println!("{what:<52} {ns:7.1} ns/step  ({steps} steps)");
+    for _ in 0..rounds {
+        for c in &mut cases {
+            c.time();
+        }
+    }
+    for c in &cases {
+        println!("{:<52} {:8.1} ns/step  ({} steps)", c.what, c.ns(), c.steps);
+    }
+    let ns = |prefix: &str| {
+        cases
+            .iter()
+            .find(|c| c.what.starts_with(prefix))
+            .map(Case::ns)
+            .expect("a case")
+    };
+    let folded = ns("airplane, folded, unrecorded");
+    println!("ratios (medians of {rounds} interleaved rounds, this run):");
+    for (what, a, b) in [
+        (
+            "airplane stage-wise / folded",
+            ns("airplane, stage-wise"),
+            folded,
+        ),
+        (
+            "airplane with noise (auto) / gust, folded",
+            ns("airplane with noise, folded"),
+            folded,
+        ),
+        (
+            "Van der Pol board / hand-written",
+            ns("Van der Pol, stage"),
+            ns("Van der Pol, hand"),
+        ),
+        (
+            "Lorenz board / hand-written",
+            ns("Lorenz, stage"),
+            ns("Lorenz, hand"),
+        ),
+    ] {
+        println!("  {what:<50} {:6.2}", a / b);
     }
 }

@@ -48,6 +48,7 @@ mod report_tables;
 mod robustness;
 mod scale;
 mod shaping;
+mod speed;
 mod step_advice;
 mod stepping;
 mod switching;
