@@ -98,6 +98,14 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn held_noise(&self) -> Option<HeldNoise> {
         None
     }
+    /// Whether the op is a source held over each RK4 step: it has no
+    /// inputs and its output is a function of [`Clock::step_start`] alone
+    /// (a noise generator's held sample), so all four stages of a step see
+    /// one constant value. The folded stepper takes such a term as an input
+    /// column of its step, set at the start of every step.
+    fn held_over_step(&self) -> bool {
+        false
+    }
     /// Whether the op is piecewise: one smooth formula per *piece* of its
     /// input range, with a jump (a switch's changeover) or a corner (a
     /// limiter's bound, a function generator's breakpoint) where the inputs

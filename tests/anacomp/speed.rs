@@ -1,8 +1,12 @@
 //! The speed work's yardsticks and fast paths, each against something
 //! computed another way: the hand-written RK4 that `examples/step_cost`
-//! times beside the boards integrates the boards' own machine equations.
+//! times beside the boards integrates the boards' own machine equations;
+//! a noise-driven linear board on the folded path gives the stage-wise
+//! path's numbers.
 
-use anacomp::machine::engine::{self, Method, RunRequest};
+use anacomp::machine::board;
+use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::engine::{self, Folded, Method, RunRequest};
 use anacomp::machine::program::Program;
 
 use crate::helpers::{compile_text, root};
@@ -51,4 +55,79 @@ fn the_hand_written_lorenz_is_the_lorenz_boards_equations() {
     let board = stage_wise_states(&p, 2_000);
     let hand = reference::lorenz_hand_written_rk4(2_000, h);
     assert_close(&board, &hand, 1e-9, "Lorenz");
+}
+
+/// `board` (with `sheet`, K3 = 250 where it has one) compiled with its
+/// noise generators seeded from `seed`.
+fn noisy(board_file: &str, sheet: Option<&str>, seed: u64) -> Program {
+    let b = crate::helpers::load(&root().join("patchboards").join(board_file));
+    let s = sheet.map(|f| board::load_sheet(&root().join("patchboards").join(f)).unwrap());
+    let settings = Settings {
+        sheet: s.as_ref(),
+        overrides: vec![],
+        sets: if s.is_some() {
+            vec![("K3".into(), 250.0)]
+        } else {
+            vec![]
+        },
+        profile: None,
+        seed: Some(seed),
+    };
+    compiler::compile(&b, &settings).unwrap().program
+}
+
+/// The noise-driven board run as `method` says for `max_time` macsecs,
+/// recording its board's channels.
+fn noisy_run(p: &Program, method: Method, max_time: f64) -> engine::Run {
+    let mut request = RunRequest::new(p);
+    request.method = method;
+    request.options.max_time = max_time;
+    engine::run_with(p, &request)
+}
+
+#[test]
+fn a_noise_driven_linear_board_takes_the_folded_path_with_the_stage_wise_numbers() {
+    for (board_file, sheet) in [
+        ("fig3_turbulence.ron", None),
+        ("airplane_turbulence.ron", Some("cruise_turbulence.ron")),
+    ] {
+        for seed in [1, 7, 123_456_789] {
+            let p = noisy(board_file, sheet, seed);
+            assert!(
+                Folded::new(&p, p.defaults.step).is_some(),
+                "{board_file} folds"
+            );
+            let folded = noisy_run(&p, Method::Auto, 500.0);
+            let staged = noisy_run(&p, Method::StageWise, 500.0);
+            assert_eq!(folded.stop, staged.stop, "{board_file}");
+            assert_eq!(folded.overloads, staged.overloads, "{board_file}");
+            assert_eq!(folded.trace.times, staged.trace.times);
+            let what = format!("{board_file} seed {seed}");
+            assert_close_rel(
+                &folded.meters,
+                &staged.meters,
+                1e-12,
+                &format!("{what} meters"),
+            );
+            assert_close_rel(
+                &folded.states,
+                &staged.states,
+                1e-11,
+                &format!("{what} states"),
+            );
+            for (a, b) in folded.trace.values.iter().zip(&staged.trace.values) {
+                // Channels in volts against the reference (a state through
+                // zero has no relative size).
+                assert_close(a, b, 1e-11, &format!("{what} trace"));
+            }
+        }
+    }
+}
+
+/// Each `a[i]` within `rel` of `b[i]`, relative.
+fn assert_close_rel(a: &[f64], b: &[f64], rel: f64, what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}");
+    for (x, y) in a.iter().zip(b) {
+        assert!((x - y).abs() <= rel * y.abs(), "{what}: {x} against {y}");
+    }
 }

@@ -45,8 +45,10 @@
 //! 6.3·10⁻⁵ (beyond 4σ) and the variance lost to clipping is below
 //! 1.2·10⁻⁴ of σ². Its output cannot exceed the reference, so it is not
 //! watched or reported as an amplifier that overloads. It depends on the
-//! machine time, so a board with one never takes the folded fast path, and
-//! the linear analysis refuses a board whose dynamics it drives.
+//! machine time, so the linear analysis refuses a board whose dynamics it
+//! drives; but it is held over each step ([`Op::held_over_step`]), so a
+//! linear board it drives still takes the folded fast path, with the
+//! sample of each step as an input column of the folded step.
 
 use std::f64::consts::TAU;
 use std::sync::Arc;
@@ -111,6 +113,10 @@ impl Op for HeldGaussian {
     }
 
     fn is_random(&self) -> bool {
+        true
+    }
+
+    fn held_over_step(&self) -> bool {
         true
     }
 

@@ -11,23 +11,36 @@
 //! inverter outputs, the factor rows at stages 2–4, and each passive
 //! state's linear increment. Same arithmetic as the stage-wise stepper,
 //! folded at compile time; the tests check the two agree to rounding.
+//!
+//! **Held sources.** A source held over each step ([`Op::held_over_step`]:
+//! a noise generator's sample) is constant through the four stages, so it
+//! is one more column of `z` whose derivative is 0, like the constant:
+//! `z = [active states…, 1, held sources…]`, each source's column set at
+//! the start of every step. A noise-driven linear board then steps at the
+//! cost of a gust-driven one, with the same samples.
+
+use std::sync::Arc;
 
 use nalgebra::{DMatrix, RowDVector};
 
 use super::Stepper;
 use super::kernel::{Kernel, blocked};
-use crate::machine::program::{Program, Row};
+use crate::machine::program::{Clock, Op, Program, Row};
 
 /// Weights of the four RK4 stages.
 const RK4_WEIGHTS: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
 
 /// The folded RK4 stepper for one program and step.
 pub struct Folded {
-    /// States that the dynamics use (augmented with the constant last).
+    /// States that the dynamics use (augmented with the constant, then the
+    /// held sources).
     active: Vec<usize>,
+    /// `(basis index, op)` of each source held over a step, in basis order.
+    held: Vec<(usize, Arc<dyn Op>)>,
     /// States nothing reads (meters and other end-of-chain integrators).
     passive: Vec<usize>,
-    /// The matrix in [`blocked`] layout, rows of length `na = active.len() + 1`.
+    /// The matrix in [`blocked`] layout, rows of length `na = active.len()
+    /// + 1 + held.len()`.
     matrix: Vec<f64>,
     /// `out = matrix · z` for this `na`.
     kernel: Kernel,
@@ -72,6 +85,8 @@ pub enum Source {
     Row(usize),
     /// Product term `k` (its factors now, multiplied).
     Product(usize),
+    /// Held source `k` (its sample for the step).
+    Held(usize),
     /// A constant voltage (a reference supply).
     Constant(f64),
 }
@@ -87,25 +102,32 @@ impl Folded {
         let n = p.n_states();
         let passive = p.passive_states();
         let active: Vec<usize> = (0..n).filter(|j| !passive.contains(j)).collect();
+        let held = held_sources(p);
+        let held_at: Vec<usize> = held.iter().map(|(b, _)| *b).collect();
+        let aug = Augmented {
+            active: &active,
+            n,
+            held: &held_at,
+        };
         if active
             .iter()
-            .any(|&j| !p.derivatives[j].reads_only_below(n + 1))
+            .any(|&j| !aug.reads_only_columns(&p.derivatives[j]))
         {
             return None;
         }
-        let (factor_rows, products) = product_terms(p)?;
-        let aug = Augmented { active: &active, n };
+        let (factor_rows, products) = product_terms(p, &aug)?;
         let na = aug.len();
         let mut a = DMatrix::<f64>::zeros(na, na);
         for (r, &j) in active.iter().enumerate() {
             a.set_row(r, &aug.row(&p.derivatives[j]));
         }
         let (phi, stages) = rk4_maps(&a, h);
-        // Row blocks: Φ without the constant's row; what the overload check
-        // reads (each factor row now, each summer's output); the factor rows
-        // at stages 2–4; the non-zero passive increments.
+        // Row blocks: Φ without the rows of the constant and the held
+        // sources; what the overload check reads (each factor row now, each
+        // summer's output); the factor rows at stages 2–4; the non-zero
+        // passive increments.
         let mut matrix: Vec<f64> = Vec::new();
-        for r in 0..na - 1 {
+        for r in 0..active.len() {
             matrix.extend(phi.row(r).iter());
         }
         let factor_aug: Vec<RowDVector<f64>> = factor_rows.iter().map(|r| aug.row(r)).collect();
@@ -137,6 +159,7 @@ impl Folded {
             within: false,
             summer_rows,
             active,
+            held,
             passive,
             matrix,
         })
@@ -145,31 +168,65 @@ impl Folded {
     /// Factor `k`'s value at the start of the step (after a product).
     #[inline]
     fn factor(&self, k: usize) -> f64 {
-        self.out[self.z.len() - 1 + k]
+        self.out[self.active.len() + k]
+    }
+
+    /// The column of `z` that holds held source `k`.
+    #[inline]
+    fn held_column(&self, k: usize) -> usize {
+        self.active.len() + 1 + k
     }
 }
 
+/// The sources held over a step ([`Op::held_over_step`]), with their basis
+/// indices.
+fn held_sources(p: &Program) -> Vec<(usize, Arc<dyn Op>)> {
+    p.nonlinear()
+        .filter(|(_, op, inputs)| op.held_over_step() && inputs.is_empty())
+        .map(|(b, op, _)| (b, Arc::clone(op)))
+        .collect()
+}
+
 /// Rows over the basis read as rows over the augmented active state
-/// `[active states…, 1]` (what they read of other entries dropped).
+/// `[active states…, 1, held sources…]` (what they read of other entries
+/// dropped).
 struct Augmented<'a> {
     active: &'a [usize],
     /// The constant's basis index.
     n: usize,
+    /// The held sources' basis indices.
+    held: &'a [usize],
 }
 
 impl Augmented<'_> {
     /// The augmented state's length.
     fn len(&self) -> usize {
-        self.active.len() + 1
+        self.active.len() + 1 + self.held.len()
+    }
+
+    /// The column of basis entry `b`, if it is one.
+    fn column(&self, b: usize) -> Option<usize> {
+        let a = self.active.len();
+        if b == self.n {
+            return Some(a);
+        }
+        if b < self.n {
+            return self.active.iter().position(|&j| j == b);
+        }
+        self.held.iter().position(|&h| h == b).map(|k| a + 1 + k)
+    }
+
+    /// Whether the row reads only states, the constant and held sources.
+    fn reads_only_columns(&self, row: &Row) -> bool {
+        row.0
+            .iter()
+            .all(|&(b, _)| b <= self.n || self.held.contains(&b))
     }
 
     fn row(&self, row: &Row) -> RowDVector<f64> {
-        let na = self.len();
-        let mut v = RowDVector::zeros(na);
+        let mut v = RowDVector::zeros(self.len());
         for &(b, c) in &row.0 {
-            if b == self.n {
-                v[na - 1] += c;
-            } else if let Some(i) = self.active.iter().position(|&j| j == b) {
+            if let Some(i) = self.column(b) {
                 v[i] += c;
             }
         }
@@ -177,14 +234,18 @@ impl Augmented<'_> {
     }
 }
 
-/// Every nonlinear term as a product of two linear rows: the distinct
-/// factor rows and each term's factors; `None` if a term is not such a
-/// product, or depends on time.
-fn product_terms(p: &Program) -> Option<(Vec<&Row>, Vec<ProductTerm>)> {
-    let linear_row = |r: &Row| r.reads_only_below(p.n_states() + 1);
+/// Every nonlinear term but the held sources as a product of two linear
+/// rows (over states, the constant and held sources): the distinct factor
+/// rows and each term's factors; `None` if a term is not such a product,
+/// or depends on time.
+fn product_terms<'p>(p: &'p Program, aug: &Augmented) -> Option<(Vec<&'p Row>, Vec<ProductTerm>)> {
+    let linear_row = |r: &Row| aug.reads_only_columns(r);
     let mut factor_rows: Vec<&Row> = Vec::new();
     let mut products = Vec::new();
     for (b, op, inputs) in p.nonlinear() {
+        if aug.held.contains(&b) {
+            continue;
+        }
         let prod = op.product()?;
         if op.depends_on_time() || !inputs.iter().all(linear_row) {
             return None;
@@ -221,11 +282,7 @@ fn summer_rows(p: &Program, aug: &Augmented, matrix: &mut Vec<f64>) -> (bool, Ve
     let mut rows = Vec::new();
     for (ci, c) in p.components.iter().enumerate() {
         if c.amplifier && c.state.is_none() && c.term.is_none() {
-            quick &= c
-                .output
-                .0
-                .iter()
-                .all(|&(b, _)| b == aug.n || aug.active.contains(&b));
+            quick &= c.output.0.iter().all(|&(b, _)| aug.column(b).is_some());
             rows.push((ci, matrix.len() / na));
             matrix.extend(aug.row(&c.output).iter());
         }
@@ -265,7 +322,7 @@ fn passive_rows(
             matrix.extend(acc.iter());
         }
         for &(b, w) in &row.0 {
-            if b > n {
+            if b > n && !aug.held.contains(&b) {
                 let &(_, fa, fb, scale) = products.iter().find(|t| t.0 == b)?;
                 terms.push((k, fa, fb, w * h / 6.0 * scale));
             }
@@ -287,11 +344,10 @@ fn factor_index<'a>(rows: &mut Vec<&'a Row>, row: &'a Row) -> usize {
 
 impl Stepper for Folded {
     fn load(&mut self, x: &[f64]) {
-        let na = self.z.len();
         for (zi, &j) in self.z.iter_mut().zip(&self.active) {
             *zi = x[j];
         }
-        self.z[na - 1] = 1.0;
+        self.z[self.active.len()] = 1.0;
         for (pi, &j) in self.p.iter_mut().zip(&self.passive) {
             *pi = x[j];
         }
@@ -313,7 +369,15 @@ impl Stepper for Folded {
     /// stage rows (a false alarm there only sends the step to the exact
     /// check).
     #[inline]
-    fn begin(&mut self, reference: f64, _time: f64) -> bool {
+    fn begin(&mut self, reference: f64, time: f64) -> bool {
+        let first = self.active.len() + 1;
+        let clock = Clock {
+            time,
+            step_start: time,
+        };
+        for (z, (_, op)) in self.z[first..].iter_mut().zip(&self.held) {
+            *z = op.eval(&[], clock);
+        }
         self.within = self.kernel.product(
             &self.matrix,
             &self.z,
@@ -332,6 +396,9 @@ impl Stepper for Folded {
         let n = x.len();
         basis[..n].copy_from_slice(x);
         basis[n] = 1.0;
+        for (k, (b, _)) in self.held.iter().enumerate() {
+            basis[*b] = self.z[self.held_column(k)];
+        }
         for &(b, fa, fb, scale) in &self.products {
             basis[b] = scale * self.factor(fa) * self.factor(fb);
         }
@@ -340,8 +407,8 @@ impl Stepper for Folded {
     /// One folded RK4 step (after [`Stepper::begin`]).
     #[inline]
     fn advance(&mut self, _p: &Program, _time: f64, _h: f64) {
-        let na = self.z.len();
-        let now = &self.out[na - 1..na - 1 + self.factors];
+        let nz = self.active.len();
+        let now = &self.out[nz..nz + self.factors];
         let later = &self.out[self.checked_end..];
         for &(j, row) in &self.linear {
             self.p[j] += self.out[row];
@@ -351,7 +418,7 @@ impl Stepper for Folded {
             self.p[j] +=
                 w * (now[a] * now[b] + 2.0 * (ua[0] * ub[0] + ua[1] * ub[1]) + ua[2] * ub[2]);
         }
-        for (z, o) in self.z.iter_mut().zip(&self.out[..na - 1]) {
+        for (z, o) in self.z[..nz].iter_mut().zip(&self.out[..nz]) {
             *z = *o;
         }
     }
@@ -375,6 +442,9 @@ impl Stepper for Folded {
                         });
                 }
                 if let Some(b) = comp.term {
+                    if let Some(k) = self.held.iter().position(|(h, _)| *h == b) {
+                        return Some(Source::Held(k));
+                    }
                     return self
                         .products
                         .iter()
@@ -403,6 +473,7 @@ impl Stepper for Folded {
                 let (_, fa, fb, scale) = self.products[k];
                 scale * self.factor(fa) * self.factor(fb)
             }
+            Source::Held(k) => self.z[self.held_column(k)],
             Source::Constant(v) => v,
         }
     }
