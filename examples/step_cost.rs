@@ -79,6 +79,17 @@ impl<'a> Case<'a> {
         Self::new(label, move || engine::run_with(p, &request).stats.steps)
     }
 
+    /// `lanes` runs of `p` as `request` asks, stepped together
+    /// ([`engine::run_lanes`]); its steps are board-steps.
+    fn lanes(what: &str, p: &'a [Program], request: RunRequest) -> Self {
+        let label = format!("{what} [folded, {} lanes]", p.len());
+        Self::new(label, move || {
+            let batch: Vec<_> = p.iter().map(|p| (p, &request)).collect();
+            let runs = engine::run_lanes(&batch);
+            runs.iter().map(|r| r.stats.steps).sum()
+        })
+    }
+
     fn time(&mut self) {
         let t = Instant::now();
         self.steps = (self.once)();
@@ -93,8 +104,16 @@ impl<'a> Case<'a> {
     }
 }
 
+/// Lanes in the lanes cases.
+const LANES: usize = 8;
+
 /// The airplane (cruise, K3 = 250) or its random-turbulence twin.
 fn airplane(board_file: &str, sheet_file: &str) -> Program {
+    airplane_seeded(board_file, sheet_file, 1)
+}
+
+/// [`airplane`] with its noise generators seeded from `seed`.
+fn airplane_seeded(board_file: &str, sheet_file: &str, seed: u64) -> Program {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards");
     let b = board::load_board(&dir.join(board_file)).expect("board");
     let s = board::load_sheet(&dir.join(sheet_file)).expect("sheet");
@@ -103,7 +122,7 @@ fn airplane(board_file: &str, sheet_file: &str) -> Program {
         overrides: vec![],
         sets: vec![("K3".into(), 250.0)],
         profile: None,
-        seed: None,
+        seed: Some(seed),
     };
     compiler::compile(&b, &settings).expect("compiles").program
 }
@@ -130,6 +149,14 @@ fn main() {
     let gust = airplane("airplane.ron", "cruise.ron");
     let mut noisy = airplane("airplane_turbulence.ron", "cruise_turbulence.ron");
     noisy.defaults.max_time = 1000.0;
+    let gusts = vec![gust.clone(); LANES];
+    let seeds: Vec<Program> = (0..LANES as u64)
+        .map(|k| airplane_seeded("airplane_turbulence.ron", "cruise_turbulence.ron", 1 + k))
+        .map(|mut p| {
+            p.defaults.max_time = 1000.0;
+            p
+        })
+        .collect();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("patchboards/examples");
     let vdp_text = std::fs::read_to_string(dir.join("van_der_pol.ron")).expect("reads");
     let vdp = text_board(&vdp_text, "van_der_pol.ron");
@@ -144,10 +171,20 @@ fn main() {
             &gust,
             RunRequest::unrecorded(&gust),
         ),
+        Case::lanes(
+            "airplane, folded, N lanes",
+            &gusts,
+            RunRequest::unrecorded(&gust),
+        ),
         Case::board("airplane, stage-wise", &gust, stage_wise(&gust)),
         Case::board(
             "airplane with noise, folded",
             &noisy,
+            RunRequest::unrecorded(&noisy),
+        ),
+        Case::lanes(
+            "airplane with noise, folded, N lanes (seeds)",
+            &seeds,
             RunRequest::unrecorded(&noisy),
         ),
         Case::board(
@@ -193,6 +230,16 @@ fn main() {
             "airplane stage-wise / folded",
             ns("airplane, stage-wise"),
             folded,
+        ),
+        (
+            "airplane lanes per board-step / one folded run",
+            ns("airplane, folded, N"),
+            folded,
+        ),
+        (
+            "airplane with noise, lanes / one folded run",
+            ns("airplane with noise, folded, N"),
+            ns("airplane with noise, folded ["),
         ),
         (
             "airplane with noise (auto) / gust, folded",

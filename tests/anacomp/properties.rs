@@ -1,7 +1,8 @@
 //! Property tests: random linear boards run alike on both steppers, and the
-//! portable and AVX2 product kernels agree bit for bit at every width.
+//! portable and AVX2 product kernels agree bit for bit at every width, as
+//! do the four-lane kernel and lanes of runs with the same runs alone.
 
-use anacomp::machine::engine::kernel::{Avx2, Kernel, UNROLLED, blocked};
+use anacomp::machine::engine::kernel::{Avx2, Four, Kernel, UNROLLED, blocked};
 use anacomp::machine::engine::{self, Method, RunRequest, Stop};
 use proptest::prelude::*;
 
@@ -130,6 +131,111 @@ proptest! {
                 s += seed[r * width + i] * z[i];
             }
             prop_assert!((a[r] - s).abs() <= 1e-9 * (1.0 + s.abs()));
+        }
+    }
+}
+
+/// Runs `a` and `b` are the same bit for bit: stop, time, meters, states,
+/// overloads, trace and counters.
+fn same_bits(a: &engine::Run, b: &engine::Run) -> Result<(), TestCaseError> {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    prop_assert_eq!(format!("{:?}", a.stop), format!("{:?}", b.stop));
+    prop_assert_eq!(a.time.to_bits(), b.time.to_bits());
+    prop_assert_eq!(bits(&a.meters), bits(&b.meters));
+    prop_assert_eq!(bits(&a.states), bits(&b.states));
+    prop_assert_eq!(format!("{:?}", a.overloads), format!("{:?}", b.overloads));
+    prop_assert_eq!(bits(&a.trace.times), bits(&b.trace.times));
+    for (x, y) in a.trace.values.iter().zip(&b.trace.values) {
+        prop_assert_eq!(bits(x), bits(y));
+    }
+    prop_assert_eq!(a.stats, b.stats);
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn lanes_are_bit_identical_to_runs_alone(
+        n in 1usize..5,
+        feeds in prop::collection::vec((0usize..5, 0usize..5, any::<bool>()), 1..8),
+        lanes in prop::collection::vec(
+            (
+                prop::collection::vec(0.0f64..1.0, 8),
+                prop::collection::vec(-90.0f64..90.0, 5),
+                0.2f64..20.0,
+                any::<bool>(),
+                0usize..3,
+            ),
+            1..11,
+        ),
+    ) {
+        // One board structure; each lane its own pots, ICs, run length,
+        // recorder and plan (settling, full length, a diverging start).
+        let programs: Vec<_> = lanes
+            .iter()
+            .map(|(settings, ics, _, _, _)| {
+                let f: Vec<_> = feeds
+                    .iter()
+                    .zip(settings)
+                    .map(|(&(to, from, invert), &s)| (to, from, s, invert))
+                    .collect();
+                let text = board(n, &f, ics).replace("settle_window: 1000.0", "settle_window: 0.5");
+                compile_text(&text).unwrap()
+            })
+            .collect();
+        let requests: Vec<RunRequest> = programs
+            .iter()
+            .zip(&lanes)
+            .map(|(p, (_, _, max_time, recorded, plan))| {
+                let mut r = if *recorded { RunRequest::new(p) } else { RunRequest::unrecorded(p) };
+                r.options.max_time = *max_time;
+                r.options.divergence_limit = 1e3;
+                r.plan = [engine::RunPlan::Settle, engine::RunPlan::FullLength, engine::RunPlan::ReadAt(max_time / 2.0)][*plan];
+                r
+            })
+            .collect();
+        let batch: Vec<_> = programs.iter().map(|c| &c.program).zip(&requests).collect();
+        let together = engine::run_lanes(&batch);
+        prop_assert_eq!(together.len(), batch.len());
+        for ((p, r), t) in batch.iter().zip(&together) {
+            same_bits(t, &engine::run_with(p, r))?;
+        }
+    }
+
+    #[test]
+    fn the_four_lane_kernel_is_four_single_products_bit_for_bit(
+        width in 1usize..=UNROLLED,
+        rows in 1usize..24,
+        seed in prop::collection::vec(-1e3f64..1e3, 4 * (24 * 16 + 16)),
+        checked in 0usize..7,
+    ) {
+        let padded = rows.div_ceil(4) * 4;
+        let checked = checked.min(padded / 4);
+        let lane = |l: usize| {
+            let s = &seed[l * (24 * 16 + 16)..(l + 1) * (24 * 16 + 16)];
+            (blocked(&s[..rows * width], width), s[24 * 16..24 * 16 + width].to_vec())
+        };
+        let lanes: Vec<_> = (0..4).map(lane).collect();
+        let mut kernels = vec![Kernel::portable(width)];
+        kernels.extend(Avx2::detect().map(|t| Kernel::avx2(width, t)));
+        for kernel in kernels {
+            let mut outs = vec![vec![0.0; padded]; 4];
+            let [o0, o1, o2, o3] = &mut outs[..] else { unreachable!() };
+            let four = Four {
+                matrix: [&lanes[0].0, &lanes[1].0, &lanes[2].0, &lanes[3].0],
+                z: [&lanes[0].1, &lanes[1].1, &lanes[2].1, &lanes[3].1],
+                out: [o0, o1, o2, o3],
+            };
+            let ok = kernel.product_four(four, checked, 500.0).unwrap();
+            for (l, (m, z)) in lanes.iter().enumerate() {
+                let mut alone = vec![0.0; padded];
+                let ok_alone = kernel.product(m, z, &mut alone, checked, 500.0);
+                prop_assert_eq!(ok[l], ok_alone);
+                for (x, y) in outs[l].iter().zip(&alone) {
+                    prop_assert_eq!(x.to_bits(), y.to_bits());
+                }
+            }
         }
     }
 }

@@ -131,3 +131,27 @@ fn assert_close_rel(a: &[f64], b: &[f64], rel: f64, what: &str) {
         assert!((x - y).abs() <= rel * y.abs(), "{what}: {x} against {y}");
     }
 }
+
+#[test]
+fn turbulence_seeds_in_lanes_are_their_runs_alone_bit_for_bit() {
+    let programs: Vec<Program> = (1..=6)
+        .map(|seed| noisy("fig3_turbulence.ron", None, seed))
+        .collect();
+    let mut request = RunRequest::new(&programs[0]);
+    request.options.max_time = 200.0;
+    let batch: Vec<_> = programs.iter().map(|p| (p, &request)).collect();
+    let lanes = engine::run_lanes(&batch);
+    for ((p, r), lane) in batch.iter().zip(&lanes) {
+        let alone = engine::run_with(p, r);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&lane.meters), bits(&alone.meters));
+        assert_eq!(bits(&lane.states), bits(&alone.states));
+        assert_eq!(lane.trace.values.len(), alone.trace.values.len());
+        for (a, b) in lane.trace.values.iter().zip(&alone.trace.values) {
+            assert_eq!(bits(a), bits(b));
+        }
+        assert_eq!(lane.stats, alone.stats);
+    }
+    // Different seeds, different runs.
+    assert_ne!(lanes[0].meters, lanes[1].meters);
+}

@@ -24,7 +24,7 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, RowDVector};
 
 use super::Stepper;
-use super::kernel::{Kernel, blocked};
+use super::kernel::{Four, Kernel, blocked};
 use crate::machine::program::{Clock, Op, Program, Row};
 
 /// Weights of the four RK4 stages.
@@ -175,6 +175,81 @@ impl Folded {
     #[inline]
     fn held_column(&self, k: usize) -> usize {
         self.active.len() + 1 + k
+    }
+
+    /// Sets each held source's column to its value for the step starting
+    /// at `time`.
+    #[inline]
+    fn hold_sources(&mut self, time: f64) {
+        let first = self.active.len() + 1;
+        let clock = Clock {
+            time,
+            step_start: time,
+        };
+        for (z, (_, op)) in self.z[first..].iter_mut().zip(&self.held) {
+            *z = op.eval(&[], clock);
+        }
+    }
+
+    /// After the product: whether the quick range check clears the step.
+    #[inline]
+    fn cleared(&self, reference: f64) -> bool {
+        let mut ok = self.quick & self.within;
+        for v in &self.p {
+            ok &= v.abs() <= reference;
+        }
+        ok
+    }
+
+    /// What lanes stepped together must share: the kernel's width, the
+    /// product's rows and its checked blocks.
+    pub(super) fn shape(&self) -> (usize, usize, usize) {
+        (self.z.len(), self.out.len(), self.checked_blocks)
+    }
+
+    /// [`Stepper::begin`] of four lanes of one [`Folded::shape`] at their
+    /// own times, with their products formed together
+    /// ([`Kernel::product_four`]; each lane's numbers are those of its own
+    /// `begin`, bit for bit).
+    #[inline]
+    pub(super) fn begin_four(
+        lanes: [&mut Folded; 4],
+        reference: f64,
+        times: [f64; 4],
+    ) -> [bool; 4] {
+        let [a, b, c, d] = lanes;
+        let kernel = a.kernel;
+        let checked = a.checked_blocks;
+        if !kernel.has_four() {
+            return [
+                a.begin(reference, times[0]),
+                b.begin(reference, times[1]),
+                c.begin(reference, times[2]),
+                d.begin(reference, times[3]),
+            ];
+        }
+        a.hold_sources(times[0]);
+        b.hold_sources(times[1]);
+        c.hold_sources(times[2]);
+        d.hold_sources(times[3]);
+        let four = Four {
+            matrix: [&a.matrix, &b.matrix, &c.matrix, &d.matrix],
+            z: [&a.z, &b.z, &c.z, &d.z],
+            out: [&mut a.out, &mut b.out, &mut c.out, &mut d.out],
+        };
+        let within = kernel
+            .product_four(four, checked, reference)
+            .expect("the kernel serves four lanes of its width");
+        a.within = within[0];
+        b.within = within[1];
+        c.within = within[2];
+        d.within = within[3];
+        [
+            a.cleared(reference),
+            b.cleared(reference),
+            c.cleared(reference),
+            d.cleared(reference),
+        ]
     }
 }
 
@@ -370,14 +445,7 @@ impl Stepper for Folded {
     /// check).
     #[inline]
     fn begin(&mut self, reference: f64, time: f64) -> bool {
-        let first = self.active.len() + 1;
-        let clock = Clock {
-            time,
-            step_start: time,
-        };
-        for (z, (_, op)) in self.z[first..].iter_mut().zip(&self.held) {
-            *z = op.eval(&[], clock);
-        }
+        self.hold_sources(time);
         self.within = self.kernel.product(
             &self.matrix,
             &self.z,
@@ -385,11 +453,7 @@ impl Stepper for Folded {
             self.checked_blocks,
             reference,
         );
-        let mut ok = self.quick & self.within;
-        for v in &self.p {
-            ok &= v.abs() <= reference;
-        }
-        ok
+        self.cleared(reference)
     }
 
     fn basis(&mut self, _p: &Program, x: &[f64], _time: f64, basis: &mut [f64]) {

@@ -288,6 +288,21 @@ fn quiet_steps<S: Stepper>(s: &mut S, p: &Program, h: f64, steps_done: f64, quie
     done
 }
 
+/// A machine's folded stepper lent to the lanes, with what they need to
+/// step it as the run loop would.
+pub(super) struct Lane<'m> {
+    /// The stepper, the states loaded.
+    pub folded: &'m mut Folded,
+    /// The program it steps.
+    pub program: &'m Program,
+    /// Steps taken, as the float the run loop makes step times of.
+    pub steps_done: f64,
+    /// The step, macsecs.
+    pub h: f64,
+    /// The reference, volts.
+    pub reference: f64,
+}
+
 /// The machine: a program patched in (the problem), its state and mode
 /// with the observers, and the stepper (the method).
 pub struct Machine<'p> {
@@ -439,6 +454,50 @@ impl<'p> Machine<'p> {
         };
         st.stopped(stop);
         stop
+    }
+
+    /// Lanes ([`super::lanes`]): loads the states into the folded stepper
+    /// for a stretch of quiet steps and returns how many the run may take
+    /// from here before an observer or the end is due (0 once stopped);
+    /// `None` on the stage-wise method.
+    pub(super) fn start_lane(&mut self) -> Option<u64> {
+        let folded = self.folded.as_deref_mut()?;
+        let (st, obs, pb) = (&self.state, &self.observers, &self.problem);
+        folded.load(&st.x);
+        Some(if st.stop.is_some() {
+            0
+        } else {
+            (obs.recorder.due.min(obs.settle.due)).min(pb.full_steps - st.step)
+        })
+    }
+
+    /// Lanes: the folded stepper (loaded by [`Machine::start_lane`]) with
+    /// the float step count and the step its step times are made of.
+    pub(super) fn lane(&mut self) -> Option<Lane<'_>> {
+        let folded = self.folded.as_deref_mut()?;
+        Some(Lane {
+            folded,
+            program: self.problem.program,
+            steps_done: self.state.steps_done,
+            h: self.problem.h,
+            reference: self.problem.program.reference,
+        })
+    }
+
+    /// Lanes: `done` quiet steps were taken on the stepper [`Machine::lane`]
+    /// lent since [`Machine::start_lane`] (each after its quick check cleared it); the counters follow
+    /// and the states are stored, as [`State::advance`] leaves them.
+    pub(super) fn took_quiet(&mut self, done: u64) {
+        let (st, obs) = (&mut self.state, &mut self.observers);
+        st.steps_done += done as f64;
+        st.step += done;
+        st.stats.steps += done;
+        obs.recorder.due -= done;
+        obs.settle.due -= done;
+        st.time = st.steps_done * self.problem.h;
+        if let Some(f) = self.folded.as_deref() {
+            f.store(&mut st.x);
+        }
     }
 
     /// Ends the run and hands over the results.

@@ -36,6 +36,8 @@
 //! [`folded`] applies the same step as one precomputed matrix product where
 //! that is exact (linear dynamics, product terms feeding only meters).
 //! [`kernel`] holds the matrix product and every `unsafe` of the crate.
+//! [`lanes`] steps many independent folded runs together
+//! ([`run_lanes`]), each bit for bit as alone.
 //!
 //! **Recorder.** A run request names its channels and a sample interval;
 //! the recorder keeps at most [`RunRequest::max_samples`] samples, halving
@@ -48,11 +50,13 @@ pub mod folded;
 // Every `unsafe` of the crate (the AVX2 build of the hot loop).
 #[allow(unsafe_code)]
 pub mod kernel;
+pub mod lanes;
 mod machine;
 pub mod observers;
 pub mod stage_wise;
 
 pub use folded::Folded;
+pub use lanes::run_lanes;
 pub use machine::{Machine, Progress};
 pub use observers::{Moment, StopRule};
 pub use stage_wise::StageWise;
