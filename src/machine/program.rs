@@ -106,6 +106,17 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn held_over_step(&self) -> bool {
         false
     }
+    /// For a source held over each step that is a sequence of samples (a
+    /// noise generator), the index of the sample in force for the step
+    /// starting at `step_start`; `eval` is then [`Op::held_value`] of it,
+    /// so a stepper may compute the coming samples ahead, in a batch.
+    fn held_index(&self, _step_start: f64) -> Option<u64> {
+        None
+    }
+    /// Sample `index` of a source with [`Op::held_index`].
+    fn held_value(&self, _index: u64) -> f64 {
+        f64::NAN
+    }
     /// Whether the op is piecewise: one smooth formula per *piece* of its
     /// input range, with a jump (a switch's changeover) or a corner (a
     /// limiter's bound, a function generator's breakpoint) where the inputs

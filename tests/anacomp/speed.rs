@@ -155,3 +155,21 @@ fn turbulence_seeds_in_lanes_are_their_runs_alone_bit_for_bit() {
     // Different seeds, different runs.
     assert_ne!(lanes[0].meters, lanes[1].meters);
 }
+
+#[test]
+fn the_folded_paths_samples_computed_ahead_are_the_noise_generators_own() {
+    let p = noisy("fig3_turbulence.ron", None, 3);
+    let (noise, _, held) = p.noise_generators()[0];
+    let run = |method| {
+        let mut request = RunRequest::new(&p);
+        request.method = method;
+        request.channels = vec![noise];
+        request.options.record_interval = held.interval.min(request.options.step);
+        request.options.max_time = 50.0;
+        engine::run_with(&p, &request).trace.values[0].clone()
+    };
+    let (folded, staged) = (run(Method::Auto), run(Method::StageWise));
+    assert!(folded.len() > 1000);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&folded), bits(&staged));
+}

@@ -94,6 +94,15 @@ struct HeldGaussian {
     reference: f64,
 }
 
+impl HeldGaussian {
+    /// The sample in force for the step starting at `step_start`.
+    #[inline]
+    fn index(&self, step_start: f64) -> u64 {
+        // The float-to-integer cast saturates (a negative time gives 0).
+        (step_start * self.per_interval + EPSILON).floor() as u64
+    }
+}
+
 impl Op for HeldGaussian {
     fn name(&self) -> &'static str {
         "noise"
@@ -101,9 +110,7 @@ impl Op for HeldGaussian {
 
     #[inline]
     fn eval(&self, _inputs: &[f64], clock: Clock) -> f64 {
-        // The float-to-integer cast saturates (a negative time gives 0).
-        let k = (clock.step_start * self.per_interval + EPSILON).floor() as u64;
-        (self.rms * standard_normal(self.seed, k)).clamp(-self.reference, self.reference)
+        self.held_value(self.index(clock.step_start))
     }
 
     fn slopes(&self, _inputs: &[f64], _slopes: &mut [f64]) {}
@@ -118,6 +125,15 @@ impl Op for HeldGaussian {
 
     fn held_over_step(&self) -> bool {
         true
+    }
+
+    fn held_index(&self, step_start: f64) -> Option<u64> {
+        Some(self.index(step_start))
+    }
+
+    #[inline]
+    fn held_value(&self, k: u64) -> f64 {
+        (self.rms * standard_normal(self.seed, k)).clamp(-self.reference, self.reference)
     }
 
     fn held_noise(&self) -> Option<HeldNoise> {

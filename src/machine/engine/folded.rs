@@ -37,6 +37,8 @@ pub struct Folded {
     active: Vec<usize>,
     /// `(basis index, op)` of each source held over a step, in basis order.
     held: Vec<(usize, Arc<dyn Op>)>,
+    /// Each held source's coming samples, where it has indexed samples.
+    ahead: Vec<Ahead>,
     /// States nothing reads (meters and other end-of-chain integrators).
     passive: Vec<usize>,
     /// The matrix in [`blocked`] layout, rows of length `na = active.len()
@@ -158,6 +160,7 @@ impl Folded {
             checked_blocks: checked_end.div_ceil(4),
             within: false,
             summer_rows,
+            ahead: held.iter().map(|_| Ahead::default()).collect(),
             active,
             held,
             passive,
@@ -186,8 +189,12 @@ impl Folded {
             time,
             step_start: time,
         };
-        for (z, (_, op)) in self.z[first..].iter_mut().zip(&self.held) {
-            *z = op.eval(&[], clock);
+        let sources = self.z[first..].iter_mut().zip(&self.held);
+        for ((z, (_, op)), ahead) in sources.zip(&mut self.ahead) {
+            *z = match op.held_index(time) {
+                Some(k) => ahead.sample(&**op, k),
+                None => op.eval(&[], clock),
+            };
         }
     }
 
@@ -250,6 +257,46 @@ impl Folded {
             c.cleared(reference),
             d.cleared(reference),
         ]
+    }
+}
+
+/// Samples computed ahead.
+const AHEAD: usize = 32;
+
+/// A held source's next [`AHEAD`] samples, computed together (their
+/// evaluations are independent, so the processor overlaps them), from
+/// index `first`; each the value [`Op::held_value`] gives it alone.
+#[derive(Debug, Clone)]
+struct Ahead {
+    first: u64,
+    len: usize,
+    values: [f64; AHEAD],
+}
+
+impl Default for Ahead {
+    fn default() -> Self {
+        Self {
+            first: 0,
+            len: 0,
+            values: [0.0; AHEAD],
+        }
+    }
+}
+
+impl Ahead {
+    /// Sample `k` of `op`, computing the next ones when `k` is not held.
+    #[inline]
+    fn sample(&mut self, op: &dyn Op, k: u64) -> f64 {
+        let at = k.wrapping_sub(self.first);
+        if at < self.len as u64 {
+            return self.values[at as usize];
+        }
+        self.first = k;
+        self.len = AHEAD;
+        for (j, v) in self.values.iter_mut().enumerate() {
+            *v = op.held_value(k.wrapping_add(j as u64));
+        }
+        self.values[0]
     }
 }
 
