@@ -99,6 +99,25 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn held_noise(&self) -> Option<HeldNoise> {
         None
     }
+    /// Whether the op is a source held over each RK4 step: it has no
+    /// inputs and its output is a function of [`Clock::step_start`] alone
+    /// (a noise generator's held sample), so all four stages of a step see
+    /// one constant value. The folded stepper takes such a term as an input
+    /// column of its step, set at the start of every step.
+    fn held_over_step(&self) -> bool {
+        false
+    }
+    /// For a source held over each step that is a sequence of samples (a
+    /// noise generator), the index of the sample in force for the step
+    /// starting at `step_start`; `eval` is then [`Op::held_value`] of it,
+    /// so a stepper may compute the coming samples ahead, in a batch.
+    fn held_index(&self, _step_start: f64) -> Option<u64> {
+        None
+    }
+    /// Sample `index` of a source with [`Op::held_index`].
+    fn held_value(&self, _index: u64) -> f64 {
+        f64::NAN
+    }
     /// Whether the op is piecewise: one smooth formula per *piece* of its
     /// input range, with a jump (a switch's changeover) or a corner (a
     /// limiter's bound, a function generator's breakpoint) where the inputs

@@ -49,6 +49,7 @@ mod robustness;
 mod scale;
 mod scope;
 mod shaping;
+mod speed;
 mod step_advice;
 mod stepping;
 mod switching;

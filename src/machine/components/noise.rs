@@ -45,8 +45,10 @@
 //! 6.3·10⁻⁵ (beyond 4σ) and the variance lost to clipping is below
 //! 1.2·10⁻⁴ of σ². Its output cannot exceed the reference, so it is not
 //! watched or reported as an amplifier that overloads. It depends on the
-//! machine time, so a board with one never takes the folded fast path, and
-//! the linear analysis refuses a board whose dynamics it drives.
+//! machine time, so the linear analysis refuses a board whose dynamics it
+//! drives; but it is held over each step ([`Op::held_over_step`]), so a
+//! linear board it drives still takes the folded fast path, with the
+//! sample of each step as an input column of the folded step.
 
 use std::f64::consts::TAU;
 use std::sync::Arc;
@@ -92,6 +94,15 @@ struct HeldGaussian {
     reference: f64,
 }
 
+impl HeldGaussian {
+    /// The sample in force for the step starting at `step_start`.
+    #[inline]
+    fn index(&self, step_start: f64) -> u64 {
+        // The float-to-integer cast saturates (a negative time gives 0).
+        (step_start * self.per_interval + EPSILON).floor() as u64
+    }
+}
+
 impl Op for HeldGaussian {
     fn name(&self) -> &'static str {
         "noise"
@@ -99,9 +110,7 @@ impl Op for HeldGaussian {
 
     #[inline]
     fn eval(&self, _inputs: &[f64], clock: Clock) -> f64 {
-        // The float-to-integer cast saturates (a negative time gives 0).
-        let k = (clock.step_start * self.per_interval + EPSILON).floor() as u64;
-        (self.rms * standard_normal(self.seed, k)).clamp(-self.reference, self.reference)
+        self.held_value(self.index(clock.step_start))
     }
 
     fn slopes(&self, _inputs: &[f64], _slopes: &mut [f64]) {}
@@ -112,6 +121,19 @@ impl Op for HeldGaussian {
 
     fn is_random(&self) -> bool {
         true
+    }
+
+    fn held_over_step(&self) -> bool {
+        true
+    }
+
+    fn held_index(&self, step_start: f64) -> Option<u64> {
+        Some(self.index(step_start))
+    }
+
+    #[inline]
+    fn held_value(&self, k: u64) -> f64 {
+        (self.rms * standard_normal(self.seed, k)).clamp(-self.reference, self.reference)
     }
 
     fn held_noise(&self) -> Option<HeldNoise> {
