@@ -205,7 +205,7 @@ pub fn slip(
 }
 
 /// The unit slips of a gain: a factor and what it would be.
-const GAIN_SLIPS: [(f64, &str); 6] = [
+pub(super) const GAIN_SLIPS: [(f64, &str); 6] = [
     (57.3, "degrees taken for radians"),
     (1.0 / 57.3, "radians taken for degrees"),
     (

@@ -13,14 +13,13 @@
 //! exact linear analysis ([`exact`]); the report's tables of the winners
 //! come from machine runs ([`machine`]).
 
+pub mod class;
 pub mod exact;
 pub mod hypothesis;
 pub mod machine;
 pub mod section;
+pub mod stack;
 
-use rayon::prelude::*;
-
-use crate::analysis::minimize;
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::program::Link;
 use crate::paper::{self, Condition, Evaluator, PaperNumber};
@@ -51,20 +50,6 @@ pub enum ForensicsError {
 
 /// The factors a hypothesis may take: 0.05…20.
 pub const FACTOR_RANGE: (f64, f64) = (0.05, 20.0);
-
-/// How closely a factor is fitted, in log factor (0.01 %).
-const FACTOR_TOLERANCE: f64 = 1e-4;
-
-/// A pair is kept only if its misfit is below this fraction of its better
-/// single's: two changes must explain clearly more than one.
-pub const PAIR_GAIN: f64 = 0.9;
-
-/// … and by at least this much (a unit of misfit: a point or a per cent), so
-/// that rounding does not prefer two changes to one that already fits.
-pub const PAIR_MIN_GAIN: f64 = 1.0;
-
-/// How many single hypotheses per scope are paired.
-const PAIRED: usize = 4;
 
 /// A flight condition's board and sheet.
 #[derive(Clone, Copy)]
@@ -131,9 +116,9 @@ pub struct Fit {
     pub misfit: f64,
     /// The values of the scope's rows at the fitted factors.
     pub values: Vec<Option<f64>>,
-    /// Every evaluation the fit made: factors and the rows' values (for
-    /// refitting with a row left out).
-    pub samples: Vec<(Vec<f64>, Vec<Option<f64>>)>,
+    /// The rows' values at every evaluation the fit made (for refitting
+    /// with a row left out).
+    pub samples: Vec<Vec<Option<f64>>>,
     /// A fitted factor on an end of its range.
     pub at_bound: bool,
     /// Whether the exact analysis interpolated (else it compiled each
@@ -163,7 +148,7 @@ impl Fit {
     pub fn without(&self, rows: &[PaperNumber], skip: usize) -> f64 {
         self.samples
             .iter()
-            .map(|(_, v)| misfit(rows, v, Some(skip)))
+            .map(|v| misfit(rows, v, Some(skip)))
             .fold(f64::INFINITY, f64::min)
     }
 }
@@ -179,9 +164,13 @@ pub struct Scope {
     pub stated: Vec<Option<f64>>,
     /// The misfit as stated.
     pub stated_misfit: f64,
-    /// Every hypothesis tried that moves a row, best first (singles and
-    /// pairs together).
+    /// Every factor on one element that moves a row, best first.
     pub ranked: Vec<Fit>,
+    /// Every single change of every class that moves a row, best first by
+    /// [`stack::rank`].
+    pub singles: Vec<stack::Hypothesis>,
+    /// The forward selection across classes.
+    pub stack: stack::Stack,
     /// Elements tried that move no row of the scope.
     pub inert: Vec<Element>,
     /// For each row left out, the label of the winner then.
@@ -221,41 +210,35 @@ pub fn element_label(f: &Fit) -> String {
 }
 
 /// The search over one condition's case, or both (the same elements in
-/// each, with one factor), against `numbers` (the paper's:
-/// [`paper::NUMBERS`]).
+/// each), against `numbers` (the paper's: [`paper::NUMBERS`]): every
+/// single change of every class ([`class`]), the factors among them ranked
+/// as [`Fit`]s, and the forward selection across classes ([`stack`]).
 pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, ForensicsError> {
     let conditions: Vec<Condition> = cases.iter().map(|c| c.condition).collect();
     let rows: Vec<PaperNumber> = conditions
         .iter()
         .flat_map(|c| scored(numbers, *c))
         .collect();
-    let candidates = shared_candidates(cases)?;
+    let per_case: Vec<Vec<Candidate>> =
+        cases.iter().map(case_elements).collect::<Result<_, _>>()?;
+    let changes = class::changes(cases, &per_case);
     let stated = evaluate(cases, &rows, &[], &[])?;
     let stated_misfit = misfit(&rows, &stated, None);
-    let singles: Vec<Result<Option<Fit>, ForensicsError>> = candidates
-        .par_iter()
-        .map(|(e, range)| {
-            fit(
-                cases,
-                &rows,
-                std::slice::from_ref(e),
-                &[(1.0, *range)],
-                &stated,
-            )
-        })
+    let mut singles = stack::try_each(cases, &rows, &[], &changes, &stated)?;
+    singles.sort_by(stack::rank);
+    let mut ranked: Vec<Fit> = singles
+        .iter()
+        .filter(|h| h.changes[0].class == class::Class::Factor)
+        .map(|h| fit_of(h, &conditions))
         .collect();
-    let mut ranked = Vec::new();
-    let mut inert = Vec::new();
-    for ((e, _), r) in candidates.iter().zip(singles) {
-        match r? {
-            Some(f) => ranked.push(f),
-            None => inert.push(e.clone()),
-        }
-    }
     ranked.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
-    let pairs = fit_pairs(cases, &rows, &candidates, &ranked, &stated)?;
-    ranked.extend(pairs);
-    ranked.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
+    let inert = changes
+        .iter()
+        .filter(|c| c.class == class::Class::Factor)
+        .filter(|c| ranked.iter().all(|f| f.elements[0] != c.element))
+        .map(|c| c.element.clone())
+        .collect();
+    let stack = stack::forward(cases, &rows, &changes, &singles, &stated)?;
     let leave_one_out = (0..rows.len())
         .map(|skip| {
             ranked
@@ -270,82 +253,25 @@ pub fn search(cases: &[Case], numbers: &[PaperNumber]) -> Result<Scope, Forensic
         stated,
         stated_misfit,
         ranked,
+        singles,
+        stack,
         inert,
         leave_one_out,
     })
 }
 
-/// The elements every case has, each with the factors every case admits
-/// (within [`FACTOR_RANGE`]).
-fn shared_candidates(cases: &[Case]) -> Result<Vec<Candidate>, ForensicsError> {
-    let mut candidates: Option<Vec<Candidate>> = None;
-    for case in cases {
-        let els = case_elements(case)?;
-        candidates = Some(match candidates {
-            None => els,
-            Some(prev) => prev
-                .into_iter()
-                .filter_map(|(e, (lo, hi))| {
-                    els.iter()
-                        .find(|(f, _)| *f == e)
-                        .map(|(_, (l, h))| (e.clone(), (lo.max(*l), hi.min(*h))))
-                })
-                .collect(),
-        });
+/// A single factor hypothesis as a [`Fit`].
+fn fit_of(h: &stack::Hypothesis, conditions: &[Condition]) -> Fit {
+    Fit {
+        elements: h.changes.iter().map(|c| c.element.clone()).collect(),
+        conditions: conditions.to_vec(),
+        factors: h.params.clone(),
+        misfit: h.misfit,
+        values: h.values.clone(),
+        samples: h.samples.clone(),
+        at_bound: h.at_bound,
+        interpolated: h.interpolated,
     }
-    Ok(candidates
-        .unwrap_or_default()
-        .into_iter()
-        .map(|(e, (lo, hi))| (e, (lo.max(FACTOR_RANGE.0), hi.min(FACTOR_RANGE.1))))
-        .filter(|(_, (lo, hi))| lo < hi)
-        .collect())
-}
-
-/// Pairs of the [`PAIRED`] best singles of `ranked` (best first), fitted
-/// from their single fits; those kept explain clearly more than either
-/// alone ([`PAIR_GAIN`], [`PAIR_MIN_GAIN`]).
-fn fit_pairs(
-    cases: &[Case],
-    rows: &[PaperNumber],
-    candidates: &[Candidate],
-    ranked: &[Fit],
-    stated: &[Option<f64>],
-) -> Result<Vec<Fit>, ForensicsError> {
-    let top: Vec<&Fit> = ranked.iter().take(PAIRED).collect();
-    let mut pairs = Vec::new();
-    for i in 0..top.len() {
-        for j in i + 1..top.len() {
-            pairs.push((top[i], top[j]));
-        }
-    }
-    let range_of = |e: &Element| {
-        candidates
-            .iter()
-            .find(|c| c.0 == *e)
-            .map_or(FACTOR_RANGE, |c| c.1)
-    };
-    let fitted: Vec<Result<Option<Fit>, ForensicsError>> = pairs
-        .par_iter()
-        .map(|(a, b)| {
-            let els = [a.elements[0].clone(), b.elements[0].clone()];
-            let starts = [
-                (a.factors[0], range_of(&els[0])),
-                (b.factors[0], range_of(&els[1])),
-            ];
-            fit(cases, rows, &els, &starts, stated)
-        })
-        .collect();
-    let mut kept = Vec::new();
-    for ((a, b), r) in pairs.iter().zip(fitted) {
-        let single = a.misfit.min(b.misfit);
-        if let Some(f) = r?
-            && f.misfit < PAIR_GAIN * single
-            && single - f.misfit > PAIR_MIN_GAIN
-        {
-            kept.push(f);
-        }
-    }
-    Ok(kept)
 }
 
 /// The elements a hypothesis may change in `case`, with the factors each
@@ -384,88 +310,4 @@ fn evaluate(
         out.extend(values(&scored(rows, case.condition), &model.at(factors)));
     }
     Ok(out)
-}
-
-/// Fits the factors of `elements` (each from its start, within its range)
-/// by Brent's method over log factor, coordinate by coordinate; `None` if
-/// no factor moves any row.
-fn fit(
-    cases: &[Case],
-    rows: &[PaperNumber],
-    elements: &[Element],
-    starts: &[(f64, (f64, f64))],
-    stated: &[Option<f64>],
-) -> Result<Option<Fit>, ForensicsError> {
-    let models: Vec<exact::Model> = cases
-        .iter()
-        .map(|c| exact::Model::new(c.board, c.sheet, elements.to_vec()))
-        .collect::<Result<_, _>>()?;
-    let interpolated = models.iter().all(exact::Model::interpolated);
-    let case_rows: Vec<Vec<PaperNumber>> =
-        cases.iter().map(|c| scored(rows, c.condition)).collect();
-    let eval = |factors: &[f64]| -> Vec<Option<f64>> {
-        case_rows
-            .iter()
-            .zip(&models)
-            .flat_map(|(r, m)| values(r, &m.at(factors)))
-            .collect()
-    };
-    let samples = std::sync::Mutex::new(Vec::<(Vec<f64>, Vec<Option<f64>>)>::new());
-    let score = |factors: &[f64]| -> f64 {
-        let v = eval(factors);
-        let m = misfit(rows, &v, None);
-        samples.lock().expect("samples").push((factors.to_vec(), v));
-        m
-    };
-    // Coordinate by coordinate, each over its whole range from the others'
-    // current factors; a pair takes two passes.
-    let mut factors: Vec<f64> = starts.iter().map(|s| s.0).collect();
-    let mut at_bound = false;
-    for _ in 0..elements.len() {
-        at_bound = false;
-        for j in 0..elements.len() {
-            let (lo, hi) = (starts[j].1.0.ln(), starts[j].1.1.ln());
-            let g = |u: f64| {
-                let mut f = factors.clone();
-                f[j] = u.exp();
-                Some(score(&f))
-            };
-            let scan = if elements.len() == 1 { 9 } else { 7 };
-            if let Some(m) = minimize::minimize(&g, lo, hi, scan, FACTOR_TOLERANCE) {
-                factors[j] = m.x.exp();
-                at_bound |= m.at_bound.is_some();
-            }
-        }
-    }
-    let samples = samples.into_inner().expect("samples");
-    // An element that moves no row anywhere in its range is inert.
-    let same = |a: &Option<f64>, b: &Option<f64>| match (a, b) {
-        (Some(a), Some(b)) => (a - b).abs() <= 1e-9 * a.abs().max(b.abs()),
-        (a, b) => a.is_none() && b.is_none(),
-    };
-    if samples
-        .iter()
-        .all(|(_, v)| v.iter().zip(stated).all(|(a, b)| same(a, b)))
-    {
-        return Ok(None);
-    }
-    // The best factors evaluated (where the last minimisation ended).
-    let Some((factors, values)) = samples
-        .iter()
-        .min_by(|a, b| misfit(rows, &a.1, None).total_cmp(&misfit(rows, &b.1, None)))
-        .cloned()
-    else {
-        return Ok(None);
-    };
-    let misfit = misfit(rows, &values, None);
-    Ok(Some(Fit {
-        elements: elements.to_vec(),
-        conditions: cases.iter().map(|c| c.condition).collect(),
-        factors,
-        misfit,
-        values,
-        samples,
-        at_bound,
-        interpolated,
-    }))
 }

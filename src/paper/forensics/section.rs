@@ -13,7 +13,7 @@ use crate::present::{Quantity, show, signed};
 
 use super::hypothesis::{self, Element};
 use super::machine::Machine;
-use super::{Case, Fit, ForensicsError, PAIR_GAIN, Scope};
+use super::{Case, Fit, ForensicsError, Scope};
 
 /// A row's answer with its misfit against the paper.
 #[derive(Debug, Clone)]
@@ -414,10 +414,8 @@ pub fn conclusion(scopes: &[Scope]) -> String {
     };
     let _ = writeln!(
         md,
-        "\nThe evidence is {verdict} (a residual misfit of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption). Pairs of changes are kept only where they lower the misfit of the better of their two changes below {} % of it, and by more than {}.\n",
-        show(READING_NOISE, Quantity::Tolerance),
-        show(100.0 * PAIR_GAIN, Quantity::Tolerance),
-        show(super::PAIR_MIN_GAIN, Quantity::Tolerance)
+        "\nThe evidence is {verdict} (a residual misfit of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption)..\n",
+        show(READING_NOISE, Quantity::Tolerance)
     );
     md
 }
@@ -514,11 +512,11 @@ pub fn forensics(
     let elements = scopes.first().map_or(0, |s| s.ranked.len() + s.inert.len());
     let _ = writeln!(
         md,
-        "A hypothesis multiplies one element of the 1960 machine by a factor: a pot (one coefficient of the machine equations), a gain's scaling (its pot per unit), a parameter such as the elevator lag T, or a meter's reading (a slip in its pot, or in its variable's scale factor). The factor is fitted continuously between {} and {} (Brent's method over its logarithm, a pot kept at or below 1) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests). The search is run for each condition alone and for both at once with one factor, since the 1960 patch was shared; then pairs of the {} best single changes. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
+        "A hypothesis multiplies one element of the 1960 machine by a factor: a pot (one coefficient of the machine equations), a gain's scaling (its pot per unit), a parameter such as the elevator lag T, or a meter's reading (a slip in its pot, or in its variable's scale factor). The factor is fitted continuously between {} and {} (Brent's method over its logarithm, a pot kept at or below 1) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests). The search is run for each condition alone and for both at once with one factor, since the 1960 patch was shared; then up to {} changes of any class are stacked by forward selection. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
         show(super::FACTOR_RANGE.0, Quantity::Tolerance),
         show(super::FACTOR_RANGE.1, Quantity::Tolerance),
         misfit_kinds(),
-        super::PAIRED,
+        super::stack::MAX_CHANGES,
         elements
     );
     for s in &scopes {
