@@ -14,6 +14,7 @@ mod exact;
 // and `fuzz/` too); the tests run a seeded slice of it.
 mod exit_codes;
 mod fig3;
+mod forensic_classes;
 mod forensics;
 #[allow(dead_code)]
 #[path = "../../fuzz/driver.rs"]

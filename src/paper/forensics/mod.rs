@@ -14,6 +14,7 @@
 //! come from machine runs ([`machine`]).
 
 pub mod class;
+pub mod conclusion;
 pub mod exact;
 pub mod hypothesis;
 pub mod machine;

@@ -309,9 +309,9 @@ pub fn ranking(scope: &Scope, sheet: &LoadedSheet, top: usize) -> String {
 
 /// The full table of paper, as stated and hypothesis side by side, from
 /// machine runs.
-pub fn side_by_side(fit: &Fit, stated: &[Compared], hypothesis: &[Compared]) -> String {
+pub fn side_by_side(label: &str, stated: &[Compared], hypothesis: &[Compared]) -> String {
     let mut md = String::new();
-    let label = cell(&fit.label());
+    let label = cell(label);
     let mut table = Table::new([
         "quantity",
         "paper",
@@ -346,119 +346,6 @@ pub fn side_by_side(fit: &Fit, stated: &[Compared], hypothesis: &[Compared]) -> 
 /// a reduction off a curve through a few points to about 10 %).
 pub const READING_NOISE: f64 = 10.0;
 
-/// The conclusion: which hypothesis the numbers support, and how strongly.
-pub fn conclusion(scopes: &[Scope]) -> String {
-    let mut md = String::new();
-    let Some(both) = scopes.iter().find(|s| s.conditions.len() == 2) else {
-        return md;
-    };
-    let singles: Vec<&Scope> = scopes.iter().filter(|s| s.conditions.len() == 1).collect();
-    let Some(best) = both.best() else {
-        let _ = writeln!(
-            md,
-            "No hypothesis moves any number; the search has nothing to say."
-        );
-        return md;
-    };
-    let share = best.misfit / both.stated_misfit;
-    let runner = both.runner_up();
-    let robust = both.robust() as f64 / both.rows.len().max(1) as f64;
-    // Whether one element is in the winner and in every condition's own.
-    let agree = best.elements.iter().any(|e| {
-        singles
-            .iter()
-            .all(|s| s.best().is_some_and(|b| b.elements.contains(e)))
-    });
-    let _ = writeln!(
-        md,
-        "Across both flight conditions, with one factor for the shared patch, the best hypothesis is **{}**: it lowers the misfit from {} to {} ({} % of it){}. {} Leaving one number out keeps it first in {} of {} cases. {}",
-        best.label(),
-        show(both.stated_misfit, Quantity::Coarse),
-        show(best.misfit, Quantity::Coarse),
-        show(100.0 * share, Quantity::Coarse),
-        runner.map_or(String::new(), |r| format!(
-            "; the best hypothesis that changes other elements, {}, reaches {}",
-            r.label(),
-            show(r.misfit, Quantity::Coarse)
-        )),
-        singles
-            .iter()
-            .filter_map(|s| s.best().map(|b| format!(
-                "Alone, {} is best explained by {} ({} against {} as stated).",
-                scope_name(s),
-                b.label(),
-                show(b.misfit, Quantity::Coarse),
-                show(s.stated_misfit, Quantity::Coarse)
-            )))
-            .collect::<Vec<_>>()
-            .join(" "),
-        both.robust(),
-        both.rows.len(),
-        if agree {
-            "Each condition's own winner changes an element of it too."
-        } else {
-            "No element is in both conditions' own winners and in it."
-        }
-    );
-    let clear_of_runner = runner.is_none_or(|r| r.misfit >= 1.25 * best.misfit);
-    let verdict = if best.misfit <= READING_NOISE {
-        if share <= 0.5 && clear_of_runner && robust >= 0.9 && agree {
-            "strong: the hypothesis brings the paper's numbers within what reading curves could account for, no other comes close, and no single number decides it"
-        } else {
-            "moderate: the hypothesis brings the numbers within reading accuracy, but the ranking is not clear-cut"
-        }
-    } else if share <= 0.6 && robust >= 0.9 {
-        "partial: the hypothesis explains a large part of the difference, but the residual misfit is more than reading curves could account for, so none of the changes tried explains the paper"
-    } else {
-        "weak: none of the hypotheses explains the paper; the residual misfit stays well above what reading curves could account for"
-    };
-    let _ = writeln!(
-        md,
-        "\nThe evidence is {verdict} (a residual misfit of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption)..\n",
-        show(READING_NOISE, Quantity::Tolerance)
-    );
-    md
-}
-
-/// The slips of the winners, by condition, as sentences.
-pub fn slip_sentences<'a>(
-    scopes: &[Scope],
-    sheet_of: &dyn Fn(Condition) -> Option<&'a LoadedSheet>,
-) -> String {
-    let mut out = Vec::new();
-    let mut near = Vec::new();
-    for s in scopes {
-        let Some(best) = s.best() else { continue };
-        let Some(sheet) = sheet_of(s.conditions[0]) else {
-            continue;
-        };
-        for text in slips(best, sheet, SLIP) {
-            out.push(format!("{}: {text}.", scope_name(s)));
-        }
-        for text in slips(best, sheet, NEAR_SLIP) {
-            near.push(format!("{}: {text}.", scope_name(s)));
-        }
-    }
-    let kinds = "a decimal point, a gain-10 input, two digits swapped or one off by one, another pot's setting, a unit taken for another";
-    if out.is_empty() {
-        format!(
-            "No winner's factor is within {} % of a recognisable slip ({kinds}).{}\n",
-            show(100.0 * SLIP, Quantity::Tolerance),
-            if near.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    " Within {} %: {}",
-                    show(100.0 * NEAR_SLIP, Quantity::Tolerance),
-                    near.join(" ")
-                )
-            }
-        )
-    } else {
-        format!("As slips: {}\n", out.join(" "))
-    }
-}
-
 /// The condition's misfit kind name, for the method paragraph.
 pub fn misfit_kinds() -> String {
     format!(
@@ -489,82 +376,126 @@ pub fn cases<'a>(
 }
 
 /// The section "What the 1960 machine computed": the search in each
-/// condition and in both, the winners' tables by machine runs, the slips,
-/// and the conclusion. `stated` are the machine's answers on the shipped
-/// sheets (every number, in [`paper::NUMBERS`] order).
+/// condition and in both, the classes side by side, the stacking, the
+/// winner's table by machine runs, and the one conclusion
+/// ([`super::conclusion`]). `stated` are the machine's answers on the
+/// shipped sheets (every number, in [`paper::NUMBERS`] order); `studies`
+/// the imperfection study of section 8.
 pub fn forensics(
     board: &LoadedBoard,
     cruise: &LoadedSheet,
     landing: &LoadedSheet,
     stated: &[Compared],
+    studies: &[crate::study::imperfections::Study],
 ) -> Result<String, ForensicsError> {
     let cases = cases(board, cruise, landing);
     let scopes: Vec<Scope> = [&cases[..1], &cases[1..], &cases[..]]
         .par_iter()
         .map(|c| super::search(c, paper::NUMBERS))
         .collect::<Result<_, _>>()?;
-    let sheet_of = |c: Condition| match c {
-        Condition::Cruise => Some(cruise),
-        Condition::Landing => Some(landing),
-        Condition::Fig3 => None,
+    let sheet_of = |c: Condition| {
+        if c == Condition::Landing {
+            landing
+        } else {
+            cruise
+        }
     };
     let mut md = String::new();
     let elements = scopes.first().map_or(0, |s| s.ranked.len() + s.inert.len());
     let _ = writeln!(
         md,
-        "A hypothesis multiplies one element of the 1960 machine by a factor: a pot (one coefficient of the machine equations), a gain's scaling (its pot per unit), a parameter such as the elevator lag T, or a meter's reading (a slip in its pot, or in its variable's scale factor). The factor is fitted continuously between {} and {} (Brent's method over its logarithm, a pot kept at or below 1) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests). The search is run for each condition alone and for both at once with one factor, since the 1960 patch was shared; then up to {} changes of any class are stacked by forward selection. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
+        "A hypothesis changes the 1960 machine by one or more changes, each of a class with its own count of fitted parameters: a factor on one element (a pot, one coefficient of the machine equations; a gain's scaling, its pot per unit; a parameter such as the elevator lag T; a meter's reading), fitted between {} and {} with a pot kept at or below 1; one absolute setting of an element shared by both sheets (a pot's dial, a pot per unit, a parameter in the board's unit); a pot past its limit reached by patching it at a tenth into its amplifier's gain-1 input turned to gain 10; and a discrete slip with nothing fitted (a decimal point, a gain-1/gain-10 input swapped, two adjacent digits swapped, another pot's setting, a unit taken for another). Each is fitted (Brent's method over the logarithm) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests), for each condition alone and for both at once. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
         show(super::FACTOR_RANGE.0, Quantity::Tolerance),
         show(super::FACTOR_RANGE.1, Quantity::Tolerance),
         misfit_kinds(),
-        super::stack::MAX_CHANGES,
         elements
     );
+    let _ = writeln!(md, "The factors on one element in detail:\n");
     for s in &scopes {
-        let sheet = sheet_of(s.conditions[0]).unwrap_or(cruise);
-        let _ = writeln!(md, "{}", ranking(s, sheet, 5));
+        let _ = writeln!(md, "{}", ranking(s, sheet_of(s.conditions[0]), 5));
     }
-    // The winner across both conditions, by machine runs.
-    for s in scopes.iter().filter(|s| s.conditions.len() == 2) {
-        let Some(best) = s.best() else { continue };
-        let mut stated_rows = Vec::new();
-        let mut hypothesis_rows = Vec::new();
-        for c in &s.conditions {
-            let Some(sheet) = sheet_of(*c) else { continue };
-            let rows: Vec<PaperNumber> = s
-                .rows
-                .iter()
-                .filter(|n| n.condition == *c)
-                .copied()
-                .collect();
-            let changes: Vec<(Element, f64)> = best
-                .elements
-                .iter()
-                .cloned()
-                .zip(best.factors.iter().copied())
-                .collect();
-            hypothesis_rows.extend(answer_all(board, sheet, &changes, &rows)?);
-            stated_rows.extend(
-                stated
-                    .iter()
-                    .filter(|x| x.number.condition == *c && x.number.scored())
-                    .cloned(),
-            );
-        }
-        let _ = writeln!(
-            md,
-            "The winner for {}, {}, beside the paper and the sheets as stated, by machine runs:\n",
-            scope_name(s),
-            best.label()
-        );
-        let _ = writeln!(md, "{}", side_by_side(best, &stated_rows, &hypothesis_rows));
-    }
-    let _ = writeln!(md, "{}", slip_sentences(&scopes, &sheet_of));
+    let _ = writeln!(md, "{}\n", super::conclusion::classes(&scopes));
+    let _ = writeln!(md, "{}\n", super::conclusion::stacking(&scopes));
+    md += &winner_section(board, &scopes, stated, studies, &sheet_of)?;
     let _ = writeln!(
         md,
         "{}",
         imperfection_hypotheses(board, cruise, landing, stated)?
     );
-    let _ = writeln!(md, "{}", conclusion(&scopes));
+    let _ = writeln!(md, "{}", super::conclusion::verdict(&scopes));
+    Ok(md)
+}
+
+/// The both-condition winner by machine runs beside the paper and the
+/// sheets as stated; the numbers it leaves unexplained; the rows not
+/// scored; section 8's imperfections beside it.
+fn winner_section<'a>(
+    board: &LoadedBoard,
+    scopes: &[Scope],
+    stated: &[Compared],
+    studies: &[crate::study::imperfections::Study],
+    sheet_of: &dyn Fn(Condition) -> &'a LoadedSheet,
+) -> Result<String, ForensicsError> {
+    let mut md = String::new();
+    let Some(s) = scopes.iter().find(|s| s.conditions.len() == 2) else {
+        return Ok(md);
+    };
+    let Some(best) = s.stack.winner() else {
+        return Ok(md);
+    };
+    let (mut stated_rows, mut winner_rows, mut unscored) = (Vec::new(), Vec::new(), Vec::new());
+    for c in &s.conditions {
+        let (b, sheet, factors) = super::stack::applied(board, sheet_of(*c), *c, &best.settings());
+        let rows: Vec<PaperNumber> = paper::of(*c).copied().collect();
+        for r in answer_all(&b, &sheet, &factors, &rows)? {
+            if r.number.scored() {
+                winner_rows.push(r);
+            } else {
+                unscored.push(r);
+            }
+        }
+        stated_rows.extend(
+            stated
+                .iter()
+                .filter(|x| x.number.condition == *c && x.number.scored())
+                .cloned(),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "The stacked winner for {}, {}, beside the paper and the sheets as stated, by machine runs:\n",
+        s.conditions
+            .iter()
+            .map(|c| c.key())
+            .collect::<Vec<_>>()
+            .join(" and "),
+        cell(&best.label())
+    );
+    let _ = writeln!(
+        md,
+        "{}",
+        side_by_side(&best.label(), &stated_rows, &winner_rows)
+    );
+    let values: Vec<Option<f64>> = winner_rows.iter().map(|r| r.answer.value).collect();
+    let _ = writeln!(md, "{}\n", super::conclusion::unexplained(s, &values));
+    let _ = writeln!(md, "{}", super::conclusion::not_scored(stated, &unscored));
+    let best_rows: Vec<(Condition, f64, f64)> = s
+        .conditions
+        .iter()
+        .filter_map(|c| {
+            let k = if *c == Condition::Landing { paper::LANDING_BEST } else { paper::CRUISE_BEST };
+            let r = winner_rows.iter().find(|r| {
+                r.number.condition == *c
+                    && matches!(r.number.query, paper::Query::Reduction { at, of: None, .. } if at == k)
+            })?;
+            Some((*c, r.number.value?, r.misfit()?))
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "{}",
+        super::conclusion::imperfections(studies, &best_rows)
+    );
     Ok(md)
 }
 

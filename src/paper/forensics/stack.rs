@@ -101,22 +101,20 @@ struct Prepared {
 }
 
 impl Prepared {
+    /// Every change's element is in every case (at factor 1 where the
+    /// change does not apply), so that changes on one element and rewire
+    /// share one model whatever conditions they apply to.
     fn new(case: &Case, rows: &[PaperNumber], changes: &[&Change]) -> Self {
-        let here: Vec<&Change> = changes
-            .iter()
-            .copied()
-            .filter(|c| c.factor(case.condition, 1.0).is_some() || c.rewire.is_some())
-            .collect();
         let mut elements: Vec<Element> = Vec::new();
-        for c in &here {
-            if c.factor(case.condition, 1.0).is_some() && !elements.contains(&c.element) {
+        for c in changes {
+            if !elements.contains(&c.element) {
                 elements.push(c.element.clone());
             }
         }
         Prepared {
             condition: case.condition,
-            board: class::rewired(case.board, &here),
-            sheet: class::tenths(case.sheet, &here),
+            board: class::rewired(case.board, changes),
+            sheet: class::tenths(case.sheet, changes),
             elements,
             rows: super::scored(rows, case.condition),
         }
@@ -223,92 +221,129 @@ pub fn fit(
     let refs: Vec<&Change> = changes.iter().collect();
     let bench = Bench::new(cases, rows, &refs);
     let models = bench.models()?;
-    let interpolated = models.iter().all(exact::Model::interpolated);
-    let samples = std::sync::Mutex::new(Vec::<(Vec<f64>, Vec<Option<f64>>)>::new());
-    let score = |xs: &[f64]| -> f64 {
-        let v = bench.values(&models, &refs, xs);
-        let m = super::misfit(rows, &v, None);
-        samples.lock().expect("samples").push((xs.to_vec(), v));
-        m
-    };
-    let mut xs = start;
-    score(&xs);
-    let mut at_bound = false;
-    for _ in 0..free.len() {
-        at_bound = false;
-        for &j in free {
-            let (lo, hi) = (changes[j].range.0.ln(), changes[j].range.1.ln());
-            let g = |u: f64| {
-                let mut x = xs.clone();
-                x[j] = u.exp();
-                Some(score(&x))
-            };
-            let scan = if free.len() == 1 { 9 } else { 7 };
-            if let Some(m) = minimize::minimize(&g, lo, hi, scan, TOLERANCE) {
-                xs[j] = m.x.exp();
-                at_bound |= m.at_bound.is_some();
-            }
-        }
-    }
-    let samples = samples.into_inner().expect("samples");
-    Ok(hypothesis_of(
+    let on = On {
+        bench: &bench,
+        models: &models,
         rows,
-        changes,
-        samples,
         stated,
-        at_bound,
-        interpolated,
-    ))
+    };
+    Ok(on.fit(changes, start, free))
 }
 
-/// The slips `slips` (all of one structure: the same element, conditions
-/// and rewire) each added to `kept`, one evaluation apiece.
-fn slip_group(
+/// A bench with its models: where changes of one structure are fitted.
+struct On<'b> {
+    bench: &'b Bench,
+    models: &'b [exact::Model<'b>],
+    rows: &'b [PaperNumber],
+    stated: &'b [Option<f64>],
+}
+
+impl On<'_> {
+    /// [`fit`] on this bench (`changes` of its structure).
+    fn fit(&self, changes: Vec<Change>, start: Vec<f64>, free: &[usize]) -> Option<Hypothesis> {
+        let refs: Vec<&Change> = changes.iter().collect();
+        let interpolated = self.models.iter().all(exact::Model::interpolated);
+        let samples = std::sync::Mutex::new(Vec::<(Vec<f64>, Vec<Option<f64>>)>::new());
+        let score = |xs: &[f64]| -> f64 {
+            let v = self.bench.values(self.models, &refs, xs);
+            let m = super::misfit(self.rows, &v, None);
+            samples.lock().expect("samples").push((xs.to_vec(), v));
+            m
+        };
+        let mut xs = start;
+        score(&xs);
+        let mut at_bound = false;
+        for _ in 0..free.len() {
+            at_bound = false;
+            for &j in free {
+                let (lo, hi) = (changes[j].range.0.ln(), changes[j].range.1.ln());
+                let g = |u: f64| {
+                    let mut x = xs.clone();
+                    x[j] = u.exp();
+                    Some(score(&x))
+                };
+                let scan = if free.len() == 1 { 9 } else { 7 };
+                if let Some(m) = minimize::minimize(&g, lo, hi, scan, TOLERANCE) {
+                    xs[j] = m.x.exp();
+                    at_bound |= m.at_bound.is_some();
+                }
+            }
+        }
+        let samples = samples.into_inner().expect("samples");
+        hypothesis_of(
+            self.rows,
+            changes,
+            samples,
+            self.stated,
+            at_bound,
+            interpolated,
+        )
+    }
+
+    /// A slip added to the kept changes: one evaluation.
+    fn slip(&self, changes: Vec<Change>, xs: Vec<f64>) -> Option<Hypothesis> {
+        let refs: Vec<&Change> = changes.iter().collect();
+        let interpolated = self.models.iter().all(exact::Model::interpolated);
+        let v = self.bench.values(self.models, &refs, &xs);
+        hypothesis_of(
+            self.rows,
+            changes,
+            vec![(xs, v)],
+            self.stated,
+            false,
+            interpolated,
+        )
+    }
+}
+
+/// The changes `group` (all on one element with one rewire) each added to
+/// `kept` on one bench: a slip evaluated once, any other fitted (its own
+/// parameter; the kept ones stay).
+fn group_fits(
     cases: &[Case],
     rows: &[PaperNumber],
     kept: &[(Change, f64)],
-    slips: &[&Change],
+    group: &[&Change],
     stated: &[Option<f64>],
 ) -> Result<Vec<Hypothesis>, ForensicsError> {
-    let Some(first) = slips.first() else {
+    let Some(first) = group.first() else {
         return Ok(Vec::new());
     };
     let mut refs: Vec<&Change> = kept.iter().map(|k| &k.0).collect();
     refs.push(first);
     let bench = Bench::new(cases, rows, &refs);
     let models = bench.models()?;
-    let interpolated = models.iter().all(exact::Model::interpolated);
-    let mut xs: Vec<f64> = kept.iter().map(|k| k.1).collect();
-    xs.push(1.0);
+    let on = On {
+        bench: &bench,
+        models: &models,
+        rows,
+        stated,
+    };
     let mut out = Vec::new();
-    for s in slips {
-        *refs.last_mut().expect("a slip") = s;
-        let v = bench.values(&models, &refs, &xs);
-        let changes: Vec<Change> = refs.iter().map(|c| (*c).clone()).collect();
-        out.extend(hypothesis_of(
-            rows,
-            changes,
-            vec![(xs.clone(), v)],
-            stated,
-            false,
-            interpolated,
-        ));
+    for c in group {
+        let mut changes: Vec<Change> = kept.iter().map(|k| k.0.clone()).collect();
+        let mut xs: Vec<f64> = kept.iter().map(|k| k.1).collect();
+        changes.push((*c).clone());
+        xs.push(1.0_f64.clamp(c.range.0, c.range.1));
+        let h = if c.class == Class::Slip {
+            on.slip(changes, xs)
+        } else {
+            let free = [changes.len() - 1];
+            on.fit(changes, xs, &free)
+        };
+        out.extend(h);
     }
     Ok(out)
 }
 
-/// What makes slips share a bench: element, conditions and rewire.
+/// What makes changes share a bench: their element, rewire and tenth.
 fn structure(c: &Change) -> String {
-    format!(
-        "{:?} {:?} {:?}",
-        c.element,
-        c.per_condition.iter().map(|p| p.0).collect::<Vec<_>>(),
-        c.rewire
-    )
+    format!("{:?} {:?} {}", c.element, c.rewire, c.tenth)
 }
 
 /// Each of `candidates` added to `kept` and fitted (its own parameter
-/// only; the kept ones stay), in parallel; inert ones dropped.
+/// only; the kept ones stay), one bench per element and rewire, the
+/// benches in parallel; inert ones dropped.
 pub fn try_each(
     cases: &[Case],
     rows: &[PaperNumber],
@@ -317,37 +352,19 @@ pub fn try_each(
     stated: &[Option<f64>],
 ) -> Result<Vec<Hypothesis>, ForensicsError> {
     let mut groups: Vec<(String, Vec<&Change>)> = Vec::new();
-    for c in candidates.iter().filter(|c| c.class == Class::Slip) {
+    for c in candidates {
         let key = structure(c);
         match groups.iter_mut().find(|g| g.0 == key) {
             Some(g) => g.1.push(c),
             None => groups.push((key, vec![c])),
         }
     }
-    let continuous: Vec<&Change> = candidates
-        .iter()
-        .filter(|c| c.class != Class::Slip)
-        .collect();
-    let fitted: Vec<Result<Option<Hypothesis>, ForensicsError>> = continuous
+    let fitted: Vec<Result<Vec<Hypothesis>, ForensicsError>> = groups
         .par_iter()
-        .map(|c| {
-            let mut changes: Vec<Change> = kept.iter().map(|k| k.0.clone()).collect();
-            let mut start: Vec<f64> = kept.iter().map(|k| k.1).collect();
-            changes.push((*c).clone());
-            start.push(1.0_f64.clamp(c.range.0, c.range.1));
-            let free = [changes.len() - 1];
-            fit(cases, rows, changes, start, &free, stated)
-        })
-        .collect();
-    let slipped: Vec<Result<Vec<Hypothesis>, ForensicsError>> = groups
-        .par_iter()
-        .map(|(_, g)| slip_group(cases, rows, kept, g, stated))
+        .map(|(_, g)| group_fits(cases, rows, kept, g, stated))
         .collect();
     let mut out = Vec::new();
     for r in fitted {
-        out.extend(r?);
-    }
-    for r in slipped {
         out.extend(r?);
     }
     Ok(out)

@@ -191,15 +191,17 @@ pub fn reproduce(patchboards: &Path) -> Result<Reproduction, ReportError> {
     let stated = numbers::stated(&boards)?;
     report.add(numbers::section(4, &stated));
     report.clock.lap("the paper's numbers (machine runs)");
-    report.add(numbers::forensics(5, &boards, &stated)?);
+    // The imperfection study (section 8) is run first: the forensic
+    // section's conclusion discusses it.
+    let studies = imperfections::run(&[cruise, landing])?;
+    report.clock.lap("imperfection study");
+    report.add(numbers::forensics(5, &boards, &stated, &studies)?);
     report.clock.lap("forensic search");
     let checks = linear::checks(&fig3.check, &[cruise, landing])?;
     report.add(linear::section(6, &checks)?);
     report.add(spectra::section(7, &checks[1..], cruise)?);
     report.clock.lap("linear checks and spectra");
-    let studies = imperfections::run(&[cruise, landing])?;
     report.add(imperfections::report(8, &studies));
-    report.clock.lap("imperfection study");
     report.add(turbulence::section(9, patchboards)?);
     report.clock.lap("Etkin's theorem on the machine");
     report.add(gusts(10, patchboards)?);

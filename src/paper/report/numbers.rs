@@ -45,9 +45,16 @@ pub(super) fn forensics(
     number: usize,
     boards: &Boards,
     stated: &[Compared],
+    studies: &[crate::study::imperfections::Study],
 ) -> Result<Section, ReportError> {
     Ok(Section::text(format!(
         "## {number}. What the 1960 machine computed\n\n{}\n",
-        section::forensics(&boards.airplane, &boards.cruise, &boards.landing, stated)?
+        section::forensics(
+            &boards.airplane,
+            &boards.cruise,
+            &boards.landing,
+            stated,
+            studies
+        )?
     )))
 }
