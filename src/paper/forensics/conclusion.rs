@@ -270,7 +270,7 @@ pub fn imperfections(studies: &[Study], winner: &[(Condition, f64, f64)]) -> Str
             .collect();
         rows.sort_by(|a, b| a.0.abs().total_cmp(&b.0.abs()));
         out.push(format!(
-            "{}: the ideal machine's reduction at the paper's best gains is {} % against the paper's {} ({} pp); the winner's is {} pp; each imperfection alone (best first): {}.",
+            "{}: the ideal machine's reduction of the sheet's first criterion at the paper's best gains is {} % against the paper's {} ({} pp); with the stacked winner (exact, no imperfection) the misfit is {} pp; each imperfection alone on the sheets as stated (closest to the paper first): {}.",
             c.key(),
             show(ideal, Quantity::Coarse),
             show(*paper, Quantity::Coarse),
@@ -329,9 +329,10 @@ pub fn verdict(scopes: &[Scope]) -> String {
         "weak: no stack of changes predicts the numbers it did not see much better than the sheets as stated"
     };
     format!(
-        "Across both conditions the stacked winner is **{}** ({} parameters): misfit {} in-sample and {} cross-validated, against {} as stated ({} % of it). {}. The evidence is {strength} (a residual of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption).\n",
+        "Across both conditions the stacked winner is **{}** ({} fitted parameter{}): misfit {} in-sample and {} cross-validated, against {} as stated ({} % of it). {}. The evidence is {strength} (a residual of {} is taken as what a 1960 reading of curves through a few points could leave; that figure is an assumption).\n",
         w.label(),
         w.parameters(),
+        if w.parameters() == 1 { "" } else { "s" },
         show(w.misfit, Quantity::Coarse),
         show(level, Quantity::Coarse),
         show(both.stated_misfit, Quantity::Coarse),

@@ -442,11 +442,39 @@ impl<'a> Model<'a> {
 
     /// The evaluator of this model at `factors` (one per element).
     pub fn at(&'a self, factors: &[f64]) -> Exact<'a> {
+        let resolved = self.resolve(factors);
         Exact {
             model: self,
-            resolved: self.resolve(factors),
+            gain_corners: self.gain_corners(&resolved),
+            resolved,
             initial: std::sync::OnceLock::new(),
         }
+    }
+
+    /// The corners of the gains' box alone, with the cornered elements
+    /// interpolated at `r` once (the interpolation is separable), so that
+    /// each setting of the gains sums 16 corners, not `2^(4 + d)`.
+    fn gain_corners(&self, r: &Resolved) -> Option<Vec<Parts>> {
+        let corners = self.corners.as_ref()?;
+        let mut out: Vec<Parts> = (0..16).map(|_| corners[0].zero_like()).collect();
+        for (bits, corner) in corners.iter().enumerate() {
+            let w: f64 = r
+                .coordinates
+                .iter()
+                .enumerate()
+                .map(|(j, tj)| {
+                    if bits >> (4 + j) & 1 == 1 {
+                        *tj
+                    } else {
+                        1.0 - tj
+                    }
+                })
+                .product();
+            if w != 0.0 {
+                out[bits & 15].add(w, corner);
+            }
+        }
+        Some(out)
     }
 }
 
@@ -468,6 +496,8 @@ struct Resolved {
 pub struct Exact<'a> {
     model: &'a Model<'a>,
     resolved: Resolved,
+    /// The gains' corners at these factors ([`Model::gain_corners`]).
+    gain_corners: Option<Vec<Parts>>,
     initial: std::sync::OnceLock<Option<Vec<(String, String, f64)>>>,
 }
 
@@ -480,8 +510,20 @@ impl Exact<'_> {
     /// The parts at `k`: interpolated, or compiled where the model cannot
     /// interpolate.
     fn parts(&self, k: &[f64; 4]) -> Option<Parts> {
-        if self.model.corners.is_some() {
-            return self.model.parts(k, &self.resolved);
+        if let Some(corners) = &self.gain_corners {
+            let m = self.model;
+            let t: [f64; 4] =
+                std::array::from_fn(|i| k[i] * self.resolved.gain_scale[i] / m.unit[i]);
+            let mut out = corners[0].zero_like();
+            for (bits, corner) in corners.iter().enumerate() {
+                let w: f64 = (0..4)
+                    .map(|j| if bits >> j & 1 == 1 { t[j] } else { 1.0 - t[j] })
+                    .product();
+                if w != 0.0 {
+                    out.add(w, corner);
+                }
+            }
+            return (out.det != 0.0).then(|| out.normalised());
         }
         let m = self.model;
         let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.resolved.factors)).0;
@@ -538,7 +580,16 @@ impl Evaluator for Exact<'_> {
             return None;
         }
         let parts = self.parts(k)?;
-        Some(parts.gramian().is_none())
+        // Stable exactly when every eigenvalue of `A` has a negative real
+        // part: the test `gramian` makes, at a fraction of its cost.
+        Some(
+            parts.a.nrows() > 0
+                && parts
+                    .a
+                    .complex_eigenvalues()
+                    .iter()
+                    .any(|l| l.re >= 0.0 || !l.re.is_finite()),
+        )
     }
 
     fn initial(&self, variable: &str) -> Option<f64> {

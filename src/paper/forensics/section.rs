@@ -483,10 +483,22 @@ fn winner_section<'a>(
         .conditions
         .iter()
         .filter_map(|c| {
-            let k = if *c == Condition::Landing { paper::LANDING_BEST } else { paper::CRUISE_BEST };
-            let r = winner_rows.iter().find(|r| {
-                r.number.condition == *c
-                    && matches!(r.number.query, paper::Query::Reduction { at, of: None, .. } if at == k)
+            let k = if *c == Condition::Landing {
+                paper::LANDING_BEST
+            } else {
+                paper::CRUISE_BEST
+            };
+            // The row of section 8's quantity: the sheet's first criterion's
+            // reduction at the paper's best gains from K = 0.
+            let criterion = sheet_of(*c).sheet.criteria.first()?.name.clone();
+            let r = winner_rows.iter().find(|r| match r.number.query {
+                paper::Query::Reduction { at, from, of } => {
+                    r.number.condition == *c
+                        && at == k
+                        && from == [0.0; 4]
+                        && of.unwrap_or(c.quantity()) == criterion
+                }
+                _ => false,
             })?;
             Some((*c, r.number.value?, r.misfit()?))
         })

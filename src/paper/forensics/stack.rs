@@ -23,7 +23,7 @@ use super::{Case, ForensicsError, exact};
 pub const MAX_CHANGES: usize = 3;
 
 /// How many elements (the best singles') a later step tries changes on.
-pub const STACKED_ELEMENTS: usize = 6;
+pub const STACKED_ELEMENTS: usize = 4;
 
 /// How closely a parameter is fitted, in its logarithm (0.01 %).
 const TOLERANCE: f64 = 1e-4;
