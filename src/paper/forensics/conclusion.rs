@@ -270,7 +270,7 @@ pub fn imperfections(studies: &[Study], winner: &[(Condition, f64, f64)]) -> Str
             .collect();
         rows.sort_by(|a, b| a.0.abs().total_cmp(&b.0.abs()));
         out.push(format!(
-            "{}: the ideal machine's reduction of the sheet's first criterion at the paper's best gains is {} % against the paper's {} ({} pp); with the stacked winner (exact, no imperfection) the misfit is {} pp; each imperfection alone on the sheets as stated (closest to the paper first): {}.",
+            "{}: the ideal machine's reduction of the sheet's first criterion at the paper's best gains is {} % against the paper's {} ({} pp); with the stacked winner (machine runs, no imperfection) the misfit is {} pp; each imperfection alone on the sheets as stated (closest to the paper first): {}.",
             c.key(),
             show(ideal, Quantity::Coarse),
             show(*paper, Quantity::Coarse),
