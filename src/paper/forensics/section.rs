@@ -479,8 +479,24 @@ fn winner_section<'a>(
     let values: Vec<Option<f64>> = winner_rows.iter().map(|r| r.answer.value).collect();
     let _ = writeln!(md, "{}\n", super::conclusion::unexplained(s, &values));
     let _ = writeln!(md, "{}", super::conclusion::not_scored(stated, &unscored));
-    let best_rows: Vec<(Condition, f64, f64)> = s
-        .conditions
+    let best_rows = section8_rows(&s.conditions, &winner_rows, sheet_of);
+    let _ = writeln!(
+        md,
+        "{}",
+        super::conclusion::imperfections(studies, &best_rows)
+    );
+    Ok(md)
+}
+
+/// For each condition, the paper's value and the winner's misfit on the
+/// row of section 8's quantity: the sheet's first criterion's reduction at
+/// the paper's best gains from K = 0.
+fn section8_rows<'a>(
+    conditions: &[Condition],
+    winner_rows: &[Compared],
+    sheet_of: &dyn Fn(Condition) -> &'a LoadedSheet,
+) -> Vec<(Condition, f64, f64)> {
+    conditions
         .iter()
         .filter_map(|c| {
             let k = if *c == Condition::Landing {
@@ -502,13 +518,7 @@ fn winner_section<'a>(
             })?;
             Some((*c, r.number.value?, r.misfit()?))
         })
-        .collect();
-    let _ = writeln!(
-        md,
-        "{}",
-        super::conclusion::imperfections(studies, &best_rows)
-    );
-    Ok(md)
+        .collect()
 }
 
 /// The imperfection of the 1960 machine that changes its linear equations
