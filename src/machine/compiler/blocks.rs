@@ -77,7 +77,8 @@ fn solve_block(
         for &(b, c) in &equations[k].n {
             *rhs[i].entry(b).or_insert(0.0) += c;
         }
-        for &(j, c) in &equations[k].m {
+        // A coefficient of 0 (a pot at 0) reads nothing, and is no edge.
+        for &(j, c) in equations[k].m.iter().filter(|(_, c)| *c != 0.0) {
             match local.get(&j) {
                 Some(&l) => a[(i, l)] -= c,
                 None => {
@@ -256,6 +257,8 @@ mod tests {
         eq[3].n = vec![(2, 0.25)];
         eq[4].m = vec![(4, 0.5), (3, 1.0)];
         eq[5].m = vec![(4, 1.0), (4, 1.0)];
+        // A coefficient of 0 (a pot at 0) on an unknown solved later.
+        eq[0].m = vec![(5, 0.0)];
         let s = solve(&eq).unwrap();
         let d = dense(&eq, 3);
         for (k, row) in s.rows.iter().enumerate() {
