@@ -109,10 +109,7 @@ impl<'a> Compiler<'a> {
     /// false (with the problem) if not, before any other work.
     pub(super) fn check_size(&mut self) -> bool {
         let components = &self.file.components;
-        let integrators = components
-            .iter()
-            .filter(|c| c.kind().label() == "integrator")
-            .count();
+        let integrators = components.iter().filter(|c| c.is_integrator()).count();
         for (count, limit, what) in [
             (components.len(), MAX_COMPONENTS, "components"),
             (integrators, MAX_INTEGRATORS, "integrators"),

@@ -311,4 +311,23 @@ impl ComponentSpec {
     pub fn is_noise(&self) -> bool {
         matches!(self, Self::Noise(_))
     }
+
+    /// Whether the component is an integrator (a state of the machine).
+    pub fn is_integrator(&self) -> bool {
+        matches!(self, Self::Integrator(_))
+    }
+
+    /// Repatches input `input` (0-based) of a kind with input gains
+    /// ([`Kind::gains`]: a summer, an integrator, a limiter, an open
+    /// amplifier) to the gain `gain`; false if it has no such input.
+    pub fn set_input_gain(&mut self, input: usize, gain: u32) -> bool {
+        let inputs = match self {
+            Self::Summer(s) => &mut s.inputs,
+            Self::Integrator(i) => &mut i.inputs,
+            Self::Limiter(l) => &mut l.inputs,
+            Self::OpenAmplifier(o) => &mut o.inputs,
+            _ => return false,
+        };
+        inputs.get_mut(input).map(|g| *g = gain).is_some()
+    }
 }

@@ -8,7 +8,6 @@
 use std::collections::BTreeMap;
 
 use crate::machine::board::{LoadedBoard, LoadedSheet};
-use crate::machine::components::ComponentSpec;
 use crate::paper::Condition;
 use crate::present::{Quantity, show};
 
@@ -191,13 +190,8 @@ pub fn rewired(board: &LoadedBoard, changes: &[&Change]) -> LoadedBoard {
     let mut b = board.clone();
     for r in changes.iter().filter_map(|c| c.rewire.as_ref()) {
         for comp in &mut b.file.components {
-            let inputs = match comp {
-                ComponentSpec::Summer(s) if s.name == r.component => &mut s.inputs,
-                ComponentSpec::Integrator(i) if i.name == r.component => &mut i.inputs,
-                _ => continue,
-            };
-            if let Some(g) = inputs.get_mut(r.input) {
-                *g = r.gain;
+            if comp.name() == r.component {
+                comp.set_input_gain(r.input, r.gain);
             }
         }
     }
@@ -222,14 +216,13 @@ pub fn input_of(board: &LoadedBoard, pot: &str) -> Option<(String, usize, u32)> 
     let jack = board.file.wires.iter().find(|w| w.0 == pot)?.1.clone();
     let (component, input) = jack.split_once(".in")?;
     let input: usize = input.parse::<usize>().ok()?.checked_sub(1)?;
-    board.file.components.iter().find_map(|c| {
-        let inputs = match c {
-            ComponentSpec::Summer(s) if s.name == component => &s.inputs,
-            ComponentSpec::Integrator(i) if i.name == component => &i.inputs,
-            _ => return None,
-        };
-        Some((component.to_string(), input, *inputs.get(input)?))
-    })
+    let c = board
+        .file
+        .components
+        .iter()
+        .find(|c| c.name() == component)?;
+    let gain = *c.kind().gains().get(input)?;
+    Some((component.to_string(), input, gain))
 }
 
 /// An element's nominal value on a sheet: a pot's setting, a gain's pot
