@@ -265,6 +265,25 @@ fn generated_board(n: usize, component: impl Fn(usize) -> (String, String), extr
     )
 }
 
+/// A board of `n` components `KIND(name: "Pk", inputs: [1])` in a chain,
+/// the first fed from the reference, each of the others from the one before.
+fn chain(n: usize, kind: &str, prefix: &str) -> String {
+    generated_board(
+        n,
+        |i| {
+            let from = match i {
+                0 => "REF+".to_string(),
+                _ => format!("{prefix}{}", i - 1),
+            };
+            (
+                format!(r#"{kind}(name: "{prefix}{i}", inputs: [1])"#),
+                format!(r#"("{from}", "{prefix}{i}.in1")"#),
+            )
+        },
+        "",
+    )
+}
+
 /// The error text of compiling `text` as a board at `path`.
 fn refusal(text: &str, path: &std::path::Path) -> String {
     match anacomp::machine::board::parse_board(text, path) {
@@ -276,21 +295,7 @@ fn refusal(text: &str, path: &std::path::Path) -> String {
 #[test]
 fn a_board_past_the_component_or_integrator_limit_is_refused_by_its_count() {
     use anacomp::machine::limits::{MAX_COMPONENTS, MAX_INTEGRATORS};
-    let inverters = generated_board(
-        MAX_COMPONENTS,
-        |i| {
-            let from = if i == 0 {
-                "REF+".to_string()
-            } else {
-                format!("S{}", i - 1)
-            };
-            (
-                format!(r#"Summer(name: "S{i}", inputs: [1])"#),
-                format!(r#"("{from}", "S{i}.in1")"#),
-            )
-        },
-        "",
-    );
+    let inverters = chain(MAX_COMPONENTS, "Summer", "S");
     let e = refusal(&inverters, std::path::Path::new("big.ron"));
     assert!(
         e.contains(&format!(
@@ -299,21 +304,7 @@ fn a_board_past_the_component_or_integrator_limit_is_refused_by_its_count() {
         )),
         "{e}"
     );
-    let integrators = generated_board(
-        MAX_INTEGRATORS + 1,
-        |i| {
-            let from = if i == 0 {
-                "REF+".to_string()
-            } else {
-                format!("I{}", i - 1)
-            };
-            (
-                format!(r#"Integrator(name: "I{i}", inputs: [1])"#),
-                format!(r#"("{from}", "I{i}.in1")"#),
-            )
-        },
-        "",
-    );
+    let integrators = chain(MAX_INTEGRATORS + 1, "Integrator", "I");
     let e = refusal(&integrators, std::path::Path::new("big.ron"));
     assert!(
         e.contains(&format!(
@@ -329,21 +320,7 @@ fn a_long_chain_of_inverters_within_the_limit_compiles_to_the_sign_it_should() {
     // 1999 inverters after the reference: the last is (−1)^1999 · 100 V.
     // (Solved block by block; the dense solve took seconds.)
     let n = anacomp::machine::limits::MAX_COMPONENTS - 1;
-    let text = generated_board(
-        n,
-        |i| {
-            let from = if i == 0 {
-                "REF+".to_string()
-            } else {
-                format!("S{}", i - 1)
-            };
-            (
-                format!(r#"Summer(name: "S{i}", inputs: [1])"#),
-                format!(r#"("{from}", "S{i}.in1")"#),
-            )
-        },
-        "",
-    );
+    let text = chain(n, "Summer", "S");
     let b = anacomp::machine::board::parse_board(&text, std::path::Path::new("chain.ron")).unwrap();
     let p = compile_with(&b, &[]).unwrap();
     let out = p.outputs_at(&p.ic);
@@ -355,21 +332,7 @@ fn a_long_chain_of_inverters_within_the_limit_compiles_to_the_sign_it_should() {
 fn a_chain_of_integrators_is_analysed_without_hanging() {
     // A nilpotent Jordan block, on which an unbounded Schur iteration never
     // ends: 40 integrators in a chain.
-    let text = generated_board(
-        40,
-        |i| {
-            let from = if i == 0 {
-                "REF+".to_string()
-            } else {
-                format!("I{}", i - 1)
-            };
-            (
-                format!(r#"Integrator(name: "I{i}", inputs: [1])"#),
-                format!(r#"("{from}", "I{i}.in1")"#),
-            )
-        },
-        "",
-    );
+    let text = chain(40, "Integrator", "I");
     let b = anacomp::machine::board::parse_board(&text, std::path::Path::new("chain.ron")).unwrap();
     let p = compile_with(&b, &[]).unwrap();
     let eigenvalues = anacomp::analysis::linear::Stability::of(&p)
