@@ -202,23 +202,8 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     if let Knob::Pot = knob {
         check_pot_range(&b, s.as_ref(), &base, (given, range), name, &values)?;
     }
-    let mut tags = vec![format!("{name}={}", range_tag(range))];
-    let fixed: Vec<(String, f64)> = base
-        .iter()
-        .filter(|(n, _)| canonical(&p, n) != name)
-        .cloned()
-        .collect();
-    tags.extend(names::tags(&p, &fixed));
-    let stem = args.name.clone().unwrap_or_else(|| {
-        names::stem(
-            &args.board,
-            args.setting.pots.as_deref(),
-            Some("sweep"),
-            &tags,
-        )
-    });
-    check_stem(&stem)?;
-    check_out(&args.out)?;
+    let tags = vec![format!("{name}={}", range_tag(range))];
+    let (stem, _) = outputs_named(args, &p, &base, ("sweep", &[name]), tags)?;
     let objective = match &args.measure {
         Some(text) => Objective::resolve_in(&p, (&b, s.as_ref()), text)
             .map_err(|why| UsageError(format!("--measure {text}: {why}")))?,
@@ -259,6 +244,31 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     }
     write_png(&args.out, &stem, &chart, args.json)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The output stem (`--name`, or one built from the board, the sheet, `kind`,
+/// the varied ranges' `tags` and the settings held fixed) and those fixed
+/// settings: every `base` setting but the `varied` names. The stem and
+/// `--out` are checked before any run starts.
+fn outputs_named(
+    args: &SweepArgs,
+    p: &Compiled,
+    base: &[(String, f64)],
+    (kind, varied): (&str, &[&str]),
+    mut tags: Vec<String>,
+) -> Result<(String, Vec<(String, f64)>)> {
+    let fixed: Vec<(String, f64)> = base
+        .iter()
+        .filter(|(n, _)| !varied.contains(&canonical(p, n).as_str()))
+        .cloned()
+        .collect();
+    tags.extend(names::tags(p, &fixed));
+    let stem = args.name.clone().unwrap_or_else(|| {
+        names::stem(&args.board, args.setting.pots.as_deref(), Some(kind), &tags)
+    });
+    check_stem(&stem)?;
+    check_out(&args.out)?;
+    Ok((stem, fixed))
 }
 
 /// The board's own objective, from its meters (or the first measure it or

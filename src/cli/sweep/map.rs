@@ -17,12 +17,11 @@ use anacomp::study::{self, Objective, Study};
 
 use super::super::args::MachineSetting;
 use super::super::common::{
-    UsageError, check_out, check_stem, compile, load, out, out_raw, split_assignment, unit_of,
-    usage,
+    UsageError, compile, load, out, out_raw, split_assignment, unit_of, usage,
 };
-use super::super::names::{self, canonical};
+
 use super::super::progress::progress;
-use super::{Knob, SweepArgs, check_pot_range, knob, range_tag};
+use super::{Knob, SweepArgs, check_pot_range, knob, outputs_named, range_tag};
 
 /// Most points a map may have.
 pub const MAX_MAP_POINTS: usize = 40_000;
@@ -72,7 +71,7 @@ pub fn map(args: &SweepArgs, vary_x: &str, vary_y: &str) -> Result<ExitCode> {
         seed: args.seed,
     };
     let p = compile(&b, s.as_ref(), &[], &base, machine)?;
-    let (axes, mut tags) = axes(&b, s.as_ref(), &p, &base, [vary_x, vary_y])?;
+    let (axes, tags) = axes(&b, s.as_ref(), &p, &base, [vary_x, vary_y])?;
     let (x, y) = (&axes[0], &axes[1]);
     if x.name == y.name {
         usage!("--vary: both ranges vary {}; a map needs two names", x.name);
@@ -81,22 +80,7 @@ pub fn map(args: &SweepArgs, vary_x: &str, vary_y: &str) -> Result<ExitCode> {
     if points > MAX_MAP_POINTS {
         usage!("--vary: the map has {points} points; at most {MAX_MAP_POINTS}");
     }
-    let fixed: Vec<(String, f64)> = base
-        .iter()
-        .filter(|(n, _)| canonical(&p, n) != x.name && canonical(&p, n) != y.name)
-        .cloned()
-        .collect();
-    tags.extend(names::tags(&p, &fixed));
-    let stem = args.name.clone().unwrap_or_else(|| {
-        names::stem(
-            &args.board,
-            args.setting.pots.as_deref(),
-            Some("map"),
-            &tags,
-        )
-    });
-    check_stem(&stem)?;
-    check_out(&args.out)?;
+    let (stem, fixed) = outputs_named(args, &p, &base, ("map", &[&x.name, &y.name]), tags)?;
     if p.meters.is_empty() {
         bail!(
             "{}: the board has no meters, so a map has nothing to read\n    hint: meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md)",
