@@ -215,6 +215,18 @@ fn split(row: &Row, states: &[usize], entry: usize) -> (DVector<f64>, f64) {
     (v, d)
 }
 
+/// Where a transfer's poles lie ([`Transfer::steadiness`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Steadiness {
+    /// Every pole left of the imaginary axis: `G(iω)` is the steady response.
+    Stable,
+    /// A pole on the imaginary axis (an integrator between the jacks, an
+    /// undamped loop) and none right of it.
+    Marginal,
+    /// A pole right of the imaginary axis.
+    Unstable,
+}
+
 impl Transfer {
     /// The transfer from component `from` (driven, as the module says) to
     /// component `to`'s output, both named as the board spells them
@@ -261,8 +273,13 @@ impl Transfer {
     /// `G(iω)` at `omega` rad per unit problem time, in [`Transfer::unit`];
     /// NaN where `iω` is an eigenvalue of the dynamics.
     pub fn response(&self, omega: f64) -> Complex<f64> {
-        let s = Complex::new(0.0, omega * self.k);
         let n = self.a.nrows();
+        if n == 0 {
+            // The output reads the driven jack through no dynamics (nalgebra's
+            // LU of an empty matrix would underflow an index).
+            return Complex::new(self.d * self.factor, 0.0);
+        }
+        let s = Complex::new(0.0, omega * self.k);
         let m = DMatrix::from_fn(n, n, |r, c| {
             let diag = if r == c { s } else { Complex::new(0.0, 0.0) };
             diag - Complex::new(self.a[(r, c)], 0.0)
@@ -290,10 +307,20 @@ impl Transfer {
         eigenvalues(&self.a).iter().map(|l| l / self.k).collect()
     }
 
-    /// Whether a pole lies on or right of the imaginary axis: then `G(iω)`
-    /// is the transfer function, not a response the board settles into.
-    pub fn unstable(&self) -> bool {
-        self.poles().iter().any(|l| l.re >= 0.0)
+    /// Where the poles lie: on or right of the imaginary axis, `G(iω)` is
+    /// the transfer function, not a response the board settles into. A
+    /// pole counts as on the axis when its real part is within 1e-9 of the
+    /// dynamics' norm (an integrator's pole is exactly 0).
+    pub fn steadiness(&self) -> Steadiness {
+        let tol = 1e-9 * self.a.amax() / self.k;
+        let poles = self.poles();
+        if poles.iter().any(|l| l.re > tol) {
+            Steadiness::Unstable
+        } else if poles.iter().any(|l| l.re >= -tol) {
+            Steadiness::Marginal
+        } else {
+            Steadiness::Stable
+        }
     }
 
     /// A frequency range for the response, rad per unit problem time: from

@@ -4,7 +4,7 @@
 //! decade), the CSV (every frequency, full precision) and the chart (gain
 //! in dB over phase in degrees, against frequency on a log axis).
 
-use crate::analysis::transfer::{self, Point, Transfer};
+use crate::analysis::transfer::{self, Point, Steadiness, Transfer};
 use crate::present::render::{Chart, Panel, Series, Severity};
 use crate::present::{Quantity, exact, finite, labelled, show, table};
 
@@ -83,14 +83,22 @@ pub fn chart(t: &Transfer, points: &[Point], title: String, subtitle: String) ->
         subtitle,
         x_label: format!("frequency ω ({})", omega_unit(t)),
         panels: vec![gain, phase],
-        banner: t.unstable().then(|| {
-            (
-                "unstable between these jacks: G(iω) is the transfer function, not a steady response"
-                    .to_string(),
-                Severity::Warning,
-            )
-        }),
+        banner: no_steady_response(t).map(|why| (why.to_string(), Severity::Warning)),
         log_x: true,
+    }
+}
+
+/// Why `G(iω)` is no steady response, where it is not (the chart's banner
+/// and the text's poles line say it in these words).
+pub fn no_steady_response(t: &Transfer) -> Option<&'static str> {
+    match t.steadiness() {
+        Steadiness::Stable => None,
+        Steadiness::Marginal => {
+            Some("a pole on the imaginary axis: no steady response; G(iω) is the transfer function")
+        }
+        Steadiness::Unstable => {
+            Some("unstable between these jacks: no steady response; G(iω) is the transfer function")
+        }
     }
 }
 
@@ -129,11 +137,7 @@ pub fn text(t: &Transfer, points: &[Point]) -> String {
         } else {
             poles.join(", ")
         },
-        if t.unstable() {
-            "  (unstable: no steady response; G(iω) is the transfer function)"
-        } else {
-            ""
-        }
+        no_steady_response(t).map_or(String::new(), |why| format!("  ({why})"))
     );
     if let Some(peak) = transfer::peak(t, points) {
         s += &format!(

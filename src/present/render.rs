@@ -1217,8 +1217,16 @@ pub const MAX_DECADES: f64 = 30.0;
 
 /// A logarithmic axis `lo…hi` cut to its top [`MAX_DECADES`] (points
 /// below are cut at the edge, as beyond a fixed range).
+///
+/// The ends are widened by a part in 10¹²: plotters places its first tick at
+/// `10^⌈log₁₀ lo⌉`, and `log₁₀ 0.01` rounds to −1.9999999999999996, so a
+/// range starting on a power of ten would lose that tick's label.
 fn log_span(lo: f64, hi: f64) -> (f64, f64) {
-    (lo.max(hi / 10f64.powf(MAX_DECADES)), hi)
+    const WIDEN: f64 = 1e-12;
+    (
+        lo.max(hi / 10f64.powf(MAX_DECADES)) * (1.0 - WIDEN),
+        hi * (1.0 + WIDEN),
+    )
 }
 
 /// A panel's y axis as drawn: its fixed range if it has a valid one, else

@@ -195,3 +195,96 @@ fn bode_refuses_a_nonlinear_path_by_name_and_an_unknown_jack_with_a_guess() {
         .code(2)
         .stderr(predicates::str::contains("did you mean X?"));
 }
+
+#[test]
+fn a_transfer_through_no_dynamics_is_its_wiring_alone() {
+    // In the harmonic oscillator NX inverts X: from X to X is 1 at 0°, from X
+    // to NX is 1 at 180°, at every frequency (a transfer with no states; it
+    // used to panic inside the LU of an empty matrix).
+    let board = root().join("patchboards/examples/harmonic_oscillator.ron");
+    for (to, phase) in [("X", 0.0), ("NX", 180.0)] {
+        let rows = bode_csv(&board, &["--from", "X", "--to", to]);
+        assert!(!rows.is_empty());
+        for (w, gain, ph) in rows {
+            assert!((gain - 1.0).abs() < 1e-12, "X→{to} at ω {w}: gain {gain}");
+            assert_phase(ph, phase, 1e-9, &format!("X→{to} at ω {w}"));
+        }
+    }
+}
+
+#[test]
+fn the_poles_line_and_the_banner_tell_an_integrator_from_an_unstable_loop() {
+    // X → V of the harmonic oscillator is V = ∫X: one pole at exactly 0.
+    // D → U with U' = U − D (U reading its own inverse) has a pole at +1.
+    // The filter's poles are −0.6 ± 1.908i. The text's poles line and the
+    // chart's banner say each in one phrase, or nothing where it is stable.
+    let dir = tempfile::tempdir().unwrap();
+    let unstable = dir.path().join("unstable.ron");
+    std::fs::write(
+        &unstable,
+        r#"Board(
+    title: "U' = U - D",
+    machine: (step: 0.01, max_time: 1.0),
+    components: [
+        Integrator(name: "D", inputs: [1]),
+        Integrator(name: "U", inputs: [1, 1]),
+        Inverter(name: "NU"),
+    ],
+    wires: [("U", "D.in1"), ("NU", "U.in1"), ("D", "U.in2"), ("U", "NU.in")],
+)"#,
+    )
+    .unwrap();
+    let examples = root().join("patchboards/examples");
+    let cases = [
+        (
+            examples.join("harmonic_oscillator.ron"),
+            "X",
+            "V",
+            vec![0.0],
+            Some("a pole on the imaginary axis"),
+        ),
+        (
+            unstable,
+            "D",
+            "U",
+            vec![1.0],
+            Some("unstable between these jacks"),
+        ),
+        (
+            examples.join("second_order_filter.ron"),
+            "IN",
+            "X",
+            vec![-0.6, -0.6],
+            None,
+        ),
+    ];
+    for (board, from, to, re, phrase) in cases {
+        let p = compile_with(&load(&board), &[]).unwrap();
+        let t = Transfer::between(&p, from, to).unwrap();
+        let poles: Vec<f64> = t.poles().iter().map(|l| l.re).collect();
+        assert_eq!(poles.len(), re.len(), "{from} → {to}: {poles:?}");
+        for (got, want) in poles.iter().zip(&re) {
+            assert!((got - want).abs() < 1e-9, "{from} → {to}: poles {poles:?}");
+        }
+        let why = anacomp::present::bode::no_steady_response(&t);
+        assert_eq!(why.is_some(), phrase.is_some(), "{from} → {to}: {why:?}");
+        let points = sweep(&t, (0.1, 10.0), 11);
+        let line = anacomp::present::bode::text(&t, &points)
+            .lines()
+            .find(|l| l.starts_with("poles"))
+            .unwrap()
+            .to_string();
+        let chart = anacomp::present::bode::chart(&t, &points, String::new(), String::new());
+        match (phrase, why) {
+            (Some(phrase), Some(why)) => {
+                assert!(why.starts_with(phrase), "{why}");
+                assert!(line.ends_with(&format!("({why})")), "{line}");
+                assert_eq!(chart.banner.unwrap().0, why);
+            }
+            _ => {
+                assert!(!line.contains('('), "{line}");
+                assert!(chart.banner.is_none());
+            }
+        }
+    }
+}
