@@ -127,7 +127,12 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            serde_json::to_string(&json::run(&program, &provenance, &run, &readings, valid))?
+            serde_json::to_string(&json::run(
+                &program,
+                &provenance,
+                (&run, &outcome),
+                &readings
+            ))?
         );
     } else {
         let text = readout::run_text(

@@ -23,7 +23,7 @@ use crate::analysis::linear::ModeInfo;
 use crate::analysis::minimize::Bound;
 use crate::machine::bookkeeping::{self, Reading};
 use crate::machine::engine::{Run, Stop};
-use crate::machine::program::Program;
+use crate::machine::program::{OpenSaturation, Program};
 use crate::machine::setup::Compiled;
 use crate::present::outcome::key;
 use crate::study::optimize::{Optimization, Optimum, Step};
@@ -179,6 +179,35 @@ pub struct Detail {
     /// The mode that grows.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mode: Option<Mode>,
+    /// The value the diverged amplifier reached, volts (`null` if not
+    /// finite).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub volts: Option<Option<f64>>,
+    /// Where a diverged open amplifier's loop came nearest to solved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub open_loop: Option<OpenLoop>,
+}
+
+/// Where an open amplifier's loop came nearest to solved before it
+/// saturated ([`crate::machine::program::OpenSaturation`]).
+#[derive(Debug, Serialize)]
+pub struct OpenLoop {
+    /// Its output there, volts.
+    pub output_volts: Option<f64>,
+    /// The sum of its inputs there (the residual), volts.
+    pub residual_volts: Option<f64>,
+    /// The sum's slope per volt of output there.
+    pub slope: Option<f64>,
+}
+
+impl From<&OpenSaturation> for OpenLoop {
+    fn from(o: &OpenSaturation) -> Self {
+        Self {
+            output_volts: num(o.output),
+            residual_volts: num(o.sum),
+            slope: num(o.slope),
+        }
+    }
 }
 
 impl Detail {
@@ -188,6 +217,8 @@ impl Detail {
             component: None,
             message: None,
             mode: None,
+            volts: None,
+            open_loop: None,
         };
         match &o.detail {
             outcome::Detail::Overloaded(f) => Some(Detail {
@@ -202,7 +233,17 @@ impl Detail {
                 message: Some(why.clone()),
                 ..none
             }),
-            outcome::Detail::None | outcome::Detail::Diverged { .. } => None,
+            outcome::Detail::Diverged {
+                component,
+                value,
+                open,
+            } => Some(Detail {
+                component: Some(component.clone()),
+                volts: Some(num(*value)),
+                open_loop: open.as_ref().map(OpenLoop::from),
+                ..none
+            }),
+            outcome::Detail::None => None,
         }
     }
 }
@@ -847,6 +888,9 @@ pub struct StopView {
     /// Its voltage (`null` if not finite).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub volts: Option<Option<f64>>,
+    /// If it is an open amplifier, where its loop came nearest to solved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub open_loop: Option<OpenLoop>,
 }
 
 /// An amplifier's overload.
@@ -880,45 +924,46 @@ pub struct RunMeter {
     pub volts: Option<f64>,
 }
 
-/// Why the run stopped, when, and (if it diverged) where and at what
-/// voltage.
-fn stop_view(p: &Compiled, stop: &Stop) -> StopView {
+/// Why the run stopped, when, and (if it diverged) where, at what voltage
+/// and, for an open amplifier, where its loop came nearest to solved (from
+/// the run's `outcome`).
+fn stop_view(p: &Compiled, stop: &Stop, outcome: &Outcome) -> StopView {
+    let view = |at, kind| StopView {
+        at_macsecs: at,
+        component: None,
+        kind,
+        volts: None,
+        open_loop: None,
+    };
     match *stop {
-        Stop::Settled { at } => StopView {
-            at_macsecs: at,
-            component: None,
-            kind: "settled",
-            volts: None,
-        },
-        Stop::TimeLimit { at } => StopView {
-            at_macsecs: at,
-            component: None,
-            kind: "time_limit",
-            volts: None,
-        },
+        Stop::Settled { at } => view(at, "settled"),
+        Stop::TimeLimit { at } => view(at, "time_limit"),
         Stop::Diverged {
             at,
             component,
             value,
         } => StopView {
-            at_macsecs: at,
             component: Some(p.components[component].name.clone()),
-            kind: "diverged",
             volts: Some(num(value)),
+            open_loop: match &outcome.detail {
+                outcome::Detail::Diverged { open, .. } => open.as_ref().map(OpenLoop::from),
+                _ => None,
+            },
+            ..view(at, "diverged")
         },
     }
 }
 
-/// The view of `run` of `p` (of `provenance`) with its `readings`;
-/// `valid` says whether the physical values may be shown.
+/// The view of `run` of `p` (of `provenance`) with its `outcome` and
+/// `readings`; the physical values are shown only if the outcome is valid.
 pub fn run(
     p: &Compiled,
     provenance: &Provenance,
-    run: &Run,
+    (run, outcome): (&Run, &Outcome),
     readings: &[Reading],
-    valid: bool,
 ) -> RunView {
-    let stop = stop_view(p, &run.stop);
+    let valid = outcome.valid();
+    let stop = stop_view(p, &run.stop, outcome);
     let overloads = run
         .overloads
         .iter()

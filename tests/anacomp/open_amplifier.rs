@@ -225,3 +225,35 @@ fn the_linearised_divider_follows_the_implicit_function_theorem() {
     // MUL = e_DIV·e_Y/100 = −1 V whatever e_Y: its slope is 0.
     assert!(jac[m][0].abs() < 1e-15, "∂MUL/∂Y = {}", jac[m][0]);
 }
+
+#[test]
+fn run_json_gives_the_loop_a_diverged_open_amplifier_was_left_at() {
+    // The square root of x = 20 − 8τ, stopped once x < 0: the JSON's stop
+    // names ROOT and gives the least residual, −x at the stop, as the text
+    // does (the same Outcome).
+    let board = std::fs::read_to_string(root().join("patchboards/examples/square_root.ron"))
+        .unwrap()
+        .replace(r#"polarity: Plus"#, r#"polarity: Minus"#)
+        .replace("Volts(-1.0)", "Volts(-20.0)");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("negative_root.ron");
+    std::fs::write(&file, board).unwrap();
+    let out = assert_cmd::Command::cargo_bin("anacomp")
+        .unwrap()
+        .arg("run")
+        .arg(&file)
+        .args(["--json", "--out", dir.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let stop = &v["stop"];
+    assert_eq!(stop["kind"], "diverged", "{stop}");
+    assert_eq!(stop["component"], "ROOT", "{stop}");
+    let at = stop["at_macsecs"].as_f64().unwrap();
+    let x = 20.0 - 8.0 * at;
+    let residual = stop["open_loop"]["residual_volts"].as_f64().unwrap();
+    assert!((residual + x).abs() <= 1e-4, "residual {residual} vs −x = {}", -x);
+    assert!(stop["open_loop"]["slope"].as_f64().is_some(), "{stop}");
+    assert_eq!(v["valid"], false);
+}
