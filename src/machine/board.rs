@@ -401,8 +401,11 @@ fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
         .with_hint("merge parts into fewer files; the limits are in docs/patchboard.md"));
     }
     let mut included_bytes = 0u64;
-    // Which file (0: the main board, k: part k) set each pot.
+    // Which file (0: the main board, k: part k) set each pot and declared
+    // each measure.
     let mut pot_file: BTreeMap<String, usize> = file.pots.keys().map(|k| (k.clone(), 0)).collect();
+    let mut measure_file: BTreeMap<String, usize> =
+        file.measures.keys().map(|k| (k.clone(), 0)).collect();
     let mut parts: Vec<SourceText> = Vec::new();
     for (k, inc) in includes.iter().enumerate() {
         // Errors about a part's file are placed at its entry in `include`.
@@ -426,25 +429,15 @@ fn with_parts(source: SourceText) -> Result<LoadedBoard, Problem> {
                 .at(&part_src, l, c)
                 .with_hint("list every part in the main board's `include`"));
         }
-        for name in part.pots.keys() {
-            if let Some(&first) = pot_file.get(name) {
-                let earlier = if first == 0 {
-                    &source
-                } else {
-                    &parts[first - 1]
-                };
-                let (l0, c0) = earlier.locate("pots:", name, 0);
-                let (l, c) = part_src.locate("pots:", name, 0);
-                return Err(Problem::new(format!(
-                    "pot `{name}` is set here and also in {}:{l0}:{c0}",
-                    earlier.path.display()
-                ))
-                .at(&part_src, l, c)
-                .component(name)
-                .with_hint("set each pot in one file: the main board, one part, or a pot sheet"));
-            }
-            pot_file.insert(name.clone(), k + 1);
-        }
+        let files = (&source, parts.as_slice(), &part_src);
+        claim(&mut pot_file, SECTIONS[0], part.pots.keys(), files, k)?;
+        claim(
+            &mut measure_file,
+            SECTIONS[1],
+            part.measures.keys(),
+            files,
+            k,
+        )?;
         merge(&mut file, part);
         parts.push(part_src);
     }
@@ -500,7 +493,60 @@ pub fn including_boards(part: &Path) -> Vec<PathBuf> {
     found
 }
 
-/// Adds a part's contents to a board (no pot is in both: checked before).
+/// A section whose names one file only may give: its key in the RON, the
+/// noun and the verb of the message, and the hint.
+type Section = (&'static str, &'static str, &'static str, &'static str);
+
+/// Pots (set once) and measures (declared once) across a board and its parts.
+const SECTIONS: [Section; 2] = [
+    (
+        "pots:",
+        "pot",
+        "set",
+        "set each pot in one file: the main board, one part, or a pot sheet",
+    ),
+    (
+        "measures:",
+        "measure",
+        "declared",
+        "declare each measure in one file: the main board or one part (a pot sheet's measure of the same name replaces the board's)",
+    ),
+];
+
+/// Records that part `k` (of `files`: the main board, the parts before it,
+/// its own source) gives `names` in `section`, refusing a name an earlier
+/// file gave (`first`: which file gave each, 0 for the main board).
+fn claim<'n>(
+    first: &mut BTreeMap<String, usize>,
+    (key, noun, verb, hint): Section,
+    names: impl Iterator<Item = &'n String>,
+    (source, parts, part_src): (&SourceText, &[SourceText], &SourceText),
+    k: usize,
+) -> Result<(), Problem> {
+    for name in names {
+        if let Some(&earlier) = first.get(name) {
+            let earlier = if earlier == 0 {
+                source
+            } else {
+                &parts[earlier - 1]
+            };
+            let (l0, c0) = earlier.locate(key, name, 0);
+            let (l, c) = part_src.locate(key, name, 0);
+            return Err(Problem::new(format!(
+                "{noun} `{name}` is {verb} here and also in {}:{l0}:{c0}",
+                earlier.path.display()
+            ))
+            .at(part_src, l, c)
+            .component(name)
+            .with_hint(hint));
+        }
+        first.insert(name.clone(), k + 1);
+    }
+    Ok(())
+}
+
+/// Adds a part's contents to a board (no pot or measure is in both:
+/// checked before, by [`claim`]).
 fn merge(board: &mut BoardFile, part: BoardFile) {
     board.components.extend(part.components);
     board.wires.extend(part.wires);

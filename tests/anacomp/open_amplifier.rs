@@ -245,7 +245,12 @@ fn run_json_gives_the_loop_a_diverged_open_amplifier_was_left_at() {
         .args(["--json", "--out", dir.path().to_str().unwrap()])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let stop = &v["stop"];
     assert_eq!(stop["kind"], "diverged", "{stop}");
@@ -253,7 +258,11 @@ fn run_json_gives_the_loop_a_diverged_open_amplifier_was_left_at() {
     let at = stop["at_macsecs"].as_f64().unwrap();
     let x = 20.0 - 8.0 * at;
     let residual = stop["open_loop"]["residual_volts"].as_f64().unwrap();
-    assert!((residual + x).abs() <= 1e-4, "residual {residual} vs −x = {}", -x);
+    assert!(
+        (residual + x).abs() <= 1e-4,
+        "residual {residual} vs −x = {}",
+        -x
+    );
     assert!(stop["open_loop"]["slope"].as_f64().is_some(), "{stop}");
     assert_eq!(v["valid"], false);
 }

@@ -214,6 +214,28 @@ fn a_pot_set_in_two_parts_names_both_parts() {
 }
 
 #[test]
+fn a_measure_declared_in_the_board_and_in_a_part_names_both_files() {
+    // It used to be replaced silently by the part's.
+    let main = "Board(\n    title: \"main\",\n    include: [\"a.ron\"],\n    components: [Reference(name: \"R\", polarity: Plus)],\n    measures: {\n        \"top\": \"peak(R)\",\n    },\n)";
+    let part =
+        "Board(\n    title: \"part\",\n    measures: {\n      \"top\": \"final(R)\",\n    },\n)";
+    let dir = files(&[("main.ron", main), ("a.ron", part)]);
+    let e = board::load_board(&dir.path().join("main.ron"))
+        .expect_err("measure in two files")
+        .to_string();
+    let (a, m) = (dir.path().join("a.ron"), dir.path().join("main.ron"));
+    assert!(
+        e.starts_with(&format!(
+            "{}:4:7: `top`: measure `top` is declared here and also in {}:6:9",
+            a.display(),
+            m.display()
+        )),
+        "{e}"
+    );
+    assert!(e.contains("hint: declare each measure in one file"), "{e}");
+}
+
+#[test]
 fn parts_with_distinct_pots_merge() {
     let dir = files(&[
         ("main.ron", MAIN),
