@@ -127,12 +127,11 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if args.json {
         out!(
             "{}",
-            serde_json::to_string(&json::run(
-                &program,
-                &provenance,
-                (&run, &outcome),
-                &readings
-            ))?
+            serde_json::to_string(
+                &json::run(&program, &provenance, (&run, &outcome), &readings)
+                    .with_peaks(&program, &full.trace)
+                    .with_measures(&extra.measures, &extra.values(&program, &request))
+            )?
         );
     } else {
         let text = readout::run_text(
@@ -388,9 +387,18 @@ impl Extra {
         if self.measures.is_empty() {
             return text;
         }
-        let values = study::measure::measure(p, request, &self.measures);
+        let values = self.values(p, request);
         text += &readout::measure_text(&self.measures, &values, outcome.valid());
         text
+    }
+
+    /// The measures' values, each on its own recording of the run
+    /// `request` asks for (none where there are no measures).
+    fn values(&self, p: &Compiled, request: &RunRequest) -> Vec<Option<f64>> {
+        if self.measures.is_empty() {
+            return Vec::new();
+        }
+        study::measure::measure(p, request, &self.measures)
     }
 
     /// Writes one X–Y plot per pair; returns the paths written.

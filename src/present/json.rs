@@ -22,10 +22,12 @@ use crate::analysis::check::CheckResult;
 use crate::analysis::linear::ModeInfo;
 use crate::analysis::minimize::Bound;
 use crate::machine::bookkeeping::{self, Reading};
-use crate::machine::engine::{Run, Stop};
+use crate::machine::engine::{Run, Stop, Trace};
 use crate::machine::program::{OpenSaturation, Program};
 use crate::machine::setup::Compiled;
 use crate::present::outcome::key;
+use crate::present::readout;
+use crate::study::measure::Measure;
 use crate::study::optimize::{Optimization, Optimum, Step};
 use crate::study::outcome::{self, Outcome};
 use crate::study::{Evaluation, GAINS, Objective, Target};
@@ -856,8 +858,12 @@ pub struct RunView {
     pub criteria: Vec<CriterionView>,
     /// Each meter's reading.
     pub meters: Vec<RunMeter>,
+    /// The measures asked for (`--measure`, the board's and the sheet's).
+    pub measures: Vec<MeasureView>,
     /// Every amplifier that overloaded.
     pub overloads: Vec<OverloadView>,
+    /// Every amplifier's peak.
+    pub peaks: Vec<PeakView>,
     /// Where the run came from: files, settings, profile, seed, version.
     pub provenance: Provenance,
     /// Always `anacomp-run-1`.
@@ -872,6 +878,67 @@ pub struct RunView {
     pub title: String,
     /// Whether the readings are valid.
     pub valid: bool,
+}
+
+/// An amplifier's largest |output| over the run and its headroom to the
+/// reference (all `null` where the run diverged past a finite value).
+#[derive(Debug, Serialize)]
+pub struct PeakView {
+    /// When, macsecs.
+    pub at_macsecs: Option<f64>,
+    /// The amplifier.
+    pub component: String,
+    /// The reference less |peak|, volts (negative: overloaded).
+    pub headroom_volts: Option<f64>,
+    /// The output of greatest magnitude, volts, with its sign.
+    pub peak_volts: Option<f64>,
+}
+
+/// A measure and its value on the run.
+#[derive(Debug, Serialize)]
+pub struct MeasureView {
+    /// Its text (`peak(X)`).
+    pub definition: String,
+    /// Its name.
+    pub name: String,
+    /// The value's unit.
+    pub unit: String,
+    /// Its value (`null` if the run is not valid or does not reach it).
+    pub value: Option<f64>,
+}
+
+impl RunView {
+    /// The view with every amplifier's peak in `trace` (a run of `p` that
+    /// recorded every amplifier), as the text's peak table gives them.
+    pub fn with_peaks(mut self, p: &Program, trace: &Trace) -> Self {
+        self.peaks = readout::amplifier_peaks(p, trace)
+            .into_iter()
+            .map(|(c, peak)| PeakView {
+                at_macsecs: peak.map(|(_, at)| at),
+                component: p.components[c].name.clone(),
+                headroom_volts: peak.map(|(v, _)| p.reference - v.abs()),
+                peak_volts: peak.map(|(v, _)| v),
+            })
+            .collect();
+        self
+    }
+
+    /// The view with `measures` and their `values` (shown only where the
+    /// run is valid, as in the text).
+    pub fn with_measures(mut self, measures: &[Measure], values: &[Option<f64>]) -> Self {
+        let valid = self.valid;
+        self.measures = measures
+            .iter()
+            .zip(values)
+            .map(|(m, v)| MeasureView {
+                definition: m.text.clone(),
+                name: m.name.clone(),
+                unit: m.unit().to_string(),
+                value: v.filter(|_| valid).and_then(num),
+            })
+            .collect();
+        self
+    }
 }
 
 /// Why a run stopped: `settled`, `time_limit` or `diverged` (with the
@@ -1006,8 +1073,10 @@ pub fn run(
     RunView {
         board: provenance.board.clone(),
         criteria,
+        measures: Vec::new(),
         meters,
         overloads,
+        peaks: Vec::new(),
         provenance: provenance.clone(),
         schema: "anacomp-run-1",
         sheet: p.setup.sheet.clone(),

@@ -244,13 +244,9 @@ pub fn peak_text(p: &Program, trace: &Trace, every: f64) -> String {
         exact(every),
         exact(p.reference)
     );
-    for (k, &c) in trace.channels.iter().enumerate() {
+    for (c, peak) in amplifier_peaks(p, trace) {
         let comp = &p.components[c];
-        if !(comp.amplifier || comp.state.is_some()) {
-            continue;
-        }
-        // A diverged run's last look may be past any finite value.
-        let Some((peak, at)) = trace.peak(k).filter(|(v, _)| v.is_finite()) else {
+        let Some((peak, at)) = peak else {
             line!(text, "{:<10} {:>10}  (diverged)", comp.name, NO_READING);
             continue;
         };
@@ -266,6 +262,20 @@ pub fn peak_text(p: &Program, trace: &Trace, every: f64) -> String {
         );
     }
     text
+}
+
+/// Each amplifier (or integrator) `trace` records, in board order, with its
+/// largest |output| and the time of it, macsecs; `None` where a diverged
+/// run's last look is past any finite value. What the peak table and the
+/// run's JSON both show.
+pub fn amplifier_peaks(p: &Program, trace: &Trace) -> Vec<(usize, Option<(f64, f64)>)> {
+    trace
+        .channels
+        .iter()
+        .enumerate()
+        .filter(|&(_, &c)| p.components[c].amplifier || p.components[c].state.is_some())
+        .map(|(k, &c)| (c, trace.peak(k).filter(|(v, _)| v.is_finite())))
+        .collect()
 }
 
 /// What a run of `p` from the board file `path` printed as a block of

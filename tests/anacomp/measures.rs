@@ -206,3 +206,75 @@ fn a_declared_measure_that_cannot_be_read_is_placed_in_its_file() {
         "{e}"
     );
 }
+
+#[test]
+fn run_json_gives_the_declared_measures_and_every_amplifier_peak() {
+    // The example at ζ = 0.2: x peaks at 1 + exp(−πζ/√(1−ζ²)) and rings
+    // with period 2π/√(1−ζ²); e_X = 50 x, so X's peak is 50 times the
+    // overshoot, with 100 V less that as its headroom.
+    let board = crate::helpers::root().join("patchboards/examples/measures.ron");
+    let out = assert_cmd::Command::cargo_bin("anacomp")
+        .unwrap()
+        .arg("run")
+        .arg(&board)
+        .args(["--json", "--no-plot"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let zeta: f64 = 0.2;
+    let root = (1.0 - zeta * zeta).sqrt();
+    let overshoot = 1.0 + (-std::f64::consts::PI * zeta / root).exp();
+    let measure = |name: &str| {
+        let m = v["measures"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["name"] == name);
+        m.unwrap_or_else(|| panic!("no measure {name}: {}", v["measures"]))
+            .clone()
+    };
+    close(
+        measure("overshoot")["value"].as_f64().unwrap(),
+        overshoot,
+        1e-7,
+        "overshoot",
+    );
+    assert_eq!(measure("overshoot")["definition"], "peak(x)");
+    let ringing = measure("ringing");
+    close(
+        ringing["value"].as_f64().unwrap(),
+        2.0 * std::f64::consts::PI / root,
+        1e-5,
+        "ringing",
+    );
+    assert_eq!(ringing["unit"], "macsec");
+    let peaks = v["peaks"].as_array().unwrap();
+    let names: Vec<&str> = peaks
+        .iter()
+        .map(|p| p["component"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["X", "V", "NV"]);
+    // The recorder keeps each interval's extreme sample; the crest falls
+    // between steps of 0.01, where x is flat to O(h²).
+    let x = &peaks[0];
+    let peak = x["peak_volts"].as_f64().unwrap();
+    close(peak, 50.0 * overshoot, 1e-4, "X's peak");
+    close(
+        x["headroom_volts"].as_f64().unwrap(),
+        100.0 - peak,
+        1e-12,
+        "X's headroom",
+    );
+    // NV inverts V: the same magnitude, the other sign.
+    close(
+        peaks[2]["peak_volts"].as_f64().unwrap(),
+        -peaks[1]["peak_volts"].as_f64().unwrap(),
+        1e-12,
+        "NV",
+    );
+}
