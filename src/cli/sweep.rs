@@ -54,8 +54,9 @@ pub struct SweepArgs {
     /// airplane-cruise-sweep-K3=0..3000..100).
     #[arg(long)]
     name: Option<String>,
-    /// Print the sweep as one JSON object (schema in README) instead of the
-    /// table; the CSV and PNG are still written, silently.
+    /// Print the sweep (or the two-gain map) as one JSON object (schemas in
+    /// README) instead of the text; the CSV and PNG are still written,
+    /// silently.
     #[arg(long)]
     json: bool,
     /// Sweep by a measure of a channel instead of the meters, e.g.

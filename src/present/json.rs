@@ -1,8 +1,9 @@
-//! The `--json` views of `run`, `sweep`, `optimize` and `check`: one
-//! `Serialize` struct per object of the schema family README documents
-//! (`anacomp-run-1`, `anacomp-sweep-1`, `anacomp-optimize-1`,
-//! `anacomp-check-1`), built from the library's results by [`run`],
-//! [`sweep`], [`optimize`] and [`check`]; the CLI only serialises them.
+//! The `--json` views of `run`, `sweep` (and its two-gain map), `optimize`
+//! and `check`: one `Serialize` struct per object of the schema family
+//! README documents (`anacomp-run-1`, `anacomp-sweep-1`, `anacomp-map-1`,
+//! `anacomp-optimize-1`, `anacomp-check-1`), built from the library's
+//! results by [`run`], [`sweep`], [`map::map`], [`optimize`] and [`check`];
+//! the CLI only serialises them.
 //!
 //! A value that cannot be computed is `null`, never NaN: every number that
 //! may be missing is an `Option<f64>` made by [`num`] or [`maybe`] (and
@@ -12,6 +13,8 @@
 //! The fields of each struct are in alphabetical order, the order of the
 //! keys the schemas have always been printed in, so the text stays byte for
 //! byte what it was; a new field goes in its alphabetical place.
+
+pub mod map;
 
 use crate::present::provenance::Provenance;
 use std::path::Path;
@@ -155,6 +158,18 @@ pub struct CriterionSpec {
     pub name: String,
     /// Where it comes from (`Eq. 3.9`).
     pub source: String,
+}
+
+/// The sheet's criteria: each name and where it comes from.
+fn criterion_specs(p: &Compiled) -> Vec<CriterionSpec> {
+    p.setup
+        .criteria
+        .iter()
+        .map(|c| CriterionSpec {
+            name: c.name.clone(),
+            source: c.source.clone(),
+        })
+        .collect()
 }
 
 /// A criterion's value from the machine readings and the physical ones.
@@ -307,6 +322,16 @@ pub struct Least {
 /// One setting of a sweep.
 #[derive(Debug, Serialize)]
 pub struct Point {
+    /// What the run at this setting gave.
+    #[serde(flatten)]
+    pub result: PointResult,
+    /// The parameter's value.
+    pub value: f64,
+}
+
+/// What the run at one setting of a sweep or a map gave.
+#[derive(Debug, Serialize)]
+pub struct PointResult {
     /// The criteria (numbers only for an `ok` point).
     pub criteria: Vec<CriterionView>,
     /// What the status concerns.
@@ -317,8 +342,6 @@ pub struct Point {
     pub objective: Option<f64>,
     /// The status word (`ok`, `unstable`, …).
     pub status: &'static str,
-    /// The parameter's value.
-    pub value: f64,
 }
 
 /// A meter's values at one setting of a sweep.
@@ -362,7 +385,10 @@ pub fn sweep(
     let points = values
         .iter()
         .zip(evals)
-        .map(|(&value, e)| point(p, value, e, goal))
+        .map(|(&value, e)| Point {
+            result: point_result(p, e, goal),
+            value,
+        })
         .collect();
     let objectives: Vec<Option<f64>> = evals.iter().map(|e| e.value(goal)).collect();
     let least = crate::study::least(values, &objectives).map(|l| Least {
@@ -375,15 +401,7 @@ pub fn sweep(
     });
     SweepView {
         board: path(source.board),
-        criteria: p
-            .setup
-            .criteria
-            .iter()
-            .map(|c| CriterionSpec {
-                name: c.name.clone(),
-                source: c.source.clone(),
-            })
-            .collect(),
+        criteria: criterion_specs(p),
         fixed: source
             .fixed
             .iter()
@@ -409,12 +427,12 @@ pub fn sweep(
     }
 }
 
-/// One point of a sweep: the evaluation `e` at `value`, its readings
-/// shown only if its run is valid.
-fn point(p: &Compiled, value: f64, e: &Evaluation, goal: &Objective) -> Point {
+/// What the evaluation `e` of a sweep's or a map's point gave, its
+/// readings shown only if its run is valid.
+fn point_result(p: &Compiled, e: &Evaluation, goal: &Objective) -> PointResult {
     let ok = e.outcome.valid();
     let shown = |x: Option<&f64>| if ok { maybe(x.copied()) } else { None };
-    Point {
+    PointResult {
         criteria: e
             .criteria
             .iter()
@@ -437,7 +455,6 @@ fn point(p: &Compiled, value: f64, e: &Evaluation, goal: &Objective) -> Point {
             .collect(),
         objective: maybe(e.value(goal)),
         status: key(e.outcome.status),
-        value,
     }
 }
 

@@ -144,3 +144,60 @@ fn each_point_of_an_airplane_map_has_the_status_of_its_own_setting() {
         "{text}"
     );
 }
+
+#[test]
+fn a_map_in_json_reads_the_closed_form_at_every_point() {
+    // The bowl over K1 × K3 (K2 = K4 = 0.3), 4 × 3 points: each point's
+    // objective is the closed form R, the least is the least of them, and
+    // the axes are the ranges given.
+    let dir = tempfile::tempdir().unwrap();
+    let (board_path, sheet_path) = (dir.path().join("bowl.ron"), dir.path().join("sheet.ron"));
+    std::fs::write(&board_path, bowl_board(P)).unwrap();
+    std::fs::write(&sheet_path, bowl_sheet([(0.0, 1.0); 4], "R")).unwrap();
+    let out = Command::cargo_bin("anacomp")
+        .unwrap()
+        .arg("sweep")
+        .arg(&board_path)
+        .arg("--pots")
+        .arg(&sheet_path)
+        .args(["--vary", "K1=0.1:0.4:0.1", "--vary", "K3=0.2:0.6:0.2"])
+        .args(["--set", "K2=0.3", "--set", "K4=0.3", "--json"])
+        .args(["--out", dir.path().to_str().unwrap(), "--name", "m"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["schema"], "anacomp-map-1");
+    let values = |axis: &str| -> Vec<f64> {
+        let a = v[axis]["values"].as_array().unwrap();
+        a.iter().map(|x| x.as_f64().unwrap()).collect()
+    };
+    let (xs, ys) = (values("x"), values("y"));
+    assert_eq!((xs.len(), ys.len()), (4, 3), "{xs:?} {ys:?}");
+    assert_eq!(
+        (v["x"]["name"].as_str(), v["y"]["knob"].as_str()),
+        (Some("K1"), Some("parameter"))
+    );
+    let points = v["points"].as_array().unwrap();
+    assert_eq!(points.len(), 12);
+    let mut least = f64::INFINITY;
+    for (k, q) in points.iter().enumerate() {
+        let (k1, k3) = (q["x"].as_f64().unwrap(), q["y"].as_f64().unwrap());
+        assert_eq!((k1, k3), (xs[k % 4], ys[k / 4]), "point {k}");
+        assert_eq!(q["status"], "settled", "{q}");
+        let r = q["objective"].as_f64().unwrap();
+        let want = bowl_r(P, [k1, 0.3, k3, 0.3]);
+        assert!(
+            (r - want).abs() <= 1e-8 * want,
+            "R({k1}, {k3}) = {r} vs {want}"
+        );
+        least = least.min(r);
+    }
+    assert_eq!(v["least"]["objective"].as_f64(), Some(least));
+    // --json prints nothing else on stdout, and the files are still written.
+    assert!(dir.path().join("m.csv").exists() && dir.path().join("m.png").exists());
+}

@@ -10,6 +10,7 @@ use anyhow::{Result, bail};
 use anacomp::machine::board::{LoadedBoard, LoadedSheet};
 use anacomp::machine::setup::Compiled;
 use anacomp::output;
+use anacomp::present::json;
 use anacomp::present::map::{self as view, Labels};
 use anacomp::present::readout::fixed_text;
 use anacomp::study::map::{Axis, Knob as AxisKnob};
@@ -17,7 +18,7 @@ use anacomp::study::{self, Objective, Study};
 
 use super::super::args::MachineSetting;
 use super::super::common::{
-    UsageError, compile, load, out, out_raw, split_assignment, unit_of, usage,
+    UsageError, compile, default_source, load, out, out_raw, split_assignment, unit_of, usage,
 };
 
 use super::super::progress::progress;
@@ -61,9 +62,6 @@ fn axes(
 /// Maps the two ranges `--vary` gives, prints the summary and writes the
 /// CSV and the contour PNG.
 pub fn map(args: &SweepArgs, vary_x: &str, vary_y: &str) -> Result<ExitCode> {
-    if args.json {
-        usage!("--json: a two-gain map has no JSON view; its CSV holds every point");
-    }
     let (b, s) = load(&args.board, args.setting.pots.as_deref())?;
     let base = args.setting.set.clone();
     let machine = MachineSetting {
@@ -96,11 +94,26 @@ pub fn map(args: &SweepArgs, vary_x: &str, vary_y: &str) -> Result<ExitCode> {
     let bar = progress(points as u64);
     let map = st.map(x, y, &fixed, &|| bar.inc(1));
     bar.finish_and_clear();
-    out_raw!("{}", view::text(&map, &st.objective));
+    if args.json {
+        let units = [unit_of(&p, &x.name), unit_of(&p, &y.name)];
+        let source = json::map::MapSource {
+            board: &args.board,
+            sheet: args.setting.pots.as_deref(),
+            program: &p,
+            units: [&units[0], &units[1]],
+            fixed: &fixed,
+        };
+        let view = json::map::map(&source, &map, &st.objective, default_source(&p));
+        out!("{}", serde_json::to_string(&view)?);
+    } else {
+        out_raw!("{}", view::text(&map, &st.objective));
+    }
     output::ensure_dir(&args.out)?;
     let csv_path = args.out.join(format!("{stem}.csv"));
     output::write_atomic(&csv_path, view::csv(&map, &st.objective).as_bytes())?;
-    out!("wrote     {}", csv_path.display());
+    if !args.json {
+        out!("wrote     {}", csv_path.display());
+    }
     let labels = Labels {
         title: format!(
             "{} over {} × {}: {}",
@@ -122,6 +135,8 @@ pub fn map(args: &SweepArgs, vary_x: &str, vary_y: &str) -> Result<ExitCode> {
     let png = view::chart(&map, &st.objective, &labels).map_err(anyhow::Error::msg)?;
     let png_path = args.out.join(format!("{stem}.png"));
     output::write_atomic(&png_path, &png)?;
-    out!("wrote     {}", png_path.display());
+    if !args.json {
+        out!("wrote     {}", png_path.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
