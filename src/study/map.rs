@@ -3,9 +3,7 @@
 //! dimensions), in parallel with rayon; the least valid point and whether
 //! it lies on the grid's edge.
 
-use rayon::prelude::*;
-
-use crate::study::{Evaluation, Objective, Study};
+use crate::study::{Evaluation, Objective, Setting, Study};
 
 /// What an axis of a map varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,8 +93,9 @@ impl Map {
 
 impl Study<'_> {
     /// Evaluates every point of the grid `x × y` (with the parameter values
-    /// `fixed` set too, the axes' own names left out of them), in parallel;
-    /// `tick` is called once per point done.
+    /// `fixed` set too, the axes' own names left out of them), in batches
+    /// of runs stepped together, the batches in parallel
+    /// ([`Study::evaluate_batches`]); `tick` is called once per point done.
     pub fn map(
         &self,
         x: &Axis,
@@ -105,12 +104,9 @@ impl Study<'_> {
         tick: &(dyn Fn() + Sync),
     ) -> Map {
         let nx = x.values.len();
-        let points: Vec<(f64, f64)> = (0..nx * y.values.len())
-            .map(|k| (x.values[k % nx], y.values[k / nx]))
-            .collect();
-        let evals = points
-            .par_iter()
-            .map(|&(vx, vy)| {
+        let points: Vec<Setting> = (0..nx * y.values.len())
+            .map(|k| {
+                let (vx, vy) = (x.values[k % nx], y.values[k / nx]);
                 let mut sets: Vec<(String, f64)> = fixed
                     .iter()
                     .filter(|(n, _)| *n != x.name && *n != y.name)
@@ -123,11 +119,10 @@ impl Study<'_> {
                         Knob::Pot => pots.push((axis.name.clone(), v)),
                     }
                 }
-                let ev = self.evaluate_with(&sets, &pots);
-                tick();
-                ev
+                (sets, pots)
             })
             .collect();
+        let evals = self.evaluate_batches(&points, tick);
         Map {
             x: x.clone(),
             y: y.clone(),

@@ -368,6 +368,51 @@ impl<'a> Study<'a> {
     /// Evaluates parameter values `sets` with single pots `pots` set on top
     /// (as `--pot` sets them, applied last), as [`Study::evaluate`] does.
     pub fn evaluate_with(&self, sets: &[(String, f64)], pots: &[(String, f64)]) -> Evaluation {
+        match self.prepare(sets, pots) {
+            Prepared::Decided(ev) => ev,
+            Prepared::Run(ev, p, request) => {
+                let run = engine::run_with(&p, &request);
+                self.finish(ev, &p, &run)
+            }
+        }
+    }
+
+    /// Evaluates each setting `(sets, pots)` as [`Study::evaluate_with`]
+    /// does, their runs stepped together in lanes ([`engine::run_lanes`],
+    /// each bit for bit its run alone), compiling and reading in parallel;
+    /// the evaluations in the order given.
+    pub fn evaluate_many(&self, points: &[Setting]) -> Vec<Evaluation> {
+        let prepared: Vec<Prepared> = points
+            .par_iter()
+            .map(|(sets, pots)| self.prepare(sets, pots))
+            .collect();
+        let batch: Vec<(&Program, &RunRequest)> = prepared
+            .iter()
+            .filter_map(|p| match p {
+                Prepared::Run(_, p, request) => Some((&p.program, request)),
+                Prepared::Decided(_) => None,
+            })
+            .collect();
+        let mut runs = engine::run_lanes(&batch).into_iter();
+        let ready: Vec<(Prepared, Option<engine::Run>)> = prepared
+            .into_iter()
+            .map(|p| {
+                let run = matches!(p, Prepared::Run(..)).then(|| runs.next().expect("a run"));
+                (p, run)
+            })
+            .collect();
+        ready
+            .into_par_iter()
+            .map(|(p, run)| match (p, run) {
+                (Prepared::Run(ev, p, _), Some(run)) => self.finish(ev, &p, &run),
+                (Prepared::Decided(ev), _) | (Prepared::Run(ev, ..), None) => ev,
+            })
+            .collect()
+    }
+
+    /// A setting compiled and checked: refused or unstable (decided), or
+    /// to be run as requested.
+    fn prepare(&self, sets: &[(String, f64)], pots: &[(String, f64)]) -> Prepared {
         let mut ev = Evaluation {
             sets: sets.to_vec(),
             outcome: Outcome::refused(String::new()),
@@ -380,7 +425,7 @@ impl<'a> Study<'a> {
             Ok(p) => p,
             Err(e) => {
                 ev.outcome = Outcome::refused(e.to_string());
-                return ev;
+                return Prepared::Decided(ev);
             }
         };
         // Only the exact test refuses a setting before running: a
@@ -389,27 +434,32 @@ impl<'a> Study<'a> {
         let st = Stability::of(&p);
         if let Some(mode) = st.unstable_mode().filter(|_| !st.linearised) {
             ev.outcome = Outcome::unstable(mode);
-            return ev;
+            return Prepared::Decided(ev);
         }
         // A study reads meters, not traces, unless it measures a channel.
         let quiet = RunRequest::unrecorded(&p);
-        let run = match &self.objective.measure {
-            Some(m) => engine::run_with(&p, &m.request(&quiet)),
-            None => engine::run_with(&p, &quiet),
+        let request = match &self.objective.measure {
+            Some(m) => m.request(&quiet),
+            None => quiet,
         };
+        Prepared::Run(ev, Box::new(p), request)
+    }
+
+    /// The evaluation of a prepared setting from its run.
+    fn finish(&self, mut ev: Evaluation, p: &Compiled, run: &engine::Run) -> Evaluation {
         ev.measured = self
             .objective
             .measure
             .as_ref()
             .and_then(|m| m.value(&run.trace));
-        ev.outcome = Outcome::of(&p, &run);
-        let readings = bookkeeping::readings(&p, &run.meters);
+        ev.outcome = Outcome::of(p, run);
+        let readings = bookkeeping::readings(p, &run.meters);
         ev.mean_squares = readings
             .iter()
             .map(|r| r.integral_square.unwrap_or(f64::NAN))
             .collect();
-        ev.machine = bookkeeping::machine_readings(&p, &ev.mean_squares);
-        ev.criteria = bookkeeping::criteria(&p, &ev.machine, &ev.mean_squares);
+        ev.machine = bookkeeping::machine_readings(p, &ev.mean_squares);
+        ev.criteria = bookkeeping::criteria(p, &ev.machine, &ev.mean_squares);
         ev
     }
 
@@ -426,8 +476,9 @@ impl<'a> Study<'a> {
         Ok((p, run))
     }
 
-    /// Evaluates `name = v` for each `v` (with `fixed` set too), in parallel;
-    /// `tick` is called once per point done.
+    /// Evaluates `name = v` for each `v` (with `fixed` set too), in
+    /// batches of runs stepped together ([`Study::evaluate_many`]), the
+    /// batches in parallel; `tick` is called once per point done.
     pub fn sweep(
         &self,
         name: &str,
@@ -435,23 +486,22 @@ impl<'a> Study<'a> {
         fixed: &[(String, f64)],
         tick: &(dyn Fn() + Sync),
     ) -> Vec<Evaluation> {
-        values
-            .par_iter()
+        let points: Vec<Setting> = values
+            .iter()
             .map(|&v| {
                 let mut sets = fixed.to_vec();
                 sets.retain(|(n, _)| n != name);
                 sets.push((name.to_string(), v));
-                let ev = self.evaluate(&sets);
-                tick();
-                ev
+                (sets, Vec::new())
             })
-            .collect()
+            .collect();
+        self.evaluate_batches(&points, tick)
     }
 
     /// Evaluates pot `pot` set to each `v` (with the parameter values
-    /// `fixed`), in parallel, as `--pot POT=v` sets it; `tick` is called
-    /// once per point done. A setting outside 0…1, or of a pot a parameter
-    /// drives, is refused by the compiler point by point.
+    /// `fixed`), as `--pot POT=v` sets it, in batches as [`Study::sweep`];
+    /// `tick` is called once per point done. A setting outside 0…1, or of
+    /// a pot a parameter drives, is refused by the compiler point by point.
     pub fn sweep_pot(
         &self,
         pot: &str,
@@ -459,15 +509,39 @@ impl<'a> Study<'a> {
         fixed: &[(String, f64)],
         tick: &(dyn Fn() + Sync),
     ) -> Vec<Evaluation> {
-        values
-            .par_iter()
-            .map(|&v| {
-                let ev = self.evaluate_with(fixed, &[(pot.to_string(), v)]);
-                tick();
-                ev
-            })
-            .collect()
+        let points: Vec<Setting> = values
+            .iter()
+            .map(|&v| (fixed.to_vec(), vec![(pot.to_string(), v)]))
+            .collect();
+        self.evaluate_batches(&points, tick)
     }
+
+    /// [`Study::evaluate_many`] over batches of [`engine::lanes::BATCH`]
+    /// points, the batches in parallel; `tick` once per point done.
+    pub fn evaluate_batches(&self, points: &[Setting], tick: &(dyn Fn() + Sync)) -> Vec<Evaluation> {
+        let batches: Vec<Vec<Evaluation>> = points
+            .par_chunks(engine::lanes::BATCH)
+            .map(|chunk| {
+                let evs = self.evaluate_many(chunk);
+                for _ in &evs {
+                    tick();
+                }
+                evs
+            })
+            .collect();
+        batches.into_iter().flatten().collect()
+    }
+}
+
+/// One setting of a study: parameter values, and single pots set on top.
+pub type Setting = (Vec<(String, f64)>, Vec<(String, f64)>);
+
+/// A setting compiled and checked ([`Study::evaluate_many`]).
+enum Prepared {
+    /// Refused or unstable: no run.
+    Decided(Evaluation),
+    /// To be run: the evaluation so far, the program, the request.
+    Run(Evaluation, Box<Compiled>, RunRequest),
 }
 
 /// Where a sweep's least value lies in its range.

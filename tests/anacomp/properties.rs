@@ -1,8 +1,8 @@
 //! Property tests: random linear boards run alike on both steppers, and the
 //! portable and AVX2 product kernels agree bit for bit at every width, as
-//! do the four-lane kernel and lanes of runs with the same runs alone.
+//! do the lane kernel and lanes of runs with the same runs alone.
 
-use anacomp::machine::engine::kernel::{Avx2, Four, Kernel, UNROLLED, blocked};
+use anacomp::machine::engine::kernel::{Avx2, Kernel, LaneKernel, UNROLLED, blocked};
 use anacomp::machine::engine::{self, Method, RunRequest, Stop};
 use proptest::prelude::*;
 
@@ -204,36 +204,43 @@ proptest! {
     }
 
     #[test]
-    fn the_four_lane_kernel_is_four_single_products_bit_for_bit(
-        width in 1usize..=UNROLLED,
+    fn the_lane_kernel_is_four_single_products_bit_for_bit(
+        width in 1usize..=UNROLLED + 2,
         rows in 1usize..24,
-        seed in prop::collection::vec(-1e3f64..1e3, 4 * (24 * 16 + 16)),
+        seed in prop::collection::vec(-1e3f64..1e3, 4 * (24 * 18 + 18)),
         checked in 0usize..7,
     ) {
         let padded = rows.div_ceil(4) * 4;
         let checked = checked.min(padded / 4);
+        let per = 24 * 18 + 18;
+        // Lane l's row-major matrix and z.
         let lane = |l: usize| {
-            let s = &seed[l * (24 * 16 + 16)..(l + 1) * (24 * 16 + 16)];
-            (blocked(&s[..rows * width], width), s[24 * 16..24 * 16 + width].to_vec())
+            let s = &seed[l * per..(l + 1) * per];
+            (s[..rows * width].to_vec(), s[24 * 18..24 * 18 + width].to_vec())
         };
         let lanes: Vec<_> = (0..4).map(lane).collect();
-        let mut kernels = vec![Kernel::portable(width)];
-        kernels.extend(Avx2::detect().map(|t| Kernel::avx2(width, t)));
-        for kernel in kernels {
-            let mut outs = vec![vec![0.0; padded]; 4];
-            let [o0, o1, o2, o3] = &mut outs[..] else { unreachable!() };
-            let four = Four {
-                matrix: [&lanes[0].0, &lanes[1].0, &lanes[2].0, &lanes[3].0],
-                z: [&lanes[0].1, &lanes[1].1, &lanes[2].1, &lanes[3].1],
-                out: [o0, o1, o2, o3],
-            };
-            let ok = kernel.product_four(four, checked, 500.0).unwrap();
-            for (l, (m, z)) in lanes.iter().enumerate() {
+        // Laid out by lane: entry (r, i) of lane l at (r·width + i)·4 + l.
+        let mut matrix = vec![0.0; rows * width * 4];
+        let mut z = vec![0.0; width * 4];
+        for (l, (m, zl)) in lanes.iter().enumerate() {
+            for (k, v) in m.iter().enumerate() {
+                matrix[4 * k + l] = *v;
+            }
+            for (i, v) in zl.iter().enumerate() {
+                z[4 * i + l] = *v;
+            }
+        }
+        let mut kernels = vec![(LaneKernel::portable(width), Kernel::portable(width))];
+        kernels.extend(Avx2::detect().map(|t| (LaneKernel::avx2(width, t), Kernel::avx2(width, t))));
+        for (lane_kernel, kernel) in kernels {
+            let mut out = vec![0.0; rows * 4];
+            let ok = lane_kernel.product(&matrix, &z, &mut out, 4 * checked, 500.0);
+            for (l, (m, zl)) in lanes.iter().enumerate() {
                 let mut alone = vec![0.0; padded];
-                let ok_alone = kernel.product(m, z, &mut alone, checked, 500.0);
-                prop_assert_eq!(ok[l], ok_alone);
-                for (x, y) in outs[l].iter().zip(&alone) {
-                    prop_assert_eq!(x.to_bits(), y.to_bits());
+                let ok_alone = kernel.product(&blocked(m, width), zl, &mut alone, checked, 500.0);
+                prop_assert_eq!(ok & (1 << l) != 0, ok_alone);
+                for r in 0..rows {
+                    prop_assert_eq!(out[4 * r + l].to_bits(), alone[r].to_bits());
                 }
             }
         }

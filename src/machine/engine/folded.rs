@@ -24,7 +24,7 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, RowDVector};
 
 use super::Stepper;
-use super::kernel::{Four, Kernel, blocked};
+use super::kernel::{Kernel, blocked};
 use crate::machine::program::{Clock, Op, Program, Row};
 
 /// Weights of the four RK4 stages.
@@ -66,6 +66,8 @@ pub struct Folded {
     p: Vec<f64>,
     /// `matrix · z`.
     out: Vec<f64>,
+    /// Rows of the product (before padding to blocks of 4).
+    rows: usize,
     /// Blocks of 4 rows of `out` the product checks: those holding rows
     /// below `checked_end`.
     checked_blocks: usize,
@@ -144,7 +146,7 @@ impl Folded {
             }
         }
         let (linear, terms) = passive_rows(p, &passive, &aug, &stages, &products, h, &mut matrix)?;
-        let rows = (matrix.len() / na).div_ceil(4) * 4;
+        let rows = matrix.len() / na;
         let matrix = blocked(&matrix, na);
         Some(Self {
             kernel: Kernel::best(na),
@@ -156,7 +158,8 @@ impl Folded {
             linear,
             z: vec![0.0; na],
             p: vec![0.0; passive.len()],
-            out: vec![0.0; rows],
+            out: vec![0.0; rows.div_ceil(4) * 4],
+            rows,
             checked_blocks: checked_end.div_ceil(4),
             within: false,
             summer_rows,
@@ -208,55 +211,138 @@ impl Folded {
         ok
     }
 
-    /// What lanes stepped together must share: the kernel's width, the
-    /// product's rows and its checked blocks.
-    pub(super) fn shape(&self) -> (usize, usize, usize) {
-        (self.z.len(), self.out.len(), self.checked_blocks)
+    /// The product `matrix · z` and the quick range check, the held
+    /// sources' columns as they are.
+    #[inline]
+    fn product(&mut self, reference: f64) -> bool {
+        self.within = self.kernel.product(
+            &self.matrix,
+            &self.z,
+            &mut self.out,
+            self.checked_blocks,
+            reference,
+        );
+        self.cleared(reference)
     }
 
-    /// [`Stepper::begin`] of four lanes of one [`Folded::shape`] at their
-    /// own times, with their products formed together
-    /// ([`Kernel::product_four`]; each lane's numbers are those of its own
-    /// `begin`, bit for bit).
-    #[inline]
-    pub(super) fn begin_four(
-        lanes: [&mut Folded; 4],
-        reference: f64,
-        times: [f64; 4],
-    ) -> [bool; 4] {
-        let [a, b, c, d] = lanes;
-        let kernel = a.kernel;
-        let checked = a.checked_blocks;
-        if !kernel.has_four() {
-            return [
-                a.begin(reference, times[0]),
-                b.begin(reference, times[1]),
-                c.begin(reference, times[2]),
-                d.begin(reference, times[3]),
-            ];
+    /// Whether the board has sources held over a step (then each step
+    /// sets their columns first).
+    pub(super) fn holds_sources(&self) -> bool {
+        !self.held.is_empty()
+    }
+
+    /// What lanes stepped together must share (all but the numbers).
+    pub(super) fn lane_shape(&self) -> LaneShape {
+        LaneShape {
+            width: self.z.len(),
+            rows: self.rows,
+            active: self.active.len(),
+            passive: self.p.len(),
+            held: self.held.len(),
+            checked_rows: (4 * self.checked_blocks).min(self.rows),
+            quick: self.quick,
+            factors: self.factors,
+            checked_end: self.checked_end,
+            linear: self.linear.clone(),
+            terms: self.terms.iter().map(|&(j, a, b, _)| (j, a, b)).collect(),
         }
-        a.hold_sources(times[0]);
-        b.hold_sources(times[1]);
-        c.hold_sources(times[2]);
-        d.hold_sources(times[3]);
-        let four = Four {
-            matrix: [&a.matrix, &b.matrix, &c.matrix, &d.matrix],
-            z: [&a.z, &b.z, &c.z, &d.z],
-            out: [&mut a.out, &mut b.out, &mut c.out, &mut d.out],
-        };
-        let within = kernel
-            .product_four(four, checked, reference)
-            .expect("the kernel serves four lanes of its width");
-        a.within = within[0];
-        b.within = within[1];
-        c.within = within[2];
-        d.within = within[3];
-        [
-            a.cleared(reference),
-            b.cleared(reference),
-            c.cleared(reference),
-            d.cleared(reference),
-        ]
+    }
+
+    /// Entry `(r, i)` of the matrix (row `r < rows`, column `i < width`).
+    pub(super) fn entry(&self, r: usize, i: usize) -> f64 {
+        let na = self.z.len();
+        self.matrix[(r / 4) * 4 * na + 4 * i + r % 4]
+    }
+
+    /// Each product term's coefficient, in [`LaneShape::terms`] order.
+    pub(super) fn term_weights(&self) -> impl Iterator<Item = f64> + '_ {
+        self.terms.iter().map(|t| t.3)
+    }
+
+    /// The active states (without the constant and the held sources) and
+    /// the passive states, as loaded.
+    pub(super) fn lane_state(&self) -> (&[f64], &[f64]) {
+        (&self.z[..self.active.len()], &self.p)
+    }
+
+    /// [`Folded::lane_state`], to be written.
+    pub(super) fn lane_state_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        let nz = self.active.len();
+        (&mut self.z[..nz], &mut self.p)
+    }
+
+    /// The held sources' values for the step starting at `time`.
+    #[inline]
+    pub(super) fn held_at(&mut self, time: f64) -> &[f64] {
+        self.hold_sources(time);
+        &self.z[self.active.len() + 1..]
+    }
+}
+
+/// The structure of a folded step, all but its numbers: lanes of one
+/// shape step together ([`super::lanes`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) struct LaneShape {
+    /// Columns of `z`: active states, the constant, held sources.
+    pub width: usize,
+    /// Rows of the product.
+    pub rows: usize,
+    /// Active states.
+    pub active: usize,
+    /// Passive states.
+    pub passive: usize,
+    /// Held sources.
+    pub held: usize,
+    /// The rows the quick range check reads.
+    pub checked_rows: usize,
+    /// Whether the quick range check covers every amplifier.
+    pub quick: bool,
+    /// Distinct factor rows.
+    pub factors: usize,
+    /// The first row of the factor rows at stages 2–4.
+    pub checked_end: usize,
+    /// `(passive position, row)` of each linear increment.
+    pub linear: Vec<(usize, usize)>,
+    /// `(passive position, factor a, factor b)` of each product term.
+    pub terms: Vec<(usize, usize, usize)>,
+}
+
+/// The folded stepper of a board without held sources: the step without
+/// setting their columns (chosen once, when the run starts).
+pub(super) struct Unheld<'a>(pub(super) &'a mut Folded);
+
+impl Stepper for Unheld<'_> {
+    #[inline]
+    fn load(&mut self, x: &[f64]) {
+        self.0.load(x);
+    }
+
+    #[inline]
+    fn store(&self, x: &mut [f64]) {
+        self.0.store(x);
+    }
+
+    #[inline]
+    fn begin(&mut self, reference: f64, _time: f64) -> bool {
+        self.0.product(reference)
+    }
+
+    fn basis(&mut self, p: &Program, x: &[f64], time: f64, basis: &mut [f64]) {
+        self.0.basis(p, x, time, basis);
+    }
+
+    #[inline]
+    fn advance(&mut self, p: &Program, time: f64, h: f64) {
+        self.0.advance(p, time, h);
+    }
+
+    fn sources(&self, p: &Program, channels: &[usize]) -> Option<Vec<Source>> {
+        self.0.sources(p, channels)
+    }
+
+    #[inline]
+    fn value(&self, source: Source) -> f64 {
+        self.0.value(source)
     }
 }
 
@@ -493,14 +579,7 @@ impl Stepper for Folded {
     #[inline]
     fn begin(&mut self, reference: f64, time: f64) -> bool {
         self.hold_sources(time);
-        self.within = self.kernel.product(
-            &self.matrix,
-            &self.z,
-            &mut self.out,
-            self.checked_blocks,
-            reference,
-        );
-        self.cleared(reference)
+        self.product(reference)
     }
 
     fn basis(&mut self, _p: &Program, x: &[f64], _time: f64, basis: &mut [f64]) {

@@ -6,12 +6,14 @@
 //! Both builds use plain multiplies and adds in the same order (no fused
 //! multiply-add), so their results are bit-identical on every machine.
 //!
-//! **Four lanes.** [`Kernel::product_four`] forms the products of four
-//! independent runs of one width at once, interleaved column by column:
-//! each run's sums are the same sums in the same order as
-//! [`Kernel::product`]'s (so bit-identical), but four chains of additions
-//! are in flight instead of one, which fills the pipeline that one run's
-//! chain leaves waiting on the adder's latency.
+//! **Lanes.** [`LaneKernel`] forms the products of four independent runs
+//! of one shape at once, laid out by lane (structure of arrays: each
+//! matrix entry, `z` entry and `out` entry is four contiguous values, one
+//! per lane), so one vector operation serves four runs. Each lane's sums
+//! are [`Kernel::product`]'s sums in the same order (`0 + m₀z₀ + m₁z₁ + …`,
+//! plain multiplies and adds), so each lane is bit-identical to its run
+//! alone; and the four runs' chains of additions are independent, which
+//! fills the pipeline that one run's chain leaves waiting on the adder.
 
 /// Proof that the running CPU supports AVX2; only [`Avx2::detect`] makes one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -39,27 +41,11 @@ pub const UNROLLED: usize = 16;
 /// reference.
 type Entry = fn(Option<Avx2>, &[f64], &[f64], &mut [f64], usize, f64) -> bool;
 
-/// Four lanes' matrices, `z`s and `out`s, for [`Kernel::product_four`].
-pub struct Four<'a> {
-    /// Each lane's [`blocked`] matrix (all of one shape).
-    pub matrix: [&'a [f64]; 4],
-    /// Each lane's `z`, of the kernel's width.
-    pub z: [&'a [f64]; 4],
-    /// Each lane's `out`.
-    pub out: [&'a mut [f64]; 4],
-}
-
-/// The signature of the four-lane entries: token, lanes, checked blocks,
-/// reference.
-type FourEntry = fn(Option<Avx2>, Four, usize, f64) -> [bool; 4];
-
 /// A product kernel for one width: portable, or AVX2 with its token. The
 /// entry is chosen once, so the hot loop makes one indirect call.
 #[derive(Debug, Clone, Copy)]
 pub struct Kernel {
     entry: Entry,
-    /// The four-lane entry, for the unrolled widths.
-    four: Option<FourEntry>,
     avx2: Option<Avx2>,
 }
 
@@ -69,17 +55,6 @@ macro_rules! entries {
             match width {
                 $($k => $f::<$k>,)*
                 _ => any_width,
-            }
-        }
-    };
-}
-
-macro_rules! four_entries {
-    ($f:ident, $($k:literal)*) => {
-        |width: usize| -> Option<FourEntry> {
-            match width {
-                $($k => Some($f::<$k>),)*
-                _ => None,
             }
         }
     };
@@ -97,10 +72,8 @@ impl Kernel {
     /// The portable kernel for `width`.
     pub fn portable(width: usize) -> Self {
         let pick = entries!(portable, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
-        let four = four_entries!(portable_four, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
         Self {
             entry: pick(width),
-            four: four(width),
             avx2: None,
         }
     }
@@ -111,29 +84,10 @@ impl Kernel {
         let pick = entries!(avx2_entry, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
         #[cfg(not(target_arch = "x86_64"))]
         let pick = entries!(portable, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
-        #[cfg(target_arch = "x86_64")]
-        let four = four_entries!(avx2_four, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
-        #[cfg(not(target_arch = "x86_64"))]
-        let four = four_entries!(portable_four, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
         Self {
             entry: pick(width),
-            four: four(width),
             avx2: Some(token),
         }
-    }
-
-    /// Whether [`Kernel::product_four`] serves this width.
-    pub fn has_four(&self) -> bool {
-        self.four.is_some()
-    }
-
-    /// [`Kernel::product`] of four lanes of this kernel's width at once
-    /// (bit-identical to four calls); `None` for a width it does not serve
-    /// ([`Kernel::has_four`]).
-    #[inline]
-    pub fn product_four(&self, lanes: Four, checked: usize, reference: f64) -> Option<[bool; 4]> {
-        self.four
-            .map(|entry| entry(self.avx2, lanes, checked, reference))
     }
 
     /// `out = matrix · z` for a [`blocked`] matrix (rows padded to a
@@ -176,129 +130,6 @@ fn any_width(
     reference: f64,
 ) -> bool {
     body(matrix, z, out, checked, reference)
-}
-
-/// The portable four-lane kernel for width `N`.
-fn portable_four<const N: usize>(
-    _token: Option<Avx2>,
-    lanes: Four,
-    checked: usize,
-    reference: f64,
-) -> [bool; 4] {
-    body_four::<N>(lanes, checked, reference)
-}
-
-/// The four-lane product: per lane exactly [`body`]'s sums, the lanes'
-/// blocks formed one after another in straight-line code (`N` unrolled),
-/// so the processor runs their four chains of additions side by side.
-#[inline(always)]
-fn body_four<const N: usize>(lanes: Four, checked: usize, reference: f64) -> [bool; 4] {
-    let Four { matrix, z, out } = lanes;
-    let z: [&[f64; N]; 4] = z.map(|z| z.try_into().expect("z has the kernel's width"));
-    let [o0, o1, o2, o3] = out;
-    let [m0, m1, m2, m3] = matrix;
-    let mut ok = [true; 4];
-    let rows = o0
-        .chunks_exact_mut(4)
-        .zip(o1.chunks_exact_mut(4))
-        .zip(o2.chunks_exact_mut(4).zip(o3.chunks_exact_mut(4)));
-    let blocks = m0
-        .chunks_exact(4 * N)
-        .zip(m1.chunks_exact(4 * N))
-        .zip(m2.chunks_exact(4 * N).zip(m3.chunks_exact(4 * N)));
-    for (b, (((a0, a1), (a2, a3)), ((b0, b1), (b2, b3)))) in rows.zip(blocks).enumerate() {
-        let acc = [
-            block_sums(b0, z[0]),
-            block_sums(b1, z[1]),
-            block_sums(b2, z[2]),
-            block_sums(b3, z[3]),
-        ];
-        if b < checked {
-            for (okl, accl) in ok.iter_mut().zip(&acc) {
-                for a in accl {
-                    *okl &= a.abs() <= reference;
-                }
-            }
-        }
-        a0.copy_from_slice(&acc[0]);
-        a1.copy_from_slice(&acc[1]);
-        a2.copy_from_slice(&acc[2]);
-        a3.copy_from_slice(&acc[3]);
-    }
-    ok
-}
-
-/// One block's four sums, as [`body`] forms them.
-#[inline(always)]
-fn block_sums<const N: usize>(block: &[f64], z: &[f64; N]) -> [f64; 4] {
-    let mut acc = [0.0f64; 4];
-    for (i, zi) in z.iter().enumerate() {
-        let col = &block[4 * i..4 * i + 4];
-        for r in 0..4 {
-            acc[r] += col[r] * zi;
-        }
-    }
-    acc
-}
-
-/// The four-lane product in AVX2 for width `N`: one 256-bit multiply and
-/// one add per lane and column of a block (plain, not fused: the same
-/// roundings as [`body_four`]); only reachable with a token, which proves
-/// the CPU supports it.
-#[cfg(target_arch = "x86_64")]
-fn avx2_four<const N: usize>(
-    token: Option<Avx2>,
-    lanes: Four,
-    checked: usize,
-    reference: f64,
-) -> [bool; 4] {
-    /// # Safety
-    /// The CPU must support AVX2; every matrix holds `out.len() / 4`
-    /// blocks of `4 N` values and every `z` `N`.
-    #[target_feature(enable = "avx2")]
-    unsafe fn inner<const N: usize>(lanes: Four, checked: usize, reference: f64) -> [bool; 4] {
-        use std::arch::x86_64::*;
-        let Four { matrix, z, out } = lanes;
-        let blocks = out[0].len() / 4;
-        let mut ok = [true; 4];
-        for b in 0..blocks {
-            let mut acc = [_mm256_setzero_pd(); 4];
-            for i in 0..N {
-                for l in 0..4 {
-                    // SAFETY: in bounds by the checks before the call.
-                    let col = unsafe { _mm256_loadu_pd(matrix[l].as_ptr().add(b * 4 * N + 4 * i)) };
-                    let zi = _mm256_set1_pd(unsafe { *z[l].get_unchecked(i) });
-                    acc[l] = _mm256_add_pd(acc[l], _mm256_mul_pd(col, zi));
-                }
-            }
-            for l in 0..4 {
-                let mut sums = [0.0f64; 4];
-                // SAFETY: `sums` holds four values.
-                unsafe { _mm256_storeu_pd(sums.as_mut_ptr(), acc[l]) };
-                if b < checked {
-                    for a in sums {
-                        ok[l] &= a.abs() <= reference;
-                    }
-                }
-                out[l][4 * b..4 * b + 4].copy_from_slice(&sums);
-            }
-        }
-        ok
-    }
-    let Some(_proof) = token else {
-        return body_four::<N>(lanes, checked, reference);
-    };
-    let blocks = lanes.out[0].len() / 4;
-    for l in 0..4 {
-        assert!(lanes.z[l].len() == N && lanes.out[l].len() == 4 * blocks);
-        assert!(
-            lanes.matrix[l].len() >= blocks * 4 * N,
-            "a lane's matrix is short"
-        );
-    }
-    // SAFETY: an `Avx2` token exists only if `Avx2::detect` found AVX2 on
-    // the running CPU; the lengths were checked above.
-    unsafe { inner::<N>(lanes, checked, reference) }
 }
 
 /// Lays a row-major `rows × na` matrix out in blocks of 4 rows, each block
@@ -382,4 +213,205 @@ fn avx2_entry<const N: usize>(
     // SAFETY: an `Avx2` token exists only if `Avx2::detect` found AVX2 on
     // the running CPU.
     unsafe { inner::<N>(matrix, z, out, checked, reference) }
+}
+
+/// Lanes in one vector of [`LaneKernel`].
+pub const LANES: usize = 4;
+
+/// The signature of the lane entries: the token, then as
+/// [`LaneKernel::product`].
+type LaneEntry = fn(Option<Avx2>, &[f64], &[f64], &mut [f64], usize, f64) -> u8;
+
+macro_rules! lane_entries {
+    ($f:ident, $($k:literal)*) => {
+        |width: usize| -> LaneEntry {
+            match width {
+                $($k => $f::<$k>,)*
+                _ => lanes_any_width,
+            }
+        }
+    };
+}
+
+/// The product of four runs of one width at once, laid out by lane:
+/// portable, or AVX2 with its token; the entry is chosen once.
+#[derive(Debug, Clone, Copy)]
+pub struct LaneKernel {
+    entry: LaneEntry,
+    avx2: Option<Avx2>,
+}
+
+impl LaneKernel {
+    /// The fastest lane kernel for `width` on this CPU.
+    pub fn best(width: usize) -> Self {
+        match Avx2::detect() {
+            Some(token) => Self::avx2(width, token),
+            None => Self::portable(width),
+        }
+    }
+
+    /// The portable lane kernel for `width`.
+    pub fn portable(width: usize) -> Self {
+        let pick = lane_entries!(lanes_portable, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+        Self {
+            entry: pick(width),
+            avx2: None,
+        }
+    }
+
+    /// The AVX2 lane kernel for `width`; the token proves the CPU has it.
+    pub fn avx2(width: usize, token: Avx2) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        let pick = lane_entries!(lanes_avx2, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+        #[cfg(not(target_arch = "x86_64"))]
+        let pick = lane_entries!(lanes_portable, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+        Self {
+            entry: pick(width),
+            avx2: Some(token),
+        }
+    }
+
+    /// `out[r][l] = 0 + matrix[r][0][l]·z[0][l] + matrix[r][1][l]·z[1][l] +
+    /// …` for the four lanes `l` of one group, in that order, plain
+    /// multiplies and adds: `matrix` holds `rows × width × 4` values (row
+    /// by row, each entry's four lanes together), `z` `width × 4`, `out`
+    /// `rows × 4`. Returns bit `l` set if lane `l`'s first `checked` rows
+    /// are all within `±reference` (clear for NaN).
+    #[inline]
+    pub fn product(
+        &self,
+        matrix: &[f64],
+        z: &[f64],
+        out: &mut [f64],
+        checked: usize,
+        reference: f64,
+    ) -> u8 {
+        (self.entry)(self.avx2, matrix, z, out, checked, reference)
+    }
+}
+
+/// The portable lane kernel for width `N` (unrolled).
+fn lanes_portable<const N: usize>(
+    _token: Option<Avx2>,
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> u8 {
+    let (z, _) = z.as_chunks::<4>();
+    let z: &[[f64; 4]; N] = z.try_into().expect("z has the kernel's width");
+    lanes_body(matrix, z, out, checked, reference)
+}
+
+/// The portable lane kernel for any width.
+fn lanes_any_width(
+    _token: Option<Avx2>,
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> u8 {
+    lanes_body(matrix, z.as_chunks::<4>().0, out, checked, reference)
+}
+
+/// The lane product: per lane and row one sum over the columns in order,
+/// and the range check of the first `checked` rows. Generic over `z` as a
+/// slice or a fixed-size array (so small widths unroll).
+#[inline(always)]
+fn lanes_body<Z: AsRef<[[f64; 4]]> + ?Sized>(
+    matrix: &[f64],
+    z: &Z,
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> u8 {
+    let z = z.as_ref();
+    let width = z.len();
+    let mut ok = [true; 4];
+    let rows = out.chunks_exact_mut(4).zip(matrix.chunks_exact(4 * width));
+    for (r, (o, row)) in rows.enumerate() {
+        let mut acc = [0.0f64; 4];
+        for (zi, m) in z.iter().zip(row.chunks_exact(4)) {
+            for l in 0..4 {
+                acc[l] += m[l] * zi[l];
+            }
+        }
+        if r < checked {
+            for (okl, a) in ok.iter_mut().zip(acc) {
+                *okl &= a.abs() <= reference;
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+    ok.iter()
+        .enumerate()
+        .fold(0, |m, (l, &o)| m | (u8::from(o) << l))
+}
+
+/// The lane kernel in AVX2 for width `N`: one 256-bit multiply and one add
+/// per row and column (plain, not fused: the same roundings as
+/// [`lanes_body`]); only reachable with a token, which proves the CPU
+/// supports it.
+#[cfg(target_arch = "x86_64")]
+fn lanes_avx2<const N: usize>(
+    token: Option<Avx2>,
+    matrix: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    checked: usize,
+    reference: f64,
+) -> u8 {
+    /// # Safety
+    /// The CPU must support AVX2; `matrix` holds `out.len() / 4` rows of
+    /// `4 N` values.
+    #[target_feature(enable = "avx2")]
+    unsafe fn inner<const N: usize>(
+        matrix: &[f64],
+        z: &[[f64; 4]; N],
+        out: &mut [f64],
+        checked: usize,
+        reference: f64,
+    ) -> u8 {
+        use std::arch::x86_64::*;
+        let rows = out.len() / 4;
+        // SAFETY: each `z[i]` holds four values.
+        let zv: [__m256d; N] = std::array::from_fn(|i| unsafe { _mm256_loadu_pd(z[i].as_ptr()) });
+        let row = |r: usize| {
+            let mut acc = _mm256_setzero_pd();
+            for (i, zi) in zv.iter().enumerate() {
+                // SAFETY: row `r < rows` of `matrix` holds `4 N` values.
+                let m = unsafe { _mm256_loadu_pd(matrix.as_ptr().add((r * N + i) * 4)) };
+                acc = _mm256_add_pd(acc, _mm256_mul_pd(m, *zi));
+            }
+            acc
+        };
+        let sign = _mm256_set1_pd(-0.0);
+        let limit = _mm256_set1_pd(reference);
+        let mut ok = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+        let checked = checked.min(rows);
+        for r in 0..checked {
+            let acc = row(r);
+            let within = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, acc), limit);
+            ok = _mm256_and_pd(ok, within);
+            // SAFETY: `out` holds `4 rows` values.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr().add(4 * r), acc) };
+        }
+        for r in checked..rows {
+            let acc = row(r);
+            // SAFETY: as above.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr().add(4 * r), acc) };
+        }
+        _mm256_movemask_pd(ok) as u8
+    }
+    let (zc, _) = z.as_chunks::<4>();
+    let zc: &[[f64; 4]; N] = zc.try_into().expect("z has the kernel's width");
+    let Some(_proof) = token else {
+        return lanes_body(matrix, zc, out, checked, reference);
+    };
+    assert!(out.len() % 4 == 0 && matrix.len() >= out.len() * N, "a lane matrix is short");
+    // SAFETY: an `Avx2` token exists only if `Avx2::detect` found AVX2 on
+    // the running CPU; the lengths were checked above.
+    unsafe { inner::<N>(matrix, zc, out, checked, reference) }
 }

@@ -6,7 +6,7 @@
 //! end, a number of steps, one step, until a caller's rule holds it) is
 //! that loop with a budget of steps and, perhaps, a rule.
 
-use super::folded::Folded;
+use super::folded::{Folded, Unheld};
 use super::observers::{Moment, NEVER, OverloadWatch, Recorder, SettleRule, StopRule};
 use super::stage_wise::StageWise;
 use super::{Method, Mode, Run, RunPlan, RunRequest, Stats, Stepper, Stop};
@@ -288,21 +288,6 @@ fn quiet_steps<S: Stepper>(s: &mut S, p: &Program, h: f64, steps_done: f64, quie
     done
 }
 
-/// A machine's folded stepper lent to the lanes, with what they need to
-/// step it as the run loop would.
-pub(super) struct Lane<'m> {
-    /// The stepper, the states loaded.
-    pub folded: &'m mut Folded,
-    /// The program it steps.
-    pub program: &'m Program,
-    /// Steps taken, as the float the run loop makes step times of.
-    pub steps_done: f64,
-    /// The step, macsecs.
-    pub h: f64,
-    /// The reference, volts.
-    pub reference: f64,
-}
-
 /// The machine: a program patched in (the problem), its state and mode
 /// with the observers, and the stepper (the method).
 pub struct Machine<'p> {
@@ -419,8 +404,11 @@ impl<'p> Machine<'p> {
         }
         self.state.mode = Mode::Op;
         let (pb, obs) = (&self.problem, &mut self.observers);
+        // A board without held sources steps without setting their
+        // columns: the choice is made here, outside the run loop.
         let leg = match &mut self.folded {
-            Some(f) => self.state.advance(pb, obs, &mut **f, budget, rule),
+            Some(f) if f.holds_sources() => self.state.advance(pb, obs, &mut **f, budget, rule),
+            Some(f) => self.state.advance(pb, obs, &mut Unheld(&mut **f), budget, rule),
             None => self.state.advance(pb, obs, &mut self.general, budget, rule),
         };
         let at = self.state.time;
@@ -471,22 +459,26 @@ impl<'p> Machine<'p> {
         })
     }
 
-    /// Lanes: the folded stepper (loaded by [`Machine::start_lane`]) with
-    /// the float step count and the step its step times are made of.
-    pub(super) fn lane(&mut self) -> Option<Lane<'_>> {
-        let folded = self.folded.as_deref_mut()?;
-        Some(Lane {
-            folded,
-            program: self.problem.program,
-            steps_done: self.state.steps_done,
-            h: self.problem.h,
-            reference: self.problem.program.reference,
-        })
+    /// Lanes: the folded stepper (loaded by [`Machine::start_lane`]).
+    pub(super) fn folded_mut(&mut self) -> Option<&mut Folded> {
+        self.folded.as_deref_mut()
     }
 
-    /// Lanes: `done` quiet steps were taken on the stepper [`Machine::lane`]
-    /// lent since [`Machine::start_lane`] (each after its quick check cleared it); the counters follow
-    /// and the states are stored, as [`State::advance`] leaves them.
+    /// The reference, volts.
+    pub(super) fn reference(&self) -> f64 {
+        self.problem.program.reference
+    }
+
+    /// Lanes: the steps taken, as the float the run loop makes step times
+    /// of, and the step, macsecs.
+    pub(super) fn clock(&self) -> (f64, f64) {
+        (self.state.steps_done, self.problem.h)
+    }
+
+    /// Lanes: `done` quiet steps were taken (each after its quick check
+    /// cleared it) since [`Machine::start_lane`], and their states written
+    /// into the folded stepper; the counters follow and the states are
+    /// stored, as [`State::advance`] leaves them.
     pub(super) fn took_quiet(&mut self, done: u64) {
         let (st, obs) = (&mut self.state, &mut self.observers);
         st.steps_done += done as f64;

@@ -343,8 +343,10 @@ impl Plan {
         })
     }
 
-    /// Every run of the request, in parallel (on `request.threads` threads
-    /// if given), in seed order.
+    /// Every run of the request, in seed order: batches of seeds stepped
+    /// together in lanes ([`engine::run_lanes`], each bit for bit its run
+    /// alone), the batches in parallel (on `request.threads` threads if
+    /// given).
     fn all(
         &self,
         board: &LoadedBoard,
@@ -353,10 +355,12 @@ impl Plan {
         request: &Request,
     ) -> Result<Vec<OneRun>, TurbulenceError> {
         let work = || {
-            (0..request.runs)
-                .into_par_iter()
-                .map(|k| self.one(board, settings, program, request.seed, k))
-                .collect::<Result<Vec<_>, _>>()
+            let ks: Vec<usize> = (0..request.runs).collect();
+            let batches = ks
+                .par_chunks(engine::lanes::BATCH)
+                .map(|chunk| self.batch(board, settings, program, request.seed, chunk))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(batches.into_iter().flatten().collect())
         };
         match request.threads {
             Some(n) => rayon::ThreadPoolBuilder::new()
@@ -368,31 +372,57 @@ impl Plan {
         }
     }
 
-    /// Run `k` (the board reseeded with `seed + k`; run 0 is `program`):
-    /// its mean squares and running mean squares after the warm-up.
-    fn one(
+    /// Runs `ks` (run `k` the board reseeded with `seed + k`; run 0 is
+    /// `program`), stepped together.
+    fn batch(
         &self,
         board: &LoadedBoard,
         settings: &Settings,
         program: &Compiled,
         seed: u64,
-        k: usize,
+        ks: &[usize],
+    ) -> Result<Vec<OneRun>, TurbulenceError> {
+        let programs = ks
+            .iter()
+            .map(|&k| {
+                let seed = seed.wrapping_add(k as u64);
+                Ok(if k == 0 {
+                    program.clone()
+                } else {
+                    compiler::compile(board, &reseeded(settings, seed))?
+                })
+            })
+            .collect::<Result<Vec<Compiled>, TurbulenceError>>()?;
+        let requests: Vec<RunRequest> = programs
+            .iter()
+            .map(|p| RunRequest {
+                options: self.options.clone(),
+                plan: engine::RunPlan::FullLength,
+                method: engine::Method::Auto,
+                channels: p.meters.iter().map(|m| m.component).collect(),
+                max_samples: self.samples,
+            })
+            .collect();
+        let lanes: Vec<(&Program, &RunRequest)> =
+            programs.iter().map(|p| &p.program).zip(&requests).collect();
+        let runs = engine::run_lanes(&lanes);
+        ks.iter()
+            .zip(&programs)
+            .zip(&runs)
+            .map(|((&k, p), r)| self.one(p, program, seed.wrapping_add(k as u64), r))
+            .collect()
+    }
+
+    /// Run `r` of `p` (seed `seed`): its mean squares and running mean
+    /// squares after the warm-up.
+    fn one(
+        &self,
+        p: &Program,
+        program: &Compiled,
+        seed: u64,
+        r: &engine::Run,
     ) -> Result<OneRun, TurbulenceError> {
-        let seed = seed.wrapping_add(k as u64);
-        let p = if k == 0 {
-            program.clone()
-        } else {
-            compiler::compile(board, &reseeded(settings, seed))?
-        };
-        let req = RunRequest {
-            options: self.options.clone(),
-            plan: engine::RunPlan::FullLength,
-            method: engine::Method::Auto,
-            channels: p.meters.iter().map(|m| m.component).collect(),
-            max_samples: self.samples,
-        };
-        let r = engine::run_with(&p, &req);
-        if let Some(why) = invalid(&p, &r) {
+        if let Some(why) = invalid(p, r) {
             return Err(TurbulenceError::Run { seed, what: why });
         }
         let k_time = program.time.problem_per_macsec;
