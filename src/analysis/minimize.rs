@@ -20,10 +20,8 @@ pub fn minimize(
     scan: usize,
     tol: f64,
 ) -> Option<Minimum> {
-    let n = scan.max(3) - 1;
-    let xs: Vec<f64> = (0..=n)
-        .map(|i| lo + (hi - lo) * i as f64 / n as f64)
-        .collect();
+    let xs = scan_points(lo, hi, scan);
+    let n = xs.len() - 1;
     let g = |x: f64| f(x).filter(|v| v.is_finite()).unwrap_or(f64::INFINITY);
     let fs: Vec<f64> = xs.par_iter().map(|&x| g(x)).collect();
     let (i, fi) = fs
@@ -62,6 +60,15 @@ pub fn minimize(
         at_bound: at_bound(x, lo, hi, tol),
         evaluations: evaluations + evals,
     })
+}
+
+/// The points [`minimize`] scans on `[lo, hi]` for `scan` (at least 3),
+/// evenly spaced, both ends included.
+pub fn scan_points(lo: f64, hi: f64, scan: usize) -> Vec<f64> {
+    let n = scan.max(3) - 1;
+    (0..=n)
+        .map(|i| lo + (hi - lo) * i as f64 / n as f64)
+        .collect()
 }
 
 /// What [`minimize`] found.

@@ -179,6 +179,18 @@ pub struct RampRun {
 /// into [`Program::variables`]) at every step, and returns their peaks
 /// (see the module's doc for how).
 pub fn peaks(program: &Compiled, ramp_end: f64, variables: &[usize]) -> Result<RampRun, GustError> {
+    let request = ramp_request(program, ramp_end, variables)?;
+    let run = engine::run_with(program, &request);
+    ramp_run(program, ramp_end, variables, &request, &run)
+}
+
+/// The request of [`peaks`]' run: the whole `max_time` in steps that put
+/// the ramp's end on a step boundary, recording `variables` at every step.
+fn ramp_request(
+    program: &Compiled,
+    ramp_end: f64,
+    variables: &[usize],
+) -> Result<RunRequest, GustError> {
     if let Some(&v) = variables.iter().find(|&&v| v >= program.variables.len()) {
         return Err(GustError::NoSuchVariable {
             index: v,
@@ -200,7 +212,19 @@ pub fn peaks(program: &Compiled, ramp_end: f64, variables: &[usize]) -> Result<R
     let steps = request.options.check()?;
     request.max_samples = steps as usize + 2;
     request.channels = variables.iter().map(|&v| program.variables[v].at).collect();
-    let run = engine::run_with(program, &request);
+    Ok(request)
+}
+
+/// [`peaks`]' result from its run.
+fn ramp_run(
+    program: &Compiled,
+    ramp_end: f64,
+    variables: &[usize],
+    request: &RunRequest,
+    run: &engine::Run,
+) -> Result<RampRun, GustError> {
+    let step = request.options.step;
+    let max_time = program.defaults.max_time;
     if let Stop::Diverged { at, component, .. } = run.stop {
         return Err(GustError::Diverged {
             at,
@@ -367,23 +391,55 @@ impl Condition<'_> {
         })
     }
 
-    /// The peaks for each ramp length (ft) with gains K1–K4 `k`, in parallel.
+    /// The peaks for each ramp length (ft) with gains K1–K4 `k`: the
+    /// lengths compiled in parallel, their runs stepped together in lanes
+    /// ([`engine::run_lanes`], each bit for bit its run alone).
     pub fn ramp_peaks(&self, k: [f64; 4], lengths_ft: &[f64]) -> Result<Vec<GustPoint>, GustError> {
         let r = self.ramps()?;
-        lengths_ft
+        let prepared = lengths_ft
             .par_iter()
-            .map(|&length_ft| self.point(&r, k, length_ft))
+            .map(|&length_ft| self.prepare(&r, k, length_ft))
+            .collect::<Result<Vec<_>, _>>()?;
+        let lanes: Vec<_> = prepared
+            .iter()
+            .map(|(_, p, _, request)| (&p.program, request))
+            .collect();
+        let runs = engine::run_lanes(&lanes);
+        prepared
+            .iter()
+            .zip(&runs)
+            .map(|((length_ft, p, ramp, request), run)| {
+                let ramp_run = ramp_run(p, ramp / r.per_macsec, &r.variables, request, run)?;
+                self.point(*length_ft, *ramp, &r, ramp_run)
+            })
             .collect()
     }
 
-    /// One ramp length's run.
-    fn point(&self, r: &Ramps, k: [f64; 4], length_ft: f64) -> Result<GustPoint, GustError> {
+    /// One ramp length's program and request: `(length (ft), program,
+    /// ramp (problem time), request)`.
+    fn prepare(
+        &self,
+        r: &Ramps,
+        k: [f64; 4],
+        length_ft: f64,
+    ) -> Result<(f64, Compiled, f64, RunRequest), GustError> {
         if !(length_ft.is_finite() && length_ft >= 0.0) {
             return Err(GustError::Length(length_ft));
         }
         let ramp = (length_ft / r.ft_per_unit).max(r.shortest);
         let p = self.program(k, Some(ramp))?;
-        let run = peaks(&p, ramp / r.per_macsec, &r.variables)?;
+        let request = ramp_request(&p, ramp / r.per_macsec, &r.variables)?;
+        Ok((length_ft, p, ramp, request))
+    }
+
+    /// One ramp length's point from its run.
+    fn point(
+        &self,
+        length_ft: f64,
+        ramp: f64,
+        r: &Ramps,
+        run: RampRun,
+    ) -> Result<GustPoint, GustError> {
         let alpha_g = run.peaks[0].value;
         let gust_velocity = self.speed * alpha_g;
         if !(gust_velocity > 0.0 && gust_velocity.is_finite()) {

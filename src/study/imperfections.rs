@@ -15,6 +15,7 @@ use crate::machine::compiler::{self, Settings};
 use crate::machine::diagnostics::Problems;
 use crate::machine::engine::{self, RunRequest, Stop};
 use crate::machine::profile::Profile;
+use crate::machine::program::Program;
 use crate::study::GAINS;
 
 /// The numbers the study follows, in order.
@@ -114,91 +115,122 @@ pub fn knobs(seed: u64) -> Vec<(&'static str, Profile)> {
     ]
 }
 
+/// One reading asked for: the imperfections, the gains K1–K4, and the
+/// time to read at (when the run settles if `None`).
+type Reading<'a> = (&'a Profile, [f64; 4], Option<f64>);
+
 /// The first meter's physical mean square and the first criterion (machine
-/// readings) at `gains`, read at `read_at` macsecs, or when the run settles
-/// if `read_at` is `None`; also the time it settled.
+/// readings) of each reading asked for, and the time it settled; the runs
+/// stepped together in lanes ([`engine::run_lanes`], each bit for bit its
+/// run alone).
 fn read(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
-    profile: &Profile,
-    gains: [f64; 4],
-    read_at: Option<f64>,
-) -> Result<(Option<f64>, Option<f64>, f64), Problems> {
-    let settings = Settings {
-        sheet: Some(sheet),
-        sets: GAINS
-            .iter()
-            .zip(gains)
-            .map(|(n, v)| (n.to_string(), v))
-            .collect(),
-        profile: Some(profile.clone()),
-        ..Settings::default()
-    };
-    let p = compiler::compile(board, &settings)?;
-    let mut request = RunRequest::unrecorded(&p);
-    if let Some(t) = read_at {
-        request.plan = engine::RunPlan::ReadAt(t);
+    asked: &[Reading],
+) -> Result<Vec<(Option<f64>, Option<f64>, f64)>, Problems> {
+    let mut programs = Vec::new();
+    let mut requests = Vec::new();
+    for &(profile, gains, read_at) in asked {
+        let settings = Settings {
+            sheet: Some(sheet),
+            sets: GAINS
+                .iter()
+                .zip(gains)
+                .map(|(n, v)| (n.to_string(), v))
+                .collect(),
+            profile: Some(profile.clone()),
+            ..Settings::default()
+        };
+        let p = compiler::compile(board, &settings)?;
+        let mut request = RunRequest::unrecorded(&p);
+        if let Some(t) = read_at {
+            request.plan = engine::RunPlan::ReadAt(t);
+        }
+        programs.push(p);
+        requests.push(request);
     }
-    let run = engine::run_with(&p, &request);
+    let lanes: Vec<_> = programs.iter().map(|p| &p.program).zip(&requests).collect();
+    let runs = engine::run_lanes(&lanes);
+    Ok(programs
+        .iter()
+        .zip(&runs)
+        .map(|(p, run)| reading(p, run))
+        .collect())
+}
+
+/// [`read`]'s numbers from one run of `p`.
+fn reading(p: &Program, run: &engine::Run) -> (Option<f64>, Option<f64>, f64) {
     let end = match run.stop {
         Stop::Settled { at } | Stop::TimeLimit { at } => at,
-        Stop::Diverged { .. } => return Ok((None, None, run.time)),
+        Stop::Diverged { .. } => return (None, None, run.time),
     };
-    let readings = bookkeeping::readings(&p, &run.meters);
+    let readings = bookkeeping::readings(p, &run.meters);
     let squares: Vec<f64> = readings
         .iter()
         .map(|r| r.integral_square.unwrap_or(f64::NAN))
         .collect();
-    let machine = bookkeeping::machine_readings(&p, &squares);
-    let criteria = bookkeeping::criteria(&p, &machine, &squares);
+    let machine = bookkeeping::machine_readings(p, &squares);
+    let criteria = bookkeeping::criteria(p, &machine, &squares);
     let finite = |v: f64| v.is_finite().then_some(v);
-    Ok((
+    (
         squares.first().copied().and_then(finite),
         criteria.first().map(|c| c.machine).and_then(finite),
         end,
-    ))
+    )
 }
 
 /// The values of [`QUANTITIES`] (`None`: no reading).
 type Quantities = [Option<f64>; 4];
 
-/// The four quantities for one profile, read at the ideal settle times.
+/// The four quantities from the readings at K = 0 and at the best gains,
+/// and their times.
 fn quantities(
-    board: &LoadedBoard,
-    sheet: &LoadedSheet,
-    profile: &Profile,
-    best: [f64; 4],
-    times: Option<(f64, f64)>,
-) -> Result<(Quantities, (f64, f64)), Problems> {
-    let (n0, r0, t0) = read(board, sheet, profile, [0.0; 4], times.map(|t| t.0))?;
-    let (_, rb, tb) = read(board, sheet, profile, best, times.map(|t| t.1))?;
+    (n0, r0, t0): (Option<f64>, Option<f64>, f64),
+    (_, rb, tb): (Option<f64>, Option<f64>, f64),
+) -> (Quantities, (f64, f64)) {
     let reduction = match (r0, rb) {
         (Some(a), Some(b)) if a > 0.0 => Some(100.0 * (1.0 - b / a)),
         _ => None,
     };
-    Ok(([n0, r0, rb, reduction], (t0, tb)))
+    ([n0, r0, rb, reduction], (t0, tb))
 }
 
 /// The study of one flight condition at its best gains; `Err` (the
 /// compiler's problems) if the board does not compile with a profile.
+/// The knobs' runs are stepped together.
 pub fn study(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
     best: [f64; 4],
     seed: u64,
 ) -> Result<Study, Problems> {
-    let (ideal, times) = quantities(board, sheet, &Profile::default(), best, None)?;
-    let rows = knobs(seed)
-        .into_iter()
-        .map(|(knob, profile)| {
-            let (values, _) = quantities(board, sheet, &profile, best, Some(times))?;
-            Ok(KnobRow {
-                knob,
-                setting: profile.describe().join("; "),
-                values,
-            })
+    let plain = Profile::default();
+    let both = read(
+        board,
+        sheet,
+        &[(&plain, [0.0; 4], None), (&plain, best, None)],
+    )?;
+    let (ideal, times) = quantities(both[0], both[1]);
+    let knobs = knobs(seed);
+    let asked: Vec<Reading> = knobs
+        .iter()
+        .flat_map(|(_, profile)| {
+            [
+                (profile, [0.0; 4], Some(times.0)),
+                (profile, best, Some(times.1)),
+            ]
         })
-        .collect::<Result<Vec<_>, Problems>>()?;
+        .collect();
+    let read = read(board, sheet, &asked)?;
+    let rows = knobs
+        .iter()
+        .zip(read.chunks_exact(2))
+        .map(|((knob, profile), pair)| KnobRow {
+            knob: *knob,
+            setting: profile.describe().join("; "),
+            values: quantities(pair[0], pair[1]).0,
+        })
+        .collect();
     Ok(Study {
         condition: sheet.sheet.title.clone(),
         best,

@@ -518,7 +518,11 @@ impl<'a> Study<'a> {
 
     /// [`Study::evaluate_many`] over batches of [`engine::lanes::BATCH`]
     /// points, the batches in parallel; `tick` once per point done.
-    pub fn evaluate_batches(&self, points: &[Setting], tick: &(dyn Fn() + Sync)) -> Vec<Evaluation> {
+    pub fn evaluate_batches(
+        &self,
+        points: &[Setting],
+        tick: &(dyn Fn() + Sync),
+    ) -> Vec<Evaluation> {
         let batches: Vec<Vec<Evaluation>> = points
             .par_chunks(engine::lanes::BATCH)
             .map(|chunk| {

@@ -14,14 +14,14 @@
 //! together when more than one thread is available, and one optimisation
 //! answers a setting it has run before from a cache.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 use rayon::prelude::*;
 
 use crate::analysis::minimize;
-use crate::study::{Objective, Ranges, Study};
+use crate::study::{Objective, Ranges, Setting, Study, sets_of};
 
 /// Intervals of the coarse grid each gain's search starts from.
 pub const GRID_INTERVALS: usize = 8;
@@ -178,7 +178,15 @@ type Answer = OnceLock<Option<f64>>;
 struct Evaluator<'s, 'a> {
     study: &'s Study<'a>,
     cache: Mutex<HashMap<[u64; 4], Arc<Answer>>>,
+    /// Settings run ahead ([`Evaluator::prefetch`]) and not yet asked for:
+    /// their first ask is no repeat.
+    fresh: Mutex<HashSet<[u64; 4]>>,
     repeats: AtomicUsize,
+}
+
+/// A setting's key: -0 and 0 are the same setting.
+fn key(k: &[f64; 4]) -> [u64; 4] {
+    k.map(|v| (v + 0.0).to_bits())
 }
 
 impl<'s, 'a> Evaluator<'s, 'a> {
@@ -186,27 +194,60 @@ impl<'s, 'a> Evaluator<'s, 'a> {
         Evaluator {
             study,
             cache: Mutex::new(HashMap::new()),
+            fresh: Mutex::new(HashSet::new()),
             repeats: AtomicUsize::new(0),
         }
     }
 
     /// The objective at `k`; `None` where the setting is not valid.
     fn value(&self, k: &[f64; 4]) -> Option<f64> {
-        // -0 and 0 are the same setting.
-        let key = k.map(|v| (v + 0.0).to_bits());
+        let key = key(k);
         // The entry is made under the lock, so of two asking at once
         // exactly one is first; the run is outside it.
         let entry = {
             let mut cache = self.cache.lock().unwrap_or_else(PoisonError::into_inner);
             match cache.get(&key) {
                 Some(e) => {
-                    self.repeats.fetch_add(1, Ordering::Relaxed);
+                    let mut fresh = self.fresh.lock().unwrap_or_else(PoisonError::into_inner);
+                    if !fresh.remove(&key) {
+                        self.repeats.fetch_add(1, Ordering::Relaxed);
+                    }
                     Arc::clone(e)
                 }
                 None => Arc::clone(cache.entry(key).or_default()),
             }
         };
         *entry.get_or_init(|| self.study.objective(k))
+    }
+
+    /// Runs the settings `ks` not yet asked for together, in lanes
+    /// ([`Study::evaluate_many`]), before the trials ask for them (each the
+    /// same evaluation as alone); a later ask of one is its first, not a
+    /// repeat.
+    fn prefetch(&self, ks: &[[f64; 4]]) {
+        let new: Vec<([f64; 4], Arc<Answer>)> = {
+            let mut cache = self.cache.lock().unwrap_or_else(PoisonError::into_inner);
+            let mut fresh = self.fresh.lock().unwrap_or_else(PoisonError::into_inner);
+            ks.iter()
+                .filter_map(|k| {
+                    let key = key(k);
+                    if cache.contains_key(&key) {
+                        return None;
+                    }
+                    fresh.insert(key);
+                    Some((*k, Arc::clone(cache.entry(key).or_default())))
+                })
+                .collect()
+        };
+        if new.is_empty() {
+            return;
+        }
+        let points: Vec<Setting> = new.iter().map(|(k, _)| (sets_of(k), Vec::new())).collect();
+        let evs = self.study.evaluate_many(&points);
+        for ((_, answer), ev) in new.iter().zip(evs) {
+            // A trial that asked meanwhile found the same value.
+            let _ = answer.set(ev.value(&self.study.objective));
+        }
     }
 
     /// The objective at `k` with gain `g` at `x`, +∞ where not valid.
@@ -228,6 +269,15 @@ impl<'s, 'a> Evaluator<'s, 'a> {
     /// the best valid grid point, bracketed by its neighbours.
     fn line_search(&self, k: &[f64; 4], g: usize, range: (f64, f64)) -> Option<(f64, f64)> {
         let tol = GAIN_TOLERANCE * (range.1 - range.0);
+        let grid: Vec<[f64; 4]> = minimize::scan_points(range.0, range.1, GRID_INTERVALS + 1)
+            .into_iter()
+            .map(|x| {
+                let mut kk = *k;
+                kk[g] = x;
+                kk
+            })
+            .collect();
+        self.prefetch(&grid);
         let f = |x: f64| Some(self.along(k, g, x));
         minimize::minimize(&f, range.0, range.1, GRID_INTERVALS + 1, tol).map(|m| (m.x, m.value))
     }
@@ -314,6 +364,8 @@ fn nelder_mead(ev: &Evaluator, start: [f64; 4], ranges: &Ranges, max_evals: usiz
         u[i] += if u[i] > 0.9 { -0.05 } else { 0.05 };
         simplex.push(u);
     }
+    let ks = |us: &[[f64; 4]]| -> Vec<[f64; 4]> { us.iter().map(to_k).collect() };
+    ev.prefetch(&ks(&simplex));
     let mut values: Vec<f64> = simplex.par_iter().map(f).collect();
     let mut evals = 5;
     while evals < max_evals {
@@ -331,6 +383,7 @@ fn nelder_mead(ev: &Evaluator, start: [f64; 4], ranges: &Ranges, max_evals: usiz
         };
         let (xr, xe) = (along(-1.0), along(-2.0));
         let (fr, fe_ahead) = if speculate {
+            ev.prefetch(&ks(&[xr, xe]));
             let (fr, fe) = rayon::join(|| f(&xr), || f(&xe));
             (fr, Some(fe))
         } else {
@@ -355,6 +408,7 @@ fn nelder_mead(ev: &Evaluator, start: [f64; 4], ranges: &Ranges, max_evals: usiz
                         simplex[0][j] + 0.5 * (simplex[i][j] - simplex[0][j])
                     });
                 }
+                ev.prefetch(&ks(&simplex[1..]));
                 let shrunk: Vec<f64> = simplex[1..].par_iter().map(f).collect();
                 values[1..].copy_from_slice(&shrunk);
                 evals += 4;

@@ -173,3 +173,38 @@ fn the_folded_paths_samples_computed_ahead_are_the_noise_generators_own() {
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&folded), bits(&staged));
 }
+
+#[test]
+fn a_sweep_in_lanes_is_its_settings_evaluated_one_at_a_time_bit_for_bit() {
+    // The airplane on the cruise sheet over K3 (some settings unstable,
+    // so refused before running) and over a pot, each point against
+    // `Study::evaluate_with` alone: the same outcome and the same bits.
+    let b = board::load_board(&root().join("patchboards/airplane.ron")).unwrap();
+    let s = board::load_sheet(&root().join("patchboards/cruise.ron")).unwrap();
+    let st = anacomp::study::Study::new(&b, Some(&s), None).unwrap();
+    let values: Vec<f64> = (0..19).map(|i| -100.0 + 60.0 * i as f64).collect();
+    let fixed = vec![("K1".to_string(), 0.3)];
+    let swept = st.sweep("K3", &values, &fixed, &|| {});
+    let pots: Vec<f64> = (0..11).map(|i| 0.05 + 0.09 * i as f64).collect();
+    let pot_swept = st.sweep_pot("P_QQ", &pots, &fixed, &|| {});
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let alone: Vec<_> = values
+        .iter()
+        .map(|&v| st.evaluate(&[fixed[0].clone(), ("K3".to_string(), v)]))
+        .chain(
+            pots.iter()
+                .map(|&v| st.evaluate_with(&fixed, &[("P_QQ".to_string(), v)])),
+        )
+        .collect();
+    let mut ran = 0;
+    for (a, b) in swept.iter().chain(&pot_swept).zip(&alone) {
+        assert_eq!(format!("{:?}", a.outcome), format!("{:?}", b.outcome));
+        assert_eq!(bits(&a.mean_squares), bits(&b.mean_squares));
+        assert_eq!(bits(&a.machine), bits(&b.machine));
+        assert_eq!(format!("{:?}", a.criteria), format!("{:?}", b.criteria));
+        ran += usize::from(!a.mean_squares.is_empty());
+    }
+    assert_eq!(swept.len() + pot_swept.len(), alone.len());
+    // Most points ran (in lanes of more than one).
+    assert!(ran > 20, "{ran} points ran");
+}

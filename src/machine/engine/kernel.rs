@@ -410,7 +410,10 @@ fn lanes_avx2<const N: usize>(
     let Some(_proof) = token else {
         return lanes_body(matrix, zc, out, checked, reference);
     };
-    assert!(out.len() % 4 == 0 && matrix.len() >= out.len() * N, "a lane matrix is short");
+    assert!(
+        out.len() % 4 == 0 && matrix.len() >= out.len() * N,
+        "a lane matrix is short"
+    );
     // SAFETY: an `Avx2` token exists only if `Avx2::detect` found AVX2 on
     // the running CPU; the lengths were checked above.
     unsafe { inner::<N>(matrix, zc, out, checked, reference) }

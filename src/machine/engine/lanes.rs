@@ -37,14 +37,20 @@ pub const BATCH: usize = 8;
 /// the runs in the order given, each bit-identical to its run alone.
 pub fn run_lanes(lanes: &[(&Program, &RunRequest)]) -> Vec<Run> {
     RUNS.fetch_add(lanes.len() as u64, std::sync::atomic::Ordering::Relaxed);
-    let mut machines: Vec<Option<Machine>> =
-        lanes.iter().map(|(p, r)| Some(Machine::new(p, r))).collect();
+    let mut machines: Vec<Option<Machine>> = lanes
+        .iter()
+        .map(|(p, r)| Some(Machine::new(p, r)))
+        .collect();
     let mut keys: Vec<(LaneShape, u64)> = Vec::new();
     let mut groups: Vec<Vec<usize>> = Vec::new();
     let mut alone = Vec::new();
     for (i, m) in machines.iter_mut().enumerate() {
         let reference = lanes[i].0.reference;
-        match m.as_mut().and_then(|m| m.folded_mut()).map(|f| f.lane_shape()) {
+        match m
+            .as_mut()
+            .and_then(|m| m.folded_mut())
+            .map(|f| f.lane_shape())
+        {
             Some(shape) if shape.quick => {
                 let key = (shape, reference.to_bits());
                 match keys.iter().position(|k| *k == key) {
@@ -64,18 +70,21 @@ pub fn run_lanes(lanes: &[(&Program, &RunRequest)]) -> Vec<Run> {
         .collect();
     for ((shape, _), members) in keys.into_iter().zip(groups) {
         for chunk in members.chunks(BATCH) {
-            let batch = chunk.iter().map(|&i| machines[i].take().expect("a machine"));
+            let batch = chunk
+                .iter()
+                .map(|&i| machines[i].take().expect("a machine"));
             work.push((Some(shape.clone()), chunk.to_vec(), batch.collect()));
         }
     }
-    work.par_iter_mut().for_each(|(shape, _, batch)| match shape {
-        Some(shape) => Batch::new(shape.clone(), batch).run(),
-        None => {
-            for m in batch.iter_mut() {
-                m.operate();
+    work.par_iter_mut()
+        .for_each(|(shape, _, batch)| match shape {
+            Some(shape) => Batch::new(shape.clone(), batch).run(),
+            None => {
+                for m in batch.iter_mut() {
+                    m.operate();
+                }
             }
-        }
-    });
+        });
     for (_, indices, batch) in work {
         for (i, m) in indices.into_iter().zip(batch) {
             machines[i] = Some(m);
@@ -238,9 +247,7 @@ impl<'b, 'p> Batch<'b, 'p> {
             let mask = self.product(g);
             for l in 0..LANES {
                 let s = g * LANES + l;
-                if s < self.live
-                    && (mask & (1 << l) == 0 || (due && self.due_at[s] == self.now))
-                {
+                if s < self.live && (mask & (1 << l) == 0 || (due && self.due_at[s] == self.now)) {
                     self.give_state(s);
                     slow.push(s);
                 }
