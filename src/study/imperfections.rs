@@ -15,7 +15,7 @@ use crate::machine::compiler::{self, Settings};
 use crate::machine::diagnostics::Problems;
 use crate::machine::engine::{self, RunRequest, Stop};
 use crate::machine::profile::Profile;
-use crate::machine::program::Program;
+use crate::machine::setup::Compiled;
 use crate::study::GAINS;
 
 /// The numbers the study follows, in order.
@@ -159,7 +159,7 @@ fn read(
 }
 
 /// [`read`]'s numbers from one run of `p`.
-fn reading(p: &Program, run: &engine::Run) -> (Option<f64>, Option<f64>, f64) {
+fn reading(p: &Compiled, run: &engine::Run) -> (Option<f64>, Option<f64>, f64) {
     let end = match run.stop {
         Stop::Settled { at } | Stop::TimeLimit { at } => at,
         Stop::Diverged { .. } => return (None, None, run.time),

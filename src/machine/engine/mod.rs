@@ -35,9 +35,10 @@
 //! four RK4 stages from the program's rows and terms, for any board;
 //! [`folded`] applies the same step as one precomputed matrix product where
 //! that is exact (linear dynamics, product terms feeding only meters).
-//! [`kernel`] holds the matrix product and every `unsafe` of the crate.
-//! [`lanes`] steps many independent folded runs together
-//! ([`run_lanes`]), each bit for bit as alone.
+//! [`kernel`] holds the matrix products (one run's, and four runs' laid
+//! out by lane) and every `unsafe` of the crate. [`lanes`] steps many
+//! independent folded runs together ([`run_lanes`]), each bit for bit as
+//! alone.
 //!
 //! **Recorder.** A run request names its channels and a sample interval;
 //! the recorder keeps at most [`RunRequest::max_samples`] samples, halving
