@@ -282,3 +282,226 @@ pub fn check_name(name: &str) -> Result<(), NameError> {
         }),
     }
 }
+
+/// A set of output files written together (`reproduce`'s report and its
+/// charts): every file is written into a staging directory
+/// `OUT/.NAME.tmp-PID-N` (created exclusively, so a planted name is never
+/// entered), and [`Staged::commit`] puts the set in place: it removes the
+/// old set's manifest `OUT/NAME.manifest`, renames each file into `OUT`
+/// (over a regular file only), and writes the new manifest last. So the
+/// directory holds the old set with its manifest, or the new set with its
+/// own; a set whose manifest is missing or does not match (a commit cut
+/// short by a power cut or `kill -9`) is refused by [`verify_set`].
+/// Dropping a `Staged` that was not committed removes its staging
+/// directory; one left by a killed process is removed by the next
+/// [`Staged::new`] of the same name.
+#[derive(Debug)]
+pub struct Staged {
+    /// The directory the set is put in.
+    out: PathBuf,
+    /// The set's name (the manifest is `NAME.manifest`).
+    name: String,
+    /// The staging directory.
+    staging: PathBuf,
+    /// The files written so far, in order.
+    files: Vec<String>,
+}
+
+/// The first line of a set's manifest.
+const MANIFEST_HEADER: &str = "anacomp output set 1";
+
+impl Staged {
+    /// A new staging directory in `out` for the set `name` (stale ones of
+    /// the same set, left by killed processes, removed first).
+    pub fn new(out: &Path, name: &str) -> Result<Self, WriteError> {
+        let err = |source| WriteError {
+            path: out.to_path_buf(),
+            source,
+        };
+        ensure_dir(out)?;
+        remove_stale_staging(out, name);
+        let prefix = format!(".{name}.tmp-{}", std::process::id());
+        let mut last = None;
+        for n in 0..64u32 {
+            let staging = out.join(format!("{prefix}-{n}"));
+            match std::fs::create_dir(&staging) {
+                Ok(()) => {
+                    return Ok(Self {
+                        out: out.to_path_buf(),
+                        name: name.to_string(),
+                        staging,
+                        files: Vec::new(),
+                    });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last = Some(e),
+                Err(e) => return Err(err(e)),
+            }
+        }
+        Err(err(last.unwrap_or_else(|| {
+            std::io::Error::other("no free staging name")
+        })))
+    }
+
+    /// The staging directory (removed on drop, or emptied by the commit).
+    pub fn staging(&self) -> &Path {
+        &self.staging
+    }
+
+    /// The manifest's path in the output directory.
+    pub fn manifest_path(&self) -> PathBuf {
+        self.out.join(format!("{}.manifest", self.name))
+    }
+
+    /// Writes `file` (a plain name) of the set into the staging directory.
+    pub fn write(&mut self, file: &str, bytes: &[u8]) -> Result<(), WriteError> {
+        let target = self.out.join(file);
+        let err = |source| WriteError {
+            path: target.clone(),
+            source,
+        };
+        if check_name(file).is_err() || self.files.iter().any(|f| f == file) {
+            return Err(err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("`{file}` is not a new plain file name of the set"),
+            )));
+        }
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(self.staging.join(file))
+            .map_err(err)?;
+        f.write_all(bytes).map_err(err)?;
+        f.sync_all().map_err(err)?;
+        self.files.push(file.to_string());
+        Ok(())
+    }
+
+    /// Puts the set in place (see [`Staged`]): the old manifest removed,
+    /// each file renamed into the output directory in the order written,
+    /// the new manifest last; the staging directory removed. The paths
+    /// put in place, the manifest last.
+    pub fn commit(self) -> Result<Vec<PathBuf>, WriteError> {
+        let mut manifest = format!("{MANIFEST_HEADER}\n");
+        for file in &self.files {
+            let bytes = std::fs::read(self.staging.join(file)).map_err(|source| WriteError {
+                path: self.staging.join(file),
+                source,
+            })?;
+            manifest.push_str(&format!("{} {:016x} {file}\n", bytes.len(), fnv1a(&bytes)));
+        }
+        let manifest_path = self.manifest_path();
+        match std::fs::symlink_metadata(&manifest_path) {
+            Ok(m) if m.file_type().is_file() => {
+                std::fs::remove_file(&manifest_path).map_err(|source| WriteError {
+                    path: manifest_path.clone(),
+                    source,
+                })?;
+            }
+            Ok(_) => {
+                return Err(WriteError {
+                    path: manifest_path.clone(),
+                    source: refuse_special(&manifest_path).unwrap_err(),
+                });
+            }
+            Err(_) => {}
+        }
+        let mut placed = Vec::new();
+        for file in &self.files {
+            let target = self.out.join(file);
+            let result = refuse_special(&target)
+                .and_then(|()| std::fs::rename(self.staging.join(file), &target));
+            result.map_err(|source| WriteError {
+                path: target.clone(),
+                source,
+            })?;
+            placed.push(target);
+        }
+        write_atomic(&manifest_path, manifest.as_bytes())?;
+        placed.push(manifest_path);
+        Ok(placed)
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.staging);
+    }
+}
+
+/// Why a set of output files is not whole.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SetError {
+    /// The manifest is missing or unreadable.
+    #[error(
+        "{0} is missing: the set beside it is not known to be whole (a write of it was cut short)"
+    )]
+    NoManifest(PathBuf),
+    /// The manifest is not one.
+    #[error("{0} is not a manifest of an output set")]
+    NotAManifest(PathBuf),
+    /// A file of the set is missing, or not as the manifest says.
+    #[error("{0} is not the file the manifest lists (missing, or another size or content)")]
+    Mismatch(PathBuf),
+}
+
+/// The files of the set `name` in `dir` if its manifest is there and every
+/// file it lists is as listed (size and FNV-1a hash); refused otherwise.
+pub fn verify_set(dir: &Path, name: &str) -> Result<Vec<PathBuf>, SetError> {
+    let manifest = dir.join(format!("{name}.manifest"));
+    let text =
+        std::fs::read_to_string(&manifest).map_err(|_| SetError::NoManifest(manifest.clone()))?;
+    let mut lines = text.lines();
+    if lines.next() != Some(MANIFEST_HEADER) {
+        return Err(SetError::NotAManifest(manifest));
+    }
+    let mut files = Vec::new();
+    for line in lines {
+        let mut parts = line.splitn(3, ' ');
+        let (Some(size), Some(hash), Some(file)) = (parts.next(), parts.next(), parts.next())
+        else {
+            return Err(SetError::NotAManifest(manifest));
+        };
+        let path = dir.join(file);
+        let whole = std::fs::read(&path).is_ok_and(|bytes| {
+            size.parse::<usize>() == Ok(bytes.len())
+                && u64::from_str_radix(hash, 16) == Ok(fnv1a(&bytes))
+        });
+        if check_name(file).is_err() || !whole {
+            return Err(SetError::Mismatch(path));
+        }
+        files.push(path);
+    }
+    Ok(files)
+}
+
+/// The 64-bit FNV-1a hash of `bytes` (a manifest's check of each file).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Removes `dir/.NAME.tmp-PID-N` staging directories whose process is gone
+/// (best effort; never follows a symlink at such a name).
+fn remove_stale_staging(dir: &Path, name: &str) {
+    let prefix = format!(".{name}.tmp-");
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(pid) = file
+            .to_str()
+            .and_then(|f| f.strip_prefix(&prefix))
+            .and_then(|p| p.split_once('-').map(|(pid, _)| pid))
+            .filter(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let is_dir = std::fs::symlink_metadata(entry.path()).is_ok_and(|m| m.file_type().is_dir());
+        if is_dir && pid != std::process::id() && is_stale(pid, &entry.path()) {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}

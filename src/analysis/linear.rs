@@ -39,7 +39,9 @@ pub enum LinearError {
     NoGenerator,
     /// The plant does not start from rest.
     #[error(
-        "`{0}` starts from {1} V: the frequency-domain method needs every state but the generator to start from 0"
+        "`{}` starts from {} V: the frequency-domain method needs every state but the generator to start from 0",
+        .0,
+        crate::machine::number::number(*.1)
     )]
     NotAtRest(String, f64),
 }

@@ -135,7 +135,10 @@ pub fn parse_tolerance(s: &str) -> Result<f64, String> {
     if v >= 0.0 {
         Ok(v)
     } else {
-        Err(format!("{v}: a tolerance cannot be negative"))
+        Err(format!(
+            "{}: a tolerance cannot be negative",
+            anacomp::machine::number::number(v)
+        ))
     }
 }
 

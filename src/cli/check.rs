@@ -6,10 +6,14 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::Args;
 
-use anacomp::analysis::check;
+use anacomp::analysis::check::{self, NotJudged};
+use anacomp::analysis::linear::LinearError;
+use anacomp::machine::board::LoadedBoard;
+use anacomp::machine::diagnostics::{Problem, locate_in};
+use anacomp::machine::setup::Compiled;
 use anacomp::present::check as check_view;
 use anacomp::present::json;
 use anacomp::present::{Quantity, exact, show};
@@ -51,9 +55,14 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
     let p = compile_panel(&b, s.as_ref(), &args.panel)?;
     let file = args.board.display();
     if p.meters.is_empty() {
-        bail!(
-            "{file}: the board has no meters, so there is nothing to check\n    hint: meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md), or look at its traces with `anacomp run`"
-        );
+        return Err(refusal(
+            &b,
+            &p,
+            "the board has no meters, so there is nothing to check".into(),
+            None,
+            "meter a variable (`meters: [(name: …, integrator: …)]`, see docs/patchboard.md), or look at its traces with `anacomp run`",
+        )
+        .into());
     }
     // The charts are `STEM_bode.png`, … (see [`check::charts`]).
     let stem = names::stem(
@@ -67,9 +76,9 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
         check_out(&args.out)?;
     }
     let bar = spinner("checking every meter three ways");
-    let result = check::check(&p).map_err(anyhow::Error::new);
+    let result = check::check(&p);
     bar.finish_and_clear();
-    let result = result?;
+    let result = result.map_err(|e| linear_refusal(&b, &p, &e))?;
     if args.json {
         out!(
             "{}",
@@ -97,7 +106,15 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
             Ok(ExitCode::from(EXIT_RUN))
         }
         Err(why) => {
-            eprintln!("error: {file}: the check failed: {why}");
+            let meter = match &why {
+                NotJudged::NoRk4(m)
+                | NotJudged::NoLyapunov(m)
+                | NotJudged::FrequencyNotFinite(m)
+                | NotJudged::DifferenceNotFinite(m) => Some(m.as_str()),
+                _ => None,
+            };
+            let problem = refusal(&b, &p, format!("the check failed: {why}"), meter, "");
+            eprintln!("error: {problem}");
             Ok(ExitCode::from(EXIT_CHECK))
         }
         Ok(worst) if worst > args.tolerance => {
@@ -110,4 +127,72 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
         }
         Ok(_) => Ok(ExitCode::SUCCESS),
     }
+}
+
+/// A refusal of the check placed as the compiler places a board's
+/// problems: at the declaration of the component or meter `name` (a
+/// component of that name first, else a meter), or, naming none, at the
+/// board's `meters` (else its `components`); file:line:column, and the
+/// component or meter.
+fn refusal(
+    b: &LoadedBoard,
+    p: &Compiled,
+    message: String,
+    name: Option<&str>,
+    hint: &str,
+) -> Problem {
+    let sources = b.sources();
+    let main = &b.source;
+    let (src, (l, c), what) = match name.filter(|n| !n.is_empty()) {
+        Some(n) if p.find(n).is_some() => {
+            let (src, at) = locate_in(&sources, "components", n, 0);
+            (src, at, n.to_string())
+        }
+        Some(n) => {
+            let (src, at) = locate_in(&sources, "meters", n, 0);
+            (src, at, n.to_string())
+        }
+        None => {
+            let key = ["meters:", "components:"]
+                .iter()
+                .find_map(|k| main.text.find(k))
+                .unwrap_or(0);
+            (main, main.position(key), "board".to_string())
+        }
+    };
+    let problem = Problem::new(message).at(src, l, c).component(what);
+    if hint.is_empty() {
+        problem
+    } else {
+        problem.with_hint(hint)
+    }
+}
+
+/// Why the board has no exact linear analysis, placed at the element at
+/// fault (a file's problem: exit 1).
+fn linear_refusal(b: &LoadedBoard, p: &Compiled, e: &LinearError) -> anyhow::Error {
+    let linear = "the check compares RK4 with the exact linear analysis, which this board has not; `anacomp run` runs it";
+    let (name, hint) = match e {
+        LinearError::Nonlinear(_, _, element) if !element.is_empty() => {
+            (Some(element.as_str()), linear)
+        }
+        LinearError::Nonlinear(fed, _, _) => (Some(fed.as_str()), linear),
+        LinearError::ConstantInput(x) => (
+            Some(x.as_str()),
+            "drive the board from an integrator (a gust generator) instead of the reference",
+        ),
+        LinearError::NotAMeter(m) => (
+            Some(m.as_str()),
+            "a meter integrates a squarer's (or multiplier's) output through pots only",
+        ),
+        LinearError::NotAtRest(x, _) => (
+            Some(x.as_str()),
+            "start the plant at rest (IC 0) and give the gust generator the IC",
+        ),
+        LinearError::NoGenerator => (
+            None,
+            "drive the plant from an integrator with only its own feedback, as Fig. 3's gust generator",
+        ),
+    };
+    anyhow::Error::new(refusal(b, p, e.to_string(), name, hint))
 }

@@ -6,10 +6,11 @@
 //! like a session. The commands and their replies are
 //! [`anacomp::console::session::Session`]'s; this file only reads lines and prints.
 //! Errors go to stderr as `error: …` (with the line number when scripted)
-//! and the session goes on; a script with any refused line exits 1 at its
-//! end.
+//! and the session goes on, also past a line that is not UTF-8 or longer
+//! than [`MAX_CONSOLE_LINE`] (read bounded: such a line is skipped without
+//! being held); a script with any refused line exits 1 at its end.
 
-use std::io::{BufRead, IsTerminal, Write};
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -24,6 +25,8 @@ use rustyline::validate::Validator;
 use rustyline::{CompletionType, Config, Context, Editor, Helper};
 
 use anacomp::console::session::{self, Reply, Session};
+use anacomp::machine::input::{BadLine, BoundedLines};
+use anacomp::machine::limits::MAX_CONSOLE_LINE;
 
 /// The arguments of `anacomp console`.
 #[derive(Args, Debug)]
@@ -76,6 +79,9 @@ fn interactive(session: &mut Session) -> Result<ExitCode> {
     editor.set_helper(Some(Names(session.completer())));
     loop {
         match editor.readline("anacomp> ") {
+            Ok(line) if line.len() > MAX_CONSOLE_LINE => {
+                eprintln!("error: {}", BadLine::TooLong(MAX_CONSOLE_LINE));
+            }
             Ok(line) => match session.execute(&line) {
                 Ok(Reply::Text(text)) => say(&text)?,
                 Ok(Reply::Quit) => break,
@@ -93,11 +99,22 @@ fn interactive(session: &mut Session) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Commands from a pipe or file: each line echoed, then its reply.
+/// Commands from a pipe or file: each line echoed, then its reply. A line
+/// longer than [`MAX_CONSOLE_LINE`] (skipped unread, never held in memory)
+/// or not UTF-8 is refused by its number, and the lines after it still run.
 fn scripted(session: &mut Session) -> Result<ExitCode> {
     let mut refused = 0;
-    for (i, line) in std::io::stdin().lock().lines().enumerate() {
-        let line = line?;
+    let lines = BoundedLines::new(std::io::stdin().lock(), MAX_CONSOLE_LINE);
+    for (number, line) in lines {
+        let line = match line {
+            Ok(line) => line,
+            Err(BadLine::Io(e)) => anyhow::bail!("cannot read line {number} of the input: {e}"),
+            Err(why) => {
+                refused += 1;
+                eprintln!("error: line {number}: {why}");
+                continue;
+            }
+        };
         if !line.trim().is_empty() {
             say(&format!("> {}\n", line.trim()))?;
         }
@@ -106,7 +123,7 @@ fn scripted(session: &mut Session) -> Result<ExitCode> {
             Ok(Reply::Quit) => break,
             Err(why) => {
                 refused += 1;
-                eprintln!("error: line {}: {why}", i + 1);
+                eprintln!("error: line {number}: {why}");
             }
         }
     }

@@ -1,7 +1,9 @@
 //! `anacomp reproduce` (the default command): re-run McClean (1960)
 //! through [`anacomp::paper::report::reproduce`], render its charts in parallel,
 //! and write `report.md` with the computation's summary and timing table
-//! appended ([`anacomp::paper::report::with_footer`]).
+//! appended ([`anacomp::paper::report::with_footer`]). The set (report,
+//! charts, `report.manifest`) is staged and put in place together
+//! ([`anacomp::output::Staged`]); an interrupt leaves the previous set.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -44,7 +46,13 @@ impl ReproduceArgs {
     }
 }
 
-/// Reproduces the paper and writes the report.
+/// The set `reproduce` writes (its manifest is `report.manifest`).
+pub const SET: &str = "report";
+
+/// Reproduces the paper and writes the report: the charts and report.md
+/// into a staging directory in `--out`, then put in place together with
+/// their manifest ([`output::Staged`]). SIGINT or SIGTERM before that
+/// removes the staging directory and leaves the previous set as it was.
 pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
     check_out(&args.out)?;
     if let Some(n) = args.threads {
@@ -53,6 +61,13 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
             .num_threads(n)
             .build_global();
     }
+    if args.out.join("report.md").exists()
+        && let Err(why) = output::verify_set(&args.out, SET)
+    {
+        eprintln!("note: {why}; it is replaced now");
+    }
+    let staged = Guarded::start()?;
+    staged.stage(output::Staged::new(&args.out, SET)?);
     let start = std::time::Instant::now();
     let runs0 = engine::runs_so_far();
     let bar = spinner("re-running the paper (sweeps, optimisations, checks, studies)");
@@ -71,11 +86,12 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
             .map_err(anyhow::Error::msg)?
     };
     for (stem, png) in rendered.iter().chain(&repro.images) {
-        output::write_atomic(&args.out.join(format!("{stem}.png")), png)?;
+        staged.write(&format!("{stem}.png"), png)?;
     }
     let report = anacomp::paper::report::with_footer(&repro, &summary);
+    staged.write("report.md", report.as_bytes())?;
+    staged.commit()?;
     let path = args.out.join("report.md");
-    output::write_atomic(&path, report.as_bytes())?;
     out!("{summary}");
     out!(
         "wrote     {} and {} PNGs beside it",
@@ -83,4 +99,81 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<ExitCode> {
         rendered.len() + repro.images.len()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A staged set shared with the signal thread: each write and the commit
+/// hold the lock, so a signal is handled between them, never inside one.
+/// On SIGINT or SIGTERM the thread removes the staging directory (if the
+/// set is not yet in place) and ends the process with 128 + the signal.
+struct Guarded(std::sync::Arc<std::sync::Mutex<Option<output::Staged>>>);
+
+impl Guarded {
+    /// Takes SIGINT and SIGTERM over (before anything is staged).
+    fn start() -> Result<Self> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let shared = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
+        let held = shared.clone();
+        std::thread::spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                let mut set = held
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
+                // Dropping the staged set removes its directory.
+                if set.take().is_some() {
+                    eprintln!(
+                        "\ninterrupted: nothing was put in place; the previous set in the output directory is as it was"
+                    );
+                }
+                std::process::exit(128 + signal);
+            }
+        });
+        Ok(Self(shared))
+    }
+
+    /// The set to remove on a signal.
+    fn stage(&self, staged: output::Staged) {
+        *self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(staged);
+    }
+
+    /// Writes one file of the set into the staging directory.
+    fn write(&self, file: &str, bytes: &[u8]) -> Result<()> {
+        let mut set = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        match set.as_mut() {
+            Some(s) => Ok(s.write(file, bytes)?),
+            None => anyhow::bail!("the staged set is gone"),
+        }
+    }
+
+    /// Puts the set in place.
+    fn commit(&self) -> Result<()> {
+        let mut set = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        match set.take() {
+            Some(s) => {
+                s.commit()?;
+                Ok(())
+            }
+            None => anyhow::bail!("the staged set is gone"),
+        }
+    }
+}
+
+impl Drop for Guarded {
+    /// A set not put in place (an error on the way) is removed.
+    fn drop(&mut self) {
+        let mut set = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        drop(set.take());
+    }
 }

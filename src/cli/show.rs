@@ -1,7 +1,10 @@
 //! `anacomp show BOARD`: the board as an operator's setting sheet
 //! ([`anacomp::present::sheet`]), with the machine profile and, with `--loaded`,
-//! the dial settings that deliver each pot's ratio under load. The files'
-//! own problems still show; the command line's are refused (exit 2).
+//! the dial settings that deliver each pot's ratio under load. Its numbers
+//! are refused as `run` refuses them (the compiler's one check,
+//! [`compiler::check_values`]); the files' other problems (a lone part's
+//! unset pots and open jacks) still show; the command line's are refused
+//! (exit 2).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -35,10 +38,20 @@ pub fn show(args: &ShowArgs) -> Result<ExitCode> {
     let set = &args.panel.setting;
     let (b, s) = load(&args.board, set.pots.as_deref())?;
     let settings = settings(s.as_ref(), &args.panel.pot, &set.set, args.panel.machine());
+    let given = !(args.panel.pot.is_empty() && set.set.is_empty());
+    // Every number is refused as `run` refuses it, by the compiler's one
+    // check of them: the command line's (exit 2) or the files' (exit 1).
+    if let Err(problems) = compiler::check_values(&b, &settings) {
+        let alone = super::common::settings(s.as_ref(), &[], &[], args.panel.machine());
+        if given && compiler::check_values(&b, &alone).is_ok() {
+            usage!("{problems}");
+        }
+        return Err(anyhow::Error::new(problems));
+    }
     // Refuse what `run` would refuse of the command line's settings; the
-    // files' own problems (a lone figure's unset pots) still show.
+    // files' other problems (a lone figure's unset pots, its open jacks)
+    // still show.
     if let Err(with) = compiler::compile(&b, &settings) {
-        let given = !(args.panel.pot.is_empty() && set.set.is_empty());
         let (from_command_line, _) = command_line_share(&b, s.as_ref(), &with, given);
         if !from_command_line.is_empty() {
             usage!("{}", Problems(from_command_line));

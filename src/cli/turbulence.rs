@@ -49,6 +49,11 @@ pub struct TurbulenceArgs {
     /// The first seed.
     #[arg(long, default_value_t = DEFAULT_SEED)]
     seed: u64,
+    /// Most RK4 steps the study may take in all, runs × steps per run
+    /// (default 1e10; checked before any run starts, with an estimate of
+    /// the time at the rate measured on the board).
+    #[arg(long, value_name = "STEPS", value_parser = parse_work, allow_negative_numbers = true)]
+    max_work: Option<u64>,
     /// Directory for the strip chart and the convergence chart.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -57,6 +62,20 @@ pub struct TurbulenceArgs {
     /// settings given, e.g. fig3_turbulence-turbulence-runs=4).
     #[arg(long)]
     name: Option<String>,
+}
+
+/// A work limit in steps: a whole number from 1 to 10¹⁸ (`1e11` is read
+/// as written).
+fn parse_work(s: &str) -> Result<u64, String> {
+    let v = super::args::parse_finite(s)?;
+    if (1.0..=1e18).contains(&v) && v.fract() == 0.0 {
+        Ok(v as u64)
+    } else {
+        Err(format!(
+            "{} is not a number of steps from 1 to 1e18",
+            anacomp::machine::number::number(v)
+        ))
+    }
 }
 
 /// `BOARD[-SHEET]-turbulence[-K3=250…][-duration=…][-runs=…][-seed=…]`:
@@ -94,14 +113,19 @@ pub fn turbulence(args: &TurbulenceArgs) -> Result<ExitCode> {
     };
     check_stem(&stem)?;
     let with = settings(s.as_ref(), &[], &set.set, MachineSetting::default());
-    let request = turbulence::Request::new(args.duration, args.runs, args.seed);
+    let mut request = turbulence::Request::new(args.duration, args.runs, args.seed);
+    if let Some(work) = args.max_work {
+        request.max_work = work;
+    }
     let bar = spinner("random-turbulence runs");
     let t = turbulence::run(&b, &with, &request).map_err(|e| {
         let e = anyhow::Error::new(e);
         match e.downcast_ref::<TurbulenceError>() {
-            Some(TurbulenceError::Request(_) | TurbulenceError::Options(_)) => {
-                anyhow::Error::new(UsageError(format!("{e:#}")))
-            }
+            Some(
+                TurbulenceError::Request(_)
+                | TurbulenceError::Options(_)
+                | TurbulenceError::Work(_),
+            ) => anyhow::Error::new(UsageError(format!("{e:#}"))),
             _ => e,
         }
     })?;

@@ -6,7 +6,10 @@
 //! seen; events for other files in them (the run's own PNGs, say) are
 //! ignored. A rerun whose board no longer loads or compiles prints the
 //! error and goes on watching. The files are listed afresh before every
-//! run, so a part added to `include` is watched from then on.
+//! run, so a part added to `include` is watched from then on. A directory
+//! removed (its watch goes with it) or replaced is noticed by a poll; a
+//! file gone, with its directory or alone, is said with `lost` and waited
+//! for, and its return with `regained` before the rerun.
 
 use std::collections::BTreeSet;
 use std::io::Write;
@@ -27,20 +30,31 @@ use super::run::RunArgs;
 /// rerun.
 const QUIET: Duration = Duration::from_millis(200);
 
-/// Runs `args` now and after every change of its files.
+/// How often the watched directories are looked at while no event comes:
+/// one removed (the watch goes with it) or replaced by another is noticed
+/// within this.
+const POLL: Duration = Duration::from_millis(250);
+
+/// Runs `args` now and after every change of its files. A directory of
+/// them removed (and the watch with it) or replaced is noticed by a poll;
+/// a file gone is waited for, said with `lost`, and its return with
+/// `regained` before the rerun.
 pub fn watch(args: &RunArgs) -> Result<ExitCode> {
     let (tx, rx) = mpsc::channel();
     let mut reruns: u64 = 0;
     loop {
         let files = watched_files(args);
-        // Watching starts before the run, so a change made while it runs
-        // is not missed.
-        let mut watcher = notify::recommended_watcher(tx.clone())?;
-        for dir in files
+        let dirs: Vec<(PathBuf, Option<Identity>)> = files
             .iter()
             .filter_map(|f| f.parent())
             .collect::<BTreeSet<_>>()
-        {
+            .into_iter()
+            .map(|d| (d.to_path_buf(), identity(d)))
+            .collect();
+        // Watching starts before the run, so a change made while it runs
+        // is not missed.
+        let mut watcher = notify::recommended_watcher(tx.clone())?;
+        for (dir, _) in dirs.iter().filter(|(_, id)| id.is_some()) {
             watcher.watch(dir, RecursiveMode::NonRecursive)?;
         }
         let code = match super::run::run(args) {
@@ -54,24 +68,113 @@ pub fn watch(args: &RunArgs) -> Result<ExitCode> {
         if args.watch_max.is_some_and(|n| reruns >= n) {
             return Ok(code);
         }
-        let shown: Vec<String> = files
-            .iter()
-            .filter_map(|f| f.file_name())
-            .map(|n| n.to_string_lossy().into_owned())
-            .collect::<BTreeSet<_>>()
-            .into_iter()
-            .collect();
-        say(&format!(
-            "watching  {} for changes (Ctrl-C ends)\n",
-            shown.join(", ")
-        ))?;
-        let changed = next_change(&rx, &files)?;
-        reruns += 1;
-        say(&format!(
-            "\nchanged   {}: rerun {reruns}\n",
-            changed.display()
-        ))?;
+        let shown = names(&files);
+        say(&format!("watching  {shown} for changes (Ctrl-C ends)\n"))?;
+        let change = next_change(&rx, &files, &dirs)?;
         drop(watcher);
+        reruns += 1;
+        let missing = missing(args);
+        match change {
+            Change::File(path) if missing.is_empty() => {
+                say(&format!("\nchanged   {}: rerun {reruns}\n", path.display()))?;
+                continue;
+            }
+            // The directory went and came back (or was swapped) between
+            // two looks: the files are there again.
+            Change::Directory(why) if missing.is_empty() => {
+                say(&format!(
+                    "\nlost      {shown} ({why})\nregained  {shown}: rerun {reruns}\n"
+                ))?;
+                continue;
+            }
+            Change::File(path) => say(&format!(
+                "\nlost      {} ({} was removed): waiting for {} to come back\n",
+                names(&missing),
+                path.display(),
+                if missing.len() == 1 { "it" } else { "them" }
+            ))?,
+            Change::Directory(why) => say(&format!(
+                "\nlost      {} ({why}): waiting for {} to come back\n",
+                names(&missing),
+                if missing.len() == 1 { "it" } else { "them" }
+            ))?,
+        }
+        wait_for(args);
+        say(&format!("regained  {}: rerun {reruns}\n", names(&missing)))?;
+        // Events from before the loss are stale.
+        while rx.try_recv().is_ok() {}
+    }
+}
+
+/// The file names of `files`, once each, comma-separated.
+fn names(files: &[PathBuf]) -> String {
+    files
+        .iter()
+        .filter_map(|f| f.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// What a run reads, as given: the board, the sheet and (as the board
+/// last listed them) its parts; the ones missing now.
+fn missing(args: &RunArgs) -> Vec<PathBuf> {
+    let mut given = vec![args.board.clone()];
+    given.extend(args.panel.setting.pots.clone());
+    given.extend(last_parts(args));
+    given.into_iter().filter(|f| !f.is_file()).collect()
+}
+
+/// The parts the board includes, if it loads.
+fn last_parts(args: &RunArgs) -> Vec<PathBuf> {
+    board::load_board(&args.board)
+        .map(|b| b.parts.iter().map(|p| p.path.clone()).collect())
+        .unwrap_or_default()
+}
+
+/// Waits until the board and the sheet are files again (the board's parts
+/// are then read afresh), then for writes to them to settle.
+fn wait_for(args: &RunArgs) {
+    let mut given = vec![args.board.clone()];
+    given.extend(args.panel.setting.pots.clone());
+    while !given.iter().all(|f| f.is_file()) {
+        std::thread::sleep(POLL);
+    }
+    while !missing(args).is_empty() {
+        std::thread::sleep(POLL);
+    }
+    std::thread::sleep(QUIET);
+}
+
+/// What the watcher saw.
+enum Change {
+    /// A watched file changed (or went): its path, shortened.
+    File(PathBuf),
+    /// A watched directory went or was replaced: in words.
+    Directory(String),
+}
+
+/// A directory's identity (device and inode), to tell a directory
+/// recreated at the same path from the one watched.
+#[cfg(unix)]
+type Identity = (u64, u64);
+#[cfg(not(unix))]
+type Identity = ();
+
+/// The identity of directory `dir`, or `None` if there is none.
+fn identity(dir: &Path) -> Option<Identity> {
+    let m = std::fs::metadata(dir).ok().filter(|m| m.is_dir())?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        Some((m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = m;
+        Some(())
     }
 }
 
@@ -107,9 +210,15 @@ fn watched_files(args: &RunArgs) -> Vec<PathBuf> {
     files.into_iter().collect()
 }
 
-/// Waits for an event that changes one of `files`, then for the events
-/// after it to stop; returns the file changed.
-fn next_change(rx: &Receiver<notify::Result<Event>>, files: &[PathBuf]) -> Result<PathBuf> {
+/// Waits for an event that changes one of `files`, or for a watched
+/// directory to go or be replaced (looked at every [`POLL`]), then for the
+/// events after it to stop; what happened (a directory's loss over a
+/// file's, the one explaining the other).
+fn next_change(
+    rx: &Receiver<notify::Result<Event>>,
+    files: &[PathBuf],
+    dirs: &[(PathBuf, Option<Identity>)],
+) -> Result<Change> {
     let touches = |event: &Event| -> Option<PathBuf> {
         if matches!(event.kind, EventKind::Access(_)) {
             return None;
@@ -120,17 +229,37 @@ fn next_change(rx: &Receiver<notify::Result<Event>>, files: &[PathBuf]) -> Resul
             .find(|p| files.iter().any(|f| f == *p))
             .cloned()
     };
-    let changed = loop {
-        if let Some(path) = touches(&rx.recv()??) {
-            break path;
+    let moved = || {
+        dirs.iter()
+            .find(|(d, id)| identity(d) != *id)
+            .map(|(d, id)| match (id, identity(d)) {
+                (_, None) => format!("its directory {} was removed", shorter(d).display()),
+                _ => format!("its directory {} was replaced", shorter(d).display()),
+            })
+    };
+    let change = loop {
+        match rx.recv_timeout(POLL) {
+            Ok(event) => {
+                if let Some(path) = touches(&event?) {
+                    break Change::File(shorter(&path));
+                }
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                if let Some(why) = moved() {
+                    break Change::Directory(why);
+                }
+            }
+            Err(RecvTimeoutError::Disconnected) => anyhow::bail!("the file watcher stopped"),
         }
     };
     loop {
         match rx.recv_timeout(QUIET) {
             Ok(event) => {
-                event?;
+                // A watch that ends with its directory reports an error:
+                // the directory's loss is told by the poll.
+                let _ = event;
             }
-            Err(RecvTimeoutError::Timeout) => return Ok(shorter(&changed)),
+            Err(RecvTimeoutError::Timeout) => return Ok(moved().map_or(change, Change::Directory)),
             Err(RecvTimeoutError::Disconnected) => anyhow::bail!("the file watcher stopped"),
         }
     }

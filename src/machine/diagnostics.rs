@@ -38,13 +38,49 @@ impl SourceText {
     /// `wires:`), falling back to the start of the section or file.
     pub fn locate(&self, section: &str, word: &str, nth: usize) -> (usize, usize) {
         let start = self.text.find(section).unwrap_or(0);
-        let quoted = format!("\"{word}\"");
-        let hit = self.text[start..]
-            .match_indices(&quoted)
-            .nth(nth)
-            .map_or(start, |(i, _)| start + i);
+        let hit = literals_reading(&self.text, start, word)
+            .get(nth)
+            .copied()
+            .unwrap_or(start);
         self.position(hit)
     }
+}
+
+/// The byte offsets, at or after `start`, of the string literals of `text`
+/// that read as `word`: written plainly, `"word"`, or, for a word holding
+/// a quote, a backslash or a control character, with escapes (a name
+/// holding a newline is written `"S\nX"`), each literal read as RON reads
+/// it.
+fn literals_reading(text: &str, start: usize, word: &str) -> Vec<usize> {
+    let start = start.min(text.len());
+    let plain = !word
+        .chars()
+        .any(|c| c.is_control() || c == '"' || c == '\\');
+    if plain {
+        let quoted = format!("\"{word}\"");
+        return text[start..]
+            .match_indices(&quoted)
+            .map(|(i, _)| start + i)
+            .collect();
+    }
+    let bytes = text.as_bytes();
+    let mut hits = Vec::new();
+    let mut i = start;
+    while let Some(q) = text.get(i..).and_then(|rest| rest.find('"')) {
+        let open = i + q;
+        let mut j = open + 1;
+        while j < bytes.len() && bytes[j] != b'"' {
+            j += if bytes[j] == b'\\' { 2 } else { 1 };
+        }
+        let Some(literal) = text.get(open..=j) else {
+            break;
+        };
+        if ron::from_str::<String>(literal).is_ok_and(|s| s == word) {
+            hits.push(open);
+        }
+        i = j + 1;
+    }
+    hits
 }
 
 /// Finds the `nth` (0-based) occurrence of `"word"` after `section` across
@@ -56,14 +92,10 @@ pub fn locate_in<'a>(
     word: &str,
     nth: usize,
 ) -> (&'a SourceText, (usize, usize)) {
-    let quoted = format!("\"{word}\"");
     let mut left = nth;
     for src in sources {
         let start = src.text.find(section).unwrap_or(0);
-        let hits: Vec<usize> = src.text[start..]
-            .match_indices(&quoted)
-            .map(|(i, _)| start + i)
-            .collect();
+        let hits = literals_reading(&src.text, start, word);
         if left < hits.len() {
             return (src, src.position(hits[left]));
         }

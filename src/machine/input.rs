@@ -104,3 +104,121 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, Unreadable> {
         None => text,
     })
 }
+
+/// Why one line of a stream of commands was not taken; the stream goes on
+/// at the next line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BadLine {
+    /// The line is longer than the limit, in bytes: skipped unread.
+    #[error("the line is longer than {} KiB, the limit of a command line; it was skipped", .0 >> 10)]
+    TooLong(usize),
+    /// The line is not UTF-8 text: the first bad byte's column (1-based, in
+    /// characters).
+    #[error("the line is not UTF-8 text (column {0} is not)")]
+    NotUtf8(usize),
+    /// Reading failed; the stream ends.
+    #[error("{0}")]
+    Io(String),
+}
+
+/// The lines of a stream (a console script, stdin), each at most `limit`
+/// bytes: a longer line is consumed to its end without being held (so a
+/// line of gigabytes costs no memory) and reported as [`BadLine::TooLong`];
+/// a line that is not UTF-8 is reported with its column; the lines after
+/// either are read as usual. Items are `(line number, line)`, 1-based,
+/// without the newline (and a `\r` before it); a leading byte-order mark
+/// is dropped.
+pub struct BoundedLines<R> {
+    reader: R,
+    limit: usize,
+    number: usize,
+    done: bool,
+}
+
+impl<R: std::io::BufRead> BoundedLines<R> {
+    /// The lines of `reader`, each at most `limit` bytes.
+    pub fn new(reader: R, limit: usize) -> Self {
+        Self {
+            reader,
+            limit,
+            number: 0,
+            done: false,
+        }
+    }
+
+    /// Reads to the end of the line: its bytes (if within the limit) and
+    /// whether anything was read at all.
+    fn raw_line(&mut self) -> std::io::Result<(Option<Vec<u8>>, bool)> {
+        let mut line = Some(Vec::new());
+        let mut any = false;
+        loop {
+            let buf = match self.reader.fill_buf() {
+                Ok(b) => b,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e),
+            };
+            if buf.is_empty() {
+                return Ok((line, any));
+            }
+            any = true;
+            let (chunk, used, end) = match buf.iter().position(|&b| b == b'\n') {
+                Some(i) => (&buf[..i], i + 1, true),
+                None => (buf, buf.len(), false),
+            };
+            if let Some(l) = &mut line {
+                if l.len() + chunk.len() > self.limit {
+                    line = None;
+                } else {
+                    l.extend_from_slice(chunk);
+                }
+            }
+            self.reader.consume(used);
+            if end {
+                return Ok((line, any));
+            }
+        }
+    }
+}
+
+impl<R: std::io::BufRead> Iterator for BoundedLines<R> {
+    type Item = (usize, Result<String, BadLine>);
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        let (line, any) = match self.raw_line() {
+            Ok(r) => r,
+            Err(e) => {
+                self.done = true;
+                self.number += 1;
+                return Some((self.number, Err(BadLine::Io(e.to_string()))));
+            }
+        };
+        if !any {
+            self.done = true;
+            return None;
+        }
+        self.number += 1;
+        let Some(mut bytes) = line else {
+            return Some((self.number, Err(BadLine::TooLong(self.limit))));
+        };
+        if bytes.last() == Some(&b'\r') {
+            bytes.pop();
+        }
+        if self.number == 1 && bytes.starts_with("\u{feff}".as_bytes()) {
+            bytes.drain(..3);
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            BadLine::NotUtf8(
+                std::str::from_utf8(good)
+                    .unwrap_or_default()
+                    .chars()
+                    .count()
+                    + 1,
+            )
+        });
+        Some((self.number, text))
+    }
+}

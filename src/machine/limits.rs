@@ -33,3 +33,12 @@ pub const MAX_PROBLEMS_LISTED: usize = 100;
 /// The ceiling on `machine.max_steps`: steps one run may take (10⁹, some
 /// minutes of the machine's time on a nonlinear board).
 pub const MAX_STEPS_CEILING: u64 = 1_000_000_000;
+
+/// Steps a turbulence study may take in all (runs × steps per run, 10¹⁰:
+/// some minutes to an hour, by the board), unless the request raises it
+/// (`anacomp turbulence --max-work STEPS`). Checked before any run starts.
+pub const MAX_TURBULENCE_WORK: u64 = 10_000_000_000;
+
+/// Bytes of one console line (64 KiB; a command is a few dozen): a longer
+/// line is refused, and skipped without being held in memory.
+pub const MAX_CONSOLE_LINE: usize = 64 * 1024;

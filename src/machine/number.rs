@@ -148,6 +148,9 @@ impl Quantity {
 /// print `0`. `v` must be finite (debug-asserted), as for [`sig`].
 pub fn show(v: f64, kind: Quantity) -> String {
     match kind {
+        // A dial's decimals for a dial's values; a value far past any dial
+        // (a pot asked to be 1e308) in exponent form, not 300 digits.
+        Quantity::Dial { .. } | Quantity::Pot if v.is_finite() && v.abs() >= 1e7 => sig(v, 5),
         Quantity::Dial { resolution } if v.is_finite() && resolution > 0.0 => {
             dial(v, resolution, false)
         }
@@ -220,6 +223,27 @@ pub fn number(v: f64) -> String {
     } else {
         format!("{v:e}")
     }
+}
+
+/// A length of time in words to two digits, in the largest unit that
+/// gives at least 1: `40 s`, `3.5 minutes`, `1.5 hours`, `12 days`.
+pub fn duration(seconds: f64) -> String {
+    if !seconds.is_finite() {
+        return "an unknown time".into();
+    }
+    let (value, unit) = match seconds {
+        s if s < 60.0 => (s, "s"),
+        s if s < 3600.0 => (s / 60.0, "minutes"),
+        s if s < 86400.0 => (s / 3600.0, "hours"),
+        s => (s / 86400.0, "days"),
+    };
+    format!("{} {unit}", about(value))
+}
+
+/// A rough amount to two significant digits, without empty trailing
+/// zeros: `2.8e11`, `40`, `1.5` (an estimate's steps, rate or time).
+pub fn about(v: f64) -> String {
+    trimmed(sig(v, 2))
 }
 
 /// `NAME=VALUE` with the value exactly, for an output name: `K3=250`.

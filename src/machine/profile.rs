@@ -28,7 +28,12 @@ use serde::{Deserialize, Serialize};
 /// A knob of the machine profile set outside the range the machine can
 /// have: the compiler places it where the profile was given.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("machine_profile {knob} = {value} is outside {} … {}", range.0, range.1)]
+#[error(
+    "machine_profile {knob} = {} is outside {} … {}",
+    crate::machine::number::number(*value),
+    crate::machine::number::number(range.0),
+    crate::machine::number::number(range.1)
+)]
 pub struct ProfileError {
     /// The knob, as the profile spells it (`pot_digits`, `pot_ohms`, …).
     pub knob: &'static str,

@@ -11,6 +11,43 @@ use crate::machine::diagnostics::{Problem, locate_in, number};
 use crate::machine::program::{Component, Link, Meter, Variable};
 
 impl<'a> Compiler<'a> {
+    /// Each variable's scale factor in force (the sheet's, else the
+    /// board's) is usable, with a problem where it is given if not.
+    pub(super) fn check_scales(&mut self) {
+        let (sheet, file) = (self.sheet, self.file);
+        for v in &file.variables {
+            let volts_per_unit = sheet
+                .and_then(|s| s.sheet.scales.get(&v.name).copied())
+                .unwrap_or(v.volts_per_unit);
+            if usable_scale(volts_per_unit) {
+                continue;
+            }
+            let (lo, hi) = SCALE_RANGE;
+            let msg = format!(
+                "scale factor {} {} of `{}` is not usable",
+                number(volts_per_unit),
+                crate::machine::units::volts_per(&v.unit),
+                v.name
+            );
+            let hint = format!("give volts per unit, of magnitude {lo:e} to {hi:e}");
+            match sheet.filter(|s| s.sheet.scales.contains_key(&v.name)) {
+                Some(s) => {
+                    let (src, (l, c)) = locate_in(&[&s.source], "scales", &v.name, 0);
+                    self.problems.push(
+                        Problem::new(msg)
+                            .at(src, l, c)
+                            .component(&v.name)
+                            .with_hint(hint),
+                    );
+                }
+                None => {
+                    let pos = self.locate("variables", &v.at, 0);
+                    self.problem_at(pos, &v.name, msg, &hint);
+                }
+            }
+        }
+    }
+
     /// The declared variables with the sheet's scale factors in force.
     pub(super) fn variables(&mut self) -> Vec<Variable> {
         let mut out = Vec::new();
@@ -50,29 +87,9 @@ impl<'a> Compiler<'a> {
                     "name the amplifier whose output carries it",
                 ),
                 Some(&at) => {
+                    // Its scale factor is checked with the board's other
+                    // numbers (`check_scales`).
                     let volts_per_unit = scale_of(&v.name, v.volts_per_unit);
-                    if !usable_scale(volts_per_unit) {
-                        let (lo, hi) = SCALE_RANGE;
-                        let msg = format!(
-                            "scale factor {} {} of `{}` is not usable",
-                            number(volts_per_unit),
-                            crate::machine::units::volts_per(&v.unit),
-                            v.name
-                        );
-                        let hint = format!("give volts per unit, of magnitude {lo:e} to {hi:e}");
-                        match sheet.filter(|s| s.sheet.scales.contains_key(&v.name)) {
-                            Some(s) => {
-                                let (src, (l, c)) = locate_in(&[&s.source], "scales", &v.name, 0);
-                                self.problems.push(
-                                    Problem::new(msg)
-                                        .at(src, l, c)
-                                        .component(&v.name)
-                                        .with_hint(hint),
-                                );
-                            }
-                            None => self.problem_at(pos.clone(), &v.name, msg, &hint),
-                        }
-                    }
                     if self.file.variables[..k].iter().any(|w| w.name == v.name) {
                         self.problem_at(
                             pos,

@@ -63,6 +63,27 @@ pub fn compile<'a>(board: &'a LoadedBoard, settings: &Settings<'a>) -> Result<Co
     Compiler::new(board, settings).run(settings)
 }
 
+/// The numbers of a board and its settings as [`compile`] checks them
+/// first, by the same code: its size, the machine section and profile,
+/// each component's own numbers (gains, ICs, bounds, tables, rates), the
+/// pots and parameters in force, the time scale and scale factors. The
+/// problems that a part file has only because it is alone (a sheet made
+/// for the whole board) are left out, as `show` displays such a part.
+pub fn check_values<'a>(board: &'a LoadedBoard, settings: &Settings<'a>) -> Result<(), Problems> {
+    let mut c = Compiler::new(board, settings);
+    let _ = c.values(settings);
+    let explained: Vec<usize> = c.incomplete.iter().map(|&(i, _)| i).collect();
+    let problems: Vec<_> = (c.problems.0.into_iter().enumerate())
+        .filter(|(i, _)| !explained.contains(i))
+        .map(|(_, p)| p)
+        .collect();
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(Problems(problems))
+    }
+}
+
 /// One compilation: the board, its texts (for positions) and the problems
 /// found so far.
 struct Compiler<'a> {
@@ -107,15 +128,10 @@ impl<'a> Compiler<'a> {
             self.missing(parts::Missing::Sheet);
             return Err(self.failed(settings));
         }
-        if !self.check_size() {
+        let Some(pot_settings) = self.values(settings) else {
             return Err(self.failed(settings));
-        }
-        self.check_names();
-        self.check_profile(settings);
-        self.check_components();
-        let pot_settings = self.pot_settings(settings);
+        };
         let feeds = self.wire();
-        self.check_machine();
         if !self.problems.0.is_empty() {
             return Err(self.failed(settings));
         }

@@ -333,8 +333,10 @@ impl<'a> Compiler<'a> {
         let name = self.file.components[i].name();
         let reference = self.file.machine.reference;
         let n = net.num.n;
+        // An IC set in volts is checked with the board's other numbers
+        // (the integrator's own check); a wired one is known only here.
         let ic = match *spec {
-            InitialCondition::Volts(v) => v,
+            InitialCondition::Volts(v) => return v,
             InitialCondition::Jack(j) => {
                 let row = &outputs[net.src(i, j)];
                 if row.0.iter().any(|&(b, _)| b != n) {
@@ -354,56 +356,70 @@ impl<'a> Compiler<'a> {
             self.problem_at(
                 pos,
                 name,
-                format!("initial condition {ic} V is beyond the ±{reference} V reference"),
+                format!(
+                    "initial condition {} V is beyond the ±{} V reference",
+                    number(ic),
+                    number(reference)
+                ),
                 "rescale the variable so its IC fits the machine",
             );
         }
         ic
     }
 
-    /// The time scale in force (the sheet's, else the board's, else the
-    /// default), with a problem where it is declared if it is not usable.
-    fn time_scale(&mut self) -> TimeScale {
-        let declared = self
-            .sheet
+    /// The time scale declared (the sheet's, else the board's), if any.
+    fn declared_time(&self) -> Option<&'a crate::machine::board::TimeSpec> {
+        self.sheet
             .and_then(|s| s.sheet.time.as_ref())
-            .or(self.file.time.as_ref());
+            .or(self.file.time.as_ref())
+    }
+
+    /// The time scale in force (the sheet's, else the board's, else the
+    /// default); [`Compiler::check_time_scale`] has checked it.
+    fn time_scale(&self) -> TimeScale {
+        let declared = self.declared_time();
         let t = declared.cloned().unwrap_or_default();
-        if !(t.problem_per_macsec > 0.0
-            && t.real_seconds_per_macsec > 0.0
-            && usable_scale(t.problem_per_macsec)
-            && usable_scale(t.real_seconds_per_macsec))
-        {
-            let (lo, hi) = SCALE_RANGE;
-            let msg = format!(
-                "time scale {} {} and {} s per macsec is not usable: each must be positive, {lo:e} to {hi:e}",
-                number(t.problem_per_macsec),
-                t.problem_unit,
-                number(t.real_seconds_per_macsec)
-            );
-            let hint = "e.g. problem_per_macsec: 1.0, real_seconds_per_macsec: 1.0";
-            match self.sheet.filter(|s| s.sheet.time.is_some()) {
-                Some(s) => {
-                    let main = &s.source;
-                    let (l, c) = main.position(main.text.find("time").unwrap_or(0));
-                    self.problems.push(
-                        Problem::new(msg)
-                            .at(main, l, c)
-                            .component("time")
-                            .with_hint(hint),
-                    );
-                }
-                None => {
-                    let pos = self.at_key("time");
-                    self.problem_at(pos, "time", msg, hint);
-                }
-            }
-        }
         TimeScale {
             problem_per_macsec: t.problem_per_macsec,
             problem_unit: t.problem_unit.clone(),
             real_seconds_per_macsec: t.real_seconds_per_macsec,
             declared: declared.is_some(),
+        }
+    }
+
+    /// A problem where the time scale is declared if it is not usable.
+    pub(super) fn check_time_scale(&mut self) {
+        let t = self.declared_time().cloned().unwrap_or_default();
+        if t.problem_per_macsec > 0.0
+            && t.real_seconds_per_macsec > 0.0
+            && usable_scale(t.problem_per_macsec)
+            && usable_scale(t.real_seconds_per_macsec)
+        {
+            return;
+        }
+        let (lo, hi) = SCALE_RANGE;
+        let msg = format!(
+            "time scale {} {} and {} s per macsec is not usable: each must be positive, {lo:e} to {hi:e}",
+            number(t.problem_per_macsec),
+            t.problem_unit,
+            number(t.real_seconds_per_macsec)
+        );
+        let hint = "e.g. problem_per_macsec: 1.0, real_seconds_per_macsec: 1.0";
+        match self.sheet.filter(|s| s.sheet.time.is_some()) {
+            Some(s) => {
+                let main = &s.source;
+                let (l, c) = main.position(main.text.find("time").unwrap_or(0));
+                self.problems.push(
+                    Problem::new(msg)
+                        .at(main, l, c)
+                        .component("time")
+                        .with_hint(hint),
+                );
+            }
+            None => {
+                let pos = self.at_key("time");
+                self.problem_at(pos, "time", msg, hint);
+            }
         }
     }
 

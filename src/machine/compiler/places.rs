@@ -105,6 +105,30 @@ impl<'a> Compiler<'a> {
         self.problems.push(p);
     }
 
+    /// The numbers as written, checked before anything is wired (the one
+    /// check of them, for `compile` and [`super::check_values`] alike):
+    /// the size limits first, then the names (control characters, `.`,
+    /// duplicates), the profile, each component's own checks, the pots and
+    /// parameters in force, the machine section, the time scale and the
+    /// scale factors. The pot table, or `None` if the board is past a size
+    /// limit (nothing else is looked at then).
+    pub(super) fn values(
+        &mut self,
+        settings: &super::Settings<'a>,
+    ) -> Option<std::collections::BTreeMap<String, (f64, String)>> {
+        if !self.check_size() {
+            return None;
+        }
+        self.check_names();
+        self.check_profile(settings);
+        self.check_components();
+        let pots = self.pot_settings(settings);
+        self.check_machine();
+        self.check_time_scale();
+        self.check_scales();
+        Some(pots)
+    }
+
     /// The board is within [`MAX_COMPONENTS`] and [`MAX_INTEGRATORS`];
     /// false (with the problem) if not, before any other work.
     pub(super) fn check_size(&mut self) -> bool {
@@ -243,7 +267,11 @@ impl<'a> Compiler<'a> {
             self.problem_at(
                 pos,
                 "machine",
-                format!("step {} exceeds max_time {}", m.step, m.max_time),
+                format!(
+                    "step {} exceeds max_time {}",
+                    number(m.step),
+                    number(m.max_time)
+                ),
                 "make the step smaller than the run",
             );
         } else if self.problems.0.is_empty()

@@ -23,6 +23,8 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
+use crate::machine::number::number;
+
 use crate::machine::limits::MAX_BREAKPOINTS;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
@@ -157,14 +159,22 @@ impl Kind for FunctionGenerator {
         for (k, &(x, y)) in points.iter().enumerate() {
             if !(x.is_finite() && y.is_finite()) {
                 out.push(Complaint::new(
-                    format!("breakpoint {} ({x}, {y}) is not finite", k + 1),
+                    format!(
+                        "breakpoint {} ({}, {}) is not finite",
+                        k + 1,
+                        number(x),
+                        number(y)
+                    ),
                     table_hint,
                 ));
             } else if x.abs() > reference || y.abs() > reference {
                 out.push(Complaint::new(
                     format!(
-                        "breakpoint {} ({x}, {y}) is beyond the ±{reference} V reference",
-                        k + 1
+                        "breakpoint {} ({}, {}) is beyond the ±{} V reference",
+                        k + 1,
+                        number(x),
+                        number(y),
+                        number(reference)
                     ),
                     "rescale the table (or the variables) so every breakpoint fits the machine",
                 ));
@@ -175,9 +185,11 @@ impl Kind for FunctionGenerator {
             if a.is_finite() && b.is_finite() && b <= a {
                 out.push(Complaint::new(
                     format!(
-                        "breakpoints are not in increasing x: point {} (x = {b}) does not exceed point {} (x = {a})",
+                        "breakpoints are not in increasing x: point {} (x = {}) does not exceed point {} (x = {})",
                         k + 2,
-                        k + 1
+                        number(b),
+                        k + 1,
+                        number(a)
                     ),
                     "list the breakpoints from the most negative x to the most positive, each x once",
                 ));
@@ -210,7 +222,7 @@ impl Kind for FunctionGenerator {
         let table: Vec<String> = self
             .breakpoints
             .iter()
-            .map(|(x, y)| format!("({x}, {y})"))
+            .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
             .collect();
         SheetLine::Amplifier(format!(
             "  {:<8} function    {points:<17} in ← {}  (y = f(x) through {})",

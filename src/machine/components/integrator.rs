@@ -4,6 +4,7 @@
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, InitialCondition, Kind, Machine, SheetContext, SheetLine};
+use crate::machine::number::number;
 use crate::machine::program::Scaling;
 
 /// The doc line of the kind.
@@ -66,10 +67,24 @@ impl Kind for Integrator {
         &self.inputs
     }
 
-    fn check(&self, _reference: f64) -> Vec<Complaint> {
-        // The initial condition is checked once compiled (a wired IC is
-        // known only then).
-        super::check_gains(self.label(), &self.name, &self.inputs)
+    fn check(&self, reference: f64) -> Vec<Complaint> {
+        // An IC in volts is checked here; a wired IC is known only once
+        // compiled, and checked then.
+        let mut complaints = super::check_gains(self.label(), &self.name, &self.inputs);
+        // (A reference that is not a number is the machine section's problem.)
+        if let IcSpec::Volts(v) = self.ic
+            && !(v.is_finite() && (v.abs() <= reference || !reference.is_finite()))
+        {
+            complaints.push(Complaint::new(
+                format!(
+                    "initial condition {} V is beyond the ±{} V reference",
+                    number(v),
+                    number(reference)
+                ),
+                "rescale the variable so its IC fits the machine",
+            ));
+        }
+        complaints
     }
 
     fn compile(&self, machine: &Machine) -> Behaviour {
@@ -103,7 +118,7 @@ impl Kind for Integrator {
         let name = &self.name;
         let ic_text = match self.ic {
             IcSpec::Zero => "0 V".to_string(),
-            IcSpec::Volts(v) => format!("{v} V"),
+            IcSpec::Volts(v) => format!("{} V", number(v)),
             IcSpec::Wired => format!("−(ic ← {})", (sheet.source)(&format!("{name}.ic"))),
         };
         SheetLine::Amplifier(format!(

@@ -17,6 +17,8 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
+use crate::machine::number::number;
+
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
 use crate::machine::program::{Clock, Op, Scaling};
 
@@ -123,23 +125,27 @@ impl Kind for Limiter {
     fn check(&self, reference: f64) -> Vec<Complaint> {
         let mut out = super::check_gains(self.label(), &self.name, &self.inputs);
         let (lower, upper) = (self.lower, self.upper);
+        let (lo, hi, r) = (number(lower), number(upper), number(reference));
         if !(lower.is_finite() && upper.is_finite()) {
             out.push(Complaint::new(
-                format!("limits {lower} V and {upper} V must be finite numbers of volts"),
+                format!("limits {lo} V and {hi} V must be finite numbers of volts"),
                 "give both bounds in volts, e.g. lower: -50.0, upper: 50.0",
             ));
             return out;
         }
         if lower >= upper {
             out.push(Complaint::new(
-                format!("lower limit {lower} V is not below upper limit {upper} V"),
+                format!("lower limit {lo} V is not below upper limit {hi} V"),
                 "set lower < upper, e.g. lower: -50.0, upper: 50.0",
             ));
         }
         for (which, v) in [("lower", lower), ("upper", upper)] {
             if v.abs() > reference {
                 out.push(Complaint::new(
-                    format!("{which} limit {v} V is beyond the ±{reference} V reference"),
+                    format!(
+                        "{which} limit {} V is beyond the ±{r} V reference",
+                        number(v)
+                    ),
                     "a diode bound is set from the reference through a pot: keep it within ±reference",
                 ));
             }
@@ -171,7 +177,7 @@ impl Kind for Limiter {
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {
-        let bounds = format!("bound {}…{} V", self.lower, self.upper);
+        let bounds = format!("bound {}…{} V", number(self.lower), number(self.upper));
         SheetLine::Amplifier(format!(
             "  {:<8} limiter     {bounds:<17} {}",
             self.name,

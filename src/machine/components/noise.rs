@@ -55,6 +55,8 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
+use crate::machine::number::number;
+
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
 use crate::machine::program::{Clock, HeldNoise, Op, Scaling};
 
@@ -192,20 +194,23 @@ impl Kind for Noise {
             out.push(Complaint::new(
                 format!(
                     "noise generator `{}` has rms {} V; it must be a positive number of volts",
-                    self.name, self.rms
+                    self.name,
+                    number(self.rms)
                 ),
-                format!("e.g. rms: {}", largest / 5.0),
+                format!("e.g. rms: {}", number(largest / 5.0)),
             ));
         } else if self.rms > largest {
             out.push(Complaint::new(
                 format!(
-                    "noise generator `{}` has rms {} V, more than a quarter of the ±{reference} V reference: its output stage would clip the samples beyond {}σ",
+                    "noise generator `{}` has rms {} V, more than a quarter of the ±{} V reference: its output stage would clip the samples beyond {}σ",
                     self.name,
-                    self.rms,
+                    number(self.rms),
+                    number(reference),
                     crate::machine::number::show(reference / self.rms, crate::machine::number::Quantity::Coarse)
                 ),
                 format!(
-                    "set rms at most {largest} V and raise the level after it (a gain-10 input, or the variable's scale factor)"
+                    "set rms at most {} V and raise the level after it (a gain-10 input, or the variable's scale factor)",
+                    number(largest)
                 ),
             ));
         }
@@ -213,7 +218,8 @@ impl Kind for Noise {
             out.push(Complaint::new(
                 format!(
                     "noise generator `{}` has interval {} macsecs; it must be a positive time",
-                    self.name, self.interval
+                    self.name,
+                    number(self.interval)
                 ),
                 "hold each sample for a whole number of steps, e.g. interval: 0.05 with step: 0.01",
             ));
@@ -242,7 +248,10 @@ impl Kind for Noise {
     fn sheet_line(&self, _sheet: &SheetContext) -> SheetLine {
         SheetLine::Source(format!(
             "{} = noise {} V rms, new sample every {} macsecs, seed {}",
-            self.name, self.rms, self.interval, self.seed
+            self.name,
+            number(self.rms),
+            number(self.interval),
+            self.seed
         ))
     }
 }

@@ -98,8 +98,9 @@ impl Kind for OpenAmplifier {
         if !(self.start.is_finite() && self.start.abs() <= reference) {
             out.push(Complaint::new(
                 format!(
-                    "start {} V is not a voltage within the ±{reference} V reference",
-                    crate::machine::diagnostics::number(self.start)
+                    "start {} V is not a voltage within the ±{} V reference",
+                    crate::machine::diagnostics::number(self.start),
+                    crate::machine::diagnostics::number(reference)
                 ),
                 "give the output the loop should start from, e.g. start: 10.0",
             ));

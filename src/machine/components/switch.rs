@@ -171,8 +171,9 @@ impl Kind for Switch {
         }
         vec![Complaint::new(
             format!(
-                "dead band {band} V must be a finite number of volts from 0 to 2 × reference ({} V)",
-                2.0 * reference
+                "dead band {} V must be a finite number of volts from 0 to 2 × reference ({} V)",
+                crate::machine::number::number(band),
+                crate::machine::number::number(2.0 * reference)
             ),
             "give the comparator's dead band in volts, e.g. dead_band: 10.0 (thresholds ±5 V), or leave it out for none",
         )]
@@ -212,8 +213,10 @@ impl Kind for Switch {
         if self.dead_band > 0.0 {
             let half = 0.5 * self.dead_band;
             built.push_str(&format!(
-                "; dead band {} V: to in2 below −{half} V, to in1 at +{half} V",
-                self.dead_band
+                "; dead band {} V: to in2 below −{} V, to in1 at +{} V",
+                crate::machine::number::number(self.dead_band),
+                crate::machine::number::number(half),
+                crate::machine::number::number(half)
             ));
         }
         let jack = |j: &str| (sheet.source)(&format!("{}.{j}", self.name));

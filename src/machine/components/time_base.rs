@@ -90,13 +90,19 @@ impl Kind for TimeBase {
         let mut out = Vec::new();
         if !self.rate.is_finite() {
             out.push(Complaint::new(
-                format!("ramp rate {} V per macsec is not finite", self.rate),
+                format!(
+                    "ramp rate {} V per macsec is not finite",
+                    crate::machine::number::number(self.rate)
+                ),
                 "give the slope in volts per macsec, e.g. rate: 1.0",
             ));
         }
         if !self.start.is_finite() {
             out.push(Complaint::new(
-                format!("ramp start {} macsecs is not finite", self.start),
+                format!(
+                    "ramp start {} macsecs is not finite",
+                    crate::machine::number::number(self.start)
+                ),
                 "give the machine time at which the ramp starts, e.g. start: 0.0",
             ));
         }
@@ -119,10 +125,14 @@ impl Kind for TimeBase {
     }
 
     fn sheet_line(&self, sheet: &SheetContext) -> SheetLine {
-        let from = format!("from τ = {}", self.start);
+        let number = crate::machine::number::number;
+        let from = format!("from τ = {}", number(self.start));
         SheetLine::Amplifier(format!(
             "  {:<8} time base   {from:<17} no inputs  (out = {} V/macsec · max(0, τ − {}); overloads at ±{} V)",
-            self.name, self.rate, self.start, sheet.reference
+            self.name,
+            number(self.rate),
+            number(self.start),
+            number(sheet.reference)
         ))
     }
 }

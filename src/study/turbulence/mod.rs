@@ -39,6 +39,7 @@ use crate::machine::board::LoadedBoard;
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{self, Settings};
 use crate::machine::engine::{self, RunRequest, Stop, Trace};
+use crate::machine::limits::MAX_TURBULENCE_WORK;
 use crate::machine::number::{Quantity, number, show};
 use crate::machine::program::Program;
 use crate::machine::setup::Compiled;
@@ -64,6 +65,9 @@ pub struct Request {
     pub points: usize,
     /// Worker threads; `None`: rayon's global pool.
     pub threads: Option<usize>,
+    /// Most RK4 steps the study may take in all (runs × steps per run),
+    /// checked before any run starts ([`MAX_TURBULENCE_WORK`] by default).
+    pub max_work: u64,
 }
 
 impl Request {
@@ -77,6 +81,7 @@ impl Request {
             strip: None,
             points: 1000,
             threads: None,
+            max_work: MAX_TURBULENCE_WORK,
         }
     }
 }
@@ -94,6 +99,9 @@ pub enum TurbulenceError {
     /// against the board's step and `max_steps`).
     #[error(transparent)]
     Options(#[from] crate::machine::program::OptionsError),
+    /// The study would take more steps in all than its work limit allows.
+    #[error("{0}")]
+    Work(Work),
     /// A run's readings are not valid: the run's seed and what happened.
     #[error("run with seed {seed}: {what}")]
     Run {
@@ -234,6 +242,94 @@ pub fn run(
     })
 }
 
+/// The work a study asks, refused past its limit: runs × steps per run,
+/// and how long that would take at the rate measured on the board.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Work {
+    /// Runs asked.
+    pub runs: usize,
+    /// RK4 steps each run takes.
+    pub steps_per_run: u64,
+    /// Steps in all (saturating).
+    pub total: u64,
+    /// The limit in force ([`Request::max_work`]).
+    pub limit: u64,
+    /// Steps per second measured on a short pilot of the first run, times
+    /// the threads that share the runs.
+    pub rate: f64,
+    /// Those threads.
+    pub threads: usize,
+}
+
+/// Steps of the pilot run that measures a study's rate.
+const PILOT_STEPS: u64 = 20_000;
+
+impl Work {
+    /// `Ok` if `request.runs` runs of `steps` steps are within the
+    /// request's limit; else the work, with the rate measured by a pilot
+    /// of [`PILOT_STEPS`] steps of `program` at `options`.
+    fn check(
+        program: &Compiled,
+        request: &Request,
+        options: &engine::RunOptions,
+        steps: u64,
+    ) -> Result<(), TurbulenceError> {
+        let total = steps.saturating_mul(request.runs as u64);
+        if total <= request.max_work {
+            return Ok(());
+        }
+        let threads = request
+            .threads
+            .unwrap_or_else(rayon::current_num_threads)
+            .clamp(1, request.runs.max(1));
+        let mut pilot = RunRequest::new(program);
+        pilot.options = options.clone();
+        pilot.options.max_time = options.step * PILOT_STEPS.min(steps) as f64;
+        pilot.options.max_steps = PILOT_STEPS.min(steps) + 1;
+        pilot.plan = engine::RunPlan::FullLength;
+        let start = std::time::Instant::now();
+        let r = engine::run_with(program, &pilot);
+        let seconds = start.elapsed().as_secs_f64().max(1e-9);
+        Err(TurbulenceError::Work(Work {
+            runs: request.runs,
+            steps_per_run: steps,
+            total,
+            limit: request.max_work,
+            rate: r.stats.steps.max(1) as f64 / seconds * threads as f64,
+            threads,
+        }))
+    }
+
+    /// The seconds the work would take at the measured rate.
+    pub fn seconds(&self) -> f64 {
+        self.total as f64 / self.rate
+    }
+}
+
+impl std::fmt::Display for Work {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::machine::number::{about, duration};
+        let steps = |v: u64| about(v as f64);
+        write!(
+            f,
+            "{} runs × {} steps = {} steps, more than the {} a study may take; about {} at the {} steps/s measured on this board ({} thread{})",
+            self.runs,
+            steps(self.steps_per_run),
+            steps(self.total),
+            steps(self.limit),
+            duration(self.seconds()),
+            about(self.rate),
+            self.threads,
+            if self.threads == 1 { "" } else { "s" }
+        )?;
+        write!(
+            f,
+            "\n    hint: raise the limit with --max-work {} if that is meant, or run fewer or shorter runs",
+            crate::machine::number::exact(self.total as f64)
+        )
+    }
+}
+
 /// A request the study refuses, and why.
 fn refused<T>(why: String) -> Result<T, TurbulenceError> {
     Err(TurbulenceError::Request(why))
@@ -317,11 +413,12 @@ impl Plan {
         if let Some(e) = ex {
             fits_the_reference(program, e, d)?;
         }
+        // Each run within the board's own `max_steps` (never raised here).
         let mut options = program.defaults.clone();
         options.max_time = d;
         options.record_interval = grid;
-        options.max_steps = options.max_steps.max((d / h).ceil() as u64 + 1);
-        options.check()?;
+        let steps = options.check()?;
+        Work::check(program, request, &options, steps)?;
         let per_volt: Vec<f64> = bookkeeping::readings(program, &vec![1.0; program.meters.len()])
             .iter()
             .map(|r| r.integral_square.unwrap_or(f64::NAN))
