@@ -1,6 +1,13 @@
 //! A fuzz campaign with the fuzz driver (`fuzz/driver.rs`), in process:
 //!
-//!     cargo run --release --example fuzz -- --cases 200000 --seed 1 [--start 0] [--timeout 30] [--out /tmp/anacomp-fuzz]
+//!     cargo build --release --bin anacomp --example fuzz
+//!     target/release/examples/fuzz --cases 1000000 --seed 1 [--start 0] [--timeout 30] [--out /tmp/anacomp-fuzz] [--cli 0.02] [--bin target/release/anacomp] [--kinds random,include,cli]
+//!
+//! Cases are mutated shipped boards, parts and sheets, random boards of
+//! every component kind, random boards split into a part they include,
+//! and (`--cli`, the share of cases; 2 % by default) random command lines
+//! run through the binary (`--bin`, by default `anacomp` beside the
+//! `examples/` directory of this program).
 //!
 //! Prints the cases, cases per second and the count of every outcome class
 //! and finding class; writes the first few cases of each finding class
@@ -29,6 +36,9 @@ struct Args {
     start: u64,
     timeout: u64,
     out: PathBuf,
+    cli: f64,
+    bin: Option<PathBuf>,
+    kinds: Vec<&'static str>,
 }
 
 fn args() -> Result<Args, String> {
@@ -38,6 +48,9 @@ fn args() -> Result<Args, String> {
         start: 0,
         timeout: 30,
         out: PathBuf::from("/tmp/anacomp-fuzz"),
+        cli: 0.02,
+        bin: None,
+        kinds: Vec::new(),
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -53,6 +66,22 @@ fn args() -> Result<Args, String> {
             "--start" => a.start = num()?,
             "--timeout" => a.timeout = num()?,
             "--out" => a.out = PathBuf::from(&value),
+            "--bin" => a.bin = Some(PathBuf::from(&value)),
+            "--kinds" => {
+                const KINDS: [&str; 7] =
+                    ["fig3", "airplane", "part", "sheet", "random", "include", "cli"];
+                for k in value.split(',') {
+                    let known = KINDS.iter().find(|&&n| n == k);
+                    a.kinds.push(*known.ok_or(format!("--kinds: no kind `{k}`"))?);
+                }
+            }
+            "--cli" => {
+                a.cli = value
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| (0.0..=1.0).contains(v))
+                    .ok_or(format!("--cli {value}: a share from 0 to 1"))?
+            }
             _ => return Err(format!("unknown option {flag}")),
         }
     }
@@ -79,13 +108,26 @@ fn main() {
         Ok(a) => a,
         Err(e) => {
             eprintln!(
-                "fuzz: {e}\nusage: fuzz --cases N --seed S [--start I] [--timeout SECS] [--out DIR]"
+                "fuzz: {e}\nusage: fuzz --cases N --seed S [--start I] [--timeout SECS] [--out DIR] [--cli SHARE] [--bin ANACOMP] [--kinds K,…]"
             );
             std::process::exit(2);
         }
     };
     let patchboards = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("patchboards");
-    let fuzzer = Arc::new(Fuzzer::new(&patchboards).expect("the shipped patchboards"));
+    let mut fuzzer = Fuzzer::new(&patchboards).expect("the shipped patchboards");
+    let bin = a.bin.clone().or_else(|| {
+        let exe = std::env::current_exe().ok()?;
+        Some(exe.parent()?.parent()?.join("anacomp"))
+    });
+    match bin.filter(|b| b.is_file()) {
+        Some(b) if a.cli > 0.0 => fuzzer = fuzzer.with_binary(&b, a.cli),
+        _ if a.cli > 0.0 => eprintln!("fuzz: no anacomp binary (--bin): no command-line cases"),
+        _ => {}
+    }
+    if !a.kinds.is_empty() {
+        fuzzer = fuzzer.only(&a.kinds);
+    }
+    let fuzzer = Arc::new(fuzzer);
     fuzz::quiet_panics();
     let summary = Arc::new(Mutex::new(Summary::default()));
     // The case running now (u64::MAX: none) and since when, for the watchdog.

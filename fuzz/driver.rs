@@ -61,11 +61,17 @@ pub enum Outcome {
     AtBudget,
     /// Something panicked.
     Panic,
+    /// A command line ran (exit 0).
+    CliRan,
+    /// A command line was refused (exit 1 or 2) with a message.
+    CliRefused,
+    /// A command line's run or check failed (exit 3 or 4).
+    CliRunFailed,
 }
 
 impl Outcome {
     /// Every class, in report order.
-    pub const ALL: [Outcome; 9] = [
+    pub const ALL: [Outcome; 12] = [
         Outcome::ParseError,
         Outcome::CompileErrorLocated,
         Outcome::CompileErrorUnlocated,
@@ -75,6 +81,9 @@ impl Outcome {
         Outcome::Overloaded,
         Outcome::AtBudget,
         Outcome::Panic,
+        Outcome::CliRan,
+        Outcome::CliRefused,
+        Outcome::CliRunFailed,
     ];
 
     /// How the class is printed.
@@ -89,6 +98,9 @@ impl Outcome {
             Outcome::Overloaded => "overloaded",
             Outcome::AtBudget => "stopped by the step budget",
             Outcome::Panic => "panics",
+            Outcome::CliRan => "command line ran (exit 0)",
+            Outcome::CliRefused => "command line refused (exit 1, 2)",
+            Outcome::CliRunFailed => "command line run failed (exit 3, 4)",
         }
     }
 }
@@ -144,6 +156,10 @@ pub struct Case {
     pub sets: Vec<(String, f64)>,
     /// Whether to render the trace as PNG and CSV too.
     pub render: bool,
+    /// A command line for the binary (`kind` `cli`): its arguments (the
+    /// board text is written as `case.ron` in the scratch directory, the
+    /// working directory) and what its stdin reads.
+    pub argv: Option<(Vec<String>, String)>,
 }
 
 impl fmt::Display for Case {
@@ -160,7 +176,11 @@ impl fmt::Display for Case {
             f,
             "--- overrides {:?}, sets {:?} ---",
             self.overrides, self.sets
-        )
+        )?;
+        if let Some((argv, stdin)) = &self.argv {
+            writeln!(f, "--- anacomp {argv:?} ---\n--- stdin ---\n{stdin}")?;
+        }
+        Ok(())
     }
 }
 
@@ -212,7 +232,9 @@ impl Summary {
     /// The counts as a table, one line per class and a column per kind of
     /// case, then the finding classes.
     pub fn report(&self) -> String {
-        const KINDS: [&str; 5] = ["fig3", "airplane", "part", "sheet", "random"];
+        const KINDS: [&str; 7] = [
+            "fig3", "airplane", "part", "sheet", "random", "include", "cli",
+        ];
         let mut out = format!("cases {}\n  {:<32} {:>8}", self.cases, "outcome", "all");
         for k in KINDS {
             out.push_str(&format!(" {k:>8}"));
@@ -253,7 +275,15 @@ pub fn quiet_panics() {
 pub struct Fuzzer {
     corpus: Vec<(String, String)>,
     scratch: PathBuf,
+    /// The `anacomp` binary for command-line cases, and the share of
+    /// cases that are command lines (none without a binary).
+    binary: Option<(PathBuf, f64)>,
+    /// The kinds of case drawn (all if empty).
+    kinds: Vec<&'static str>,
 }
+
+/// The longest a command-line case may run before it counts as a hang.
+pub const CLI_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
 
 /// Distinguishes the scratch directories of fuzzers in one process.
 static FUZZERS: AtomicU64 = AtomicU64::new(0);
@@ -285,7 +315,46 @@ impl Fuzzer {
             std::fs::write(scratch.join(name), &text)?;
             corpus.push((name.to_string(), text));
         }
-        Ok(Self { corpus, scratch })
+        Ok(Self {
+            corpus,
+            scratch,
+            binary: None,
+            kinds: Vec::new(),
+        })
+    }
+
+    /// Command-line cases too: `share` of the cases run `binary` with a
+    /// random argument list.
+    pub fn with_binary(mut self, binary: &Path, share: f64) -> Self {
+        self.binary = Some((binary.to_path_buf(), share));
+        self
+    }
+
+    /// Only cases of these kinds (`fig3`, `airplane`, `part`, `sheet`,
+    /// `random`, `include`, `cli`).
+    pub fn only(mut self, kinds: &[&'static str]) -> Self {
+        self.kinds = kinds.to_vec();
+        self
+    }
+
+    /// The kind of the next case.
+    fn kind(&self, rng: &mut Rng) -> &'static str {
+        if !self.kinds.is_empty() {
+            return *rng.pick(&self.kinds);
+        }
+        if let Some((_, share)) = self.binary
+            && rng.chance(share)
+        {
+            return "cli";
+        }
+        match rng.below(100) {
+            0..20 => "fig3",
+            20..45 => "airplane",
+            45..60 => "part",
+            60..75 => "sheet",
+            75..90 => "random",
+            _ => "include",
+        }
     }
 
     /// The scratch directory (removed when the fuzzer is dropped; a
@@ -316,9 +385,10 @@ impl Fuzzer {
             overrides: Vec::new(),
             sets: Vec::new(),
             render: rng.chance(1.0 / 32.0),
+            argv: None,
         };
-        match rng.below(100) {
-            0..20 => {
+        match self.kind(&mut rng) {
+            "fig3" => {
                 case.kind = "fig3";
                 case.board_name = "fig3_etkin.ron".into();
                 let (text, how) = self.mutated("fig3_etkin.ron", &mut rng);
@@ -328,24 +398,49 @@ impl Fuzzer {
                     .chance(0.3)
                     .then(|| random_sheet(&mut rng, &["P_IC", "P_DECAY", "P_DAMP", "P_METER"]));
             }
-            20..45 => {
+            "airplane" => {
                 let (text, how) = self.mutated("airplane.ron", &mut rng);
                 case.board = text;
                 case.origin = how;
             }
-            45..60 => {
+            "part" => {
                 case.kind = "part";
                 let part = *rng.pick(&PARTS);
                 let (text, how) = self.mutated(part, &mut rng);
                 case.part = Some((part.into(), text));
                 case.origin = how;
             }
-            60..75 => {
+            "sheet" => {
                 case.kind = "sheet";
                 let sheet = *rng.pick(&SHEETS);
                 let (text, how) = self.mutated(sheet, &mut rng);
                 case.sheet = Some(text);
                 case.origin = how;
+            }
+            "include" => {
+                case.kind = "include";
+                let (board, pots) = random_board(&mut rng);
+                let (main, part, how) = split_into_part(&board, &mut rng);
+                case.board_name = "random.ron".into();
+                case.board = main;
+                case.part = Some((RANDOM_PART.into(), part));
+                case.sheet = rng.chance(0.3).then(|| random_sheet(&mut rng, &pots));
+                case.origin = format!("random board with a part: {how}");
+            }
+            "cli" => {
+                case.kind = "cli";
+                let (board, _) = random_board(&mut rng);
+                case.board_name = "case.ron".into();
+                case.board = if rng.chance(0.5) {
+                    board
+                } else {
+                    self.mutated("fig3_etkin.ron", &mut rng).0
+                };
+                case.sheet = None;
+                let argv = random_argv(&mut rng);
+                case.origin = format!("anacomp {}", argv.0.join(" "));
+                case.argv = Some(argv);
+                return case;
             }
             _ => {
                 case.kind = "random";
@@ -401,6 +496,10 @@ impl Fuzzer {
         let mut findings = Vec::new();
         if let Ok(mut last) = LAST_PANIC.lock() {
             *last = None;
+        }
+        if let (Some((argv, stdin)), Some((binary, _))) = (&case.argv, &self.binary) {
+            let outcome = self.command_line(binary, case, argv, stdin, &mut findings);
+            return Verdict { outcome, findings };
         }
         let result = catch_unwind(AssertUnwindSafe(|| self.drive(case, &mut findings)));
         let outcome = match result {
@@ -467,6 +566,122 @@ impl Fuzzer {
                 }
                 read(case, &program, &run, findings)
             }
+        }
+    }
+}
+
+impl Fuzzer {
+    /// Runs one command line of the binary in the scratch directory (the
+    /// case's board written as `case.ron`), killed past [`CLI_TIMEOUT`].
+    /// The oracle: no panic (exit 101), no death by a signal, no hang, an
+    /// exit code of the documented ones (0–4) with a message when not 0,
+    /// and no `NaN` or `inf` printed by a command that succeeded.
+    fn command_line(
+        &self,
+        binary: &Path,
+        case: &Case,
+        argv: &[String],
+        stdin: &str,
+        findings: &mut Vec<Finding>,
+    ) -> Outcome {
+        use std::io::Write as _;
+        use std::process::{Command, Stdio};
+        let _ = std::fs::write(self.scratch.join("case.ron"), &case.board);
+        let spawned = Command::new(binary)
+            .args(argv)
+            .current_dir(&self.scratch)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn();
+        let mut child = match spawned {
+            Ok(c) => c,
+            Err(e) => {
+                findings.push(Finding::new("cannot start the binary", e.to_string()));
+                return Outcome::Panic;
+            }
+        };
+        let mut input = child.stdin.take();
+        let text = stdin.to_string();
+        let feeder = std::thread::spawn(move || {
+            if let Some(i) = input.as_mut() {
+                let _ = i.write_all(text.as_bytes());
+            }
+        });
+        let read = |r: Option<Box<dyn std::io::Read + Send>>| {
+            std::thread::spawn(move || {
+                let mut bytes = Vec::new();
+                if let Some(mut r) = r {
+                    let _ = r.read_to_end(&mut bytes);
+                }
+                String::from_utf8_lossy(&bytes).into_owned()
+            })
+        };
+        let out = read(child.stdout.take().map(|o| Box::new(o) as _));
+        let err = read(child.stderr.take().map(|e| Box::new(e) as _));
+        let start = std::time::Instant::now();
+        let status = loop {
+            match child.try_wait() {
+                Ok(Some(status)) => break Some(status),
+                Ok(None) if start.elapsed() > CLI_TIMEOUT => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    break None;
+                }
+                Ok(None) => std::thread::sleep(std::time::Duration::from_millis(5)),
+                Err(_) => break None,
+            }
+        };
+        let _ = feeder.join();
+        let (out, err) = (out.join().unwrap_or_default(), err.join().unwrap_or_default());
+        let Some(status) = status else {
+            findings.push(Finding::new(
+                "hang",
+                format!("no exit within {} s", CLI_TIMEOUT.as_secs()),
+            ));
+            return Outcome::Panic;
+        };
+        cli_verdict(status, &out, &err, findings)
+    }
+}
+
+/// The oracle's verdict on a command line that ended.
+fn cli_verdict(
+    status: std::process::ExitStatus,
+    out: &str,
+    err: &str,
+    findings: &mut Vec<Finding>,
+) -> Outcome {
+    let first_error = || err.lines().next().unwrap_or("").to_string();
+    let Some(code) = status.code() else {
+        findings.push(Finding::new("killed by a signal", format!("{status}")));
+        return Outcome::Panic;
+    };
+    if code == 101 || err.contains("panicked at") {
+        let at = err.lines().find(|l| l.contains("panicked")).unwrap_or("");
+        findings.push(Finding::new("panic", at.to_string()));
+        return Outcome::Panic;
+    }
+    let non_finite = out
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+        .find(|w| matches!(*w, "NaN" | "inf" | "-inf"));
+    match code {
+        0 => {
+            if let Some(w) = non_finite {
+                findings.push(Finding::new("non-finite number printed", w.to_string()));
+            }
+            Outcome::CliRan
+        }
+        1 | 2 => {
+            if !err.contains("error") {
+                findings.push(Finding::new("refusal without a message", first_error()));
+            }
+            Outcome::CliRefused
+        }
+        3 | 4 => Outcome::CliRunFailed,
+        _ => {
+            findings.push(Finding::new("undocumented exit code", format!("{code}")));
+            Outcome::CliRefused
         }
     }
 }
@@ -1196,6 +1411,17 @@ fn random_board(rng: &mut Rng) -> (String, Vec<String>) {
             }
         }
     }
+    // The other kinds, a few per board (most boards none).
+    if rng.chance(0.5) {
+        for k in 0..1 + rng.below(4) {
+            let name = format!("X{k}");
+            let (spec, jacks, amplifier) = other_kind(rng, &name, faults);
+            if amplifier {
+                amplifiers.push(name.clone());
+            }
+            comps.push((name, spec, jacks));
+        }
+    }
     let sources: Vec<String> = comps.iter().map(|c| c.0.clone()).collect();
     let mut wires = Vec::new();
     for (name, _, jacks) in &comps {
@@ -1354,4 +1580,228 @@ fn random_sheet(rng: &mut Rng, pots: &[impl AsRef<str>]) -> String {
         "PotSheet(\n    title: \"random\",\n    {},\n)\n",
         sections.join(",\n    ")
     )
+}
+
+/// The file name of an `include` case's part (in the scratch directory).
+const RANDOM_PART: &str = "rpart.ron";
+
+/// A random board's text split in two: some of its components (and the
+/// wires into them) moved into a part file that the board includes; the
+/// include list sometimes names the part twice, a file that is not there,
+/// a device, a shipped part, or more entries than a board may have.
+fn split_into_part(board: &str, rng: &mut Rng) -> (String, String, String) {
+    let section = |text: &str, key: &str| -> Option<(usize, usize)> {
+        let start = text.find(&format!("    {key}: [\n"))? + key.len() + 8;
+        let end = start + text[start..].find("\n    ],")?;
+        Some((start, end))
+    };
+    let (Some((cs, ce)), Some((ws, we))) = (section(board, "components"), section(board, "wires"))
+    else {
+        return (board.to_string(), String::new(), "nothing to split".into());
+    };
+    let comps: Vec<&str> = board[cs..ce].split(",\n").map(str::trim).collect();
+    let wires: Vec<&str> = board[ws..we].split(",\n").map(str::trim).collect();
+    let (mut kept, mut moved) = (Vec::new(), Vec::new());
+    for c in comps.iter().filter(|c| !c.is_empty()) {
+        if rng.chance(0.4) { moved.push(*c) } else { kept.push(*c) }
+    }
+    let name_of = |c: &str| c.split('"').nth(1).unwrap_or("").to_string();
+    let moved_names: Vec<String> = moved.iter().map(|c| name_of(c)).collect();
+    let (mut kept_wires, mut moved_wires) = (Vec::new(), Vec::new());
+    for w in wires.iter().filter(|w| !w.is_empty()) {
+        let to = w.split('"').nth(3).unwrap_or("");
+        let owner = to.split('.').next().unwrap_or("");
+        if moved_names.iter().any(|n| n == owner) { moved_wires.push(*w) } else { kept_wires.push(*w) }
+    }
+    let part = format!(
+        "Board(\n    title: \"random part\",\n    components: [\n        {}\n    ],\n    wires: [\n        {}\n    ],\n)\n",
+        moved.join(",\n        "),
+        moved_wires.join(",\n        ")
+    );
+    let quoted = |n: &str| format!("\"{n}\"");
+    let (list, how) = match rng.below(20) {
+        0 => (vec![quoted(RANDOM_PART); 2], "included twice"),
+        1 => (vec![quoted("nowhere.ron")], "a missing part"),
+        2 => (vec![quoted("/dev/zero")], "a device"),
+        3 => (vec![quoted(RANDOM_PART), quoted("fig6_gust.ron")], "and a shipped part"),
+        4 => (vec![quoted(RANDOM_PART); 101], "101 entries"),
+        5 => (vec![quoted("random.ron")], "itself"),
+        _ => (vec![quoted(RANDOM_PART)], "one part"),
+    };
+    let main = format!(
+        "{}{}{}{}",
+        &board[..cs],
+        kept.join(",\n        "),
+        &board[ce..ws],
+        kept_wires.join(",\n        ")
+    ) + &board[we..];
+    let main = main.replacen(
+        "    title: \"random\",\n",
+        &format!("    title: \"random\",\n    include: [{}],\n", list.join(", ")),
+        1,
+    );
+    (main, part, format!("{} of {} components moved, {how}", moved.len(), comps.len()))
+}
+
+/// The subcommands a command-line case draws from (`reproduce`, `gusts`
+/// and `optimize` take minutes; `run --watch`, `console` on a terminal and
+/// `scope` wait for a person; a made-up one and none are refused).
+const SUBCOMMANDS: [&str; 13] = [
+    "run", "run", "run", "show", "check", "sweep", "transient", "bode", "scale", "console",
+    "turbulence", "man", "frobnicate",
+];
+
+/// Boards a command line may name (in the scratch directory).
+const CLI_BOARDS: [&str; 7] = [
+    "case.ron", "case.ron", "fig3_etkin.ron", "airplane.ron", "fig6_gust.ron", "nowhere.ron",
+    "/dev/null",
+];
+
+/// A random command line: a subcommand, a board, and flags with values
+/// ordinary, extreme or nonsense; for `console`, a script on stdin.
+fn random_argv(rng: &mut Rng) -> (Vec<String>, String) {
+    let sub = *rng.pick(&SUBCOMMANDS);
+    let mut argv = vec![sub.to_string()];
+    if sub != "man" {
+        argv.push((*rng.pick(&CLI_BOARDS)).to_string());
+    }
+    let value = |rng: &mut Rng| -> String {
+        match rng.below(4) {
+            0 => rng.number(),
+            1 => format!("{}", rng.below(1000)),
+            2 => (*rng.pick(&ODD_STRINGS)).to_string(),
+            _ => format!("{:.3}", rng.unit()),
+        }
+    };
+    for _ in 0..rng.below(6) {
+        let flag = *rng.pick(&CLI_FLAGS);
+        argv.push(flag.to_string());
+        let v = match flag {
+            "--pots" => (*rng.pick(&["cruise.ron", "landing.ron", "nowhere.ron", "case.ron"])).to_string(),
+            "--pot" => format!("{}={}", rng.pick(&["P_METER", "P_K3", "P0", "NOPE"]), value(rng)),
+            "--set" => format!("{}={}", rng.pick(&["K1", "K3", "T", "K9"]), value(rng)),
+            "--vary" => format!("{}={}:{}:{}", rng.pick(&["K3", "K1", "P_METER"]), value(rng), value(rng), value(rng)),
+            "--machine" => (*rng.pick(&["ideal", "1960", "1961"])).to_string(),
+            "--from" | "--to" => (*rng.pick(&["G", "I0", "X.in1", "NOPE", "S0"])).to_string(),
+            "--omega" | "--xy" => format!("{}:{}", value(rng), value(rng)),
+            "--measure" => format!("{}({})", rng.pick(&["peak", "rms", "cross", "at"]), rng.pick(&["x", "I0", "M"])),
+            "--units" => (*rng.pick(&["volts", "physical", "furlongs"])).to_string(),
+            "--time-axis" => (*rng.pick(&["machine", "problem", "real", "sideways"])).to_string(),
+            "--name" => (*rng.pick(&["n", "../up", ".hidden", "a/b", "ok_name"])).to_string(),
+            "--out" => (*rng.pick(&["out", "out/sub", "case.ron", "/dev/null"])).to_string(),
+            "--json" | "--csv" | "--no-plot" | "--explain" | "--step-check" | "--loaded" | "--force" => continue,
+            _ => value(rng),
+        };
+        argv.push(v);
+    }
+    if matches!(sub, "run" | "check" | "transient") && rng.chance(0.7) {
+        argv.push("--no-plot".into());
+    }
+    if sub == "turbulence" {
+        // Within a quick study: the work limit refuses the rest.
+        argv.extend(["--max-work".into(), "2000000".into()]);
+    }
+    let out_given = argv.iter().any(|a| a == "--out");
+    if !out_given && sub != "man" && sub != "frobnicate" {
+        argv.extend(["--out".into(), "out".into()]);
+    }
+    let stdin = if sub == "console" {
+        (0..rng.below(6))
+            .map(|_| {
+                let line = *rng.pick(&CONSOLE_LINES);
+                line.replace("V", &value(rng))
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    } else {
+        String::new()
+    };
+    (argv, stdin)
+}
+
+/// Flags of the commands (each command refuses the ones it has not).
+const CLI_FLAGS: [&str; 32] = [
+    "--pots", "--pot", "--set", "--set", "--machine", "--seed", "--json", "--step", "--max-time",
+    "--csv", "--no-plot", "--explain", "--name", "--vary", "--time", "--tolerance", "--from",
+    "--to", "--omega", "--points", "--duration", "--runs", "--measure", "--xy", "--units",
+    "--time-axis", "--step-check", "--loaded", "--force", "--out", "--max-work", "--bogus",
+];
+
+/// Console lines (`V` is replaced by a value).
+const CONSOLE_LINES: [&str; 14] = [
+    "run", "show", "set K3 V", "pot P_METER V", "pot P0 V", "undo", "seed V", "keep a", "diff a",
+    "sweep K3 0:V:1", "xy X V", "save s.ron", "help", "\u{0}\u{7f}",
+];
+
+/// A component of one of the kinds beyond the linear core, as RON text:
+/// its spec, its input jacks and whether it is an amplifier (a variable
+/// may be declared at it).
+fn other_kind(rng: &mut Rng, name: &str, faults: f64) -> (String, Vec<String>, bool) {
+    let volts = |rng: &mut Rng, usual: &[&str]| rng.usual_or(faults, usual, &[]);
+    let gains = |rng: &mut Rng| -> (String, Vec<String>) {
+        let n = 1 + rng.below(2);
+        let g: Vec<String> = (0..n)
+            .map(|_| rng.usual_or(faults, &["1", "10"], &["0", "3"]))
+            .collect();
+        (format!("[{}]", g.join(", ")), (1..=n).map(|j| format!("in{j}")).collect())
+    };
+    match rng.below(9) {
+        0 => {
+            let (g, jacks) = gains(rng);
+            let lower = volts(rng, &["-30.0", "-50.0", "-100.0", "0.0"]);
+            let upper = volts(rng, &["30.0", "50.0", "100.0"]);
+            (format!("Limiter(name: \"{name}\", inputs: {g}, lower: {lower}, upper: {upper})"), jacks, true)
+        }
+        1 => {
+            let r = *rng.pick(&["QuarterSquare", "Servo"]);
+            (format!("Multiplier(name: \"{name}\", realisation: {r})"), vec!["in1".into(), "in2".into()], true)
+        }
+        2 => {
+            let r = *rng.pick(&["Electronic", "Relay"]);
+            let band = volts(rng, &["0.0", "10.0", "20.0"]);
+            (
+                format!("Switch(name: \"{name}\", realisation: {r}, dead_band: {band})"),
+                vec!["in1".into(), "in2".into(), "ctl".into()],
+                false,
+            )
+        }
+        3 => {
+            let n = 2 + rng.below(5);
+            let mut x = -100.0;
+            let points: Vec<String> = (0..n)
+                .map(|_| {
+                    let p = if rng.chance(faults) {
+                        format!("({}, {})", rng.number(), rng.number())
+                    } else {
+                        format!("({x:.1}, {:.1})", rng.unit() * 200.0 - 100.0)
+                    };
+                    x += 200.0 / n as f64;
+                    p
+                })
+                .collect();
+            (
+                format!("FunctionGenerator(name: \"{name}\", breakpoints: [{}])", points.join(", ")),
+                vec!["in".into()],
+                false,
+            )
+        }
+        4 => {
+            let rate = volts(rng, &["1.0", "-2.0", "0.5"]);
+            let start = volts(rng, &["0.0", "1.0"]);
+            (format!("TimeBase(name: \"{name}\", rate: {rate}, start: {start})"), vec![], true)
+        }
+        5 => {
+            let rms = volts(rng, &["5.0", "20.0"]);
+            let interval = volts(rng, &["0.05", "0.1", "0.01"]);
+            let seed = rng.below(1000);
+            (format!("Noise(name: \"{name}\", rms: {rms}, interval: {interval}, seed: {seed})"), vec![], false)
+        }
+        6 => (format!("Ground(name: \"{name}\")"), vec![], false),
+        7 => {
+            let (g, jacks) = gains(rng);
+            let start = volts(rng, &["0.0", "10.0", "-18.75"]);
+            (format!("OpenAmplifier(name: \"{name}\", inputs: {g}, start: {start})"), jacks, true)
+        }
+        _ => (format!("Squarer(name: \"{name}\")"), vec!["in".into()], true),
+    }
 }

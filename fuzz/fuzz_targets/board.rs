@@ -35,6 +35,7 @@ fuzz_target!(|data: &[u8]| {
         overrides: Vec::new(),
         sets: Vec::new(),
         render: false,
+        argv: None,
     };
     let verdict = fuzzer().check(&case);
     assert!(verdict.findings.is_empty(), "{:?}", verdict.findings);

@@ -239,11 +239,14 @@ fn next_change(
     };
     let change = loop {
         match rx.recv_timeout(POLL) {
-            Ok(event) => {
-                if let Some(path) = touches(&event?) {
+            Ok(Ok(event)) => {
+                if let Some(path) = touches(&event) {
                     break Change::File(shorter(&path));
                 }
             }
+            // A watch that ends with its directory may report an error:
+            // the directory's loss is told by the poll.
+            Ok(Err(_)) => {}
             Err(RecvTimeoutError::Timeout) => {
                 if let Some(why) = moved() {
                     break Change::Directory(why);
@@ -254,11 +257,7 @@ fn next_change(
     };
     loop {
         match rx.recv_timeout(QUIET) {
-            Ok(event) => {
-                // A watch that ends with its directory reports an error:
-                // the directory's loss is told by the poll.
-                let _ = event;
-            }
+            Ok(_) => {}
             Err(RecvTimeoutError::Timeout) => return Ok(moved().map_or(change, Change::Directory)),
             Err(RecvTimeoutError::Disconnected) => anyhow::bail!("the file watcher stopped"),
         }

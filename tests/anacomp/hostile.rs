@@ -469,3 +469,376 @@ fn max_steps_above_its_ceiling_is_refused() {
     let e = o.check().unwrap_err().to_string();
     assert!(e.contains("above the ceiling"), "{e}");
 }
+
+/// The binary, run from `dir`.
+fn anacomp_in(dir: &Path) -> std::process::Command {
+    let mut c = std::process::Command::new(assert_cmd::cargo::cargo_bin("anacomp"));
+    c.current_dir(dir);
+    c
+}
+
+#[test]
+fn show_refuses_every_number_run_refuses_with_the_same_words() {
+    let examples = root().join("patchboards/examples");
+    let limiter = std::fs::read_to_string(examples.join("limiter.ron")).unwrap();
+    let ramp = std::fs::read_to_string(examples.join("ramp_gust.ron")).unwrap();
+    let table = std::fs::read_to_string(examples.join("function_generator.ron")).unwrap();
+    // A careless edit of each number a file holds that no run can use.
+    let cases = [
+        ("reference_inf", limiter.replace("reference: 100.0", "reference: inf")),
+        ("reference_minus_inf", limiter.replace("reference: 100.0", "reference: -inf")),
+        ("ic_inf", limiter.replace("Volts(90.0)", "Volts(inf)")),
+        ("pot_nan", limiter.replace("\"P_DAMP\": 0.2000", "\"P_DAMP\": NaN")),
+        ("limiter_inf", limiter.replace("upper: 30.0", "upper: inf")),
+        ("ramp_inf", ramp.replace("rate: 2.0", "rate: inf")),
+        ("breakpoint_nan", table.replace("(60.0, 42.0)", "(NaN, 42.0)")),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text) in cases {
+        let file = format!("{name}.ron");
+        std::fs::write(dir.path().join(&file), &text).unwrap();
+        let show = anacomp_in(dir.path()).args(["show", &file]).output().unwrap();
+        let run = anacomp_in(dir.path())
+            .args(["run", &file, "--no-plot"])
+            .output()
+            .unwrap();
+        let (said, ran) = (
+            String::from_utf8_lossy(&show.stderr),
+            String::from_utf8_lossy(&run.stderr),
+        );
+        assert_eq!(show.status.code(), Some(1), "{name}: show: {said}");
+        assert_eq!(run.status.code(), Some(1), "{name}: run: {ran}");
+        assert!(said.starts_with(&format!("error: {file}:")), "{name}: {said}");
+        assert_eq!(said, ran, "{name}: one check, the same words");
+        assert!(show.stdout.is_empty(), "{name}: no sheet of inf or NaN");
+    }
+}
+
+/// The fig3 turbulence board with its meter pot at `pot`.
+fn turbulence_with_meter_pot(pot: f64) -> anacomp::machine::board::LoadedBoard {
+    let text = std::fs::read_to_string(root().join("patchboards/fig3_turbulence.ron")).unwrap();
+    let text = text.replace("\"P_METER\": 0.0025", &format!("\"P_METER\": {pot:e}"));
+    board::parse_board(&text, &root().join("patchboards/t.ron")).unwrap()
+}
+
+#[test]
+fn a_turbulence_duration_cannot_bypass_max_steps() {
+    use anacomp::study::turbulence::{self, Request, TurbulenceError};
+    // A meter pot of 1e-15 keeps the meter within the reference for ever,
+    // so only max_steps stands between --duration 1e12 and 1e14 steps.
+    let b = turbulence_with_meter_pot(1e-15);
+    let e = turbulence::run(&b, &Default::default(), &Request::new(1e12, 2, 1)).unwrap_err();
+    assert!(matches!(e, TurbulenceError::Options(_)), "{e}");
+    let e = e.to_string();
+    assert!(
+        e.contains("takes 1e14 steps, more than max_steps = 10000000"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_turbulence_study_past_its_work_limit_is_refused_with_an_estimate() {
+    use anacomp::study::turbulence::{self, Request, TurbulenceError};
+    let b = turbulence_with_meter_pot(1e-15);
+    // 10 000 runs of 28 000 macsecs in steps of 0.01: 2.8e10 steps.
+    let e = turbulence::run(&b, &Default::default(), &Request::new(28000.0, 10000, 1)).unwrap_err();
+    let TurbulenceError::Work(work) = &e else {
+        panic!("{e}")
+    };
+    assert_eq!((work.runs, work.steps_per_run), (10000, 2_800_000));
+    assert_eq!(work.total, 28_000_000_000);
+    assert!(work.rate > 0.0 && work.seconds().is_finite());
+    let shown = e.to_string();
+    assert!(
+        shown.starts_with("10000 runs × 2800000 steps = 2.8e10 steps, more than the 1e10"),
+        "{shown}"
+    );
+    assert!(shown.contains("--max-work 2.8e10"), "{shown}");
+    // The limit is the request's: a short study one step past it is
+    // refused, at it runs.
+    let mut small = Request::new(200.0, 2, 1);
+    small.max_work = 1;
+    let Err(TurbulenceError::Work(w)) = turbulence::run(&b, &Default::default(), &small) else {
+        panic!("refused")
+    };
+    assert_eq!(w.total, 2 * w.steps_per_run);
+    small.max_work = w.total - 1;
+    assert!(matches!(
+        turbulence::run(&b, &Default::default(), &small),
+        Err(TurbulenceError::Work(_))
+    ));
+    small.max_work = w.total;
+    assert!(turbulence::run(&b, &Default::default(), &small).is_ok());
+    // On the command line: refused before any run (exit 2, nothing written).
+    let dir = tempfile::tempdir().unwrap();
+    let out = anacomp_in(dir.path())
+        .arg("turbulence")
+        .arg(root().join("patchboards/fig3_turbulence.ron"))
+        .args(["--runs", "10000", "--duration", "28000", "--out", "o"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("about"), "{err}");
+    assert_eq!(std::fs::read_dir(dir.path().join("o")).unwrap().count(), 0);
+}
+
+#[test]
+fn a_console_line_of_200_mb_is_skipped_unread_and_the_script_goes_on() {
+    use std::io::Write;
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = anacomp_in(dir.path())
+        .arg("console")
+        .arg(root().join("patchboards/examples/limiter.ron"))
+        .args(["--out", "o"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let writer = std::thread::spawn(move || {
+        let block = vec![b'x'; 1 << 20];
+        for _ in 0..200 {
+            stdin.write_all(&block).unwrap();
+        }
+        stdin.write_all(b"\npot P_DAMP 0.3\n\xff\xfeoops\nshow\n").unwrap();
+    });
+    let pid = child.id() as libc::pid_t;
+    let (stdout, stderr) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
+    let read = |mut r: Box<dyn std::io::Read + Send>| {
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            r.read_to_string(&mut s).unwrap();
+            s
+        })
+    };
+    let (out, err) = (read(Box::new(stdout)), read(Box::new(stderr)));
+    writer.join().unwrap();
+    // Reaped by wait4, for its own peak memory.
+    let mut status = 0;
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let reaped = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    assert_eq!(reaped, pid);
+    let (out, err) = (out.join().unwrap(), err.join().unwrap());
+    assert!(
+        err.contains("error: line 1: the line is longer than 64 KiB"),
+        "{err}"
+    );
+    assert!(
+        err.contains("error: line 3: the line is not UTF-8 text (column 1 is not)"),
+        "{err}"
+    );
+    // The lines after each bad one ran.
+    assert!(out.contains("> pot P_DAMP 0.3"), "{out}");
+    assert!(out.contains("> show"), "{out}");
+    assert!(out.contains("P_DAMP   0.3000"), "{out}");
+    // A refused line exits 1 at the end.
+    assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 1);
+    // The 200 MB line was never held: the peak is far below it (kB).
+    assert!(usage.ru_maxrss < 100_000, "peak {} kB", usage.ru_maxrss);
+}
+
+#[test]
+fn bounded_lines_number_every_line_past_a_bad_one() {
+    use anacomp::machine::input::{BadLine, BoundedLines};
+    let text: &[u8] = b"\xef\xbb\xbfone\r\ntwo too long\n\xc3(\nlast";
+    let lines: Vec<_> = BoundedLines::new(text, 8).collect();
+    assert_eq!(
+        lines,
+        vec![
+            (1, Ok("one".to_string())),
+            (2, Err(BadLine::TooLong(8))),
+            (3, Err(BadLine::NotUtf8(1))),
+            (4, Ok("last".to_string())),
+        ]
+    );
+}
+
+/// The entries of `dir` whose names start with `.` (temporaries).
+fn hidden(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect()
+}
+
+/// An old set of `reproduce`'s, put in place as `reproduce` does.
+fn old_set(dir: &Path) {
+    let mut set = output::Staged::new(dir, "report").unwrap();
+    set.write("fig3.png", b"old chart").unwrap();
+    set.write("report.md", b"old report ![](fig3.png)").unwrap();
+    set.commit().unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn a_reproduction_killed_mid_run_leaves_the_old_set_and_no_temporaries() {
+    for (signal, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        old_set(&out);
+        let mut child = anacomp_in(dir.path())
+            .arg("reproduce")
+            .arg("--boards")
+            .arg(root().join("patchboards"))
+            .args(["--out", "out", "--threads", "1"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Mid-run: once its staging directory is there.
+        while hidden(&out).is_empty() {
+            assert!(child.try_wait().unwrap().is_none(), "ended before staging");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+        let status = child.wait().unwrap();
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(code), "{err}");
+        assert!(err.contains("the previous set"), "{err}");
+        assert_eq!(hidden(&out), Vec::<String>::new(), "no temporaries");
+        let files = output::verify_set(&out, "report").expect("the old set, whole");
+        assert_eq!(files.len(), 2);
+        assert_eq!(std::fs::read(out.join("fig3.png")).unwrap(), b"old chart");
+    }
+}
+
+#[test]
+fn a_set_whose_manifest_is_missing_or_wrong_is_refused_and_stale_staging_removed() {
+    use output::SetError;
+    let dir = tempfile::tempdir().unwrap();
+    old_set(dir.path());
+    assert!(output::verify_set(dir.path(), "report").is_ok());
+    // A commit cut short (kill -9): new chart, old report, no manifest.
+    std::fs::write(dir.path().join("fig3.png"), b"new chart").unwrap();
+    assert!(matches!(
+        output::verify_set(dir.path(), "report"),
+        Err(SetError::Mismatch(_))
+    ));
+    std::fs::remove_file(dir.path().join("report.manifest")).unwrap();
+    assert!(matches!(
+        output::verify_set(dir.path(), "report"),
+        Err(SetError::NoManifest(_))
+    ));
+    // A staging directory of a process that is gone is removed by the
+    // next set; a live one's (ours) is not touched.
+    let stale = dir.path().join(".report.tmp-4294967294-0");
+    std::fs::create_dir(&stale).unwrap();
+    std::fs::write(stale.join("x.png"), b"half").unwrap();
+    let set = output::Staged::new(dir.path(), "report").unwrap();
+    assert!(!stale.exists());
+    let staging = set.staging().to_path_buf();
+    assert!(staging.is_dir());
+    drop(set);
+    assert!(!staging.exists(), "an uncommitted set leaves nothing");
+}
+
+/// The longest run of digits in `text`.
+fn longest_digits(text: &str) -> usize {
+    text.split(|c: char| !c.is_ascii_digit())
+        .map(str::len)
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn huge_and_tiny_numbers_are_echoed_to_significant_digits() {
+    let dir = tempfile::tempdir().unwrap();
+    let boards = root().join("patchboards");
+    let airplane = boards.join("airplane.ron");
+    let cruise = boards.join("cruise.ron");
+    let limiter = std::fs::read_to_string(boards.join("examples/limiter.ron")).unwrap();
+    std::fs::write(
+        dir.path().join("wide.ron"),
+        limiter
+            .replace("lower: -30.0", "lower: 1e300")
+            .replace("upper: 30.0", "upper: 1e-300")
+            .replace("Volts(90.0)", "Volts(1e308)"),
+    )
+    .unwrap();
+    let a = airplane.to_str().unwrap();
+    let c = cruise.to_str().unwrap();
+    let t = boards.join("fig3_turbulence.ron");
+    let t = t.to_str().unwrap();
+    for args in [
+        vec!["run", a, "--pots", c, "--set", "K3=1e308", "--no-plot"],
+        vec!["run", a, "--pots", c, "--set", "K3=-1e-300", "--no-plot"],
+        vec!["show", a, "--pots", c, "--set", "K3=1e308"],
+        vec!["run", a, "--pots", c, "--max-time", "1e-300", "--no-plot"],
+        vec!["turbulence", t, "--duration", "1e-300", "--out", "o"],
+        vec!["turbulence", t, "--duration", "1e300", "--out", "o"],
+        vec!["check", a, "--pots", c, "--tolerance", "-1e-300"],
+        vec!["run", "wide.ron", "--no-plot"],
+        vec!["show", "wide.ron"],
+    ] {
+        let out = anacomp_in(dir.path()).args(&args).output().unwrap();
+        let all = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(longest_digits(&all) <= 17, "{args:?}: {all}");
+    }
+}
+
+#[test]
+fn check_refusals_carry_the_file_line_column_and_component() {
+    let dir = tempfile::tempdir().unwrap();
+    let limiter = root().join("patchboards/examples/limiter.ron");
+    let text = std::fs::read_to_string(&limiter).unwrap();
+    std::fs::write(dir.path().join("limiter.ron"), &text).unwrap();
+    let out = anacomp_in(dir.path())
+        .args(["check", "limiter.ron", "--no-plot"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    // The limiter is declared on its own line, its name in quotes.
+    let src = anacomp::machine::diagnostics::SourceText::new("limiter.ron".into(), text.clone());
+    let (l, c) = src.locate("components", "L", 0);
+    assert!(
+        err.starts_with(&format!("error: limiter.ron:{l}:{c}: `L`: ")),
+        "{err}"
+    );
+    assert!(err.contains("not linear"), "{err}");
+    // A board without meters: placed at its components, the board named.
+    let metered = text.replace("    meters: [(name: \"x2\", integrator: \"M\")],\n", "");
+    assert_ne!(metered, text);
+    std::fs::write(dir.path().join("bare.ron"), &metered).unwrap();
+    let out = anacomp_in(dir.path())
+        .args(["check", "bare.ron", "--no-plot"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let src = anacomp::machine::diagnostics::SourceText::new("bare.ron".into(), metered.clone());
+    let (l, c) = src.position(metered.find("components:").unwrap());
+    assert!(
+        err.starts_with(&format!("error: bare.ron:{l}:{c}: `board`: the board has no meters")),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_control_character_name_is_placed_at_the_name_itself() {
+    let text = generated_board(
+        1,
+        |_| {
+            (
+                r#"Summer(name: "S\nX", inputs: [1])"#.into(),
+                r#"("REF+", "S\nX.in1")"#.into(),
+            )
+        },
+        "",
+    );
+    let e = refusal(&text, std::path::Path::new("n.ron"));
+    // The file holds the escape: the name's literal, not the section.
+    let at = text.find(r#""S\nX""#).unwrap();
+    let src = anacomp::machine::diagnostics::SourceText::new("n.ron".into(), text.clone());
+    let (l, c) = src.position(at);
+    assert!(e.contains(&format!("n.ron:{l}:{c}: `S\\nX`:")), "{e}");
+    assert!(c > text.lines().nth(l - 1).unwrap().find("components").unwrap() + 1);
+}

@@ -801,6 +801,59 @@ mod fuzzing {
         }
     }
 
+    /// The findings that must never occur: panics, hangs, deaths by a
+    /// signal, non-finite numbers.
+    fn fatal(summary: &Summary) -> Vec<&String> {
+        summary
+            .findings
+            .keys()
+            .filter(|c| {
+                ["panic", "hang", "killed", "non-finite"]
+                    .iter()
+                    .any(|k| c.starts_with(k))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_seeded_slice_of_every_kind_includes_and_command_lines_finds_nothing() {
+        let binary = assert_cmd::cargo::cargo_bin("anacomp");
+        let boards = root().join("patchboards");
+        let mut summary = Summary::default();
+        // Random boards of every component kind, whole or split into a
+        // part they include, in process.
+        let fuzzer = Fuzzer::new(&boards).unwrap().only(&["random", "include"]);
+        for index in 0..300 {
+            let case = fuzzer.case(SEED, index);
+            summary.add(&case, &fuzzer.check(&case));
+        }
+        // Random command lines through the binary.
+        let fuzzer = Fuzzer::new(&boards)
+            .unwrap()
+            .with_binary(&binary, 1.0)
+            .only(&["cli"]);
+        for index in 0..40 {
+            let case = fuzzer.case(SEED, index);
+            summary.add(&case, &fuzzer.check(&case));
+        }
+        let report = summary.report();
+        assert_eq!(fatal(&summary), Vec::<&String>::new(), "{report}");
+        for o in [
+            Outcome::CompileErrorLocated,
+            Outcome::Settled,
+            Outcome::CliRan,
+            Outcome::CliRefused,
+        ] {
+            assert!(summary.count(o) > 0, "no case was {}:\n{report}", o.label());
+        }
+        for kind in ["random", "include", "cli"] {
+            assert!(
+                summary.by_kind.keys().any(|(k, _)| *k == kind),
+                "no {kind} case:\n{report}"
+            );
+        }
+    }
+
     #[test]
     fn cases_are_a_function_of_seed_and_index() {
         let fuzzer = Fuzzer::new(&root().join("patchboards")).expect("shipped patchboards");
