@@ -68,11 +68,13 @@ fn args() -> Result<Args, String> {
             "--out" => a.out = PathBuf::from(&value),
             "--bin" => a.bin = Some(PathBuf::from(&value)),
             "--kinds" => {
-                const KINDS: [&str; 7] =
-                    ["fig3", "airplane", "part", "sheet", "random", "include", "cli"];
+                const KINDS: [&str; 7] = [
+                    "fig3", "airplane", "part", "sheet", "random", "include", "cli",
+                ];
                 for k in value.split(',') {
                     let known = KINDS.iter().find(|&&n| n == k);
-                    a.kinds.push(*known.ok_or(format!("--kinds: no kind `{k}`"))?);
+                    a.kinds
+                        .push(*known.ok_or(format!("--kinds: no kind `{k}`"))?);
                 }
             }
             "--cli" => {

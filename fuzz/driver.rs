@@ -283,7 +283,7 @@ pub struct Fuzzer {
 }
 
 /// The longest a command-line case may run before it counts as a hang.
-pub const CLI_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
+pub const CLI_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120);
 
 /// Distinguishes the scratch directories of fuzzers in one process.
 static FUZZERS: AtomicU64 = AtomicU64::new(0);
@@ -633,7 +633,10 @@ impl Fuzzer {
             }
         };
         let _ = feeder.join();
-        let (out, err) = (out.join().unwrap_or_default(), err.join().unwrap_or_default());
+        let (out, err) = (
+            out.join().unwrap_or_default(),
+            err.join().unwrap_or_default(),
+        );
         let Some(status) = status else {
             findings.push(Finding::new(
                 "hang",
@@ -1603,7 +1606,11 @@ fn split_into_part(board: &str, rng: &mut Rng) -> (String, String, String) {
     let wires: Vec<&str> = board[ws..we].split(",\n").map(str::trim).collect();
     let (mut kept, mut moved) = (Vec::new(), Vec::new());
     for c in comps.iter().filter(|c| !c.is_empty()) {
-        if rng.chance(0.4) { moved.push(*c) } else { kept.push(*c) }
+        if rng.chance(0.4) {
+            moved.push(*c)
+        } else {
+            kept.push(*c)
+        }
     }
     let name_of = |c: &str| c.split('"').nth(1).unwrap_or("").to_string();
     let moved_names: Vec<String> = moved.iter().map(|c| name_of(c)).collect();
@@ -1611,7 +1618,11 @@ fn split_into_part(board: &str, rng: &mut Rng) -> (String, String, String) {
     for w in wires.iter().filter(|w| !w.is_empty()) {
         let to = w.split('"').nth(3).unwrap_or("");
         let owner = to.split('.').next().unwrap_or("");
-        if moved_names.iter().any(|n| n == owner) { moved_wires.push(*w) } else { kept_wires.push(*w) }
+        if moved_names.iter().any(|n| n == owner) {
+            moved_wires.push(*w)
+        } else {
+            kept_wires.push(*w)
+        }
     }
     let part = format!(
         "Board(\n    title: \"random part\",\n    components: [\n        {}\n    ],\n    wires: [\n        {}\n    ],\n)\n",
@@ -1623,7 +1634,10 @@ fn split_into_part(board: &str, rng: &mut Rng) -> (String, String, String) {
         0 => (vec![quoted(RANDOM_PART); 2], "included twice"),
         1 => (vec![quoted("nowhere.ron")], "a missing part"),
         2 => (vec![quoted("/dev/zero")], "a device"),
-        3 => (vec![quoted(RANDOM_PART), quoted("fig6_gust.ron")], "and a shipped part"),
+        3 => (
+            vec![quoted(RANDOM_PART), quoted("fig6_gust.ron")],
+            "and a shipped part",
+        ),
         4 => (vec![quoted(RANDOM_PART); 101], "101 entries"),
         5 => (vec![quoted("random.ron")], "itself"),
         _ => (vec![quoted(RANDOM_PART)], "one part"),
@@ -1637,23 +1651,46 @@ fn split_into_part(board: &str, rng: &mut Rng) -> (String, String, String) {
     ) + &board[we..];
     let main = main.replacen(
         "    title: \"random\",\n",
-        &format!("    title: \"random\",\n    include: [{}],\n", list.join(", ")),
+        &format!(
+            "    title: \"random\",\n    include: [{}],\n",
+            list.join(", ")
+        ),
         1,
     );
-    (main, part, format!("{} of {} components moved, {how}", moved.len(), comps.len()))
+    (
+        main,
+        part,
+        format!("{} of {} components moved, {how}", moved.len(), comps.len()),
+    )
 }
 
 /// The subcommands a command-line case draws from (`reproduce`, `gusts`
 /// and `optimize` take minutes; `run --watch`, `console` on a terminal and
 /// `scope` wait for a person; a made-up one and none are refused).
 const SUBCOMMANDS: [&str; 13] = [
-    "run", "run", "run", "show", "check", "sweep", "transient", "bode", "scale", "console",
-    "turbulence", "man", "frobnicate",
+    "run",
+    "run",
+    "run",
+    "show",
+    "check",
+    "sweep",
+    "transient",
+    "bode",
+    "scale",
+    "console",
+    "turbulence",
+    "man",
+    "frobnicate",
 ];
 
 /// Boards a command line may name (in the scratch directory).
 const CLI_BOARDS: [&str; 7] = [
-    "case.ron", "case.ron", "fig3_etkin.ron", "airplane.ron", "fig6_gust.ron", "nowhere.ron",
+    "case.ron",
+    "case.ron",
+    "fig3_etkin.ron",
+    "airplane.ron",
+    "fig6_gust.ron",
+    "nowhere.ron",
     "/dev/null",
 ];
 
@@ -1677,19 +1714,41 @@ fn random_argv(rng: &mut Rng) -> (Vec<String>, String) {
         let flag = *rng.pick(&CLI_FLAGS);
         argv.push(flag.to_string());
         let v = match flag {
-            "--pots" => (*rng.pick(&["cruise.ron", "landing.ron", "nowhere.ron", "case.ron"])).to_string(),
-            "--pot" => format!("{}={}", rng.pick(&["P_METER", "P_K3", "P0", "NOPE"]), value(rng)),
+            "--pots" => {
+                (*rng.pick(&["cruise.ron", "landing.ron", "nowhere.ron", "case.ron"])).to_string()
+            }
+            "--pot" => format!(
+                "{}={}",
+                rng.pick(&["P_METER", "P_K3", "P0", "NOPE"]),
+                value(rng)
+            ),
             "--set" => format!("{}={}", rng.pick(&["K1", "K3", "T", "K9"]), value(rng)),
-            "--vary" => format!("{}={}:{}:{}", rng.pick(&["K3", "K1", "P_METER"]), value(rng), value(rng), value(rng)),
+            "--vary" => {
+                // Mostly a few points (a sweep of thousands of runs is
+                // work, not a hang); sometimes any range.
+                let name = *rng.pick(&["K3", "K1", "P_METER"]);
+                if rng.chance(0.2) {
+                    format!("{name}={}:{}:{}", value(rng), value(rng), value(rng))
+                } else {
+                    let from = rng.below(10);
+                    let step = *rng.pick(&["1", "0.5", "2"]);
+                    format!("{name}={from}:{}:{step}", from + rng.below(5))
+                }
+            }
             "--machine" => (*rng.pick(&["ideal", "1960", "1961"])).to_string(),
             "--from" | "--to" => (*rng.pick(&["G", "I0", "X.in1", "NOPE", "S0"])).to_string(),
             "--omega" | "--xy" => format!("{}:{}", value(rng), value(rng)),
-            "--measure" => format!("{}({})", rng.pick(&["peak", "rms", "cross", "at"]), rng.pick(&["x", "I0", "M"])),
+            "--measure" => format!(
+                "{}({})",
+                rng.pick(&["peak", "rms", "cross", "at"]),
+                rng.pick(&["x", "I0", "M"])
+            ),
             "--units" => (*rng.pick(&["volts", "physical", "furlongs"])).to_string(),
             "--time-axis" => (*rng.pick(&["machine", "problem", "real", "sideways"])).to_string(),
             "--name" => (*rng.pick(&["n", "../up", ".hidden", "a/b", "ok_name"])).to_string(),
             "--out" => (*rng.pick(&["out", "out/sub", "case.ron", "/dev/null"])).to_string(),
-            "--json" | "--csv" | "--no-plot" | "--explain" | "--step-check" | "--loaded" | "--force" => continue,
+            "--json" | "--csv" | "--no-plot" | "--explain" | "--step-check" | "--loaded"
+            | "--force" => continue,
             _ => value(rng),
         };
         argv.push(v);
@@ -1721,16 +1780,56 @@ fn random_argv(rng: &mut Rng) -> (Vec<String>, String) {
 
 /// Flags of the commands (each command refuses the ones it has not).
 const CLI_FLAGS: [&str; 32] = [
-    "--pots", "--pot", "--set", "--set", "--machine", "--seed", "--json", "--step", "--max-time",
-    "--csv", "--no-plot", "--explain", "--name", "--vary", "--time", "--tolerance", "--from",
-    "--to", "--omega", "--points", "--duration", "--runs", "--measure", "--xy", "--units",
-    "--time-axis", "--step-check", "--loaded", "--force", "--out", "--max-work", "--bogus",
+    "--pots",
+    "--pot",
+    "--set",
+    "--set",
+    "--machine",
+    "--seed",
+    "--json",
+    "--step",
+    "--max-time",
+    "--csv",
+    "--no-plot",
+    "--explain",
+    "--name",
+    "--vary",
+    "--time",
+    "--tolerance",
+    "--from",
+    "--to",
+    "--omega",
+    "--points",
+    "--duration",
+    "--runs",
+    "--measure",
+    "--xy",
+    "--units",
+    "--time-axis",
+    "--step-check",
+    "--loaded",
+    "--force",
+    "--out",
+    "--max-work",
+    "--bogus",
 ];
 
 /// Console lines (`V` is replaced by a value).
 const CONSOLE_LINES: [&str; 14] = [
-    "run", "show", "set K3 V", "pot P_METER V", "pot P0 V", "undo", "seed V", "keep a", "diff a",
-    "sweep K3 0:V:1", "xy X V", "save s.ron", "help", "\u{0}\u{7f}",
+    "run",
+    "show",
+    "set K3 V",
+    "pot P_METER V",
+    "pot P0 V",
+    "undo",
+    "seed V",
+    "keep a",
+    "diff a",
+    "sweep K3 0:V:1",
+    "xy X V",
+    "save s.ron",
+    "help",
+    "\u{0}\u{7f}",
 ];
 
 /// A component of one of the kinds beyond the linear core, as RON text:
@@ -1743,18 +1842,29 @@ fn other_kind(rng: &mut Rng, name: &str, faults: f64) -> (String, Vec<String>, b
         let g: Vec<String> = (0..n)
             .map(|_| rng.usual_or(faults, &["1", "10"], &["0", "3"]))
             .collect();
-        (format!("[{}]", g.join(", ")), (1..=n).map(|j| format!("in{j}")).collect())
+        (
+            format!("[{}]", g.join(", ")),
+            (1..=n).map(|j| format!("in{j}")).collect(),
+        )
     };
     match rng.below(9) {
         0 => {
             let (g, jacks) = gains(rng);
             let lower = volts(rng, &["-30.0", "-50.0", "-100.0", "0.0"]);
             let upper = volts(rng, &["30.0", "50.0", "100.0"]);
-            (format!("Limiter(name: \"{name}\", inputs: {g}, lower: {lower}, upper: {upper})"), jacks, true)
+            (
+                format!("Limiter(name: \"{name}\", inputs: {g}, lower: {lower}, upper: {upper})"),
+                jacks,
+                true,
+            )
         }
         1 => {
             let r = *rng.pick(&["QuarterSquare", "Servo"]);
-            (format!("Multiplier(name: \"{name}\", realisation: {r})"), vec!["in1".into(), "in2".into()], true)
+            (
+                format!("Multiplier(name: \"{name}\", realisation: {r})"),
+                vec!["in1".into(), "in2".into()],
+                true,
+            )
         }
         2 => {
             let r = *rng.pick(&["Electronic", "Relay"]);
@@ -1780,7 +1890,10 @@ fn other_kind(rng: &mut Rng, name: &str, faults: f64) -> (String, Vec<String>, b
                 })
                 .collect();
             (
-                format!("FunctionGenerator(name: \"{name}\", breakpoints: [{}])", points.join(", ")),
+                format!(
+                    "FunctionGenerator(name: \"{name}\", breakpoints: [{}])",
+                    points.join(", ")
+                ),
                 vec!["in".into()],
                 false,
             )
@@ -1788,20 +1901,36 @@ fn other_kind(rng: &mut Rng, name: &str, faults: f64) -> (String, Vec<String>, b
         4 => {
             let rate = volts(rng, &["1.0", "-2.0", "0.5"]);
             let start = volts(rng, &["0.0", "1.0"]);
-            (format!("TimeBase(name: \"{name}\", rate: {rate}, start: {start})"), vec![], true)
+            (
+                format!("TimeBase(name: \"{name}\", rate: {rate}, start: {start})"),
+                vec![],
+                true,
+            )
         }
         5 => {
             let rms = volts(rng, &["5.0", "20.0"]);
             let interval = volts(rng, &["0.05", "0.1", "0.01"]);
             let seed = rng.below(1000);
-            (format!("Noise(name: \"{name}\", rms: {rms}, interval: {interval}, seed: {seed})"), vec![], false)
+            (
+                format!("Noise(name: \"{name}\", rms: {rms}, interval: {interval}, seed: {seed})"),
+                vec![],
+                false,
+            )
         }
         6 => (format!("Ground(name: \"{name}\")"), vec![], false),
         7 => {
             let (g, jacks) = gains(rng);
             let start = volts(rng, &["0.0", "10.0", "-18.75"]);
-            (format!("OpenAmplifier(name: \"{name}\", inputs: {g}, start: {start})"), jacks, true)
+            (
+                format!("OpenAmplifier(name: \"{name}\", inputs: {g}, start: {start})"),
+                jacks,
+                true,
+            )
         }
-        _ => (format!("Squarer(name: \"{name}\")"), vec!["in".into()], true),
+        _ => (
+            format!("Squarer(name: \"{name}\")"),
+            vec!["in".into()],
+            true,
+        ),
     }
 }

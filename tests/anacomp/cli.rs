@@ -266,6 +266,16 @@ fn no_arguments_reproduces_the_paper_into_out() {
         .success()
         .stdout(contains("wrote     out/report.md"));
     let report = std::fs::read_to_string(dir.path().join("out/report.md")).unwrap();
+    // The set is whole by its manifest, written last, and no staging
+    // directory is left.
+    let set = anacomp::output::verify_set(&dir.path().join("out"), "report").expect("whole");
+    assert!(set.iter().any(|f| f.ends_with("report.md")), "{set:?}");
+    assert!(
+        std::fs::read_dir(dir.path().join("out"))
+            .unwrap()
+            .all(|e| !e.unwrap().file_name().to_string_lossy().starts_with('.')),
+        "a temporary left"
+    );
     for section in [
         "Fig. 3",
         "Cruise (Sec. 3.3)",
@@ -723,10 +733,10 @@ fn check_on_a_board_without_meters_says_there_is_nothing_to_check() {
     let board = root().join("patchboards/examples/relay_oscillator.ron");
     let (code, stdout, stderr) = outcome(&["check", board.to_str().unwrap(), "--no-plot"]);
     assert_eq!(code, 1, "{stderr}");
+    // Placed as the compiler places a problem: file:line:column, `board`.
+    assert!(stderr.contains("relay_oscillator.ron:"), "{stderr}");
     assert!(
-        stderr.contains(
-            "relay_oscillator.ron: the board has no meters, so there is nothing to check"
-        ),
+        stderr.contains("`board`: the board has no meters, so there is nothing to check"),
         "{stderr}"
     );
     assert!(stderr.contains("hint:"), "{stderr}");

@@ -485,19 +485,34 @@ fn show_refuses_every_number_run_refuses_with_the_same_words() {
     let table = std::fs::read_to_string(examples.join("function_generator.ron")).unwrap();
     // A careless edit of each number a file holds that no run can use.
     let cases = [
-        ("reference_inf", limiter.replace("reference: 100.0", "reference: inf")),
-        ("reference_minus_inf", limiter.replace("reference: 100.0", "reference: -inf")),
+        (
+            "reference_inf",
+            limiter.replace("reference: 100.0", "reference: inf"),
+        ),
+        (
+            "reference_minus_inf",
+            limiter.replace("reference: 100.0", "reference: -inf"),
+        ),
         ("ic_inf", limiter.replace("Volts(90.0)", "Volts(inf)")),
-        ("pot_nan", limiter.replace("\"P_DAMP\": 0.2000", "\"P_DAMP\": NaN")),
+        (
+            "pot_nan",
+            limiter.replace("\"P_DAMP\": 0.2000", "\"P_DAMP\": NaN"),
+        ),
         ("limiter_inf", limiter.replace("upper: 30.0", "upper: inf")),
         ("ramp_inf", ramp.replace("rate: 2.0", "rate: inf")),
-        ("breakpoint_nan", table.replace("(60.0, 42.0)", "(NaN, 42.0)")),
+        (
+            "breakpoint_nan",
+            table.replace("(60.0, 42.0)", "(NaN, 42.0)"),
+        ),
     ];
     let dir = tempfile::tempdir().unwrap();
     for (name, text) in cases {
         let file = format!("{name}.ron");
         std::fs::write(dir.path().join(&file), &text).unwrap();
-        let show = anacomp_in(dir.path()).args(["show", &file]).output().unwrap();
+        let show = anacomp_in(dir.path())
+            .args(["show", &file])
+            .output()
+            .unwrap();
         let run = anacomp_in(dir.path())
             .args(["run", &file, "--no-plot"])
             .output()
@@ -508,7 +523,10 @@ fn show_refuses_every_number_run_refuses_with_the_same_words() {
         );
         assert_eq!(show.status.code(), Some(1), "{name}: show: {said}");
         assert_eq!(run.status.code(), Some(1), "{name}: run: {ran}");
-        assert!(said.starts_with(&format!("error: {file}:")), "{name}: {said}");
+        assert!(
+            said.starts_with(&format!("error: {file}:")),
+            "{name}: {said}"
+        );
         assert_eq!(said, ran, "{name}: one check, the same words");
         assert!(show.stdout.is_empty(), "{name}: no sheet of inf or NaN");
     }
@@ -602,7 +620,9 @@ fn a_console_line_of_200_mb_is_skipped_unread_and_the_script_goes_on() {
         for _ in 0..200 {
             stdin.write_all(&block).unwrap();
         }
-        stdin.write_all(b"\npot P_DAMP 0.3\n\xff\xfeoops\nshow\n").unwrap();
+        stdin
+            .write_all(b"\npot P_DAMP 0.3\n\xff\xfeoops\nshow\n")
+            .unwrap();
     });
     let pid = child.id() as libc::pid_t;
     let (stdout, stderr) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
@@ -632,7 +652,7 @@ fn a_console_line_of_200_mb_is_skipped_unread_and_the_script_goes_on() {
     // The lines after each bad one ran.
     assert!(out.contains("> pot P_DAMP 0.3"), "{out}");
     assert!(out.contains("> show"), "{out}");
-    assert!(out.contains("P_DAMP   0.3000"), "{out}");
+    assert!(out.contains("P_DAMP 0.2 → 0.3"), "{out}");
     // A refused line exits 1 at the end.
     assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 1);
     // The 200 MB line was never held: the peak is far below it (kB).
@@ -817,7 +837,9 @@ fn check_refusals_carry_the_file_line_column_and_component() {
     let src = anacomp::machine::diagnostics::SourceText::new("bare.ron".into(), metered.clone());
     let (l, c) = src.position(metered.find("components:").unwrap());
     assert!(
-        err.starts_with(&format!("error: bare.ron:{l}:{c}: `board`: the board has no meters")),
+        err.starts_with(&format!(
+            "error: bare.ron:{l}:{c}: `board`: the board has no meters"
+        )),
         "{err}"
     );
 }

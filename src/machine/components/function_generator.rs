@@ -25,7 +25,7 @@ use serde::Deserialize;
 
 use crate::machine::number::number;
 
-use crate::machine::limits::MAX_BREAKPOINTS;
+use crate::machine::limits::{MAX_BREAKPOINTS, MAX_PROBLEMS_LISTED};
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
 use crate::machine::program::{Clock, Op, Scaling};
@@ -108,6 +108,99 @@ impl Op for Table {
     }
 }
 
+impl FunctionGenerator {
+    /// Each breakpoint that is not finite or lies beyond the reference;
+    /// past the first [`MAX_PROBLEMS_LISTED`] of a table the rest are
+    /// counted in one complaint (a table of 1000 NaNs is one mistake).
+    fn point_complaints(&self, reference: f64, table_hint: &str) -> Vec<Complaint> {
+        let points = &self.breakpoints;
+        let mut out = Vec::new();
+        let bad = |&(x, y): &(f64, f64)| {
+            !(x.is_finite() && y.is_finite()) || x.abs() > reference || y.abs() > reference
+        };
+        let unlisted = points.iter().filter(|p| bad(p)).count().saturating_sub(MAX_PROBLEMS_LISTED);
+        let listed = points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| bad(p))
+            .take(MAX_PROBLEMS_LISTED);
+        for (k, &(x, y)) in listed {
+            if !(x.is_finite() && y.is_finite()) {
+                out.push(Complaint::new(
+                    format!(
+                        "breakpoint {} ({}, {}) is not finite",
+                        k + 1,
+                        number(x),
+                        number(y)
+                    ),
+                    table_hint,
+                ));
+            } else if x.abs() > reference || y.abs() > reference {
+                out.push(Complaint::new(
+                    format!(
+                        "breakpoint {} ({}, {}) is beyond the ±{} V reference",
+                        k + 1,
+                        number(x),
+                        number(y),
+                        number(reference)
+                    ),
+                    "rescale the table (or the variables) so every breakpoint fits the machine",
+                ));
+            }
+        }
+        if unlisted > 0 {
+            out.push(Complaint::new(
+                format!(
+                    "{unlisted} more breakpoints of `{}` are not finite or beyond the reference",
+                    self.name
+                ),
+                table_hint,
+            ));
+        }
+        out
+    }
+
+    /// Each breakpoint whose x does not exceed the one before; past the
+    /// first [`MAX_PROBLEMS_LISTED`] the rest counted in one complaint.
+    fn order_complaints(&self) -> Vec<Complaint> {
+        let points = &self.breakpoints;
+        let mut out = Vec::new();
+        let backwards = |(_, pair): &(usize, &[(f64, f64)])| {
+            let (a, b) = (pair[0].0, pair[1].0);
+            a.is_finite() && b.is_finite() && b <= a
+        };
+        let order_hint =
+            "list the breakpoints from the most negative x to the most positive, each x once";
+        let unordered = (points.windows(2).enumerate())
+            .filter(backwards)
+            .count()
+            .saturating_sub(MAX_PROBLEMS_LISTED);
+        for (k, pair) in (points.windows(2).enumerate())
+            .filter(backwards)
+            .take(MAX_PROBLEMS_LISTED)
+        {
+            let (a, b) = (pair[0].0, pair[1].0);
+            out.push(Complaint::new(
+                format!(
+                    "breakpoints are not in increasing x: point {} (x = {}) does not exceed point {} (x = {})",
+                    k + 2,
+                    number(b),
+                    k + 1,
+                    number(a)
+                ),
+                order_hint,
+            ));
+        }
+        if unordered > 0 {
+            out.push(Complaint::new(
+                format!("{unordered} more breakpoints of `{}` are out of order", self.name),
+                order_hint,
+            ));
+        }
+        out
+    }
+}
+
 impl Kind for FunctionGenerator {
     fn name(&self) -> &str {
         &self.name
@@ -156,45 +249,8 @@ impl Kind for FunctionGenerator {
                 table_hint,
             ));
         }
-        for (k, &(x, y)) in points.iter().enumerate() {
-            if !(x.is_finite() && y.is_finite()) {
-                out.push(Complaint::new(
-                    format!(
-                        "breakpoint {} ({}, {}) is not finite",
-                        k + 1,
-                        number(x),
-                        number(y)
-                    ),
-                    table_hint,
-                ));
-            } else if x.abs() > reference || y.abs() > reference {
-                out.push(Complaint::new(
-                    format!(
-                        "breakpoint {} ({}, {}) is beyond the ±{} V reference",
-                        k + 1,
-                        number(x),
-                        number(y),
-                        number(reference)
-                    ),
-                    "rescale the table (or the variables) so every breakpoint fits the machine",
-                ));
-            }
-        }
-        for (k, pair) in points.windows(2).enumerate() {
-            let (a, b) = (pair[0].0, pair[1].0);
-            if a.is_finite() && b.is_finite() && b <= a {
-                out.push(Complaint::new(
-                    format!(
-                        "breakpoints are not in increasing x: point {} (x = {}) does not exceed point {} (x = {})",
-                        k + 2,
-                        number(b),
-                        k + 1,
-                        number(a)
-                    ),
-                    "list the breakpoints from the most negative x to the most positive, each x once",
-                ));
-            }
-        }
+        out.extend(self.point_complaints(reference, table_hint));
+        out.extend(self.order_complaints());
         out
     }
 
