@@ -340,7 +340,7 @@ impl Fuzzer {
     /// The kind of the next case.
     fn kind(&self, rng: &mut Rng) -> &'static str {
         if !self.kinds.is_empty() {
-            return *rng.pick(&self.kinds);
+            return self.kinds[rng.below(self.kinds.len())];
         }
         if let Some((_, share)) = self.binary
             && rng.chance(share)

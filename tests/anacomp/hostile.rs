@@ -601,6 +601,8 @@ fn a_turbulence_study_past_its_work_limit_is_refused_with_an_estimate() {
     assert_eq!(std::fs::read_dir(dir.path().join("o")).unwrap().count(), 0);
 }
 
+// The child is reaped by `libc::wait4`, for its own peak memory.
+#[allow(clippy::zombie_processes)]
 #[test]
 fn a_console_line_of_200_mb_is_skipped_unread_and_the_script_goes_on() {
     use std::io::Write;
