@@ -2,9 +2,9 @@
 //! the same machine equations: `cargo run --release --example step_cost`.
 //!
 //! One line per case with its median ns per step over the rounds (for
-//! lanes, per board-step), then the ratios the speed issue asks about. The
-//! rounds interleave the cases, so a load that comes and goes on a shared
-//! machine falls on every case alike; each ratio is of medians measured in
+//! lanes, per board-step), in CPU time of the process, then the ratios
+//! the speed issue asks about. The rounds interleave the cases, so a load
+//! that comes and goes on a shared machine falls on every case alike; each ratio is of medians measured in
 //! this one run. The stepper a case ran on is shown in brackets. Cases: the
 //! airplane (cruise sheet, K3 = 250) on the folded and the stage-wise
 //! stepper, the airplane in random turbulence (a noise generator instead
@@ -14,7 +14,6 @@
 //! multipliers and a limiter in its dynamics.
 
 use std::path::Path;
-use std::time::Instant;
 
 use anacomp::machine::board;
 use anacomp::machine::compiler::{self, Settings};
@@ -91,9 +90,9 @@ impl<'a> Case<'a> {
     }
 
     fn time(&mut self) {
-        let t = Instant::now();
+        let t = cpu_seconds();
         self.steps = (self.once)();
-        self.times.push(t.elapsed().as_secs_f64());
+        self.times.push(cpu_seconds() - t);
     }
 
     /// Median ns per step.
@@ -102,6 +101,21 @@ impl<'a> Case<'a> {
         t.sort_by(f64::total_cmp);
         t[t.len() / 2] * 1e9 / self.steps as f64
     }
+}
+
+/// The CPU time this process has used, seconds: on a shared machine a
+/// case that outlasts the scheduler's slice is not charged for the time
+/// other processes hold the CPU (wall-clock time would charge the long
+/// cases more than the short ones).
+fn cpu_seconds() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec for clock_gettime to fill.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime");
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
 
 /// Lanes in the lanes cases.

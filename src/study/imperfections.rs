@@ -119,6 +119,11 @@ pub fn knobs(seed: u64) -> Vec<(&'static str, Profile)> {
 /// time to read at (when the run settles if `None`).
 type Reading<'a> = (&'a Profile, [f64; 4], Option<f64>);
 
+/// What [`read`] gives of one reading: the first meter's physical mean
+/// square and the first criterion (`None`: no reading), and the time the
+/// run settled or ended.
+type Read = (Option<f64>, Option<f64>, f64);
+
 /// The first meter's physical mean square and the first criterion (machine
 /// readings) of each reading asked for, and the time it settled; the runs
 /// stepped together in lanes ([`engine::run_lanes`], each bit for bit its
@@ -127,7 +132,7 @@ fn read(
     board: &LoadedBoard,
     sheet: &LoadedSheet,
     asked: &[Reading],
-) -> Result<Vec<(Option<f64>, Option<f64>, f64)>, Problems> {
+) -> Result<Vec<Read>, Problems> {
     let mut programs = Vec::new();
     let mut requests = Vec::new();
     for &(profile, gains, read_at) in asked {
@@ -159,7 +164,7 @@ fn read(
 }
 
 /// [`read`]'s numbers from one run of `p`.
-fn reading(p: &Compiled, run: &engine::Run) -> (Option<f64>, Option<f64>, f64) {
+fn reading(p: &Compiled, run: &engine::Run) -> Read {
     let end = match run.stop {
         Stop::Settled { at } | Stop::TimeLimit { at } => at,
         Stop::Diverged { .. } => return (None, None, run.time),
@@ -184,10 +189,7 @@ type Quantities = [Option<f64>; 4];
 
 /// The four quantities from the readings at K = 0 and at the best gains,
 /// and their times.
-fn quantities(
-    (n0, r0, t0): (Option<f64>, Option<f64>, f64),
-    (_, rb, tb): (Option<f64>, Option<f64>, f64),
-) -> (Quantities, (f64, f64)) {
+fn quantities((n0, r0, t0): Read, (_, rb, tb): Read) -> (Quantities, (f64, f64)) {
     let reduction = match (r0, rb) {
         (Some(a), Some(b)) if a > 0.0 => Some(100.0 * (1.0 - b / a)),
         _ => None,
@@ -226,7 +228,7 @@ pub fn study(
         .iter()
         .zip(read.chunks_exact(2))
         .map(|((knob, profile), pair)| KnobRow {
-            knob: *knob,
+            knob,
             setting: profile.describe().join("; "),
             values: quantities(pair[0], pair[1]).0,
         })

@@ -411,7 +411,7 @@ fn lanes_avx2<const N: usize>(
         return lanes_body(matrix, zc, out, checked, reference);
     };
     assert!(
-        out.len() % 4 == 0 && matrix.len() >= out.len() * N,
+        out.len().is_multiple_of(4) && matrix.len() >= out.len() * N,
         "a lane matrix is short"
     );
     // SAFETY: an `Avx2` token exists only if `Avx2::detect` found AVX2 on

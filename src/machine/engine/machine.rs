@@ -408,9 +408,7 @@ impl<'p> Machine<'p> {
         // columns: the choice is made here, outside the run loop.
         let leg = match &mut self.folded {
             Some(f) if f.holds_sources() => self.state.advance(pb, obs, &mut **f, budget, rule),
-            Some(f) => self
-                .state
-                .advance(pb, obs, &mut Unheld(&mut **f), budget, rule),
+            Some(f) => self.state.advance(pb, obs, &mut Unheld(f), budget, rule),
             None => self.state.advance(pb, obs, &mut self.general, budget, rule),
         };
         let at = self.state.time;
