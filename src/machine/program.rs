@@ -161,6 +161,66 @@ pub trait Op: fmt::Debug + Send + Sync {
     fn switches_on(&self) -> Option<usize> {
         None
     }
+    /// The op as one instruction of the stage-wise stepper's tape
+    /// ([`crate::machine::engine::tape`]), if it is one of the closed set
+    /// the tape evaluates inline; `None` (the default) has the tape call
+    /// the op itself. The instruction computes what [`Op::eval`],
+    /// [`Op::eval_on`] and [`Op::piece`] do, bit for bit.
+    fn instruction(&self) -> Option<Instruction> {
+        None
+    }
+}
+
+/// An op in straight-line form: one of the small closed set of operations
+/// the stage-wise stepper's tape evaluates without calling the op. Each
+/// component kind emits its own from its file ([`Op::instruction`]); the
+/// inputs are the op's, in order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Instruction {
+    /// `in_a · in_b / divisor` (a multiplier, a squarer with `a = b`).
+    Product {
+        /// Index of the first factor among the op's inputs.
+        a: usize,
+        /// Index of the second factor.
+        b: usize,
+        /// The divisor (the reference).
+        divisor: f64,
+    },
+    /// Input 0 clamped to `[lower, upper]`; pieces 0 below, 1 between
+    /// (the bounds included), 2 above, piece 0 the lower bound, 1 the
+    /// input, 2 the upper bound.
+    Clamp {
+        /// Lower bound, volts.
+        lower: f64,
+        /// Upper bound, volts.
+        upper: f64,
+    },
+    /// Input 0 on piece 0, input 1 on piece 1; unheld, input 0 while input
+    /// 2 (the control) is at least 0. The piece moves from 0 when the
+    /// control falls below `−half_band` and from 1 when it reaches
+    /// `+half_band`.
+    Select {
+        /// Half the dead band, volts.
+        half_band: f64,
+    },
+    /// A piecewise-linear table of input 0: piece `k` the line from
+    /// breakpoint `k` with slope `slopes[min(k, last)]`; the piece is the
+    /// last breakpoint at or below the input (the first below the first).
+    Table {
+        /// Breakpoint inputs, strictly increasing.
+        xs: Vec<f64>,
+        /// Breakpoint outputs.
+        ys: Vec<f64>,
+        /// Slope of each segment.
+        slopes: Vec<f64>,
+    },
+    /// `rate · max(0, time − start)` at the evaluation's machine time.
+    Ramp {
+        /// Volts per macsec.
+        rate: f64,
+        /// Start, macsecs.
+        start: f64,
+    },
 }
 
 /// A noise generator's held sequence: Gaussian samples of standard
@@ -639,7 +699,7 @@ impl Program {
     /// loop is singular: the output saturates as a real open amplifier's
     /// would, to an infinite voltage against the sum's sign, which the
     /// overload watch stops the run on (naming the amplifier).
-    fn solve_open(
+    pub(crate) fn solve_open(
         &self,
         open: &OpenLoop,
         clock: Clock,

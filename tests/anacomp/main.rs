@@ -54,6 +54,7 @@ mod speed;
 mod step_advice;
 mod stepping;
 mod switching;
+mod tape;
 mod turbulence;
 mod units;
 mod vacuous_checks;

@@ -26,7 +26,7 @@ use serde::Deserialize;
 use crate::machine::limits::MAX_BREAKPOINTS;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::machine::program::{Clock, Op, Scaling};
+use crate::machine::program::{Clock, Instruction, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "diode function generator: piecewise-linear y = f(x) through (x, y) breakpoints in volts, end segments extrapolated; jack in";
@@ -103,6 +103,14 @@ impl Op for Table {
     /// (at or beyond the last breakpoint, the last segment's).
     fn slopes(&self, inputs: &[f64], slopes: &mut [f64]) {
         slopes[0] = self.slopes[self.segment(inputs[0]).1];
+    }
+
+    fn instruction(&self) -> Option<Instruction> {
+        Some(Instruction::Table {
+            xs: self.xs.clone(),
+            ys: self.ys.clone(),
+            slopes: self.slopes.clone(),
+        })
     }
 }
 

@@ -18,7 +18,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::machine::program::{Clock, Op, Scaling};
+use crate::machine::program::{Clock, Instruction, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str =
@@ -81,6 +81,13 @@ impl Op for Clamp {
             1 => inputs[0],
             _ => self.upper,
         }
+    }
+
+    fn instruction(&self) -> Option<Instruction> {
+        Some(Instruction::Clamp {
+            lower: self.lower,
+            upper: self.upper,
+        })
     }
 
     /// 1 between the bounds (the bounds included: a diode conducts only

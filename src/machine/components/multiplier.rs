@@ -10,7 +10,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
-use crate::machine::program::{Clock, Op, Product, Scaling};
+use crate::machine::program::{Clock, Instruction, Op, Product, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "multiplier e₁·e₂/reference (quarter-square or servo); jacks in1, in2";
@@ -62,6 +62,14 @@ impl Op for Multiply {
             a: 0,
             b: 1,
             scale: 1.0 / self.reference,
+        })
+    }
+
+    fn instruction(&self) -> Option<Instruction> {
+        Some(Instruction::Product {
+            a: 0,
+            b: 1,
+            divisor: self.reference,
         })
     }
 }

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
-use crate::machine::program::{Clock, Link, Op, Product, Scaling};
+use crate::machine::program::{Clock, Instruction, Link, Op, Product, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "quarter-square squarer e²/reference; jack in";
@@ -47,6 +47,14 @@ impl Op for Square {
             a: 0,
             b: 0,
             scale: 1.0 / self.reference,
+        })
+    }
+
+    fn instruction(&self) -> Option<Instruction> {
+        Some(Instruction::Product {
+            a: 0,
+            b: 0,
+            divisor: self.reference,
         })
     }
 }

@@ -46,7 +46,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::machine::program::{Clock, Op, Scaling};
+use crate::machine::program::{Clock, Instruction, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "comparator and switch (electronic or relay): e₁ if ctl ≥ 0, else e₂; jacks in1, in2, ctl";
@@ -140,6 +140,12 @@ impl Op for Select {
     fn switches_on(&self) -> Option<usize> {
         // With hysteresis it never chatters, so it never slides.
         (self.half_band == 0.0).then_some(CONTROL)
+    }
+
+    fn instruction(&self) -> Option<Instruction> {
+        Some(Instruction::Select {
+            half_band: self.half_band,
+        })
     }
 }
 

@@ -19,7 +19,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::machine::program::{Clock, Op, Scaling};
+use crate::machine::program::{Clock, Instruction, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str = "time base: ramp rate·max(0, τ − start) volts, rate in V per macsec, start in macsecs; overloads past ±reference; no jacks";
@@ -59,6 +59,13 @@ impl Op for Ramp {
 
     fn depends_on_time(&self) -> bool {
         true
+    }
+
+    fn instruction(&self) -> Option<Instruction> {
+        Some(Instruction::Ramp {
+            rate: self.rate,
+            start: self.start,
+        })
     }
 }
 

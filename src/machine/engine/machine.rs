@@ -313,7 +313,7 @@ pub struct Machine<'p> {
     folded: Option<Box<Folded>>,
     /// The stage-wise stepper: the method where there is no folded one,
     /// and the partial step at the end.
-    general: StageWise,
+    general: StageWise<'p>,
 }
 
 impl<'p> Machine<'p> {

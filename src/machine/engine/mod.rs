@@ -32,7 +32,8 @@
 //! the run as diverged: no NaN reaches a reading.
 //!
 //! **Two steppers, one method** ([`Stepper`]): [`stage_wise`] evaluates the
-//! four RK4 stages from the program's rows and terms, for any board;
+//! four RK4 stages from the program's rows and terms, for any board, each
+//! stage one pass down their straight-line form ([`tape`]);
 //! [`folded`] applies the same step as one precomputed matrix product where
 //! that is exact (linear dynamics, product terms feeding only meters).
 //! [`kernel`] holds the matrix product and every `unsafe` of the crate.
@@ -54,6 +55,7 @@ pub mod lanes;
 mod machine;
 pub mod observers;
 pub mod stage_wise;
+pub mod tape;
 
 pub use folded::Folded;
 pub use lanes::run_lanes;

@@ -1,5 +1,9 @@
 //! The stage-wise RK4 stepper: the four stages evaluated from the
-//! program's sparse rows and nonlinear terms, for any board.
+//! program's sparse rows and nonlinear terms, for any board, each stage
+//! one pass down their straight-line form ([`super::tape`]). The step's
+//! first stage is evaluated by [`Stepper::begin`], whose quick range check
+//! reads the basis it fills, and kept for the step; on a board with
+//! piecewise terms `begin` holds the step's pieces instead.
 //!
 //! **Pieces inside a step.** A piecewise term ([`Op::piecewise`]) has one
 //! smooth formula per piece of its input range: a comparator's switch
@@ -34,6 +38,7 @@
 
 use super::Stepper;
 use super::folded::Source;
+use super::tape::Tape;
 use crate::machine::program::{Clock, Op, Program, Term};
 
 /// Switchings located within one step at most.
@@ -48,7 +53,8 @@ const BISECTIONS: usize = 40;
 const AT_ONCE: f64 = 1.0 / (1u64 << 30) as f64;
 
 /// The stage-wise stepper: owns the state while it runs.
-pub struct StageWise {
+pub struct StageWise<'p> {
+    program: &'p Program,
     x: Vec<f64>,
     trial: Vec<f64>,
     start: Vec<f64>,
@@ -58,11 +64,15 @@ pub struct StageWise {
     controls: Vec<usize>,
     /// Pieces per basis entry at a trial end.
     now: Vec<u32>,
+    /// The step start at which [`Stepper::begin`] has done the step's
+    /// first work on the states loaded (the first stage's derivatives, or
+    /// the pieces held), if it has.
+    begun: Option<f64>,
 }
 
-impl StageWise {
+impl<'p> StageWise<'p> {
     /// A stepper for this program.
-    pub fn new(p: &Program) -> Self {
+    pub fn new(p: &'p Program) -> Self {
         let n = p.n_states();
         let controls = p
             .nonlinear()
@@ -77,18 +87,19 @@ impl StageWise {
             p.basis_len()
         };
         Self {
+            program: p,
             x: p.ic.clone(),
             trial: vec![0.0; n],
             start: vec![0.0; n],
             work: Work {
                 k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-                tmp: vec![0.0; n],
-                basis: vec![0.0; p.basis_len()],
+                tape: Tape::new(p),
                 scratch: vec![0.0; p.scratch_len()],
                 held: vec![0; pieces],
             },
             now: vec![0; pieces],
             controls,
+            begun: None,
         }
     }
 
@@ -97,12 +108,14 @@ impl StageWise {
     /// `start` (the basis it starts from emptied), as for a new run.
     pub fn restart(&mut self) {
         self.work.held.iter_mut().for_each(|h| *h = 0);
-        self.work.basis.iter_mut().for_each(|v| *v = 0.0);
+        self.work.tape.clear();
+        self.begun = None;
     }
 
     /// A step with the instants at which a piecewise term changes piece
     /// located (see the module doc).
-    fn switched_step(&mut self, p: &Program, time: f64, h: f64) {
+    /// `held`: [`Stepper::begin`] has held the pieces at the step start.
+    fn switched_step(&mut self, p: &Program, time: f64, h: f64, held: bool) {
         let Self {
             x,
             trial,
@@ -110,11 +123,14 @@ impl StageWise {
             work,
             controls,
             now,
+            ..
         } = self;
         let mut t0 = time;
         let mut remaining = h;
         for switches in 0..=MAX_SWITCHES_PER_STEP {
-            work.hold_pieces_at(p, x, clock_at(t0, time));
+            if switches > 0 || !held {
+                work.hold_pieces_at(p, x, clock_at(t0, time));
+            }
             let end = clock_at(t0 + remaining, time);
             work.rk4(p, x, trial, t0, remaining, time);
             if work.same_pieces(p, trial, end, controls, now) || switches == MAX_SWITCHES_PER_STEP {
@@ -162,8 +178,9 @@ fn single_change(controls: &[usize], held: &[u32], now: &[u32]) -> Option<usize>
 /// The buffers of the RK4 stages and the switch positions they hold.
 struct Work {
     k: [Vec<f64>; 4],
-    tmp: Vec<f64>,
-    basis: Vec<f64>,
+    /// The program in straight-line form; its registers hold the stage's
+    /// states and the basis.
+    tape: Tape,
     scratch: Vec<f64>,
     /// The piece each piecewise term is held on, per basis entry (empty
     /// when the board has none).
@@ -183,38 +200,67 @@ impl Work {
         h: f64,
         step_start: f64,
     ) {
-        let [k1, k2, k3, k4] = &mut self.k;
+        for (x, s) in self.tape.states_and_derivatives().0.iter_mut().zip(src) {
+            *x = *s;
+        }
+        self.stage(p, 0, clock_at(time, step_start));
+        self.rk4_on(p, src, dst, (time, h, step_start));
+    }
+
+    /// Writes `dx/dτ` at the state registers into stage `s`'s buffer.
+    #[inline]
+    fn stage(&mut self, p: &Program, s: usize, clock: Clock) {
+        self.tape.run(p, clock, &self.held, &mut self.scratch);
+        let (_, d) = self.tape.states_and_derivatives();
+        for (k, d) in self.k[s].iter_mut().zip(d) {
+            *k = *d;
+        }
+    }
+
+    /// The state registers made `src + c · k[s]`.
+    #[inline]
+    fn towards(&mut self, src: &[f64], c: f64, s: usize) {
+        let (x, _) = self.tape.states_and_derivatives();
+        for (t, (xi, ki)) in x.iter_mut().zip(src.iter().zip(self.k[s].iter())) {
+            *t = xi + c * ki;
+        }
+    }
+
+    /// The derivatives the tape last wrote kept as stage `s`'s, and the
+    /// state registers made `src + c` times them.
+    #[inline]
+    fn take_towards(&mut self, src: &[f64], c: f64, s: usize) {
+        let (x, d) = self.tape.states_and_derivatives();
+        for (i, (t, k)) in x.iter_mut().zip(self.k[s].iter_mut()).enumerate() {
+            let di = d[i];
+            *k = di;
+            *t = src[i] + c * di;
+        }
+    }
+
+    /// [`Work::rk4`] from its first stage's derivatives, already in
+    /// `k[0]`; `span` is the step's time, length and the machine step's
+    /// start.
+    #[inline]
+    fn rk4_on(
+        &mut self,
+        p: &Program,
+        src: &[f64],
+        dst: &mut [f64],
+        (time, h, step_start): (f64, f64, f64),
+    ) {
         let clock = |t: f64| clock_at(t, step_start);
-        let (basis, scratch, held) = (&mut self.basis, &mut self.scratch, &self.held[..]);
-        derivative(p, src, clock(time), basis, scratch, held, k1);
-        for (t, (xi, ki)) in self.tmp.iter_mut().zip(src.iter().zip(k1.iter())) {
-            *t = xi + 0.5 * h * ki;
-        }
-        derivative(
-            p,
-            &self.tmp,
-            clock(time + 0.5 * h),
-            basis,
-            scratch,
-            held,
-            k2,
-        );
-        for (t, (xi, ki)) in self.tmp.iter_mut().zip(src.iter().zip(k2.iter())) {
-            *t = xi + 0.5 * h * ki;
-        }
-        derivative(
-            p,
-            &self.tmp,
-            clock(time + 0.5 * h),
-            basis,
-            scratch,
-            held,
-            k3,
-        );
-        for (t, (xi, ki)) in self.tmp.iter_mut().zip(src.iter().zip(k3.iter())) {
-            *t = xi + h * ki;
-        }
-        derivative(p, &self.tmp, clock(time + h), basis, scratch, held, k4);
+        self.towards(src, 0.5 * h, 0);
+        self.tape
+            .run(p, clock(time + 0.5 * h), &self.held, &mut self.scratch);
+        self.take_towards(src, 0.5 * h, 1);
+        self.tape
+            .run(p, clock(time + 0.5 * h), &self.held, &mut self.scratch);
+        self.take_towards(src, h, 2);
+        self.tape
+            .run(p, clock(time + h), &self.held, &mut self.scratch);
+        let (_, k4) = self.tape.states_and_derivatives();
+        let [k1, k2, k3, _] = &self.k;
         for (i, d) in dst.iter_mut().enumerate() {
             *d = src[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
@@ -223,7 +269,8 @@ impl Work {
     /// Moves the held pieces to those of states `x` (the basis is left
     /// filled at `x`).
     fn hold_pieces_at(&mut self, p: &Program, x: &[f64], clock: Clock) {
-        p.update_pieces(x, clock, &mut self.basis, &mut self.scratch, &mut self.held);
+        let basis = self.tape.basis_mut();
+        p.update_pieces(x, clock, basis, &mut self.scratch, &mut self.held);
     }
 
     /// Whether every piecewise term is on its held piece at states `x`;
@@ -237,7 +284,8 @@ impl Work {
         now: &mut [u32],
     ) -> bool {
         now.copy_from_slice(&self.held);
-        p.update_pieces(x, clock, &mut self.basis, &mut self.scratch, now);
+        let basis = self.tape.basis_mut();
+        p.update_pieces(x, clock, basis, &mut self.scratch, now);
         controls.iter().all(|&b| now[b] == self.held[b])
     }
 
@@ -291,7 +339,7 @@ impl Work {
     /// Input `j` of the term at basis entry `b`, on the basis last filled.
     fn control(&self, p: &Program, b: usize, j: usize) -> f64 {
         match p.basis.get(b) {
-            Some(Term::Nonlinear { inputs, .. }) => inputs[j].eval(&self.basis),
+            Some(Term::Nonlinear { inputs, .. }) => inputs[j].eval(self.tape.basis()),
             _ => 0.0,
         }
     }
@@ -313,34 +361,39 @@ fn clock_at(t: f64, step_start: f64) -> Clock {
     }
 }
 
-/// Fills `basis` from states `x` and writes `dx/dτ`.
-#[inline]
-fn derivative(
-    p: &Program,
-    x: &[f64],
-    clock: Clock,
-    basis: &mut [f64],
-    scratch: &mut [f64],
-    held: &[u32],
-    out: &mut [f64],
-) {
-    p.fill_basis(x, clock, basis, scratch, held);
-    for (o, row) in out.iter_mut().zip(&p.derivatives) {
-        *o = row.eval(basis);
-    }
-}
-
-impl Stepper for StageWise {
+impl Stepper for StageWise<'_> {
     fn load(&mut self, x: &[f64]) {
         self.x.copy_from_slice(x);
+        self.begun = None;
     }
 
     fn store(&self, x: &mut [f64]) {
         x.copy_from_slice(&self.x);
     }
 
-    fn begin(&mut self, _reference: f64, _time: f64) -> bool {
-        false
+    /// The step's first work on the states (the first stage's derivatives,
+    /// or the pieces held at the step start), which leaves the basis filled
+    /// there as [`Stepper::basis`] fills it, then the overload check on it.
+    /// A board with an open amplifier is always looked at closer (its
+    /// Newton solve starts from the basis it last solved, so the watch's
+    /// basis must be filled at every step, as it ever was).
+    fn begin(&mut self, reference: f64, time: f64) -> bool {
+        let p = self.program;
+        if !p.open_loops.is_empty() {
+            return false;
+        }
+        let clock = clock_at(time, time);
+        if self.controls.is_empty() {
+            let w = &mut self.work;
+            for (r, x) in w.tape.states_and_derivatives().0.iter_mut().zip(&self.x) {
+                *r = *x;
+            }
+            w.stage(p, 0, clock);
+        } else {
+            self.work.hold_pieces_at(p, &self.x, clock);
+        }
+        self.begun = Some(time);
+        self.work.tape.within(reference)
     }
 
     fn basis(&mut self, p: &Program, x: &[f64], time: f64, basis: &mut [f64]) {
@@ -360,11 +413,17 @@ impl Stepper for StageWise {
     }
 
     fn advance(&mut self, p: &Program, time: f64, h: f64) {
+        let begun = self.begun.take() == Some(time);
         if self.controls.is_empty() {
-            self.work.rk4(p, &self.x, &mut self.trial, time, h, time);
+            if begun {
+                self.work
+                    .rk4_on(p, &self.x, &mut self.trial, (time, h, time));
+            } else {
+                self.work.rk4(p, &self.x, &mut self.trial, time, h, time);
+            }
             std::mem::swap(&mut self.x, &mut self.trial);
         } else {
-            self.switched_step(p, time, h);
+            self.switched_step(p, time, h, begun);
         }
     }
 

@@ -1,0 +1,554 @@
+//! The stage-wise stepper's straight-line form: the program's basis and
+//! derivative rows compiled once into a flat tape of instructions over a
+//! register file, so a derivative evaluation is one pass down the tape
+//! with no per-term lookup, no row iterator and no call through `dyn Op`.
+//!
+//! **Registers.** `[basis | temporaries | derivatives | checks]`: the
+//! first [`Program::basis_len`] registers are the basis vector itself (the
+//! states, the constant 1, the nonlinear terms in order), so the
+//! program's own fillings ([`Program::update_pieces`], the open
+//! amplifier's Newton solve) work on it in place; an op input that is not
+//! a single basis entry at coefficient 1 gets a temporary; each state's
+//! derivative has a register, and so has each amplifier output the
+//! overload check must compute.
+//!
+//! **Instructions** (a small closed set): rows of one, two or more terms
+//! (one to four terms inline, more from flat arrays: `Σ coef · register`, in the row's order, so each sum is the row's
+//! [`Row::eval`] bit for bit: a sum of floats starts from −0, which adding
+//! the first product leaves that product), and one instruction per op in
+//! straight-line form ([`Instruction`], emitted by each component kind
+//! from its own file): a product, a clamp, a select, a table, a ramp. A
+//! piecewise op is evaluated on the piece it is held on, as
+//! [`Op::eval_on`] is. Three instructions keep the program's own code: a
+//! source held over each step (a noise generator) is evaluated once per
+//! step start and kept; an op with no straight-line form is called; an
+//! open amplifier's loop is solved by the program's Newton iteration
+//! ([`Program::solve_open`]) on the basis registers. So the tape fills
+//! the basis and the derivatives with the numbers
+//! [`Program::fill_basis`] and the rows give, bit for bit.
+
+use std::sync::Arc;
+
+use crate::machine::program::{Clock, Instruction, Op, Program, Row, Term};
+
+/// A register index.
+type Reg = u32;
+
+/// One instruction of the tape.
+#[derive(Debug, Clone, Copy)]
+enum Code {
+    /// The short rows `start..end` of [`Tape::short`], one after another
+    /// (no row reads a register a row writes).
+    Rows { start: u32, end: u32 },
+    /// `r[dst] = Σ coef[k] · r[index[k]]` over `start..end` of the flat
+    /// row arrays.
+    Row { dst: Reg, start: u32, end: u32 },
+    /// `r[dst] = r[a] · r[b] / divisor`.
+    Product {
+        dst: Reg,
+        a: Reg,
+        b: Reg,
+        divisor: f64,
+    },
+    /// [`Instruction::Clamp`] of `r[u]`.
+    Clamp {
+        dst: Reg,
+        u: Reg,
+        lower: f64,
+        upper: f64,
+    },
+    /// [`Instruction::Select`] of `r[a]`, `r[b]` by `r[ctl]`.
+    Select { dst: Reg, a: Reg, b: Reg, ctl: Reg },
+    /// [`Instruction::Table`] `table` of `r[u]`.
+    Table { dst: Reg, u: Reg, table: u32 },
+    /// [`Instruction::Ramp`].
+    Ramp { dst: Reg, rate: f64, start: f64 },
+    /// Op `op`, held over each step, kept in `slot` of the step-start cache.
+    Held { dst: Reg, op: u32, slot: u32 },
+    /// Op `op` called on its inputs `r[args..args + len]`.
+    Call {
+        dst: Reg,
+        op: u32,
+        args: Reg,
+        len: u32,
+    },
+    /// The program's open loop `open`, solved on the basis registers.
+    Open { open: u32 },
+}
+
+/// A row of at most four terms, `r[dst] = Σ c[k] · r[a[k]]` left to
+/// right, padded with terms that read the register holding −0 at
+/// coefficient 1: a product of −0, which adding leaves every sum as it
+/// was (−0 + −0 is −0), so the padded row is the row bit for bit.
+#[derive(Debug, Clone, Copy)]
+struct Short {
+    dst: Reg,
+    a: [Reg; 4],
+    c: [f64; 4],
+}
+
+/// Terms a [`Short`] row holds.
+const SHORT: usize = 4;
+
+/// A function generator's table.
+#[derive(Debug, Clone)]
+struct Table {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    slopes: Vec<f64>,
+}
+
+impl Table {
+    /// The breakpoint the output is measured from at `x`, and the segment
+    /// whose slope applies (the function generator's own rule).
+    #[inline]
+    fn segment(&self, x: f64) -> (usize, usize) {
+        let last = self.xs.len() - 1;
+        let k = self.xs[1..].partition_point(|&b| b <= x);
+        if k == last { (last, last - 1) } else { (k, k) }
+    }
+
+    /// The output at `x`, on `piece` if held.
+    #[inline]
+    fn eval(&self, x: f64, piece: Option<u32>) -> f64 {
+        let (at, seg) = match piece {
+            Some(p) => (p as usize, (p as usize).min(self.slopes.len() - 1)),
+            None => self.segment(x),
+        };
+        self.ys[at] + (x - self.xs[at]) * self.slopes[seg]
+    }
+}
+
+/// The step start a held source was last evaluated at (as bits; none yet:
+/// a NaN no clock holds) and its value there.
+#[derive(Debug, Clone, Copy)]
+struct Kept {
+    at: u64,
+    value: f64,
+}
+
+const NOT_KEPT: Kept = Kept {
+    at: u64::MAX,
+    value: f64::NAN,
+};
+
+/// The compiled tape with its register file.
+#[derive(Debug, Clone)]
+pub struct Tape {
+    /// The basis and the derivatives.
+    code: Vec<Code>,
+    /// The amplifier outputs the overload check computes.
+    check_code: Vec<Code>,
+    /// Registers the overload check compares with the reference.
+    checked: Vec<Reg>,
+    /// The short rows of the [`Code::Rows`] blocks.
+    short: Vec<Short>,
+    /// Flat rows of the long [`Code::Row`]s.
+    index: Vec<Reg>,
+    coef: Vec<f64>,
+    tables: Vec<Table>,
+    ops: Vec<Arc<dyn Op>>,
+    kept: Vec<Kept>,
+    regs: Vec<f64>,
+    n: usize,
+    basis_len: usize,
+    /// The register holding −0 (the short rows' padding).
+    zero: Reg,
+    /// First derivative register.
+    derivatives: usize,
+}
+
+/// The tape under construction.
+struct Builder<'p> {
+    p: &'p Program,
+    t: Tape,
+    /// Registers so far.
+    len: usize,
+}
+
+impl Builder<'_> {
+    fn register(&mut self) -> Reg {
+        self.len += 1;
+        (self.len - 1) as Reg
+    }
+
+    /// Appends to `code` the instruction that writes row `row` into
+    /// `dst`: a short row joins the block of short rows just before it.
+    fn row(&mut self, dst: Reg, row: &Row, check: bool) {
+        let code = if check {
+            &mut self.t.check_code
+        } else {
+            &mut self.t.code
+        };
+        if row.0.len() > SHORT {
+            let start = self.t.index.len() as u32;
+            for &(b, c) in &row.0 {
+                self.t.index.push(b as Reg);
+                self.t.coef.push(c);
+            }
+            let end = self.t.index.len() as u32;
+            code.push(Code::Row { dst, start, end });
+            return;
+        }
+        let mut short = Short {
+            dst,
+            a: [self.t.zero; SHORT],
+            c: [1.0; SHORT],
+        };
+        for (k, &(b, c)) in row.0.iter().enumerate() {
+            short.a[k] = b as Reg;
+            short.c[k] = c;
+        }
+        self.t.short.push(short);
+        let end = self.t.short.len() as u32;
+        match code.last_mut() {
+            Some(Code::Rows { end: last, .. }) if *last == end - 1 => *last = end,
+            _ => code.push(Code::Rows {
+                start: end - 1,
+                end,
+            }),
+        }
+    }
+
+    /// The register holding op input `row`: its basis entry if it is one
+    /// at coefficient 1 (whose product with 1 is itself), else a
+    /// temporary the row is written into first.
+    fn operand(&mut self, row: &Row) -> Reg {
+        if let [(b, c)] = row.0[..]
+            && c == 1.0
+        {
+            return b as Reg;
+        }
+        let t = self.register();
+        self.row(t, row, false);
+        t
+    }
+
+    /// The code of the nonlinear term at basis entry `b`.
+    fn term(&mut self, b: usize, op: &Arc<dyn Op>, inputs: &[Row]) {
+        let dst = b as Reg;
+        if op.held_over_step() && inputs.is_empty() {
+            let slot = self.t.kept.len() as u32;
+            self.t.kept.push(NOT_KEPT);
+            let op = self.op(op);
+            self.t.code.push(Code::Held { dst, op, slot });
+            return;
+        }
+        let Some(instruction) = op.instruction() else {
+            self.call(dst, op, inputs);
+            return;
+        };
+        let at: Vec<Reg> = inputs.iter().map(|row| self.operand(row)).collect();
+        let code = match instruction {
+            Instruction::Product { a, b, divisor } => Code::Product {
+                dst,
+                a: at[a],
+                b: at[b],
+                divisor,
+            },
+            Instruction::Clamp { lower, upper } => Code::Clamp {
+                dst,
+                u: at[0],
+                lower,
+                upper,
+            },
+            Instruction::Select { .. } => Code::Select {
+                dst,
+                a: at[0],
+                b: at[1],
+                ctl: at[2],
+            },
+            Instruction::Table { xs, ys, slopes } => {
+                self.t.tables.push(Table { xs, ys, slopes });
+                Code::Table {
+                    dst,
+                    u: at[0],
+                    table: self.t.tables.len() as u32 - 1,
+                }
+            }
+            Instruction::Ramp { rate, start } => Code::Ramp { dst, rate, start },
+        };
+        self.t.code.push(code);
+    }
+
+    /// A call of op `op` at basis entry `dst`, its inputs in consecutive
+    /// temporaries.
+    fn call(&mut self, dst: Reg, op: &Arc<dyn Op>, inputs: &[Row]) {
+        let args = self.len as Reg;
+        let temps: Vec<Reg> = inputs.iter().map(|_| self.register()).collect();
+        for (&t, row) in temps.iter().zip(inputs) {
+            self.row(t, row, false);
+        }
+        let op = self.op(op);
+        self.t.code.push(Code::Call {
+            dst,
+            op,
+            args,
+            len: inputs.len() as u32,
+        });
+    }
+
+    fn op(&mut self, op: &Arc<dyn Op>) -> u32 {
+        self.t.ops.push(Arc::clone(op));
+        self.t.ops.len() as u32 - 1
+    }
+
+    /// The basis in order, each open loop as one solve of its entries.
+    fn basis(&mut self) {
+        let p = self.p;
+        let mut b = p.n_states() + 1;
+        while b < p.basis_len() {
+            if let Some(k) = p.open_loops.iter().position(|o| o.term == b) {
+                self.t.code.push(Code::Open { open: k as u32 });
+                b = p.open_loops[k].end + 1;
+                continue;
+            }
+            if let Term::Nonlinear { op, inputs, .. } = &p.basis[b] {
+                self.term(b, op, inputs);
+            }
+            b += 1;
+        }
+    }
+
+    /// The overload check: every state, and every other amplifier's
+    /// output (a basis entry read directly where the output is one, at
+    /// coefficient ±1, whose magnitude is the entry's).
+    fn check(&mut self) {
+        let p = self.p;
+        let mut checked: Vec<Reg> = (0..p.n_states() as Reg).collect();
+        for c in &p.components {
+            if c.state.is_some() || !c.amplifier {
+                continue;
+            }
+            let reg = match c.output.0[..] {
+                [(b, k)] if k.abs() == 1.0 => b as Reg,
+                _ => {
+                    let r = self.register();
+                    self.row(r, &c.output, true);
+                    r
+                }
+            };
+            if !checked.contains(&reg) {
+                checked.push(reg);
+            }
+        }
+        self.t.checked = checked;
+    }
+}
+
+impl Tape {
+    /// The tape of program `p`.
+    pub fn new(p: &Program) -> Self {
+        let (n, basis_len) = (p.n_states(), p.basis_len());
+        let mut builder = Builder {
+            p,
+            t: Tape {
+                code: Vec::new(),
+                check_code: Vec::new(),
+                checked: Vec::new(),
+                short: Vec::new(),
+                index: Vec::new(),
+                coef: Vec::new(),
+                tables: Vec::new(),
+                ops: Vec::new(),
+                kept: Vec::new(),
+                regs: Vec::new(),
+                n,
+                basis_len,
+                zero: basis_len as Reg,
+                derivatives: 0,
+            },
+            len: basis_len + 1,
+        };
+        builder.basis();
+        let derivatives = builder.len;
+        builder.len += n;
+        for (j, row) in p.derivatives.iter().enumerate() {
+            builder.row((derivatives + j) as Reg, row, false);
+        }
+        builder.check();
+        let mut t = builder.t;
+        t.derivatives = derivatives;
+        t.regs = vec![0.0; builder.len];
+        t.clear();
+        t
+    }
+
+    /// The basis registers.
+    pub fn basis(&self) -> &[f64] {
+        &self.regs[..self.basis_len]
+    }
+
+    /// The basis registers, to be filled by the program.
+    pub fn basis_mut(&mut self) -> &mut [f64] {
+        &mut self.regs[..self.basis_len]
+    }
+
+    /// The basis emptied (every entry 0 but the constant 1), as for a new
+    /// run: an open amplifier's solution starts from its `start` again.
+    pub fn clear(&mut self) {
+        self.regs.iter_mut().for_each(|v| *v = 0.0);
+        self.regs[self.n] = 1.0;
+        self.regs[self.zero as usize] = -0.0;
+    }
+
+    /// The state registers (the stage's states, to be written before
+    /// [`Tape::run`]) and the derivatives the last run wrote.
+    #[inline]
+    pub fn states_and_derivatives(&mut self) -> (&mut [f64], &[f64]) {
+        let (lower, upper) = self.regs.split_at_mut(self.derivatives);
+        (&mut lower[..self.n], &upper[..self.n])
+    }
+
+    /// Fills the basis from the state registers at `clock`, each piecewise
+    /// op on its piece in `held` (per basis entry; empty: every op on its
+    /// inputs), and the derivatives; `scratch` holds at least
+    /// [`Program::scratch_len`] values.
+    #[inline(always)]
+    pub fn run(&mut self, p: &Program, clock: Clock, held: &[u32], scratch: &mut [f64]) {
+        let Tape {
+            code,
+            short,
+            index,
+            coef,
+            tables,
+            ops,
+            kept,
+            regs,
+            basis_len,
+            ..
+        } = self;
+        let tape = Interpreter {
+            short,
+            index,
+            coef,
+            tables,
+            ops,
+        };
+        for &c in code.iter() {
+            tape.step(c, p, regs, kept, (clock, held, scratch, *basis_len));
+        }
+    }
+
+    /// Whether every state and amplifier output of the basis last filled
+    /// is within `±reference` (false for a NaN): what the overload watch
+    /// finds nothing in.
+    #[inline]
+    pub fn within(&mut self, reference: f64) -> bool {
+        let tape = Interpreter {
+            short: &self.short,
+            index: &self.index,
+            coef: &self.coef,
+            tables: &self.tables,
+            ops: &self.ops,
+        };
+        let regs = &mut self.regs;
+        for &c in &self.check_code {
+            tape.row(c, regs);
+        }
+        self.checked
+            .iter()
+            .all(|&r| regs[r as usize].abs() <= reference)
+    }
+}
+
+/// The tape's read-only parts, for the interpreter loop.
+struct Interpreter<'t> {
+    short: &'t [Short],
+    index: &'t [Reg],
+    coef: &'t [f64],
+    tables: &'t [Table],
+    ops: &'t [Arc<dyn Op>],
+}
+
+impl Interpreter<'_> {
+    /// A row instruction.
+    #[inline(always)]
+    fn row(&self, code: Code, r: &mut [f64]) {
+        match code {
+            Code::Rows { start, end } => {
+                for row in &self.short[start as usize..end as usize] {
+                    let t = |k: usize| row.c[k] * r[row.a[k] as usize];
+                    r[row.dst as usize] = t(0) + t(1) + t(2) + t(3);
+                }
+            }
+            Code::Row { dst, start, end } => {
+                let (start, end) = (start as usize, end as usize);
+                r[dst as usize] = self.index[start..end]
+                    .iter()
+                    .zip(&self.coef[start..end])
+                    .map(|(&b, &c)| c * r[b as usize])
+                    .sum();
+            }
+            _ => {}
+        }
+    }
+
+    /// One instruction.
+    #[inline(always)]
+    fn step(
+        &self,
+        code: Code,
+        p: &Program,
+        r: &mut [f64],
+        kept: &mut [Kept],
+        (clock, held, scratch, basis_len): (Clock, &[u32], &mut [f64], usize),
+    ) {
+        let piece = |dst: Reg| held.get(dst as usize).copied();
+        match code {
+            Code::Rows { .. } | Code::Row { .. } => self.row(code, r),
+            Code::Product { dst, a, b, divisor } => {
+                r[dst as usize] = r[a as usize] * r[b as usize] / divisor;
+            }
+            Code::Clamp {
+                dst,
+                u,
+                lower,
+                upper,
+            } => {
+                let u = r[u as usize];
+                r[dst as usize] = match piece(dst) {
+                    None => u.clamp(lower, upper),
+                    Some(0) => lower,
+                    Some(1) => u,
+                    Some(_) => upper,
+                };
+            }
+            Code::Select { dst, a, b, ctl } => {
+                let first = match piece(dst) {
+                    None => r[ctl as usize] >= 0.0,
+                    Some(k) => k == 0,
+                };
+                r[dst as usize] = if first { r[a as usize] } else { r[b as usize] };
+            }
+            Code::Table { dst, u, table } => {
+                r[dst as usize] = self.tables[table as usize].eval(r[u as usize], piece(dst));
+            }
+            Code::Ramp { dst, rate, start } => {
+                r[dst as usize] = rate * (clock.time - start).max(0.0);
+            }
+            Code::Held { dst, op, slot } => {
+                let k = &mut kept[slot as usize];
+                if k.at != clock.step_start.to_bits() {
+                    *k = Kept {
+                        at: clock.step_start.to_bits(),
+                        value: self.ops[op as usize].eval(&[], clock),
+                    };
+                }
+                r[dst as usize] = k.value;
+            }
+            Code::Call { dst, op, args, len } => {
+                let op = &self.ops[op as usize];
+                let args = &r[args as usize..(args + len) as usize];
+                r[dst as usize] = match piece(dst) {
+                    Some(k) => op.eval_on(args, k, clock),
+                    None => op.eval(args, clock),
+                };
+            }
+            Code::Open { open } => {
+                let open = &p.open_loops[open as usize];
+                p.solve_open(open, clock, &mut r[..basis_len], scratch, held);
+            }
+        }
+    }
+}

@@ -1,0 +1,203 @@
+//! The stage-wise stepper's tape against the program's own evaluation:
+//! over random boards of every nonlinear kind (squarers, multipliers,
+//! limiters, switches with and without a dead band, function generators,
+//! time bases, noise, an open amplifier's loop), at random states, times
+//! and held pieces, the tape fills the basis and the derivatives with the
+//! numbers `Program::fill_basis` and the derivative rows give, bit for
+//! bit, and its overload check says what the watch's rule says.
+
+use anacomp::machine::engine::tape::Tape;
+use anacomp::machine::program::{Clock, Program};
+use proptest::prelude::*;
+
+use crate::helpers::compile_text;
+
+/// One element of a random board: its kind, two settings in 0…1 and the
+/// sources of its jacks (indices into the integrators and the elements
+/// before it, taken modulo their number).
+type Element = (usize, f64, f64, [usize; 3]);
+
+/// The component text and jacks of element `j`.
+fn element(j: usize, &(kind, a, b, _): &Element) -> (String, Vec<&'static str>) {
+    let name = format!("E{j}");
+    match kind {
+        0 => (format!(r#"Pot(name: "{name}")"#), vec!["in"]),
+        1 => (format!(r#"Inverter(name: "{name}")"#), vec!["in"]),
+        2 => (
+            format!(r#"Summer(name: "{name}", inputs: [1, 10])"#),
+            vec!["in1", "in2"],
+        ),
+        3 => (format!(r#"Squarer(name: "{name}")"#), vec!["in"]),
+        4 => (format!(r#"Multiplier(name: "{name}")"#), vec!["in1", "in2"]),
+        5 => (
+            format!(
+                r#"Limiter(name: "{name}", inputs: [1], lower: {}, upper: {})"#,
+                -90.0 * a - 1.0,
+                90.0 * b + 1.0
+            ),
+            vec!["in1"],
+        ),
+        6 => (
+            format!(
+                r#"Switch(name: "{name}", dead_band: {})"#,
+                if a < 0.5 { 0.0 } else { 40.0 * b }
+            ),
+            vec!["in1", "in2", "ctl"],
+        ),
+        7 => (
+            format!(
+                r#"FunctionGenerator(name: "{name}", breakpoints: [(-80.0, {}), (0.0, 0.0), ({}, {})])"#,
+                90.0 * a - 45.0,
+                10.0 + 60.0 * b,
+                -70.0 * a
+            ),
+            vec!["in"],
+        ),
+        8 => (
+            format!(
+                r#"TimeBase(name: "{name}", rate: {}, start: {})"#,
+                20.0 * a - 10.0,
+                2.0 * b
+            ),
+            vec![],
+        ),
+        _ => (
+            format!(
+                r#"Noise(name: "{name}", rms: {}, interval: 0.05, seed: {})"#,
+                1.0 + 20.0 * a,
+                (b * 1e6) as u64
+            ),
+            vec![],
+        ),
+    }
+}
+
+/// A random board: `n` integrators (two unit inputs each, from any
+/// integrator or element), the elements in order (each jack from an
+/// integrator or an earlier element, so no algebraic loop), and, if
+/// `open`, a divider: an open amplifier whose output times the first
+/// integrator, through a multiplier, balances an element.
+fn board(n: usize, elements: &[Element], feeds: &[usize], open: bool) -> String {
+    let mut comps = Vec::new();
+    let mut wires = Vec::new();
+    let mut pots = Vec::new();
+    let name = |k: usize| {
+        if k < n {
+            format!("I{k}")
+        } else {
+            format!("E{}", k - n)
+        }
+    };
+    for i in 0..n {
+        comps.push(format!(
+            r#"Integrator(name: "I{i}", inputs: [1, 1], ic: Volts({}))"#,
+            10.0 * i as f64 - 5.0
+        ));
+    }
+    for (j, e) in elements.iter().enumerate() {
+        let (text, jacks) = element(j, e);
+        comps.push(text);
+        if e.0 == 0 {
+            pots.push(format!(r#""E{j}": {}"#, e.1));
+        }
+        for (jack, &s) in jacks.iter().zip(&e.3) {
+            wires.push(format!(r#"("{}", "E{j}.{jack}")"#, name(s % (n + j))));
+        }
+    }
+    let all = n + elements.len();
+    for i in 0..n {
+        for k in 0..2 {
+            let s = feeds[(2 * i + k) % feeds.len()] % all;
+            wires.push(format!(r#"("{}", "I{i}.in{}")"#, name(s), k + 1));
+        }
+    }
+    if open {
+        comps.push(r#"OpenAmplifier(name: "DIV", inputs: [1, 1], start: 3.0)"#.into());
+        comps.push(r#"Multiplier(name: "DM")"#.into());
+        wires.push(format!(r#"("{}", "DIV.in1")"#, name(all - 1)));
+        wires.push(r#"("DIV", "DM.in1")"#.into());
+        wires.push(r#"("I0", "DM.in2")"#.into());
+        wires.push(r#"("DM", "DIV.in2")"#.into());
+    }
+    format!(
+        r#"Board(
+    title: "random nonlinear",
+    machine: (step: 0.01, max_time: 10.0),
+    components: [{}],
+    wires: [{}],
+    pots: {{{}}},
+)"#,
+        comps.join(", "),
+        wires.join(", "),
+        pots.join(", ")
+    )
+}
+
+/// The program's own evaluation: the basis filled from a copy of `basis`
+/// (the open amplifier's Newton solve starts from what it held) and the
+/// derivative rows on it.
+fn reference(p: &Program, x: &[f64], clock: Clock, held: &[u32], basis: &mut [f64]) -> Vec<f64> {
+    let mut scratch = vec![0.0; p.scratch_len()];
+    p.fill_basis(x, clock, basis, &mut scratch, held);
+    p.derivatives.iter().map(|r| r.eval(basis)).collect()
+}
+
+/// The overload watch's rule on a filled basis: every state and every
+/// other amplifier's output within ± reference.
+fn within(p: &Program, basis: &[f64]) -> bool {
+    let ok = |v: f64| v.abs() <= p.reference;
+    basis[..p.n_states()].iter().all(|&v| ok(v))
+        && p.components
+            .iter()
+            .filter(|c| c.amplifier && c.state.is_none())
+            .all(|c| ok(c.output.eval(basis)))
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    #[test]
+    fn the_tape_fills_the_basis_and_derivatives_bit_for_bit(
+        n in 1usize..4,
+        elements in prop::collection::vec(
+            (0usize..10, 0.0f64..1.0, 0.0f64..1.0, [0usize..64, 0usize..64, 0usize..64]),
+            1..10,
+        ),
+        feeds in prop::collection::vec(0usize..64, 1..8),
+        open in any::<bool>(),
+        states in prop::collection::vec(-130.0f64..130.0, 12),
+        times in prop::collection::vec(0.0f64..5.0, 3),
+        held_everywhere in any::<bool>(),
+    ) {
+        let text = board(n, &elements, &feeds, open);
+        let compiled = compile_text(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let p = &compiled.program;
+        let mut tape = Tape::new(p);
+        let mut basis = vec![0.0; p.basis_len()];
+        let mut scratch = vec![0.0; p.scratch_len()];
+        let n = p.n_states();
+        for (k, &t) in times.iter().enumerate() {
+            let x = &states[(k * 4) % 8..(k * 4) % 8 + n];
+            // Twice at one step start (a held source is kept), then a later one.
+            let clock = Clock { time: t, step_start: times[k.min(1)].min(t) };
+            // Pieces held from other states: each piece's formula is
+            // continued past its edges, as within a step.
+            let other = &states[12 - n..];
+            let held = if held_everywhere {
+                p.pieces_at(other, clock, &mut vec![0.0; p.basis_len()])
+            } else {
+                Vec::new()
+            };
+            let expected = reference(p, x, clock, &held, &mut basis);
+            tape.states_and_derivatives().0.copy_from_slice(x);
+            tape.run(p, clock, &held, &mut scratch);
+            prop_assert_eq!(bits(tape.basis()), bits(&basis), "basis\n{}", text);
+            prop_assert_eq!(bits(tape.states_and_derivatives().1), bits(&expected));
+            prop_assert_eq!(tape.within(p.reference), within(p, &basis));
+        }
+    }
+}
