@@ -20,7 +20,7 @@ use serde::Deserialize;
 use crate::machine::number::number;
 
 use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
-use crate::machine::program::{Clock, Op, Scaling};
+use crate::machine::program::{Clock, Instruction, Op, Scaling};
 
 /// The doc line of the kind.
 pub const DOC: &str =
@@ -83,6 +83,13 @@ impl Op for Clamp {
             1 => inputs[0],
             _ => self.upper,
         }
+    }
+
+    fn instruction(&self) -> Option<Instruction> {
+        Some(Instruction::Clamp {
+            lower: self.lower,
+            upper: self.upper,
+        })
     }
 
     /// 1 between the bounds (the bounds included: a diode conducts only
