@@ -114,6 +114,54 @@ pub fn knobs(seed: u64) -> Vec<(&'static str, Profile)> {
     ]
 }
 
+/// The imperfections the forensic search fits as a hypothesis class, each
+/// by the name [`knobs`] gives it and the sizes tried (its typical size
+/// among them): pot loading by the pots' ohms (into 1 MΩ feedback),
+/// squarers by their count of diode segments, the summers' DC gain. The
+/// ranges are the module table's typical 1960 ranges of
+/// [`crate::machine::profile`].
+pub const FITTED: [(&str, &[f64]); 3] = [
+    ("pot loading", &[10e3, 20e3, 30e3, 50e3, 100e3]),
+    ("squarer segments", &[8.0, 10.0, 14.0, 20.0]),
+    ("amplifier gain", &[1e4, 3e4, 1e5, 1e6]),
+];
+
+/// The knob `name` of [`knobs`] alone at size `x` (a fitted knob of
+/// [`FITTED`]), or `None` for another knob.
+pub fn sized(name: &str, x: f64, seed: u64) -> Option<Profile> {
+    let (_, p) = knobs(seed).into_iter().find(|k| k.0 == name)?;
+    match name {
+        "pot loading" => Some(Profile {
+            pot_loading: p.pot_loading.map(|l| crate::machine::profile::PotLoading {
+                pot_ohms: x,
+                ..l
+            }),
+            ..p
+        }),
+        "squarer segments" => Some(Profile {
+            squarer_segments: Some(x.round() as u32),
+            ..p
+        }),
+        "amplifier gain" => Some(Profile {
+            amplifier_gain: Some(x),
+            ..p
+        }),
+        _ => None,
+    }
+}
+
+/// The typical size of a fitted knob: its size in
+/// [`Profile::machine_1960`].
+pub fn typical(name: &str) -> Option<f64> {
+    let f = Profile::machine_1960(0);
+    match name {
+        "pot loading" => f.pot_loading.map(|l| l.pot_ohms),
+        "squarer segments" => f.squarer_segments.map(f64::from),
+        "amplifier gain" => f.amplifier_gain,
+        _ => None,
+    }
+}
+
 /// The first meter's physical mean square and the first criterion (machine
 /// readings) at `gains`, read at `read_at` macsecs, or when the run settles
 /// if `read_at` is `None`; also the time it settled.

@@ -3,11 +3,15 @@
 //! one absolute setting shared by both conditions, a setting past a pot's
 //! limit reached by a repatch into a gain-10 input, and a discrete slip (a
 //! decimal point, a gain-1/gain-10 input swapped, two digits swapped,
-//! another pot's setting).
+//! another pot's setting), and the 1960 machine's imperfections (pot
+//! loading, squarers of diode segments, the summers' finite gain) at their
+//! typical size or a size fitted among the typical range's.
 
 use std::collections::BTreeMap;
 
 use crate::machine::board::{LoadedBoard, LoadedSheet};
+use crate::machine::profile::Profile;
+use crate::study::imperfections;
 use crate::paper::Condition;
 use crate::present::{Quantity, show};
 
@@ -28,19 +32,21 @@ pub enum Class {
     Repatch,
     /// A discrete operator's slip: nothing fitted, one chosen among many.
     Slip,
+    /// One of the 1960 machine's imperfections on the whole board, at its
+    /// typical size (nothing fitted) or at a size fitted among the sizes of
+    /// its typical range (one parameter).
+    Imperfection,
 }
 
 impl Class {
     /// Every class, in the order the report lists them.
-    pub const ALL: [Class; 4] = [Class::Factor, Class::Absolute, Class::Repatch, Class::Slip];
-
-    /// How many continuous parameters a change of this class fits.
-    pub fn parameters(self) -> usize {
-        match self {
-            Class::Factor | Class::Absolute | Class::Repatch => 1,
-            Class::Slip => 0,
-        }
-    }
+    pub const ALL: [Class; 5] = [
+        Class::Factor,
+        Class::Absolute,
+        Class::Repatch,
+        Class::Slip,
+        Class::Imperfection,
+    ];
 
     /// What the class is, for tables.
     pub fn name(self) -> &'static str {
@@ -49,6 +55,7 @@ impl Class {
             Class::Absolute => "one absolute setting shared by both conditions",
             Class::Repatch => "a pot past its limit, repatched into a gain-10 input",
             Class::Slip => "a discrete slip",
+            Class::Imperfection => "an imperfection of the 1960 machine",
         }
     }
 }
@@ -100,14 +107,29 @@ pub struct Change {
     pub rewire: Option<Rewire>,
     /// For a repatch: the pot is set to a tenth on the sheet.
     pub tenth: bool,
-    /// For a slip: what it is.
+    /// For a slip: what it is; for an imperfection, its size in words.
     pub what: Option<String>,
+    /// For an imperfection: the machine profile it puts on the sheets.
+    pub profile: Option<Profile>,
 }
 
 impl Change {
-    /// How many continuous parameters it fits.
+    /// How many parameters it fits: one for a factor, an absolute
+    /// setting, a repatch and an imperfection whose size is fitted (its
+    /// range holds more than one size); none for a slip or an imperfection
+    /// at its typical size.
     pub fn parameters(&self) -> usize {
-        self.class.parameters()
+        match self.class {
+            Class::Factor | Class::Absolute | Class::Repatch => 1,
+            Class::Slip => 0,
+            Class::Imperfection => usize::from(self.range.0 < self.range.1),
+        }
+    }
+
+    /// The change evaluated once, with nothing to fit at this point: a slip,
+    /// or an imperfection at one size.
+    pub fn fixed(&self) -> bool {
+        matches!(self.class, Class::Slip | Class::Imperfection)
     }
 
     /// The factor on its element in `condition` at parameter `x`, or
@@ -157,6 +179,15 @@ impl Change {
                 self.what.as_deref().unwrap_or("a slip"),
                 conds()
             ),
+            Class::Imperfection => format!(
+                "{e}: {} ({})",
+                self.what.as_deref().unwrap_or("its typical size"),
+                if self.parameters() == 0 {
+                    "its typical size".to_string()
+                } else {
+                    format!("fitted between {} and {}", fig(self.range.0), fig(self.range.1))
+                }
+            ),
         }
     }
 
@@ -196,6 +227,22 @@ pub fn rewired(board: &LoadedBoard, changes: &[&Change]) -> LoadedBoard {
         }
     }
     b
+}
+
+/// The sheet with the machine profiles of `changes` put on it (their
+/// knobs together).
+pub fn profiled(sheet: &LoadedSheet, changes: &[&Change]) -> LoadedSheet {
+    let mut s = sheet.clone();
+    for p in changes.iter().filter_map(|c| c.profile.as_ref()) {
+        let q = s.sheet.machine_profile.take().unwrap_or_default();
+        s.sheet.machine_profile = Some(Profile {
+            pot_loading: p.pot_loading.or(q.pot_loading),
+            squarer_segments: p.squarer_segments.or(q.squarer_segments),
+            amplifier_gain: p.amplifier_gain.or(q.amplifier_gain),
+            ..q
+        });
+    }
+    s
 }
 
 /// The sheet with the repatched pots of `changes` at a tenth.
@@ -240,7 +287,7 @@ pub fn nominal(board: &LoadedBoard, sheet: &LoadedSheet, e: &Element) -> f64 {
         Element::Pot(p) => sheet.sheet.pots.get(p).copied().unwrap_or(1.0),
         Element::Gain(g) => param(g).1,
         Element::Parameter(p) => param(p).0,
-        Element::Meter(_) => 1.0,
+        Element::Meter(_) | Element::Imperfection(_) => 1.0,
     }
 }
 
@@ -267,7 +314,50 @@ pub fn changes(cases: &[Case], per_case: &[Vec<Candidate>]) -> Vec<Change> {
         out.extend(repatch(cases, e));
         out.extend(slips(cases, e, &ranges));
     }
+    out.extend(imperfection_changes(cases));
     merge(out)
+}
+
+/// Each fitted imperfection at each of its sizes, on the board in every
+/// case; the range is the sizes' (the size fitted among them).
+pub fn imperfection_changes(cases: &[Case]) -> Vec<Change> {
+    let mut out = Vec::new();
+    for (knob, sizes) in imperfections::FITTED {
+        let lo = sizes.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = sizes.iter().copied().fold(0.0, f64::max);
+        for &x in sizes {
+            let Some(profile) = imperfections::sized(knob, x, 1) else {
+                continue;
+            };
+            out.push(Change {
+                class: Class::Imperfection,
+                element: Element::Imperfection(knob.to_string()),
+                per_condition: cases
+                    .iter()
+                    .map(|c| (c.condition, Map::Fixed(1.0), x))
+                    .collect(),
+                range: (lo, hi),
+                rewire: None,
+                tenth: false,
+                what: Some(profile.describe().join("; ")),
+                profile: Some(profile),
+            });
+        }
+    }
+    out
+}
+
+/// The change at the typical size of its knob, nothing fitted, if `c` is
+/// an imperfection at that size.
+pub fn at_typical(c: &Change) -> Option<Change> {
+    let Element::Imperfection(knob) = &c.element else {
+        return None;
+    };
+    let x = c.per_condition.first()?.2;
+    (imperfections::typical(knob)? == x).then(|| Change {
+        range: (x, x),
+        ..c.clone()
+    })
 }
 
 fn nominals(cases: &[Case], e: &Element) -> Vec<f64> {
@@ -290,6 +380,7 @@ fn factor(cases: &[Case], e: &Element, ranges: &[(f64, f64)]) -> Option<Change> 
         rewire: None,
         tenth: false,
         what: None,
+        profile: None,
     })
 }
 
@@ -326,6 +417,7 @@ fn absolute(cases: &[Case], e: &Element, ranges: &[(f64, f64)]) -> Option<Change
         rewire: None,
         tenth: false,
         what: None,
+        profile: None,
     })
 }
 
@@ -356,6 +448,7 @@ fn repatch(cases: &[Case], e: &Element) -> Option<Change> {
         }),
         tenth: true,
         what: None,
+        profile: None,
     })
 }
 
@@ -372,6 +465,7 @@ fn slip(e: &Element, conds: &[(Condition, f64, f64)], what: String) -> Change {
         rewire: None,
         tenth: false,
         what: Some(what),
+        profile: None,
     }
 }
 

@@ -74,7 +74,7 @@ pub fn classes(scopes: &[Scope]) -> String {
             table.row([
                 scope_name(s),
                 class.name().into(),
-                class.parameters().to_string(),
+                h.parameters().to_string(),
                 format!(
                     "{}{}",
                     cell(&h.label()),
@@ -247,8 +247,15 @@ pub fn not_scored(stated: &[Compared], winner_rows: &[Compared]) -> String {
 
 /// Section 8's imperfections, each alone at its typical size, on the
 /// paper's best-gain reduction: the value and its own misfit (points), beside
-/// the winner's misfit on the same row (`winner`, by condition).
-pub fn imperfections(studies: &[Study], winner: &[(Condition, f64, f64)]) -> String {
+/// the winner's misfit on the same row (`winner`, by condition); then the
+/// imperfection class of the search on every number: each fitted knob at
+/// its typical size and at its best size, in-sample and CV, beside the
+/// winner.
+pub fn imperfections(
+    studies: &[Study],
+    winner: &[(Condition, f64, f64)],
+    scopes: &[Scope],
+) -> String {
     let mut out = Vec::new();
     for (st, (c, paper, won)) in studies.iter().zip(winner) {
         let Some(ideal) = st.ideal[3] else { continue };
@@ -280,8 +287,79 @@ pub fn imperfections(studies: &[Study], winner: &[(Condition, f64, f64)]) -> Str
         ));
     }
     format!(
-        "The 1960 machine's imperfections (section \"The 1960 machine's imperfections\"), on the one number they are all measured on, the reduction at the paper's best gains: {}\n",
-        out.join(" ")
+        "The 1960 machine's imperfections (section \"The 1960 machine's imperfections\"), on the one number they are all measured on, the reduction at the paper's best gains: {}\n\n{}",
+        out.join(" "),
+        imperfection_class(scopes)
+    )
+}
+
+/// The imperfection class on every number, scope by scope: each knob at
+/// its typical size and at its best size, beside the scope's winner.
+fn imperfection_class(scopes: &[Scope]) -> String {
+    let mut table = Table::new([
+        "scope",
+        "imperfection",
+        "at its typical size: misfit",
+        "best size",
+        "misfit",
+        "CV misfit (size re-chosen per fold)",
+        "the scope's stacked winner: CV misfit",
+    ]);
+    let mut closest: Vec<String> = Vec::new();
+    for s in scopes {
+        let winner_cv = s.stack.kept().last().map_or(s.stated_misfit, |k| k.cv);
+        let of = |knob: &str, fitted: bool| {
+            s.singles.iter().find(|h| {
+                let c = &h.changes[0];
+                c.class == Class::Imperfection
+                    && c.element.label().ends_with(knob)
+                    && (c.parameters() == 1) == fitted
+            })
+        };
+        let mut best: Option<(&str, f64)> = None;
+        for (knob, _) in crate::study::imperfections::FITTED {
+            let (Some(t), Some(f)) = (of(knob, false), of(knob, true)) else {
+                continue;
+            };
+            if best.is_none_or(|b| f.cv < b.1) {
+                best = Some((knob, f.cv));
+            }
+            table.row([
+                scope_name(s),
+                knob.to_string(),
+                show(t.misfit, Quantity::Coarse),
+                cell(f.changes[0].what.as_deref().unwrap_or("")),
+                show(f.misfit, Quantity::Coarse),
+                show(f.cv, Quantity::Coarse),
+                show(winner_cv, Quantity::Coarse),
+            ]);
+        }
+        if let Some((knob, cv)) = best {
+            closest.push(format!(
+                "{}: the best imperfection is the {knob} (CV {}, against {} as stated and {} for the stacked winner)",
+                scope_name(s),
+                show(cv, Quantity::Coarse),
+                show(s.stated_misfit, Quantity::Coarse),
+                show(winner_cv, Quantity::Coarse)
+            ));
+        }
+    }
+    format!(
+        "The same imperfections as hypotheses of their own class, scored on every number like the other classes (pot loading and the summers' gain by the exact analysis of the equations they change; squarers of diode segments, which feed only the meters, along the free motion sampled at the board's step through the segmented law, as the machine integrates it; the search's tests check both against machine runs), each at its typical size (nothing fitted) and at the size among {} that fits best (one parameter):\n\n{}\n{}.\n",
+        crate::study::imperfections::FITTED
+            .iter()
+            .map(|(k, sizes)| format!(
+                "{} for the {k}",
+                sizes
+                    .iter()
+                    .map(|x| show(*x, Quantity::Figure))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+            .collect::<Vec<_>>()
+            .join("; "),
+        table.markdown(),
+        closest.join("; ")
     )
 }
 

@@ -11,6 +11,13 @@
 //! and factors by multilinear interpolation and one Lyapunov solve, with no
 //! compilation. Where the check fails it compiles every setting instead
 //! ([`Model::interpolated`] says which).
+//!
+//! A sheet may carry a machine profile ([`crate::machine::profile`]): the
+//! imperfections that keep the equations linear (pot loading, a summer's
+//! finite gain, a leak) are in the compiled coefficients; squarers of
+//! diode segments, which feed only the meters, are followed along the
+//! free motion itself ([`Segments`]), since no Gramian gives the integral
+//! of a segmented square.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -151,6 +158,72 @@ impl Parts {
         stable.then(|| DMatrix::from_column_slice(n, n, x.column(0).as_slice()))
     }
 
+    /// The meters' volts through squarers of diode segments: the free
+    /// motion `z(τ) = e^{Aτ} z0` sampled at the board's step, each
+    /// squarer's input taken through the segmented law, integrated by
+    /// Simpson's rule over pairs of steps until every meter changes by at
+    /// most the settle tolerance over a settle window (the machine's settle
+    /// rule) or the board's longest run ends. A product that is not a
+    /// square (`l_a ≠ l_b`) keeps its Gramian value from `x`.
+    fn segmented_volts(&self, x: &DMatrix<f64>, seg: &Segments) -> Vec<f64> {
+        let h = seg.step;
+        let phi = (&self.a * h).exp();
+        let squares: Vec<Vec<(f64, &DVector<f64>)>> = self
+            .meters
+            .iter()
+            .map(|t| {
+                t.iter()
+                    .filter(|(_, a, b)| a == b)
+                    .map(|(w, a, _)| (*w, a))
+                    .collect()
+            })
+            .collect();
+        let rate = |z: &DVector<f64>, into: &mut [f64]| {
+            for (r, t) in into.iter_mut().zip(&squares) {
+                *r = t.iter().map(|(w, l)| w * seg.law(l.dot(z))).sum();
+            }
+        };
+        let mut out: Vec<f64> = self
+            .meters
+            .iter()
+            .map(|t| {
+                t.iter()
+                    .filter(|(_, a, b)| a != b)
+                    .map(|(w, a, b)| w * (a.transpose() * x * b)[(0, 0)])
+                    .sum()
+            })
+            .collect();
+        let k = out.len();
+        let (mut f0, mut f1, mut f2) = (vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+        let mut z = self.z0.clone();
+        let mut mid = z.clone();
+        rate(&z, &mut f0);
+        let mut last = out.clone();
+        let window = (seg.window / (2.0 * h)).round().max(1.0) as usize;
+        let pairs = (seg.max_time / (2.0 * h)).ceil() as usize;
+        for pair in 1..=pairs {
+            mid.gemv(1.0, &phi, &z, 0.0);
+            z.gemv(1.0, &phi, &mid, 0.0);
+            rate(&mid, &mut f1);
+            rate(&z, &mut f2);
+            for (m, ((a, b), c)) in out.iter_mut().zip(f0.iter().zip(&f1).zip(&f2)) {
+                *m += h / 3.0 * (a + 4.0 * b + c);
+            }
+            std::mem::swap(&mut f0, &mut f2);
+            if pair % window == 0 {
+                let settled = out
+                    .iter()
+                    .zip(&last)
+                    .all(|(m, l)| (m - l).abs() <= seg.tolerance * m.abs());
+                if settled {
+                    break;
+                }
+                last.clone_from(&out);
+            }
+        }
+        out
+    }
+
     /// Exact meter volts from the Gramian `X_z`: `Σ w l_aᵀ X l_b`.
     fn meter_volts(&self, x: &DMatrix<f64>) -> Vec<f64> {
         self.meters
@@ -162,6 +235,65 @@ impl Parts {
                     .sum()
             })
             .collect()
+    }
+}
+
+/// Squarers of diode segments (a machine profile's `squarer_segments`),
+/// with the board's step, settle rule and longest run to follow the free
+/// motion by.
+#[derive(Debug, Clone, Copy)]
+struct Segments {
+    /// Breakpoint spacing, volts.
+    width: f64,
+    /// Last segment's index.
+    last: f64,
+    step: f64,
+    window: f64,
+    tolerance: f64,
+    max_time: f64,
+}
+
+impl Segments {
+    /// The squarers' segments on `sheet` (or the board), and the sheet
+    /// with them taken out of its profile (the rest compiles linear).
+    fn of(board: &LoadedBoard, sheet: &LoadedSheet) -> (Option<Segments>, LoadedSheet) {
+        let mut s = sheet.clone();
+        let n = s
+            .sheet
+            .machine_profile
+            .as_ref()
+            .or(board.file.machine_profile.as_ref())
+            .and_then(|p| p.squarer_segments);
+        let Some(n) = n else { return (None, s) };
+        let profile = s
+            .sheet
+            .machine_profile
+            .clone()
+            .or_else(|| board.file.machine_profile.clone());
+        s.sheet.machine_profile = profile.map(|p| crate::machine::profile::Profile {
+            squarer_segments: None,
+            ..p
+        });
+        let m = &board.file.machine;
+        let seg = Segments {
+            width: m.reference / f64::from(n),
+            last: f64::from(n) - 1.0,
+            step: m.step,
+            window: m.settle_window,
+            tolerance: m.settle_tolerance,
+            max_time: m.max_time,
+        };
+        (Some(seg), s)
+    }
+
+    /// What the segmented squarer makes of `e²`: the chord of `|e|²`
+    /// between the breakpoints around `|e|` (the last extended), as the
+    /// squarer component builds it (times the reference it divides by).
+    fn law(&self, e: f64) -> f64 {
+        let a = e.abs();
+        let i = (a / self.width).floor().clamp(0.0, self.last);
+        let x0 = i * self.width;
+        x0 * x0 + (2.0 * i + 1.0) * self.width * (a - x0)
     }
 }
 
@@ -188,7 +320,10 @@ impl GainPatch {
 /// evaluate at any factors and gains.
 pub struct Model<'a> {
     board: &'a LoadedBoard,
-    sheet: &'a LoadedSheet,
+    /// The sheet, its squarer segments (if any) taken out into `segments`.
+    sheet: LoadedSheet,
+    /// Squarers of diode segments on the sheet, followed along the motion.
+    segments: Option<Segments>,
     elements: Vec<Element>,
     /// Elements that need corners (pots and parameter values), by index.
     cornered: Vec<usize>,
@@ -237,7 +372,8 @@ impl<'a> Model<'a> {
         sheet: &'a LoadedSheet,
         elements: Vec<Element>,
     ) -> Result<Self, ForensicsError> {
-        let (base, _) = compile_linear(board, sheet, &[0.0; 4])?;
+        let (segments, sheet) = Segments::of(board, sheet);
+        let (base, _) = compile_linear(board, &sheet, &[0.0; 4])?;
         let patch = |name: &'static str| -> Result<GainPatch, ForensicsError> {
             let p = base
                 .setup
@@ -280,6 +416,7 @@ impl<'a> Model<'a> {
         let mut model = Model {
             board,
             sheet,
+            segments,
             elements,
             cornered,
             base,
@@ -318,7 +455,7 @@ impl<'a> Model<'a> {
             .zip(corner_factors)
             .map(|(&i, &f)| (self.elements[i].clone(), f))
             .collect();
-        hypothesis::apply(self.board, self.sheet, &changes).0
+        hypothesis::apply(self.board, &self.sheet, &changes).0
     }
 
     fn build_corners(&self) -> Option<Vec<Parts>> {
@@ -370,7 +507,7 @@ impl<'a> Model<'a> {
                 v
             }
         });
-        let sheet = hypothesis::apply(self.board, self.sheet, &self.changes(&f)).0;
+        let sheet = hypothesis::apply(self.board, &self.sheet, &self.changes(&f)).0;
         let (Ok((p, direct)), Some(interpolated)) = (
             compile_linear(self.board, &sheet, &k),
             self.parts(&k, &self.resolve(&f)),
@@ -400,7 +537,7 @@ impl<'a> Model<'a> {
                         meter_factor[i] *= f;
                     }
                 }
-                Element::Pot(_) | Element::Parameter(_) => {}
+                Element::Pot(_) | Element::Parameter(_) | Element::Imperfection(_) => {}
             }
         }
         let coordinates = self
@@ -526,7 +663,7 @@ impl Exact<'_> {
             return (out.det != 0.0).then(|| out.normalised());
         }
         let m = self.model;
-        let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.resolved.factors)).0;
+        let sheet = hypothesis::apply(m.board, &m.sheet, &m.changes(&self.resolved.factors)).0;
         compile_linear(m.board, &sheet, k)
             .ok()
             .map(|(p, l)| Parts::of(&p, &l).normalised())
@@ -548,7 +685,10 @@ impl Evaluator for Exact<'_> {
         let Some(x) = parts.gramian() else {
             return invalid("unstable");
         };
-        let volts = parts.meter_volts(&x);
+        let volts = match &self.model.segments {
+            Some(seg) => parts.segmented_volts(&x, seg),
+            None => parts.meter_volts(&x),
+        };
         let base = &self.model.base;
         let physical: Vec<f64> = match &self.model.meter_scale {
             Some(scale) => volts.iter().zip(scale).map(|(v, s)| v * s).collect(),
@@ -595,7 +735,7 @@ impl Evaluator for Exact<'_> {
     fn initial(&self, variable: &str) -> Option<f64> {
         let values = self.initial.get_or_init(|| {
             let m = self.model;
-            let sheet = hypothesis::apply(m.board, m.sheet, &m.changes(&self.resolved.factors)).0;
+            let sheet = hypothesis::apply(m.board, &m.sheet, &m.changes(&self.resolved.factors)).0;
             compile_linear(m.board, &sheet, &[0.0; 4])
                 .ok()
                 .map(|(p, _)| bookkeeping::initial_values(&p))

@@ -20,6 +20,10 @@ pub enum Element {
     /// in the meter's pot, or in the metered variable's scale factor by the
     /// factor's square root).
     Meter(String),
+    /// One of the 1960 machine's imperfections (a knob of
+    /// [`crate::study::imperfections::FITTED`]), on the whole board: what a
+    /// change sets is its size, not a factor.
+    Imperfection(String),
 }
 
 impl Element {
@@ -30,6 +34,7 @@ impl Element {
             Element::Gain(g) => format!("{g} scaling"),
             Element::Parameter(p) => format!("parameter {p}"),
             Element::Meter(m) => format!("meter {m} reading"),
+            Element::Imperfection(k) => format!("the machine's {k}"),
         }
     }
 }
@@ -132,6 +137,7 @@ pub fn apply(
                 }
             }
             Element::Meter(m) => meters.push((m.clone(), *f)),
+            Element::Imperfection(_) => {}
         }
     }
     (s, meters)
@@ -185,7 +191,7 @@ pub fn slip(
     match e {
         Element::Pot(_) => candidates.extend(pot_slips(nominal, others)),
         Element::Gain(_) => candidates.extend(GAIN_SLIPS.iter().map(|(k, w)| (*k, w.to_string()))),
-        Element::Parameter(_) | Element::Meter(_) => {}
+        Element::Parameter(_) | Element::Meter(_) | Element::Imperfection(_) => {}
     }
     candidates
         .into_iter()

@@ -417,11 +417,6 @@ pub fn forensics(
     let _ = writeln!(md, "{}\n", super::conclusion::classes(&scopes));
     let _ = writeln!(md, "{}\n", super::conclusion::stacking(&scopes));
     md += &winner_section(board, &scopes, stated, studies, &sheet_of)?;
-    let _ = writeln!(
-        md,
-        "{}",
-        imperfection_hypotheses(board, cruise, landing, stated)?
-    );
     let _ = writeln!(md, "{}", super::conclusion::verdict(&scopes));
     Ok(md)
 }
@@ -483,7 +478,7 @@ fn winner_section<'a>(
     let _ = writeln!(
         md,
         "{}",
-        super::conclusion::imperfections(studies, &best_rows)
+        super::conclusion::imperfections(studies, &best_rows, scopes)
     );
     Ok(md)
 }
@@ -519,64 +514,4 @@ fn section8_rows<'a>(
             Some((*c, r.number.value?, r.misfit()?))
         })
         .collect()
-}
-
-/// The imperfection of the 1960 machine that changes its linear equations
-/// (pot loading), taken whole as a hypothesis at its typical size with no
-/// factor fitted: the misfit of every number by machine runs. (A segmented
-/// squarer makes every run stage-wise and about seven times as long; its
-/// effect on the headline numbers is in the imperfection study.)
-fn imperfection_hypotheses(
-    board: &LoadedBoard,
-    cruise: &LoadedSheet,
-    landing: &LoadedSheet,
-    stated: &[Compared],
-) -> Result<String, ForensicsError> {
-    const KNOBS: [&str; 1] = ["pot loading"];
-    let rms = |rows: &[&Compared]| super::rms(rows.iter().filter_map(|c| c.misfit()));
-    let scored = |c: Condition| -> Vec<PaperNumber> {
-        paper::of(c).filter(|n| n.scored()).copied().collect()
-    };
-    let knobs: Vec<(&str, crate::machine::profile::Profile)> =
-        crate::study::imperfections::knobs(1)
-            .into_iter()
-            .filter(|(k, _)| KNOBS.contains(k))
-            .collect();
-    let rows: Vec<(String, Vec<Compared>)> = knobs
-        .par_iter()
-        .map(|(knob, profile)| {
-            let mut out = Vec::new();
-            for (c, sheet) in [(Condition::Cruise, cruise), (Condition::Landing, landing)] {
-                let mut s = sheet.clone();
-                s.sheet.machine_profile = Some(profile.clone());
-                out.extend(answer_all(board, &s, &[], &scored(c))?);
-            }
-            Ok((knob.to_string(), out))
-        })
-        .collect::<Result<_, ForensicsError>>()?;
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "The 1960 machine's pot loading (section \"The 1960 machine's imperfections\" below), which changes every coefficient of its equations, taken as a hypothesis at its typical size with nothing fitted, by machine runs:\n"
-    );
-    fn of(rows: &[Compared], c: Option<Condition>) -> Vec<&Compared> {
-        rows.iter()
-            .filter(|x| x.number.scored() && c.is_none_or(|c| x.number.condition == c))
-            .collect()
-    }
-    let misfits = |label: &str, r: &[Compared]| {
-        [
-            label.to_string(),
-            show(rms(&of(r, Some(Condition::Cruise))), Quantity::Coarse),
-            show(rms(&of(r, Some(Condition::Landing))), Quantity::Coarse),
-            show(rms(&of(r, None)), Quantity::Coarse),
-        ]
-    };
-    let mut table = Table::new(["imperfection", "cruise misfit", "landing misfit", "both"]);
-    table.row(misfits("none (as stated)", stated));
-    for (knob, r) in &rows {
-        table.row(misfits(knob, r));
-    }
-    md += &table.markdown();
-    Ok(md)
 }

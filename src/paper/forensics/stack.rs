@@ -114,7 +114,7 @@ impl Prepared {
         Prepared {
             condition: case.condition,
             board: class::rewired(case.board, changes),
-            sheet: class::tenths(case.sheet, changes),
+            sheet: class::profiled(&class::tenths(case.sheet, changes), changes),
             elements,
             rows: super::scored(rows, case.condition),
         }
@@ -325,7 +325,7 @@ fn group_fits(
         let mut xs: Vec<f64> = kept.iter().map(|k| k.1).collect();
         changes.push((*c).clone());
         xs.push(1.0_f64.clamp(c.range.0, c.range.1));
-        let h = if c.class == Class::Slip {
+        let h = if c.fixed() {
             on.slip(changes, xs)
         } else {
             let free = [changes.len() - 1];
@@ -336,9 +336,10 @@ fn group_fits(
     Ok(out)
 }
 
-/// What makes changes share a bench: their element, rewire and tenth.
+/// What makes changes share a bench: their element, rewire, tenth and
+/// machine profile.
 fn structure(c: &Change) -> String {
-    format!("{:?} {:?} {}", c.element, c.rewire, c.tenth)
+    format!("{:?} {:?} {} {:?}", c.element, c.rewire, c.tenth, c.profile)
 }
 
 /// Each of `candidates` added to `kept` and fitted (its own parameter
@@ -367,7 +368,51 @@ pub fn try_each(
     for r in fitted {
         out.extend(r?);
     }
-    Ok(out)
+    Ok(sized(rows, out))
+}
+
+/// The hypotheses whose last change is an imperfection at one size, each
+/// knob's replaced by two: at its typical size (nothing fitted) and at the
+/// size that fits best (one parameter, scored over every size's values so
+/// that the choice among them is re-made in each fold).
+fn sized(rows: &[PaperNumber], hypotheses: Vec<Hypothesis>) -> Vec<Hypothesis> {
+    let mut out = Vec::new();
+    let mut knobs: Vec<(Element, Vec<Hypothesis>)> = Vec::new();
+    for h in hypotheses {
+        let last = h.changes.last().expect("a change");
+        if last.class != Class::Imperfection {
+            out.push(h);
+            continue;
+        }
+        match knobs.iter_mut().find(|k| k.0 == last.element) {
+            Some(k) => k.1.push(h),
+            None => knobs.push((last.element.clone(), vec![h])),
+        }
+    }
+    for (_, sizes) in knobs {
+        for h in &sizes {
+            let last = h.changes.last().expect("a change");
+            if let Some(typical) = class::at_typical(last) {
+                let mut t = h.clone();
+                *t.changes.last_mut().expect("a change") = typical;
+                out.push(t);
+            }
+        }
+        let Some(best) = sizes.iter().min_by(|a, b| a.misfit.total_cmp(&b.misfit)) else {
+            continue;
+        };
+        let mut fitted = best.clone();
+        fitted.samples = sizes.iter().flat_map(|h| h.samples.clone()).collect();
+        let refs: Vec<&[Option<f64>]> = fitted.samples.iter().map(Vec::as_slice).collect();
+        fitted.cv = cross_validated(rows, &refs);
+        fitted.at_bound = sizes.len() > 1 && {
+            let x = best.changes.last().and_then(|c| c.per_condition.first()).map(|c| c.2);
+            let r = best.changes.last().map(|c| c.range);
+            matches!((x, r), (Some(x), Some(r)) if x == r.0 || x == r.1)
+        };
+        out.push(fitted);
+    }
+    out
 }
 
 /// The order hypotheses are ranked in: cross-validated misfit, then fewer
@@ -432,7 +477,7 @@ fn refit(
     stated: &[Option<f64>],
 ) -> Result<Hypothesis, ForensicsError> {
     let free: Vec<usize> = (0..best.changes.len())
-        .filter(|&i| best.changes[i].parameters() > 0)
+        .filter(|&i| best.changes[i].parameters() > 0 && !best.changes[i].fixed())
         .collect();
     if best.changes.len() < 2 || free.is_empty() {
         return Ok(best.clone());
@@ -464,7 +509,10 @@ fn top_elements(singles: &[Hypothesis], kept: &[(Change, f64)], n: usize) -> Vec
     let mut out: Vec<Element> = Vec::new();
     for h in sorted {
         let e = &h.changes[0].element;
-        if !out.contains(e) && kept.iter().all(|k| &k.0.element != e) {
+        if !out.contains(e)
+            && !matches!(e, Element::Imperfection(_))
+            && kept.iter().all(|k| &k.0.element != e)
+        {
             out.push(e.clone());
         }
         if out.len() == n {
@@ -472,6 +520,32 @@ fn top_elements(singles: &[Hypothesis], kept: &[(Change, f64)], n: usize) -> Vec
         }
     }
     out
+}
+
+/// The changes a later step tries on top of `kept`: those on the elements
+/// of the best singles, and every imperfection not kept; once an
+/// imperfection is kept, only the other imperfections (an element's factor
+/// fitted through an imperfection would compile, or follow the motion, at
+/// every evaluation of every fit).
+fn later_candidates(
+    changes: &[Change],
+    singles: &[Hypothesis],
+    kept: &[(Change, f64)],
+) -> Vec<Change> {
+    let elements = top_elements(singles, kept, STACKED_ELEMENTS);
+    let imperfect = kept.iter().any(|k| k.0.class == Class::Imperfection);
+    changes
+        .iter()
+        .filter(|c| kept.iter().all(|k| k.0.element != c.element))
+        .filter(|c| {
+            if c.class == Class::Imperfection {
+                true
+            } else {
+                !imperfect && elements.contains(&c.element)
+            }
+        })
+        .cloned()
+        .collect()
 }
 
 /// Forward selection over `changes` (every class), starting from the
@@ -492,12 +566,7 @@ pub fn forward(
         let tried = if kept.is_empty() {
             singles.to_vec()
         } else {
-            let elements = top_elements(singles, &kept, STACKED_ELEMENTS);
-            let candidates: Vec<Change> = changes
-                .iter()
-                .filter(|c| elements.contains(&c.element))
-                .cloned()
-                .collect();
+            let candidates = later_candidates(changes, singles, &kept);
             try_each(cases, rows, &kept, &candidates, stated)?
         };
         let Some(best) = tried.iter().min_by(|a, b| rank(a, b)) else {
@@ -552,7 +621,7 @@ pub fn applied(
 ) -> (LoadedBoard, LoadedSheet, Vec<(Element, f64)>) {
     let refs: Vec<&Change> = settings.iter().map(|s| &s.0).collect();
     let b = class::rewired(board, &refs);
-    let s = class::tenths(sheet, &refs);
+    let s = class::profiled(&class::tenths(sheet, &refs), &refs);
     let factors = settings
         .iter()
         .filter_map(|(c, x)| c.factor(condition, *x).map(|f| (c.element.clone(), f)))
