@@ -32,6 +32,21 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex<f64>> {
     }
 }
 
+/// The real Schur form `a = U T Uᵀ` (`U` orthogonal, `T` quasi-upper
+/// triangular: 1×1 blocks for real eigenvalues, 2×2 for complex pairs),
+/// with the same bounded work as [`eigenvalues`]; `None` where both
+/// attempts stall.
+pub fn real_schur(a: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    let n = a.nrows();
+    let limit = SWEEPS_PER_ROW * n.max(1);
+    if let Some(s) = Schur::try_new(a.clone(), f64::EPSILON, limit) {
+        return Some(s.unpack());
+    }
+    let h = reflection(n);
+    let (q, t) = Schur::try_new(&h * a * &h, f64::EPSILON, limit)?.unpack();
+    Some((h * q, t))
+}
+
 /// The Householder reflection `I − 2 v vᵀ / vᵀv` with `v = (1, 2, …, n)`:
 /// symmetric and orthogonal, its own inverse.
 fn reflection(n: usize) -> DMatrix<f64> {

@@ -9,7 +9,7 @@
 
 use nalgebra::{Complex, DMatrix, DVector};
 
-use crate::analysis::eigen::eigenvalues;
+use crate::analysis::eigen::{eigenvalues, real_schur};
 use crate::analysis::quadrature;
 use crate::analysis::spectrum::Spectrum;
 use crate::machine::bookkeeping;
@@ -281,32 +281,28 @@ impl LinearModel {
         self.modes().into_iter().find(|m| !m.is_stable())
     }
 
-    /// `∫₀^∞ (l·z)² dτ` by the Lyapunov equation `AᵀP + PA = −lᵀl`, solved
-    /// as a Kronecker-product linear system; `None` if `A` is not stable.
+    /// `∫₀^∞ (l·z)² dτ` from the Gramian of the free motion ([`Self::gramian`]);
+    /// `None` if `A` is not stable.
     pub fn integral_square(&self, l: &DVector<f64>) -> Option<f64> {
         self.integral_product(l, l)
     }
 
-    /// `∫₀^∞ (l_a·z)(l_b·z) dτ` by the Lyapunov equation with the
-    /// symmetric weight `(l_a l_bᵀ + l_b l_aᵀ)/2`; `None` if `A` is not
-    /// stable.
+    /// `∫₀^∞ (l_a·z)(l_b·z) dτ = l_aᵀ X l_b` with `X` the Gramian of the
+    /// free motion; `None` if `A` is not stable.
     pub fn integral_product(&self, la: &DVector<f64>, lb: &DVector<f64>) -> Option<f64> {
+        let x = self.gramian()?;
+        Some((la.transpose() * x * lb)[(0, 0)])
+    }
+
+    /// The Gramian `X = ∫₀^∞ z zᵀ dτ` of the free motion from `z0`, solving
+    /// `A X + X Aᵀ + z0 z0ᵀ = 0` ([`Lyapunov`]); `None` if a mode fails to
+    /// decay ([`Self::unstable_mode`]).
+    pub fn gramian(&self) -> Option<DMatrix<f64>> {
         if self.unstable_mode().is_some() {
             return None;
         }
-        let n = self.a.nrows();
-        let id = DMatrix::<f64>::identity(n, n);
-        let at = self.a.transpose();
-        let k = id.kronecker(&at) + at.kronecker(&id);
-        let q = if la == lb {
-            la * la.transpose()
-        } else {
-            (la * lb.transpose() + lb * la.transpose()) * 0.5
-        };
-        let rhs = -DVector::from_column_slice(q.as_slice());
-        let p = k.lu().solve(&rhs)?;
-        let p = DMatrix::from_column_slice(n, n, p.as_slice());
-        Some((self.z0.transpose() * p * &self.z0)[(0, 0)])
+        let q = &self.z0 * self.z0.transpose();
+        Lyapunov::new(&self.a).map(|l| l.solve(&q))
     }
 
     /// Whether `l·z(τ)` is 0 at every instant of the free motion `z(τ) =
@@ -344,16 +340,133 @@ impl LinearModel {
 
     /// The exact meter voltages the RK4 run converges to; `None` if unstable.
     pub fn exact_meters(&self) -> Option<Vec<f64>> {
-        self.meters
-            .iter()
-            .map(|terms| {
-                terms
-                    .iter()
-                    .map(|(w, la, lb)| Some(w * self.integral_product(la, lb)?))
-                    .sum()
-            })
-            .collect()
+        let x = self.gramian()?;
+        Some(
+            self.meters
+                .iter()
+                .map(|terms| {
+                    terms
+                        .iter()
+                        .map(|(w, la, lb)| w * (la.transpose() * &x * lb)[(0, 0)])
+                        .sum()
+                })
+                .collect(),
+        )
     }
+}
+
+/// The continuous Lyapunov equation `A X + X Aᵀ + Q = 0` by the method of
+/// Bartels and Stewart: `A = U T Uᵀ` in real Schur form once, then for each
+/// `Q` the equation `T Y + Y Tᵀ = −Uᵀ Q U` solved block by block from the
+/// bottom right (each block a Sylvester equation of order at most 2 in
+/// each direction), and `X = U Y Uᵀ`: O(n³), where the Kronecker-product
+/// system of order n² costs O(n⁶).
+#[derive(Debug, Clone)]
+pub struct Lyapunov {
+    u: DMatrix<f64>,
+    t: DMatrix<f64>,
+    /// The diagonal blocks of `T`: (first index, order 1 or 2).
+    blocks: Vec<(usize, usize)>,
+}
+
+impl Lyapunov {
+    /// The Schur form of `a`; `None` if it cannot be found with bounded
+    /// work ([`real_schur`]).
+    pub fn new(a: &DMatrix<f64>) -> Option<Self> {
+        let (u, t) = real_schur(a)?;
+        let n = t.nrows();
+        let mut blocks = Vec::new();
+        let mut i = 0;
+        while i < n {
+            let p = if i + 1 < n && t[(i + 1, i)] != 0.0 { 2 } else { 1 };
+            blocks.push((i, p));
+            i += p;
+        }
+        Some(Lyapunov { u, t, blocks })
+    }
+
+    /// Whether every eigenvalue of `A` has a negative real part (each
+    /// diagonal block of `T`: a 1×1 block negative, a 2×2 block of negative
+    /// trace and positive determinant).
+    pub fn stable(&self) -> bool {
+        self.blocks.iter().all(|&(i, p)| {
+            let t = &self.t;
+            if p == 1 {
+                t[(i, i)] < 0.0
+            } else {
+                let tr = t[(i, i)] + t[(i + 1, i + 1)];
+                let det = t[(i, i)] * t[(i + 1, i + 1)] - t[(i, i + 1)] * t[(i + 1, i)];
+                tr < 0.0 && det > 0.0
+            }
+        })
+    }
+
+    /// The `X` with `A X + X Aᵀ + Q = 0` (unique where no two eigenvalues
+    /// of `A` sum to 0, as for a stable `A`; entries not finite otherwise).
+    pub fn solve(&self, q: &DMatrix<f64>) -> DMatrix<f64> {
+        let t = &self.t;
+        let n = t.nrows();
+        let mut y = -(self.u.transpose() * q * &self.u);
+        for &(j, qj) in self.blocks.iter().rev() {
+            for &(i, pi) in self.blocks.iter().rev() {
+                // C_IJ − Σ_{K>I} T_IK Y_KJ − Σ_{L>J} Y_IL T_JLᵀ: the blocks
+                // below (I, J) in its column and right of it are solved.
+                let mut c = [[0.0; 2]; 2];
+                for (a, row) in c.iter_mut().enumerate().take(pi) {
+                    for (b, v) in row.iter_mut().enumerate().take(qj) {
+                        let (ia, jb) = (i + a, j + b);
+                        let mut s = y[(ia, jb)];
+                        for k in i + pi..n {
+                            s -= t[(ia, k)] * y[(k, jb)];
+                        }
+                        for l in j + qj..n {
+                            s -= y[(ia, l)] * t[(jb, l)];
+                        }
+                        *v = s;
+                    }
+                }
+                let block = sylvester(t, (i, pi), (j, qj), &c);
+                for (a, row) in block.iter().enumerate().take(pi) {
+                    for (b, v) in row.iter().enumerate().take(qj) {
+                        y[(i + a, j + b)] = *v;
+                    }
+                }
+            }
+        }
+        &self.u * y * self.u.transpose()
+    }
+}
+
+/// The `Y` (p×q, p and q at most 2) with `S Y + Y Rᵀ = C` for the diagonal
+/// blocks `S` and `R` of `t` at `(i, p)` and `(j, q)`: the Kronecker system
+/// `(I ⊗ S + R ⊗ I) vec Y = vec C` of order p·q, padded to 4 with the
+/// identity (no allocation).
+fn sylvester(
+    t: &DMatrix<f64>,
+    (i, p): (usize, usize),
+    (j, q): (usize, usize),
+    c: &[[f64; 2]; 2],
+) -> [[f64; 2]; 2] {
+    let mut k = nalgebra::Matrix4::<f64>::identity();
+    let mut v = nalgebra::Vector4::<f64>::zeros();
+    for b in 0..q {
+        for a in 0..p {
+            let row = a + 2 * b;
+            v[row] = c[a][b];
+            k[(row, row)] = 0.0;
+            for e in 0..p {
+                k[(row, e + 2 * b)] += t[(i + a, i + e)];
+            }
+            for d in 0..q {
+                k[(row, a + 2 * d)] += t[(j + b, j + d)];
+            }
+        }
+    }
+    let x = k
+        .lu()
+        .solve(&v)
+        .unwrap_or_else(|| nalgebra::Vector4::from_element(f64::NAN));
+    [[x[0], x[2]], [x[1], x[3]]]
 }
 
 /// The eigenvalue stability test of a board's dynamics: exact where the
@@ -799,4 +912,87 @@ pub fn exact_physical(p: &Program, lin: &LinearModel) -> Option<Vec<f64>> {
             .map(|r| r.integral_square.unwrap_or(f64::NAN))
             .collect(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `A X + X Aᵀ + Q = 0` as the Kronecker-product system of order n²
+    /// (the solve Bartels–Stewart replaced), an independent check.
+    fn kronecker(a: &DMatrix<f64>, q: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = a.nrows();
+        let id = DMatrix::<f64>::identity(n, n);
+        let k = id.kronecker(a) + a.kronecker(&id);
+        let x = k
+            .lu()
+            .solve(&-DVector::from_column_slice(q.as_slice()))
+            .expect("regular");
+        DMatrix::from_column_slice(n, n, x.as_slice())
+    }
+
+    /// A stable matrix of order `n` with complex pairs and real modes,
+    /// neither symmetric nor normal: a fixed pseudo-random mixture.
+    fn stable(n: usize, seed: u64) -> DMatrix<f64> {
+        let mut z = seed;
+        let mut next = || {
+            z = z.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let m = DMatrix::from_fn(n, n, |_, _| 2.0 * next());
+        // Shifted left past its spectral radius bound: every eigenvalue
+        // of m − sI has a real part below −(s − ‖m‖).
+        let s = m.norm() + 0.1;
+        m - DMatrix::identity(n, n) * s
+    }
+
+    #[test]
+    fn bartels_stewart_agrees_with_the_kronecker_system() {
+        for (n, seed) in [(1, 1), (2, 2), (3, 3), (6, 4), (9, 5), (12, 6)] {
+            let a = stable(n, seed);
+            let z = DVector::from_fn(n, |i, _| 1.0 + i as f64);
+            let q = &z * z.transpose() + DMatrix::identity(n, n);
+            let lyap = Lyapunov::new(&a).expect("schur");
+            assert!(lyap.stable());
+            let x = lyap.solve(&q);
+            let k = kronecker(&a, &q);
+            let scale = k.amax();
+            assert!((&x - &k).amax() <= 1e-10 * scale, "n = {n}: {}", (&x - &k).amax());
+            // And the residual of the equation itself.
+            let r = &a * &x + &x * a.transpose() + &q;
+            assert!(r.amax() <= 1e-10 * scale * a.norm(), "n = {n}");
+        }
+    }
+
+    #[test]
+    fn bartels_stewart_meets_the_closed_forms() {
+        // A decay: X = q / 2a.
+        let a = DMatrix::from_element(1, 1, -0.7);
+        let x = Lyapunov::new(&a).expect("schur").solve(&DMatrix::from_element(1, 1, 3.0));
+        assert!((x[(0, 0)] - 3.0 / 1.4).abs() < 1e-14);
+        // A damped oscillator ẍ + 2ζω ẋ + ω² x = 0 from (x, ẋ) = (1, 0):
+        // ∫x² dτ = (1 + 4ζ²)/(4ζω) = 1/(4ζω) + ζ/ω.
+        let (w, zeta) = (2.0, 0.3);
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -w * w, -2.0 * zeta * w]);
+        let lin = LinearModel {
+            states: vec![0, 1],
+            a,
+            z0: DVector::from_row_slice(&[1.0, 0.0]),
+            meters: Vec::new(),
+            problem_per_macsec: 1.0,
+        };
+        let ix2 = lin
+            .integral_square(&DVector::from_row_slice(&[1.0, 0.0]))
+            .expect("stable");
+        let want = 1.0 / (4.0 * zeta * w) + zeta / w;
+        assert!((ix2 / want - 1.0).abs() < 1e-12, "{ix2} vs {want}");
+    }
+
+    #[test]
+    fn an_unstable_matrix_is_told_apart_by_its_schur_form() {
+        let a = DMatrix::from_row_slice(2, 2, &[0.1, 1.0, -1.0, 0.1]);
+        assert!(!Lyapunov::new(&a).expect("schur").stable());
+        let a = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, 0.0, 0.5]);
+        assert!(!Lyapunov::new(&a).expect("schur").stable());
+    }
 }
