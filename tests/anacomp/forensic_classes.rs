@@ -13,7 +13,7 @@ use anacomp::paper::forensics::hypothesis::Element;
 use anacomp::paper::forensics::machine::Machine;
 use anacomp::paper::forensics::stack::{self, Hypothesis};
 use anacomp::paper::forensics::{self, Case, Scope};
-use anacomp::paper::{self, Condition, PaperNumber, Query};
+use anacomp::paper::{self, Condition, Evaluator, PaperNumber, Query};
 
 use crate::helpers::root;
 
@@ -255,4 +255,88 @@ fn two_slips_are_recovered_by_stacking_and_a_third_change_fitting_noise_is_rejec
         Some(two.label())
     );
     machine_agrees(&b, &cruise, Condition::Cruise, two);
+}
+
+/// `sheet` with squarers of `n` diode segments.
+fn segmented(sheet: &LoadedSheet, n: u32) -> LoadedSheet {
+    let mut s = sheet.clone();
+    s.sheet.machine_profile = Some(anacomp::machine::profile::Profile {
+        squarer_segments: Some(n),
+        ..Default::default()
+    });
+    s
+}
+
+#[test]
+fn squarers_of_diode_segments_followed_along_the_motion_agree_with_machine_runs() {
+    // The exact evaluator follows segmented squarers along the free motion;
+    // the machine runs them stage-wise through the squarer component.
+    let (b, cruise, landing) = load();
+    for (c, s) in [(Condition::Cruise, &cruise), (Condition::Landing, &landing)] {
+        let sheet = segmented(s, 14);
+        let machine = Machine::new(&b, &sheet, &[]).expect("machine");
+        let model = Model::new(&b, &sheet, Vec::new()).expect("model");
+        let exact = model.at(&[]);
+        let ideal_model = Model::new(&b, s, Vec::new()).expect("model");
+        let ideal = ideal_model.at(&[]);
+        for k in [[0.0; 4], [0.3, 0.25, 170.0, 0.0]] {
+            let (m, e, i) = (machine.point(&k), exact.point(&k), ideal.point(&k));
+            for ((mm, em), im) in m.meters.iter().zip(&e.meters).zip(&i.meters) {
+                assert!(
+                    (mm.1 / em.1 - 1.0).abs() < 1e-5,
+                    "{c:?} {k:?} {}: machine {}, along the motion {}",
+                    mm.0,
+                    mm.1,
+                    em.1
+                );
+                // And the segments matter: the ideal squarer reads otherwise.
+                assert!((im.1 / em.1 - 1.0).abs() > 1e-3, "{}", mm.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn squarers_of_n_segments_planted_in_machine_runs_are_recovered_as_the_imperfection_class_winner()
+{
+    // The paper's cruise numbers made by machine runs of squarers of 14
+    // segments (not the typical 10): the imperfection class must name the
+    // squarers and 14, with one parameter fitted.
+    let (b, cruise, _) = load();
+    let sheet = segmented(&cruise, 14);
+    let machine = Machine::new(&b, &sheet, &[]).expect("machine");
+    let numbers: Vec<PaperNumber> = paper::of(Condition::Cruise)
+        .filter(|n| n.scored())
+        .filter_map(|n| {
+            let v = paper::answer(&n.query, &machine, Condition::Cruise.quantity()).value?;
+            Some(PaperNumber {
+                value: Some(v),
+                ..*n
+            })
+        })
+        .collect();
+    let cases = [case(Condition::Cruise, &b, &cruise)];
+    let scope = forensics::search(&cases, &numbers).expect("search");
+    let best = best_of(&scope, Class::Imperfection);
+    let change = &best.changes[0];
+    assert_eq!(
+        change.element,
+        Element::Imperfection("squarer segments".into()),
+        "{}",
+        best.label()
+    );
+    assert_eq!(change.per_condition[0].2, 14.0, "{}", best.label());
+    assert_eq!(best.parameters(), 1, "{}", best.label());
+    assert!(
+        best.misfit < 0.05 * scope.stated_misfit,
+        "{}: {} against {} as stated",
+        best.label(),
+        best.misfit,
+        scope.stated_misfit
+    );
+    assert_eq!(
+        scope.singles[0].label(),
+        best.label(),
+        "the planted imperfection should beat every other class"
+    );
 }

@@ -6,7 +6,7 @@
 //! sentence is generated from the values computed.
 
 use crate::paper::table::{Table, cell};
-use crate::paper::{Condition, PaperNumber};
+use crate::paper::{self, Condition, PaperNumber};
 use crate::present::{Quantity, show};
 use crate::study::imperfections::Study;
 
@@ -146,7 +146,7 @@ pub fn stacking(scopes: &[Scope]) -> String {
         }
     }
     format!(
-        "Stacking by forward selection, up to {} changes: each step adds the change of any class (tried on the {} elements of the best single changes) whose stack has the least CV misfit, refits all its parameters together, and is kept only where its step CV misfit (the choice of the change re-made with each number left out) is below the level before (for the first step, the misfit as stated). The numbers moved are those whose misfit the step's change lowers or raises by more than a unit:\n\n{}",
+        "Stacking by forward selection, up to {} changes: each step adds the change of any class (tried on the {} elements of the best single changes, and every imperfection of the machine; once an imperfection is kept, only the other imperfections) whose stack has the least CV misfit, refits all its parameters together, and is kept only where its step CV misfit (the choice of the change re-made with each number left out) is below the level before (for the first step, the misfit as stated). The numbers moved are those whose misfit the step's change lowers or raises by more than a unit:\n\n{}",
         stack::MAX_CHANGES,
         stack::STACKED_ELEMENTS,
         table.markdown()
@@ -200,9 +200,89 @@ fn range_of(words: &str) -> Option<(f64, f64)> {
     Some((a.trim().parse().ok()?, b.trim().parse().ok()?))
 }
 
+/// A meter's weight in a condition's first criterion, with the scale
+/// factors that weight may undo: the metered variable's and that of the
+/// variable metered with weight 1 (the objective's).
+#[derive(Debug, Clone)]
+pub struct MeterWeight {
+    /// The condition.
+    pub condition: Condition,
+    /// The meter.
+    pub meter: String,
+    /// The criterion's name (`R`) and its machine weight on the meter.
+    pub criterion: (String, f64),
+    /// The metered variable and its volts per unit.
+    pub variable: (String, f64),
+    /// The variable metered with weight 1 and its volts per unit.
+    pub reference: (String, f64),
+}
+
+/// What a machine reading of a meter the criterion weighs other than 1
+/// says when weighted: the weighted value beside the paper's range, and
+/// whether the weight is the squared ratio of the scale factors (the meter
+/// read at the reference variable's scale).
+fn weighted(c: &Compared, weights: &[MeterWeight]) -> Option<String> {
+    let paper::Query::Reading {
+        meter,
+        physical: false,
+        ..
+    } = c.number.query
+    else {
+        return None;
+    };
+    let w = weights
+        .iter()
+        .find(|w| w.condition == c.number.condition && w.meter == meter)?;
+    let (name, weight) = (&w.criterion.0, w.criterion.1);
+    if (weight - 1.0).abs() < 1e-12 {
+        return None;
+    }
+    let v = c.answer.value? * weight;
+    let (a, b) = range_of(c.number.paper)?;
+    let ratio = (w.reference.1 / w.variable.1).powi(2);
+    let why = if (ratio / weight - 1.0).abs() < 1e-9 {
+        format!(
+            " = ({}/{})², the squared ratio of the scale factors of {} and {} (V per unit) on the sheet, so the weighted reading is {} read at {}'s scale factor",
+            show(w.reference.1.abs(), Quantity::Figure),
+            show(w.variable.1.abs(), Quantity::Figure),
+            w.reference.0,
+            w.variable.0,
+            w.variable.0,
+            w.reference.0
+        )
+    } else {
+        String::new()
+    };
+    let unweighted = c.answer.value.is_some_and(|u| (a..=b).contains(&u));
+    let verdict = match ((a..=b).contains(&v), unweighted) {
+        (true, false) => format!(
+            "inside the paper's {a}–{b}: the paper's range fits the term {} adds to {name}, not ∫e² dτ at {} V per unit",
+            w.variable.0,
+            show(w.variable.1.abs(), Quantity::Figure)
+        ),
+        (true, true) => format!(
+            "inside the paper's {a}–{b} as the reading itself is, so the range cannot tell the two apart"
+        ),
+        (false, true) => format!(
+            "outside the paper's {a}–{b}, which fits the reading itself, not the weighted term"
+        ),
+        (false, false) => format!("outside the paper's {a}–{b} as the reading itself is"),
+    };
+    Some(format!(
+        " {name} weighs this meter by {}{why}; weighted, the reading as stated is {}, {verdict}.",
+        show(weight, Quantity::Figure),
+        show(v, Quantity::Figure)
+    ))
+}
+
 /// Every row not scored: why, and what it would say if it were (as stated
-/// and, for a flight condition, with the winner: `winner_rows`).
-pub fn not_scored(stated: &[Compared], winner_rows: &[Compared]) -> String {
+/// and, for a flight condition, with the winner: `winner_rows`); a reading
+/// of a meter the criterion weighs is also given weighted (`weights`).
+pub fn not_scored(
+    stated: &[Compared],
+    winner_rows: &[Compared],
+    weights: &[MeterWeight],
+) -> String {
     let mut out = Vec::new();
     for c in stated.iter().filter(|c| !c.number.scored()) {
         let why = if c.number.condition == Condition::Fig3 {
@@ -236,10 +316,11 @@ pub fn not_scored(stated: &[Compared], winner_rows: &[Compared]) -> String {
                 format!("; with the winner, {}", at(w.answer.value))
             });
         out.push(format!(
-            "- {}: {}: {why}. As stated the emulator gives {}{with}.",
+            "- {}: {}: {why}. As stated the emulator gives {}{with}.{}",
             c.number.section,
             row_label(&c.number),
-            at(c.answer.value)
+            at(c.answer.value),
+            weighted(c, weights).unwrap_or_default()
         ));
     }
     format!("Not scored:\n\n{}\n", out.join("\n"))
@@ -345,14 +426,14 @@ fn imperfection_class(scopes: &[Scope]) -> String {
         }
     }
     format!(
-        "The same imperfections as hypotheses of their own class, scored on every number like the other classes (pot loading and the summers' gain by the exact analysis of the equations they change; squarers of diode segments, which feed only the meters, along the free motion sampled at the board's step through the segmented law, as the machine integrates it; the search's tests check both against machine runs), each at its typical size (nothing fitted) and at the size among {} that fits best (one parameter):\n\n{}\n{}.\n",
+        "The same imperfections as hypotheses of their own class, scored on every number like the other classes (pot loading and the summers' gain by the exact analysis of the equations they change; squarers of diode segments, which feed only the meters, along the free motion sampled every two board steps through the segmented law; the search's tests check both against machine runs), each at its typical size (nothing fitted) and at the size among {} that fits best (one parameter). Integrator drift and the summers' offsets are not in the class: they are constant inputs that make every integral square grow without bound, so they give no reading at settling, and section 8 reads them at the ideal machine's settle time on its one row:\n\n{}\n{}.\n",
         crate::study::imperfections::FITTED
             .iter()
             .map(|(k, sizes)| format!(
                 "{} for the {k}",
                 sizes
                     .iter()
-                    .map(|x| show(*x, Quantity::Figure))
+                    .map(|x| format!("{x}"))
                     .collect::<Vec<_>>()
                     .join(", ")
             ))

@@ -21,7 +21,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::analysis::linear::{LinearModel, MeterTerm};
+use crate::analysis::linear::{LinearModel, Lyapunov, MeterTerm};
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::bookkeeping;
 use crate::machine::compiler::{Settings, compile};
@@ -138,28 +138,21 @@ impl Parts {
         diff / size.max(f64::MIN_POSITIVE)
     }
 
-    /// The Gramians `X_z` and `X_I` solving `A X + X Aᵀ + Q = 0` for
-    /// `Q = z0 z0ᵀ` and `Q = I`, both with one factorisation of the
-    /// Kronecker sum; `None` if `A` is not stable. By Lyapunov's theorem
-    /// `A` is stable exactly when `X_I` is positive definite, which a
-    /// Cholesky factorisation decides.
+    /// The Gramian `X_z` solving `A X + X Aᵀ + z0 z0ᵀ = 0`
+    /// ([`Lyapunov`], Bartels–Stewart on the real Schur form); `None` if `A`
+    /// is not stable (an eigenvalue of the Schur form with a real part not
+    /// negative).
     fn gramian(&self) -> Option<DMatrix<f64>> {
-        let n = self.a.nrows();
-        let id = DMatrix::<f64>::identity(n, n);
-        let k = id.kronecker(&self.a) + self.a.kronecker(&id);
-        let q = &self.z0 * self.z0.transpose();
-        let mut rhs = DMatrix::<f64>::zeros(n * n, 2);
-        rhs.column_mut(0).copy_from_slice(q.as_slice());
-        rhs.column_mut(1).copy_from_slice(id.as_slice());
-        let x = k.lu().solve(&-rhs)?;
-        let xi = DMatrix::from_column_slice(n, n, x.column(1).as_slice());
-        let xi = (&xi + xi.transpose()) * 0.5;
-        let stable = xi.iter().all(|v| v.is_finite()) && xi.cholesky().is_some();
-        stable.then(|| DMatrix::from_column_slice(n, n, x.column(0).as_slice()))
+        let lyap = Lyapunov::new(&self.a)?;
+        if !lyap.stable() {
+            return None;
+        }
+        let x = lyap.solve(&(&self.z0 * self.z0.transpose()));
+        x.iter().all(|v| v.is_finite()).then_some(x)
     }
 
     /// The meters' volts through squarers of diode segments: the free
-    /// motion `z(τ) = e^{Aτ} z0` sampled at the board's step, each
+    /// motion `z(τ) = e^{Aτ} z0` sampled every [`SAMPLE_STEPS`] board steps, each
     /// squarer's input taken through the segmented law, integrated by
     /// Simpson's rule over pairs of steps until every meter changes by at
     /// most the settle tolerance over a settle window (the machine's settle
@@ -238,6 +231,11 @@ impl Parts {
     }
 }
 
+/// Board steps between the samples of the free motion through segmented
+/// squarers: the motion is exact at every sample, and Simpson's rule over
+/// the segmented square of it stays within 1e-5 of machine runs (tested).
+const SAMPLE_STEPS: f64 = 2.0;
+
 /// Squarers of diode segments (a machine profile's `squarer_segments`),
 /// with the board's step, settle rule and longest run to follow the free
 /// motion by.
@@ -247,6 +245,7 @@ struct Segments {
     width: f64,
     /// Last segment's index.
     last: f64,
+    /// The spacing of the samples, macsecs.
     step: f64,
     window: f64,
     tolerance: f64,
@@ -278,7 +277,7 @@ impl Segments {
         let seg = Segments {
             width: m.reference / f64::from(n),
             last: f64::from(n) - 1.0,
-            step: m.step,
+            step: m.step * SAMPLE_STEPS,
             window: m.settle_window,
             tolerance: m.settle_tolerance,
             max_time: m.max_time,

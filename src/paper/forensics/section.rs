@@ -404,7 +404,7 @@ pub fn forensics(
     let elements = scopes.first().map_or(0, |s| s.ranked.len() + s.inert.len());
     let _ = writeln!(
         md,
-        "A hypothesis changes the 1960 machine by one or more changes, each of a class with its own count of fitted parameters: a factor on one element (a pot, one coefficient of the machine equations; a gain's scaling, its pot per unit; a parameter such as the elevator lag T; a meter's reading), fitted between {} and {} with a pot kept at or below 1; one absolute setting of an element shared by both sheets (a pot's dial, a pot per unit, a parameter in the board's unit); a pot past its limit reached by patching it at a tenth into its amplifier's gain-1 input turned to gain 10; and a discrete slip with nothing fitted (a decimal point, a gain-1/gain-10 input swapped, two adjacent digits swapped, another pot's setting, a unit taken for another). Each is fitted (Brent's method over the logarithm) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests), for each condition alone and for both at once. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
+        "A hypothesis changes the 1960 machine by one or more changes, each of a class with its own count of fitted parameters: a factor on one element (a pot, one coefficient of the machine equations; a gain's scaling, its pot per unit; a parameter such as the elevator lag T; a meter's reading), fitted between {} and {} with a pot kept at or below 1; one absolute setting of an element shared by both sheets (a pot's dial, a pot per unit, a parameter in the board's unit); a pot past its limit reached by patching it at a tenth into its amplifier's gain-1 input turned to gain 10; and a discrete slip with nothing fitted (a decimal point, a gain-1/gain-10 input swapped, two adjacent digits swapped, another pot's setting, a unit taken for another); and the 1960 machine's imperfections (pot loading, squarers of diode segments, the summers' DC gain), each at its typical size with nothing fitted or at the best of the sizes of its typical range. Each is fitted (Brent's method over the logarithm) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests), for each condition alone and for both at once. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
         show(super::FACTOR_RANGE.0, Quantity::Tolerance),
         show(super::FACTOR_RANGE.1, Quantity::Tolerance),
         misfit_kinds(),
@@ -473,7 +473,12 @@ fn winner_section<'a>(
     );
     let values: Vec<Option<f64>> = winner_rows.iter().map(|r| r.answer.value).collect();
     let _ = writeln!(md, "{}\n", super::conclusion::unexplained(s, &values));
-    let _ = writeln!(md, "{}", super::conclusion::not_scored(stated, &unscored));
+    let weights = meter_weights(board, &s.conditions, sheet_of)?;
+    let _ = writeln!(
+        md,
+        "{}",
+        super::conclusion::not_scored(stated, &unscored, &weights)
+    );
     let best_rows = section8_rows(&s.conditions, &winner_rows, sheet_of);
     let _ = writeln!(
         md,
@@ -481,6 +486,52 @@ fn winner_section<'a>(
         super::conclusion::imperfections(studies, &best_rows, scopes)
     );
     Ok(md)
+}
+
+/// Each meter's machine weight in each condition's first criterion, with
+/// the scale factors of its variable and of the variable metered with
+/// weight 1, from the compiled sheet.
+fn meter_weights<'a>(
+    board: &LoadedBoard,
+    conditions: &[Condition],
+    sheet_of: &dyn Fn(Condition) -> &'a LoadedSheet,
+) -> Result<Vec<super::conclusion::MeterWeight>, ForensicsError> {
+    let mut out = Vec::new();
+    for c in conditions {
+        let sheet = sheet_of(*c);
+        let p = crate::machine::compiler::compile(
+            board,
+            &crate::machine::compiler::Settings {
+                sheet: Some(sheet),
+                ..Default::default()
+            },
+        )?;
+        let Some(criterion) = sheet.sheet.criteria.first() else {
+            continue;
+        };
+        let variable = |m: &crate::machine::program::Meter| {
+            let v = &p.variables[m.variable];
+            (v.name.clone(), v.volts_per_unit)
+        };
+        let weight = |m: &crate::machine::program::Meter| {
+            criterion.machine_weights.get(&m.name).copied()
+        };
+        let Some(reference) = p.meters.iter().find(|m| weight(m) == Some(1.0)) else {
+            continue;
+        };
+        for m in &p.meters {
+            if let Some(w) = weight(m) {
+                out.push(super::conclusion::MeterWeight {
+                    condition: *c,
+                    meter: m.name.clone(),
+                    criterion: (criterion.name.clone(), w),
+                    variable: variable(m),
+                    reference: variable(reference),
+                });
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// For each condition, the paper's value and the winner's misfit on the
