@@ -378,7 +378,11 @@ impl Lyapunov {
         let mut blocks = Vec::new();
         let mut i = 0;
         while i < n {
-            let p = if i + 1 < n && t[(i + 1, i)] != 0.0 { 2 } else { 1 };
+            let p = if i + 1 < n && t[(i + 1, i)] != 0.0 {
+                2
+            } else {
+                1
+            };
             blocks.push((i, p));
             i += p;
         }
@@ -936,7 +940,9 @@ mod tests {
     fn stable(n: usize, seed: u64) -> DMatrix<f64> {
         let mut z = seed;
         let mut next = || {
-            z = z.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            z = z
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         let m = DMatrix::from_fn(n, n, |_, _| 2.0 * next());
@@ -957,7 +963,11 @@ mod tests {
             let x = lyap.solve(&q);
             let k = kronecker(&a, &q);
             let scale = k.amax();
-            assert!((&x - &k).amax() <= 1e-10 * scale, "n = {n}: {}", (&x - &k).amax());
+            assert!(
+                (&x - &k).amax() <= 1e-10 * scale,
+                "n = {n}: {}",
+                (&x - &k).amax()
+            );
             // And the residual of the equation itself.
             let r = &a * &x + &x * a.transpose() + &q;
             assert!(r.amax() <= 1e-10 * scale * a.norm(), "n = {n}");
@@ -968,7 +978,9 @@ mod tests {
     fn bartels_stewart_meets_the_closed_forms() {
         // A decay: X = q / 2a.
         let a = DMatrix::from_element(1, 1, -0.7);
-        let x = Lyapunov::new(&a).expect("schur").solve(&DMatrix::from_element(1, 1, 3.0));
+        let x = Lyapunov::new(&a)
+            .expect("schur")
+            .solve(&DMatrix::from_element(1, 1, 3.0));
         assert!((x[(0, 0)] - 3.0 / 1.4).abs() < 1e-14);
         // A damped oscillator ẍ + 2ζω ẋ + ω² x = 0 from (x, ẋ) = (1, 0):
         // ∫x² dτ = (1 + 4ζ²)/(4ζω) = 1/(4ζω) + ζ/ω.

@@ -132,10 +132,9 @@ pub fn sized(name: &str, x: f64, seed: u64) -> Option<Profile> {
     let (_, p) = knobs(seed).into_iter().find(|k| k.0 == name)?;
     match name {
         "pot loading" => Some(Profile {
-            pot_loading: p.pot_loading.map(|l| crate::machine::profile::PotLoading {
-                pot_ohms: x,
-                ..l
-            }),
+            pot_loading: p
+                .pot_loading
+                .map(|l| crate::machine::profile::PotLoading { pot_ohms: x, ..l }),
             ..p
         }),
         "squarer segments" => Some(Profile {

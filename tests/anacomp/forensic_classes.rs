@@ -297,8 +297,7 @@ fn squarers_of_diode_segments_followed_along_the_motion_agree_with_machine_runs(
 }
 
 #[test]
-fn squarers_of_n_segments_planted_in_machine_runs_are_recovered_as_the_imperfection_class_winner()
-{
+fn squarers_of_n_segments_planted_in_machine_runs_are_recovered_as_the_imperfection_class_winner() {
     // The paper's cruise numbers made by machine runs of squarers of 14
     // segments (not the typical 10): the imperfection class must name the
     // squarers and 14, with one parameter fitted.

@@ -11,9 +11,9 @@ use std::collections::BTreeMap;
 
 use crate::machine::board::{LoadedBoard, LoadedSheet};
 use crate::machine::profile::Profile;
-use crate::study::imperfections;
 use crate::paper::Condition;
 use crate::present::{Quantity, show};
+use crate::study::imperfections;
 
 use super::hypothesis::{Candidate, Element};
 use super::{Case, FACTOR_RANGE};
@@ -185,7 +185,11 @@ impl Change {
                 if self.parameters() == 0 {
                     "its typical size".to_string()
                 } else {
-                    format!("fitted between {} and {}", fig(self.range.0), fig(self.range.1))
+                    format!(
+                        "fitted between {} and {}",
+                        fig(self.range.0),
+                        fig(self.range.1)
+                    )
                 }
             ),
         }

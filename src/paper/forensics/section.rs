@@ -513,9 +513,8 @@ fn meter_weights<'a>(
             let v = &p.variables[m.variable];
             (v.name.clone(), v.volts_per_unit)
         };
-        let weight = |m: &crate::machine::program::Meter| {
-            criterion.machine_weights.get(&m.name).copied()
-        };
+        let weight =
+            |m: &crate::machine::program::Meter| criterion.machine_weights.get(&m.name).copied();
         let Some(reference) = p.meters.iter().find(|m| weight(m) == Some(1.0)) else {
             continue;
         };

@@ -406,7 +406,11 @@ fn sized(rows: &[PaperNumber], hypotheses: Vec<Hypothesis>) -> Vec<Hypothesis> {
         let refs: Vec<&[Option<f64>]> = fitted.samples.iter().map(Vec::as_slice).collect();
         fitted.cv = cross_validated(rows, &refs);
         fitted.at_bound = sizes.len() > 1 && {
-            let x = best.changes.last().and_then(|c| c.per_condition.first()).map(|c| c.2);
+            let x = best
+                .changes
+                .last()
+                .and_then(|c| c.per_condition.first())
+                .map(|c| c.2);
             let r = best.changes.last().map(|c| c.range);
             matches!((x, r), (Some(x), Some(r)) if x == r.0 || x == r.1)
         };
