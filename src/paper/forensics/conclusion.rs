@@ -146,7 +146,7 @@ pub fn stacking(scopes: &[Scope]) -> String {
         }
     }
     format!(
-        "Stacking by forward selection, up to {} changes: each step adds the change of any class (tried on the {} elements of the best single changes, and every imperfection of the machine; once an imperfection is kept, only the other imperfections) whose stack has the least CV misfit, refits all its parameters together, and is kept only where its step CV misfit (the choice of the change re-made with each number left out) is below the level before (for the first step, the misfit as stated). The numbers moved are those whose misfit the step's change lowers or raises by more than a unit:\n\n{}",
+        "Stacking by forward selection, up to {} changes: each step adds the change of any class (tried on the {} elements of the best single changes, an imperfection of the machine counting as one; once an imperfection is kept, only the other imperfections among them) whose stack has the least CV misfit, refits all its parameters together, and is kept only where its step CV misfit (the choice of the change re-made with each number left out) is below the level before (for the first step, the misfit as stated). The numbers moved are those whose misfit the step's change lowers or raises by more than a unit:\n\n{}",
         stack::MAX_CHANGES,
         stack::STACKED_ELEMENTS,
         table.markdown()

@@ -513,10 +513,7 @@ fn top_elements(singles: &[Hypothesis], kept: &[(Change, f64)], n: usize) -> Vec
     let mut out: Vec<Element> = Vec::new();
     for h in sorted {
         let e = &h.changes[0].element;
-        if !out.contains(e)
-            && !matches!(e, Element::Imperfection(_))
-            && kept.iter().all(|k| &k.0.element != e)
-        {
+        if !out.contains(e) && kept.iter().all(|k| &k.0.element != e) {
             out.push(e.clone());
         }
         if out.len() == n {
@@ -527,10 +524,10 @@ fn top_elements(singles: &[Hypothesis], kept: &[(Change, f64)], n: usize) -> Vec
 }
 
 /// The changes a later step tries on top of `kept`: those on the elements
-/// of the best singles, and every imperfection not kept; once an
-/// imperfection is kept, only the other imperfections (an element's factor
-/// fitted through an imperfection would compile, or follow the motion, at
-/// every evaluation of every fit).
+/// of the best singles (an imperfection among them as any element); once
+/// an imperfection is kept, only the other imperfections among them (an
+/// element's factor fitted through an imperfection would compile, or
+/// follow the motion, at every evaluation of every fit).
 fn later_candidates(
     changes: &[Change],
     singles: &[Hypothesis],
@@ -541,13 +538,8 @@ fn later_candidates(
     changes
         .iter()
         .filter(|c| kept.iter().all(|k| k.0.element != c.element))
-        .filter(|c| {
-            if c.class == Class::Imperfection {
-                true
-            } else {
-                !imperfect && elements.contains(&c.element)
-            }
-        })
+        .filter(|c| elements.contains(&c.element))
+        .filter(|c| !imperfect || c.class == Class::Imperfection)
         .cloned()
         .collect()
 }
