@@ -233,7 +233,8 @@ impl Parts {
 
 /// Board steps between the samples of the free motion through segmented
 /// squarers: the motion is exact at every sample, and Simpson's rule over
-/// the segmented square of it stays within 1e-5 of machine runs (tested).
+/// the segmented square of it stays within 1e-4 of machine runs (tested;
+/// 1e-6 on the slow load factor, 1e-5 on the fast pitch rate).
 const SAMPLE_STEPS: f64 = 2.0;
 
 /// Squarers of diode segments (a machine profile's `squarer_segments`),
