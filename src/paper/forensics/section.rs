@@ -404,7 +404,7 @@ pub fn forensics(
     let elements = scopes.first().map_or(0, |s| s.ranked.len() + s.inert.len());
     let _ = writeln!(
         md,
-        "A hypothesis changes the 1960 machine by one or more changes, each of a class with its own count of fitted parameters: a factor on one element (a pot, one coefficient of the machine equations; a gain's scaling, its pot per unit; a parameter such as the elevator lag T; a meter's reading), fitted between {} and {} with a pot kept at or below 1; one absolute setting of an element shared by both sheets (a pot's dial, a pot per unit, a parameter in the board's unit); a pot past its limit reached by patching it at a tenth into its amplifier's gain-1 input turned to gain 10; and a discrete slip with nothing fitted (a decimal point, a gain-1/gain-10 input swapped, two adjacent digits swapped, another pot's setting, a unit taken for another). Each is fitted (Brent's method over the logarithm) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests), for each condition alone and for both at once. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
+        "A hypothesis changes the 1960 machine by one or more changes, each of a class with its own count of fitted parameters: a factor on one element (a pot, one coefficient of the machine equations; a gain's scaling, its pot per unit; a parameter such as the elevator lag T; a meter's reading), fitted between {} and {} with a pot kept at or below 1; one absolute setting of an element shared by both sheets (a pot's dial, a pot per unit, a parameter in the board's unit); a pot past its limit reached by patching it at a tenth into its amplifier's gain-1 input turned to gain 10; and a discrete slip with nothing fitted (a decimal point, a gain-1/gain-10 input swapped, two adjacent digits swapped, another pot's setting, a unit taken for another); and the 1960 machine's imperfections (pot loading, squarers of diode segments, the summers' DC gain), each at its typical size with nothing fitted or at the best of the sizes of its typical range. Each is fitted (Brent's method over the logarithm) to minimise the RMS misfit over every number of the table above that carries a value ({}), by the exact linear analysis (`src/paper/forensics/exact.rs`, checked against machine runs in the tests), for each condition alone and for both at once. {} elements were tried in cruise. The Fig. 3 numbers do not depend on the airplane's machine and are not scored.\n",
         show(super::FACTOR_RANGE.0, Quantity::Tolerance),
         show(super::FACTOR_RANGE.1, Quantity::Tolerance),
         misfit_kinds(),
@@ -417,11 +417,6 @@ pub fn forensics(
     let _ = writeln!(md, "{}\n", super::conclusion::classes(&scopes));
     let _ = writeln!(md, "{}\n", super::conclusion::stacking(&scopes));
     md += &winner_section(board, &scopes, stated, studies, &sheet_of)?;
-    let _ = writeln!(
-        md,
-        "{}",
-        imperfection_hypotheses(board, cruise, landing, stated)?
-    );
     let _ = writeln!(md, "{}", super::conclusion::verdict(&scopes));
     Ok(md)
 }
@@ -478,14 +473,64 @@ fn winner_section<'a>(
     );
     let values: Vec<Option<f64>> = winner_rows.iter().map(|r| r.answer.value).collect();
     let _ = writeln!(md, "{}\n", super::conclusion::unexplained(s, &values));
-    let _ = writeln!(md, "{}", super::conclusion::not_scored(stated, &unscored));
+    let weights = meter_weights(board, &s.conditions, sheet_of)?;
+    let _ = writeln!(
+        md,
+        "{}",
+        super::conclusion::not_scored(stated, &unscored, &weights)
+    );
     let best_rows = section8_rows(&s.conditions, &winner_rows, sheet_of);
     let _ = writeln!(
         md,
         "{}",
-        super::conclusion::imperfections(studies, &best_rows)
+        super::conclusion::imperfections(studies, &best_rows, scopes)
     );
     Ok(md)
+}
+
+/// Each meter's machine weight in each condition's first criterion, with
+/// the scale factors of its variable and of the variable metered with
+/// weight 1, from the compiled sheet.
+fn meter_weights<'a>(
+    board: &LoadedBoard,
+    conditions: &[Condition],
+    sheet_of: &dyn Fn(Condition) -> &'a LoadedSheet,
+) -> Result<Vec<super::conclusion::MeterWeight>, ForensicsError> {
+    let mut out = Vec::new();
+    for c in conditions {
+        let sheet = sheet_of(*c);
+        let p = crate::machine::compiler::compile(
+            board,
+            &crate::machine::compiler::Settings {
+                sheet: Some(sheet),
+                ..Default::default()
+            },
+        )?;
+        let Some(criterion) = sheet.sheet.criteria.first() else {
+            continue;
+        };
+        let variable = |m: &crate::machine::program::Meter| {
+            let v = &p.variables[m.variable];
+            (v.name.clone(), v.volts_per_unit)
+        };
+        let weight =
+            |m: &crate::machine::program::Meter| criterion.machine_weights.get(&m.name).copied();
+        let Some(reference) = p.meters.iter().find(|m| weight(m) == Some(1.0)) else {
+            continue;
+        };
+        for m in &p.meters {
+            if let Some(w) = weight(m) {
+                out.push(super::conclusion::MeterWeight {
+                    condition: *c,
+                    meter: m.name.clone(),
+                    criterion: (criterion.name.clone(), w),
+                    variable: variable(m),
+                    reference: variable(reference),
+                });
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// For each condition, the paper's value and the winner's misfit on the
@@ -519,64 +564,4 @@ fn section8_rows<'a>(
             Some((*c, r.number.value?, r.misfit()?))
         })
         .collect()
-}
-
-/// The imperfection of the 1960 machine that changes its linear equations
-/// (pot loading), taken whole as a hypothesis at its typical size with no
-/// factor fitted: the misfit of every number by machine runs. (A segmented
-/// squarer makes every run stage-wise and about seven times as long; its
-/// effect on the headline numbers is in the imperfection study.)
-fn imperfection_hypotheses(
-    board: &LoadedBoard,
-    cruise: &LoadedSheet,
-    landing: &LoadedSheet,
-    stated: &[Compared],
-) -> Result<String, ForensicsError> {
-    const KNOBS: [&str; 1] = ["pot loading"];
-    let rms = |rows: &[&Compared]| super::rms(rows.iter().filter_map(|c| c.misfit()));
-    let scored = |c: Condition| -> Vec<PaperNumber> {
-        paper::of(c).filter(|n| n.scored()).copied().collect()
-    };
-    let knobs: Vec<(&str, crate::machine::profile::Profile)> =
-        crate::study::imperfections::knobs(1)
-            .into_iter()
-            .filter(|(k, _)| KNOBS.contains(k))
-            .collect();
-    let rows: Vec<(String, Vec<Compared>)> = knobs
-        .par_iter()
-        .map(|(knob, profile)| {
-            let mut out = Vec::new();
-            for (c, sheet) in [(Condition::Cruise, cruise), (Condition::Landing, landing)] {
-                let mut s = sheet.clone();
-                s.sheet.machine_profile = Some(profile.clone());
-                out.extend(answer_all(board, &s, &[], &scored(c))?);
-            }
-            Ok((knob.to_string(), out))
-        })
-        .collect::<Result<_, ForensicsError>>()?;
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "The 1960 machine's pot loading (section \"The 1960 machine's imperfections\" below), which changes every coefficient of its equations, taken as a hypothesis at its typical size with nothing fitted, by machine runs:\n"
-    );
-    fn of(rows: &[Compared], c: Option<Condition>) -> Vec<&Compared> {
-        rows.iter()
-            .filter(|x| x.number.scored() && c.is_none_or(|c| x.number.condition == c))
-            .collect()
-    }
-    let misfits = |label: &str, r: &[Compared]| {
-        [
-            label.to_string(),
-            show(rms(&of(r, Some(Condition::Cruise))), Quantity::Coarse),
-            show(rms(&of(r, Some(Condition::Landing))), Quantity::Coarse),
-            show(rms(&of(r, None)), Quantity::Coarse),
-        ]
-    };
-    let mut table = Table::new(["imperfection", "cruise misfit", "landing misfit", "both"]);
-    table.row(misfits("none (as stated)", stated));
-    for (knob, r) in &rows {
-        table.row(misfits(knob, r));
-    }
-    md += &table.markdown();
-    Ok(md)
 }
