@@ -67,6 +67,11 @@ enum Command {
     /// factors, pots and meter pots so every amplifier peaks inside
     /// ±reference, the physical results unchanged; writes a new sheet.
     Scale(cli::scale::ScaleArgs),
+    /// Draw the patch as a diagram in the notation of the paper's Figs.
+    /// 6–9: amplifiers as triangles with their input gains, integrators
+    /// with their IC, pots as circles with their settings, every wire from
+    /// jack to jack, laid out by the signal flow (SVG and PNG).
+    Diagram(cli::diagram::DiagramArgs),
     /// Frequency response between two jacks of a linear board: gain and
     /// phase against frequency (text, CSV and PNG).
     Bode(cli::bode::BodeArgs),
@@ -98,6 +103,7 @@ fn main() -> ExitCode {
         Some(Command::Scope(args)) => cli::scope::scope(&args),
         Some(Command::Scale(args)) => cli::scale::scale(&args),
         Some(Command::Bode(args)) => cli::bode::bode(&args),
+        Some(Command::Diagram(args)) => cli::diagram::diagram(&args),
         Some(Command::Completions { shell }) => {
             let mut cmd = Cli::command();
             clap_complete::generate(shell, &mut cmd, "anacomp", &mut std::io::stdout());

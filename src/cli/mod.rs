@@ -1,7 +1,7 @@
 //! The commands of the binary, one file each: the argument struct and the
 //! body of `run`, `show`, `sweep`, `transient`, `optimize`, `check`,
-//! `reproduce`, `turbulence`, `gusts`, `console`, `scope`, `scale` and
-//! `bode`; `run --watch` in `watch`, `run`'s output names and `--compare` in `compare`,
+//! `reproduce`, `turbulence`, `gusts`, `console`, `scope`, `scale`,
+//! `bode` and `diagram`; `run --watch` in `watch`, `run`'s output names and `--compare` in `compare`,
 //! the manual pages in `man`, the default output names of every command in
 //! `names`. Shared: `args` (argument groups and
 //! value parsers), `common` (exit codes, `UsageError`, the `out!` macros,
@@ -19,6 +19,7 @@ pub mod bode;
 pub mod check;
 pub mod compare;
 pub mod console;
+pub mod diagram;
 pub mod gusts;
 pub mod man;
 pub mod names;

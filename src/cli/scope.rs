@@ -3,14 +3,20 @@
 //! state, keys and every string shown are
 //! [`anacomp::console::scope::Scope`]'s (over the console's session); this
 //! file only reads keys (or a `--script`), draws the [`View`] and keeps the
-//! terminal sane: raw mode and the alternate screen are left on every exit
-//! path (quit, Ctrl-C, an error, through a guard; a panic, through
-//! ratatui's hook). `--headless WxH` draws into ratatui's test backend and
-//! prints the last frame as text on exit.
+//! terminal sane: raw mode and the alternate screen are left, the screen
+//! cleared and the cursor shown on every exit path (quit, Ctrl-C, an
+//! error, through a guard; SIGTERM and SIGHUP, caught by `signal-hook` and
+//! ending the loop at the next frame through the same guard; a panic,
+//! through ratatui's hook). A resize clears the screen and redraws it
+//! whole, so no residue of the old size stays. The legend is drawn under
+//! the plot area, never over a trace. `--headless WxH` draws into
+//! ratatui's test backend and prints the last frame as text on exit.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
@@ -24,8 +30,8 @@ use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{
-    Axis, Block, Borders, Cell, Chart, Clear, Dataset, GraphType, LegendPosition, List, ListItem,
-    ListState, Paragraph, Row, Table, Wrap,
+    Axis, Block, Borders, Cell, Chart, Clear, Dataset, GraphType, List, ListItem, ListState,
+    Paragraph, Row, Table, Wrap,
 };
 
 use anacomp::console::scope::{Flow, Key, Scope, View};
@@ -196,8 +202,9 @@ fn screen_text(backend: &TestBackend) -> String {
     out.join("\n")
 }
 
-/// Leaves raw mode and the alternate screen when dropped: on quit, on
-/// Ctrl-C and on any error returned through `?`. Unwinding from a panic it
+/// Clears the screen, then leaves raw mode and the alternate screen (which
+/// shows the cursor again) when dropped: on quit, on Ctrl-C, on SIGTERM or
+/// SIGHUP and on any error returned through `?`. Unwinding from a panic it
 /// does nothing: ratatui's hook restored the terminal before the message
 /// was printed, and leaving the alternate screen again would put the
 /// cursor back over that message.
@@ -206,14 +213,38 @@ struct Restore;
 impl Drop for Restore {
     fn drop(&mut self) {
         if !std::thread::panicking() {
+            use ratatui::crossterm::{cursor, execute, terminal};
+            // A terminal that keeps the alternate screen's cells (or has
+            // none) shows no residue of the last frame.
+            let _ = execute!(
+                std::io::stdout(),
+                terminal::Clear(terminal::ClearType::All),
+                cursor::MoveTo(0, 0)
+            );
             ratatui::restore();
+            let _ = execute!(std::io::stdout(), cursor::Show);
         }
     }
+}
+
+/// SIGTERM and SIGHUP, caught: the number of the last one that came (0:
+/// none), which ends the loop at the next frame through [`Restore`].
+fn catch_signals() -> Result<Arc<AtomicUsize>> {
+    use signal_hook::consts::{SIGHUP, SIGTERM};
+    let caught = Arc::new(AtomicUsize::new(0));
+    for signal in [SIGTERM, SIGHUP] {
+        signal_hook::flag::register_usize(signal, Arc::clone(&caught), signal as usize)
+            .context("cannot catch SIGTERM and SIGHUP")?;
+    }
+    Ok(caught)
 }
 
 /// On a terminal: runs as fast as the frame period allows, reading keys
 /// (and the script's steps, one per frame) between runs without blocking.
 fn on_terminal(scope: &mut Scope, steps: &[Step]) -> Result<ExitCode> {
+    // Caught before the terminal is set up, so a signal never finds it
+    // half restored.
+    let caught = catch_signals()?;
     // try_init installs a panic hook that restores the terminal first.
     let mut terminal = ratatui::try_init().context("cannot set up the terminal")?;
     let _restore = Restore;
@@ -222,8 +253,18 @@ fn on_terminal(scope: &mut Scope, steps: &[Step]) -> Result<ExitCode> {
     let (mut counted, mut since) = (0u64, Instant::now());
     loop {
         let started = Instant::now();
+        let signal = caught.load(Ordering::Relaxed);
+        if signal != 0 {
+            // As a shell reports a process ended by the signal: 128 + N.
+            return Ok(ExitCode::from(128 + signal as u8));
+        }
         while event::poll(Duration::ZERO)? {
-            if pressed(scope, event::read()?) == Flow::Quit {
+            let e = event::read()?;
+            if matches!(e, Event::Resize(..)) {
+                // Forget the old frame: the next draw paints every cell.
+                terminal.autoresize()?;
+                terminal.clear()?;
+            } else if pressed(scope, e) == Flow::Quit {
                 return Ok(ExitCode::SUCCESS);
             }
         }
@@ -250,7 +291,7 @@ fn on_terminal(scope: &mut Scope, steps: &[Step]) -> Result<ExitCode> {
     }
 }
 
-/// Hands a terminal event to the scope (a resize redraws by itself).
+/// Hands a terminal event to the scope.
 fn pressed(scope: &mut Scope, event: Event) -> Flow {
     match event {
         Event::Key(k) if k.kind != KeyEventKind::Release => match key_of(k) {
@@ -357,20 +398,30 @@ fn draw_traces(f: &mut Frame, area: Rect, view: &View) {
             .iter()
             .map(|s| line(&s.points, Style::default().fg(Color::DarkGray))),
     );
+    // The legend goes on the panel's bottom border, outside the plot area,
+    // so it hides no trace.
+    let mut legend = vec![Span::raw(" ")];
     for (i, s) in t.series.iter().enumerate() {
         let style = Style::default().fg(COLOURS[i % COLOURS.len()]);
-        sets.push(line(&s.points, style).name(s.name.as_str()));
+        sets.push(line(&s.points, style));
+        legend.push(Span::styled(format!("━ {} ", s.name), style));
+    }
+    if !t.ghost.is_empty() {
+        legend.push(Span::styled(
+            "━ kept ",
+            Style::default().fg(Color::DarkGray),
+        ));
     }
     let chart = Chart::new(sets)
         .block(
             Block::default()
                 .borders(Borders::ALL)
-                .title(t.title.as_str()),
+                .title(t.title.as_str())
+                .title_bottom(Line::from(legend)),
         )
         .x_axis(axis(&t.x, &t.x_labels))
         .y_axis(axis(&t.y, &t.y_labels))
-        .legend_position(Some(LegendPosition::TopRight))
-        .hidden_legend_constraints((Constraint::Percentage(60), Constraint::Percentage(60)));
+        .legend_position(None);
     f.render_widget(chart, area);
 }
 

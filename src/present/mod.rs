@@ -9,6 +9,7 @@
 pub mod bode;
 pub mod check;
 pub mod contour;
+pub mod diagram;
 pub mod gusts;
 pub mod json;
 pub mod map;

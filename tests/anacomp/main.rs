@@ -9,6 +9,7 @@ mod cli;
 mod compare;
 mod console;
 mod conventions;
+mod diagram;
 mod exact;
 // The fuzz driver lives outside the library (it serves `examples/fuzz.rs`
 // and `fuzz/` too); the tests run a seeded slice of it.

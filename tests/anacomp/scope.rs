@@ -330,15 +330,28 @@ fn wait_for(t: &impl Fn(&[&str]) -> String, what: &str, tries: usize) -> String 
     panic!("the pane never showed `{what}`:\n{pane}");
 }
 
-/// Runs the scope in tmux, checks its screen, sends `keys` and checks the
-/// shell's terminal is back: the scope's exit code printed and the line
-/// discipline in canonical mode with echo.
-fn in_tmux(socket: &str, keys: &[&str]) {
+/// How a tmux test ends the scope.
+enum Ending<'a> {
+    /// These keys, then exit 0.
+    Keys(&'a [&'a str]),
+    /// This signal sent to the scope's process, then exit 128 + its number.
+    Signal(libc::c_int),
+}
+
+/// Runs the scope in tmux, checks its screen, ends it and checks the
+/// shell's terminal is back: the scope's exit code printed, the line
+/// discipline in canonical mode with echo, the cursor shown and the
+/// alternate screen left.
+fn in_tmux(socket: &str, ending: Ending) {
     let Some(t) = tmux(socket) else { return };
     let bin = PathBuf::from(env!("CARGO_BIN_EXE_anacomp"));
     let dir = tempfile::tempdir().unwrap();
+    let pid_file = dir.path().join("scope.pid");
+    // `exec` keeps the scope in the pane's foreground under the pid the
+    // inner shell wrote.
     let command = format!(
-        "{} scope {} --pots {} --out {}; echo EXIT=$?; stty -a | tr ' ' '\\n' | grep -x -- '-\\?icanon\\|-\\?echo'; echo DONE; sleep 600",
+        "sh -c 'echo $$ > {}; exec {} scope {} --pots {} --out {}'; echo EXIT=$?; stty -a | tr ' ' '\\n' | grep -x -- '-\\?icanon\\|-\\?echo'; echo DONE; sleep 600",
+        pid_file.display(),
         bin.display(),
         root().join("patchboards/airplane.ron").display(),
         root().join("patchboards/cruise.ron").display(),
@@ -361,12 +374,29 @@ fn in_tmux(socket: &str, keys: &[&str]) {
     t(&["resize-window", "-t", "scope", "-x", "100", "-y", "30"]);
     t(&["send-keys", "-t", "scope", "+"]);
     wait_for(&t, "K1 = 0.01", 600);
-    for k in keys {
-        t(&["send-keys", "-t", "scope", k]);
-    }
+    let code = match ending {
+        Ending::Keys(keys) => {
+            for k in keys {
+                t(&["send-keys", "-t", "scope", k]);
+            }
+            0
+        }
+        Ending::Signal(signal) => {
+            let pid: libc::pid_t = std::fs::read_to_string(&pid_file)
+                .unwrap()
+                .trim()
+                .parse()
+                .unwrap();
+            // SAFETY: kill(2) with a pid this test's pane started.
+            assert_eq!(unsafe { libc::kill(pid, signal) }, 0);
+            128 + signal
+        }
+    };
     let pane = wait_for(&t, "DONE", 600);
+    let cursor = t(&["display-message", "-p", "-t", "scope", "#{cursor_flag}"]);
     t(&["kill-server"]);
-    assert!(pane.contains("EXIT=0"), "{pane}");
+    assert!(pane.contains(&format!("EXIT={code}")), "{pane}");
+    assert_eq!(cursor.trim(), "1", "the cursor is shown again");
     let lines: Vec<&str> = pane.lines().map(str::trim).collect();
     assert!(
         lines.contains(&"icanon") && lines.contains(&"echo"),
@@ -380,12 +410,34 @@ fn in_tmux(socket: &str, keys: &[&str]) {
 
 #[test]
 fn in_tmux_q_quits_and_leaves_the_terminal_as_it_was() {
-    in_tmux(&format!("anacomp-scope-q-{}", std::process::id()), &["q"]);
+    in_tmux(
+        &format!("anacomp-scope-q-{}", std::process::id()),
+        Ending::Keys(&["q"]),
+    );
 }
 
 #[test]
 fn in_tmux_ctrl_c_quits_and_leaves_the_terminal_as_it_was() {
-    in_tmux(&format!("anacomp-scope-c-{}", std::process::id()), &["C-c"]);
+    in_tmux(
+        &format!("anacomp-scope-c-{}", std::process::id()),
+        Ending::Keys(&["C-c"]),
+    );
+}
+
+#[test]
+fn in_tmux_sigterm_restores_the_terminal() {
+    in_tmux(
+        &format!("anacomp-scope-term-{}", std::process::id()),
+        Ending::Signal(libc::SIGTERM),
+    );
+}
+
+#[test]
+fn in_tmux_sighup_restores_the_terminal() {
+    in_tmux(
+        &format!("anacomp-scope-hup-{}", std::process::id()),
+        Ending::Signal(libc::SIGHUP),
+    );
 }
 
 #[test]

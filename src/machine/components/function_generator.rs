@@ -25,7 +25,7 @@ use serde::Deserialize;
 
 use crate::machine::limits::MAX_BREAKPOINTS;
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
@@ -218,5 +218,14 @@ impl Kind for FunctionGenerator {
             (sheet.source)(&format!("{}.in", self.name)),
             table.join(" ")
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        let n = self.breakpoints.len();
+        Symbol::new(
+            Shape::FunctionGenerator,
+            vec![String::new()],
+            format!("{n} breakpoint{}", if n == 1 { "" } else { "s" }),
+        )
     }
 }

@@ -6,7 +6,7 @@
 
 use serde::Deserialize;
 
-use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::Scaling;
 
 /// The doc line of the kind.
@@ -52,5 +52,9 @@ impl Kind for Ground {
 
     fn sheet_line(&self, _sheet: &SheetContext) -> SheetLine {
         SheetLine::Source(format!("{} = 0 V (ground)", self.name))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(Shape::Ground, Vec::new(), "0 V")
     }
 }

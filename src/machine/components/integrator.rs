@@ -3,7 +3,7 @@
 
 use serde::Deserialize;
 
-use super::{Behaviour, Complaint, InitialCondition, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, InitialCondition, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::Scaling;
 
 /// The doc line of the kind.
@@ -110,5 +110,18 @@ impl Kind for Integrator {
             "  {name:<8} integrator  IC {ic_text:<14} {}",
             super::gain_list(name, &self.inputs, sheet)
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        let mut marks = super::symbol::gain_marks(&self.inputs);
+        let ic = match self.ic {
+            IcSpec::Zero => "IC 0 V".to_string(),
+            IcSpec::Volts(v) => format!("IC {} V", crate::machine::number::exact(v)),
+            IcSpec::Wired => {
+                marks.push("ic".into());
+                "IC −(ic)".to_string()
+            }
+        };
+        Symbol::new(Shape::Integrator, marks, ic)
     }
 }

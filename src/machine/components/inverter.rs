@@ -2,7 +2,7 @@
 
 use serde::Deserialize;
 
-use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Link, Scaling};
 
 /// The doc line of the kind.
@@ -59,5 +59,9 @@ impl Kind for Inverter {
             "",
             (sheet.source)(&format!("{}.in", self.name))
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(Shape::Inverter, vec!["1".into()], "")
     }
 }

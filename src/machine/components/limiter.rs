@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
@@ -177,5 +177,13 @@ impl Kind for Limiter {
             self.name,
             super::gain_list(&self.name, &self.inputs, sheet)
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(
+            Shape::Limiter,
+            super::symbol::gain_marks(&self.inputs),
+            format!("{}…{} V", self.lower, self.upper),
+        )
     }
 }

@@ -64,7 +64,14 @@ pub trait Kind {
     /// rescaling study): which jacks share its factor, whether a setting
     /// takes up the ratio, or whether the board fixes it.
     fn scaling(&self) -> Scaling;
+
+    // --- The patch diagram (`anacomp diagram`) ---
+    /// How it is drawn on a patch diagram: shape, input marks, setting.
+    fn symbol(&self, context: &SymbolContext) -> Symbol;
 }
+
+pub mod symbol;
+pub use symbol::{Shape, Symbol, SymbolContext};
 
 /// A problem with one component as written.
 #[derive(Debug, Clone, PartialEq)]

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Op, Product, Scaling};
 
 /// The doc line of the kind.
@@ -114,5 +114,13 @@ impl Kind for Multiplier {
             (sheet.source)(&format!("{}.in2", self.name)),
             sheet.reference
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        let built = match self.realisation {
+            Realisation::QuarterSquare => "quarter-square",
+            Realisation::Servo => "servo",
+        };
+        Symbol::new(Shape::Multiplier, vec![String::new(), String::new()], built)
     }
 }

@@ -55,7 +55,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, HeldNoise, Op, Scaling};
 
 /// The doc line of the kind.
@@ -244,5 +244,9 @@ impl Kind for Noise {
             "{} = noise {} V rms, new sample every {} macsecs, seed {}",
             self.name, self.rms, self.interval, self.seed
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(Shape::Noise, Vec::new(), format!("{} V rms", self.rms))
     }
 }

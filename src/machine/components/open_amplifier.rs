@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
@@ -133,5 +133,9 @@ impl Kind for OpenAmplifier {
             "",
             super::gain_list(&self.name, &self.inputs, sheet)
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(Shape::OpenAmplifier, super::symbol::gain_marks(&self.inputs), "")
     }
 }

@@ -5,7 +5,7 @@
 use crate::machine::number::{Quantity, show};
 use serde::Deserialize;
 
-use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Link, Scaling};
 
 /// The doc line of the kind.
@@ -68,5 +68,9 @@ impl Kind for Pot {
             self.name,
             (sheet.source)(&format!("{}.in", self.name))
         ))
+    }
+
+    fn symbol(&self, context: &SymbolContext) -> Symbol {
+        Symbol::new(Shape::Pot, vec![String::new()], super::symbol::dial(context.setting))
     }
 }

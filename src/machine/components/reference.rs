@@ -3,7 +3,7 @@
 
 use serde::Deserialize;
 
-use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::Scaling;
 
 /// The doc line of the kind.
@@ -66,5 +66,12 @@ impl Kind for Reference {
             Polarity::Minus => "−",
         };
         SheetLine::Source(format!("{} = {sign}{} V", self.name, sheet.reference))
+    }
+
+    fn symbol(&self, context: &SymbolContext) -> Symbol {
+        let positive = self.polarity == Polarity::Plus;
+        let sign = if positive { "+" } else { "−" };
+        let setting = format!("{sign}{} V", context.reference);
+        Symbol::new(Shape::Reference { positive }, Vec::new(), setting)
     }
 }

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Link, Op, Product, Scaling};
 
 /// The doc line of the kind.
@@ -150,5 +150,9 @@ impl Kind for Squarer {
             (sheet.source)(&format!("{}.in", self.name)),
             sheet.reference
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(Shape::Squarer, vec![String::new()], "")
     }
 }

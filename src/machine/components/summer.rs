@@ -3,7 +3,7 @@
 
 use serde::Deserialize;
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::Scaling;
 
 /// The doc line of the kind.
@@ -69,5 +69,9 @@ impl Kind for Summer {
             "",
             super::gain_list(&self.name, &self.inputs, sheet)
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(Shape::Summer, super::symbol::gain_marks(&self.inputs), "")
     }
 }

@@ -45,7 +45,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
@@ -225,5 +225,15 @@ impl Kind for Switch {
             jack("in2"),
             jack("ctl"),
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        let relay = self.realisation == Realisation::Relay;
+        let mut setting = if relay { "relay" } else { "electronic" }.to_string();
+        if self.dead_band > 0.0 {
+            setting.push_str(&format!(", band {} V", self.dead_band));
+        }
+        let marks = vec!["1".into(), "2".into(), "ctl".into()];
+        Symbol::new(Shape::Switch { relay }, marks, setting)
     }
 }

@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Op, Scaling};
 
 /// The doc line of the kind.
@@ -124,5 +124,13 @@ impl Kind for TimeBase {
             "  {:<8} time base   {from:<17} no inputs  (out = {} V/macsec · max(0, τ − {}); overloads at ±{} V)",
             self.name, self.rate, self.start, sheet.reference
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(
+            Shape::TimeBase,
+            Vec::new(),
+            format!("{} V/macsec from τ = {}", self.rate, self.start),
+        )
     }
 }
