@@ -148,11 +148,11 @@ fn points(p: &[(f64, f64)]) -> String {
         .join(" ")
 }
 
-/// A coordinate to two decimals, trailing zeros dropped.
+/// A coordinate (not a quantity a reader reads) rounded to hundredths of
+/// a unit, in Rust's shortest form.
 fn num(v: f64) -> String {
-    let s = format!("{v:.2}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.into() }
+    let r = (v * 100.0).round() / 100.0;
+    format!("{}", r + 0.0)
 }
 
 impl Scene {
