@@ -13,8 +13,8 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use anacomp::machine::board::{self, LoadedBoard};
-use anacomp::machine::compiler;
+use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
+use anacomp::machine::compiler::{self, Settings};
 use anacomp::output;
 use anacomp::present::diagram::{self, Heading, Trunks};
 use anacomp::present::record;
@@ -57,29 +57,7 @@ pub fn diagram(args: &DiagramArgs) -> Result<ExitCode> {
         &args.setting.set,
         MachineSetting::default(),
     );
-    let part = match compiler::compile(&b, &given) {
-        Ok(_) => false,
-        Err(problems) => {
-            let (from_command_line, _) = command_line_share(
-                &b,
-                s.as_ref(),
-                &problems,
-                !(args.pot.is_empty() && args.setting.set.is_empty()),
-            );
-            let including = board::including_boards(&b.source.path);
-            if !from_command_line.is_empty() || including.is_empty() || problems.0.len() > 1 {
-                // What `run` says of it, with its exit code.
-                compile(
-                    &b,
-                    s.as_ref(),
-                    &args.pot,
-                    &args.setting.set,
-                    MachineSetting::default(),
-                )?;
-            }
-            true
-        }
-    };
+    let part = refused_as_run(&b, s.as_ref(), &given, args)?;
     let mut tags: Vec<String> = args
         .setting
         .set
@@ -93,19 +71,7 @@ pub fn diagram(args: &DiagramArgs) -> Result<ExitCode> {
         .unwrap_or_else(|| record::stem(&args.board, sheet, &tags));
     check_stem(&stem)?;
     check_out(&args.out)?;
-    let paths = [
-        args.out.join(format!("{stem}.diagram.svg")),
-        args.out.join(format!("{stem}.diagram.png")),
-    ];
-    if !args.force {
-        if let Some(p) = paths.iter().find(|p| std::fs::symlink_metadata(p).is_ok()) {
-            return Err(UsageError(format!(
-                "{} exists: give --force to replace it, or another --name or --out",
-                p.display()
-            ))
-            .into());
-        }
-    }
+    let paths = targets(&args.out, &stem, args.force)?;
     // A part's pots are set as the whole board sets them (its parameters
     // drive some of them), where a board including it loads.
     let whole = if part { whole_board(&b) } else { None };
@@ -128,6 +94,52 @@ pub fn diagram(args: &DiagramArgs) -> Result<ExitCode> {
         out!("wrote     {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Refuses what `run` refuses (its message, its exit code), but for a
+/// part (one figure) whose only problem is being run alone; says whether
+/// the board is such a part.
+fn refused_as_run(
+    b: &LoadedBoard,
+    s: Option<&LoadedSheet>,
+    given: &Settings,
+    args: &DiagramArgs,
+) -> Result<bool> {
+    let Err(problems) = compiler::compile(b, given) else {
+        return Ok(false);
+    };
+    let from_line = !(args.pot.is_empty() && args.setting.set.is_empty());
+    let (from_command_line, _) = command_line_share(b, s, &problems, from_line);
+    let including = board::including_boards(&b.source.path);
+    if !from_command_line.is_empty() || including.is_empty() || problems.0.len() > 1 {
+        compile(
+            b,
+            s,
+            &args.pot,
+            &args.setting.set,
+            MachineSetting::default(),
+        )?;
+    }
+    Ok(true)
+}
+
+/// The SVG's and the PNG's paths, refused if one exists (unless `force`).
+fn targets(dir: &Path, stem: &str, force: bool) -> Result<[PathBuf; 2]> {
+    let paths = [
+        dir.join(format!("{stem}.diagram.svg")),
+        dir.join(format!("{stem}.diagram.png")),
+    ];
+    if let Some(p) = paths
+        .iter()
+        .find(|p| !force && std::fs::symlink_metadata(p).is_ok())
+    {
+        return Err(UsageError(format!(
+            "{} exists: give --force to replace it, or another --name or --out",
+            p.display()
+        ))
+        .into());
+    }
+    Ok(paths)
 }
 
 /// Writes one file, never over one that appeared meanwhile (unless

@@ -244,106 +244,29 @@ struct Graph<'a> {
 impl<'a> Graph<'a> {
     fn build(items: &'a [Item], edges: &[Edge], back: &[bool], layer: &[usize]) -> Self {
         let depth = layer.iter().max().map_or(1, |m| m + 1);
-        let mut columns: Vec<Vec<Node>> = vec![Vec::new(); depth];
-        for (i, &l) in layer.iter().enumerate() {
-            columns[l].push(Node::Box(i));
-        }
-        let mut slots: BTreeMap<SlotKey, usize> = BTreeMap::new();
-        let mut slot_layer = Vec::new();
-        let mut slot = |key: SlotKey, columns: &mut Vec<Vec<Node>>| -> Node {
-            let id = *slots.entry(key).or_insert_with(|| {
-                slot_layer.push(key.layer);
-                columns[key.layer].push(Node::Slot(slot_layer.len() - 1));
-                slot_layer.len() - 1
-            });
-            Node::Slot(id)
+        let mut slots = Slots {
+            columns: vec![Vec::new(); depth],
+            ..Slots::default()
         };
-        let mut paths = Vec::with_capacity(edges.len());
-        for (e, &is_back) in edges.iter().zip(back) {
-            let (lf, lt) = (layer[e.from], layer[e.to]);
-            let source = Node::Box(e.from);
-            let target = Pin {
-                right: true,
-                node: Node::Box(e.to),
-                port: Some(e.port),
-            };
-            let mut segs = Vec::new();
-            if !is_back && lt > lf {
-                let mut prev = source;
-                for l in lf + 1..lt {
-                    let s = slot(
-                        SlotKey {
-                            source: e.from,
-                            back: false,
-                            layer: l,
-                        },
-                        &mut columns,
-                    );
-                    segs.push(seg(l, prev, s));
-                    prev = s;
-                }
-                segs.push(Segment {
-                    channel: lt,
-                    from: left_pin(prev),
-                    to: target,
-                });
-            } else {
-                // Back around: out to the right, leftwards through a slot in
-                // each column from the source's to the reader's, into the
-                // reader from the left.
-                let top = lf.max(lt);
-                let mut prev: Option<Node> = None;
-                for l in (lt..=top).rev() {
-                    let s = slot(
-                        SlotKey {
-                            source: e.from,
-                            back: true,
-                            layer: l,
-                        },
-                        &mut columns,
-                    );
-                    segs.push(match prev {
-                        None => Segment {
-                            channel: lf + 1,
-                            from: left_pin(source),
-                            to: Pin {
-                                right: false,
-                                node: s,
-                                port: None,
-                            },
-                        },
-                        Some(p) => Segment {
-                            channel: l + 1,
-                            from: Pin {
-                                right: true,
-                                node: p,
-                                port: None,
-                            },
-                            to: Pin {
-                                right: false,
-                                node: s,
-                                port: None,
-                            },
-                        },
-                    });
-                    prev = Some(s);
-                }
-                segs.push(Segment {
-                    channel: lt,
-                    from: Pin {
-                        right: true,
-                        node: prev.unwrap_or(source),
-                        port: None,
-                    },
-                    to: target,
-                });
-            }
-            paths.push(segs);
+        for (i, &l) in layer.iter().enumerate() {
+            slots.columns[l].push(Node::Box(i));
         }
+        let paths = edges
+            .iter()
+            .zip(back)
+            .map(|(e, &is_back)| {
+                let (lf, lt) = (layer[e.from], layer[e.to]);
+                if !is_back && lt > lf {
+                    slots.forward(e, lf, lt)
+                } else {
+                    slots.back(e, lf, lt)
+                }
+            })
+            .collect();
         Self {
             items,
-            columns,
-            slot_layer,
+            columns: slots.columns,
+            slot_layer: slots.layers,
             paths,
             feedback: back.to_vec(),
             y: HashMap::new(),
@@ -658,6 +581,34 @@ impl<'a> Graph<'a> {
         }
     }
 
+    /// Each channel's nets: the segments of one output there, with their
+    /// pins.
+    fn nets(&self) -> Vec<Vec<Net>> {
+        let mut nets: Vec<Vec<Net>> = vec![Vec::new(); self.columns.len() + 1];
+        for s in &self.segments() {
+            let (from, to) = (self.pin_y(&s.from), self.pin_y(&s.to));
+            let list = &mut nets[s.channel];
+            let key = (s.from.node, s.from.right);
+            let k = list.iter().position(|n| n.key == key).unwrap_or_else(|| {
+                list.push(Net {
+                    key,
+                    pins: vec![(s.from.right, from)],
+                    track: None,
+                });
+                list.len() - 1
+            });
+            let net = &mut list[k];
+            if !net
+                .pins
+                .iter()
+                .any(|p| p.0 == s.to.right && (p.1 - to).abs() < EPS)
+            {
+                net.pins.push((s.to.right, to));
+            }
+        }
+        nets
+    }
+
     /// Routes every wire: column positions, channel tracks, corners.
     fn route(mut self) -> Placed {
         self.widths = self
@@ -669,57 +620,9 @@ impl<'a> Graph<'a> {
                     .fold(12.0, f64::max)
             })
             .collect();
-        let channels = self.columns.len() + 1;
-        let segments = self.segments();
-        let mut nets: Vec<Vec<Net>> = vec![Vec::new(); channels];
-        for s in &segments {
-            let from = self.pin_y(&s.from);
-            let to = self.pin_y(&s.to);
-            let list = &mut nets[s.channel];
-            let key = (s.from.node, s.from.right);
-            let net = match list.iter_mut().position(|n| n.key == key) {
-                Some(k) => &mut list[k],
-                None => {
-                    list.push(Net {
-                        key,
-                        pins: vec![(s.from.right, from)],
-                        track: None,
-                    });
-                    list.last_mut().expect("just pushed")
-                }
-            };
-            if !net
-                .pins
-                .iter()
-                .any(|p| p.0 == s.to.right && (p.1 - to).abs() < EPS)
-            {
-                net.pins.push((s.to.right, to));
-            }
-        }
+        let mut nets = self.nets();
         let tracks: Vec<usize> = nets.iter_mut().map(|n| assign_tracks(n)).collect();
-        let channel_width: Vec<f64> = tracks
-            .iter()
-            .map(|&t| MIN_CHANNEL.max((t as f64 + 1.0) * TRACK))
-            .collect();
-        // Column c's left edge.
-        let mut col_x = Vec::with_capacity(self.columns.len());
-        let mut x = MARGIN;
-        for (c, w) in self.widths.iter().enumerate() {
-            x += channel_width[c];
-            col_x.push(x);
-            x += w;
-        }
-        let width = x + channel_width[channels - 1] + MARGIN;
-        let ch_left = |c: usize| {
-            if c == 0 {
-                MARGIN
-            } else {
-                col_x[c - 1] + self.widths[c - 1]
-            }
-        };
-        let track_x = |c: usize, t: usize| {
-            ch_left(c) + (t as f64 + 1.0) * channel_width[c] / (tracks[c] as f64 + 1.0)
-        };
+        let geometry = Geometry::new(&self.widths, &tracks);
         let index = self.index();
         let boxes: Vec<(f64, f64)> = (0..self.items.len())
             .map(|i| {
@@ -727,52 +630,16 @@ impl<'a> Graph<'a> {
                 let l = self.layer_of(&index, n);
                 let it = &self.items[i];
                 (
-                    col_x[l] + (self.widths[l] - it.width) / 2.0,
+                    geometry.col_x[l] + (self.widths[l] - it.width) / 2.0,
                     MARGIN + self.y[&n],
                 )
             })
             .collect();
-        let pin_x = |pin: &Pin, channel: usize| -> f64 {
-            if pin.right {
-                col_x.get(channel).copied().unwrap_or(width - MARGIN)
-            } else {
-                ch_left(channel)
-            }
-        };
-        let mut routes = Vec::with_capacity(self.paths.len());
-        for (e, path) in self.paths.iter().enumerate() {
-            let mut pts: Vec<(f64, f64)> = Vec::new();
-            let first = path[0];
-            if let Node::Box(i) = first.from.node {
-                let out = self.items[i].output.unwrap_or((self.items[i].width, 0.0));
-                pts.push((boxes[i].0 + out.0, boxes[i].1 + out.1));
-            }
-            for s in path {
-                let net = nets[s.channel]
-                    .iter()
-                    .find(|n| n.key == (s.from.node, s.from.right))
-                    .expect("every segment is in a net");
-                let (ya, yb) = (MARGIN + self.pin_y(&s.from), MARGIN + self.pin_y(&s.to));
-                let (xa, xb) = (pin_x(&s.from, s.channel), pin_x(&s.to, s.channel));
-                pts.push((xa, ya));
-                if let Some(t) = net.track {
-                    let xt = track_x(s.channel, t);
-                    pts.push((xt, ya));
-                    pts.push((xt, yb));
-                } else {
-                    // Straight across (the two ends line up within EPS).
-                    pts.push((xb, ya));
-                }
-                pts.push((xb, yb));
-            }
-            let last = path[path.len() - 1];
-            if let (Node::Box(i), Some(p)) = (last.to.node, last.to.port) {
-                let port = self.items[i].inputs.get(p).copied().unwrap_or((0.0, 0.0));
-                pts.push((boxes[i].0 + port.0, boxes[i].1 + port.1));
-            }
-            let _ = e;
-            routes.push(simplify(pts));
-        }
+        let routes: Vec<Vec<(f64, f64)>> = self
+            .paths
+            .iter()
+            .map(|path| simplify(self.corners(path, &nets, &geometry, &boxes)))
+            .collect();
         let junctions = junctions(&routes);
         let height = 2.0 * MARGIN
             + (0..self.items.len())
@@ -784,13 +651,219 @@ impl<'a> Graph<'a> {
             routes,
             feedback: self.feedback,
             junctions,
-            size: (width, height),
+            size: (geometry.width, height),
         }
+    }
+
+    /// A wire's corners: from its source's output port through each
+    /// channel's track to its reader's input port.
+    fn corners(
+        &self,
+        path: &[Segment],
+        nets: &[Vec<Net>],
+        g: &Geometry,
+        boxes: &[(f64, f64)],
+    ) -> Vec<(f64, f64)> {
+        let mut pts: Vec<(f64, f64)> = Vec::new();
+        if let Node::Box(i) = path[0].from.node {
+            let out = self.items[i].output.unwrap_or((self.items[i].width, 0.0));
+            pts.push((boxes[i].0 + out.0, boxes[i].1 + out.1));
+        }
+        for s in path {
+            let track = nets[s.channel]
+                .iter()
+                .find(|n| n.key == (s.from.node, s.from.right))
+                .and_then(|n| n.track);
+            let (ya, yb) = (MARGIN + self.pin_y(&s.from), MARGIN + self.pin_y(&s.to));
+            let (xa, xb) = (g.pin_x(&s.from, s.channel), g.pin_x(&s.to, s.channel));
+            pts.push((xa, ya));
+            match track {
+                Some(t) => {
+                    let xt = g.track_x(s.channel, t);
+                    pts.push((xt, ya));
+                    pts.push((xt, yb));
+                }
+                // Straight across (the two ends line up within EPS).
+                None => pts.push((xb, ya)),
+            }
+            pts.push((xb, yb));
+        }
+        let last = path[path.len() - 1];
+        if let (Node::Box(i), Some(p)) = (last.to.node, last.to.port) {
+            let port = self.items[i].inputs.get(p).copied().unwrap_or((0.0, 0.0));
+            pts.push((boxes[i].0 + port.0, boxes[i].1 + port.1));
+        }
+        pts
     }
 
     /// A pin's height (without the margin).
     fn pin_y(&self, pin: &Pin) -> f64 {
         self.y[&pin.node] + self.offset(pin)
+    }
+}
+
+/// Where the columns and channels lie across the drawing.
+struct Geometry {
+    /// Each column's left edge.
+    col_x: Vec<f64>,
+    /// Each column's width.
+    widths: Vec<f64>,
+    /// Each channel's width and number of tracks.
+    channels: Vec<(f64, usize)>,
+    /// The whole width.
+    width: f64,
+}
+
+impl Geometry {
+    fn new(widths: &[f64], tracks: &[usize]) -> Self {
+        let channels: Vec<(f64, usize)> = tracks
+            .iter()
+            .map(|&t| (MIN_CHANNEL.max((t as f64 + 1.0) * TRACK), t))
+            .collect();
+        let mut col_x = Vec::with_capacity(widths.len());
+        let mut x = MARGIN;
+        for (c, w) in widths.iter().enumerate() {
+            x += channels[c].0;
+            col_x.push(x);
+            x += w;
+        }
+        let width = x + channels[channels.len() - 1].0 + MARGIN;
+        Self {
+            col_x,
+            widths: widths.to_vec(),
+            channels,
+            width,
+        }
+    }
+
+    /// Channel `c`'s left edge.
+    fn left(&self, c: usize) -> f64 {
+        if c == 0 {
+            MARGIN
+        } else {
+            self.col_x[c - 1] + self.widths[c - 1]
+        }
+    }
+
+    /// Track `t` of channel `c`, the tracks spread evenly over it.
+    fn track_x(&self, c: usize, t: usize) -> f64 {
+        let (w, n) = self.channels[c];
+        self.left(c) + (t as f64 + 1.0) * w / (n as f64 + 1.0)
+    }
+
+    /// Where a pin of channel `c` is across.
+    fn pin_x(&self, pin: &Pin, c: usize) -> f64 {
+        if pin.right {
+            self.col_x.get(c).copied().unwrap_or(self.width - MARGIN)
+        } else {
+            self.left(c)
+        }
+    }
+}
+
+/// The columns being filled with wire slots.
+#[derive(Default)]
+struct Slots {
+    columns: Vec<Vec<Node>>,
+    /// Each slot by its key.
+    ids: BTreeMap<SlotKey, usize>,
+    /// Each slot's column.
+    layers: Vec<usize>,
+}
+
+impl Slots {
+    /// The slot of `key`, made (at the bottom of its column) if new.
+    fn get(&mut self, key: SlotKey) -> Node {
+        let id = match self.ids.get(&key) {
+            Some(&id) => id,
+            None => {
+                let id = self.layers.len();
+                self.layers.push(key.layer);
+                self.columns[key.layer].push(Node::Slot(id));
+                self.ids.insert(key, id);
+                id
+            }
+        };
+        Node::Slot(id)
+    }
+
+    /// A wire from column `lf` forward to column `lt`: through a slot in
+    /// each column between.
+    fn forward(&mut self, e: &Edge, lf: usize, lt: usize) -> Vec<Segment> {
+        let mut segs = Vec::new();
+        let mut prev = Node::Box(e.from);
+        for l in lf + 1..lt {
+            let s = self.get(SlotKey {
+                source: e.from,
+                back: false,
+                layer: l,
+            });
+            segs.push(seg(l, prev, s));
+            prev = s;
+        }
+        segs.push(Segment {
+            channel: lt,
+            from: left_pin(prev),
+            to: reader(e),
+        });
+        segs
+    }
+
+    /// A feedback wire: out to the right, leftwards through a slot in each
+    /// column from the source's to the reader's, into the reader from the
+    /// left.
+    fn back(&mut self, e: &Edge, lf: usize, lt: usize) -> Vec<Segment> {
+        let mut segs = Vec::new();
+        let mut prev: Option<Node> = None;
+        for l in (lt..=lf.max(lt)).rev() {
+            let s = self.get(SlotKey {
+                source: e.from,
+                back: true,
+                layer: l,
+            });
+            let into = Pin {
+                right: false,
+                node: s,
+                port: None,
+            };
+            segs.push(match prev {
+                None => Segment {
+                    channel: lf + 1,
+                    from: left_pin(Node::Box(e.from)),
+                    to: into,
+                },
+                Some(p) => Segment {
+                    channel: l + 1,
+                    from: right_pin(p),
+                    to: into,
+                },
+            });
+            prev = Some(s);
+        }
+        segs.push(Segment {
+            channel: lt,
+            from: right_pin(prev.unwrap_or(Node::Box(e.from))),
+            to: reader(e),
+        });
+        segs
+    }
+}
+
+/// The reader's input pin of a wire.
+fn reader(e: &Edge) -> Pin {
+    Pin {
+        right: true,
+        node: Node::Box(e.to),
+        port: Some(e.port),
+    }
+}
+
+/// A slot's left end: on the right of the channel before its column.
+fn right_pin(node: Node) -> Pin {
+    Pin {
+        right: true,
+        node,
+        port: None,
     }
 }
 
@@ -861,24 +934,7 @@ fn assign_tracks(nets: &mut [Net]) -> usize {
                 hi - lo > EPS || g != 1
             })
             .collect();
-        // must_left[a] holds b: b's track must be left of a's.
-        let mut before: HashMap<usize, Vec<usize>> = HashMap::new();
-        for &a in &members {
-            for &b in &members {
-                if a == b {
-                    continue;
-                }
-                let clash = nets[a].pins.iter().any(|pa| {
-                    pa.0 && nets[b]
-                        .pins
-                        .iter()
-                        .any(|pb| !pb.0 && (pa.1 - pb.1).abs() < EPS)
-                });
-                if clash {
-                    before.entry(a).or_default().push(b);
-                }
-            }
-        }
+        let before = must_be_left(nets, &members);
         // Kahn's order over the constraints, by span's top; a cycle is
         // broken at the earliest remaining net.
         let mut left: Vec<usize> = members.clone();
@@ -924,6 +980,28 @@ fn assign_tracks(nets: &mut [Net]) -> usize {
         used += width;
     }
     used
+}
+
+/// For each net, the nets whose track must be left of its own: those
+/// with a pin on the channel's left at the height of one of its pins on
+/// the right (else their horizontals would run along each other).
+fn must_be_left(nets: &[Net], members: &[usize]) -> HashMap<usize, Vec<usize>> {
+    let mut before: HashMap<usize, Vec<usize>> = HashMap::new();
+    for &a in members {
+        for &b in members {
+            let clash = a != b
+                && nets[a].pins.iter().any(|pa| {
+                    pa.0 && nets[b]
+                        .pins
+                        .iter()
+                        .any(|pb| !pb.0 && (pa.1 - pb.1).abs() < EPS)
+                });
+            if clash {
+                before.entry(a).or_default().push(b);
+            }
+        }
+    }
+    before
 }
 
 /// The route without repeated points and without corners that are not

@@ -143,7 +143,7 @@ pub fn diagram(
     let (pieces, edges, wires) = pieces(board, pots, trunks);
     let items: Vec<Item> = pieces.iter().map(Piece::item).collect();
     let placed = layout::layout(&items, &edges);
-    scene(&pieces, &items, &edges, &wires, &placed, heading)
+    scene(&pieces, &items, &wires, &placed, heading)
 }
 
 /// What each edge of the layout is: a board wire (its `from` and `to` as
@@ -154,134 +154,166 @@ enum Wire {
     Lead(String),
 }
 
-/// The boxes and edges of the board: its components (in board order), its
-/// meters, and its trunk lines.
+/// The boxes and edges being gathered.
+#[derive(Default)]
+struct Pieces {
+    pieces: Vec<Piece>,
+    edges: Vec<Edge>,
+    wires: Vec<Wire>,
+}
+
+impl Pieces {
+    /// Adds a box fed by `from` (at its input 0), or feeding input `port`
+    /// of `to`, through `wire`.
+    fn attach(
+        &mut self,
+        piece: Piece,
+        from: Option<usize>,
+        to: Option<(usize, usize)>,
+        wire: Wire,
+    ) {
+        let at = self.pieces.len();
+        let edge = match (from, to) {
+            (Some(f), _) => Edge {
+                from: f,
+                to: at,
+                port: 0,
+            },
+            (_, Some((t, port))) => Edge {
+                from: at,
+                to: t,
+                port,
+            },
+            _ => return,
+        };
+        self.pieces.push(piece);
+        self.edges.push(edge);
+        self.wires.push(wire);
+    }
+}
+
+/// The boxes and edges of the board: its components (in board order),
+/// its wires, its meters, and its trunk lines.
 fn pieces(
     board: &BoardFile,
     pots: &BTreeMap<String, (f64, String)>,
     trunks: &Trunks,
 ) -> (Vec<Piece>, Vec<Edge>, Vec<Wire>) {
-    let reference = board.machine.reference;
-    let mut pieces = Vec::new();
+    let mut all = Pieces {
+        pieces: components(board, pots),
+        ..Pieces::default()
+    };
     let mut index: BTreeMap<&str, usize> = BTreeMap::new();
-    for c in &board.components {
-        let kind = c.kind();
-        let symbol = kind.symbol(&SymbolContext {
-            reference,
-            setting: pots.get(c.name()).map(|p| p.0),
-        });
-        let jacks = kind.jacks();
-        index.entry(c.name()).or_insert(pieces.len());
-        pieces.push(Piece {
-            class: "component",
-            data: vec![
-                ("name", c.name().to_string()),
-                ("kind", c.label().to_string()),
-                ("setting", symbol.setting.clone()),
-                ("marks", symbol.marks.join(",")),
-            ],
-            body: symbols::body(symbol.shape, jacks.len()),
-            name: c.name().to_string(),
-            setting: symbol.setting.clone(),
-            what: What::Component(symbol.shape, symbol.marks),
-            jacks,
-        });
+    for (k, c) in board.components.iter().enumerate() {
+        index.entry(c.name()).or_insert(k);
     }
-    let mut edges = Vec::new();
-    let mut wires = Vec::new();
-    let mut fed: Vec<Vec<bool>> = pieces.iter().map(|p| vec![false; p.jacks.len()]).collect();
+    let mut fed: Vec<Vec<bool>> = all
+        .pieces
+        .iter()
+        .map(|p| vec![false; p.jacks.len()])
+        .collect();
     for (from, to) in &board.wires {
-        let Some(&f) = index.get(from.as_str()) else {
-            continue;
-        };
-        let Some((comp, jack)) = to.split_once('.') else {
-            continue;
-        };
-        let Some(&t) = index.get(comp) else {
-            continue;
-        };
-        let Some(port) = pieces[t].jacks.iter().position(|j| j == jack) else {
+        let reader = to.split_once('.').and_then(|(comp, jack)| {
+            let t = *index.get(comp)?;
+            Some((t, all.pieces[t].jacks.iter().position(|j| j == jack)?))
+        });
+        let Some((&f, (t, port))) = index.get(from.as_str()).zip(reader) else {
             continue;
         };
         fed[t][port] = true;
-        edges.push(Edge {
+        all.edges.push(Edge {
             from: f,
             to: t,
             port,
         });
-        wires.push(Wire::Board(from.clone(), to.clone()));
+        all.wires.push(Wire::Board(from.clone(), to.clone()));
     }
-    let components = pieces.len();
     for m in &board.meters {
-        let Some(&at) = index.get(m.integrator.as_str()) else {
-            continue;
-        };
-        edges.push(Edge {
-            from: at,
-            to: pieces.len(),
-            port: 0,
-        });
-        wires.push(Wire::Lead(m.name.clone()));
-        pieces.push(extra(
-            Extra::Meter,
-            "meter",
-            &m.name,
-            "meter",
-            vec![
+        if let Some(&at) = index.get(m.integrator.as_str()) {
+            let data = vec![
                 ("name", m.name.clone()),
                 ("integrator", m.integrator.clone()),
-            ],
-        ));
-    }
-    for t in 0..components {
-        for port in 0..pieces[t].jacks.len() {
-            if fed[t][port] {
-                continue;
-            }
-            let jack = format!("{}.{}", pieces[t].name, pieces[t].jacks[port]);
-            let (name, setting) = match trunks.into.get(&jack) {
-                Some(src) => (format!("from {src}"), "trunk".to_string()),
-                None => ("open".to_string(), String::new()),
-            };
-            edges.push(Edge {
-                from: pieces.len(),
-                to: t,
-                port,
-            });
-            wires.push(Wire::Trunk(jack.clone()));
-            pieces.push(extra(
-                Extra::TrunkIn,
-                "terminal",
-                &name,
-                &setting,
-                vec![("jack", jack)],
-            ));
-        }
-        if let Some(to) = trunks.out.get(&pieces[t].name) {
-            let listed = if to.len() > 3 {
-                format!("{} +{}", to[..2].join(", "), to.len() - 2)
-            } else {
-                to.join(", ")
-            };
-            edges.push(Edge {
-                from: t,
-                to: pieces.len(),
-                port: 0,
-            });
-            let source = pieces[t].name.clone();
-            wires.push(Wire::Trunk(source.clone()));
-            pieces.push(extra(
-                Extra::TrunkOut,
-                "terminal",
-                &format!("to {listed}"),
-                "trunk",
-                vec![("from", source), ("to", to.join(","))],
-            ));
+            ];
+            let meter = extra(Extra::Meter, "meter", &m.name, "meter", data);
+            all.attach(meter, Some(at), None, Wire::Lead(m.name.clone()));
         }
     }
-    (pieces, edges, wires)
+    for (t, open) in fed.iter().enumerate() {
+        trunk_lines(&mut all, t, open, trunks);
+    }
+    (all.pieces, all.edges, all.wires)
 }
 
+/// Each component's box: its kind's symbol, with the pot setting in force.
+fn components(board: &BoardFile, pots: &BTreeMap<String, (f64, String)>) -> Vec<Piece> {
+    let reference = board.machine.reference;
+    board
+        .components
+        .iter()
+        .map(|c| {
+            let kind = c.kind();
+            let symbol = kind.symbol(&SymbolContext {
+                reference,
+                setting: pots.get(c.name()).map(|p| p.0),
+            });
+            let jacks = kind.jacks();
+            Piece {
+                class: "component",
+                data: vec![
+                    ("name", c.name().to_string()),
+                    ("kind", c.label().to_string()),
+                    ("setting", symbol.setting.clone()),
+                    ("marks", symbol.marks.join(",")),
+                ],
+                body: symbols::body(symbol.shape, jacks.len()),
+                name: c.name().to_string(),
+                setting: symbol.setting.clone(),
+                what: What::Component(symbol.shape, symbol.marks),
+                jacks,
+            }
+        })
+        .collect()
+}
+
+/// Component `t`'s trunk lines: a terminal at each jack nothing on the
+/// board feeds (`fed` false), named by its source on the whole board, and
+/// one at its output if the rest of the board reads it.
+fn trunk_lines(all: &mut Pieces, t: usize, fed: &[bool], trunks: &Trunks) {
+    for (port, _) in fed.iter().enumerate().filter(|(_, f)| !**f) {
+        let jack = format!("{}.{}", all.pieces[t].name, all.pieces[t].jacks[port]);
+        let (name, setting) = match trunks.into.get(&jack) {
+            Some(src) => (format!("from {src}"), "trunk".to_string()),
+            None => ("open".to_string(), String::new()),
+        };
+        let terminal = extra(
+            Extra::TrunkIn,
+            "terminal",
+            &name,
+            &setting,
+            vec![("jack", jack.clone())],
+        );
+        all.attach(terminal, None, Some((t, port)), Wire::Trunk(jack));
+    }
+    let source = all.pieces[t].name.clone();
+    if let Some(to) = trunks.out.get(&source) {
+        let listed = if to.len() > 3 {
+            format!("{} +{}", to[..2].join(", "), to.len() - 2)
+        } else {
+            to.join(", ")
+        };
+        let data = vec![("from", source.clone()), ("to", to.join(","))];
+        let terminal = extra(
+            Extra::TrunkOut,
+            "terminal",
+            &format!("to {listed}"),
+            "trunk",
+            data,
+        );
+        all.attach(terminal, Some(t), None, Wire::Trunk(source));
+    }
+}
+
+/// A box that is not a component: a meter or a trunk line's terminal.
 fn extra(
     e: Extra,
     class: &'static str,
@@ -321,45 +353,86 @@ fn text(
     }
 }
 
+/// The heading's group: the title and the provenance line.
+fn heading_group(heading: &Heading) -> Group {
+    let line = |y: f64, text: &str, size: f64, bold: bool, class: &'static str| Prim::Text {
+        at: (16.0, y),
+        text: text.into(),
+        size,
+        anchor: Anchor::Start,
+        bold,
+        color: INK,
+        class,
+    };
+    Group {
+        class: "heading",
+        data: Vec::new(),
+        prims: vec![
+            line(16.0, &heading.title, 15.0, true, "title"),
+            line(34.0, &heading.subtitle, 10.5, false, "subtitle"),
+        ],
+    }
+}
+
+/// A piece's group at `(x, y)`: its symbol, name, setting and jacks.
+fn piece_group(piece: &Piece, item: &Item, (x, y): (f64, f64)) -> Group {
+    let body_at = (x + (item.width - piece.body.w) / 2.0, y + NAME_LINE);
+    let mut prims = match &piece.what {
+        What::Component(shape, marks) => symbols::draw(*shape, body_at, &piece.body, marks),
+        What::Extra(e) => symbols::draw_extra(*e, body_at, &piece.body),
+    };
+    let cx = x + item.width / 2.0;
+    prims.push(text(
+        (cx, y + NAME_LINE / 2.0 - 0.5),
+        &piece.name,
+        NAME_SIZE,
+        true,
+        INK,
+        "name",
+    ));
+    if !piece.setting.is_empty() {
+        let sy = body_at.1 + piece.body.h + SETTING_LINE / 2.0 + 0.5;
+        prims.push(text(
+            (cx, sy),
+            &piece.setting,
+            SETTING_SIZE,
+            false,
+            SETTING,
+            "setting",
+        ));
+    }
+    if piece.class == "component" {
+        for (j, p) in piece.jacks.iter().zip(&item.inputs) {
+            prims.push(Prim::Jack {
+                at: (x + p.0, y + p.1),
+                name: j.clone(),
+            });
+        }
+        if let Some(p) = item.output {
+            prims.push(Prim::Jack {
+                at: (x + p.0, y + p.1),
+                name: "out".into(),
+            });
+        }
+    }
+    Group {
+        class: piece.class,
+        data: piece.data.clone(),
+        prims,
+    }
+}
+
 /// The placed pieces and routes as a scene, under the heading.
 fn scene(
     pieces: &[Piece],
     items: &[Item],
-    edges: &[Edge],
     wires: &[Wire],
     placed: &Placed,
     heading: &Heading,
 ) -> Scene {
     let shift = |p: (f64, f64)| (p.0, p.1 + HEADING);
-    let mut groups = vec![Group {
-        class: "heading",
-        data: Vec::new(),
-        prims: vec![
-            Prim::Text {
-                at: (16.0, 16.0),
-                text: heading.title.clone(),
-                size: 15.0,
-                anchor: Anchor::Start,
-                bold: true,
-                color: INK,
-                class: "title",
-            },
-            Prim::Text {
-                at: (16.0, 34.0),
-                text: heading.subtitle.clone(),
-                size: 10.5,
-                anchor: Anchor::Start,
-                bold: false,
-                color: INK,
-                class: "subtitle",
-            },
-        ],
-    }];
-    for ((w, route), (e, fb)) in wires
-        .iter()
-        .zip(&placed.routes)
-        .zip(edges.iter().zip(&placed.feedback))
-    {
+    let mut groups = vec![heading_group(heading)];
+    for ((w, route), fb) in wires.iter().zip(&placed.routes).zip(&placed.feedback) {
         let (class, data) = match w {
             Wire::Board(from, to) => (
                 "wire",
@@ -372,7 +445,6 @@ fn scene(
             Wire::Trunk(jack) => ("trunk", vec![("jack", jack.clone())]),
             Wire::Lead(meter) => ("lead", vec![("meter", meter.clone())]),
         };
-        let _ = e;
         groups.push(Group {
             class,
             data,
@@ -384,51 +456,7 @@ fn scene(
         });
     }
     for ((piece, item), &corner) in pieces.iter().zip(items).zip(&placed.boxes) {
-        let (x, y) = shift(corner);
-        let body_at = (x + (item.width - piece.body.w) / 2.0, y + NAME_LINE);
-        let mut prims = match &piece.what {
-            What::Component(shape, marks) => symbols::draw(*shape, body_at, &piece.body, marks),
-            What::Extra(e) => symbols::draw_extra(*e, body_at, &piece.body),
-        };
-        let cx = x + item.width / 2.0;
-        prims.push(text(
-            (cx, y + NAME_LINE / 2.0 - 0.5),
-            &piece.name,
-            NAME_SIZE,
-            true,
-            INK,
-            "name",
-        ));
-        if !piece.setting.is_empty() {
-            let sy = body_at.1 + piece.body.h + SETTING_LINE / 2.0 + 0.5;
-            prims.push(text(
-                (cx, sy),
-                &piece.setting,
-                SETTING_SIZE,
-                false,
-                SETTING,
-                "setting",
-            ));
-        }
-        if piece.class == "component" {
-            for (j, p) in piece.jacks.iter().zip(&item.inputs) {
-                prims.push(Prim::Jack {
-                    at: (x + p.0, y + p.1),
-                    name: j.clone(),
-                });
-            }
-            if let Some(p) = item.output {
-                prims.push(Prim::Jack {
-                    at: (x + p.0, y + p.1),
-                    name: "out".into(),
-                });
-            }
-        }
-        groups.push(Group {
-            class: piece.class,
-            data: piece.data.clone(),
-            prims,
-        });
+        groups.push(piece_group(piece, item, shift(corner)));
     }
     groups.push(Group {
         class: "junctions",

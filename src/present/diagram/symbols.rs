@@ -186,150 +186,179 @@ fn rect(x: f64, y: f64, w: f64, h: f64) -> Prim {
 /// The strokes of a component's symbol at `o` (its top left), with the
 /// mark of each input jack.
 pub fn draw(shape: Shape, o: (f64, f64), b: &Body, marks: &[String]) -> Vec<Prim> {
-    let (x, y) = o;
-    let mut out = Vec::new();
-    let at = |p: (f64, f64)| (x + p.0, y + p.1);
-    // Marks written just inside the input side, left-aligned.
-    let marks_at = |out: &mut Vec<Prim>, dx: f64, anchor: Anchor| {
-        for (m, p) in marks.iter().zip(&b.inputs) {
-            if !m.is_empty() {
-                out.push(label((x + dx, y + p.1), m, MARK_SIZE, anchor, "mark"));
-            }
-        }
-    };
-    match shape {
+    let mut out = match shape {
         Shape::Summer | Shape::Inverter | Shape::OpenAmplifier | Shape::Limiter => {
-            out.push(polygon(vec![
-                (x, y),
-                (x + b.w, y + b.h / 2.0),
-                (x, y + b.h),
-            ]));
-            marks_at(&mut out, 3.0, Anchor::Start);
-            let c = (x + 0.5 * b.w, y + b.h / 2.0);
-            if shape == Shape::OpenAmplifier {
-                out.push(label((c.0 + 1.0, c.1), "∞", 11.0, Anchor::Middle, "glyph"));
-            }
-            if shape == Shape::Limiter {
-                out.push(line(vec![
-                    (c.0 - 3.0, c.1 + 4.0),
-                    (c.0 + 1.0, c.1 + 4.0),
-                    (c.0 + 5.0, c.1 - 4.0),
-                    (c.0 + 9.0, c.1 - 4.0),
-                ]));
-            }
+            amplifier(shape, o, b)
         }
-        Shape::Integrator => {
-            let t = b.h - CAPACITOR;
-            let top = y + CAPACITOR;
-            let tip = (x + b.w - 6.0, top + t / 2.0);
-            out.push(rect(x, top, BLOCK, t));
-            out.push(polygon(vec![(x + BLOCK, top), tip, (x + BLOCK, top + t)]));
-            out.push(line(vec![tip, at(b.output.unwrap_or((b.w, 0.0)))]));
-            // The feedback capacitor, from the input block over to the output.
-            let cx = x + BLOCK + (b.w - BLOCK - 6.0) / 2.0;
-            let lead = y + 5.0;
-            out.push(line(vec![
-                (x + BLOCK / 2.0, top),
-                (x + BLOCK / 2.0, lead),
-                (cx - 2.5, lead),
-            ]));
-            out.push(line(vec![(cx - 2.5, y), (cx - 2.5, y + 10.0)]));
-            out.push(line(vec![(cx + 2.5, y), (cx + 2.5, y + 10.0)]));
-            out.push(line(vec![
-                (cx + 2.5, lead),
-                (x + b.w - 2.0, lead),
-                (x + b.w - 2.0, tip.1),
-            ]));
-            marks_at(&mut out, BLOCK / 2.0, Anchor::Middle);
+        Shape::Integrator => integrator(o, b),
+        Shape::Switch { relay } => switch(relay, o, b),
+        _ => unit(shape, o, b),
+    };
+    // Marks just inside the input side: left-aligned on a triangle or a
+    // switch, centred in an integrator's input block.
+    let (dx, anchor) = match shape {
+        Shape::Integrator => (BLOCK / 2.0, Anchor::Middle),
+        _ => (3.0, Anchor::Start),
+    };
+    for (m, p) in marks.iter().zip(&b.inputs) {
+        if !m.is_empty() {
+            out.push(label((o.0 + dx, o.1 + p.1), m, MARK_SIZE, anchor, "mark"));
         }
+    }
+    out
+}
+
+/// A triangle (summer, inverter, open amplifier, limiter).
+fn amplifier(shape: Shape, (x, y): (f64, f64), b: &Body) -> Vec<Prim> {
+    let mut out = vec![polygon(vec![
+        (x, y),
+        (x + b.w, y + b.h / 2.0),
+        (x, y + b.h),
+    ])];
+    let c = (x + 0.5 * b.w, y + b.h / 2.0);
+    if shape == Shape::OpenAmplifier {
+        out.push(label((c.0 + 1.0, c.1), "∞", 11.0, Anchor::Middle, "glyph"));
+    }
+    if shape == Shape::Limiter {
+        out.push(line(vec![
+            (c.0 - 3.0, c.1 + 4.0),
+            (c.0 + 1.0, c.1 + 4.0),
+            (c.0 + 5.0, c.1 - 4.0),
+            (c.0 + 9.0, c.1 - 4.0),
+        ]));
+    }
+    out
+}
+
+/// The integrator: input block, triangle, and the feedback capacitor
+/// from the block over to the output.
+fn integrator((x, y): (f64, f64), b: &Body) -> Vec<Prim> {
+    let t = b.h - CAPACITOR;
+    let top = y + CAPACITOR;
+    let tip = (x + b.w - 6.0, top + t / 2.0);
+    let out_port = b.output.unwrap_or((b.w, 0.0));
+    let cx = x + BLOCK + (b.w - BLOCK - 6.0) / 2.0;
+    let lead = y + 5.0;
+    vec![
+        rect(x, top, BLOCK, t),
+        polygon(vec![(x + BLOCK, top), tip, (x + BLOCK, top + t)]),
+        line(vec![tip, (x + out_port.0, y + out_port.1)]),
+        line(vec![
+            (x + BLOCK / 2.0, top),
+            (x + BLOCK / 2.0, lead),
+            (cx - 2.5, lead),
+        ]),
+        line(vec![(cx - 2.5, y), (cx - 2.5, y + 10.0)]),
+        line(vec![(cx + 2.5, y), (cx + 2.5, y + 10.0)]),
+        line(vec![
+            (cx + 2.5, lead),
+            (x + b.w - 2.0, lead),
+            (x + b.w - 2.0, tip.1),
+        ]),
+    ]
+}
+
+/// The comparator's switch: two contacts, the arm, and the control's
+/// coil (relay) or comparator.
+fn switch(relay: bool, (x, y): (f64, f64), b: &Body) -> Vec<Prim> {
+    let mut out = vec![rect(x, y, b.w, b.h)];
+    let contacts: Vec<(f64, f64)> = b
+        .inputs
+        .iter()
+        .take(2)
+        .map(|p| (x + 24.0, y + p.1))
+        .collect();
+    for &c in &contacts {
+        out.push(Prim::Circle {
+            center: c,
+            radius: 1.8,
+            filled: true,
+            color: INK,
+        });
+    }
+    let pivot = (x + b.w - 6.0, y + b.h / 2.0);
+    if let Some(&c1) = contacts.first() {
+        out.push(line(vec![pivot, (c1.0 + 1.0, c1.1 + 2.5)]));
+    }
+    let o = b.output.unwrap_or((b.w, 0.0));
+    out.push(line(vec![pivot, (x + o.0, y + o.1)]));
+    if let Some(&(_, cy)) = b.inputs.get(2) {
+        let cy = y + cy;
+        out.push(if relay {
+            rect(x + 20.0, cy - 4.0, 12.0, 8.0)
+        } else {
+            polygon(vec![
+                (x + 20.0, cy - 5.0),
+                (x + 30.0, cy),
+                (x + 20.0, cy + 5.0),
+            ])
+        });
+    }
+    out
+}
+
+/// A pot, a box unit (squarer, multiplier, function generator, time
+/// base, noise) or a source (reference, ground).
+fn unit(shape: Shape, (x, y): (f64, f64), b: &Body) -> Vec<Prim> {
+    let at = |p: (f64, f64)| (x + p.0, y + p.1);
+    let c = at((b.w / 2.0, b.h / 2.0));
+    match shape {
         Shape::Pot => {
-            let c = at((b.w / 2.0, b.h / 2.0));
-            out.push(circle(c, b.w / 2.0));
             let (p, q) = ((c.0 - 6.0, c.1 + 6.0), (c.0 + 6.0, c.1 - 6.0));
-            out.push(line(vec![p, q]));
-            out.push(line(vec![(q.0 - 4.5, q.1), q, (q.0, q.1 + 4.5)]));
+            vec![
+                circle(c, b.w / 2.0),
+                line(vec![p, q]),
+                line(vec![(q.0 - 4.5, q.1), q, (q.0, q.1 + 4.5)]),
+            ]
         }
         Shape::Squarer | Shape::Multiplier | Shape::FunctionGenerator => {
-            out.push(rect(x, y, b.w, b.h));
-            let c = at((b.w / 2.0, b.h / 2.0));
             let (text, size) = match shape {
                 Shape::Squarer => ("x²", 12.0),
                 Shape::Multiplier => ("×", 16.0),
                 _ => ("f(x)", 11.0),
             };
-            out.push(label(c, text, size, Anchor::Middle, "glyph"));
-        }
-        Shape::Switch { relay } => {
-            out.push(rect(x, y, b.w, b.h));
-            marks_at(&mut out, 3.0, Anchor::Start);
-            let contacts: Vec<(f64, f64)> = b
-                .inputs
-                .iter()
-                .take(2)
-                .map(|p| (x + 24.0, y + p.1))
-                .collect();
-            for &c in &contacts {
-                out.push(Prim::Circle {
-                    center: c,
-                    radius: 1.8,
-                    filled: true,
-                    color: INK,
-                });
-            }
-            let pivot = at((b.w - 6.0, b.h / 2.0));
-            if let Some(&c1) = contacts.first() {
-                out.push(line(vec![pivot, (c1.0 + 1.0, c1.1 + 2.5)]));
-            }
-            out.push(line(vec![pivot, at(b.output.unwrap_or((b.w, 0.0)))]));
-            if let Some(&(_, cy)) = b.inputs.get(2) {
-                let cy = y + cy;
-                if relay {
-                    out.push(rect(x + 20.0, cy - 4.0, 12.0, 8.0));
-                } else {
-                    out.push(polygon(vec![
-                        (x + 20.0, cy - 5.0),
-                        (x + 30.0, cy),
-                        (x + 20.0, cy + 5.0),
-                    ]));
-                }
-            }
+            vec![
+                rect(x, y, b.w, b.h),
+                label(c, text, size, Anchor::Middle, "glyph"),
+            ]
         }
         Shape::Reference { positive } => {
-            let c = at((b.w / 2.0, b.h / 2.0));
-            out.push(circle(c, b.w / 2.0 - 1.0));
             let sign = if positive { "+" } else { "−" };
-            out.push(label(c, sign, 13.0, Anchor::Middle, "glyph"));
+            vec![
+                circle(c, b.w / 2.0 - 1.0),
+                label(c, sign, 13.0, Anchor::Middle, "glyph"),
+            ]
         }
         Shape::Ground => {
             let o = b.output.unwrap_or((b.w, 4.0));
             let cx = x + 9.0;
-            out.push(line(vec![at(o), (cx, y + o.1), (cx, y + 9.0)]));
+            let mut out = vec![line(vec![at(o), (cx, y + o.1), (cx, y + 9.0)])];
             for (k, half) in [8.0, 5.0, 2.0].iter().enumerate() {
                 let yy = y + 9.0 + 4.0 * k as f64;
                 out.push(line(vec![(cx - half, yy), (cx + half, yy)]));
             }
+            out
         }
-        Shape::TimeBase => {
-            out.push(rect(x, y, b.w, b.h));
-            out.push(line(vec![
+        Shape::TimeBase => vec![
+            rect(x, y, b.w, b.h),
+            line(vec![
                 at((7.0, b.h - 7.0)),
                 at((13.0, b.h - 7.0)),
                 at((b.w - 7.0, 7.0)),
-            ]));
-        }
-        Shape::Noise => {
-            out.push(rect(x, y, b.w, b.h));
+            ]),
+        ],
+        _ => {
+            // The noise generator's random wave.
             let zig = [0.0, -5.0, 3.0, -2.0, 6.0, -6.0, 2.0, 4.0, -3.0, 0.0];
             let step = (b.w - 12.0) / (zig.len() - 1) as f64;
-            out.push(line(
-                zig.iter()
-                    .enumerate()
-                    .map(|(k, d)| at((6.0 + step * k as f64, b.h / 2.0 + d)))
-                    .collect(),
-            ));
+            let wave = zig
+                .iter()
+                .enumerate()
+                .map(|(k, d)| at((6.0 + step * k as f64, b.h / 2.0 + d)))
+                .collect();
+            vec![rect(x, y, b.w, b.h), line(wave)]
         }
     }
-    out
 }
 
 /// The strokes of an extra at `o`.
