@@ -225,6 +225,10 @@ struct Segment {
     to: Pin,
 }
 
+/// A segment as crossings are counted: its net's key, its kind (0 across,
+/// 1 turning back on the left, 2 on the right) and its ends' positions.
+type Crossing = ((Node, bool), u8, f64, f64);
+
 /// The layered graph being laid out.
 struct Graph<'a> {
     items: &'a [Item],
@@ -421,7 +425,7 @@ impl<'a> Graph<'a> {
     fn crossings_in(&self, segments: &[Segment], only: Option<(usize, usize)>) -> usize {
         let index = self.index();
         // (channel) → (source key, kind: 0 across / 1 left turn / 2 right turn, a, b)
-        let mut by_channel: BTreeMap<usize, Vec<((Node, bool), u8, f64, f64)>> = BTreeMap::new();
+        let mut by_channel: BTreeMap<usize, Vec<Crossing>> = BTreeMap::new();
         for s in segments {
             if only.is_some_and(|(a, b)| s.channel != a && s.channel != b) {
                 continue;
@@ -1049,6 +1053,11 @@ fn junctions(routes: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
     for r in routes {
         for w in r.windows(2) {
             let (a, b) = (w[0], w[1]);
+            // A jog of less than a unit (two ends lined up within EPS) is
+            // no arm: it would put a dot on a straight line.
+            if (a.0 - b.0).abs() + (a.1 - b.1).abs() < 1.0 {
+                continue;
+            }
             for &p in &points {
                 let on = on_segment(p, a, b);
                 if !on {
