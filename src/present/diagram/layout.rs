@@ -673,12 +673,23 @@ impl<'a> Graph<'a> {
             let out = self.items[i].output.unwrap_or((self.items[i].width, 0.0));
             pts.push((boxes[i].0 + out.0, boxes[i].1 + out.1));
         }
+        // The height the route runs through its last slot at: a slot
+        // reached straight across is passed at the height the route came
+        // in at, so a route never jogs by less than EPS but at a jack.
+        let mut through: Option<f64> = None;
         for s in path {
             let track = nets[s.channel]
                 .iter()
                 .find(|n| n.key == (s.from.node, s.from.right))
                 .and_then(|n| n.track);
-            let (ya, yb) = (MARGIN + self.pin_y(&s.from), MARGIN + self.pin_y(&s.to));
+            let ya = match (s.from.node, through) {
+                (Node::Slot(_), Some(y)) => y,
+                _ => MARGIN + self.pin_y(&s.from),
+            };
+            let mut yb = MARGIN + self.pin_y(&s.to);
+            if track.is_none() && matches!(s.to.node, Node::Slot(_)) {
+                yb = ya;
+            }
             let (xa, xb) = (g.pin_x(&s.from, s.channel), g.pin_x(&s.to, s.channel));
             pts.push((xa, ya));
             match track {
@@ -691,6 +702,7 @@ impl<'a> Graph<'a> {
                 None => pts.push((xb, ya)),
             }
             pts.push((xb, yb));
+            through = Some(yb);
         }
         let last = path[path.len() - 1];
         if let (Node::Box(i), Some(p)) = (last.to.node, last.to.port) {
