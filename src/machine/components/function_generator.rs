@@ -27,7 +27,7 @@ use crate::machine::number::number;
 
 use crate::machine::limits::{MAX_BREAKPOINTS, MAX_PROBLEMS_LISTED};
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Instruction, Op, Scaling};
 
 /// The doc line of the kind.
@@ -294,5 +294,14 @@ impl Kind for FunctionGenerator {
             (sheet.source)(&format!("{}.in", self.name)),
             table.join(" ")
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        let n = self.breakpoints.len();
+        Symbol::new(
+            Shape::FunctionGenerator,
+            vec![String::new()],
+            format!("{n} breakpoint{}", if n == 1 { "" } else { "s" }),
+        )
     }
 }

@@ -56,8 +56,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use crate::machine::number::number;
-
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, HeldNoise, Op, Scaling};
 
 /// The doc line of the kind.
@@ -253,5 +252,9 @@ impl Kind for Noise {
             number(self.interval),
             self.seed
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(Shape::Noise, Vec::new(), format!("{} V rms", self.rms))
     }
 }

@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine};
+use super::{Behaviour, Complaint, Kind, Machine, SheetContext, SheetLine, Shape, Symbol, SymbolContext};
 use crate::machine::program::{Clock, Instruction, Op, Scaling};
 
 /// The doc line of the kind.
@@ -141,5 +141,13 @@ impl Kind for TimeBase {
             number(self.start),
             number(sheet.reference)
         ))
+    }
+
+    fn symbol(&self, _context: &SymbolContext) -> Symbol {
+        Symbol::new(
+            Shape::TimeBase,
+            Vec::new(),
+            format!("{} V/macsec from τ = {}", self.rate, self.start),
+        )
     }
 }
