@@ -12,7 +12,7 @@ use anyhow::Result;
 use clap::Args;
 
 use anacomp::machine::board::{LoadedBoard, LoadedSheet};
-use anacomp::machine::bookkeeping;
+use anacomp::machine::bookkeeping::{self, Reading};
 use anacomp::machine::engine::Run;
 use anacomp::machine::engine::{self, RunPlan, RunRequest};
 use anacomp::machine::setup::Compiled;
@@ -124,29 +124,12 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let readings = bookkeeping::readings(&program, &run.meters);
     let valid = outcome.valid();
     let provenance = Provenance::of(&program, &args.board, set.pots.as_deref());
-    if args.json {
-        out!(
-            "{}",
-            serde_json::to_string(
-                &json::run(&program, &provenance, (&run, &outcome), &readings)
-                    .with_peaks(&program, &full.trace)
-                    .with_measures(&extra.measures, &extra.values(&program, &request))
-            )?
-        );
-    } else {
-        let text = readout::run_text(
-            &program,
-            options,
-            &args.board,
-            (&run, &outcome),
-            &readings,
-            args.explain,
-        );
-        out_raw!(
-            "{text}{}",
-            extra.text(&program, (&full, &outcome), &request)
-        );
-    }
+    print_run(
+        args,
+        (&program, &request, &extra),
+        (&run, &full, &outcome),
+        (&readings, &provenance),
+    )?;
     if args.step_check {
         out_raw!("{}", step_check(&program, &request, (&run, &outcome)));
     }
@@ -192,6 +175,33 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(EXIT_RUN))
     }
+}
+
+/// Prints the run: its JSON view with `--json`, else the readout with the
+/// peak table and the measures (`extra`'s).
+fn print_run(
+    args: &RunArgs,
+    (program, request, extra): (&Compiled, &RunRequest, &Extra),
+    (run, full, outcome): (&Run, &Run, &Outcome),
+    (readings, provenance): (&[Reading], &Provenance),
+) -> Result<()> {
+    if args.json {
+        let view = json::run(program, provenance, (run, outcome), readings)
+            .with_peaks(program, &full.trace)
+            .with_measures(&extra.measures, &extra.values(program, request));
+        out!("{}", serde_json::to_string(&view)?);
+    } else {
+        let text = readout::run_text(
+            program,
+            &request.options,
+            &args.board,
+            (run, outcome),
+            readings,
+            args.explain,
+        );
+        out_raw!("{text}{}", extra.text(program, (full, outcome), request));
+    }
+    Ok(())
 }
 
 /// `--step-check`: the run at `request` rerun at half its step, and how far
