@@ -601,8 +601,15 @@ fn a_turbulence_study_past_its_work_limit_is_refused_with_an_estimate() {
     assert_eq!(std::fs::read_dir(dir.path().join("o")).unwrap().count(), 0);
 }
 
-// The child is reaped by `libc::wait4`, for its own peak memory.
-#[allow(clippy::zombie_processes)]
+/// The peak resident memory of process `pid` so far, kB: `VmHWM` of its
+/// own address space (wait4's `ru_maxrss` would count the test process's
+/// memory too, which a spawned child shares until its exec).
+fn peak_kb(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let line = status.lines().find(|l| l.starts_with("VmHWM:")).unwrap();
+    line.split_whitespace().nth(1).unwrap().parse().unwrap()
+}
+
 #[test]
 fn a_console_line_of_200_mb_is_skipped_unread_and_the_script_goes_on() {
     use std::io::Write;
@@ -625,8 +632,8 @@ fn a_console_line_of_200_mb_is_skipped_unread_and_the_script_goes_on() {
         stdin
             .write_all(b"\npot P_DAMP 0.3\n\xff\xfeoops\nshow\n")
             .unwrap();
+        stdin
     });
-    let pid = child.id() as libc::pid_t;
     let (stdout, stderr) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
     let read = |mut r: Box<dyn std::io::Read + Send>| {
         std::thread::spawn(move || {
@@ -636,12 +643,12 @@ fn a_console_line_of_200_mb_is_skipped_unread_and_the_script_goes_on() {
         })
     };
     let (out, err) = (read(Box::new(stdout)), read(Box::new(stderr)));
-    writer.join().unwrap();
-    // Reaped by wait4, for its own peak memory.
-    let mut status = 0;
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let reaped = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
-    assert_eq!(reaped, pid);
+    // Every byte of the 200 MB line has gone through the pipe (at most a
+    // pipe's buffer is left); the console is still open, waiting for more.
+    let stdin = writer.join().unwrap();
+    let peak = peak_kb(child.id());
+    drop(stdin);
+    let status = child.wait().unwrap();
     let (out, err) = (out.join().unwrap(), err.join().unwrap());
     assert!(
         err.contains("error: line 1: the line is longer than 64 KiB"),
@@ -656,9 +663,9 @@ fn a_console_line_of_200_mb_is_skipped_unread_and_the_script_goes_on() {
     assert!(out.contains("> show"), "{out}");
     assert!(out.contains("P_DAMP 0.2 → 0.3"), "{out}");
     // A refused line exits 1 at the end.
-    assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 1);
-    // The 200 MB line was never held: the peak is far below it (kB).
-    assert!(usage.ru_maxrss < 100_000, "peak {} kB", usage.ru_maxrss);
+    assert_eq!(status.code(), Some(1));
+    // The 200 MB line was never held: the peak is far below it.
+    assert!(peak < 100_000, "peak {peak} kB");
 }
 
 #[test]
