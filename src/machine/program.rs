@@ -819,9 +819,15 @@ impl Program {
         while b < self.basis.len() {
             if let Some(open) = self.open_loops.iter().find(|o| o.term == b) {
                 // Solved on the pieces held, then again while the solution
-                // moves a piece inside the loop.
+                // moves a piece inside the loop. Pieces held where the loop
+                // has no solution (a limiter held at a bound it is not at:
+                // every piece starts at 0) are left for the pieces of the
+                // loop solved with every piece free.
                 for _ in 0..=LATCH_PASSES {
                     self.solve_open(open, clock, basis, scratch, pieces);
+                    if !basis[open.term].is_finite() {
+                        self.solve_open(open, clock, basis, scratch, &[]);
+                    }
                     if !self.move_pieces(open.term + 1..open.end + 1, basis, scratch, pieces) {
                         break;
                     }

@@ -266,3 +266,40 @@ fn run_json_gives_the_loop_a_diverged_open_amplifier_was_left_at() {
     assert!(stop["open_loop"]["slope"].as_f64().is_some(), "{stop}");
     assert_eq!(v["valid"], false);
 }
+
+#[test]
+fn a_loop_through_a_limiter_is_solved_from_the_first_instant() {
+    // A's sum is 100·0.05 + e_L with e_L = −clamp(e_A, −50, 30): zero at
+    // e_A = 5 V, inside the limiter's range. Every piece starts at 0, and
+    // the limiter held there left the loop no solution: the run stopped at
+    // τ = 0 as diverged, though its own analysis found the loop solved at
+    // 5 V (a fuzz finding, seed 19, case 170594).
+    let p = compile_text(
+        r#"Board(
+    title: "open amplifier through a limiter",
+    machine: (step: 0.01, max_time: 1.0, record_interval: 0.1),
+    components: [
+        Reference(name: "REF+", polarity: Plus),
+        Pot(name: "P"),
+        OpenAmplifier(name: "A", inputs: [1, 1], start: 0.0),
+        Limiter(name: "L", inputs: [1], lower: -50.0, upper: 30.0),
+    ],
+    wires: [("REF+", "P.in"), ("P", "A.in1"), ("L", "A.in2"), ("A", "L.in1")],
+    pots: { "P": 0.05 },
+    variables: [(name: "a", unit: "", at: "A", volts_per_unit: 1.0)],
+    recorder: ["A", "L"],
+)"#,
+    )
+    .unwrap();
+    let run = engine::run(&p);
+    assert!(matches!(run.stop, Stop::TimeLimit { .. }), "{:?}", run.stop);
+    let a = p.find("A").unwrap();
+    assert!((p.outputs_at(&p.ic)[a] - 5.0).abs() <= 1e-9);
+    for (name, want) in [("A", 5.0), ("L", -5.0)] {
+        let samples = channel(&p, &run, name);
+        assert!(!samples.is_empty());
+        for v in samples {
+            assert!((v - want).abs() <= 1e-9, "{name}: {v} vs {want}");
+        }
+    }
+}
