@@ -433,7 +433,7 @@ impl Drop for Staged {
 pub enum SetError {
     /// The manifest is missing or unreadable.
     #[error(
-        "{0} is missing: the set beside it is not known to be whole (a write of it was cut short)"
+        "{0} is missing: the set beside it is not known to be whole (a write of it cut short, or a set written before anacomp wrote manifests)"
     )]
     NoManifest(PathBuf),
     /// The manifest is not one.
