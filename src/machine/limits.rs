@@ -9,11 +9,27 @@
 /// file or an endless device such as `/dev/zero` is refused, not exhausted.
 pub const MAX_FILE_BYTES: u64 = 4 * 1024 * 1024;
 
-/// Components on one board, its parts included.
-pub const MAX_COMPONENTS: usize = 2000;
+/// Components on one board, its parts included. The compiler's cost grows
+/// with the wires, so 20 000 compile in a fraction of a second.
+pub const MAX_COMPONENTS: usize = 20_000;
+
+/// Summers and pots in one algebraic loop (a strongly connected block of
+/// the network, solved densely: its cost is the cube of this count; the
+/// airplane's K2 loop has four).
+pub const MAX_LOOP_ELEMENTS: usize = 1000;
+
+/// Terms of the compiled program: the entries of the rows over the basis
+/// (states, the constant, the nonlinear units' outputs) that give each
+/// linear element's output, each nonlinear unit's inputs and each
+/// integrator's derivative. A long chain of summers each reading a
+/// nonlinear unit makes every summer's row hold every unit before it, so
+/// this grows as the square of such a board; 10⁶ terms hold some tens of MB
+/// and cost a few ms a step on the stage-wise path (the airplane has 206).
+pub const MAX_PROGRAM_TERMS: usize = 1_000_000;
 
 /// Integrators on one board: each is a state, and the linear analysis
-/// (eigenvalues, Lyapunov) costs the cube of their number.
+/// (eigenvalues, Lyapunov) costs the cube of their number (250: some tens
+/// of milliseconds).
 pub const MAX_INTEGRATORS: usize = 250;
 
 /// Entries in a board's `include` list.

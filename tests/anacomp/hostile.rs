@@ -328,6 +328,218 @@ fn a_long_chain_of_inverters_within_the_limit_compiles_to_the_sign_it_should() {
     assert_eq!(out[p.find(&format!("S{}", n - 2)).unwrap()], 100.0);
 }
 
+/// One component of a generated board and what the test expects of it.
+enum Unit {
+    Integrator(f64),
+    Pot(usize, f64),
+    Summer(Vec<(usize, f64)>),
+    Squarer(usize),
+    Multiplier(usize, usize),
+}
+
+/// A board of `n` components: 250 integrators with ICs, then pots,
+/// summers (1 to 4 inputs of gain 1 or 10), squarers and multipliers, each
+/// reading components before it; with the units, in file order.
+fn random_network(n: usize, seed: u64) -> (String, Vec<(String, Unit)>) {
+    let mut state = seed;
+    let mut next = move |m: usize| {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((state >> 33) as usize) % m
+    };
+    // A source: mostly a recent component, now and then an integrator.
+    let from = |next: &mut dyn FnMut(usize) -> usize, len: usize| match next(4) {
+        0 => next(250),
+        _ => len - 1 - next(len.min(300)),
+    };
+    let mut units: Vec<(String, Unit)> = (0..250)
+        .map(|i| (format!("I{i}"), Unit::Integrator(next(181) as f64 - 90.0)))
+        .collect();
+    while units.len() < n {
+        let k = units.len();
+        let unit = match next(10) {
+            0..=3 => Unit::Pot(from(&mut next, k), (1 + next(49)) as f64 / 200.0),
+            4..=6 => Unit::Summer(
+                (0..1 + next(4))
+                    .map(|_| (from(&mut next, k), [1.0, 1.0, 1.0, 10.0][next(4)]))
+                    .collect(),
+            ),
+            7 | 8 => Unit::Squarer(from(&mut next, k)),
+            _ => Unit::Multiplier(from(&mut next, k), from(&mut next, k)),
+        };
+        units.push((format!("C{k}"), unit));
+    }
+    let (mut comps, mut wires, mut pots) = (Vec::new(), Vec::new(), Vec::new());
+    for (name, unit) in &units {
+        let src = |j: &usize| units[*j].0.as_str();
+        match unit {
+            Unit::Integrator(ic) => {
+                comps.push(format!(
+                    r#"Integrator(name: "{name}", inputs: [1], ic: Volts({ic}))"#
+                ));
+                wires.push(format!(r#"("REF+", "{name}.in1")"#));
+            }
+            Unit::Pot(j, k) => {
+                comps.push(format!(r#"Pot(name: "{name}")"#));
+                wires.push(format!(r#"("{}", "{name}.in")"#, src(j)));
+                pots.push(format!(r#""{name}": {k}"#));
+            }
+            Unit::Summer(ins) => {
+                let gains: Vec<String> = ins.iter().map(|(_, g)| g.to_string()).collect();
+                comps.push(format!(
+                    r#"Summer(name: "{name}", inputs: [{}])"#,
+                    gains.join(", ")
+                ));
+                for (m, (j, _)) in ins.iter().enumerate() {
+                    wires.push(format!(r#"("{}", "{name}.in{}")"#, src(j), m + 1));
+                }
+            }
+            Unit::Squarer(j) => {
+                comps.push(format!(r#"Squarer(name: "{name}")"#));
+                wires.push(format!(r#"("{}", "{name}.in")"#, src(j)));
+            }
+            Unit::Multiplier(a, b) => {
+                comps.push(format!(r#"Multiplier(name: "{name}")"#));
+                wires.push(format!(r#"("{}", "{name}.in1")"#, src(a)));
+                wires.push(format!(r#"("{}", "{name}.in2")"#, src(b)));
+            }
+        }
+    }
+    let text = format!(
+        r#"Board(
+    title: "random network",
+    machine: (reference: 100.0, step: 0.01, max_time: 1.0),
+    components: [Reference(name: "REF+", polarity: Plus), {}],
+    wires: [{}],
+    pots: {{{}}},
+)"#,
+        comps.join(",\n"),
+        wires.join(",\n"),
+        pots.join(", ")
+    );
+    (text, units)
+}
+
+#[test]
+fn a_board_of_ten_thousand_components_compiles_to_the_outputs_its_wiring_gives() {
+    // 10 000 components, 250 of them integrators and about 3000 nonlinear
+    // units. The expected outputs at the ICs are worked out here, unit by
+    // unit in file order, from the machine's laws: a pot k·e, a summer
+    // −Σ g·e, a squarer e²/100, a multiplier e₁e₂/100 (reference 100 V).
+    let (text, units) = random_network(10_000, 18);
+    let b = board::parse_board(&text, Path::new("network.ron")).unwrap();
+    let p = compile_with(&b, &[]).unwrap();
+    let mut want: Vec<f64> = Vec::with_capacity(units.len());
+    for (_, unit) in &units {
+        let v = match unit {
+            Unit::Integrator(ic) => *ic,
+            Unit::Pot(j, k) => k * want[*j],
+            Unit::Summer(ins) => -ins.iter().map(|(j, g)| g * want[*j]).sum::<f64>(),
+            Unit::Squarer(j) => want[*j] * want[*j] / 100.0,
+            Unit::Multiplier(a, b) => want[*a] * want[*b] / 100.0,
+        };
+        want.push(v);
+    }
+    let out = p.outputs_at(&p.ic);
+    let mut checked = 0;
+    for ((name, _), w) in units.iter().zip(&want) {
+        // Only values below 1e12 V: products of products grow past any
+        // range (to inf and NaN, which the machine would stop on).
+        if !w.is_finite() || w.abs() > 1e12 {
+            continue;
+        }
+        let got = out[p.find(name).unwrap()];
+        assert!(
+            (got - w).abs() <= 1e-9 * (1.0 + w.abs()),
+            "{name}: {got} against {w}"
+        );
+        checked += 1;
+    }
+    // (For this seed 8105 of the 10 000 stay within 1e12 V.)
+    assert!(checked > 8000, "only {checked} in range");
+}
+
+#[test]
+fn a_loop_past_its_limit_and_a_program_past_its_terms_are_refused_where_they_pass() {
+    use anacomp::machine::limits::{MAX_LOOP_ELEMENTS, MAX_PROGRAM_TERMS};
+    // A ring of m summers and m pots, S_k = −(½ S_{k−1} + 100 V): one
+    // algebraic loop of 2m elements.
+    let ring = |m: usize| {
+        generated_board(
+            m,
+            |i| {
+                (
+                    format!(r#"Summer(name: "S{i}", inputs: [1, 1]), Pot(name: "P{i}")"#),
+                    format!(
+                        r#"("S{}", "P{i}.in"), ("P{i}", "S{i}.in1"), ("REF+", "S{i}.in2")"#,
+                        (i + m - 1) % m
+                    ),
+                )
+            },
+            &format!(
+                "\n    pots: {{{}}},",
+                (0..m)
+                    .map(|i| format!(r#""P{i}": 0.5"#))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+    };
+    let m = MAX_LOOP_ELEMENTS / 2 + 1;
+    let e = refusal(&ring(m), Path::new("ring.ron"));
+    assert!(
+        e.contains(&format!(
+            "an algebraic loop through {} summers and pots, more than the {MAX_LOOP_ELEMENTS}",
+            2 * m
+        )),
+        "{e}"
+    );
+    assert!(e.contains("ring.ron:") && e.contains("`S0`"), "{e}");
+    // At the limit it is solved: S = −(S/2 + 100), so S = −200/3 V.
+    let b = board::parse_board(&ring(m - 1), Path::new("ring.ron")).unwrap();
+    let p = compile_with(&b, &[]).unwrap();
+    let out = p.outputs_at(&p.ic);
+    for k in [0, m / 2, m - 2] {
+        let got = out[p.find(&format!("S{k}")).unwrap()];
+        assert!((got + 200.0 / 3.0).abs() < 1e-9, "S{k} = {got}");
+    }
+    // A chain of summers each reading a squarer of the one before: summer
+    // k's row holds every squarer before it, k²/2 terms in all.
+    let chain = generated_board(
+        3000,
+        |i| {
+            let prev = if i == 0 {
+                "REF+".to_string()
+            } else {
+                format!("S{}", i - 1)
+            };
+            (
+                format!(r#"Squarer(name: "Q{i}"), Summer(name: "S{i}", inputs: [1, 1])"#),
+                format!(r#"("{prev}", "Q{i}.in"), ("{prev}", "S{i}.in1"), ("Q{i}", "S{i}.in2")"#),
+            )
+        },
+        "",
+    );
+    let e = refusal(&chain, Path::new("chain.ron"));
+    assert!(
+        e.contains(&format!(
+            "the board compiles to more than {MAX_PROGRAM_TERMS} terms"
+        )),
+        "{e}"
+    );
+    // Placed at the summer where the count passes it: the summers' rows
+    // alone hold k²/2 terms by summer k, 10⁶ at k = √(2·10⁶) ≈ 1414.
+    let at: usize = e
+        .split("`S")
+        .nth(1)
+        .and_then(|t| t.split('`').next())
+        .and_then(|k| k.parse().ok())
+        .expect("placed at a summer");
+    assert!((1400..1420).contains(&at), "{e}");
+    assert!(e.contains("chain.ron:"), "{e}");
+}
+
 #[test]
 fn a_chain_of_integrators_is_analysed_without_hanging() {
     // A nilpotent Jordan block, on which an unbounded Schur iteration never

@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::DMatrix;
 
+use crate::machine::limits::{MAX_LOOP_ELEMENTS, MAX_PROGRAM_TERMS};
 use crate::machine::program::Row;
 
 /// One unknown's equation `Y_k = Σ m[k] · Y + Σ n[k] · basis`: its row of
@@ -29,11 +30,32 @@ pub(super) struct Solution {
     pub rows: Vec<Row>,
     /// The determinant of `I − M` (the product of the blocks').
     pub determinant: f64,
+    /// The entries of `rows` in all.
+    pub terms: usize,
 }
 
-/// Solves the equations block by block; `Err(k)` names an unknown of the
-/// first block with no unique finite solution.
-pub(super) fn solve(equations: &[Equation]) -> Result<Solution, usize> {
+/// Why a block of the network was not solved; each names an unknown of
+/// the block (its first).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum BlockError {
+    /// The block has no unique finite solution (loop gain exactly 1).
+    Singular(usize),
+    /// The block (one algebraic loop) has more than [`MAX_LOOP_ELEMENTS`]
+    /// unknowns: its dense solve would cost their cube.
+    TooLarge {
+        /// The block's first unknown.
+        first: usize,
+        /// Its number of unknowns.
+        size: usize,
+    },
+    /// The rows solved so far, this block's included, hold more than
+    /// [`MAX_PROGRAM_TERMS`] entries in all.
+    TooManyTerms(usize),
+}
+
+/// Solves the equations block by block, or says why the first block that
+/// could not be solved was not.
+pub(super) fn solve(equations: &[Equation]) -> Result<Solution, BlockError> {
     let edges: Vec<Vec<usize>> = equations
         .iter()
         .map(|e| {
@@ -45,8 +67,20 @@ pub(super) fn solve(equations: &[Equation]) -> Result<Solution, usize> {
         .collect();
     let mut rows: Vec<Option<Row>> = vec![None; equations.len()];
     let mut determinant = 1.0;
-    for block in blocks(&edges) {
-        let (solved, det) = solve_block(equations, &block, &rows).ok_or(block[0])?;
+    let blocks = blocks(&edges);
+    if let Some(big) = blocks.iter().find(|b| b.len() > MAX_LOOP_ELEMENTS) {
+        return Err(BlockError::TooLarge {
+            first: big[0],
+            size: big.len(),
+        });
+    }
+    let mut terms = 0;
+    for block in blocks {
+        let (solved, det) = solve_block(equations, &block, &rows)?;
+        terms += solved.iter().map(|r| r.0.len()).sum::<usize>();
+        if terms > MAX_PROGRAM_TERMS {
+            return Err(BlockError::TooManyTerms(block[0]));
+        }
         determinant *= det;
         for (k, row) in block.into_iter().zip(solved) {
             rows[k] = Some(row);
@@ -58,17 +92,19 @@ pub(super) fn solve(equations: &[Equation]) -> Result<Solution, usize> {
             .map(|r| r.expect("every unknown is in a block"))
             .collect(),
         determinant,
+        terms,
     })
 }
 
 /// One block's rows over the basis and its determinant, from the rows of
-/// the unknowns it reads outside it (all solved), or `None` if it has no
-/// unique finite solution.
+/// the unknowns it reads outside it (all solved), or why not: no unique
+/// finite solution, or a right-hand side of more than
+/// [`MAX_PROGRAM_TERMS`] entries.
 fn solve_block(
     equations: &[Equation],
     block: &[usize],
     solved: &[Option<Row>],
-) -> Option<(Vec<Row>, f64)> {
+) -> Result<(Vec<Row>, f64), BlockError> {
     let local: BTreeMap<usize, usize> = block.iter().enumerate().map(|(i, &k)| (k, i)).collect();
     let s = block.len();
     let mut a = DMatrix::<f64>::identity(s, s);
@@ -99,7 +135,7 @@ fn solve_block(
             .filter(|(_, c)| **c != 0.0)
             .map(|(b, c)| (*b, *c))
             .collect());
-        return Some((vec![row], 1.0));
+        return Ok((vec![row], 1.0));
     }
     let columns: Vec<usize> = {
         let mut all: Vec<usize> = rhs.iter().flat_map(|r| r.keys().copied()).collect();
@@ -107,6 +143,9 @@ fn solve_block(
         all.dedup();
         all
     };
+    if s * columns.len() > MAX_PROGRAM_TERMS {
+        return Err(BlockError::TooManyTerms(block[0]));
+    }
     let mut nn = DMatrix::<f64>::zeros(s, columns.len());
     for (i, r) in rhs.iter().enumerate() {
         for (c, &b) in columns.iter().enumerate() {
@@ -115,7 +154,10 @@ fn solve_block(
     }
     let lu = a.lu();
     let determinant = lu.determinant();
-    let y = lu.solve(&nn).filter(|y| y.iter().all(|v| v.is_finite()))?;
+    let y = lu
+        .solve(&nn)
+        .filter(|y| y.iter().all(|v| v.is_finite()))
+        .ok_or(BlockError::Singular(block[0]))?;
     let rows = (0..s)
         .map(|i| {
             Row(columns
@@ -126,14 +168,14 @@ fn solve_block(
                 .collect())
         })
         .collect();
-    Some((rows, determinant))
+    Ok((rows, determinant))
 }
 
 /// The strongly connected blocks of the graph `edges` (node `k` reads the
 /// nodes `edges[k]`), each sorted, every block after the blocks it reads
 /// (Tarjan's algorithm, with an explicit stack so a long chain cannot
 /// overflow the call stack).
-fn blocks(edges: &[Vec<usize>]) -> Vec<Vec<usize>> {
+pub(super) fn blocks(edges: &[Vec<usize>]) -> Vec<Vec<usize>> {
     let mut t = Tarjan::new(edges.len());
     let mut out = Vec::new();
     for root in 0..edges.len() {
@@ -276,7 +318,27 @@ mod tests {
         eq[0].n = vec![(0, 1.0)];
         eq[1].m = vec![(2, 1.0), (0, 1.0)];
         eq[2].m = vec![(1, 1.0)];
-        assert_eq!(solve(&eq).unwrap_err(), 1);
+        assert_eq!(solve(&eq).unwrap_err(), BlockError::Singular(1));
+    }
+
+    #[test]
+    fn a_loop_past_the_limit_is_refused_before_it_is_solved() {
+        // A ring of n unknowns, each half the one before.
+        let n = MAX_LOOP_ELEMENTS + 1;
+        let mut eq = vec![Equation::default(); n];
+        for (k, e) in eq.iter_mut().enumerate() {
+            e.m = vec![((k + n - 1) % n, 0.5)];
+            e.n = vec![(0, 1.0)];
+        }
+        assert_eq!(
+            solve(&eq).unwrap_err(),
+            BlockError::TooLarge { first: 0, size: n }
+        );
+        eq.pop();
+        eq[0].m = vec![(n - 2, 0.5)];
+        // Y = 1 + Y/2 around the ring: 2 on each.
+        let s = solve(&eq).unwrap();
+        assert!((s.rows[7].coef(0) - 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -4,14 +4,16 @@
 //! ([`super::blocks`]); each nonlinear term reads rows over the entries
 //! before it.
 
+use std::cell::Cell;
 use std::collections::BTreeMap;
 
 use super::Compiler;
-use super::blocks::{self, Equation};
+use super::blocks::{self, BlockError, Equation};
 use super::places::{SCALE_RANGE, run_options, usable_scale};
 use super::topology::{Feeds, nonlinear_order};
 use crate::machine::components::{Behaviour, ComponentSpec, InitialCondition};
 use crate::machine::diagnostics::{Problem, number};
+use crate::machine::limits::{MAX_LOOP_ELEMENTS, MAX_PROGRAM_TERMS};
 use crate::machine::program::{Component, Program, Row, Term, TimeScale};
 use crate::machine::setup::{Compiled, Criterion, ParamValue, Setup};
 
@@ -80,7 +82,12 @@ struct Network<'b> {
     feeds: &'b Feeds,
     behaviours: &'b [Behaviour],
     num: Numbering,
+    /// The program's terms so far, against [`MAX_PROGRAM_TERMS`].
+    terms: Cell<usize>,
 }
+
+/// The component at which the program passed [`MAX_PROGRAM_TERMS`].
+struct TooManyTerms(usize);
 
 impl Network<'_> {
     /// The source of jack `j` of component `i`.
@@ -135,20 +142,31 @@ impl Network<'_> {
             .collect()
     }
 
-    /// `Σ g · output(source)` over the given jacks of component `i`.
-    fn combine(&self, outputs: &[Row], i: usize, terms: &[(usize, f64)]) -> Row {
+    /// `Σ g · output(source)` over the given jacks of component `i`,
+    /// charged to the program's terms.
+    fn combine(
+        &self,
+        outputs: &[Row],
+        i: usize,
+        terms: &[(usize, f64)],
+    ) -> Result<Row, TooManyTerms> {
         let mut dense = vec![0.0; self.num.nb];
         for &(j, g) in terms {
             for &(b, c) in &outputs[self.src(i, j)].0 {
                 dense[b] += g * c;
             }
         }
-        Row::from_dense(&dense)
+        let row = Row::from_dense(&dense);
+        self.terms.set(self.terms.get() + row.0.len());
+        if self.terms.get() > MAX_PROGRAM_TERMS {
+            return Err(TooManyTerms(i));
+        }
+        Ok(row)
     }
 
     /// The basis: the states, the constant, then each nonlinear term over
     /// the entries before it.
-    fn basis(&self, outputs: &[Row]) -> Vec<Term> {
+    fn basis(&self, outputs: &[Row]) -> Result<Vec<Term>, TooManyTerms> {
         let mut basis: Vec<Term> = (0..self.num.n).map(Term::State).collect();
         basis.push(Term::Const);
         for &q in &self.num.order {
@@ -160,11 +178,11 @@ impl Network<'_> {
                 inputs: inputs
                     .iter()
                     .map(|terms| self.combine(outputs, q, terms))
-                    .collect(),
+                    .collect::<Result<_, _>>()?,
                 component: q,
             });
         }
-        basis
+        Ok(basis)
     }
 
     /// Component `i`'s inputs: `(source, gain)` per jack (a linear
@@ -189,11 +207,18 @@ impl Network<'_> {
 
     /// Integrator `i`'s derivative: its rates times its inputs' outputs,
     /// less its leak, plus its drift.
-    fn derivative(&self, outputs: &[Row], i: usize, rates: &[f64], leak: f64, drift: f64) -> Row {
+    fn derivative(
+        &self,
+        outputs: &[Row],
+        i: usize,
+        rates: &[f64],
+        leak: f64,
+        drift: f64,
+    ) -> Result<Row, TooManyTerms> {
         let terms: Vec<(usize, f64)> = rates.iter().copied().enumerate().collect();
-        let row = self.combine(outputs, i, &terms);
+        let row = self.combine(outputs, i, &terms)?;
         if leak == 0.0 && drift == 0.0 {
-            return row;
+            return Ok(row);
         }
         let mut dense = vec![0.0; self.num.nb];
         for &(b, c) in &row.0 {
@@ -201,9 +226,20 @@ impl Network<'_> {
         }
         dense[self.num.state_of[i]] -= leak;
         dense[self.num.n] += drift;
-        Row::from_dense(&dense)
+        Ok(Row::from_dense(&dense))
     }
 }
+
+/// The problem of a program past [`MAX_PROGRAM_TERMS`], at the component
+/// where it passed.
+fn too_many_terms() -> String {
+    format!(
+        "the board compiles to more than {MAX_PROGRAM_TERMS} terms (each summer's output, each nonlinear unit's inputs and each integrator's derivative, as sums over the states and the nonlinear units' outputs); the limit is passed here"
+    )
+}
+
+/// What to do about [`too_many_terms`].
+const TOO_MANY_TERMS_HINT: &str = "a long chain of summers that each read a squarer, multiplier or other nonlinear unit grows as its square: split it over several boards, or feed the chain through integrators; the limits are in docs/patchboard.md";
 
 /// The program's components with the integrators' derivatives and ICs.
 struct Parts {
@@ -226,12 +262,15 @@ impl<'a> Compiler<'a> {
             feeds,
             behaviours,
             num: Numbering::new(&self.file.components, feeds, behaviours),
+            terms: Cell::new(0),
         };
         let (solved, network_determinant) = self.solve(&net)?;
         let outputs = net.outputs(&solved);
         let basis = net.basis(&outputs);
+        let basis = self.within_terms(basis)?;
         let open_loops = self.open_loops(&basis);
         let parts = self.parts(&net, &outputs, &pots);
+        let parts = self.within_terms(parts)?;
         let variables = self.variables();
         let meters = self.meters(&parts.components, &variables);
         let recorder = self.recorder();
@@ -263,15 +302,44 @@ impl<'a> Compiler<'a> {
     /// per unknown, and the determinant, or `None` with a problem (at the
     /// first element of the loop at fault) if it has no unique solution.
     fn solve(&mut self, net: &Network) -> Option<(Vec<Row>, f64)> {
-        match blocks::solve(&net.system()) {
-            Ok(solution) => Some((solution.rows, solution.determinant)),
-            Err(k) => {
-                let first = self.file.components[net.num.linear[k]].name();
-                let pos = self.at_component(first, 0);
-                self.problem_at(pos, first, "the algebraic loop through summers and pots has no unique solution (loop gain exactly 1)".into(), "change a pot in the loop or break it with an integrator");
-                None
+        let (k, message, hint) = match blocks::solve(&net.system()) {
+            Ok(solution) => {
+                net.terms.set(solution.terms);
+                return Some((solution.rows, solution.determinant));
             }
-        }
+            Err(BlockError::TooManyTerms(k)) => (
+                k,
+                too_many_terms(),
+                TOO_MANY_TERMS_HINT,
+            ),
+            Err(BlockError::Singular(k)) => (
+                k,
+                "the algebraic loop through summers and pots has no unique solution (loop gain exactly 1)".to_string(),
+                "change a pot in the loop or break it with an integrator",
+            ),
+            Err(BlockError::TooLarge { first, size }) => (
+                first,
+                format!("an algebraic loop through {size} summers and pots, more than the {MAX_LOOP_ELEMENTS} one loop may have"),
+                "break the loop with integrators or simplify it; the limits are in docs/patchboard.md",
+            ),
+        };
+        let first = self.file.components[net.num.linear[k]].name();
+        let pos = self.at_component(first, 0);
+        self.problem_at(pos, first, message, hint);
+        None
+    }
+
+    /// `built`, or `None` with the problem at the component where the
+    /// program passed [`MAX_PROGRAM_TERMS`].
+    fn within_terms<T>(&mut self, built: Result<T, TooManyTerms>) -> Option<T> {
+        let TooManyTerms(i) = match built {
+            Ok(t) => return Some(t),
+            Err(e) => e,
+        };
+        let name = self.file.components[i].name();
+        let pos = self.at_component(name, 0);
+        self.problem_at(pos, name, too_many_terms(), TOO_MANY_TERMS_HINT);
+        None
     }
 
     /// Every component of the program, and each integrator's derivative
@@ -282,7 +350,7 @@ impl<'a> Compiler<'a> {
         net: &Network,
         outputs: &[Row],
         pots: &BTreeMap<String, (f64, String)>,
-    ) -> Parts {
+    ) -> Result<Parts, TooManyTerms> {
         let num = &net.num;
         let mut parts = Parts {
             components: Vec::with_capacity(self.file.components.len()),
@@ -299,7 +367,7 @@ impl<'a> Compiler<'a> {
             } = &net.behaviours[i]
             {
                 let s = num.state_of[i];
-                parts.derivatives[s] = net.derivative(outputs, i, rates, *leak, *drift);
+                parts.derivatives[s] = net.derivative(outputs, i, rates, *leak, *drift)?;
                 parts.ic[s] = self.initial_condition(net, outputs, i, ic);
             }
             let c = &self.file.components[i];
@@ -317,7 +385,7 @@ impl<'a> Compiler<'a> {
                 link: kind.link(&self.machine(i, pots, net.feeds)),
             });
         }
-        parts
+        Ok(parts)
     }
 
     /// Integrator `i`'s initial condition, volts: as set, or from its IC

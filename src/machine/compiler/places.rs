@@ -219,11 +219,15 @@ impl<'a> Compiler<'a> {
     pub(super) fn check_components(&mut self) {
         let reference = self.file.machine.reference;
         for (i, c) in self.file.components.iter().enumerate() {
+            let complaints = c.kind().check(reference);
+            if complaints.is_empty() {
+                continue;
+            }
             let nth = self.file.components[..i]
                 .iter()
                 .filter(|d| d.name() == c.name())
                 .count();
-            for complaint in c.kind().check(reference) {
+            for complaint in complaints {
                 let pos = self.at_component(c.name(), nth);
                 self.problem_at(pos, c.name(), complaint.message, &complaint.hint);
             }

@@ -508,9 +508,11 @@ impl<'a> Compiler<'a> {
     pub(super) fn foreign_sheet(&self, settings: &Settings) -> Option<Problem> {
         let sheet = settings.sheet?;
         let pots: Vec<&String> = sheet.sheet.pots.keys().collect();
+        // Before the names are checked, so not through the name index.
+        let board_pots: std::collections::HashSet<&str> = self.pot_names().into_iter().collect();
         let foreign: Vec<&str> = pots
             .iter()
-            .filter(|p| !self.is_pot(p))
+            .filter(|p| !board_pots.contains(p.as_str()))
             .map(|p| p.as_str())
             .collect();
         if foreign.len() < 3 || 2 * foreign.len() <= pots.len() {
@@ -540,12 +542,12 @@ impl<'a> Compiler<'a> {
         )
     }
 
-    /// Whether `name` is a pot on this board.
+    /// Whether `name` is a pot on this board (through the name index, so
+    /// once the names are checked).
     fn is_pot(&self, name: &str) -> bool {
-        self.file
-            .components
-            .iter()
-            .any(|c| c.as_pot().is_some_and(|p| p.name == name))
+        self.index
+            .get(name)
+            .is_some_and(|&i| self.file.components[i].as_pot().is_some())
     }
 
     /// What is wrong with setting `name` to `v`, if anything.

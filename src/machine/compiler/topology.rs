@@ -186,8 +186,9 @@ impl<'a> Compiler<'a> {
     /// has no evaluation order (linear loops are solved exactly instead).
     pub(super) fn check_algebraic_loops(&mut self, feeds: &Feeds, behaviours: &[Behaviour]) {
         let comps = &self.file.components;
+        let looped = on_algebraic_cycles(comps, feeds, behaviours);
         for (q, c) in comps.iter().enumerate() {
-            if !matches!(behaviours[q], Behaviour::Nonlinear { .. }) {
+            if !matches!(behaviours[q], Behaviour::Nonlinear { .. }) || !looped[q] {
                 continue;
             }
             if let Some(cycle) = algebraic_cycle(comps, feeds, q) {
@@ -209,6 +210,46 @@ impl<'a> Compiler<'a> {
             }
         }
     }
+}
+
+/// Whether each component may lie on a cycle that [`algebraic_cycle`]
+/// follows (through algebraic components back to a nonlinear one): found
+/// from the strongly connected blocks of the whole graph at once, so the
+/// check costs the wires, not the wires times the nonlinear units. A
+/// superset: each one marked is confirmed by [`algebraic_cycle`].
+fn on_algebraic_cycles(
+    comps: &[ComponentSpec],
+    feeds: &Feeds,
+    behaviours: &[Behaviour],
+) -> Vec<bool> {
+    let reads: Vec<Vec<usize>> = comps
+        .iter()
+        .zip(feeds)
+        .map(|(c, srcs)| {
+            if c.kind().is_open() {
+                return Vec::new();
+            }
+            let latched = c.kind().latched_jacks();
+            srcs.iter()
+                .enumerate()
+                .filter(|(jack, _)| !latched.contains(jack))
+                .filter_map(|(_, s)| *s)
+                .filter(|&s| {
+                    comps[s].kind().is_algebraic()
+                        || matches!(behaviours[s], Behaviour::Nonlinear { .. })
+                })
+                .collect()
+        })
+        .collect();
+    let mut looped = vec![false; comps.len()];
+    for block in super::blocks::blocks(&reads) {
+        if block.len() > 1 || reads[block[0]].contains(&block[0]) {
+            for k in block {
+                looped[k] = true;
+            }
+        }
+    }
+    looped
 }
 
 /// A cycle of algebraic components from `start` back to itself, if any (a
