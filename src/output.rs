@@ -174,25 +174,32 @@ const STALE_AFTER: Duration = Duration::from_secs(600);
 /// Removes `dir/.NAME.tmp-PID[-N]` files (our naming, for this target) whose
 /// writer is gone. Best effort: a file that cannot be removed stays.
 fn remove_stale_temporaries(dir: &Path, name: &str) {
+    for path in stale_temporaries(dir, name) {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+/// The entries `dir/.NAME.tmp-PID[-N]` (our naming) of another process
+/// that are left over ([`is_stale`]).
+fn stale_temporaries(dir: &Path, name: &str) -> Vec<PathBuf> {
     let prefix = format!(".{name}.tmp-");
     let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
+        return Vec::new();
     };
-    for entry in entries.flatten() {
-        let file = entry.file_name();
-        let Some(pid) = file
-            .to_str()
-            .and_then(|f| f.strip_prefix(&prefix))
-            .map(|p| p.split_once('-').map_or(p, |(pid, _)| pid))
-            .filter(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()))
-            .and_then(|p| p.parse::<u32>().ok())
-        else {
-            continue;
-        };
-        if pid != std::process::id() && is_stale(pid, &entry.path()) {
-            let _ = std::fs::remove_file(entry.path());
-        }
-    }
+    entries
+        .flatten()
+        .filter_map(|entry| {
+            let file = entry.file_name();
+            let rest = file.to_str()?.strip_prefix(&prefix)?;
+            let pid = rest.split_once('-').map_or(rest, |(pid, _)| pid);
+            if !pid.bytes().all(|b| b.is_ascii_digit()) {
+                return None;
+            }
+            let pid: u32 = pid.parse().ok()?;
+            let path = entry.path();
+            (pid != std::process::id() && is_stale(pid, &path)).then_some(path)
+        })
+        .collect()
 }
 
 /// Whether the temporary file `tmp` of process `pid` is left over: where
@@ -484,24 +491,9 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// Removes `dir/.NAME.tmp-PID-N` staging directories whose process is gone
 /// (best effort; never follows a symlink at such a name).
 fn remove_stale_staging(dir: &Path, name: &str) {
-    let prefix = format!(".{name}.tmp-");
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.flatten() {
-        let file = entry.file_name();
-        let Some(pid) = file
-            .to_str()
-            .and_then(|f| f.strip_prefix(&prefix))
-            .and_then(|p| p.split_once('-').map(|(pid, _)| pid))
-            .filter(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()))
-            .and_then(|p| p.parse::<u32>().ok())
-        else {
-            continue;
-        };
-        let is_dir = std::fs::symlink_metadata(entry.path()).is_ok_and(|m| m.file_type().is_dir());
-        if is_dir && pid != std::process::id() && is_stale(pid, &entry.path()) {
-            let _ = std::fs::remove_dir_all(entry.path());
+    for path in stale_temporaries(dir, name) {
+        if std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_dir()) {
+            let _ = std::fs::remove_dir_all(path);
         }
     }
 }

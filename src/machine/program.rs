@@ -206,14 +206,9 @@ pub enum Instruction {
     /// A piecewise-linear table of input 0: piece `k` the line from
     /// breakpoint `k` with slope `slopes[min(k, last)]`; the piece is the
     /// last breakpoint at or below the input (the first below the first).
-    Table {
-        /// Breakpoint inputs, strictly increasing.
-        xs: Vec<f64>,
-        /// Breakpoint outputs.
-        ys: Vec<f64>,
-        /// Slope of each segment.
-        slopes: Vec<f64>,
-    },
+    /// The function generator's own table, evaluated by its
+    /// [`Table::value`](crate::machine::components::function_generator::Table::value).
+    Table(Arc<crate::machine::components::function_generator::Table>),
     /// `rate · max(0, time − start)` at the evaluation's machine time.
     Ramp {
         /// Volts per macsec.

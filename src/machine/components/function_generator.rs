@@ -45,9 +45,10 @@ pub struct FunctionGenerator {
 }
 
 /// The piecewise-linear table, with each segment's slope worked out once
-/// (the inner loop does no division).
-#[derive(Debug, Clone)]
-struct Table {
+/// (the inner loop does no division): the function generator's whole law,
+/// which the stage-wise tape evaluates too ([`Instruction::Table`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
     /// Breakpoint inputs, strictly increasing.
     xs: Vec<f64>,
     /// Breakpoint outputs.
@@ -68,6 +69,18 @@ impl Table {
         let k = self.xs[1..].partition_point(|&b| b <= x);
         if k == last { (last, last - 1) } else { (k, k) }
     }
+
+    /// The output at `x`: on piece `piece` (the line from that breakpoint,
+    /// continued past its neighbours) if held, else on the segment `x`
+    /// lies in. Held on the piece `x` lies in, the two are bit for bit one.
+    #[inline]
+    pub fn value(&self, x: f64, piece: Option<u32>) -> f64 {
+        let (at, seg) = match piece {
+            Some(p) => (p as usize, (p as usize).min(self.slopes.len() - 1)),
+            None => self.segment(x),
+        };
+        self.ys[at] + (x - self.xs[at]) * self.slopes[seg]
+    }
 }
 
 impl Op for Table {
@@ -77,9 +90,7 @@ impl Op for Table {
 
     #[inline]
     fn eval(&self, inputs: &[f64], _clock: Clock) -> f64 {
-        let x = inputs[0];
-        let (at, seg) = self.segment(x);
-        self.ys[at] + (x - self.xs[at]) * self.slopes[seg]
+        self.value(inputs[0], None)
     }
 
     fn piecewise(&self) -> bool {
@@ -96,9 +107,7 @@ impl Op for Table {
     /// breakpoint, the last segment's), continued past its breakpoints.
     #[inline]
     fn eval_on(&self, inputs: &[f64], piece: u32, _clock: Clock) -> f64 {
-        let at = piece as usize;
-        let seg = at.min(self.slopes.len() - 1);
-        self.ys[at] + (inputs[0] - self.xs[at]) * self.slopes[seg]
+        self.value(inputs[0], Some(piece))
     }
 
     /// The local segment's slope; at a breakpoint, the segment to its right
@@ -108,11 +117,7 @@ impl Op for Table {
     }
 
     fn instruction(&self) -> Option<Instruction> {
-        Some(Instruction::Table {
-            xs: self.xs.clone(),
-            ys: self.ys.clone(),
-            slopes: self.slopes.clone(),
-        })
+        Some(Instruction::Table(Arc::new(self.clone())))
     }
 }
 

@@ -29,6 +29,7 @@
 
 use std::sync::Arc;
 
+use crate::machine::components::function_generator::Table;
 use crate::machine::program::{Clock, Instruction, Op, Program, Row, Term};
 
 /// A register index.
@@ -90,35 +91,6 @@ struct Short {
 /// Terms a [`Short`] row holds.
 const SHORT: usize = 4;
 
-/// A function generator's table.
-#[derive(Debug, Clone)]
-struct Table {
-    xs: Vec<f64>,
-    ys: Vec<f64>,
-    slopes: Vec<f64>,
-}
-
-impl Table {
-    /// The breakpoint the output is measured from at `x`, and the segment
-    /// whose slope applies (the function generator's own rule).
-    #[inline]
-    fn segment(&self, x: f64) -> (usize, usize) {
-        let last = self.xs.len() - 1;
-        let k = self.xs[1..].partition_point(|&b| b <= x);
-        if k == last { (last, last - 1) } else { (k, k) }
-    }
-
-    /// The output at `x`, on `piece` if held.
-    #[inline]
-    fn eval(&self, x: f64, piece: Option<u32>) -> f64 {
-        let (at, seg) = match piece {
-            Some(p) => (p as usize, (p as usize).min(self.slopes.len() - 1)),
-            None => self.segment(x),
-        };
-        self.ys[at] + (x - self.xs[at]) * self.slopes[seg]
-    }
-}
-
 /// The step start a held source was last evaluated at (as bits; none yet:
 /// a NaN no clock holds) and its value there.
 #[derive(Debug, Clone, Copy)]
@@ -146,7 +118,7 @@ pub struct Tape {
     /// Flat rows of the long [`Code::Row`]s.
     index: Vec<Reg>,
     coef: Vec<f64>,
-    tables: Vec<Table>,
+    tables: Vec<Arc<Table>>,
     ops: Vec<Arc<dyn Op>>,
     kept: Vec<Kept>,
     regs: Vec<f64>,
@@ -258,8 +230,8 @@ impl Builder<'_> {
                 b: at[1],
                 ctl: at[2],
             },
-            Instruction::Table { xs, ys, slopes } => {
-                self.t.tables.push(Table { xs, ys, slopes });
+            Instruction::Table(table) => {
+                self.t.tables.push(table);
                 Code::Table {
                     dst,
                     u: at[0],
@@ -457,7 +429,7 @@ struct Interpreter<'t> {
     short: &'t [Short],
     index: &'t [Reg],
     coef: &'t [f64],
-    tables: &'t [Table],
+    tables: &'t [Arc<Table>],
     ops: &'t [Arc<dyn Op>],
 }
 
@@ -522,7 +494,7 @@ impl Interpreter<'_> {
                 r[dst as usize] = if first { r[a as usize] } else { r[b as usize] };
             }
             Code::Table { dst, u, table } => {
-                r[dst as usize] = self.tables[table as usize].eval(r[u as usize], piece(dst));
+                r[dst as usize] = self.tables[table as usize].value(r[u as usize], piece(dst));
             }
             Code::Ramp { dst, rate, start } => {
                 r[dst as usize] = rate * (clock.time - start).max(0.0);
