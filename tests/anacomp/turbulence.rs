@@ -86,6 +86,19 @@ fn fig3_turbulence_mean_square_is_the_exponential_gusts_integral_square() {
 }
 
 #[test]
+fn the_default_warm_up_is_five_time_constants_on_the_record_grid() {
+    // Fig. 3's slowest mode is the gust filter's pole at 0.1 per macsec
+    // (its modes: 0.1 and 0.6 ± 0.8i), so five time constants are 50
+    // macsecs; 5000 macsecs over 1000 points record every 5, and 50 is on
+    // that grid. Computed as 5/0.09999999999999 it must not move to 55.
+    let b = shipped("fig3_turbulence.ron");
+    let mut r = Request::new(5000.0, 1, 1);
+    r.points = 1000;
+    let t = turbulence::run(&b, &Settings::default(), &r).unwrap();
+    assert_eq!(t.warm_up, 50.0);
+}
+
+#[test]
 fn fig3_turbulence_board_realises_etkins_spectrum_exactly() {
     // The continuous white-noise value of the board (its filter gain, noise
     // density σ²Δ/π and scale factors, one-sided) is the closed form; the

@@ -401,7 +401,9 @@ impl Plan {
         } else {
             0.0
         });
-        let warm_steps = (warm_up.max(0.0) / grid).ceil() as usize;
+        // Up to whole record intervals; a warm-up within rounding of one
+        // (5/0.1 computed as 50.000000000001) is that one, not the next.
+        let warm_steps = (warm_up.max(0.0) / grid * (1.0 - 1e-9)).ceil() as usize;
         let warm_up = warm_steps as f64 * grid;
         if warm_up >= d - grid {
             return refused(format!(
