@@ -15,6 +15,7 @@ use clap::Args;
 
 use anacomp::machine::board::{self, LoadedBoard, LoadedSheet};
 use anacomp::machine::compiler::{self, Settings};
+use anacomp::machine::limits::MAX_DIAGRAM_COMPONENTS;
 use anacomp::output;
 use anacomp::present::diagram::{self, Heading, Trunks};
 use anacomp::present::record;
@@ -51,6 +52,13 @@ pub struct DiagramArgs {
 pub fn diagram(args: &DiagramArgs) -> Result<ExitCode> {
     let sheet = args.setting.pots.as_deref();
     let (b, s) = load(&args.board, sheet)?;
+    let drawn = b.file.components.len();
+    if drawn > MAX_DIAGRAM_COMPONENTS {
+        anyhow::bail!(
+            "{}: the board has {drawn} components, more than the {MAX_DIAGRAM_COMPONENTS} one diagram draws (its layout grows faster than the board, and no page would show it)\n    hint: draw one figure of it, a part file it includes, or split it; the limits are in docs/patchboard.md",
+            args.board.display()
+        );
+    }
     let given = settings(
         s.as_ref(),
         &args.pot,

@@ -32,6 +32,11 @@ pub const MAX_PROGRAM_TERMS: usize = 1_000_000;
 /// of milliseconds).
 pub const MAX_INTEGRATORS: usize = 250;
 
+/// Components `anacomp diagram` draws in one diagram, its parts included
+/// (the layered layout's crossing reduction grows faster than the board:
+/// 300 components take about a second; the shipped figures have 10 to 40).
+pub const MAX_DIAGRAM_COMPONENTS: usize = 300;
+
 /// Entries in a board's `include` list.
 pub const MAX_INCLUDES: usize = 100;
 

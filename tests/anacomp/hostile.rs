@@ -690,6 +690,40 @@ fn anacomp_in(dir: &Path) -> std::process::Command {
 }
 
 #[test]
+fn a_diagram_past_its_limit_is_refused_by_its_count_and_writes_nothing() {
+    use anacomp::machine::limits::MAX_DIAGRAM_COMPONENTS;
+    let dir = tempfile::tempdir().unwrap();
+    for (n, refused) in [
+        (MAX_DIAGRAM_COMPONENTS - 1, false),
+        (MAX_DIAGRAM_COMPONENTS, true),
+    ] {
+        // n inverters after the reference: n + 1 components.
+        std::fs::write(dir.path().join("big.ron"), chain(n, "Summer", "S")).unwrap();
+        let out = anacomp_in(dir.path())
+            .args(["diagram", "big.ron", "--out", "drawn", "--force"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let svg = dir.path().join("drawn/big.diagram.svg");
+        if refused {
+            assert_eq!(out.status.code(), Some(1), "{err}");
+            assert!(
+                err.contains(&format!(
+                    "big.ron: the board has {} components, more than the {MAX_DIAGRAM_COMPONENTS} one diagram draws",
+                    n + 1
+                )),
+                "{err}"
+            );
+            assert!(!svg.exists());
+        } else {
+            assert!(out.status.success(), "{err}");
+            assert!(svg.exists());
+            std::fs::remove_dir_all(dir.path().join("drawn")).unwrap();
+        }
+    }
+}
+
+#[test]
 fn show_refuses_every_number_run_refuses_with_the_same_words() {
     let examples = root().join("patchboards/examples");
     let limiter = std::fs::read_to_string(examples.join("limiter.ron")).unwrap();

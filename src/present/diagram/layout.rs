@@ -229,6 +229,23 @@ struct Segment {
 /// 1 turning back on the left, 2 on the right) and its ends' positions.
 type Crossing = ((Node, bool), u8, f64, f64);
 
+/// Each node's place in its column, boxes and slots apart (rebuilt at
+/// every look at the order, so by vectors, not a hash map).
+struct Index {
+    boxes: Vec<usize>,
+    slots: Vec<usize>,
+}
+
+impl Index {
+    /// The place of `node` in its column.
+    fn of(&self, node: Node) -> usize {
+        match node {
+            Node::Box(b) => self.boxes[b],
+            Node::Slot(s) => self.slots[s],
+        }
+    }
+}
+
 /// The layered graph being laid out.
 struct Graph<'a> {
     items: &'a [Item],
@@ -236,6 +253,8 @@ struct Graph<'a> {
     columns: Vec<Vec<Node>>,
     /// Each slot's column.
     slot_layer: Vec<usize>,
+    /// Each box's column (fixed: ordering moves nodes within columns).
+    box_layer: Vec<usize>,
     /// Each wire's segments, in order from source to reader.
     paths: Vec<Vec<Segment>>,
     feedback: Vec<bool>,
@@ -271,6 +290,7 @@ impl<'a> Graph<'a> {
             items,
             columns: slots.columns,
             slot_layer: slots.layers,
+            box_layer: layer.to_vec(),
             paths,
             feedback: back.to_vec(),
             y: HashMap::new(),
@@ -340,8 +360,8 @@ impl<'a> Graph<'a> {
     }
 
     /// The position of a pin's node in its column, with its port's share.
-    fn position(&self, index: &HashMap<Node, usize>, pin: &Pin) -> f64 {
-        let at = index[&pin.node] as f64;
+    fn position(&self, index: &Index, pin: &Pin) -> f64 {
+        let at = index.of(pin.node) as f64;
         match (self.is_box_in(pin.node), pin.port) {
             (Some(it), Some(_)) if it.height > 0.0 => {
                 at + 0.8 * (self.offset(pin) / it.height - 0.5)
@@ -350,26 +370,28 @@ impl<'a> Graph<'a> {
         }
     }
 
-    fn index(&self) -> HashMap<Node, usize> {
-        let mut index = HashMap::new();
+    /// Each node's place in its column.
+    fn index(&self) -> Index {
+        let mut index = Index {
+            boxes: vec![0; self.box_layer.len()],
+            slots: vec![0; self.slot_layer.len()],
+        };
         for col in &self.columns {
             for (k, &n) in col.iter().enumerate() {
-                index.insert(n, k);
+                match n {
+                    Node::Box(b) => index.boxes[b] = k,
+                    Node::Slot(s) => index.slots[s] = k,
+                }
             }
         }
         index
     }
 
     /// The column (layer) a node is in.
-    fn layer_of(&self, index: &HashMap<Node, usize>, node: Node) -> usize {
-        let _ = index;
+    fn layer_of(&self, node: Node) -> usize {
         match node {
             Node::Slot(s) => self.slot_layer[s],
-            Node::Box(_) => self
-                .columns
-                .iter()
-                .position(|c| c.contains(&node))
-                .unwrap_or(0),
+            Node::Box(b) => self.box_layer[b],
         }
     }
 
@@ -379,10 +401,7 @@ impl<'a> Graph<'a> {
         let index = self.index();
         let mut sums: HashMap<Node, (f64, f64)> = HashMap::new();
         for s in segments {
-            let (fl, tl) = (
-                self.layer_of(&index, s.from.node),
-                self.layer_of(&index, s.to.node),
-            );
+            let (fl, tl) = (self.layer_of(s.from.node), self.layer_of(s.to.node));
             for (me, other, ml, ol) in [(&s.from, &s.to, fl, tl), (&s.to, &s.from, tl, fl)] {
                 if ml != l {
                     continue;
@@ -488,13 +507,9 @@ impl<'a> Graph<'a> {
     /// Every connection of a node to a node in a neighbouring column: its
     /// own port offset, the other node, the other's port offset.
     fn connections(&self) -> HashMap<Node, Vec<(f64, Node, f64)>> {
-        let index = self.index();
         let mut out: HashMap<Node, Vec<(f64, Node, f64)>> = HashMap::new();
         for s in self.segments() {
-            let (fl, tl) = (
-                self.layer_of(&index, s.from.node),
-                self.layer_of(&index, s.to.node),
-            );
+            let (fl, tl) = (self.layer_of(s.from.node), self.layer_of(s.to.node));
             if fl == tl {
                 continue;
             }
@@ -627,11 +642,10 @@ impl<'a> Graph<'a> {
         let mut nets = self.nets();
         let tracks: Vec<usize> = nets.iter_mut().map(|n| assign_tracks(n)).collect();
         let geometry = Geometry::new(&self.widths, &tracks);
-        let index = self.index();
         let boxes: Vec<(f64, f64)> = (0..self.items.len())
             .map(|i| {
                 let n = Node::Box(i);
-                let l = self.layer_of(&index, n);
+                let l = self.layer_of(n);
                 let it = &self.items[i];
                 (
                     geometry.col_x[l] + (self.widths[l] - it.width) / 2.0,
