@@ -1667,12 +1667,13 @@ fn split_into_part(board: &str, rng: &mut Rng) -> (String, String, String) {
 /// The subcommands a command-line case draws from (`reproduce`, `gusts`
 /// and `optimize` take minutes; `run --watch`, `console` on a terminal and
 /// `scope` wait for a person; a made-up one and none are refused).
-const SUBCOMMANDS: [&str; 13] = [
+const SUBCOMMANDS: [&str; 14] = [
     "run",
     "run",
     "run",
     "show",
     "check",
+    "diagram",
     "sweep",
     "transient",
     "bode",
