@@ -90,12 +90,12 @@ pub struct Transfer {
     pub to: String,
     /// Dynamics of the states TO depends on, per macsec.
     a: DMatrix<f64>,
-    /// Input column.
-    b: DVector<f64>,
-    /// Output row.
-    c: DVector<f64>,
     /// Feedthrough, volts per volt.
     d: f64,
+    /// `a` in Hessenberg form `Qᵀ a Q`, with `Qᵀ b` (`b` the input column)
+    /// and `Qᵀ c` (`c` the output row): each frequency's solve then costs
+    /// the square of the states, not the cube.
+    hessenberg: (DMatrix<f64>, DVector<f64>, DVector<f64>),
     /// Output per input in the reported units for one volt per volt.
     factor: f64,
     /// The gain's unit (`V/V`, or the variables' quotient).
@@ -201,6 +201,49 @@ fn cone(
     Ok((0..n).filter(|&j| seen[j]).collect())
 }
 
+/// The solution `y` of `(s I − h) y = b` for an upper Hessenberg `h`, by
+/// Gaussian elimination with partial pivoting between each pair of rows
+/// the subdiagonal joins (O(n²)), or `None` where a pivot is 0 or the
+/// solution is not finite (`s` an eigenvalue of `h`).
+fn hessenberg_solve(
+    h: &DMatrix<f64>,
+    s: Complex<f64>,
+    b: &DVector<f64>,
+) -> Option<Vec<Complex<f64>>> {
+    let n = h.nrows();
+    let mut m: Vec<Vec<Complex<f64>>> = (0..n)
+        .map(|r| {
+            (0..n)
+                .map(|c| {
+                    let diag = if r == c { s } else { Complex::new(0.0, 0.0) };
+                    diag - Complex::new(h[(r, c)], 0.0)
+                })
+                .collect()
+        })
+        .collect();
+    let mut y: Vec<Complex<f64>> = b.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    for k in 0..n.saturating_sub(1) {
+        if m[k + 1][k].norm() > m[k][k].norm() {
+            m.swap(k, k + 1);
+            y.swap(k, k + 1);
+        }
+        if m[k][k].norm() == 0.0 {
+            return None;
+        }
+        let f = m[k + 1][k] / m[k][k];
+        let (upper, lower) = m.split_at_mut(k + 1);
+        for (l, u) in lower[0][k..].iter_mut().zip(&upper[k][k..]) {
+            *l -= f * u;
+        }
+        y[k + 1] = y[k + 1] - f * y[k];
+    }
+    for k in (0..n).rev() {
+        let tail: Complex<f64> = (k + 1..n).map(|c| m[k][c] * y[c]).sum();
+        y[k] = (y[k] - tail) / m[k][k];
+    }
+    y.iter().all(|v| v.is_finite()).then_some(y)
+}
+
 /// `row` over `states` and its coefficient of the driven entry.
 fn split(row: &Row, states: &[usize], entry: usize) -> (DVector<f64>, f64) {
     let mut v = DVector::zeros(states.len());
@@ -255,13 +298,19 @@ impl Transfer {
             ),
             _ => (1.0, "V/V".to_string(), None),
         };
+        // (nalgebra's Hessenberg form of an empty matrix panics.)
+        let hessenberg = if m == 0 {
+            (a.clone(), b, c)
+        } else {
+            let (q, h) = nalgebra::linalg::Hessenberg::new(a.clone()).unpack();
+            (h, q.tr_mul(&b), q.tr_mul(&c))
+        };
         Ok(Self {
             from: p.components[f].name.clone(),
             to: p.components[t].name.clone(),
             a,
-            b,
-            c,
             d: d * scale,
+            hessenberg,
             factor,
             unit,
             variables,
@@ -280,19 +329,14 @@ impl Transfer {
             return Complex::new(self.d * self.factor, 0.0);
         }
         let s = Complex::new(0.0, omega * self.k);
-        let m = DMatrix::from_fn(n, n, |r, c| {
-            let diag = if r == c { s } else { Complex::new(0.0, 0.0) };
-            diag - Complex::new(self.a[(r, c)], 0.0)
-        });
-        let b = self.b.map(|v| Complex::new(v, 0.0));
-        let Some(x) = m.lu().solve(&b) else {
+        let (h, hb, hc) = &self.hessenberg;
+        let Some(y) = hessenberg_solve(h, s, hb) else {
             return Complex::new(f64::NAN, f64::NAN);
         };
-        let g: Complex<f64> = self
-            .c
+        let g: Complex<f64> = hc
             .iter()
-            .zip(x.iter())
-            .map(|(ci, xi)| xi * *ci)
+            .zip(y.iter())
+            .map(|(ci, yi)| yi * *ci)
             .sum::<Complex<f64>>()
             + self.d;
         g * self.factor
@@ -406,4 +450,45 @@ pub fn peak(t: &Transfer, points: &[Point]) -> Option<Point> {
         gain: -m.value,
         phase,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_hessenberg_solve_agrees_with_a_dense_solve() {
+        // A random 30×30 system against nalgebra's LU of `s I − a` itself,
+        // at frequencies from 0.01 to 100.
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let n = 30;
+        let a = DMatrix::from_fn(n, n, |_, _| next());
+        let b = DVector::from_fn(n, |_, _| next());
+        let (q, h) = nalgebra::linalg::Hessenberg::new(a.clone()).unpack();
+        let qb = q.tr_mul(&b);
+        for omega in [0.01, 0.3, 1.0, 7.0, 100.0] {
+            let s = Complex::new(0.0, omega);
+            let y = hessenberg_solve(&h, s, &qb).expect("regular");
+            let x: Vec<Complex<f64>> = (0..n)
+                .map(|r| (0..n).map(|k| y[k] * q[(r, k)]).sum())
+                .collect();
+            let m = DMatrix::from_fn(n, n, |r, c| {
+                let diag = if r == c { s } else { Complex::new(0.0, 0.0) };
+                diag - Complex::new(a[(r, c)], 0.0)
+            });
+            let want = m.lu().solve(&b.map(|v| Complex::new(v, 0.0))).unwrap();
+            for (g, w) in x.iter().zip(want.iter()) {
+                assert!(
+                    (g - w).norm() <= 1e-10 * (1.0 + w.norm()),
+                    "ω = {omega}: {g} vs {w}"
+                );
+            }
+        }
+    }
 }
