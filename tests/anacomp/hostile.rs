@@ -317,7 +317,8 @@ fn a_board_past_the_component_or_integrator_limit_is_refused_by_its_count() {
 
 #[test]
 fn a_long_chain_of_inverters_within_the_limit_compiles_to_the_sign_it_should() {
-    // 1999 inverters after the reference: the last is (−1)^1999 · 100 V.
+    // MAX_COMPONENTS − 1 = 19 999 inverters after the reference: the last
+    // is (−1)^19999 · 100 V.
     // (Solved block by block; the dense solve took seconds.)
     let n = anacomp::machine::limits::MAX_COMPONENTS - 1;
     let text = chain(n, "Summer", "S");
