@@ -291,13 +291,7 @@ mod tests {
     fn random_matrices_agree_with_nalgebras_schur_form() {
         // An independent computation: the eigenvalues on the diagonal
         // blocks of nalgebra's Schur form, on matrices from 1×1 to 40×40.
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = crate::analysis::uniform_numbers(0x2545_f491_4f6c_dd1d);
         for n in (1..=40).step_by(3) {
             let a = DMatrix::from_fn(n, n, |_, _| next());
             let got = eigenvalues(&a);

@@ -15,3 +15,15 @@ pub mod quadrature;
 pub mod spectrum;
 pub mod step_advice;
 pub mod transfer;
+
+/// Numbers uniform on [−1, 1) from `seed` (xorshift64), for the unit tests'
+/// random matrices.
+#[cfg(test)]
+pub(crate) fn uniform_numbers(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}

@@ -460,13 +460,7 @@ mod tests {
     fn the_hessenberg_solve_agrees_with_a_dense_solve() {
         // A random 30×30 system against nalgebra's LU of `s I − a` itself,
         // at frequencies from 0.01 to 100.
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = crate::analysis::uniform_numbers(0x9e37_79b9_7f4a_7c15);
         let n = 30;
         let a = DMatrix::from_fn(n, n, |_, _| next());
         let b = DVector::from_fn(n, |_, _| next());

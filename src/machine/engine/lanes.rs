@@ -340,14 +340,7 @@ impl<'b, 'p> Batch<'b, 'p> {
             self.synced_at[s] = self.synced_at[last];
             self.due_at[s] = self.due_at[last];
             self.clock[s] = self.clock[last];
-            let sh = &self.shape;
-            let (w, rows, np, nt) = (sh.width, sh.rows, sh.passive, sh.terms.len());
-            for (data, per) in [
-                (&mut self.matrix, rows * w),
-                (&mut self.z, w),
-                (&mut self.p, np),
-                (&mut self.w, nt),
-            ] {
+            for (data, per) in self.per_slot() {
                 for k in 0..per {
                     data[Self::at(s, per, k)] = data[Self::at(last, per, k)];
                 }
@@ -357,16 +350,22 @@ impl<'b, 'p> Batch<'b, 'p> {
         self.live = last;
     }
 
-    /// An empty slot: zeros, so its lane's product is 0 and clears.
-    fn clear(&mut self, s: usize) {
+    /// Every per-slot array with its entries per lane: what moves with a
+    /// slot and what an empty slot clears.
+    fn per_slot(&mut self) -> [(&mut Vec<f64>, usize); 4] {
         let sh = &self.shape;
         let (w, rows, np, nt) = (sh.width, sh.rows, sh.passive, sh.terms.len());
-        for (data, per) in [
+        [
             (&mut self.matrix, rows * w),
             (&mut self.z, w),
             (&mut self.p, np),
             (&mut self.w, nt),
-        ] {
+        ]
+    }
+
+    /// An empty slot: zeros, so its lane's product is 0 and clears.
+    fn clear(&mut self, s: usize) {
+        for (data, per) in self.per_slot() {
             for k in 0..per {
                 data[Self::at(s, per, k)] = 0.0;
             }
