@@ -16,7 +16,8 @@
 //!
 //! [`output`] writes files atomically; it uses nothing of the crate.
 //!
-//! No `unsafe` outside `machine/engine/kernel.rs` (the compiler refuses
+//! No `unsafe` outside `machine/engine/kernel.rs` and
+//! `machine/engine/native.rs` (the compiler refuses
 //! it); the layer order, a library that prints nothing and component kinds
 //! told apart only in `machine/components/` are checked by the test
 //! `tests/anacomp/layers.rs`.

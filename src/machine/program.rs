@@ -889,6 +889,32 @@ impl Program {
         moved
     }
 
+    /// Whether every piecewise op at `controls` (basis indices) is on the
+    /// piece its inputs give on `basis`, filled with every op on its piece
+    /// in `pieces`: then [`Program::update_pieces`] from `pieces` moves none
+    /// (each op's inputs read only the entries before it, on the same
+    /// pieces) and fills this same basis. A board with an open amplifier is
+    /// never said to hold: its loop's solution may move a piece inside it.
+    pub fn pieces_hold(
+        &self,
+        controls: &[usize],
+        basis: &[f64],
+        scratch: &mut [f64],
+        pieces: &[u32],
+    ) -> bool {
+        self.open_loops.is_empty()
+            && controls.iter().all(|&b| match &self.basis[b] {
+                Term::Nonlinear { op, inputs, .. } => {
+                    let args = &mut scratch[..inputs.len()];
+                    for (a, row) in args.iter_mut().zip(inputs) {
+                        *a = row.eval(basis);
+                    }
+                    op.piece(args, pieces[b]) == pieces[b]
+                }
+                _ => true,
+            })
+    }
+
     /// The piece of every piecewise op at states `x`, each latched one
     /// moved from its rest piece 0 (a relay rests in its `in1` position),
     /// with `basis` filled there.

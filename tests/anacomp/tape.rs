@@ -4,7 +4,9 @@
 //! time bases, noise, an open amplifier's loop), at random states, times
 //! and held pieces, the tape fills the basis and the derivatives with the
 //! numbers `Program::fill_basis` and the derivative rows give, bit for
-//! bit, and its overload check says what the watch's rule says.
+//! bit, and its overload check says what the watch's rule says; and the
+//! tape compiled to native code gives the interpreter's numbers bit for
+//! bit, in a pass, at a step's start and over a whole RK4 step.
 
 use anacomp::machine::engine::tape::Tape;
 use anacomp::machine::program::{Clock, Program};
@@ -200,4 +202,137 @@ proptest! {
             prop_assert_eq!(tape.within(p.reference), within(p, &basis));
         }
     }
+
+    #[test]
+    fn the_native_tape_gives_the_interpreters_numbers_bit_for_bit(
+        n in 1usize..4,
+        elements in prop::collection::vec(
+            (0usize..10, 0.0f64..1.0, 0.0f64..1.0, [0usize..64, 0usize..64, 0usize..64]),
+            1..10,
+        ),
+        feeds in prop::collection::vec(0usize..64, 1..8),
+        open in any::<bool>(),
+        states in prop::collection::vec(-130.0f64..130.0, 12),
+        times in prop::collection::vec(0.0f64..5.0, 3),
+        h in 0.001f64..0.2,
+        held_everywhere in any::<bool>(),
+    ) {
+        let text = board(n, &elements, &feeds, open);
+        let compiled = compile_text(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let p = &compiled.program;
+        let mut interpreted = Tape::new(p);
+        let mut native = Tape::new(p);
+        prop_assume!(native.compile_native(held_everywhere, true), "no native back end here");
+        let mut scratch = vec![0.0; p.scratch_len()];
+        let n = p.n_states();
+        for (k, &t) in times.iter().enumerate() {
+            let x = &states[(k * 4) % 8..(k * 4) % 8 + n];
+            let clock = Clock { time: t, step_start: times[k.min(1)].min(t) };
+            let held = if held_everywhere {
+                p.pieces_at(&states[12 - n..], clock, &mut vec![0.0; p.basis_len()])
+            } else {
+                Vec::new()
+            };
+            // A pass.
+            for tape in [&mut interpreted, &mut native] {
+                tape.states_and_derivatives().0.copy_from_slice(x);
+                tape.run(p, clock, &held, &mut scratch);
+            }
+            prop_assert_eq!(bits(native.basis()), bits(interpreted.basis()), "pass\n{}", text);
+            let k1 = interpreted.states_and_derivatives().1.to_vec();
+            prop_assert_eq!(bits(native.states_and_derivatives().1), bits(&k1));
+            // A step's start: the pass, its derivatives and the check (the
+            // interpreter's pass again too: an open loop's solve starts
+            // from the basis it last solved).
+            let mut native_k1 = vec![f64::NAN; n];
+            let at = (clock, &held[..], &mut scratch[..]);
+            let within = native.native_begin(p, at, (x, &mut native_k1), p.reference);
+            interpreted.states_and_derivatives().0.copy_from_slice(x);
+            interpreted.run(p, clock, &held, &mut scratch);
+            prop_assert_eq!(within, Some(interpreted.within(p.reference)), "check\n{}", text);
+            prop_assert_eq!(bits(&native_k1), bits(&k1));
+            // The rest of an RK4 step, against the stepper's sums on the
+            // interpreter's passes.
+            let expected = rk4_on(&mut interpreted, p, (x, &k1), (clock, h), &held, &mut scratch);
+            let mut end = vec![f64::NAN; n];
+            let span = (clock.time, h, clock.step_start);
+            let stepped = native.native_step(p, &held, &mut scratch, (x, &k1, &mut end), span);
+            prop_assert!(stepped);
+            prop_assert_eq!(bits(&end), bits(&expected), "step\n{}", text);
+            prop_assert_eq!(bits(native.basis()), bits(interpreted.basis()), "stage 4\n{}", text);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    /// The stepper's quick way to the pieces: where every piecewise op
+    /// stays on its held piece on the basis filled on them, moving the
+    /// pieces from there moves none and fills the same basis.
+    #[test]
+    fn pieces_that_hold_are_what_moving_them_leaves(
+        n in 1usize..4,
+        elements in prop::collection::vec(
+            (0usize..10, 0.0f64..1.0, 0.0f64..1.0, [0usize..64, 0usize..64, 0usize..64]),
+            1..10,
+        ),
+        feeds in prop::collection::vec(0usize..64, 1..8),
+        states in prop::collection::vec(-130.0f64..130.0, 8),
+        t in 0.0f64..5.0,
+        from_here in any::<bool>(),
+    ) {
+        let text = board(n, &elements, &feeds, false);
+        let compiled = compile_text(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let p = &compiled.program;
+        let n = p.n_states();
+        let (x, other) = (&states[..n], &states[8 - n..]);
+        let clock = Clock { time: t, step_start: t };
+        let mut scratch = vec![0.0; p.scratch_len()];
+        let mut basis = vec![0.0; p.basis_len()];
+        let held = p.pieces_at(if from_here { x } else { other }, clock, &mut basis);
+        let controls: Vec<usize> = p
+            .nonlinear()
+            .filter(|(_, op, _)| op.piecewise())
+            .map(|(b, _, _)| b)
+            .collect();
+        p.fill_basis(x, clock, &mut basis, &mut scratch, &held);
+        if p.pieces_hold(&controls, &basis, &mut scratch, &held) {
+            let mut moved = held.clone();
+            let mut refilled = vec![f64::NAN; p.basis_len()];
+            p.update_pieces(x, clock, &mut refilled, &mut scratch, &mut moved);
+            prop_assert_eq!(&moved, &held, "pieces\n{}", text);
+            prop_assert_eq!(bits(&refilled), bits(&basis), "basis\n{}", text);
+        }
+    }
+}
+
+/// RK4's stages 2 to 4 and its end from `x` with first derivatives `k1`,
+/// a step of `h` from `clock`, each stage a pass of `tape`: the stepper's
+/// sums, written out.
+fn rk4_on(
+    tape: &mut Tape,
+    p: &Program,
+    (x, k1): (&[f64], &[f64]),
+    (clock, h): (Clock, f64),
+    held: &[u32],
+    scratch: &mut [f64],
+) -> Vec<f64> {
+    let mut k = vec![k1.to_vec()];
+    for (c, t) in [(0.5 * h, 0.5 * h), (0.5 * h, 0.5 * h), (h, h)] {
+        let last = k.last().expect("a stage").clone();
+        let (states, _) = tape.states_and_derivatives();
+        for (s, (xi, ki)) in states.iter_mut().zip(x.iter().zip(&last)) {
+            *s = xi + c * ki;
+        }
+        let at = Clock {
+            time: clock.time + t,
+            step_start: clock.step_start,
+        };
+        tape.run(p, at, held, scratch);
+        k.push(tape.states_and_derivatives().1.to_vec());
+    }
+    (0..x.len())
+        .map(|i| x[i] + h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
+        .collect()
 }

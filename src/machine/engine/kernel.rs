@@ -1,7 +1,8 @@
 //! The folded stepper's hot loop: `out = matrix · z` over a blocked matrix,
-//! with the range check of the first rows folded in. Every `unsafe` of the
-//! crate is in this file: the AVX2 build of the same arithmetic, reachable
-//! only through an [`Avx2`] token that CPU-feature detection alone creates.
+//! with the range check of the first rows folded in. This file and
+//! [`super::native`] hold every `unsafe` of the crate; here, the AVX2 build
+//! of the same arithmetic, reachable only through an [`Avx2`] token that
+//! CPU-feature detection alone creates.
 //!
 //! Both builds use plain multiplies and adds in the same order (no fused
 //! multiply-add), so their results are bit-identical on every machine.

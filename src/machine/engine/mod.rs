@@ -33,11 +33,12 @@
 //!
 //! **Two steppers, one method** ([`Stepper`]): [`stage_wise`] evaluates the
 //! four RK4 stages from the program's rows and terms, for any board, each
-//! stage one pass down their straight-line form ([`tape`]);
+//! stage one pass down their straight-line form ([`tape`]), which a run
+//! that lasts compiles to native code ([`native`], the same numbers);
 //! [`folded`] applies the same step as one precomputed matrix product where
 //! that is exact (linear dynamics, product terms feeding only meters).
 //! [`kernel`] holds the matrix products (one run's, and four runs' laid
-//! out by lane) and every `unsafe` of the crate. [`lanes`] steps many
+//! out by lane); it and [`native`] hold every `unsafe` of the crate. [`lanes`] steps many
 //! independent folded runs together ([`run_lanes`]), each bit for bit as
 //! alone.
 //!
@@ -49,11 +50,14 @@
 //! greatest value over its interval ([`Extremes`]), so no peak is lost.
 
 pub mod folded;
-// Every `unsafe` of the crate (the AVX2 build of the hot loop).
+// The AVX2 build of the hot loop: one of the two homes of `unsafe`.
 #[allow(unsafe_code)]
 pub mod kernel;
 pub mod lanes;
 mod machine;
+// The tape compiled to native code: the other home of `unsafe`.
+#[allow(unsafe_code)]
+pub mod native;
 pub mod observers;
 pub mod stage_wise;
 pub mod tape;

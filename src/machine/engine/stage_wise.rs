@@ -41,6 +41,16 @@ use super::folded::Source;
 use super::tape::Tape;
 use crate::machine::program::{Clock, Op, Program, Term};
 
+/// Steps a run takes on the interpreted tape before it is compiled to
+/// native code: about what the compile costs in steps saved (a short run,
+/// or a stepper kept only for a run's partial last step, never pays it).
+pub const NATIVE_AFTER: u64 = 4096;
+
+/// The step at which a run looks for native code compiled before for a
+/// board of its shape (a run of fewer steps, such as a folded run's
+/// partial last step, does not spend the look-up).
+pub const NATIVE_LOOKUP: u64 = 16;
+
 /// Switchings located within one step at most.
 pub const MAX_SWITCHES_PER_STEP: usize = 8;
 
@@ -68,6 +78,8 @@ pub struct StageWise<'p> {
     /// first work on the states loaded (the first stage's derivatives, or
     /// the pieces held), if it has.
     begun: Option<f64>,
+    /// Steps advanced, up to [`NATIVE_AFTER`].
+    steps: u64,
 }
 
 impl<'p> StageWise<'p> {
@@ -100,6 +112,7 @@ impl<'p> StageWise<'p> {
             now: vec![0; pieces],
             controls,
             begun: None,
+            steps: 0,
         }
     }
 
@@ -129,7 +142,7 @@ impl<'p> StageWise<'p> {
         let mut remaining = h;
         for switches in 0..=MAX_SWITCHES_PER_STEP {
             if switches > 0 || !held {
-                work.hold_pieces_at(p, x, clock_at(t0, time));
+                work.hold_pieces_at(p, x, clock_at(t0, time), controls);
             }
             let end = clock_at(t0 + remaining, time);
             work.rk4(p, x, trial, t0, remaining, time);
@@ -249,6 +262,14 @@ impl Work {
         dst: &mut [f64],
         (time, h, step_start): (f64, f64, f64),
     ) {
+        let [k1, ..] = &self.k;
+        let span = (time, h, step_start);
+        if self
+            .tape
+            .native_step(p, &self.held, &mut self.scratch, (src, k1, dst), span)
+        {
+            return;
+        }
         let clock = |t: f64| clock_at(t, step_start);
         self.towards(src, 0.5 * h, 0);
         self.tape
@@ -267,8 +288,11 @@ impl Work {
     }
 
     /// Moves the held pieces to those of states `x` (the basis is left
-    /// filled at `x`).
-    fn hold_pieces_at(&mut self, p: &Program, x: &[f64], clock: Clock) {
+    /// filled at `x`); `controls` are the piecewise terms.
+    fn hold_pieces_at(&mut self, p: &Program, x: &[f64], clock: Clock, controls: &[usize]) {
+        if self.pieces_hold_at(p, x, clock, controls) {
+            return;
+        }
         let basis = self.tape.basis_mut();
         p.update_pieces(x, clock, basis, &mut self.scratch, &mut self.held);
     }
@@ -284,9 +308,26 @@ impl Work {
         now: &mut [u32],
     ) -> bool {
         now.copy_from_slice(&self.held);
+        if self.pieces_hold_at(p, x, clock, controls) {
+            return true;
+        }
         let basis = self.tape.basis_mut();
         p.update_pieces(x, clock, basis, &mut self.scratch, now);
         controls.iter().all(|&b| now[b] == self.held[b])
+    }
+
+    /// The quick way to the pieces at states `x`: one pass of the tape on
+    /// the held pieces, and whether every piecewise term stays on its
+    /// piece there ([`Program::pieces_hold`]), in which case the basis is
+    /// the one [`Program::update_pieces`] would fill and the pieces those
+    /// it would leave.
+    fn pieces_hold_at(&mut self, p: &Program, x: &[f64], clock: Clock, controls: &[usize]) -> bool {
+        if !p.open_loops.is_empty() {
+            return false;
+        }
+        self.tape.states_and_derivatives().0.copy_from_slice(x);
+        self.tape.run(p, clock, &self.held, &mut self.scratch);
+        p.pieces_hold(controls, self.tape.basis(), &mut self.scratch, &self.held)
     }
 
     /// Sliding (see the module doc): if one switch alone changed over by the
@@ -385,12 +426,18 @@ impl Stepper for StageWise<'_> {
         let clock = clock_at(time, time);
         if self.controls.is_empty() {
             let w = &mut self.work;
+            let [k1, ..] = &mut w.k;
+            let at = (clock, &w.held[..], &mut w.scratch[..]);
+            if let Some(within) = w.tape.native_begin(p, at, (&self.x, k1), reference) {
+                self.begun = Some(time);
+                return within;
+            }
             for (r, x) in w.tape.states_and_derivatives().0.iter_mut().zip(&self.x) {
                 *r = *x;
             }
             w.stage(p, 0, clock);
         } else {
-            self.work.hold_pieces_at(p, &self.x, clock);
+            self.work.hold_pieces_at(p, &self.x, clock, &self.controls);
         }
         self.begun = Some(time);
         self.work.tape.within(reference)
@@ -413,6 +460,16 @@ impl Stepper for StageWise<'_> {
     }
 
     fn advance(&mut self, p: &Program, time: f64, h: f64) {
+        if self.steps < NATIVE_AFTER {
+            // Code compiled for a board of this shape serves from an early
+            // step; a run that lasts compiles its own.
+            self.steps += 1;
+            if self.steps == NATIVE_LOOKUP || self.steps == NATIVE_AFTER {
+                let held = !self.work.held.is_empty();
+                let compile = self.steps == NATIVE_AFTER;
+                self.work.tape.compile_native(held, compile);
+            }
+        }
         let begun = self.begun.take() == Some(time);
         if self.controls.is_empty() {
             if begun {

@@ -26,9 +26,17 @@
 //! ([`Program::solve_open`]) on the basis registers. So the tape fills
 //! the basis and the derivatives with the numbers
 //! [`Program::fill_basis`] and the rows give, bit for bit.
+//!
+//! **Native code.** [`Tape::compile_native`] hands the tape to
+//! [`super::native`], after which its passes, a step's start
+//! ([`Tape::native_begin`]) and the rest of an RK4 step
+//! ([`Tape::native_step`]) run as machine code with the interpreter's
+//! numbers; the instructions it has no code for call back into the
+//! interpreter one by one.
 
 use std::sync::Arc;
 
+use super::native::{Compiled, Layout, Listing, Native1};
 use crate::machine::components::function_generator::Table;
 use crate::machine::program::{Clock, Instruction, Op, Program, Row, Term};
 
@@ -105,7 +113,7 @@ const NOT_KEPT: Kept = Kept {
 };
 
 /// The compiled tape with its register file.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Tape {
     /// The basis and the derivatives.
     code: Vec<Code>,
@@ -128,6 +136,9 @@ pub struct Tape {
     zero: Reg,
     /// First derivative register.
     derivatives: usize,
+    /// The tape compiled to native code, once [`Tape::compile_native`]
+    /// has found or made some.
+    native: Option<Compiled>,
 }
 
 /// The tape under construction.
@@ -329,6 +340,7 @@ impl Tape {
                 basis_len,
                 zero: basis_len as Reg,
                 derivatives: 0,
+                native: None,
             },
             len: basis_len + 1,
         };
@@ -375,7 +387,9 @@ impl Tape {
     /// Fills the basis from the state registers at `clock`, each piecewise
     /// op on its piece in `held` (per basis entry; empty: every op on its
     /// inputs), and the derivatives; `scratch` holds at least
-    /// [`Program::scratch_len`] values.
+    /// [`Program::scratch_len`] values. Runs the native code where
+    /// [`Tape::compile_native`] made some for held pieces like these, the
+    /// interpreter otherwise: the same numbers.
     #[inline(always)]
     pub fn run(&mut self, p: &Program, clock: Clock, held: &[u32], scratch: &mut [f64]) {
         let Tape {
@@ -388,6 +402,7 @@ impl Tape {
             kept,
             regs,
             basis_len,
+            native,
             ..
         } = self;
         let tape = Interpreter {
@@ -397,9 +412,199 @@ impl Tape {
             tables,
             ops,
         };
-        for &c in code.iter() {
-            tape.step(c, p, regs, kept, (clock, held, scratch, *basis_len));
+        let mut one =
+            |r: &mut [f64], c: Code| tape.step(c, p, r, kept, (clock, held, scratch, *basis_len));
+        match native {
+            Some(native) if native.serves(held) => {
+                native.run(regs, held, &mut |r, i, _| one(r, code[i as usize]));
+            }
+            _ => code.iter().for_each(|&c| one(regs, c)),
         }
+    }
+
+    /// RK4's stages 2 to 4 and its end from states `src` at the clock
+    /// `time` of the machine step that began at `step_start`, with the
+    /// first stage's derivatives `k1`, a step of `h`, into `dst`, in
+    /// native code (the numbers of [`Tape::run`]'s passes and the
+    /// stepper's sums); false, and nothing done, where there is none for
+    /// these held pieces.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn native_step(
+        &mut self,
+        p: &Program,
+        held: &[u32],
+        scratch: &mut [f64],
+        (src, k1, dst): (&[f64], &[f64], &mut [f64]),
+        (time, h, step_start): (f64, f64, f64),
+    ) -> bool {
+        let Tape {
+            code,
+            short,
+            index,
+            coef,
+            tables,
+            ops,
+            kept,
+            regs,
+            basis_len,
+            native,
+            ..
+        } = self;
+        let Some(native) = native.as_ref().filter(|n| n.serves(held)) else {
+            return false;
+        };
+        let tape = Interpreter {
+            short,
+            index,
+            coef,
+            tables,
+            ops,
+        };
+        // The stages' clocks, as the stepper's own sums give them.
+        let at = |stage: u32| Clock {
+            time: if stage == 4 { time + h } else { time + 0.5 * h },
+            step_start,
+        };
+        let mut one = |r: &mut [f64], i: u32, stage: u32| {
+            let clock = at(stage);
+            tape.step(
+                code[i as usize],
+                p,
+                r,
+                kept,
+                (clock, held, scratch, *basis_len),
+            );
+        };
+        native.step(regs, held, &mut one, (src, k1, dst), h);
+        true
+    }
+
+    /// Compiles the tape to native code ([`super::native`]), for passes
+    /// with held pieces if `held`, without if not, unless code for tapes of
+    /// its shape was compiled before in this process (then that is used);
+    /// with `compile` false, only that. Later passes of that kind run it.
+    /// Whether there is native code now (Cranelift may have no back end
+    /// for this machine).
+    pub fn compile_native(&mut self, held: bool, compile: bool) -> bool {
+        if self.native.is_none() {
+            let mut terms = Vec::new();
+            let code = self.native_code(&self.code, &mut terms);
+            let check = self.native_code(&self.check_code, &mut terms);
+            let listing = Listing {
+                code: &code,
+                check: &check,
+                checked: &self.checked,
+                terms: &terms,
+                layout: Layout {
+                    registers: self.regs.len(),
+                    states: self.n,
+                    derivatives: self.derivatives,
+                },
+            };
+            self.native = Compiled::new(listing, held, compile);
+        }
+        self.native.is_some()
+    }
+
+    /// `codes` as the native compiler sees them, their rows' terms pushed
+    /// onto `terms`.
+    fn native_code(&self, codes: &[Code], terms: &mut Vec<(Reg, f64)>) -> Vec<Native1> {
+        let mut code = Vec::with_capacity(codes.len());
+        let mut row =
+            |code: &mut Vec<Native1>, dst: Reg, new: &mut dyn Iterator<Item = (Reg, f64)>| {
+                let before = terms.len();
+                terms.extend(new);
+                let terms = terms.len() - before;
+                code.push(Native1::Row { dst, terms });
+            };
+        for (at, &c) in codes.iter().enumerate() {
+            let one = match c {
+                Code::Rows { start, end } => {
+                    for short in &self.short[start as usize..end as usize] {
+                        // The padding (−0 at 1) leaves every sum as it was.
+                        let real = short
+                            .a
+                            .iter()
+                            .zip(short.c)
+                            .filter(|(a, _)| **a != self.zero);
+                        row(&mut code, short.dst, &mut real.map(|(&a, c)| (a, c)));
+                    }
+                    continue;
+                }
+                Code::Row { dst, start, end } => {
+                    let (start, end) = (start as usize, end as usize);
+                    let index = self.index[start..end].iter().copied();
+                    row(
+                        &mut code,
+                        dst,
+                        &mut index.zip(self.coef[start..end].iter().copied()),
+                    );
+                    continue;
+                }
+                Code::Product { dst, a, b, divisor } => Native1::Product { dst, a, b, divisor },
+                Code::Clamp {
+                    dst,
+                    u,
+                    lower,
+                    upper,
+                } => Native1::Clamp {
+                    dst,
+                    u,
+                    lower,
+                    upper,
+                },
+                Code::Select { dst, a, b, ctl } => Native1::Select { dst, a, b, ctl },
+                _ => Native1::Interpret { index: at as u32 },
+            };
+            code.push(one);
+        }
+        code
+    }
+
+    /// The start of a step at states `x` and `clock` in native code: the
+    /// first stage's pass with its derivatives into `k1`, and
+    /// [`Tape::within`] `reference` on the basis it fills; `None`, and
+    /// nothing done, where there is no native code for these held pieces.
+    #[inline]
+    pub fn native_begin(
+        &mut self,
+        p: &Program,
+        (clock, held, scratch): (Clock, &[u32], &mut [f64]),
+        (x, k1): (&[f64], &mut [f64]),
+        reference: f64,
+    ) -> Option<bool> {
+        let Tape {
+            code,
+            short,
+            index,
+            coef,
+            tables,
+            ops,
+            kept,
+            regs,
+            basis_len,
+            native,
+            ..
+        } = self;
+        let native = native.as_ref().filter(|n| n.serves(held))?;
+        let tape = Interpreter {
+            short,
+            index,
+            coef,
+            tables,
+            ops,
+        };
+        let mut one = |r: &mut [f64], i: u32, _| {
+            tape.step(
+                code[i as usize],
+                p,
+                r,
+                kept,
+                (clock, held, scratch, *basis_len),
+            );
+        };
+        Some(native.begin(regs, held, &mut one, (x, k1), reference))
     }
 
     /// Whether every state and amplifier output of the basis last filled
