@@ -259,7 +259,6 @@ proptest! {
             let stepped = native.native_step(p, &held, &mut scratch, (x, &k1, &mut end), span);
             prop_assert!(stepped);
             prop_assert_eq!(bits(&end), bits(&expected), "step\n{}", text);
-            prop_assert_eq!(bits(native.basis()), bits(interpreted.basis()), "stage 4\n{}", text);
         }
     }
 }

@@ -144,7 +144,13 @@ impl Listing<'_> {
         shape.push(self.check.len() as u32);
         self.check.iter().for_each(|c| c.shape(&mut shape));
         shape.extend(self.checked);
-        shape.extend(self.terms.iter().map(|&(r, _)| r));
+        // A coefficient of 1 is no multiply (`1 · x` is `x`), so it is of
+        // the shape.
+        shape.extend(
+            self.terms
+                .iter()
+                .flat_map(|&(r, c)| [r, u32::from(c == 1.0)]),
+        );
         shape
     }
 }
@@ -291,7 +297,8 @@ impl Compiled {
     /// The start of a step at states `x`: a pass (stage 1) from them, its
     /// derivatives written into `k1`, and whether every state and checked
     /// amplifier output is within `±reference` (false for a NaN), as
-    /// [`super::tape::Tape::within`] finds.
+    /// [`super::tape::Tape::within`] finds. The register file is written
+    /// only where an instruction calls back (which may read it).
     pub fn begin(
         &self,
         regs: &mut [f64],
@@ -315,8 +322,10 @@ impl Compiled {
 
     /// RK4's stages 2 to 4 and its end from `src` with the first stage's
     /// derivatives `k1`, a step of `h`, into `dst` (each one value per
-    /// state), as [`Compiled::run`] does each pass; the registers are left
-    /// as the fourth stage filled them.
+    /// state), as [`Compiled::run`] does each pass. Like
+    /// [`Compiled::begin`], it keeps its stages' registers in machine
+    /// registers: the register file holds no stage's basis in particular
+    /// after it (a pass fills it).
     pub fn step(
         &self,
         regs: &mut [f64],
@@ -630,9 +639,15 @@ impl Source<'_> {
         }
     }
 
+    /// Whether an instruction calls back into the interpreter.
+    fn calls(&self) -> bool {
+        (self.listing.code.iter()).any(|c| matches!(c, Native1::Interpret { .. }))
+    }
+
     /// A pass at the states at `x`, their derivatives into `k1`, and the
     /// overload check against `reference`.
     fn begin(&self, e: &mut Emitter<'_>, [x, k1]: [Value; 2], reference: Value) -> Value {
+        e.store = self.calls();
         let n = self.listing.layout.states as u32;
         for i in 0..n {
             let v = e.b.ins().load(types::F64, e.flags, x, offset(i, 8));
@@ -672,11 +687,10 @@ impl Source<'_> {
         let mut k = vec![(0..n).map(|i| load(e, k1, i)).collect::<Vec<_>>()];
         let half = e.constant(0.5);
         let half_h = e.b.ins().fmul(half, h);
-        // Stages 2 and 3 write the register file only if an instruction
-        // called back may read it; the fourth leaves it filled.
-        let calls = (self.listing.code.iter()).any(|c| matches!(c, Native1::Interpret { .. }));
+        // The register file is written only if an instruction called back
+        // may read it.
+        e.store = self.calls();
         for (stage, c) in [(2, half_h), (3, half_h), (4, h)] {
-            e.store = calls || stage == 4;
             let last = k.last().expect("a stage").clone();
             for (i, (&s, &d)) in src.iter().zip(&last).enumerate() {
                 let cd = e.b.ins().fmul(c, d);
@@ -766,13 +780,19 @@ impl Emitter<'_> {
             .ins()
             .load(types::I32, self.flags, self.held, offset(dst, 4))
     }
-    /// A row whose coefficients are the data from `first` on.
+    /// A row whose coefficients are the data from `first` on (a
+    /// coefficient of 1, which is of the code's shape, is no multiply).
     fn row(&mut self, dst: u32, terms: &[(u32, f64)], first: usize) {
         let mut sum: Option<Value> = None;
-        for (k, &(r, _)) in terms.iter().enumerate() {
-            let c = self.datum(first + k);
+        for (k, &(r, c)) in terms.iter().enumerate() {
             let x = self.read(r);
-            let product = self.b.ins().fmul(c, x);
+            // `1 · x` is `x`, bit for bit.
+            let product = if c == 1.0 {
+                x
+            } else {
+                let c = self.datum(first + k);
+                self.b.ins().fmul(c, x)
+            };
             sum = Some(match sum {
                 None => product,
                 Some(s) => self.b.ins().fadd(s, product),

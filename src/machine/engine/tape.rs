@@ -427,7 +427,9 @@ impl Tape {
     /// first stage's derivatives `k1`, a step of `h`, into `dst`, in
     /// native code (the numbers of [`Tape::run`]'s passes and the
     /// stepper's sums); false, and nothing done, where there is none for
-    /// these held pieces.
+    /// these held pieces. Like [`Tape::native_begin`], it leaves the basis
+    /// registers as no stage in particular filled them: they are
+    /// [`Tape::run`]'s.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn native_step(
@@ -564,8 +566,10 @@ impl Tape {
 
     /// The start of a step at states `x` and `clock` in native code: the
     /// first stage's pass with its derivatives into `k1`, and
-    /// [`Tape::within`] `reference` on the basis it fills; `None`, and
-    /// nothing done, where there is no native code for these held pieces.
+    /// [`Tape::within`] `reference` on the basis it fills (kept in machine
+    /// registers, not in the basis registers, unless an instruction calls
+    /// back); `None`, and nothing done, where there is no native code for
+    /// these held pieces.
     #[inline]
     pub fn native_begin(
         &mut self,
