@@ -6,7 +6,8 @@
 //! numbers `Program::fill_basis` and the derivative rows give, bit for
 //! bit, and its overload check says what the watch's rule says; and the
 //! tape compiled to native code gives the interpreter's numbers bit for
-//! bit, in a pass, at a step's start and over a whole RK4 step.
+//! bit, in a pass, at a step's start, over a whole RK4 step and over a run
+//! of checked steps.
 
 use anacomp::machine::engine::tape::Tape;
 use anacomp::machine::program::{Clock, Program};
@@ -259,6 +260,30 @@ proptest! {
             let stepped = native.native_step(p, &held, &mut scratch, (x, &k1, &mut end), span);
             prop_assert!(stepped);
             prop_assert_eq!(bits(&end), bits(&expected), "step\n{}", text);
+        }
+        // Quiet steps, where the tape needs no call back and holds no
+        // pieces: as many checked starts and steps, stopping at the first
+        // start the check fails (a low reference makes some stop early).
+        let calls_back = open || elements.iter().any(|e| e.0 >= 7);
+        let reference = 20.0 + 10.0 * h * 1000.0;
+        let mut x = states[..n].to_vec();
+        let quiet = native.native_quiet(&mut x, (h, reference), 6);
+        prop_assert_eq!(quiet.is_some(), !calls_back && !held_everywhere, "quiet\n{}", text);
+        if let Some(done) = quiet {
+            let (mut expected, mut steps) = (states[..n].to_vec(), 0);
+            let clock = Clock::default();
+            while steps < 6 {
+                interpreted.states_and_derivatives().0.copy_from_slice(&expected);
+                interpreted.run(p, clock, &[], &mut scratch);
+                if !interpreted.within(reference) {
+                    break;
+                }
+                let k1 = interpreted.states_and_derivatives().1.to_vec();
+                expected = rk4_on(&mut interpreted, p, (&expected, &k1), (clock, h), &[], &mut scratch);
+                steps += 1;
+            }
+            prop_assert_eq!(done, steps, "quiet steps\n{}", text);
+            prop_assert_eq!(bits(&x), bits(&expected), "quiet states\n{}", text);
         }
     }
 }

@@ -170,7 +170,7 @@ impl State {
             let quiet = (obs.recorder.due.min(obs.settle.due).min(to_rule))
                 .min(pb.full_steps - self.step)
                 .min(budget);
-            let done = quiet_steps(s, p, h, self.steps_done, quiet);
+            let done = s.quiet(p, h, self.steps_done, quiet);
             self.steps_done += done as f64;
             self.step += done;
             self.stats.steps += done;
@@ -268,24 +268,6 @@ impl State {
         self.mode = Mode::Hold;
         Leg::Stopped(stop)
     }
-}
-
-/// Up to `quiet` steps from `steps_done`, each after the stepper's quick
-/// range check; stops early at a step the check cannot clear. Returns the
-/// steps taken.
-#[inline(always)]
-fn quiet_steps<S: Stepper>(s: &mut S, p: &Program, h: f64, steps_done: f64, quiet: u64) -> u64 {
-    let reference = p.reference;
-    let mut done = 0;
-    while done < quiet {
-        let t = (steps_done + done as f64) * h;
-        if !s.begin(reference, t) {
-            break;
-        }
-        s.advance(p, t, h);
-        done += 1;
-    }
-    done
 }
 
 /// The machine: a program patched in (the problem), its state and mode

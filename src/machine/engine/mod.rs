@@ -455,4 +455,34 @@ pub trait Stepper {
     fn sources(&self, p: &Program, channels: &[usize]) -> Option<Vec<Source>>;
     /// A held channel's value at the step start (after [`Stepper::begin`]).
     fn value(&self, source: Source) -> f64;
+    /// Up to `quiet` steps of `h`, the first from `steps_done` steps, each
+    /// begun and completed, stopping before a step whose quick check
+    /// fails (which is left not begun); the steps taken.
+    #[inline(always)]
+    fn quiet(&mut self, p: &Program, h: f64, steps_done: f64, quiet: u64) -> u64 {
+        step_by_step(self, p, h, steps_done, quiet)
+    }
+}
+
+/// [`Stepper::quiet`] one [`Stepper::begin`] and [`Stepper::advance`] at a
+/// time.
+#[inline(always)]
+pub fn step_by_step<S: Stepper + ?Sized>(
+    s: &mut S,
+    p: &Program,
+    h: f64,
+    steps_done: f64,
+    quiet: u64,
+) -> u64 {
+    let reference = p.reference;
+    let mut done = 0;
+    while done < quiet {
+        let t = (steps_done + done as f64) * h;
+        if !s.begin(reference, t) {
+            break;
+        }
+        s.advance(p, t, h);
+        done += 1;
+    }
+    done
 }

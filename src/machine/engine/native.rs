@@ -27,7 +27,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
-use cranelift_codegen::ir::{AbiParam, InstBuilder, MemFlagsData, SigRef, Value, types};
+use cranelift_codegen::ir::{AbiParam, BlockArg, InstBuilder, MemFlagsData, SigRef, Value, types};
 use cranelift_codegen::isa::OwnedTargetIsa;
 use cranelift_codegen::settings::{self, Configurable};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
@@ -189,6 +189,21 @@ type Begin = unsafe extern "C" fn(
     *mut f64,
     f64,
 ) -> u8;
+
+/// The compiled run of quiet steps: [`Pass`]'s parameters, then the
+/// states (read, and written back), the step, the overload reference and
+/// the most steps to take; returns the steps taken.
+type Quiet = unsafe extern "C" fn(
+    *mut f64,
+    *const u32,
+    *const f64,
+    *mut Context,
+    CallBack,
+    *mut f64,
+    f64,
+    f64,
+    u64,
+) -> u64;
 
 /// The interpreter's entry for one instruction: its index on the tape and
 /// the RK4 stage (1 to 4) of the pass it is in; [`Native::run`]'s pass
@@ -357,6 +372,34 @@ impl Compiled {
         });
     }
 
+    /// Up to `quiet` steps of `h` from states `x` (written back with the
+    /// states reached), each after the overload check of its start against
+    /// `reference` and stopping at the first step it fails: as many
+    /// [`Compiled::begin`]s and [`Compiled::step`]s, with the states kept
+    /// in machine registers from step to step. The steps taken; `None`
+    /// where the tape calls back or reads held pieces (its passes may
+    /// depend on the clock).
+    pub fn quiet(
+        &self,
+        regs: &mut [f64],
+        x: &mut [f64],
+        (h, reference): (f64, f64),
+        quiet: u64,
+    ) -> Option<u64> {
+        let code = self.native.quiet?;
+        assert_eq!(x.len(), self.native.layout.states);
+        let x = x.as_mut_ptr();
+        let mut done = 0;
+        let mut none = |_: &mut [f64], _: u32, _: u32| {};
+        self.call(regs, &[], &mut none, |regs, held, data, context, back| {
+            // SAFETY: see `call`; the code reads and writes one value per
+            // state at `x`, which the assertion checked it holds, and which
+            // is not the register file.
+            done = unsafe { code(regs, held, data, context, back, x, h, reference, quiet) };
+        });
+        Some(done)
+    }
+
     /// Calls `code` with the register file, the pieces, the data, a
     /// context for the call back and the call back, then resumes a panic
     /// it caught.
@@ -399,6 +442,8 @@ struct Native {
     pass: Pass,
     begin: Begin,
     step: Step,
+    /// Quiet steps, for a tape with no call back and no held pieces.
+    quiet: Option<Quiet>,
     /// Whether the code reads held pieces.
     held: bool,
     /// One past the last register whose held piece the code reads (0: it
@@ -456,15 +501,22 @@ impl Native {
         let [Some(pass), Some(begin), Some(step)] = ids else {
             return None;
         };
+        let quiet = if held || source.calls() {
+            None
+        } else {
+            Some(source.define(&mut module, Kind::Quiet)?)
+        };
         module.finalize_definitions().ok()?;
         let [pass, begin, step] = [pass, begin, step].map(|id| module.get_finalized_function(id));
+        let quiet = quiet.map(|id| module.get_finalized_function(id));
         // SAFETY: each function was built with its type's signature, in the
         // host's default calling convention, which is `extern "C"`.
-        let (pass, begin, step) = unsafe {
+        let (pass, begin, step, quiet) = unsafe {
             (
                 std::mem::transmute::<*const u8, Pass>(pass),
                 std::mem::transmute::<*const u8, Begin>(begin),
                 std::mem::transmute::<*const u8, Step>(step),
+                quiet.map(|q| std::mem::transmute::<*const u8, Quiet>(q)),
             )
         };
         Some(Self {
@@ -472,6 +524,7 @@ impl Native {
             pass,
             begin,
             step,
+            quiet,
             held,
             pieces,
             layout,
@@ -535,6 +588,7 @@ enum Kind {
     Pass,
     Begin,
     Step,
+    Quiet,
 }
 
 impl Source<'_> {
@@ -542,19 +596,25 @@ impl Source<'_> {
     fn define(&self, module: &mut JITModule, kind: Kind) -> Option<FuncId> {
         let ptr = module.target_config().pointer_type();
         let mut sig = module.make_signature();
-        let (pointers, real) = match kind {
-            Kind::Pass => (5, false),
-            Kind::Begin => (7, true),
-            Kind::Step => (8, true),
+        let (pointers, reals) = match kind {
+            Kind::Pass => (5, 0),
+            Kind::Begin => (7, 1),
+            Kind::Step => (8, 1),
+            Kind::Quiet => (6, 2),
         };
         for _ in 0..pointers {
             sig.params.push(AbiParam::new(ptr));
         }
-        if real {
+        for _ in 0..reals {
             sig.params.push(AbiParam::new(types::F64));
         }
-        if let Kind::Begin = kind {
-            sig.returns.push(AbiParam::new(types::I8));
+        match kind {
+            Kind::Begin => sig.returns.push(AbiParam::new(types::I8)),
+            Kind::Quiet => {
+                sig.params.push(AbiParam::new(types::I64));
+                sig.returns.push(AbiParam::new(types::I64));
+            }
+            _ => {}
         }
         let mut back = module.make_signature();
         back.params.push(AbiParam::new(ptr));
@@ -597,6 +657,7 @@ impl Source<'_> {
                 self.step(&mut e, [params[5], params[6], params[7]], params[8]);
                 e.b.ins().return_(&[]);
             }
+            Kind::Quiet => self.quiet(&mut e, params[5], (params[6], params[7], params[8])),
         }
         e.b.finalize(config);
         module.define_function(id, &mut ctx).ok()?;
@@ -648,17 +709,29 @@ impl Source<'_> {
     /// overload check against `reference`.
     fn begin(&self, e: &mut Emitter<'_>, [x, k1]: [Value; 2], reference: Value) -> Value {
         e.store = self.calls();
-        let n = self.listing.layout.states as u32;
-        for i in 0..n {
-            let v = e.b.ins().load(types::F64, e.flags, x, offset(i, 8));
-            e.write(i, v);
+        let x = self.load(e, x);
+        let (derivatives, within) = self.start(e, &x, reference);
+        for (i, &d) in derivatives.iter().enumerate() {
+            e.b.ins().store(e.flags, d, k1, offset(i as u32, 8));
+        }
+        within
+    }
+
+    /// The states' values at `at`.
+    fn load(&self, e: &mut Emitter<'_>, at: Value) -> Vec<Value> {
+        (0..self.listing.layout.states as u32)
+            .map(|i| e.b.ins().load(types::F64, e.flags, at, offset(i, 8)))
+            .collect()
+    }
+
+    /// The start of a step at states `x`: the first stage's derivatives and
+    /// whether the overload check against `reference` passes.
+    fn start(&self, e: &mut Emitter<'_>, x: &[Value], reference: Value) -> (Vec<Value>, Value) {
+        for (i, &v) in x.iter().enumerate() {
+            e.write(i as u32, v);
         }
         self.pass(e, 1);
-        let derivatives = self.listing.layout.derivatives as u32;
-        for i in 0..n {
-            let d = e.read(derivatives + i);
-            e.b.ins().store(e.flags, d, k1, offset(i, 8));
-        }
+        let derivatives = self.derivatives(e);
         let listing = &self.listing;
         let next = listing.code.iter().map(Native1::terms).sum();
         let datum = listing.terms.len() + listing.code.iter().map(Native1::data).sum::<usize>();
@@ -672,24 +745,36 @@ impl Source<'_> {
                     .fcmp(FloatCC::LessThanOrEqual, magnitude, reference);
             within = e.b.ins().band(within, ok);
         }
-        within
+        (derivatives, within)
+    }
+
+    /// The derivatives the last pass wrote.
+    fn derivatives(&self, e: &mut Emitter<'_>) -> Vec<Value> {
+        let (first, n) = (self.listing.layout.derivatives, self.listing.layout.states);
+        (first..first + n).map(|r| e.read(r as u32)).collect()
     }
 
     /// RK4's stages 2 to 4 from the start states and first derivatives at
     /// `[src, k1, dst]`, and its end into `dst`, as the stage-wise
     /// stepper's `rk4_on` computes them.
     fn step(&self, e: &mut Emitter<'_>, [src, k1, dst]: [Value; 3], h: Value) {
-        let n = self.listing.layout.states;
-        let load = |e: &mut Emitter<'_>, at: Value, i: usize| {
-            e.b.ins().load(types::F64, e.flags, at, offset(i as u32, 8))
-        };
-        let src: Vec<Value> = (0..n).map(|i| load(e, src, i)).collect();
-        let mut k = vec![(0..n).map(|i| load(e, k1, i)).collect::<Vec<_>>()];
-        let half = e.constant(0.5);
-        let half_h = e.b.ins().fmul(half, h);
         // The register file is written only if an instruction called back
         // may read it.
         e.store = self.calls();
+        let src = self.load(e, src);
+        let k1 = self.load(e, k1);
+        let end = self.stages(e, &src, k1, h);
+        for (i, &x) in end.iter().enumerate() {
+            e.b.ins().store(e.flags, x, dst, offset(i as u32, 8));
+        }
+    }
+
+    /// RK4's stages 2 to 4 from states `src` with first derivatives `k1`,
+    /// a step of `h`: the states at the step's end.
+    fn stages(&self, e: &mut Emitter<'_>, src: &[Value], k1: Vec<Value>, h: Value) -> Vec<Value> {
+        let mut k = vec![k1];
+        let half = e.constant(0.5);
+        let half_h = e.b.ins().fmul(half, h);
         for (stage, c) in [(2, half_h), (3, half_h), (4, h)] {
             let last = k.last().expect("a stage").clone();
             for (i, (&s, &d)) in src.iter().zip(&last).enumerate() {
@@ -698,21 +783,75 @@ impl Source<'_> {
                 e.write(i as u32, x);
             }
             self.pass(e, stage);
-            let derivatives = self.listing.layout.derivatives as u32;
-            k.push((0..n as u32).map(|i| e.read(derivatives + i)).collect());
+            k.push(self.derivatives(e));
         }
         let (two, six) = (e.constant(2.0), e.constant(6.0));
         let h6 = e.b.ins().fdiv(h, six);
-        for i in 0..n {
-            let k2 = e.b.ins().fmul(two, k[1][i]);
-            let k3 = e.b.ins().fmul(two, k[2][i]);
-            let sum = e.b.ins().fadd(k[0][i], k2);
-            let sum = e.b.ins().fadd(sum, k3);
-            let sum = e.b.ins().fadd(sum, k[3][i]);
-            let increment = e.b.ins().fmul(h6, sum);
-            let x = e.b.ins().fadd(src[i], increment);
-            e.b.ins().store(e.flags, x, dst, offset(i as u32, 8));
+        (0..src.len())
+            .map(|i| {
+                let k2 = e.b.ins().fmul(two, k[1][i]);
+                let k3 = e.b.ins().fmul(two, k[2][i]);
+                let sum = e.b.ins().fadd(k[0][i], k2);
+                let sum = e.b.ins().fadd(sum, k3);
+                let sum = e.b.ins().fadd(sum, k[3][i]);
+                let increment = e.b.ins().fmul(h6, sum);
+                e.b.ins().fadd(src[i], increment)
+            })
+            .collect()
+    }
+
+    /// Up to `quiet` steps of `h` from the states at `x`, each after its
+    /// start's overload check against `reference` and stopping at the
+    /// first that fails; the states reached written back into `x`, and the
+    /// steps taken returned. Only for a tape with no call back and no held
+    /// pieces: its passes do not depend on the clock or the register file.
+    fn quiet(&self, e: &mut Emitter<'_>, x: Value, (h, reference, quiet): (Value, Value, Value)) {
+        e.store = false;
+        let n = self.listing.layout.states;
+        let states = self.load(e, x);
+        let zero = e.b.ins().iconst(types::I64, 0);
+        let (header, body, exit) = (e.b.create_block(), e.b.create_block(), e.b.create_block());
+        for block in [header, exit] {
+            for _ in 0..n {
+                e.b.append_block_param(block, types::F64);
+            }
+            e.b.append_block_param(block, types::I64);
         }
+        let args = |values: &[Value], done: Value| -> Vec<BlockArg> {
+            values
+                .iter()
+                .chain([&done])
+                .map(|&v| BlockArg::Value(v))
+                .collect()
+        };
+        e.b.ins().jump(header, &args(&states, zero));
+        // The header: stop when `quiet` steps are done.
+        e.b.switch_to_block(header);
+        let params = e.b.block_params(header).to_vec();
+        let (x_now, done) = (params[..n].to_vec(), params[n]);
+        let enough =
+            e.b.ins()
+                .icmp(IntCC::UnsignedGreaterThanOrEqual, done, quiet);
+        e.b.ins().brif(enough, exit, &args(&x_now, done), body, &[]);
+        // The body: the step's start and its check, then the step.
+        e.b.switch_to_block(body);
+        e.known.iter_mut().for_each(|k| *k = None);
+        let (k1, within) = self.start(e, &x_now, reference);
+        let step = e.b.create_block();
+        e.b.ins().brif(within, step, &[], exit, &args(&x_now, done));
+        e.b.switch_to_block(step);
+        let end = self.stages(e, &x_now, k1, h);
+        let one = e.b.ins().iconst(types::I64, 1);
+        let next = e.b.ins().iadd(done, one);
+        e.b.ins().jump(header, &args(&end, next));
+        // The exit: the states reached, and the steps taken.
+        e.b.switch_to_block(exit);
+        let params = e.b.block_params(exit).to_vec();
+        for (i, &v) in params[..n].iter().enumerate() {
+            e.b.ins().store(e.flags, v, x, offset(i as u32, 8));
+        }
+        e.b.ins().return_(&[params[n]]);
+        e.b.seal_all_blocks();
     }
 }
 

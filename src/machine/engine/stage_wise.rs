@@ -484,6 +484,31 @@ impl Stepper for StageWise<'_> {
         }
     }
 
+    /// On a board with no piecewise term and native code that needs no
+    /// call back, the steps run in native code with the states kept in
+    /// machine registers ([`Tape::native_quiet`]); otherwise one at a time.
+    fn quiet(&mut self, p: &Program, h: f64, steps_done: f64, quiet: u64) -> u64 {
+        let mut done = 0;
+        if self.steps < NATIVE_AFTER {
+            // Up to the step at which the tape is compiled, one at a time.
+            let first = quiet.min(NATIVE_AFTER - self.steps);
+            done = super::step_by_step(self, p, h, steps_done, first);
+            if done < first {
+                return done;
+            }
+        }
+        if done < quiet && self.controls.is_empty() && p.open_loops.is_empty() {
+            let (x, span) = (&mut self.x, (h, p.reference));
+            if let Some(more) = self.work.tape.native_quiet(x, span, quiet - done) {
+                // The step that failed its check is begun again by itself.
+                self.begun = None;
+                return done + more;
+            }
+        }
+        let from = steps_done + done as f64;
+        done + super::step_by_step(self, p, h, from, quiet - done)
+    }
+
     fn sources(&self, _p: &Program, _channels: &[usize]) -> Option<Vec<Source>> {
         None
     }

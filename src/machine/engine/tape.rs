@@ -564,6 +564,24 @@ impl Tape {
         code
     }
 
+    /// Up to `quiet` steps of `h` from states `x` in native code, each after
+    /// the overload check of its start against `reference` ([`Tape::within`])
+    /// and stopping at the first it fails; `x` becomes the states reached.
+    /// The steps taken, as many [`Tape::native_begin`]s and
+    /// [`Tape::native_step`]s would take them, bit for bit; `None`, and
+    /// nothing done, where the tape has no such code (an instruction that
+    /// calls back, whose pass may depend on the clock, or held pieces).
+    #[inline]
+    pub fn native_quiet(
+        &mut self,
+        x: &mut [f64],
+        (h, reference): (f64, f64),
+        quiet: u64,
+    ) -> Option<u64> {
+        let native = self.native.as_ref()?;
+        native.quiet(&mut self.regs, x, (h, reference), quiet)
+    }
+
     /// The start of a step at states `x` and `clock` in native code: the
     /// first stage's pass with its derivatives into `k1`, and
     /// [`Tape::within`] `reference` on the basis it fills (kept in machine
