@@ -144,13 +144,9 @@ impl Listing<'_> {
         shape.push(self.check.len() as u32);
         self.check.iter().for_each(|c| c.shape(&mut shape));
         shape.extend(self.checked);
-        // A coefficient of 1 is no multiply (`1 · x` is `x`), so it is of
-        // the shape.
-        shape.extend(
-            self.terms
-                .iter()
-                .flat_map(|&(r, c)| [r, u32::from(c == 1.0)]),
-        );
+        // A coefficient of ±1 is no multiply, so it is of the shape.
+        let unit = |c: f64| u32::from(c == 1.0) + 2 * u32::from(c == -1.0);
+        shape.extend(self.terms.iter().flat_map(|&(r, c)| [r, unit(c)]));
         shape
     }
 }
@@ -920,21 +916,25 @@ impl Emitter<'_> {
             .load(types::I32, self.flags, self.held, offset(dst, 4))
     }
     /// A row whose coefficients are the data from `first` on (a
-    /// coefficient of 1, which is of the code's shape, is no multiply).
+    /// coefficient of 1, or of −1 after the first term, is no multiply;
+    /// which they are is of the code's shape).
     fn row(&mut self, dst: u32, terms: &[(u32, f64)], first: usize) {
         let mut sum: Option<Value> = None;
         for (k, &(r, c)) in terms.iter().enumerate() {
             let x = self.read(r);
-            // `1 · x` is `x`, bit for bit.
-            let product = if c == 1.0 {
-                x
-            } else {
-                let c = self.datum(first + k);
-                self.b.ins().fmul(c, x)
-            };
-            sum = Some(match sum {
-                None => product,
-                Some(s) => self.b.ins().fadd(s, product),
+            sum = Some(match (sum, c) {
+                // `1 · x` is `x`, and `s + (−1 · x)` is `s − x`, bit for bit.
+                (None, 1.0) => x,
+                (Some(s), 1.0) => self.b.ins().fadd(s, x),
+                (Some(s), -1.0) => self.b.ins().fsub(s, x),
+                (sum, _) => {
+                    let c = self.datum(first + k);
+                    let product = self.b.ins().fmul(c, x);
+                    match sum {
+                        None => product,
+                        Some(s) => self.b.ins().fadd(s, product),
+                    }
+                }
             });
         }
         let v = match sum {
