@@ -238,9 +238,9 @@ pub struct Compiled {
 }
 
 /// Instructions and row terms of the largest tape compiled: the compile's
-/// time and memory grow with the code (about a millisecond for a hundred
-/// entries), and a larger board's run stays on the interpreter.
-pub const MAX_NATIVE: usize = 20_000;
+/// time grows with the code (30–90 µs an entry: a third of a second at
+/// this size), and a larger board's run stays on the interpreter.
+pub const MAX_NATIVE: usize = 4000;
 
 /// Shapes of code kept for the process at most (the cache is emptied when
 /// full: a study has a handful of boards).

@@ -42,9 +42,12 @@ use super::tape::Tape;
 use crate::machine::program::{Clock, Op, Program, Term};
 
 /// Steps a run takes on the interpreted tape before it is compiled to
-/// native code: about what the compile costs in steps saved (a short run,
-/// or a stepper kept only for a run's partial last step, never pays it).
-pub const NATIVE_AFTER: u64 = 4096;
+/// native code: about what the compile costs in steps saved (it takes some
+/// 30–90 µs per instruction and row term, and saves about 10 ns of each in
+/// every step), so a run never spends much more than twice what it would
+/// have on either; a short run, or a stepper kept only for a run's partial
+/// last step, never pays it.
+pub const NATIVE_AFTER: u64 = 8192;
 
 /// The step at which a run looks for native code compiled before for a
 /// board of its shape (a run of fewer steps, such as a folded run's
