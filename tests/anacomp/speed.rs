@@ -13,7 +13,7 @@ use crate::helpers::{compile_text, root};
 
 #[allow(dead_code)]
 #[path = "../support/reference.rs"]
-mod reference;
+pub mod reference;
 
 /// `p` run stage-wise for `steps` steps of its own step, unrecorded.
 fn stage_wise_states(p: &Program, steps: usize) -> Vec<f64> {
@@ -207,4 +207,47 @@ fn a_sweep_in_lanes_is_its_settings_evaluated_one_at_a_time_bit_for_bit() {
     assert_eq!(swept.len() + pot_swept.len(), alone.len());
     // Most points ran (in lanes of more than one).
     assert!(ran > 20, "{ran} points ran");
+}
+
+/// A ramp that passes the reference while the stage-wise run is in its
+/// native quiet steps (the tape is compiled at step 8192; the ramp passes
+/// 100 V at step 14 286): the overload is seen at the first step boundary
+/// past it, and the states end where the closed forms put them.
+/// `X = −0.7 τ` (the pot's 0.7 V/macsec), `Y = −0.001 ∫ X²/100 dτ =
+/// −0.001 · 0.49 τ³/300`, which RK4 integrates exactly (a quadratic rate).
+#[test]
+fn an_overload_inside_native_quiet_steps_is_seen_at_its_step() {
+    let p = compile_text(
+        r#"Board(
+    title: "a ramp past the reference, a squarer in the dynamics",
+    machine: (step: 0.01, max_time: 150.0),
+    components: [
+        Reference(name: "REF+", polarity: Plus),
+        Pot(name: "P"),
+        Pot(name: "Q"),
+        Integrator(name: "X", inputs: [1]),
+        Integrator(name: "Y", inputs: [1]),
+        Squarer(name: "SQ"),
+    ],
+    wires: [("REF+", "P.in"), ("P", "X.in1"), ("X", "SQ.in"), ("SQ", "Q.in"), ("Q", "Y.in1")],
+    pots: {"P": 0.007, "Q": 0.001},
+)"#,
+    )
+    .unwrap();
+    let mut request = RunRequest::unrecorded(&p);
+    request.method = Method::StageWise;
+    let run = engine::run_with(&p, &request);
+    assert_eq!(run.stats.steps, 15_000);
+    let x = p.components.iter().position(|c| c.name == "X").unwrap();
+    let first = run.overloads.first().expect("X overloads");
+    assert_eq!(first.component, x, "{:?}", run.overloads);
+    // 0.7 · 142.85 = 99.995 V, 0.7 · 142.86 = 100.002 V.
+    assert!((first.first_at - 142.86).abs() < 1e-9, "{first:?}");
+    let tau: f64 = 150.0;
+    assert_close(
+        &run.states,
+        &[-0.7 * tau, -0.001 * 0.49 * tau.powi(3) / 300.0],
+        1e-11,
+        "ramp",
+    );
 }

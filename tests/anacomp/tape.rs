@@ -14,6 +14,7 @@ use anacomp::machine::program::{Clock, Program};
 use proptest::prelude::*;
 
 use crate::helpers::compile_text;
+use crate::speed::reference;
 
 /// One element of a random board: its kind, two settings in 0…1 and the
 /// sources of its jacks (indices into the integrators and the elements
@@ -359,4 +360,53 @@ fn rk4_on(
     (0..x.len())
         .map(|i| x[i] + h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
         .collect()
+}
+
+/// Code compiled for one tape serves every tape of its shape with that
+/// tape's own numbers: the Lorenz board with its pots changed, one of them
+/// to 1 (a coefficient of 1 is of the shape, so that board has code of its
+/// own), and the first board again after the others, 400 quiet steps each
+/// against the interpreter's starts and steps.
+#[test]
+fn native_code_serves_each_tape_of_its_shape_with_its_own_numbers() {
+    let original = r#"pots: { "P_R": 0.28, "P_Y": 0.1, "P_B": 0.2666666666666667 },"#;
+    assert!(reference::LORENZ_BOARD.contains(original));
+    let pots = [
+        (0.28, 0.1, 0.2666666666666667),
+        (0.5, 0.05, 0.9),
+        (0.9, 0.3, 1.0),
+    ];
+    for &(r, y, b) in pots.iter().chain(&pots[..1]) {
+        let changed = format!(r#"pots: {{ "P_R": {r}, "P_Y": {y}, "P_B": {b} }},"#);
+        let text = reference::LORENZ_BOARD.replace(original, &changed);
+        let p = &compile_text(&text).unwrap().program;
+        let (mut interpreted, mut native) = (Tape::new(p), Tape::new(p));
+        assert!(
+            native.compile_native(false, true),
+            "no native back end here"
+        );
+        let h = p.defaults.step;
+        let mut x = p.ic.clone();
+        assert_eq!(native.native_quiet(&mut x, (h, 1e9), 400), Some(400));
+        let mut expected = p.ic.clone();
+        let mut scratch = vec![0.0; p.scratch_len()];
+        for _ in 0..400 {
+            interpreted
+                .states_and_derivatives()
+                .0
+                .copy_from_slice(&expected);
+            interpreted.run(p, Clock::default(), &[], &mut scratch);
+            let k1 = interpreted.states_and_derivatives().1.to_vec();
+            let clock = Clock::default();
+            expected = rk4_on(
+                &mut interpreted,
+                p,
+                (&expected, &k1),
+                (clock, h),
+                &[],
+                &mut scratch,
+            );
+        }
+        assert_eq!(bits(&x), bits(&expected), "pots {r} {y} {b}");
+    }
 }

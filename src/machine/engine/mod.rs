@@ -457,7 +457,7 @@ pub trait Stepper {
     fn value(&self, source: Source) -> f64;
     /// Up to `quiet` steps of `h`, the first from `steps_done` steps, each
     /// begun and completed, stopping before a step whose quick check
-    /// fails (which is left not begun); the steps taken.
+    /// fails (the caller begins that one again); the steps taken.
     #[inline(always)]
     fn quiet(&mut self, p: &Program, h: f64, steps_done: f64, quiet: u64) -> u64 {
         step_by_step(self, p, h, steps_done, quiet)

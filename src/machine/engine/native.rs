@@ -6,16 +6,20 @@
 //!
 //! **What is native.** Rows, products, clamps and selects (on the piece
 //! held, when the function is compiled for held pieces) are straight-line
-//! machine code over the register file. Each register written is stored
-//! and kept in a machine register for the reads after it, so a derivative
-//! evaluation loads only the states. Every other instruction (a table, a
-//! ramp, a held source, an op called, an open loop) calls back into the
-//! interpreter for that one instruction; after a call every register is
-//! read from memory again.
+//! machine code. Each register written is kept in a machine register for
+//! the reads after it; a pass also stores it in the register file, the
+//! other functions only where an instruction calls back (which may read
+//! the file). Every other instruction (a table, a ramp, a held source, an
+//! op called, an open loop) calls back into the interpreter for that one
+//! instruction; after a call every register is read from memory again.
+//! The exactness of the shortcuts (`1 · x` is `x`, `s + (−1 · x)` is
+//! `s − x`) holds in the default floating-point environment, which the
+//! crate never changes.
 //!
-//! **Panics.** A call back that panics is caught there, the native pass
-//! runs to its end, and the panic resumes from [`Native::run`], so a
-//! panicking op unwinds as it would from the interpreter.
+//! **Panics.** A call back that panics is caught there, the native code
+//! runs to its end, and the panic resumes from the [`Compiled`] method
+//! that called it, so a panicking op unwinds as it would from the
+//! interpreter.
 //!
 //! Together with [`super::kernel`], this module holds every `unsafe` of the
 //! crate: calling the code Cranelift made, and the call back's view of the
@@ -24,7 +28,7 @@
 use std::any::Any;
 use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, LazyLock, Mutex, OnceLock};
 
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::{AbiParam, BlockArg, InstBuilder, MemFlagsData, SigRef, Value, types};
@@ -36,7 +40,7 @@ use cranelift_module::{FuncId, Module, default_libcall_names};
 
 /// One instruction as the native compiler sees it.
 #[derive(Debug, Clone, Copy)]
-pub enum Native1 {
+pub enum NativeOp {
     /// `r[dst] = Σ c · r[a]` over the terms, left to right (no terms: −0).
     Row { dst: u32, terms: usize },
     /// `r[dst] = r[a] · r[b] / divisor`.
@@ -60,42 +64,42 @@ pub enum Native1 {
     Interpret { index: u32 },
 }
 
-impl Native1 {
+impl NativeOp {
     /// Terms of the row.
     fn terms(&self) -> usize {
         match self {
-            Native1::Row { terms, .. } => *terms,
+            NativeOp::Row { terms, .. } => *terms,
             _ => 0,
         }
     }
 
-    /// Numbers besides row terms the instruction reads from the data.
+    /// Its numbers besides row terms, in the order the code reads them
+    /// from the data.
+    fn numbers(&self) -> Vec<f64> {
+        match *self {
+            NativeOp::Product { divisor, .. } => vec![divisor],
+            NativeOp::Clamp { lower, upper, .. } => vec![lower, upper],
+            _ => Vec::new(),
+        }
+    }
+
+    /// How many numbers besides row terms it reads from the data.
     fn data(&self) -> usize {
         match self {
-            Native1::Product { .. } => 1,
-            Native1::Clamp { .. } => 2,
+            NativeOp::Product { .. } => 1,
+            NativeOp::Clamp { .. } => 2,
             _ => 0,
         }
-    }
-
-    /// Its numbers besides row terms, in order.
-    fn numbers(&self) -> impl Iterator<Item = f64> {
-        let (k, v) = match *self {
-            Native1::Product { divisor, .. } => (1, [divisor, 0.0]),
-            Native1::Clamp { lower, upper, .. } => (2, [lower, upper]),
-            _ => (0, [0.0; 2]),
-        };
-        v.into_iter().take(k)
     }
 
     /// Its shape: a tag and its registers (and term count), no numbers.
     fn shape(&self, into: &mut Vec<u32>) {
         match *self {
-            Native1::Row { dst, terms } => into.extend([0, dst, terms as u32]),
-            Native1::Product { dst, a, b, .. } => into.extend([1, dst, a, b]),
-            Native1::Clamp { dst, u, .. } => into.extend([2, dst, u]),
-            Native1::Select { dst, a, b, ctl } => into.extend([3, dst, a, b, ctl]),
-            Native1::Interpret { index } => into.extend([4, index]),
+            NativeOp::Row { dst, terms } => into.extend([0, dst, terms as u32]),
+            NativeOp::Product { dst, a, b, .. } => into.extend([1, dst, a, b]),
+            NativeOp::Clamp { dst, u, .. } => into.extend([2, dst, u]),
+            NativeOp::Select { dst, a, b, ctl } => into.extend([3, dst, a, b, ctl]),
+            NativeOp::Interpret { index } => into.extend([4, index]),
         }
     }
 }
@@ -104,9 +108,9 @@ impl Native1 {
 #[derive(Debug, Clone, Copy)]
 pub struct Listing<'a> {
     /// The pass.
-    pub code: &'a [Native1],
+    pub code: &'a [NativeOp],
     /// The overload check's rows.
-    pub check: &'a [Native1],
+    pub check: &'a [NativeOp],
     /// The registers the overload check compares with the reference.
     pub checked: &'a [u32],
     /// The (register, coefficient) terms of the rows of `code`, then of
@@ -126,7 +130,7 @@ impl Listing<'_> {
             .code
             .iter()
             .chain(self.check)
-            .flat_map(Native1::numbers);
+            .flat_map(NativeOp::numbers);
         coefficients.chain(others).collect()
     }
 
@@ -143,6 +147,7 @@ impl Listing<'_> {
         self.code.iter().for_each(|c| c.shape(&mut shape));
         shape.push(self.check.len() as u32);
         self.check.iter().for_each(|c| c.shape(&mut shape));
+        shape.push(self.checked.len() as u32);
         shape.extend(self.checked);
         // A coefficient of ±1 is no multiply, so it is of the shape.
         let unit = |c: f64| u32::from(c == 1.0) + 2 * u32::from(c == -1.0);
@@ -174,7 +179,8 @@ type Step = unsafe extern "C" fn(
 
 /// The compiled start of a step: [`Pass`]'s parameters, then the states
 /// to load, where to write their derivatives, and the overload reference;
-/// returns whether every checked register is within it.
+/// returns whether every checked register is within it (1) or not (0), as
+/// a 32-bit integer, which no calling convention leaves to be widened.
 type Begin = unsafe extern "C" fn(
     *mut f64,
     *const u32,
@@ -184,7 +190,7 @@ type Begin = unsafe extern "C" fn(
     *const f64,
     *mut f64,
     f64,
-) -> u8;
+) -> u32;
 
 /// The compiled run of quiet steps: [`Pass`]'s parameters, then the
 /// states (read, and written back), the step, the overload reference and
@@ -202,7 +208,7 @@ type Quiet = unsafe extern "C" fn(
 ) -> u64;
 
 /// The interpreter's entry for one instruction: its index on the tape and
-/// the RK4 stage (1 to 4) of the pass it is in; [`Native::run`]'s pass
+/// the RK4 stage (1 to 4) of the pass it is in; [`Compiled::run`]'s pass
 /// says stage 1.
 type CallBack = extern "C" fn(*mut Context, u32, u32);
 
@@ -246,8 +252,20 @@ pub const MAX_NATIVE: usize = 4000;
 /// full: a study has a handful of boards).
 const CACHED: usize = 64;
 
-/// The code compiled in this process, by shape ([`Listing::shape`]).
-static CACHE: Mutex<Option<HashMap<Vec<u32>, Arc<Native>>>> = Mutex::new(None);
+/// Native code by shape ([`Listing::shape`]); `None` for a shape Cranelift
+/// could not compile, so it is not tried again.
+type Cache = HashMap<Vec<u32>, Option<Arc<Native>>>;
+
+/// The code compiled in this process.
+static CACHE: LazyLock<Mutex<Cache>> = LazyLock::new(|| Mutex::new(HashMap::new()));
+
+/// The cache, locked (a panic elsewhere leaves it usable: every entry in it
+/// is complete).
+fn cache() -> std::sync::MutexGuard<'static, Cache> {
+    CACHE
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
 
 impl Compiled {
     /// The native code for `listing` from the code compiled in this process
@@ -263,22 +281,21 @@ impl Compiled {
         }
         let shape = listing.shape(held);
         let data = listing.data();
-        let mut cache = CACHE
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner());
-        let cache = cache.get_or_insert_with(HashMap::new);
-        if let Some(native) = cache.get(&shape) {
-            let native = Arc::clone(native);
+        if let Some(known) = cache().get(&shape) {
+            let native = Arc::clone(known.as_ref()?);
             return Some(Self { native, data });
         }
         if !compile {
             return None;
         }
-        let native = Arc::new(Native::compile(listing, held)?);
+        // Compiled without the lock, so other runs' look-ups do not wait;
+        // a shape two runs compile at once is kept once.
+        let compiled = Native::compile(listing, held, data.len()).map(Arc::new);
+        let mut cache = cache();
         if cache.len() >= CACHED {
             cache.clear();
         }
-        cache.insert(shape, Arc::clone(&native));
+        let native = cache.entry(shape).or_insert(compiled).clone()?;
         Some(Self { native, data })
     }
 
@@ -335,8 +352,8 @@ impl Compiled {
     /// derivatives `k1`, a step of `h`, into `dst` (each one value per
     /// state), as [`Compiled::run`] does each pass. Like
     /// [`Compiled::begin`], it keeps its stages' registers in machine
-    /// registers: the register file holds no stage's basis in particular
-    /// after it (a pass fills it).
+    /// registers: unless an instruction calls back, the register file
+    /// holds no stage's basis after it (a pass fills it).
     pub fn step(
         &self,
         regs: &mut [f64],
@@ -434,7 +451,9 @@ impl Compiled {
 
 /// Native code for every tape of one shape.
 struct Native {
-    module: Option<JITModule>,
+    /// The module that owns the code, kept only to free it (behind a lock,
+    /// which makes the whole `Sync`: the module is touched by nothing else).
+    module: Mutex<Option<JITModule>>,
     pass: Pass,
     begin: Begin,
     step: Step,
@@ -448,13 +467,6 @@ struct Native {
     layout: Layout,
 }
 
-// SAFETY: once compiled, the code is only called (it keeps no state of
-// its own: every call is given its register file, pieces and data), and
-// the module is touched again only to free its memory when the last
-// reference to it is dropped, on whichever thread that is.
-unsafe impl Send for Native {}
-unsafe impl Sync for Native {}
-
 impl std::fmt::Debug for Native {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Native")
@@ -467,25 +479,36 @@ impl std::fmt::Debug for Native {
 
 impl Drop for Native {
     fn drop(&mut self) {
-        if let Some(module) = self.module.take() {
+        let module = self.module.get_mut().unwrap_or_else(|p| p.into_inner());
+        if let Some(module) = module.take() {
             // SAFETY: the only pointers into the module's code are the
-            // three functions, dropped with `self`.
+            // functions, dropped with `self`.
             unsafe { module.free_memory() };
         }
     }
 }
 
+/// Frees a module whose code is not used.
+fn discard(module: JITModule) -> Option<Native> {
+    // SAFETY: no pointer into the module's code was taken.
+    unsafe { module.free_memory() };
+    None
+}
+
 impl Native {
-    /// Compiles the code for `listing`'s shape (see [`Compiled::new`]).
-    fn compile(listing: Listing<'_>, held: bool) -> Option<Self> {
+    /// Compiles the code for `listing`'s shape (see [`Compiled::new`]),
+    /// whose data has `data` numbers.
+    fn compile(listing: Listing<'_>, held: bool, data: usize) -> Option<Self> {
         let layout = listing.layout;
         i32::try_from(layout.registers.checked_mul(8)?).ok()?;
-        i32::try_from(listing.data().len().checked_mul(8)?).ok()?;
+        i32::try_from(data.checked_mul(8)?).ok()?;
         let pieces = listing
             .code
             .iter()
             .filter_map(|c| match *c {
-                Native1::Clamp { dst, .. } | Native1::Select { dst, .. } => Some(dst as usize + 1),
+                NativeOp::Clamp { dst, .. } | NativeOp::Select { dst, .. } => {
+                    Some(dst as usize + 1)
+                }
                 _ => None,
             })
             .max()
@@ -493,16 +516,12 @@ impl Native {
         let isa = host()?;
         let mut module = JITModule::new(JITBuilder::with_isa(isa, default_libcall_names()));
         let source = Source { listing, held };
-        let ids = [Kind::Pass, Kind::Begin, Kind::Step].map(|k| source.define(&mut module, k));
-        let [Some(pass), Some(begin), Some(step)] = ids else {
-            return None;
+        let Some(([pass, begin, step], quiet)) = source.define_all(&mut module) else {
+            return discard(module);
         };
-        let quiet = if held || source.calls() {
-            None
-        } else {
-            Some(source.define(&mut module, Kind::Quiet)?)
-        };
-        module.finalize_definitions().ok()?;
+        if module.finalize_definitions().is_err() {
+            return discard(module);
+        }
         let [pass, begin, step] = [pass, begin, step].map(|id| module.get_finalized_function(id));
         let quiet = quiet.map(|id| module.get_finalized_function(id));
         // SAFETY: each function was built with its type's signature, in the
@@ -516,7 +535,7 @@ impl Native {
             )
         };
         Some(Self {
-            module: Some(module),
+            module: Mutex::new(Some(module)),
             pass,
             begin,
             step,
@@ -529,18 +548,23 @@ impl Native {
 }
 
 /// The host machine's code generator, made once: optimised for speed,
-/// without the IR verifier (the emitter's code is checked by the tests'
-/// comparisons with the interpreter). `None` where Cranelift has no back
-/// end for it.
+/// with Cranelift's IR verifier in builds with debug assertions (the
+/// tests') and without it in release builds, where the compile is a cost
+/// the run pays. `None` where Cranelift has no back end for it.
 fn host() -> Option<OwnedTargetIsa> {
     static HOST: OnceLock<Option<OwnedTargetIsa>> = OnceLock::new();
     HOST.get_or_init(|| {
+        let verifier = if cfg!(debug_assertions) {
+            "true"
+        } else {
+            "false"
+        };
         let mut flags = settings::builder();
         for (flag, value) in [
             ("opt_level", "speed"),
             ("is_pic", "false"),
             ("use_colocated_libcalls", "false"),
-            ("enable_verifier", "false"),
+            ("enable_verifier", verifier),
         ] {
             flags.set(flag, value).ok()?;
         }
@@ -588,7 +612,25 @@ enum Kind {
 }
 
 impl Source<'_> {
-    /// Declares and defines one function.
+    /// Declares and defines the pass, the start and the step, and the quiet
+    /// steps where the tape neither calls back nor holds pieces.
+    fn define_all(&self, module: &mut JITModule) -> Option<([FuncId; 3], Option<FuncId>)> {
+        let [pass, begin, step] = [Kind::Pass, Kind::Begin, Kind::Step];
+        let ids = [pass, begin, step].map(|k| self.define(module, k));
+        let [Some(pass), Some(begin), Some(step)] = ids else {
+            return None;
+        };
+        let quiet = if self.held || self.calls() {
+            None
+        } else {
+            Some(self.define(module, Kind::Quiet)?)
+        };
+        Some(([pass, begin, step], quiet))
+    }
+
+    /// Declares and defines one function, with the signature of its type
+    /// ([`Pass`], [`Begin`], [`Step`], [`Quiet`]: the table below is theirs,
+    /// and the tests call each).
     fn define(&self, module: &mut JITModule, kind: Kind) -> Option<FuncId> {
         let ptr = module.target_config().pointer_type();
         let mut sig = module.make_signature();
@@ -605,7 +647,7 @@ impl Source<'_> {
             sig.params.push(AbiParam::new(types::F64));
         }
         match kind {
-            Kind::Begin => sig.returns.push(AbiParam::new(types::I8)),
+            Kind::Begin => sig.returns.push(AbiParam::new(types::I32)),
             Kind::Quiet => {
                 sig.params.push(AbiParam::new(types::I64));
                 sig.returns.push(AbiParam::new(types::I64));
@@ -671,26 +713,26 @@ impl Source<'_> {
     fn instructions(
         &self,
         e: &mut Emitter<'_>,
-        code: &[Native1],
+        code: &[NativeOp],
         (mut next, mut datum): (usize, usize),
         stage: u32,
     ) {
         for &c in code {
             match c {
-                Native1::Row { dst, terms } => {
+                NativeOp::Row { dst, terms } => {
                     e.row(dst, &self.listing.terms[next..next + terms], next);
                     next += terms;
                 }
-                Native1::Product { dst, a, b, .. } => {
+                NativeOp::Product { dst, a, b, .. } => {
                     let (a, b) = (e.read(a), e.read(b));
                     let d = e.datum(datum);
                     let ab = e.b.ins().fmul(a, b);
                     let v = e.b.ins().fdiv(ab, d);
                     e.write(dst, v);
                 }
-                Native1::Clamp { dst, u, .. } => e.clamp(dst, u, datum, self.held),
-                Native1::Select { dst, a, b, ctl } => e.select((dst, a, b, ctl), self.held),
-                Native1::Interpret { index } => e.call_back(index, stage),
+                NativeOp::Clamp { dst, u, .. } => e.clamp(dst, u, datum, self.held),
+                NativeOp::Select { dst, a, b, ctl } => e.select((dst, a, b, ctl), self.held),
+                NativeOp::Interpret { index } => e.call_back(index, stage),
             }
             datum += c.data();
         }
@@ -698,7 +740,7 @@ impl Source<'_> {
 
     /// Whether an instruction calls back into the interpreter.
     fn calls(&self) -> bool {
-        (self.listing.code.iter()).any(|c| matches!(c, Native1::Interpret { .. }))
+        (self.listing.code.iter()).any(|c| matches!(c, NativeOp::Interpret { .. }))
     }
 
     /// A pass at the states at `x`, their derivatives into `k1`, and the
@@ -710,7 +752,7 @@ impl Source<'_> {
         for (i, &d) in derivatives.iter().enumerate() {
             e.b.ins().store(e.flags, d, k1, offset(i as u32, 8));
         }
-        within
+        e.b.ins().uextend(types::I32, within)
     }
 
     /// The states' values at `at`.
@@ -729,8 +771,8 @@ impl Source<'_> {
         self.pass(e, 1);
         let derivatives = self.derivatives(e);
         let listing = &self.listing;
-        let next = listing.code.iter().map(Native1::terms).sum();
-        let datum = listing.terms.len() + listing.code.iter().map(Native1::data).sum::<usize>();
+        let next = listing.code.iter().map(NativeOp::terms).sum();
+        let datum = listing.terms.len() + listing.code.iter().map(NativeOp::data).sum::<usize>();
         self.instructions(e, listing.check, (next, datum), 1);
         let mut within = e.b.ins().iconst(types::I8, 1);
         for &r in listing.checked {

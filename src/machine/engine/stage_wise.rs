@@ -416,8 +416,10 @@ impl Stepper for StageWise<'_> {
     }
 
     /// The step's first work on the states (the first stage's derivatives,
-    /// or the pieces held at the step start), which leaves the basis filled
-    /// there as [`Stepper::basis`] fills it, then the overload check on it.
+    /// or the pieces held at the step start), with the basis there as
+    /// [`Stepper::basis`] fills it (in the tape's basis registers, or, in
+    /// native code without call backs, in machine registers), then the
+    /// overload check on it.
     /// A board with an open amplifier is always looked at closer (its
     /// Newton solve starts from the basis it last solved, so the watch's
     /// basis must be filled at every step, as it ever was).
@@ -487,29 +489,34 @@ impl Stepper for StageWise<'_> {
         }
     }
 
-    /// On a board with no piecewise term and native code that needs no
-    /// call back, the steps run in native code with the states kept in
-    /// machine registers ([`Tape::native_quiet`]); otherwise one at a time.
+    /// Where the tape has native code for quiet steps (no piecewise term,
+    /// no call back: [`Tape::native_quiet`]), the steps run in it with the
+    /// states kept in machine registers; otherwise one at a time, up to the
+    /// step at which the tape looks for native code or is compiled, and on
+    /// in native code from there if it then has some.
     fn quiet(&mut self, p: &Program, h: f64, steps_done: f64, quiet: u64) -> u64 {
         let mut done = 0;
-        if self.steps < NATIVE_AFTER {
-            // Up to the step at which the tape is compiled, one at a time.
-            let first = quiet.min(NATIVE_AFTER - self.steps);
-            done = super::step_by_step(self, p, h, steps_done, first);
-            if done < first {
-                return done;
-            }
-        }
-        if done < quiet && self.controls.is_empty() && p.open_loops.is_empty() {
+        while done < quiet {
             let (x, span) = (&mut self.x, (h, p.reference));
             if let Some(more) = self.work.tape.native_quiet(x, span, quiet - done) {
                 // The step that failed its check is begun again by itself.
                 self.begun = None;
                 return done + more;
             }
+            let next = match self.steps {
+                s if s < NATIVE_LOOKUP => NATIVE_LOOKUP,
+                s if s < NATIVE_AFTER => NATIVE_AFTER,
+                _ => u64::MAX,
+            };
+            let stretch = (quiet - done).min(next - self.steps);
+            let from = steps_done + done as f64;
+            let taken = super::step_by_step(self, p, h, from, stretch);
+            done += taken;
+            if taken < stretch {
+                break;
+            }
         }
-        let from = steps_done + done as f64;
-        done + super::step_by_step(self, p, h, from, quiet - done)
+        done
     }
 
     fn sources(&self, _p: &Program, _channels: &[usize]) -> Option<Vec<Source>> {

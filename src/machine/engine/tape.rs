@@ -36,7 +36,7 @@
 
 use std::sync::Arc;
 
-use super::native::{Compiled, Layout, Listing, Native1};
+use super::native::{Compiled, Layout, Listing, NativeOp};
 use crate::machine::components::function_generator::Table;
 use crate::machine::program::{Clock, Instruction, Op, Program, Row, Term};
 
@@ -392,33 +392,39 @@ impl Tape {
     /// interpreter otherwise: the same numbers.
     #[inline(always)]
     pub fn run(&mut self, p: &Program, clock: Clock, held: &[u32], scratch: &mut [f64]) {
-        let Tape {
+        let Split {
+            tape,
             code,
-            short,
-            index,
-            coef,
-            tables,
-            ops,
             kept,
             regs,
             basis_len,
             native,
-            ..
-        } = self;
-        let tape = Interpreter {
-            short,
-            index,
-            coef,
-            tables,
-            ops,
-        };
+        } = self.split();
         let mut one =
-            |r: &mut [f64], c: Code| tape.step(c, p, r, kept, (clock, held, scratch, *basis_len));
+            |r: &mut [f64], c: Code| tape.step(c, p, r, kept, (clock, held, scratch, basis_len));
         match native {
             Some(native) if native.serves(held) => {
                 native.run(regs, held, &mut |r, i, _| one(r, code[i as usize]));
             }
             _ => code.iter().for_each(|&c| one(regs, c)),
+        }
+    }
+
+    /// The tape taken apart for a pass.
+    fn split(&mut self) -> Split<'_> {
+        Split {
+            tape: Interpreter {
+                short: &self.short,
+                index: &self.index,
+                coef: &self.coef,
+                tables: &self.tables,
+                ops: &self.ops,
+            },
+            code: &self.code,
+            kept: &mut self.kept,
+            regs: &mut self.regs,
+            basis_len: self.basis_len,
+            native: self.native.as_ref(),
         }
     }
 
@@ -430,7 +436,6 @@ impl Tape {
     /// these held pieces. Like [`Tape::native_begin`], it leaves the basis
     /// registers as no stage in particular filled them: they are
     /// [`Tape::run`]'s.
-    #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn native_step(
         &mut self,
@@ -440,28 +445,16 @@ impl Tape {
         (src, k1, dst): (&[f64], &[f64], &mut [f64]),
         (time, h, step_start): (f64, f64, f64),
     ) -> bool {
-        let Tape {
+        let Split {
+            tape,
             code,
-            short,
-            index,
-            coef,
-            tables,
-            ops,
             kept,
             regs,
             basis_len,
             native,
-            ..
-        } = self;
-        let Some(native) = native.as_ref().filter(|n| n.serves(held)) else {
+        } = self.split();
+        let Some(native) = native.filter(|n| n.serves(held)) else {
             return false;
-        };
-        let tape = Interpreter {
-            short,
-            index,
-            coef,
-            tables,
-            ops,
         };
         // The stages' clocks, as the stepper's own sums give them.
         let at = |stage: u32| Clock {
@@ -475,7 +468,7 @@ impl Tape {
                 p,
                 r,
                 kept,
-                (clock, held, scratch, *basis_len),
+                (clock, held, scratch, basis_len),
             );
         };
         native.step(regs, held, &mut one, (src, k1, dst), h);
@@ -489,6 +482,10 @@ impl Tape {
     /// Whether there is native code now (Cranelift may have no back end
     /// for this machine).
     pub fn compile_native(&mut self, held: bool, compile: bool) -> bool {
+        // The check is rows only: a call back indexes the pass's code.
+        debug_assert!(
+            (self.check_code.iter()).all(|c| matches!(c, Code::Rows { .. } | Code::Row { .. }))
+        );
         if self.native.is_none() {
             let mut terms = Vec::new();
             let code = self.native_code(&self.code, &mut terms);
@@ -511,14 +508,14 @@ impl Tape {
 
     /// `codes` as the native compiler sees them, their rows' terms pushed
     /// onto `terms`.
-    fn native_code(&self, codes: &[Code], terms: &mut Vec<(Reg, f64)>) -> Vec<Native1> {
+    fn native_code(&self, codes: &[Code], terms: &mut Vec<(Reg, f64)>) -> Vec<NativeOp> {
         let mut code = Vec::with_capacity(codes.len());
         let mut row =
-            |code: &mut Vec<Native1>, dst: Reg, new: &mut dyn Iterator<Item = (Reg, f64)>| {
+            |code: &mut Vec<NativeOp>, dst: Reg, new: &mut dyn Iterator<Item = (Reg, f64)>| {
                 let before = terms.len();
                 terms.extend(new);
                 let terms = terms.len() - before;
-                code.push(Native1::Row { dst, terms });
+                code.push(NativeOp::Row { dst, terms });
             };
         for (at, &c) in codes.iter().enumerate() {
             let one = match c {
@@ -544,20 +541,20 @@ impl Tape {
                     );
                     continue;
                 }
-                Code::Product { dst, a, b, divisor } => Native1::Product { dst, a, b, divisor },
+                Code::Product { dst, a, b, divisor } => NativeOp::Product { dst, a, b, divisor },
                 Code::Clamp {
                     dst,
                     u,
                     lower,
                     upper,
-                } => Native1::Clamp {
+                } => NativeOp::Clamp {
                     dst,
                     u,
                     lower,
                     upper,
                 },
-                Code::Select { dst, a, b, ctl } => Native1::Select { dst, a, b, ctl },
-                _ => Native1::Interpret { index: at as u32 },
+                Code::Select { dst, a, b, ctl } => NativeOp::Select { dst, a, b, ctl },
+                _ => NativeOp::Interpret { index: at as u32 },
             };
             code.push(one);
         }
@@ -596,34 +593,22 @@ impl Tape {
         (x, k1): (&[f64], &mut [f64]),
         reference: f64,
     ) -> Option<bool> {
-        let Tape {
+        let Split {
+            tape,
             code,
-            short,
-            index,
-            coef,
-            tables,
-            ops,
             kept,
             regs,
             basis_len,
             native,
-            ..
-        } = self;
-        let native = native.as_ref().filter(|n| n.serves(held))?;
-        let tape = Interpreter {
-            short,
-            index,
-            coef,
-            tables,
-            ops,
-        };
+        } = self.split();
+        let native = native.filter(|n| n.serves(held))?;
         let mut one = |r: &mut [f64], i: u32, _| {
             tape.step(
                 code[i as usize],
                 p,
                 r,
                 kept,
-                (clock, held, scratch, *basis_len),
+                (clock, held, scratch, basis_len),
             );
         };
         Some(native.begin(regs, held, &mut one, (x, k1), reference))
@@ -649,6 +634,17 @@ impl Tape {
             .iter()
             .all(|&r| regs[r as usize].abs() <= reference)
     }
+}
+
+/// The tape taken apart for a pass: the interpreter, the code, the held
+/// sources kept, the register file, the basis length and the native code.
+struct Split<'t> {
+    tape: Interpreter<'t>,
+    code: &'t [Code],
+    kept: &'t mut [Kept],
+    regs: &'t mut [f64],
+    basis_len: usize,
+    native: Option<&'t Compiled>,
 }
 
 /// The tape's read-only parts, for the interpreter loop.
