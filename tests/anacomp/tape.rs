@@ -157,6 +157,17 @@ fn within(p: &Program, basis: &[f64]) -> bool {
             .all(|c| ok(c.output.eval(basis)))
 }
 
+/// A random board's elements ([`Element`]).
+fn elements() -> impl Strategy<Value = Vec<Element>> {
+    let jacks = [0usize..64, 0usize..64, 0usize..64];
+    prop::collection::vec((0usize..10, 0.0f64..1.0, 0.0f64..1.0, jacks), 1..10)
+}
+
+/// A random board's integrator feeds (see [`board`]).
+fn feeds() -> impl Strategy<Value = Vec<usize>> {
+    prop::collection::vec(0usize..64, 1..8)
+}
+
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
@@ -167,11 +178,8 @@ proptest! {
     #[test]
     fn the_tape_fills_the_basis_and_derivatives_bit_for_bit(
         n in 1usize..4,
-        elements in prop::collection::vec(
-            (0usize..10, 0.0f64..1.0, 0.0f64..1.0, [0usize..64, 0usize..64, 0usize..64]),
-            1..10,
-        ),
-        feeds in prop::collection::vec(0usize..64, 1..8),
+        elements in elements(),
+        feeds in feeds(),
         open in any::<bool>(),
         states in prop::collection::vec(-130.0f64..130.0, 12),
         times in prop::collection::vec(0.0f64..5.0, 3),
@@ -208,11 +216,8 @@ proptest! {
     #[test]
     fn the_native_tape_gives_the_interpreters_numbers_bit_for_bit(
         n in 1usize..4,
-        elements in prop::collection::vec(
-            (0usize..10, 0.0f64..1.0, 0.0f64..1.0, [0usize..64, 0usize..64, 0usize..64]),
-            1..10,
-        ),
-        feeds in prop::collection::vec(0usize..64, 1..8),
+        elements in elements(),
+        feeds in feeds(),
         open in any::<bool>(),
         states in prop::collection::vec(-130.0f64..130.0, 12),
         times in prop::collection::vec(0.0f64..5.0, 3),
@@ -287,10 +292,6 @@ proptest! {
             prop_assert_eq!(bits(&x), bits(&expected), "quiet states\n{}", text);
         }
     }
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(96))]
 
     /// The stepper's quick way to the pieces: where every piecewise op
     /// stays on its held piece on the basis filled on them, moving the
@@ -298,11 +299,8 @@ proptest! {
     #[test]
     fn pieces_that_hold_are_what_moving_them_leaves(
         n in 1usize..4,
-        elements in prop::collection::vec(
-            (0usize..10, 0.0f64..1.0, 0.0f64..1.0, [0usize..64, 0usize..64, 0usize..64]),
-            1..10,
-        ),
-        feeds in prop::collection::vec(0usize..64, 1..8),
+        elements in elements(),
+        feeds in feeds(),
         states in prop::collection::vec(-130.0f64..130.0, 8),
         t in 0.0f64..5.0,
         from_here in any::<bool>(),

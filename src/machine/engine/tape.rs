@@ -393,38 +393,35 @@ impl Tape {
     #[inline(always)]
     pub fn run(&mut self, p: &Program, clock: Clock, held: &[u32], scratch: &mut [f64]) {
         let Split {
-            tape,
-            code,
-            kept,
             regs,
-            basis_len,
             native,
+            mut calls,
         } = self.split();
-        let mut one =
-            |r: &mut [f64], c: Code| tape.step(c, p, r, kept, (clock, held, scratch, basis_len));
+        let instructions = calls.code.len() as u32;
+        let mut one = |r: &mut [f64], i| calls.one(i, p, r, (clock, held, &mut *scratch));
         match native {
-            Some(native) if native.serves(held) => {
-                native.run(regs, held, &mut |r, i, _| one(r, code[i as usize]));
-            }
-            _ => code.iter().for_each(|&c| one(regs, c)),
+            Some(native) if native.serves(held) => native.run(regs, held, &mut |r, i, _| one(r, i)),
+            _ => (0..instructions).for_each(|i| one(regs, i)),
         }
     }
 
     /// The tape taken apart for a pass.
     fn split(&mut self) -> Split<'_> {
         Split {
-            tape: Interpreter {
-                short: &self.short,
-                index: &self.index,
-                coef: &self.coef,
-                tables: &self.tables,
-                ops: &self.ops,
-            },
-            code: &self.code,
-            kept: &mut self.kept,
             regs: &mut self.regs,
-            basis_len: self.basis_len,
             native: self.native.as_ref(),
+            calls: Instructions {
+                tape: Interpreter {
+                    short: &self.short,
+                    index: &self.index,
+                    coef: &self.coef,
+                    tables: &self.tables,
+                    ops: &self.ops,
+                },
+                code: &self.code,
+                kept: &mut self.kept,
+                basis_len: self.basis_len,
+            },
         }
     }
 
@@ -446,12 +443,9 @@ impl Tape {
         (time, h, step_start): (f64, f64, f64),
     ) -> bool {
         let Split {
-            tape,
-            code,
-            kept,
             regs,
-            basis_len,
             native,
+            mut calls,
         } = self.split();
         let Some(native) = native.filter(|n| n.serves(held)) else {
             return false;
@@ -461,16 +455,8 @@ impl Tape {
             time: if stage == 4 { time + h } else { time + 0.5 * h },
             step_start,
         };
-        let mut one = |r: &mut [f64], i: u32, stage: u32| {
-            let clock = at(stage);
-            tape.step(
-                code[i as usize],
-                p,
-                r,
-                kept,
-                (clock, held, scratch, basis_len),
-            );
-        };
+        let mut one =
+            |r: &mut [f64], i, stage| calls.one(i, p, r, (at(stage), held, &mut *scratch));
         native.step(regs, held, &mut one, (src, k1, dst), h);
         true
     }
@@ -594,23 +580,12 @@ impl Tape {
         reference: f64,
     ) -> Option<bool> {
         let Split {
-            tape,
-            code,
-            kept,
             regs,
-            basis_len,
             native,
+            mut calls,
         } = self.split();
         let native = native.filter(|n| n.serves(held))?;
-        let mut one = |r: &mut [f64], i: u32, _| {
-            tape.step(
-                code[i as usize],
-                p,
-                r,
-                kept,
-                (clock, held, scratch, basis_len),
-            );
-        };
+        let mut one = |r: &mut [f64], i, _| calls.one(i, p, r, (clock, held, &mut *scratch));
         Some(native.begin(regs, held, &mut one, (x, k1), reference))
     }
 
@@ -636,16 +611,35 @@ impl Tape {
     }
 }
 
-/// The tape taken apart for a pass: the interpreter, the code, the held
-/// sources kept, the register file, the basis length and the native code.
+/// The tape taken apart for a pass: the register file, the native code
+/// and the instructions one by one.
 struct Split<'t> {
+    regs: &'t mut [f64],
+    native: Option<&'t Compiled>,
+    calls: Instructions<'t>,
+}
+
+/// The tape's instructions one at a time, by the interpreter: a pass's
+/// every instruction, or one the native code calls back for.
+struct Instructions<'t> {
     tape: Interpreter<'t>,
     code: &'t [Code],
     kept: &'t mut [Kept],
-    regs: &'t mut [f64],
     basis_len: usize,
-    native: Option<&'t Compiled>,
 }
+
+impl Instructions<'_> {
+    /// Instruction `i` on the registers `r` at `clock`, with pieces `held`.
+    #[inline(always)]
+    fn one(&mut self, i: u32, p: &Program, r: &mut [f64], (clock, held, scratch): At<'_>) {
+        let c = self.code[i as usize];
+        self.tape
+            .step(c, p, r, self.kept, (clock, held, scratch, self.basis_len));
+    }
+}
+
+/// A pass's clock, held pieces and scratch.
+type At<'a> = (Clock, &'a [u32], &'a mut [f64]);
 
 /// The tape's read-only parts, for the interpreter loop.
 struct Interpreter<'t> {
